@@ -1,1 +1,53 @@
-pub fn _x(){}
+//! Human–robot action allocation for Tandem: the baseline planner (eq. 2 of Leu et al., ISFA
+//! 2022) that trusts the nominal human durations, and the robust planner (eq. 7) that guards
+//! against a budget set of deviations.
+//!
+//! A [`Problem`] is the planning horizon: k actions, each with the human's nominal duration and
+//! its uncertainty half-width σ (absent when the human cannot do it) and one duration per robot
+//! (absent where that robot cannot), plus what remains of the human's current action. The
+//! allocation minimises the horizon's makespan t: every agent's load is at most t, where the
+//! human's load is `t̄_0 + Σ t̄_h` and, in robust mode, the worst case of
+//! `σ_0 ξ_1 + Σ σ_h,i ξ_{i+1}` over `Z = {‖ξ‖∞ ≤ 1, ‖ξ‖₁ ≤ γ}`, `γ = √(2 ln(1/ε) L)`.
+//!
+//! [`solve`] is exact: branch-and-bound over clarabel LP relaxations with incumbents evaluated
+//! in closed form ([`makespan`]); [`solve_exhaustive`] enumerates every assignment and is kept
+//! as the reference the tests compare against. [`robot_next_action`] is the paper's dispatch
+//! rule.
+
+mod bnb;
+mod evaluate;
+mod exhaustive;
+mod lagrange;
+mod lp;
+mod problem;
+
+pub use bnb::{solve, solve_with, SolveOptions};
+pub use evaluate::{budget, makespan, robust_margin};
+pub use exhaustive::solve_exhaustive;
+pub use problem::{
+    Agent, Allocation, Mode, PlanAction, PlanError, Problem, UncertainDuration, DEFAULT_EPSILON,
+};
+
+/// The paper's dispatch rule: of the actions assigned to `robot`, the one it does fastest
+/// (the first such action on a tie). `None` when the robot has nothing assigned.
+pub fn robot_next_action(
+    problem: &Problem,
+    allocation: &Allocation,
+    robot: usize,
+) -> Option<usize> {
+    allocation
+        .assignment
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| **a == Agent::Robot(robot))
+        .filter_map(|(i, _)| {
+            problem.actions()[i]
+                .robot_s
+                .get(robot)
+                .copied()
+                .flatten()
+                .map(|d| (i, d))
+        })
+        .min_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)))
+        .map(|(i, _)| i)
+}

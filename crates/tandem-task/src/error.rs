@@ -91,8 +91,17 @@ mod tests {
     #[test]
     fn offsets_map_to_one_based_lines_and_columns() {
         let text = "ab\ncdé\nf";
-        assert_eq!(Location::from_offset(text, 0), Location { line: 1, column: 1 });
-        assert_eq!(Location::from_offset(text, 4), Location { line: 2, column: 2 });
-        assert_eq!(Location::from_offset(text, text.len()), Location { line: 3, column: 2 });
+        assert_eq!(
+            Location::from_offset(text, 0),
+            Location { line: 1, column: 1 }
+        );
+        assert_eq!(
+            Location::from_offset(text, 4),
+            Location { line: 2, column: 2 }
+        );
+        assert_eq!(
+            Location::from_offset(text, text.len()),
+            Location { line: 3, column: 2 }
+        );
     }
 }

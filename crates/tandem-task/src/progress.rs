@@ -47,7 +47,9 @@ pub struct Progress {
 impl Progress {
     /// Every action pending.
     pub fn new(tree: &TaskTree) -> Self {
-        Progress { states: vec![ActionState::Pending; tree.len()] }
+        Progress {
+            states: vec![ActionState::Pending; tree.len()],
+        }
     }
 
     pub fn state(&self, action: ActionId) -> ActionState {
@@ -59,7 +61,9 @@ impl Progress {
     }
 
     pub fn all_done(&self) -> bool {
-        self.states.iter().all(|s| matches!(s, ActionState::Done(_)))
+        self.states
+            .iter()
+            .all(|s| matches!(s, ActionState::Done(_)))
     }
 
     /// The actions in progress and who is doing them.
@@ -76,11 +80,18 @@ impl Progress {
         if self.states[action.0] != ActionState::Pending {
             return Some("it is not pending".into());
         }
-        if let Some(p) = tree.predecessors(action).iter().find(|p| !self.is_done(**p)) {
+        if let Some(p) = tree
+            .predecessors(action)
+            .iter()
+            .find(|p| !self.is_done(**p))
+        {
             return Some(format!("`{}` must be done first", tree.action(*p).name));
         }
         if let Some((c, _)) = self.in_progress().find(|(c, _)| tree.conflict(action, *c)) {
-            return Some(format!("it conflicts with `{}`, in progress", tree.action(c).name));
+            return Some(format!(
+                "it conflicts with `{}`, in progress",
+                tree.action(c).name
+            ));
         }
         None
     }
@@ -119,17 +130,28 @@ impl Progress {
     }
 
     /// Marks `action` as started by `agent`.
-    pub fn start(&mut self, tree: &TaskTree, action: ActionId, agent: Agent) -> Result<(), ProgressError> {
+    pub fn start(
+        &mut self,
+        tree: &TaskTree,
+        action: ActionId,
+        agent: Agent,
+    ) -> Result<(), ProgressError> {
         let a = tree.action(action);
         let capable = match agent {
             Agent::Human => a.capability.human,
             Agent::Robot(_) => a.capability.robot,
         };
         if !capable {
-            return Err(ProgressError::NotCapable { action: a.name.clone(), agent });
+            return Err(ProgressError::NotCapable {
+                action: a.name.clone(),
+                agent,
+            });
         }
         if let Some(reason) = self.blocker(tree, action) {
-            return Err(ProgressError::NotEnabled { action: a.name.clone(), reason });
+            return Err(ProgressError::NotEnabled {
+                action: a.name.clone(),
+                reason,
+            });
         }
         self.states[action.0] = ActionState::InProgress(agent);
         Ok(())
@@ -142,7 +164,9 @@ impl Progress {
                 self.states[action.0] = ActionState::Done(agent);
                 Ok(())
             }
-            _ => Err(ProgressError::NotInProgress(tree.action(action).name.clone())),
+            _ => Err(ProgressError::NotInProgress(
+                tree.action(action).name.clone(),
+            )),
         }
     }
 }

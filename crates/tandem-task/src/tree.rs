@@ -41,7 +41,10 @@ impl Action {
 #[derive(Debug, Clone)]
 enum Node {
     Action(ActionId),
-    Group { kind: NodeKind, children: Vec<usize> },
+    Group {
+        kind: NodeKind,
+        children: Vec<usize>,
+    },
 }
 
 /// A validated task: its actions and, precomputed from the tree, which actions must precede
@@ -62,14 +65,21 @@ impl TaskTree {
             let at = e.span().map(|s| Location::from_offset(source, s.start));
             TaskError::new(TaskErrorKind::Syntax(e.message().to_string()), at)
         })?;
-        let objects: Vec<&str> = file.objects.iter().map(|o| o.name.get_ref().as_str()).collect();
+        let objects: Vec<&str> = file
+            .objects
+            .iter()
+            .map(|o| o.name.get_ref().as_str())
+            .collect();
         let mut seen = HashSet::new();
         for object in &file.objects {
             if !seen.insert(object.name.get_ref().as_str()) {
                 return Err(at(
                     source,
                     &object.name,
-                    TaskErrorKind::DuplicateName { what: "object", name: object.name.get_ref().clone() },
+                    TaskErrorKind::DuplicateName {
+                        what: "object",
+                        name: object.name.get_ref().clone(),
+                    },
                 ));
             }
         }
@@ -78,7 +88,11 @@ impl TaskTree {
 
     /// Validates a task against the scene's object names. `source` is the text the spec was
     /// read from, used to turn spans into line and column (pass `""` when there is none).
-    pub fn from_spec(spec: &TaskSpec, objects: &[&str], source: &str) -> Result<TaskTree, TaskError> {
+    pub fn from_spec(
+        spec: &TaskSpec,
+        objects: &[&str],
+        source: &str,
+    ) -> Result<TaskTree, TaskError> {
         let err = |span: &dyn HasSpan, kind| TaskError::new(kind, span.location(source));
         if spec.actions.is_empty() {
             return Err(TaskError::new(TaskErrorKind::NoActions, None));
@@ -90,13 +104,22 @@ impl TaskTree {
         for (i, a) in spec.actions.iter().enumerate() {
             let name = a.name.get_ref();
             if index.insert(name, Node::Action(ActionId(i))).is_some() {
-                return Err(err(&a.name, TaskErrorKind::DuplicateName { what: "action", name: name.clone() }));
+                return Err(err(
+                    &a.name,
+                    TaskErrorKind::DuplicateName {
+                        what: "action",
+                        name: name.clone(),
+                    },
+                ));
             }
             for object in std::iter::once(&a.object).chain(&a.touches) {
                 if !objects.contains(&object.get_ref().as_str()) {
                     return Err(err(
                         object,
-                        TaskErrorKind::UnknownObject { action: name.clone(), object: object.get_ref().clone() },
+                        TaskErrorKind::UnknownObject {
+                            action: name.clone(),
+                            object: object.get_ref().clone(),
+                        },
                     ));
                 }
             }
@@ -110,10 +133,18 @@ impl TaskTree {
             }
             let human_s = match &a.human_s {
                 Some(d) if !(d.get_ref().is_finite() && *d.get_ref() >= 0.0) => {
-                    return Err(err(d, TaskErrorKind::BadDuration { action: name.clone(), value: *d.get_ref() }));
+                    return Err(err(
+                        d,
+                        TaskErrorKind::BadDuration {
+                            action: name.clone(),
+                            value: *d.get_ref(),
+                        },
+                    ));
                 }
                 Some(d) => *d.get_ref(),
-                None if capability.human => return Err(err(&a.name, TaskErrorKind::MissingDuration(name.clone()))),
+                None if capability.human => {
+                    return Err(err(&a.name, TaskErrorKind::MissingDuration(name.clone())))
+                }
                 None => 0.0,
             };
             actions.push(Action {
@@ -129,21 +160,42 @@ impl TaskTree {
 
         // Nodes are stored after the actions; a group node's children are resolved in a second
         // pass, since a node may name a node declared after it.
-        let mut nodes: Vec<Node> = (0..actions.len()).map(|i| Node::Action(ActionId(i))).collect();
+        let mut nodes: Vec<Node> = (0..actions.len())
+            .map(|i| Node::Action(ActionId(i)))
+            .collect();
         let mut node_names: Vec<&str> = actions.iter().map(|a| a.name.as_str()).collect();
         for n in &spec.nodes {
             let name = n.name.get_ref();
             if index.contains_key(name.as_str()) {
-                return Err(err(&n.name, TaskErrorKind::DuplicateName { what: "node or action", name: name.clone() }));
+                return Err(err(
+                    &n.name,
+                    TaskErrorKind::DuplicateName {
+                        what: "node or action",
+                        name: name.clone(),
+                    },
+                ));
             }
             if n.children.get_ref().is_empty() {
                 return Err(err(&n.children, TaskErrorKind::EmptyNode(name.clone())));
             }
-            index.insert(name, Node::Group { kind: n.kind, children: Vec::new() });
-            nodes.push(Node::Group { kind: n.kind, children: Vec::new() });
+            index.insert(
+                name,
+                Node::Group {
+                    kind: n.kind,
+                    children: Vec::new(),
+                },
+            );
+            nodes.push(Node::Group {
+                kind: n.kind,
+                children: Vec::new(),
+            });
             node_names.push(name);
         }
-        let id_of: HashMap<&str, usize> = node_names.iter().enumerate().map(|(i, n)| (*n, i)).collect();
+        let id_of: HashMap<&str, usize> = node_names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (*n, i))
+            .collect();
         let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
         for (j, n) in spec.nodes.iter().enumerate() {
             let me = actions.len() + j;
@@ -152,14 +204,20 @@ impl TaskTree {
                 let Some(&c) = id_of.get(child.get_ref().as_str()) else {
                     return Err(err(
                         child,
-                        TaskErrorKind::UnknownChild { node: n.name.get_ref().clone(), child: child.get_ref().clone() },
+                        TaskErrorKind::UnknownChild {
+                            node: n.name.get_ref().clone(),
+                            child: child.get_ref().clone(),
+                        },
                     ));
                 };
                 if c == me {
                     return Err(err(child, TaskErrorKind::Cycle(n.name.get_ref().clone())));
                 }
                 if parent[c].is_some() {
-                    return Err(err(child, TaskErrorKind::SharedChild(child.get_ref().clone())));
+                    return Err(err(
+                        child,
+                        TaskErrorKind::SharedChild(child.get_ref().clone()),
+                    ));
                 }
                 parent[c] = Some(me);
                 children.push(c);
@@ -170,15 +228,29 @@ impl TaskTree {
         }
         let root_name = spec.root.get_ref();
         let Some(&root) = id_of.get(root_name.as_str()) else {
-            return Err(err(&spec.root, TaskErrorKind::UnknownRoot(root_name.clone())));
+            return Err(err(
+                &spec.root,
+                TaskErrorKind::UnknownRoot(root_name.clone()),
+            ));
         };
         // With one parent per node, a node that cannot reach the root (following parents) is
         // either unreachable or on a cycle; the root itself must have no parent.
         if let Some(p) = parent[root] {
             let parent = node_names[p].to_string();
-            return Err(err(&spec.root, TaskErrorKind::RootHasParent { root: root_name.clone(), parent }));
+            return Err(err(
+                &spec.root,
+                TaskErrorKind::RootHasParent {
+                    root: root_name.clone(),
+                    parent,
+                },
+            ));
         }
-        for start in 0..nodes.len() {
+        // Where each node is declared, for errors about the node as a whole.
+        let declared = |n: usize| match n.checked_sub(actions.len()) {
+            None => spec.actions[n].name.location(source),
+            Some(j) => spec.nodes[j].name.location(source),
+        };
+        for (start, name) in node_names.iter().enumerate() {
             let mut at = start;
             let mut steps = 0;
             while at != root {
@@ -187,16 +259,28 @@ impl TaskTree {
                         at = p;
                         steps += 1;
                     }
-                    Some(_) => return Err(TaskError::new(TaskErrorKind::Cycle(node_names[start].to_string()), None)),
+                    Some(_) => {
+                        return Err(TaskError::new(
+                            TaskErrorKind::Cycle(name.to_string()),
+                            declared(start),
+                        ))
+                    }
                     None => {
-                        return Err(TaskError::new(TaskErrorKind::Unreachable(node_names[start].to_string()), None));
+                        return Err(TaskError::new(
+                            TaskErrorKind::Unreachable(name.to_string()),
+                            declared(start),
+                        ))
                     }
                 }
             }
         }
 
         let (precedes, conflicts) = relations(&nodes, root, &actions);
-        Ok(TaskTree { actions, precedes, conflicts })
+        Ok(TaskTree {
+            actions,
+            precedes,
+            conflicts,
+        })
     }
 
     pub fn actions(&self) -> &[Action] {
@@ -220,7 +304,10 @@ impl TaskTree {
     }
 
     pub fn find(&self, name: &str) -> Option<ActionId> {
-        self.actions.iter().position(|a| a.name == name).map(ActionId)
+        self.actions
+            .iter()
+            .position(|a| a.name == name)
+            .map(ActionId)
     }
 
     /// The actions that must be done before `action` starts.
@@ -237,7 +324,11 @@ impl TaskTree {
 /// Precedence and conflict between every pair of actions, read off their lowest common
 /// ancestor: a sequential ancestor orders them, an independent one makes them conflict when they
 /// share an object, a parallel one lets them overlap.
-fn relations(nodes: &[Node], root: usize, actions: &[Action]) -> (Vec<Vec<ActionId>>, Vec<Vec<bool>>) {
+fn relations(
+    nodes: &[Node],
+    root: usize,
+    actions: &[Action],
+) -> (Vec<Vec<ActionId>>, Vec<Vec<bool>>) {
     let n = actions.len();
     // Path from the root to each action: (group node, index of the child taken) pairs.
     let mut paths: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n];
@@ -262,12 +353,18 @@ fn relations(nodes: &[Node], root: usize, actions: &[Action]) -> (Vec<Vec<Action
                 continue;
             }
             let split = paths[a].iter().zip(&paths[b]).find(|(pa, pb)| pa.1 != pb.1);
-            let Some((&(lca, ia), &(_, ib))) = split else { continue };
-            let Node::Group { kind, .. } = &nodes[lca] else { continue };
+            let Some((&(lca, ia), &(_, ib))) = split else {
+                continue;
+            };
+            let Node::Group { kind, .. } = &nodes[lca] else {
+                continue;
+            };
             match kind {
                 NodeKind::Sequential if ia < ib => precedes[b].push(ActionId(a)),
                 NodeKind::Independent => {
-                    conflicts[a][b] = actions[a].objects().any(|o| actions[b].objects().any(|p| p == o));
+                    conflicts[a][b] = actions[a]
+                        .objects()
+                        .any(|o| actions[b].objects().any(|p| p == o));
                 }
                 _ => {}
             }

@@ -17,7 +17,10 @@ fn desktop_task_loads_with_its_relations() {
     let tree = TaskTree::from_toml(DESKTOP).unwrap();
     assert_eq!(tree.len(), 5);
     let hood = id(&tree, "hood");
-    assert_eq!(names(&tree, tree.predecessors(hood)), ["fan", "memory", "tape"]);
+    assert_eq!(
+        names(&tree, tree.predecessors(hood)),
+        ["fan", "memory", "tape"]
+    );
     assert!(tree.predecessors(id(&tree, "label")).is_empty());
     // The label is applied to the hood: labelling conflicts with closing it, not with the rest.
     assert!(tree.conflict(id(&tree, "label"), hood));
@@ -32,13 +35,22 @@ fn desktop_task_loads_with_its_relations() {
 fn horizon_follows_the_task_as_it_proceeds() {
     let tree = TaskTree::from_toml(DESKTOP).unwrap();
     let mut p = Progress::new(&tree);
-    assert_eq!(names(&tree, &p.enabled(&tree)), ["fan", "memory", "tape", "label"]);
+    assert_eq!(
+        names(&tree, &p.enabled(&tree)),
+        ["fan", "memory", "tape", "label"]
+    );
 
     // The human starts the fan: the horizon is what can run alongside it.
     let fan = id(&tree, "fan");
     p.start(&tree, fan, Agent::Human).unwrap();
-    assert_eq!(names(&tree, &p.horizon(&tree, Some(fan))), ["memory", "tape", "label"]);
-    assert_eq!(names(&tree, &p.horizon_robot(&tree, Some(fan))), ["memory", "tape", "label"]);
+    assert_eq!(
+        names(&tree, &p.horizon(&tree, Some(fan))),
+        ["memory", "tape", "label"]
+    );
+    assert_eq!(
+        names(&tree, &p.horizon_robot(&tree, Some(fan))),
+        ["memory", "tape", "label"]
+    );
 
     for name in ["memory", "tape"] {
         p.start(&tree, id(&tree, name), Agent::Robot(0)).unwrap();
@@ -53,7 +65,10 @@ fn horizon_follows_the_task_as_it_proceeds() {
     let label = id(&tree, "label");
     let hood = id(&tree, "hood");
     assert!(p.horizon(&tree, Some(hood)).is_empty());
-    assert_eq!(names(&tree, &p.horizon_human(&tree, None)), ["label", "hood"]);
+    assert_eq!(
+        names(&tree, &p.horizon_human(&tree, None)),
+        ["label", "hood"]
+    );
     p.start(&tree, label, Agent::Robot(0)).unwrap();
     let err = p.start(&tree, hood, Agent::Human).unwrap_err();
     assert!(err.to_string().contains("conflicts with `label`"), "{err}");
@@ -80,23 +95,54 @@ fn progress_refuses_what_the_task_forbids() {
 
 /// The desktop scene with one substitution, loaded; returns the error.
 fn broken(from: &str, to: &str) -> tandem_task::TaskError {
-    assert!(DESKTOP.contains(from), "test setup: `{from}` not in the scene");
+    assert!(
+        DESKTOP.contains(from),
+        "test setup: `{from}` not in the scene"
+    );
     TaskTree::from_toml(&DESKTOP.replacen(from, to, 1)).unwrap_err()
 }
 
 #[test]
 fn bad_scenes_name_the_problem_and_its_place() {
-    let e = broken("children = [\"fan\", \"memory\", \"tape\"]", "children = [\"fan\", \"memroy\", \"tape\"]");
-    assert_eq!(e.kind, TaskErrorKind::UnknownChild { node: "motherboard".into(), child: "memroy".into() });
-    let line = DESKTOP.lines().position(|l| l.contains("\"fan\", \"memory\"")).unwrap() + 1;
+    let e = broken(
+        "children = [\"fan\", \"memory\", \"tape\"]",
+        "children = [\"fan\", \"memroy\", \"tape\"]",
+    );
+    assert_eq!(
+        e.kind,
+        TaskErrorKind::UnknownChild {
+            node: "motherboard".into(),
+            child: "memroy".into()
+        }
+    );
+    let line = DESKTOP
+        .lines()
+        .position(|l| l.contains("\"fan\", \"memory\""))
+        .unwrap()
+        + 1;
     assert_eq!(e.at.map(|l| l.line), Some(line));
-    assert!(e.to_string().starts_with(&format!("line {line}, column ")), "{e}");
+    assert!(
+        e.to_string().starts_with(&format!("line {line}, column ")),
+        "{e}"
+    );
 
     let e = broken("object = \"tape\"", "object = \"tapes\"");
-    assert_eq!(e.kind, TaskErrorKind::UnknownObject { action: "tape".into(), object: "tapes".into() });
+    assert_eq!(
+        e.kind,
+        TaskErrorKind::UnknownObject {
+            action: "tape".into(),
+            object: "tapes".into()
+        }
+    );
 
     let e = broken("name = \"tape\"\ntitle", "name = \"fan\"\ntitle");
-    assert_eq!(e.kind, TaskErrorKind::DuplicateName { what: "action", name: "fan".into() });
+    assert_eq!(
+        e.kind,
+        TaskErrorKind::DuplicateName {
+            what: "action",
+            name: "fan".into()
+        }
+    );
 
     let e = broken("children = [\"label\", \"main_body\"]", "children = []");
     assert_eq!(e.kind, TaskErrorKind::EmptyNode("desktop".into()));
@@ -105,7 +151,13 @@ fn bad_scenes_name_the_problem_and_its_place() {
     assert_eq!(e.kind, TaskErrorKind::NoAgent("hood".into()));
 
     let e = broken("human_s = 1.8", "human_s = -1.8");
-    assert_eq!(e.kind, TaskErrorKind::BadDuration { action: "hood".into(), value: -1.8 });
+    assert_eq!(
+        e.kind,
+        TaskErrorKind::BadDuration {
+            action: "hood".into(),
+            value: -1.8
+        }
+    );
     let e = broken("human_s = 1.8", "human_s = nan");
     assert!(matches!(e.kind, TaskErrorKind::BadDuration { .. }), "{e}");
     let e = broken("human_s = 1.8", "human_s = inf");
@@ -114,13 +166,34 @@ fn bad_scenes_name_the_problem_and_its_place() {
     assert_eq!(e.kind, TaskErrorKind::MissingDuration("hood".into()));
 
     let e = broken("root = \"desktop\"", "root = \"main_body\"");
-    assert_eq!(e.kind, TaskErrorKind::RootHasParent { root: "main_body".into(), parent: "desktop".into() });
-    let e = broken("children = [\"label\", \"main_body\"]", "children = [\"main_body\"]");
+    assert_eq!(
+        e.kind,
+        TaskErrorKind::RootHasParent {
+            root: "main_body".into(),
+            parent: "desktop".into()
+        }
+    );
+    let e = broken(
+        "children = [\"label\", \"main_body\"]",
+        "children = [\"main_body\"]",
+    );
     assert_eq!(e.kind, TaskErrorKind::Unreachable("label".into()));
-    let e = broken("children = [\"motherboard\", \"hood\"]", "children = [\"motherboard\", \"hood\", \"fan\"]");
+    let e = broken(
+        "children = [\"motherboard\", \"hood\"]",
+        "children = [\"motherboard\", \"hood\", \"fan\"]",
+    );
     assert_eq!(e.kind, TaskErrorKind::SharedChild("fan".into()));
-    let e = broken("children = [\"fan\", \"memory\", \"tape\"]", "children = [\"fan\", \"memory\", \"tape\", \"main_body\"]");
-    assert!(matches!(e.kind, TaskErrorKind::Cycle(_) | TaskErrorKind::SharedChild(_)), "{e}");
+    let e = broken(
+        "children = [\"fan\", \"memory\", \"tape\"]",
+        "children = [\"fan\", \"memory\", \"tape\", \"main_body\"]",
+    );
+    assert!(
+        matches!(
+            e.kind,
+            TaskErrorKind::Cycle(_) | TaskErrorKind::SharedChild(_)
+        ),
+        "{e}"
+    );
     let e = broken("agents = [\"human\"]", "agents = [\"humans\"]");
     assert!(matches!(e.kind, TaskErrorKind::Syntax(_)), "{e}");
     let e = broken("title = \"close hood\"", "titel = \"close hood\"");
@@ -131,7 +204,11 @@ fn bad_scenes_name_the_problem_and_its_place() {
 fn toml_syntax_errors_give_line_and_column() {
     let e = broken("kind = \"parallel\"", "kind = \"parallel");
     assert!(matches!(e.kind, TaskErrorKind::Syntax(_)));
-    let line = DESKTOP.lines().position(|l| l.contains("kind = \"parallel\"")).unwrap() + 1;
+    let line = DESKTOP
+        .lines()
+        .position(|l| l.contains("kind = \"parallel\""))
+        .unwrap()
+        + 1;
     assert_eq!(e.at.map(|l| l.line), Some(line), "{e}");
     let e = TaskTree::from_toml("[task]\nroot = 3\n").unwrap_err();
     assert_eq!(e.at, Some(Location { line: 2, column: 8 }), "{e}");
@@ -154,7 +231,10 @@ fn sequential_order_is_transitive_through_nested_nodes() {
         ]
     "#;
     let tree = TaskTree::from_toml(scene).unwrap();
-    assert_eq!(names(&tree, tree.predecessors(id(&tree, "c"))), ["first", "b"]);
+    assert_eq!(
+        names(&tree, tree.predecessors(id(&tree, "c"))),
+        ["first", "b"]
+    );
     assert_eq!(tree.action(id(&tree, "first")).human_s, 0.0);
     let p = Progress::new(&tree);
     assert_eq!(names(&tree, &p.enabled(&tree)), ["first"]);

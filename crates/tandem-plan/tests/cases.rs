@@ -1,0 +1,183 @@
+//! Hand-computed allocations.
+
+use tandem_plan::{
+    makespan, robot_next_action, solve, solve_exhaustive, Agent, Mode, PlanAction, PlanError,
+    Problem, UncertainDuration, DEFAULT_EPSILON,
+};
+
+fn u(mean_s: f64, sigma_s: f64) -> Option<UncertainDuration> {
+    Some(UncertainDuration { mean_s, sigma_s })
+}
+
+fn action(name: &str, human: Option<UncertainDuration>, robot_s: &[Option<f64>]) -> PlanAction {
+    PlanAction {
+        name: name.into(),
+        human,
+        robot_s: robot_s.to_vec(),
+    }
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-6 * b.abs().max(1.0)
+}
+
+#[test]
+fn the_interface_example() {
+    let actions = vec![
+        action("fan", u(2.0, 0.4), &[Some(3.1)]),
+        action("hood", u(1.5, 0.2), &[None]),
+    ];
+    // Baseline: the fan to the human would give 1.2 + 2.0 + 1.5 = 4.7; to the robot max(2.7, 3.1).
+    let p = Problem::new(
+        Mode::Baseline,
+        DEFAULT_EPSILON,
+        u(1.2, 0.3),
+        actions.clone(),
+    )
+    .unwrap();
+    let a = solve(&p);
+    assert_eq!(a.assignment, [Agent::Robot(0), Agent::Human]);
+    assert!(close(a.makespan_s, 3.1) && a.optimal, "{a:?}");
+    // Robust: L = 3 ≤ 10, a box: the human's load gains σ_0 + σ_hood = 0.5, giving 3.2.
+    let p = Problem::new(Mode::Robust, DEFAULT_EPSILON, u(1.2, 0.3), actions).unwrap();
+    let a = solve(&p);
+    assert_eq!(a.assignment, [Agent::Robot(0), Agent::Human]);
+    assert!(close(a.makespan_s, 3.2) && a.optimal, "{a:?}");
+}
+
+#[test]
+fn robust_and_baseline_differ_when_the_human_is_uncertain() {
+    let actions = vec![action("memory", u(1.0, 1.0), &[Some(2.5)])];
+    let current = u(1.0, 1.5);
+    let base =
+        solve(&Problem::new(Mode::Baseline, DEFAULT_EPSILON, current, actions.clone()).unwrap());
+    // Baseline trusts 1.0 + 1.0 = 2.0 < 2.5 and gives the memory to the human.
+    assert_eq!(base.assignment, [Agent::Human]);
+    assert!(close(base.makespan_s, 2.0));
+    // Robust: to the human 1 + 1 + 1.5 + 1 = 4.5; to the robot max(1 + 1.5, 2.5) = 2.5.
+    let robust = solve(&Problem::new(Mode::Robust, DEFAULT_EPSILON, current, actions).unwrap());
+    assert_eq!(robust.assignment, [Agent::Robot(0)]);
+    assert!(close(robust.makespan_s, 2.5));
+}
+
+#[test]
+fn the_budget_counts_only_the_largest_deviations() {
+    // ε = 0.5 and L = 3: γ = √(6 ln 2) ≈ 2.04 < 3, so the margin is σ_A + σ_0 + (γ − 2) σ_B.
+    let actions = vec![
+        action("a", u(1.0, 2.0), &[Some(10.0)]),
+        action("b", u(1.0, 0.5), &[Some(10.0)]),
+    ];
+    let p = Problem::new(Mode::Robust, 0.5, u(1.0, 1.0), actions).unwrap();
+    let gamma = (6.0 * 2f64.ln()).sqrt();
+    let expected = 1.0 + 2.0 + (2.0 + 1.0 + (gamma - 2.0) * 0.5);
+    let a = solve(&p);
+    assert_eq!(a.assignment, [Agent::Human, Agent::Human]);
+    assert!(
+        close(a.makespan_s, expected),
+        "{} vs {expected}",
+        a.makespan_s
+    );
+    assert!(close(makespan(&p, &a.assignment).unwrap(), expected));
+}
+
+#[test]
+fn several_robots_each_have_their_own_makespan() {
+    let actions = vec![
+        action("a", u(5.0, 0.0), &[Some(2.0), None]),
+        action("b", u(5.0, 0.0), &[Some(2.0), Some(2.5)]),
+        action("c", u(1.0, 0.0), &[None, None]),
+    ];
+    let p = Problem::new(Mode::Baseline, DEFAULT_EPSILON, None, actions).unwrap();
+    let a = solve(&p);
+    assert_eq!(
+        a.assignment,
+        [Agent::Robot(0), Agent::Robot(1), Agent::Human]
+    );
+    assert!(close(a.makespan_s, 2.5));
+    assert_eq!(solve_exhaustive(&p).makespan_s, a.makespan_s);
+    assert_eq!(robot_next_action(&p, &a, 1), Some(1));
+}
+
+#[test]
+fn dispatch_takes_the_robots_shortest_action() {
+    let actions = vec![
+        action("long", None, &[Some(3.0)]),
+        action("short", None, &[Some(1.0)]),
+        action("mine", u(0.5, 0.0), &[None]),
+    ];
+    let p = Problem::new(Mode::Robust, DEFAULT_EPSILON, None, actions).unwrap();
+    let a = solve(&p);
+    assert_eq!(robot_next_action(&p, &a, 0), Some(1));
+    let none = Problem::new(
+        Mode::Robust,
+        DEFAULT_EPSILON,
+        None,
+        vec![action("mine", u(0.5, 0.0), &[None])],
+    )
+    .unwrap();
+    assert_eq!(robot_next_action(&none, &solve(&none), 0), None);
+}
+
+#[test]
+fn an_idle_human_and_an_empty_horizon() {
+    let p = Problem::new(Mode::Robust, DEFAULT_EPSILON, u(2.0, 0.5), vec![]).unwrap();
+    let a = solve(&p);
+    assert!(a.assignment.is_empty());
+    assert!(close(a.makespan_s, 2.5));
+}
+
+#[test]
+fn bad_problems_are_typed_errors() {
+    let ok = || vec![action("a", u(1.0, 0.1), &[Some(1.0)])];
+    let e = Problem::new(Mode::Robust, 0.0, None, ok()).unwrap_err();
+    assert_eq!(e, PlanError::BadEpsilon(0.0));
+    assert!(Problem::new(Mode::Robust, 1.0, None, ok()).is_err());
+    assert!(Problem::new(Mode::Robust, f64::NAN, None, ok()).is_err());
+    let e = Problem::new(Mode::Robust, 0.1, None, vec![action("x", None, &[None])]).unwrap_err();
+    assert_eq!(e, PlanError::NoAgent("x".into()));
+    assert_eq!(e.to_string(), "infeasible: no agent can do action `x`");
+    let e = Problem::new(
+        Mode::Robust,
+        0.1,
+        None,
+        vec![action("a", u(1.0, 0.0), &[]), action("a", u(1.0, 0.0), &[])],
+    )
+    .unwrap_err();
+    assert_eq!(e, PlanError::DuplicateName("a".into()));
+    let e = Problem::new(
+        Mode::Robust,
+        0.1,
+        None,
+        vec![action("a", u(-1.0, 0.0), &[])],
+    )
+    .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "action `a`: human_s must be a finite number >= 0, got -1"
+    );
+    let e = Problem::new(
+        Mode::Robust,
+        0.1,
+        None,
+        vec![action("a", u(1.0, f64::INFINITY), &[])],
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("human_sigma_s"), "{e}");
+    let e = Problem::new(Mode::Robust, 0.1, u(1.0, -0.1), ok()).unwrap_err();
+    assert!(e.to_string().contains("human_current.sigma_s"), "{e}");
+    let e = Problem::new(
+        Mode::Robust,
+        0.1,
+        None,
+        vec![action("a", None, &[Some(1.0)]), action("b", None, &[])],
+    )
+    .unwrap_err();
+    assert_eq!(
+        e,
+        PlanError::RobotCount {
+            action: "b".into(),
+            expected: 1,
+            got: 0
+        }
+    );
+}
