@@ -1,1 +1,90 @@
-fn main(){}
+//! `tandem`: the command-line program.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod demo;
+mod plan_cmd;
+
+/// The default scene, relative to the workspace root.
+const DEFAULT_SCENE: &str = "scenes/desktop_assembly.toml";
+
+#[derive(Parser)]
+#[command(
+    name = "tandem",
+    version,
+    about = "Human-robot assembly co-simulation and robust task planning"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve one allocation problem given as JSON (a file, or `-` for stdin); print the plan as JSON.
+    Plan {
+        /// The problem file, or `-` to read standard input.
+        problem: String,
+    },
+    /// Show a scene's task and the baseline and robust plans at its start (the default command).
+    Task {
+        /// The scene file.
+        #[arg(default_value = DEFAULT_SCENE)]
+        scene: PathBuf,
+        /// Robot durations, as a multiple of each action's nominal human duration. The physical
+        /// scene, which will measure them, does not exist yet.
+        #[arg(long, default_value_t = 1.5)]
+        robot_factor: f64,
+        /// Uncertainty half-width σ of each human duration, as a fraction of it.
+        #[arg(long, default_value_t = 0.3)]
+        sigma_factor: f64,
+    },
+}
+
+/// The default scene: relative to the working directory, else in the source tree this binary
+/// was built from (so `cargo run` works from any folder of the workspace).
+fn default_scene() -> PathBuf {
+    let relative = PathBuf::from(DEFAULT_SCENE);
+    if relative.exists() {
+        return relative;
+    }
+    let built = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(DEFAULT_SCENE);
+    if built.exists() {
+        built
+    } else {
+        relative
+    }
+}
+
+/// A failure caused by the user's input: reported on one line, exit code 2.
+pub struct UsageError(pub String);
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Plan { problem }) => plan_cmd::run(&problem),
+        Some(Command::Task {
+            scene,
+            robot_factor,
+            sigma_factor,
+        }) => {
+            let scene = if scene.as_os_str() == DEFAULT_SCENE {
+                default_scene()
+            } else {
+                scene
+            };
+            demo::run(&scene, robot_factor, sigma_factor)
+        }
+        None => demo::run(&default_scene(), 1.5, 0.3),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(UsageError(message)) => {
+            eprintln!("error: {message}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,177 @@
+//! `tandem plan` and the default command, run as a user runs them.
+
+use std::io::Write;
+use std::process::{Command, Output, Stdio};
+
+fn tandem(args: &[&str], stdin: &str) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tandem"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the tandem binary runs");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(stdin.as_bytes())
+        .expect("write stdin");
+    child.wait_with_output().expect("tandem finishes")
+}
+
+const EXAMPLE: &str = r#"{ "mode": "robust", "epsilon": 0.005,
+  "human_current": { "remaining_s": 1.2, "sigma_s": 0.3 },
+  "actions": [
+    { "name": "fan", "human_s": 2.0, "human_sigma_s": 0.4, "robot_s": [3.1] },
+    { "name": "hood", "human_s": 1.5, "human_sigma_s": 0.2, "robot_s": [null] } ] }"#;
+
+#[test]
+fn plan_reads_stdin_and_prints_the_documented_json() {
+    let out = tandem(&["plan", "-"], EXAMPLE);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        v["assignment"],
+        serde_json::json!({ "fan": "robot0", "hood": "human" })
+    );
+    // Robust: the human's side is 1.2 + 1.5 plus the deviations 0.3 + 0.2.
+    assert!(
+        (v["makespan_s"].as_f64().unwrap() - 3.2).abs() < 1e-9,
+        "{v}"
+    );
+    assert_eq!(v["optimal"], true);
+    assert!(v["nodes"].is_u64() && v["solve_us"].is_u64(), "{v}");
+    let keys: Vec<&String> = v.as_object().unwrap().keys().collect();
+    assert_eq!(
+        keys,
+        ["assignment", "makespan_s", "optimal", "nodes", "solve_us"]
+    );
+}
+
+#[test]
+fn plan_reads_a_file_and_an_idle_human() {
+    let dir = std::env::temp_dir().join(format!("tandem-plan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("problem.json");
+    let text = r#"{"mode":"baseline","actions":[
+        {"name":"a","human_s":2.0,"robot_s":[3.0]},
+        {"name":"b","human_s":2.0,"robot_s":[3.0]}]}"#;
+    std::fs::write(&file, text).unwrap();
+    let out = tandem(&["plan", file.to_str().unwrap()], "");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // One each: max(2, 3) = 3 beats 4 (both to the human) and 6 (both to the robot).
+    assert_eq!(v["makespan_s"], 3.0);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_problems_fail_with_one_line_and_exit_2() {
+    let cases = [
+        ("{ \"mode\": \"robust\", ", "EOF"),
+        (r#"{"mode":"fast","actions":[]}"#, "unknown variant `fast`"),
+        (
+            r#"{"mode":"robust","actions":[{"name":"a","human_s":1,"robot_s":[1]},{"name":"a","human_s":1,"robot_s":[1]}]}"#,
+            "duplicate action name `a`",
+        ),
+        (
+            r#"{"mode":"robust","actions":[{"name":"a","human_s":-1,"robot_s":[1]}]}"#,
+            "human_s must be a finite number >= 0",
+        ),
+        (
+            r#"{"mode":"robust","actions":[{"name":"a","human_s":1,"human_sigma_s":-0.5,"robot_s":[1]}]}"#,
+            "human_sigma_s",
+        ),
+        (
+            r#"{"mode":"robust","actions":[{"name":"a","human_s":1,"robot_s":[1e999]}]}"#,
+            "out of range",
+        ),
+        (
+            r#"{"mode":"robust","human_current":{"remaining_s":-2},"actions":[]}"#,
+            "human_current.remaining_s",
+        ),
+        (
+            r#"{"mode":"robust","epsilon":1.5,"actions":[]}"#,
+            "epsilon must lie in (0, 1)",
+        ),
+        (
+            r#"{"mode":"robust","epsilon":0,"actions":[]}"#,
+            "epsilon must lie in (0, 1)",
+        ),
+        (
+            r#"{"mode":"robust","actions":[{"name":"x","human_s":null,"robot_s":[null]}]}"#,
+            "infeasible: no agent can do action `x`",
+        ),
+        (
+            r#"{"mode":"robust","actions":[{"name":"x","human_s":1,"robot_s":[1],"speed":2}]}"#,
+            "unknown field `speed`",
+        ),
+    ];
+    for (input, message) in cases {
+        let out = tandem(&["plan", "-"], input);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{input}: {stderr}");
+        assert!(
+            out.stdout.is_empty(),
+            "{input}: stdout {:?}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+        assert!(
+            stderr.contains(message),
+            "{input}: expected `{message}` in {stderr}"
+        );
+        assert_eq!(
+            stderr.trim_end().lines().count(),
+            1,
+            "{input}: one line, got {stderr}"
+        );
+    }
+    let out = tandem(&["plan", "/nonexistent/problem.json"], "");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/problem.json"));
+}
+
+#[test]
+fn the_default_command_shows_the_desktop_task_and_its_plans() {
+    let out = tandem(&[], "");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("5 actions"), "{text}");
+    assert!(text.contains("human only"), "{text}");
+    assert_eq!(
+        text.matches("baseline").count(),
+        4,
+        "one baseline plan per first human action: {text}"
+    );
+    assert_eq!(text.matches("robust").count(), 4, "{text}");
+}
+
+#[test]
+fn a_broken_scene_is_a_clear_error() {
+    let dir = std::env::temp_dir().join(format!("tandem-scene-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("bad.toml");
+    std::fs::write(&scene, "[task]\nroot = \"x\"\n[[task.actions]]\nname = \"x\"\nobject = \"nope\"\narea = \"a\"\nagents = [\"robot\"]\n").unwrap();
+    let out = tandem(&["task", scene.to_str().unwrap()], "");
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("bad.toml: line 5, column 10: action `x` names object `nope`"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
