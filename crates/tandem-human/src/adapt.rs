@@ -1,0 +1,260 @@
+//! Online adaptation of β to the observed worker (eq. 4 and eq. 5 of the paper), with the
+//! analytic gradients it needs.
+//!
+//! Notation, for a nominal axis `(D, t0, μ, σ)` under β: `τ = t − (S_t t0 + s_t)`,
+//! `z = (ln τ − μ − ln S_t) / σ`, `v̂ = S_D D φ(z) / (σ τ)`.
+
+use crate::lognormal::{normal_cdf, normal_pdf, Lognormal};
+use crate::model::{Beta, Stroke};
+
+/// A value and its gradient with respect to β = (S_t, s_t, S_D).
+pub type WithGradient = (f64, [f64; 3]);
+
+/// Predicted velocity v̂(t) and ∂v̂/∂β.
+pub fn velocity_gradient(nominal: &Lognormal, b: &Beta, t: f64) -> WithGradient {
+    let s = b.apply(nominal);
+    let Some(z) = s.z(t) else {
+        return (0.0, [0.0; 3]);
+    };
+    let tau = t - s.t0;
+    let v = s.velocity(t);
+    let k = z / s.sigma + 1.0;
+    (
+        v,
+        [
+            v * (k * nominal.t0 / tau + z / (s.sigma * b.time_scale)),
+            v * k / tau,
+            v / b.amplitude_scale,
+        ],
+    )
+}
+
+/// ∂v̂/∂t at t.
+fn velocity_slope(s: &Lognormal, t: f64) -> f64 {
+    match s.z(t) {
+        Some(z) => -s.velocity(t) * (z / s.sigma + 1.0) / (t - s.t0),
+        None => 0.0,
+    }
+}
+
+/// Travel the model still predicts after t, `D'(1 − Φ(z))`, and its gradient.
+pub fn remaining_gradient(nominal: &Lognormal, b: &Beta, t: f64) -> WithGradient {
+    let s = b.apply(nominal);
+    let Some(z) = s.z(t) else {
+        return (s.d, [0.0, 0.0, nominal.d]);
+    };
+    let tau = t - s.t0;
+    let tail = 1.0 - normal_cdf(z);
+    let density = s.d * normal_pdf(z) / s.sigma;
+    (
+        s.d * tail,
+        [
+            density * (nominal.t0 / tau + 1.0 / b.time_scale),
+            density / tau,
+            nominal.d * tail,
+        ],
+    )
+}
+
+/// Completion time `t_f = t0' + S_t exp(μ + σ q)`, `q = Φ⁻¹(1 − r/(S_D|D|))`, and its gradient;
+/// `None` when the axis has nothing to travel.
+pub fn completion_gradient(nominal: &Lognormal, b: &Beta, tolerance: f64) -> Option<WithGradient> {
+    let s = b.apply(nominal);
+    let tf = s.completion_time(tolerance)?;
+    let q = s.quantile(tolerance);
+    let e = (nominal.mu + nominal.sigma * q).exp();
+    let dq = tolerance / (b.amplitude_scale * b.amplitude_scale * nominal.d.abs()) / normal_pdf(q);
+    Some((
+        tf,
+        [nominal.t0 + e, 1.0, b.time_scale * e * nominal.sigma * dq],
+    ))
+}
+
+/// The velocity the model predicts at its own completion time, `v̂(t_f(β); β)`, and its total
+/// gradient (J3 of eq. 5 wants it zero: the profile should have ended by then).
+pub fn end_velocity_gradient(nominal: &Lognormal, b: &Beta, tolerance: f64) -> WithGradient {
+    let Some((tf, dtf)) = completion_gradient(nominal, b, tolerance) else {
+        return (0.0, [0.0; 3]);
+    };
+    let (v, dv) = velocity_gradient(nominal, b, tf);
+    let slope = velocity_slope(&b.apply(nominal), tf);
+    (
+        v,
+        [
+            dv[0] + slope * dtf[0],
+            dv[1] + slope * dtf[1],
+            dv[2] + slope * dtf[2],
+        ],
+    )
+}
+
+/// Tuning of the adaptation. Units: J1 is in m², J2 and J3 in (m/s)².
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AdaptConfig {
+    /// λ of eq. 4, per parameter (S_t, s_t, S_D).
+    pub damping: [f64; 3],
+    /// λ' of eq. 5.
+    pub scene_damping: [f64; 3],
+    /// γ1, γ2, γ3: weights of J1 (distance to go), J2 (velocity error), J3 (end velocity).
+    pub gammas: [f64; 3],
+    /// Largest change of each parameter in one update: the steps are per-component Newton
+    /// steps, which one noisy sample must not throw far.
+    pub max_step: [f64; 3],
+    /// Bounds on β: S_t, s_t (seconds), S_D.
+    pub bounds: [(f64, f64); 3],
+    /// Travel tolerance r, metres.
+    pub tolerance: f64,
+    /// Time constant of the running mean of the gradient magnitudes that feeds the
+    /// uncertainty estimate, seconds.
+    pub spread_time_s: f64,
+}
+
+impl Default for AdaptConfig {
+    fn default() -> Self {
+        AdaptConfig {
+            damping: [0.5, 0.5, 0.5],
+            scene_damping: [0.05, 0.05, 0.05],
+            gammas: [25.0, 1.0, 1.0],
+            max_step: [0.05, 0.02, 0.02],
+            bounds: [(0.2, 8.0), (-2.0, 20.0), (0.5, 2.0)],
+            tolerance: crate::model::DEFAULT_TOLERANCE_M,
+            spread_time_s: 0.25,
+        }
+    }
+}
+
+/// One observation of the hand during a stroke.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// Stroke clock, seconds since the stroke's phase began.
+    pub t: f64,
+    /// Distance still to go to the stroke's goal, per axis (goal − hand, signed like D).
+    pub to_go: Vec<f64>,
+    /// Measured velocity per axis.
+    pub velocity: Vec<f64>,
+}
+
+/// The scene objective of one axis, `K = γ1 J1 + γ2 J2 + γ3 J3`, and its gradient.
+pub fn scene_objective(
+    nominal: &Lognormal,
+    b: &Beta,
+    t: f64,
+    to_go: f64,
+    v: f64,
+    c: &AdaptConfig,
+) -> WithGradient {
+    let (p, dp) = remaining_gradient(nominal, b, t);
+    let (vh, dvh) = velocity_gradient(nominal, b, t);
+    let (ve, dve) = end_velocity_gradient(nominal, b, c.tolerance);
+    let [g1, g2, g3] = c.gammas;
+    let (e1, e2) = (to_go - p, vh - v);
+    let k = g1 * e1 * e1 + g2 * e2 * e2 + g3 * ve * ve;
+    let grad = std::array::from_fn(|j| {
+        -2.0 * g1 * e1 * dp[j] + 2.0 * g2 * e2 * dvh[j] + 2.0 * g3 * ve * dve[j]
+    });
+    (k, grad)
+}
+
+/// What one update did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UpdateReport {
+    /// K summed over the axes, before and after the update (at this observation).
+    pub k_before: f64,
+    pub k_after: f64,
+}
+
+/// The adapted worker model: β per axis, shared by every action (the worker's tempo).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Adapter {
+    config: AdaptConfig,
+    beta: Vec<Beta>,
+    /// Running mean of `|(v̂ − v) ∇v̂ + ∇K|` per axis, the diagonal of C before the weights.
+    spread: Vec<[f64; 3]>,
+    last_t: Option<f64>,
+    updates: usize,
+}
+
+impl Adapter {
+    pub fn new(axes: usize, config: AdaptConfig) -> Adapter {
+        Adapter {
+            config,
+            beta: vec![Beta::NOMINAL; axes],
+            spread: vec![[0.0; 3]; axes],
+            last_t: None,
+            updates: 0,
+        }
+    }
+
+    pub fn beta(&self) -> &[Beta] {
+        &self.beta
+    }
+
+    pub fn config(&self) -> &AdaptConfig {
+        &self.config
+    }
+
+    /// The gradient magnitudes the uncertainty estimate samples with.
+    pub fn spread(&self) -> &[[f64; 3]] {
+        &self.spread
+    }
+
+    pub fn updates(&self) -> usize {
+        self.updates
+    }
+
+    /// A new stroke begins: its clock restarts (β and the spread carry over).
+    pub fn start_stroke(&mut self) {
+        self.last_t = None;
+    }
+
+    /// Updates β with one observation of `stroke` (the nominal stroke toward the current goal):
+    /// the damped step of eq. 4 on the velocity error, then the scene step of eq. 5 on K.
+    pub fn observe(&mut self, stroke: &Stroke, obs: &Observation) -> UpdateReport {
+        let c = self.config;
+        let dt = self.last_t.map_or(0.0, |last| (obs.t - last).max(0.0));
+        self.last_t = Some(obs.t);
+        let keep = (-dt / c.spread_time_s).exp();
+        let (mut k_before, mut k_after) = (0.0, 0.0);
+        for (axis, nominal) in stroke.axes.iter().enumerate() {
+            let (to_go, v) = (obs.to_go[axis], obs.velocity[axis]);
+            let mut b = self.beta[axis].to_array();
+            let (k0, _) = scene_objective(nominal, &Beta::from_array(b), obs.t, to_go, v, &c);
+            k_before += k0;
+
+            // Eq. 4: β ← β − (v̂ − v) ∇v̂ ⊘ ((∇v̂)² + λ).
+            let (vh, dv) = velocity_gradient(nominal, &Beta::from_array(b), obs.t);
+            let e = vh - v;
+            for j in 0..3 {
+                self.step(&mut b, j, -e * dv[j] / (dv[j] * dv[j] + c.damping[j]));
+            }
+            // Eq. 5 on K, as a descent: β ← β − K ∇K ⊘ ((∇K)² + λ'). (The paper prints +.)
+            let (k, dk) = scene_objective(nominal, &Beta::from_array(b), obs.t, to_go, v, &c);
+            for j in 0..3 {
+                self.step(&mut b, j, -k * dk[j] / (dk[j] * dk[j] + c.scene_damping[j]));
+            }
+            let beta = Beta::from_array(b);
+            let (k1, dk1) = scene_objective(nominal, &beta, obs.t, to_go, v, &c);
+            k_after += k1;
+            self.beta[axis] = beta;
+
+            let (vh1, dv1) = velocity_gradient(nominal, &beta, obs.t);
+            let spread = &mut self.spread[axis];
+            for j in 0..3 {
+                let g = ((vh1 - v) * dv1[j] + dk1[j]).abs();
+                spread[j] = keep * spread[j] + (1.0 - keep) * g;
+            }
+        }
+        self.updates += 1;
+        UpdateReport { k_before, k_after }
+    }
+
+    /// Adds `delta` to parameter j within the step limit and the bounds.
+    fn step(&self, b: &mut [f64; 3], j: usize, delta: f64) {
+        let c = &self.config;
+        if !delta.is_finite() {
+            return;
+        }
+        let limited = delta.clamp(-c.max_step[j], c.max_step[j]);
+        b[j] = (b[j] + limited).clamp(c.bounds[j].0, c.bounds[j].1);
+    }
+}

@@ -1,0 +1,18 @@
+//! The human side of Tandem: a sigma-lognormal model of the hand (`../shared/DESIGN.md` §3).
+//!
+//! * [`lognormal`]: one lognormal velocity profile and its closed forms;
+//! * [`model`]: strokes (one profile per axis), actions (reach, dwell, carry), the worker
+//!   parameters β;
+//! * [`fit`]: Levenberg–Marquardt fitting of a stroke to recorded trajectories (eq. 2);
+//! * [`adapt`]: online adaptation of β (eq. 4, eq. 5);
+//! * [`uncertainty`]: the sampling estimate of the durations' spread;
+//! * [`worker`] and [`path`]: simulated workers and the hand paths they play;
+//! * [`observe`]: noisy observation of a hand path and velocity estimation;
+//! * [`recognize`]: which action the human has started.
+//!
+//! Pure computation: no physics, no printing; every random draw comes from a seeded generator.
+
+pub mod adapt;
+pub mod lognormal;
+pub mod model;
+pub mod uncertainty;

@@ -1,0 +1,140 @@
+//! Strokes (one lognormal per axis), actions (reach, grasp dwell, carry) and the worker
+//! parameters β that rescale them.
+
+use crate::lognormal::Lognormal;
+
+/// The travel tolerance r: a stroke is complete when less than this is left to go on every
+/// axis (metres). DESIGN.md §3 makes the paper's "zero-crossing time" precise with it.
+pub const DEFAULT_TOLERANCE_M: f64 = 0.002;
+
+/// A worker's deviation from the nominal model along one axis (eq. 3 of the paper):
+/// `t0' = S_t t0 + s_t`, `μ' = μ + ln S_t`, `D' = S_D D`. `S_t = 2` is twice as slow.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Beta {
+    /// S_t: time scale.
+    pub time_scale: f64,
+    /// s_t: time shift, seconds.
+    pub time_shift: f64,
+    /// S_D: amplitude scale.
+    pub amplitude_scale: f64,
+}
+
+impl Beta {
+    /// The nominal worker: β = {1, 0, 1}.
+    pub const NOMINAL: Beta = Beta {
+        time_scale: 1.0,
+        time_shift: 0.0,
+        amplitude_scale: 1.0,
+    };
+
+    pub fn to_array(self) -> [f64; 3] {
+        [self.time_scale, self.time_shift, self.amplitude_scale]
+    }
+
+    pub fn from_array(a: [f64; 3]) -> Beta {
+        Beta {
+            time_scale: a[0],
+            time_shift: a[1],
+            amplitude_scale: a[2],
+        }
+    }
+
+    /// The stroke as this worker performs it.
+    pub fn apply(&self, s: &Lognormal) -> Lognormal {
+        Lognormal {
+            d: self.amplitude_scale * s.d,
+            t0: self.time_scale * s.t0 + self.time_shift,
+            mu: s.mu + self.time_scale.ln(),
+            sigma: s.sigma,
+        }
+    }
+}
+
+impl Default for Beta {
+    fn default() -> Self {
+        Beta::NOMINAL
+    }
+}
+
+/// One movement, one lognormal per axis, on its own clock (t = 0 when the stroke's phase
+/// starts).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Stroke {
+    pub axes: Vec<Lognormal>,
+}
+
+impl Stroke {
+    /// The nominal timing of `timing` moved to a new displacement: the lognormal timing
+    /// parameters describe the worker's motor response, the amplitude comes from the scene.
+    pub fn toward(timing: &Stroke, displacement: &[f64]) -> Stroke {
+        let axes = timing
+            .axes
+            .iter()
+            .zip(displacement)
+            .map(|(a, d)| Lognormal { d: *d, ..*a })
+            .collect();
+        Stroke { axes }
+    }
+
+    /// Completion time under β (one per axis): the latest axis to get within `tolerance`
+    /// of its end; axes with nothing to travel do not count. Never before the stroke's start.
+    pub fn completion_time(&self, beta: &[Beta], tolerance: f64) -> f64 {
+        self.axes
+            .iter()
+            .zip(beta)
+            .filter_map(|(a, b)| b.apply(a).completion_time(tolerance))
+            .fold(0.0, f64::max)
+    }
+
+    /// Velocity on every axis at stroke time `t` under β.
+    pub fn velocity(&self, beta: &[Beta], t: f64, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(
+            self.axes
+                .iter()
+                .zip(beta)
+                .map(|(a, b)| b.apply(a).velocity(t)),
+        );
+    }
+}
+
+/// An action as the human does it: reach for the object, hold while grasping, carry it to its
+/// area.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ActionModel {
+    pub reach: Stroke,
+    pub dwell_s: f64,
+    pub carry: Stroke,
+}
+
+/// Which part of an action the hand is in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    Reach,
+    Dwell,
+    Carry,
+}
+
+impl ActionModel {
+    /// The whole action's duration under β.
+    pub fn duration(&self, beta: &[Beta], tolerance: f64) -> f64 {
+        self.reach.completion_time(beta, tolerance)
+            + self.dwell_s
+            + self.carry.completion_time(beta, tolerance)
+    }
+
+    /// What remains of the action when `clock` seconds have passed in `phase`, under β.
+    /// A phase that has overrun its prediction counts as about to end (nothing negative).
+    pub fn remaining(&self, beta: &[Beta], tolerance: f64, phase: Phase, clock: f64) -> f64 {
+        let carry = self.carry.completion_time(beta, tolerance);
+        match phase {
+            Phase::Reach => {
+                (self.reach.completion_time(beta, tolerance) - clock).max(0.0)
+                    + self.dwell_s
+                    + carry
+            }
+            Phase::Dwell => (self.dwell_s - clock).max(0.0) + carry,
+            Phase::Carry => (carry - clock).max(0.0),
+        }
+    }
+}
