@@ -112,10 +112,12 @@ pub struct AdaptConfig {
 impl Default for AdaptConfig {
     fn default() -> Self {
         AdaptConfig {
-            damping: [0.5, 0.5, 0.5],
-            scene_damping: [0.05, 0.05, 0.05],
-            gammas: [25.0, 1.0, 1.0],
-            max_step: [0.05, 0.02, 0.02],
+            // S_D is pinned mostly by the distance still to go (J1): damp the velocity error's
+            // pull on it, and on the shift, so that slowness shows up as tempo.
+            damping: [0.5, 5.0, 50.0],
+            scene_damping: [0.05, 0.5, 5.0],
+            gammas: [100.0, 1.0, 1.0],
+            max_step: [0.05, 0.01, 0.002],
             bounds: [(0.2, 8.0), (-2.0, 20.0), (0.5, 2.0)],
             tolerance: crate::model::DEFAULT_TOLERANCE_M,
             spread_time_s: 0.25,

@@ -16,3 +16,6 @@ pub mod adapt;
 pub mod lognormal;
 pub mod model;
 pub mod uncertainty;
+pub mod path;
+pub mod worker;
+pub mod observe;

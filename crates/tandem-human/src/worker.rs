@@ -1,0 +1,214 @@
+//! Simulated workers: the true hand motion the simulator plays.
+//!
+//! A worker performs an action as the nominal model says, rescaled by its own β for that
+//! action: `efficient` stays near the nominal tempo, `lazy` is 2–3× slower on every action,
+//! `slacking` is efficient but stops for several seconds in the middle of one stroke early in
+//! the task. A custom worker is the same description with other numbers (see
+//! [`WorkerProfile`]). Every draw comes from the worker's seeded generator.
+
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
+use rand_distr::{Distribution, Normal};
+
+use crate::lognormal::Lognormal;
+use crate::model::{ActionModel, Beta, Stroke};
+use crate::path::{HandPath, Pause, Segment, Vec2};
+
+/// An idle stretch: during the `action`-th action the worker performs (0-based), the hand
+/// stops mid-stroke for a duration drawn from `duration_s`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdleSpec {
+    /// Which of the worker's actions (0-based, in the order it does them); a range to draw from.
+    pub action: [usize; 2],
+    pub duration_s: [f64; 2],
+}
+
+/// How a worker deviates from the nominal model. Ranges are `[low, high]`, drawn uniformly
+/// per action.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorkerProfile {
+    /// S_t for each action (2.0 = twice as slow as nominal).
+    pub tempo: [f64; 2],
+    /// Standard deviation of S_t between the two axes of one action.
+    #[serde(default)]
+    pub jitter: f64,
+    /// s_t, the delay before each stroke, seconds.
+    #[serde(default)]
+    pub delay_s: [f64; 2],
+    #[serde(default)]
+    pub idle: Option<IdleSpec>,
+    /// Standard deviation of the observation noise on the hand position, metres.
+    #[serde(default = "default_noise")]
+    pub noise_m: f64,
+}
+
+fn default_noise() -> f64 {
+    0.001
+}
+
+/// A problem with a worker description.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("worker profile: {0}")]
+pub struct ProfileError(String);
+
+impl WorkerProfile {
+    pub fn efficient() -> WorkerProfile {
+        WorkerProfile { tempo: [0.95, 1.05], jitter: 0.02, delay_s: [0.0, 0.05], idle: None, noise_m: 0.001 }
+    }
+
+    pub fn lazy() -> WorkerProfile {
+        WorkerProfile { tempo: [2.0, 3.0], ..WorkerProfile::efficient() }
+    }
+
+    pub fn slacking() -> WorkerProfile {
+        WorkerProfile { idle: Some(IdleSpec { action: [1, 2], duration_s: [4.0, 9.0] }), ..WorkerProfile::efficient() }
+    }
+
+    /// A preset by name: `efficient`, `lazy` or `slacking`.
+    pub fn named(name: &str) -> Option<WorkerProfile> {
+        match name {
+            "efficient" => Some(WorkerProfile::efficient()),
+            "lazy" => Some(WorkerProfile::lazy()),
+            "slacking" => Some(WorkerProfile::slacking()),
+            _ => None,
+        }
+    }
+
+    /// Checks the numbers: positive tempo, ordered ranges, finite values.
+    pub fn validate(&self) -> Result<(), ProfileError> {
+        let range = |name: &str, r: [f64; 2], min: f64| {
+            if r.iter().all(|x| x.is_finite() && *x >= min) && r[0] <= r[1] {
+                Ok(())
+            } else {
+                Err(ProfileError(format!("{name} must be [low, high] with {min} <= low <= high, got {r:?}")))
+            }
+        };
+        range("tempo", self.tempo, 0.1)?;
+        range("delay_s", self.delay_s, 0.0)?;
+        for (name, v) in [("jitter", self.jitter), ("noise_m", self.noise_m)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ProfileError(format!("{name} must be a finite number >= 0, got {v}")));
+            }
+        }
+        if let Some(idle) = &self.idle {
+            range("idle.duration_s", idle.duration_s, 0.0)?;
+            if idle.action[0] > idle.action[1] {
+                return Err(ProfileError(format!("idle.action must be [low, high], got {:?}", idle.action)));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Where an action takes the hand: from `start` to the object, then to its area.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActionGeometry {
+    pub start: Vec2,
+    pub object: Vec2,
+    pub area: Vec2,
+}
+
+/// One action as the worker did it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Performance {
+    pub path: HandPath,
+    /// When the hand closes on the object and when it lets go (absolute seconds).
+    pub grasp_s: f64,
+    pub release_s: f64,
+    pub end_s: f64,
+    /// The worker's true β for this action, per axis.
+    pub beta: [Beta; 2],
+}
+
+/// A seeded simulated worker.
+#[derive(Debug)]
+pub struct Worker {
+    profile: WorkerProfile,
+    rng: ChaCha8Rng,
+    tolerance: f64,
+    done: usize,
+    idle_at: Option<(usize, f64)>,
+}
+
+impl Worker {
+    pub fn new(profile: WorkerProfile, seed: u64) -> Result<Worker, ProfileError> {
+        profile.validate()?;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let idle_at = profile.idle.map(|i| (rng.random_range(i.action[0]..=i.action[1]), uniform(&mut rng, i.duration_s)));
+        Ok(Worker { profile, rng, tolerance: crate::model::DEFAULT_TOLERANCE_M, done: 0, idle_at })
+    }
+
+    pub fn profile(&self) -> &WorkerProfile {
+        &self.profile
+    }
+
+    /// Performs the next action, starting at `start_s`, with the nominal timing of `nominal`
+    /// (its amplitudes are replaced by the geometry's).
+    pub fn perform(&mut self, nominal: &ActionModel, at: &ActionGeometry, start_s: f64) -> Performance {
+        let tempo = uniform(&mut self.rng, self.profile.tempo);
+        let jitter = Normal::new(0.0, self.profile.jitter.max(1e-12)).expect("validated jitter");
+        let beta: [Beta; 2] = std::array::from_fn(|_| Beta {
+            time_scale: (tempo + jitter.sample(&mut self.rng)).max(0.05),
+            time_shift: uniform(&mut self.rng, self.profile.delay_s),
+            amplitude_scale: 1.0,
+        });
+        // An idle stretch, if this is its action: in the reach or the carry, partway through.
+        let idle = match self.idle_at {
+            Some((action, duration)) if action == self.done => {
+                Some((self.rng.random_bool(0.5), self.rng.random_range(0.3..0.7), duration))
+            }
+            _ => None,
+        };
+        self.done += 1;
+
+        let mut path = HandPath::new();
+        let reach_pause = idle.filter(|i| i.0).map(|i| (i.1, i.2));
+        let grasp_s = self.stroke(&mut path, &nominal.reach, &beta, at.start, at.object, start_s, reach_pause);
+        let dwell = nominal.dwell_s * tempo;
+        path.push(Segment::Hold { start_s: grasp_s, end_s: grasp_s + dwell, at: at.object });
+        let carry_pause = idle.filter(|i| !i.0).map(|i| (i.1, i.2));
+        let release_s = self.stroke(&mut path, &nominal.carry, &beta, at.object, at.area, grasp_s + dwell, carry_pause);
+        Performance { path, grasp_s, release_s, end_s: release_s, beta }
+    }
+
+    /// Appends one stroke from `from` to `to` starting at `start_s`; returns when it ends.
+    /// `pause` is (fraction of the stroke, duration).
+    #[allow(clippy::too_many_arguments)]
+    fn stroke(
+        &self,
+        path: &mut HandPath,
+        timing: &Stroke,
+        beta: &[Beta; 2],
+        from: Vec2,
+        to: Vec2,
+        start_s: f64,
+        pause: Option<(f64, f64)>,
+    ) -> f64 {
+        let displacement = [to[0] - from[0], to[1] - from[1]];
+        let nominal = Stroke::toward(timing, &displacement);
+        let mut axes: [Lognormal; 2] = std::array::from_fn(|i| beta[i].apply(&nominal.axes[i]));
+        // Profiles that started before the clock's zero would leave part of the way behind:
+        // stretch them so the hand ends at the target.
+        let mut offset = [0.0; 2];
+        for (a, o) in axes.iter_mut().zip(&mut offset) {
+            let done = a.z(0.0).map_or(0.0, crate::lognormal::normal_cdf);
+            a.d /= 1.0 - done;
+            *o = a.travel(0.0);
+        }
+        let duration = axes.iter().filter_map(|a| a.completion_time(self.tolerance)).fold(0.0, f64::max);
+        let pause = pause.map(|(fraction, duration_s)| Pause { at_s: fraction * duration, duration_s });
+        let end_s = start_s + duration + pause.map_or(0.0, |p| p.duration_s);
+        path.push(Segment::Stroke { start_s, end_s, from, axes, offset, pause });
+        end_s
+    }
+}
+
+fn uniform(rng: &mut ChaCha8Rng, range: [f64; 2]) -> f64 {
+    if range[1] > range[0] {
+        rng.random_range(range[0]..range[1])
+    } else {
+        range[0]
+    }
+}
