@@ -104,8 +104,7 @@ pub struct AdaptConfig {
     pub bounds: [(f64, f64); 3],
     /// Travel tolerance r, metres.
     pub tolerance: f64,
-    /// Time constant of the running mean of the gradient magnitudes that feeds the
-    /// uncertainty estimate, seconds.
+    /// Time constant of the running mean of dβ/dt that feeds the uncertainty estimate, seconds.
     pub spread_time_s: f64,
 }
 
@@ -120,7 +119,7 @@ impl Default for AdaptConfig {
             max_step: [0.05, 0.01, 0.002],
             bounds: [(0.2, 8.0), (-2.0, 20.0), (0.5, 2.0)],
             tolerance: crate::model::DEFAULT_TOLERANCE_M,
-            spread_time_s: 0.25,
+            spread_time_s: 0.5,
         }
     }
 }
@@ -160,8 +159,10 @@ pub fn scene_objective(
 /// What one update did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UpdateReport {
-    /// K summed over the axes, before and after the update (at this observation).
+    /// K summed over the axes at this observation: before the update, after the velocity
+    /// step of eq. 4, and after the scene step of eq. 5.
     pub k_before: f64,
+    pub k_velocity_step: f64,
     pub k_after: f64,
 }
 
@@ -170,8 +171,11 @@ pub struct UpdateReport {
 pub struct Adapter {
     config: AdaptConfig,
     beta: Vec<Beta>,
-    /// Running mean of `|(v̂ − v) ∇v̂ + ∇K|` per axis, the diagonal of C before the weights.
-    spread: Vec<[f64; 3]>,
+    /// Running mean of dβ/dt, the rate at which the two steps move β, per axis; its magnitude
+    /// is the diagonal of C before the weights.
+    pull: Vec<[f64; 3]>,
+    /// The running mean's total weight, to correct its start-up bias.
+    pull_weight: f64,
     last_t: Option<f64>,
     updates: usize,
 }
@@ -181,7 +185,8 @@ impl Adapter {
         Adapter {
             config,
             beta: vec![Beta::NOMINAL; axes],
-            spread: vec![[0.0; 3]; axes],
+            pull: vec![[0.0; 3]; axes],
+            pull_weight: 0.0,
             last_t: None,
             updates: 0,
         }
@@ -195,9 +200,16 @@ impl Adapter {
         &self.config
     }
 
-    /// The gradient magnitudes the uncertainty estimate samples with.
-    pub fn spread(&self) -> &[[f64; 3]] {
-        &self.spread
+    /// `|mean dβ/dt|` over the recent observations, per axis and parameter: how fast the
+    /// gradient steps of eq. 4 and eq. 5 are moving the model, which the uncertainty estimate
+    /// samples with. The mean is taken before the magnitude, so observation noise, which pulls
+    /// both ways, averages out, while a real deviation, which pulls one way, adds up.
+    pub fn spread(&self) -> Vec<[f64; 3]> {
+        let w = self.pull_weight;
+        self.pull
+            .iter()
+            .map(|p| p.map(|x| if w > 0.0 { (x / w).abs() } else { 0.0 }))
+            .collect()
     }
 
     pub fn updates(&self) -> usize {
@@ -216,7 +228,7 @@ impl Adapter {
         let dt = self.last_t.map_or(0.0, |last| (obs.t - last).max(0.0));
         self.last_t = Some(obs.t);
         let keep = (-dt / c.spread_time_s).exp();
-        let (mut k_before, mut k_after) = (0.0, 0.0);
+        let (mut k_before, mut k_velocity_step, mut k_after) = (0.0, 0.0, 0.0);
         for (axis, nominal) in stroke.axes.iter().enumerate() {
             let (to_go, v) = (obs.to_go[axis], obs.velocity[axis]);
             let mut b = self.beta[axis].to_array();
@@ -231,23 +243,30 @@ impl Adapter {
             }
             // Eq. 5 on K, as a descent: β ← β − K ∇K ⊘ ((∇K)² + λ'). (The paper prints +.)
             let (k, dk) = scene_objective(nominal, &Beta::from_array(b), obs.t, to_go, v, &c);
+            k_velocity_step += k;
             for j in 0..3 {
                 self.step(&mut b, j, -k * dk[j] / (dk[j] * dk[j] + c.scene_damping[j]));
             }
             let beta = Beta::from_array(b);
-            let (k1, dk1) = scene_objective(nominal, &beta, obs.t, to_go, v, &c);
-            k_after += k1;
-            self.beta[axis] = beta;
-
-            let (vh1, dv1) = velocity_gradient(nominal, &beta, obs.t);
-            let spread = &mut self.spread[axis];
-            for j in 0..3 {
-                let g = ((vh1 - v) * dv1[j] + dk1[j]).abs();
-                spread[j] = keep * spread[j] + (1.0 - keep) * g;
+            k_after += scene_objective(nominal, &beta, obs.t, to_go, v, &c).0;
+            if dt > 0.0 {
+                let before = self.beta[axis].to_array();
+                let pull = &mut self.pull[axis];
+                for j in 0..3 {
+                    pull[j] = keep * pull[j] + (1.0 - keep) * (b[j] - before[j]) / dt;
+                }
             }
+            self.beta[axis] = beta;
+        }
+        if dt > 0.0 {
+            self.pull_weight = keep * self.pull_weight + (1.0 - keep);
         }
         self.updates += 1;
-        UpdateReport { k_before, k_after }
+        UpdateReport {
+            k_before,
+            k_velocity_step,
+            k_after,
+        }
     }
 
     /// Adds `delta` to parameter j within the step limit and the bounds.
@@ -258,5 +277,81 @@ impl Adapter {
         }
         let limited = delta.clamp(-c.max_step[j], c.max_step[j]);
         b[j] = (b[j] + limited).clamp(c.bounds[j].0, c.bounds[j].1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Central finite differences of `f` in β, for checking the analytic gradients.
+    fn numeric(f: impl Fn(&Beta) -> f64, b: Beta) -> [f64; 3] {
+        std::array::from_fn(|j| {
+            let h = 1e-6;
+            let (mut up, mut down) = (b.to_array(), b.to_array());
+            up[j] += h;
+            down[j] -= h;
+            (f(&Beta::from_array(up)) - f(&Beta::from_array(down))) / (2.0 * h)
+        })
+    }
+
+    fn close(analytic: [f64; 3], numeric: [f64; 3], what: &str) {
+        for j in 0..3 {
+            let scale = analytic[j].abs().max(numeric[j].abs()).max(1e-3);
+            assert!(
+                (analytic[j] - numeric[j]).abs() < 1e-5 * scale,
+                "{what}[{j}]: {analytic:?} vs {numeric:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn analytic_gradients_match_finite_differences() {
+        let nominal = Lognormal {
+            d: -0.35,
+            t0: -0.06,
+            mu: -0.55,
+            sigma: 0.28,
+        };
+        let c = AdaptConfig::default();
+        for b in [
+            Beta::NOMINAL,
+            Beta {
+                time_scale: 2.2,
+                time_shift: 0.15,
+                amplitude_scale: 0.9,
+            },
+        ] {
+            for t in [0.2, 0.5, 0.9, 1.6] {
+                close(
+                    velocity_gradient(&nominal, &b, t).1,
+                    numeric(|b| velocity_gradient(&nominal, b, t).0, b),
+                    "v̂",
+                );
+                close(
+                    remaining_gradient(&nominal, &b, t).1,
+                    numeric(|b| remaining_gradient(&nominal, b, t).0, b),
+                    "P",
+                );
+                let k = |b: &Beta| scene_objective(&nominal, b, t, -0.2, -0.3, &c).0;
+                close(
+                    scene_objective(&nominal, &b, t, -0.2, -0.3, &c).1,
+                    numeric(k, b),
+                    "K",
+                );
+            }
+            let r = c.tolerance;
+            let tf = |b: &Beta| completion_gradient(&nominal, b, r).unwrap().0;
+            close(
+                completion_gradient(&nominal, &b, r).unwrap().1,
+                numeric(tf, b),
+                "t_f",
+            );
+            close(
+                end_velocity_gradient(&nominal, &b, r).1,
+                numeric(|b| end_velocity_gradient(&nominal, b, r).0, b),
+                "v̂(t_f)",
+            );
+        }
     }
 }

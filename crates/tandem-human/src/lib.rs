@@ -15,7 +15,7 @@
 pub mod adapt;
 pub mod lognormal;
 pub mod model;
-pub mod uncertainty;
-pub mod path;
-pub mod worker;
 pub mod observe;
+pub mod path;
+pub mod uncertainty;
+pub mod worker;

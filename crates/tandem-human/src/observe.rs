@@ -20,7 +20,9 @@ fn line_fit(samples: impl Iterator<Item = (f64, f64)> + Clone) -> Option<(f64, f
     if n < 2.0 {
         return None;
     }
-    let (st, sx) = samples.clone().fold((0.0, 0.0), |a, (t, x)| (a.0 + t, a.1 + x));
+    let (st, sx) = samples
+        .clone()
+        .fold((0.0, 0.0), |a, (t, x)| (a.0 + t, a.1 + x));
     let (mt, mx) = (st / n, sx / n);
     let (mut stt, mut stx) = (0.0, 0.0);
     for (t, x) in samples {
@@ -36,7 +38,10 @@ pub fn velocities(times: &[f64], positions: &[f64], half: usize) -> Vec<f64> {
     (0..times.len())
         .map(|i| {
             let (lo, hi) = (i.saturating_sub(half), (i + half + 1).min(times.len()));
-            let window = times[lo..hi].iter().copied().zip(positions[lo..hi].iter().copied());
+            let window = times[lo..hi]
+                .iter()
+                .copied()
+                .zip(positions[lo..hi].iter().copied());
             line_fit(window).map_or(0.0, |(slope, _, _)| slope)
         })
         .collect()
@@ -63,8 +68,14 @@ pub struct Observer {
 impl Observer {
     /// `noise_m`: standard deviation of the position noise; `window`: samples per estimate.
     pub fn new(noise_m: f64, window: usize, seed: u64) -> Observer {
-        let noise = Normal::new(0.0, noise_m.max(0.0)).unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("zero noise"));
-        Observer { noise, rng: ChaCha8Rng::seed_from_u64(seed), window: window.max(2), recent: VecDeque::new() }
+        let noise = Normal::new(0.0, noise_m.max(0.0))
+            .unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("zero noise"));
+        Observer {
+            noise,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            window: window.max(2),
+            recent: VecDeque::new(),
+        }
     }
 
     /// Forgets the past samples (the hand's motion changes character, e.g. a new stroke).
@@ -75,7 +86,10 @@ impl Observer {
     /// Takes a sample of the true position at time t; returns the estimate once the window
     /// has filled.
     pub fn sample(&mut self, t: f64, true_position: Vec2) -> Option<Estimate> {
-        let noisy = [true_position[0] + self.noise.sample(&mut self.rng), true_position[1] + self.noise.sample(&mut self.rng)];
+        let noisy = [
+            true_position[0] + self.noise.sample(&mut self.rng),
+            true_position[1] + self.noise.sample(&mut self.rng),
+        ];
         self.recent.push_back((t, noisy));
         if self.recent.len() > self.window {
             self.recent.pop_front();
@@ -86,7 +100,11 @@ impl Observer {
         let axis = |i: usize| line_fit(self.recent.iter().map(move |(t, p)| (*t, p[i])));
         let (vx, mt, mx) = axis(0)?;
         let (vy, _, my) = axis(1)?;
-        Some(Estimate { t: mt, position: [mx, my], velocity: [vx, vy] })
+        Some(Estimate {
+            t: mt,
+            position: [mx, my],
+            velocity: [vx, vy],
+        })
     }
 }
 

@@ -18,7 +18,14 @@ pub enum Segment {
     /// The hand moves from `from` along one lognormal per axis, on a clock that starts at
     /// `start_s`; `offset` is the travel the profiles had already made at clock 0, removed so
     /// the path is continuous.
-    Stroke { start_s: f64, end_s: f64, from: Vec2, axes: [Lognormal; 2], offset: Vec2, pause: Option<Pause> },
+    Stroke {
+        start_s: f64,
+        end_s: f64,
+        from: Vec2,
+        axes: [Lognormal; 2],
+        offset: Vec2,
+        pause: Option<Pause>,
+    },
     /// The hand stays at `at`.
     Hold { start_s: f64, end_s: f64, at: Vec2 },
 }
@@ -40,7 +47,14 @@ impl Segment {
     pub fn state(&self, t: f64) -> (Vec2, Vec2) {
         match self {
             Segment::Hold { at, .. } => (*at, [0.0; 2]),
-            Segment::Stroke { start_s, end_s, from, axes, offset, pause } => {
+            Segment::Stroke {
+                start_s,
+                end_s,
+                from,
+                axes,
+                offset,
+                pause,
+            } => {
                 let mut clock = t.clamp(*start_s, *end_s) - start_s;
                 let mut moving = t < *end_s;
                 if let Some(p) = pause {
@@ -52,7 +66,8 @@ impl Segment {
                     }
                 }
                 let pos = std::array::from_fn(|i| from[i] + axes[i].travel(clock) - offset[i]);
-                let vel = std::array::from_fn(|i| if moving { axes[i].velocity(clock) } else { 0.0 });
+                let vel =
+                    std::array::from_fn(|i| if moving { axes[i].velocity(clock) } else { 0.0 });
                 (pos, vel)
             }
         }
@@ -93,12 +108,17 @@ impl HandPath {
 
     /// Position and velocity at time t.
     pub fn state(&self, t: f64) -> (Vec2, Vec2) {
-        let Some(first) = self.segments.first() else { return ([0.0; 2], [0.0; 2]) };
+        let Some(first) = self.segments.first() else {
+            return ([0.0; 2], [0.0; 2]);
+        };
         if t < first.start_s() {
             return (first.state(first.start_s()).0, [0.0; 2]);
         }
         // The last segment that has started.
-        let i = self.segments.partition_point(|s| s.start_s() <= t).saturating_sub(1);
+        let i = self
+            .segments
+            .partition_point(|s| s.start_s() <= t)
+            .saturating_sub(1);
         let (pos, vel) = self.segments[i].state(t);
         if t >= self.segments[i].end_s() {
             (pos, [0.0; 2])

@@ -1,15 +1,21 @@
 //! Sampling-based uncertainty of the human's durations (the paper's estimator).
 //!
-//! β ~ N(β̂, C) with `C = diag(w ⊙ |(v̂ − v) ∇β v̂ + ∇β K|)`: the more the model is being pulled
-//! by the observations, the wider the spread. For each of n samples, the remaining time of the
-//! current action and the duration of every future action are recomputed; their sample
-//! standard deviations are σ_t0 and σ_th,i, and the planner takes 3σ.
+//! β ~ N(β̂, C) with `C = diag(w ⊙ |dβ/dt|)`, the running mean of how fast the gradient steps
+//! of eq. 4 and eq. 5 are moving β: the more the model is being adapted, the wider the
+//! spread. For each of n samples, the remaining time of the current action and the duration of
+//! every future action are recomputed; their sample standard deviations are σ_t0 and σ_th,i,
+//! and the planner takes 3σ.
 //!
-//! DESIGN.md writes `|∇β v̂ + ∇β K|`; the bare velocity gradient does not vanish when the model
-//! is right (mid-stroke it is large for a perfect worker), so it would make σ large for
-//! everyone. We weight it by the velocity error, which makes it the gradient of `J2 / 2`, the
-//! quantity eq. 4 descends — zero when the model fits. The running mean over the last
-//! `spread_time_s` smooths the observation noise out of it.
+//! The paper (and DESIGN.md) write `C = diag(w ⊙ |∇β v̂ + ∇β K|)`. Taken literally that does
+//! not behave as the paper says it should: `∇β v̂` does not vanish when the model is right (mid-
+//! stroke it is large for a perfect worker), and for a slow worker it is *smaller* (its
+//! velocities are lower). We use the gradient information through the steps it produces —
+//! each step is the gradient scaled by eq. 4's or eq. 5's Levenberg–Marquardt denominator —
+//! averaged over the last `spread_time_s` before taking the magnitude, so that observation
+//! noise, which pushes both ways, cancels, and a real deviation, which pushes one way, adds up.
+//! The spread is large while the model is being adapted and falls once it has converged,
+//! which is the paper's intuition ("the less we can trust the duration prediction before the
+//! adaptation converges").
 
 use rand::rngs::ChaCha8Rng;
 use rand::SeedableRng;
@@ -18,7 +24,8 @@ use rand_distr::{Distribution, StandardNormal};
 use crate::adapt::Adapter;
 use crate::model::{ActionModel, Beta, Phase};
 
-/// The weights w of C, per parameter (S_t, s_t, S_D).
+/// The number of samples, and the weights w of C per parameter (S_t, s_t, S_D), in seconds:
+/// a rate of 1 s⁻¹ in S_t gives it a variance of w.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EstimatorConfig {
     pub samples: usize,

@@ -55,15 +55,30 @@ pub struct ProfileError(String);
 
 impl WorkerProfile {
     pub fn efficient() -> WorkerProfile {
-        WorkerProfile { tempo: [0.95, 1.05], jitter: 0.02, delay_s: [0.0, 0.05], idle: None, noise_m: 0.001 }
+        WorkerProfile {
+            tempo: [0.95, 1.05],
+            jitter: 0.02,
+            delay_s: [0.0, 0.05],
+            idle: None,
+            noise_m: 0.001,
+        }
     }
 
     pub fn lazy() -> WorkerProfile {
-        WorkerProfile { tempo: [2.0, 3.0], ..WorkerProfile::efficient() }
+        WorkerProfile {
+            tempo: [2.0, 3.0],
+            ..WorkerProfile::efficient()
+        }
     }
 
     pub fn slacking() -> WorkerProfile {
-        WorkerProfile { idle: Some(IdleSpec { action: [1, 2], duration_s: [4.0, 9.0] }), ..WorkerProfile::efficient() }
+        WorkerProfile {
+            idle: Some(IdleSpec {
+                action: [1, 2],
+                duration_s: [4.0, 9.0],
+            }),
+            ..WorkerProfile::efficient()
+        }
     }
 
     /// A preset by name: `efficient`, `lazy` or `slacking`.
@@ -82,20 +97,27 @@ impl WorkerProfile {
             if r.iter().all(|x| x.is_finite() && *x >= min) && r[0] <= r[1] {
                 Ok(())
             } else {
-                Err(ProfileError(format!("{name} must be [low, high] with {min} <= low <= high, got {r:?}")))
+                Err(ProfileError(format!(
+                    "{name} must be [low, high] with {min} <= low <= high, got {r:?}"
+                )))
             }
         };
         range("tempo", self.tempo, 0.1)?;
         range("delay_s", self.delay_s, 0.0)?;
         for (name, v) in [("jitter", self.jitter), ("noise_m", self.noise_m)] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(ProfileError(format!("{name} must be a finite number >= 0, got {v}")));
+                return Err(ProfileError(format!(
+                    "{name} must be a finite number >= 0, got {v}"
+                )));
             }
         }
         if let Some(idle) = &self.idle {
             range("idle.duration_s", idle.duration_s, 0.0)?;
             if idle.action[0] > idle.action[1] {
-                return Err(ProfileError(format!("idle.action must be [low, high], got {:?}", idle.action)));
+                return Err(ProfileError(format!(
+                    "idle.action must be [low, high], got {:?}",
+                    idle.action
+                )));
             }
         }
         Ok(())
@@ -136,8 +158,19 @@ impl Worker {
     pub fn new(profile: WorkerProfile, seed: u64) -> Result<Worker, ProfileError> {
         profile.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let idle_at = profile.idle.map(|i| (rng.random_range(i.action[0]..=i.action[1]), uniform(&mut rng, i.duration_s)));
-        Ok(Worker { profile, rng, tolerance: crate::model::DEFAULT_TOLERANCE_M, done: 0, idle_at })
+        let idle_at = profile.idle.map(|i| {
+            (
+                rng.random_range(i.action[0]..=i.action[1]),
+                uniform(&mut rng, i.duration_s),
+            )
+        });
+        Ok(Worker {
+            profile,
+            rng,
+            tolerance: crate::model::DEFAULT_TOLERANCE_M,
+            done: 0,
+            idle_at,
+        })
     }
 
     pub fn profile(&self) -> &WorkerProfile {
@@ -146,7 +179,12 @@ impl Worker {
 
     /// Performs the next action, starting at `start_s`, with the nominal timing of `nominal`
     /// (its amplitudes are replaced by the geometry's).
-    pub fn perform(&mut self, nominal: &ActionModel, at: &ActionGeometry, start_s: f64) -> Performance {
+    pub fn perform(
+        &mut self,
+        nominal: &ActionModel,
+        at: &ActionGeometry,
+        start_s: f64,
+    ) -> Performance {
         let tempo = uniform(&mut self.rng, self.profile.tempo);
         let jitter = Normal::new(0.0, self.profile.jitter.max(1e-12)).expect("validated jitter");
         let beta: [Beta; 2] = std::array::from_fn(|_| Beta {
@@ -156,21 +194,49 @@ impl Worker {
         });
         // An idle stretch, if this is its action: in the reach or the carry, partway through.
         let idle = match self.idle_at {
-            Some((action, duration)) if action == self.done => {
-                Some((self.rng.random_bool(0.5), self.rng.random_range(0.3..0.7), duration))
-            }
+            Some((action, duration)) if action == self.done => Some((
+                self.rng.random_bool(0.5),
+                self.rng.random_range(0.3..0.7),
+                duration,
+            )),
             _ => None,
         };
         self.done += 1;
 
         let mut path = HandPath::new();
         let reach_pause = idle.filter(|i| i.0).map(|i| (i.1, i.2));
-        let grasp_s = self.stroke(&mut path, &nominal.reach, &beta, at.start, at.object, start_s, reach_pause);
+        let grasp_s = self.stroke(
+            &mut path,
+            &nominal.reach,
+            &beta,
+            at.start,
+            at.object,
+            start_s,
+            reach_pause,
+        );
         let dwell = nominal.dwell_s * tempo;
-        path.push(Segment::Hold { start_s: grasp_s, end_s: grasp_s + dwell, at: at.object });
+        path.push(Segment::Hold {
+            start_s: grasp_s,
+            end_s: grasp_s + dwell,
+            at: at.object,
+        });
         let carry_pause = idle.filter(|i| !i.0).map(|i| (i.1, i.2));
-        let release_s = self.stroke(&mut path, &nominal.carry, &beta, at.object, at.area, grasp_s + dwell, carry_pause);
-        Performance { path, grasp_s, release_s, end_s: release_s, beta }
+        let release_s = self.stroke(
+            &mut path,
+            &nominal.carry,
+            &beta,
+            at.object,
+            at.area,
+            grasp_s + dwell,
+            carry_pause,
+        );
+        Performance {
+            path,
+            grasp_s,
+            release_s,
+            end_s: release_s,
+            beta,
+        }
     }
 
     /// Appends one stroke from `from` to `to` starting at `start_s`; returns when it ends.
@@ -197,10 +263,23 @@ impl Worker {
             a.d /= 1.0 - done;
             *o = a.travel(0.0);
         }
-        let duration = axes.iter().filter_map(|a| a.completion_time(self.tolerance)).fold(0.0, f64::max);
-        let pause = pause.map(|(fraction, duration_s)| Pause { at_s: fraction * duration, duration_s });
+        let duration = axes
+            .iter()
+            .filter_map(|a| a.completion_time(self.tolerance))
+            .fold(0.0, f64::max);
+        let pause = pause.map(|(fraction, duration_s)| Pause {
+            at_s: fraction * duration,
+            duration_s,
+        });
         let end_s = start_s + duration + pause.map_or(0.0, |p| p.duration_s);
-        path.push(Segment::Stroke { start_s, end_s, from, axes, offset, pause });
+        path.push(Segment::Stroke {
+            start_s,
+            end_s,
+            from,
+            axes,
+            offset,
+            pause,
+        });
         end_s
     }
 }

@@ -8,7 +8,13 @@ use tandem_human::model::{Beta, DEFAULT_TOLERANCE_M};
 use tandem_human::worker::{Worker, WorkerProfile};
 
 fn fixed_tempo(s: f64) -> WorkerProfile {
-    WorkerProfile { tempo: [s, s], jitter: 0.0, delay_s: [0.0, 0.0], idle: None, noise_m: 0.001 }
+    WorkerProfile {
+        tempo: [s, s],
+        jitter: 0.0,
+        delay_s: [0.0, 0.0],
+        idle: None,
+        noise_m: 0.001,
+    }
 }
 
 #[test]
@@ -19,11 +25,16 @@ fn a_slow_worker_is_caught_within_part_of_the_first_stroke() {
     // Before the velocity peak a slow stroke and a late one look alike; by half-way the
     // prediction is within 10% (measured: 3–9% for tempos 2–3, 8–13% at 40% of the way).
     for (tempo, seed) in [(2.5, 3), (2.5, 4), (2.0, 5), (3.0, 6), (2.5, 7), (3.0, 8)] {
-        let p = Worker::new(fixed_tempo(tempo), seed).unwrap().perform(&action(), &g, 0.0);
+        let p = Worker::new(fixed_tempo(tempo), seed)
+            .unwrap()
+            .perform(&action(), &g, 0.0);
         let truth = p.grasp_s - p.path.start_s();
         let nominal = stroke.completion_time(&[Beta::NOMINAL; 2], r);
         // The nominal model is off by 1 − 1/tempo: 50% for 2×, 60% for 2.5×.
-        assert!((nominal - truth).abs() >= (1.0 - 1.0 / tempo - 0.01) * truth, "nominal {nominal} vs true {truth}");
+        assert!(
+            (nominal - truth).abs() >= (1.0 - 1.0 / tempo - 0.01) * truth,
+            "nominal {nominal} vs true {truth}"
+        );
         let mut adapter = adapter();
         adapt_reach(&mut adapter, &p, &g, 0.5 * truth, seed + 100);
         let adapted = stroke.completion_time(adapter.beta(), r);
@@ -39,12 +50,20 @@ fn a_slow_worker_is_caught_within_part_of_the_first_stroke() {
 fn an_efficient_worker_leaves_beta_near_nominal() {
     let g = geometry();
     for seed in 20..25 {
-        let p = Worker::new(WorkerProfile::efficient(), seed).unwrap().perform(&action(), &g, 0.0);
+        let p = Worker::new(WorkerProfile::efficient(), seed)
+            .unwrap()
+            .perform(&action(), &g, 0.0);
         let mut adapter = adapter();
         adapt_reach(&mut adapter, &p, &g, 10.0, seed + 100);
         for (b, truth) in adapter.beta().iter().zip(&p.beta) {
-            assert!((b.time_scale - truth.time_scale).abs() < 0.1, "seed {seed}: {b:?} vs {truth:?}");
-            assert!((b.time_shift - truth.time_shift).abs() < 0.1, "seed {seed}: {b:?}");
+            assert!(
+                (b.time_scale - truth.time_scale).abs() < 0.1,
+                "seed {seed}: {b:?} vs {truth:?}"
+            );
+            assert!(
+                (b.time_shift - truth.time_shift).abs() < 0.1,
+                "seed {seed}: {b:?}"
+            );
             assert!((b.amplitude_scale - 1.0).abs() < 0.1, "seed {seed}: {b:?}");
         }
     }
@@ -53,12 +72,19 @@ fn an_efficient_worker_leaves_beta_near_nominal() {
 #[test]
 fn the_scene_step_lowers_k() {
     let g = geometry();
-    let p = Worker::new(fixed_tempo(2.5), 3).unwrap().perform(&action(), &g, 0.0);
+    let p = Worker::new(fixed_tempo(2.5), 3)
+        .unwrap()
+        .perform(&action(), &g, 0.0);
     let mut adapter = adapter();
     let (ks, seen) = adapt_reach(&mut adapter, &p, &g, 1.0, 13);
-    // Updates lower K at the observation they use, nearly always.
-    let lowered = ks.iter().filter(|(before, after)| after <= before).count();
-    assert!(lowered as f64 >= 0.9 * ks.len() as f64, "{lowered} of {}", ks.len());
+    // The scene step lowers K at the observation it uses, nearly always (the velocity step
+    // before it follows J2 alone and may raise it).
+    let lowered = ks.iter().filter(|r| r.k_after <= r.k_velocity_step).count();
+    assert!(
+        lowered as f64 >= 0.95 * ks.len() as f64,
+        "{lowered} of {}",
+        ks.len()
+    );
     // Over the last quarter of the observations, the adapted β explains them far better than
     // the nominal one would.
     let stroke = reach_stroke(&g);
@@ -66,12 +92,21 @@ fn the_scene_step_lowers_k() {
     let last = &seen[3 * seen.len() / 4..];
     let k_of = |b: &Beta| -> f64 {
         last.iter()
-            .map(|o| (0..2).map(|i| scene_objective(&stroke.axes[i], b, o.t, o.to_go[i], o.velocity[i], &c).0).sum::<f64>())
+            .map(|o| {
+                (0..2)
+                    .map(|i| {
+                        scene_objective(&stroke.axes[i], b, o.t, o.to_go[i], o.velocity[i], &c).0
+                    })
+                    .sum::<f64>()
+            })
             .sum()
     };
-    let adapted: f64 = ks[ks.len() - last.len()..].iter().map(|k| k.0).sum();
+    let adapted: f64 = ks[ks.len() - last.len()..].iter().map(|r| r.k_before).sum();
     let nominal = k_of(&Beta::NOMINAL);
-    assert!(adapted < 0.25 * nominal, "K adapted {adapted}, nominal {nominal}");
+    assert!(
+        adapted < 0.25 * nominal,
+        "K adapted {adapted}, nominal {nominal}"
+    );
 
     // Repeated scene steps at one observation: K falls every time (the descent sign).
     let (t, to_go, v) = (0.3, 0.25, 0.1);

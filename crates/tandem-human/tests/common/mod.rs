@@ -2,7 +2,7 @@
 
 #![allow(dead_code)]
 
-use tandem_human::adapt::{AdaptConfig, Adapter, Observation};
+use tandem_human::adapt::{AdaptConfig, Adapter, Observation, UpdateReport};
 use tandem_human::lognormal::Lognormal;
 use tandem_human::model::{ActionModel, Stroke};
 use tandem_human::observe::Observer;
@@ -11,31 +11,56 @@ use tandem_human::worker::{ActionGeometry, Performance};
 
 /// Nominal timing of a reach or carry stroke of about a second.
 pub fn timing() -> Stroke {
-    let a = Lognormal { d: 1.0, t0: -0.05, mu: -0.6, sigma: 0.3 };
-    Stroke { axes: vec![a, Lognormal { t0: -0.04, mu: -0.62, ..a }] }
+    let a = Lognormal {
+        d: 1.0,
+        t0: -0.05,
+        mu: -0.6,
+        sigma: 0.3,
+    };
+    Stroke {
+        axes: vec![
+            a,
+            Lognormal {
+                t0: -0.04,
+                mu: -0.62,
+                ..a
+            },
+        ],
+    }
 }
 
 pub fn action() -> ActionModel {
-    ActionModel { reach: timing(), dwell_s: 0.3, carry: timing() }
+    ActionModel {
+        reach: timing(),
+        dwell_s: 0.3,
+        carry: timing(),
+    }
 }
 
 pub fn geometry() -> ActionGeometry {
-    ActionGeometry { start: [0.0, 0.0], object: [0.30, 0.20], area: [-0.10, 0.45] }
+    ActionGeometry {
+        start: [0.0, 0.0],
+        object: [0.30, 0.20],
+        area: [-0.10, 0.45],
+    }
 }
 
 pub const RATE_HZ: f64 = 240.0;
 
-/// Feeds the adapter the observed reach of `p` up to stroke time `until`, returning the K
-/// before and after each update, and the observations.
+/// Feeds the adapter the observed reach of `p` up to stroke time `until`, returning each
+/// update's report and the observations.
 pub fn adapt_reach(
     adapter: &mut Adapter,
     p: &Performance,
     g: &ActionGeometry,
     until: f64,
     seed: u64,
-) -> (Vec<(f64, f64)>, Vec<Observation>) {
+) -> (Vec<UpdateReport>, Vec<Observation>) {
     let start = p.path.start_s();
-    let stroke = Stroke::toward(&timing(), &[g.object[0] - g.start[0], g.object[1] - g.start[1]]);
+    let stroke = Stroke::toward(
+        &timing(),
+        &[g.object[0] - g.start[0], g.object[1] - g.start[1]],
+    );
     let mut observer = Observer::new(0.001, 9, seed);
     let (mut ks, mut seen) = (Vec::new(), Vec::new());
     let mut k = 0;
@@ -52,7 +77,7 @@ pub fn adapt_reach(
                 velocity: e.velocity.to_vec(),
             };
             let r = adapter.observe(&stroke, &obs);
-            ks.push((r.k_before, r.k_after));
+            ks.push(r);
             seen.push(obs);
         }
     }
@@ -60,7 +85,10 @@ pub fn adapt_reach(
 }
 
 pub fn reach_stroke(g: &ActionGeometry) -> Stroke {
-    Stroke::toward(&timing(), &[g.object[0] - g.start[0], g.object[1] - g.start[1]])
+    Stroke::toward(
+        &timing(),
+        &[g.object[0] - g.start[0], g.object[1] - g.start[1]],
+    )
 }
 
 pub fn adapter() -> Adapter {
