@@ -238,15 +238,15 @@ impl Adapter {
             // Eq. 4: β ← β − (v̂ − v) ∇v̂ ⊘ ((∇v̂)² + λ).
             let (vh, dv) = velocity_gradient(nominal, &Beta::from_array(b), obs.t);
             let e = vh - v;
-            for j in 0..3 {
-                self.step(&mut b, j, -e * dv[j] / (dv[j] * dv[j] + c.damping[j]));
-            }
+            let steps: [f64; 3] =
+                std::array::from_fn(|j| -e * dv[j] / (dv[j] * dv[j] + c.damping[j]));
+            self.step(&mut b, steps);
             // Eq. 5 on K, as a descent: β ← β − K ∇K ⊘ ((∇K)² + λ'). (The paper prints +.)
             let (k, dk) = scene_objective(nominal, &Beta::from_array(b), obs.t, to_go, v, &c);
             k_velocity_step += k;
-            for j in 0..3 {
-                self.step(&mut b, j, -k * dk[j] / (dk[j] * dk[j] + c.scene_damping[j]));
-            }
+            let steps: [f64; 3] =
+                std::array::from_fn(|j| -k * dk[j] / (dk[j] * dk[j] + c.scene_damping[j]));
+            self.step(&mut b, steps);
             let beta = Beta::from_array(b);
             k_after += scene_objective(nominal, &beta, obs.t, to_go, v, &c).0;
             if dt > 0.0 {
@@ -269,14 +269,15 @@ impl Adapter {
         }
     }
 
-    /// Adds `delta` to parameter j within the step limit and the bounds.
-    fn step(&self, b: &mut [f64; 3], j: usize, delta: f64) {
+    /// Adds `steps` to β, each within its step limit and bounds (a non-finite step is skipped).
+    fn step(&self, b: &mut [f64; 3], steps: [f64; 3]) {
         let c = &self.config;
-        if !delta.is_finite() {
-            return;
+        for (j, delta) in steps.into_iter().enumerate() {
+            if delta.is_finite() {
+                let limited = delta.clamp(-c.max_step[j], c.max_step[j]);
+                b[j] = (b[j] + limited).clamp(c.bounds[j].0, c.bounds[j].1);
+            }
         }
-        let limited = delta.clamp(-c.max_step[j], c.max_step[j]);
-        b[j] = (b[j] + limited).clamp(c.bounds[j].0, c.bounds[j].1);
     }
 }
 
