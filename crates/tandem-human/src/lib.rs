@@ -13,6 +13,7 @@
 //! Pure computation: no physics, no printing; every random draw comes from a seeded generator.
 
 pub mod adapt;
+pub mod fit;
 pub mod lognormal;
 pub mod model;
 pub mod observe;

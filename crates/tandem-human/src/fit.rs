@@ -1,0 +1,276 @@
+//! Fitting a stroke to recorded trajectories by Levenberg–Marquardt (eq. 2 of the paper):
+//! the parameters `{D, t0, μ, σ}` of each axis minimise the sum of squared velocity errors over
+//! every sample of every trial.
+//!
+//! The axes are independent given the data, so each is fitted on its own (four parameters,
+//! `σ` as `ln σ` so it stays positive), from closed-form starting points: the peak time and
+//! peak speed of the data give μ and t0 for a chosen σ, the integral of the velocity gives D.
+//! Three starting σ are tried and the best fit kept. The `levenberg-marquardt` crate works on
+//! nalgebra 0.34; that version stays inside this module.
+
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
+use nalgebra_lm::{storage::Owned, DVector, Dyn, OMatrix, Vector4, U4};
+
+use crate::lognormal::Lognormal;
+use crate::model::Stroke;
+
+/// One trial: sample times (seconds, any origin) and the velocity on each axis at each.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VelocityTrial {
+    pub t: Vec<f64>,
+    /// `v[axis][sample]`.
+    pub v: Vec<Vec<f64>>,
+}
+
+/// A fitted stroke and how well it explains the data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fit {
+    pub stroke: Stroke,
+    /// `10 log10(Σ|v|² / Σ|v − v̂|²)` over every fitted sample, the sigma-lognormal
+    /// literature's measure of fit quality.
+    pub snr_db: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FitError {
+    #[error("nothing to fit: no trials")]
+    NoTrials,
+    #[error("trial {trial} has {got} samples; at least {min} are needed")]
+    TooFewSamples {
+        trial: usize,
+        got: usize,
+        min: usize,
+    },
+    #[error("trial {trial}: axis {axis} has {got} velocity samples for {expected} times")]
+    Shape {
+        trial: usize,
+        axis: usize,
+        got: usize,
+        expected: usize,
+    },
+    #[error("trial {trial}: sample times must increase")]
+    TimeNotIncreasing { trial: usize },
+    #[error("the data are not finite numbers")]
+    NotFinite,
+}
+
+/// Fewer samples than this cannot pin four parameters down with any confidence.
+pub const MIN_SAMPLES: usize = 10;
+
+/// An axis that travels less than this (metres) is taken as not moving: D = 0.
+const STILL_M: f64 = 1e-4;
+
+/// Fits one stroke (one lognormal per axis) to every trial at once.
+pub fn fit_stroke(trials: &[VelocityTrial]) -> Result<Fit, FitError> {
+    let axes = trials.first().ok_or(FitError::NoTrials)?.v.len();
+    for (i, tr) in trials.iter().enumerate() {
+        if tr.t.len() < MIN_SAMPLES {
+            return Err(FitError::TooFewSamples {
+                trial: i,
+                got: tr.t.len(),
+                min: MIN_SAMPLES,
+            });
+        }
+        if tr.t.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(FitError::TimeNotIncreasing { trial: i });
+        }
+        for axis in 0..axes {
+            let got = tr.v.get(axis).map_or(0, Vec::len);
+            if got != tr.t.len() {
+                return Err(FitError::Shape {
+                    trial: i,
+                    axis,
+                    got,
+                    expected: tr.t.len(),
+                });
+            }
+        }
+        if tr
+            .t
+            .iter()
+            .chain(tr.v.iter().flatten())
+            .any(|x| !x.is_finite())
+        {
+            return Err(FitError::NotFinite);
+        }
+    }
+    let mut stroke = Stroke {
+        axes: Vec::with_capacity(axes),
+    };
+    for axis in 0..axes {
+        stroke.axes.push(fit_axis(trials, axis));
+    }
+    // Axes that did not move take the timing of the axis that moved most, so the stroke's
+    // duration is still meaningful if the scene later asks them to move.
+    if let Some(lead) = stroke
+        .axes
+        .iter()
+        .copied()
+        .max_by(|a, b| a.d.abs().total_cmp(&b.d.abs()))
+    {
+        for a in &mut stroke.axes {
+            if a.d == 0.0 {
+                *a = Lognormal { d: 0.0, ..lead };
+            }
+        }
+    }
+    let (mut signal, mut error) = (0.0, 0.0);
+    for tr in trials {
+        for (k, &t) in tr.t.iter().enumerate() {
+            for (axis, a) in stroke.axes.iter().enumerate() {
+                let v = tr.v[axis][k];
+                signal += v * v;
+                error += (v - a.velocity(t)).powi(2);
+            }
+        }
+    }
+    let snr_db = if error > 0.0 {
+        10.0 * (signal / error).log10()
+    } else {
+        f64::INFINITY
+    };
+    Ok(Fit { stroke, snr_db })
+}
+
+/// The best of a few LM fits of one axis from closed-form starting points.
+fn fit_axis(trials: &[VelocityTrial], axis: usize) -> Lognormal {
+    // D: the mean travel (trapezoid integral of the velocity); the peak: medians over trials.
+    let mut travel = Vec::new();
+    let mut peaks = Vec::new();
+    for tr in trials {
+        let v = &tr.v[axis];
+        let d: f64 =
+            tr.t.windows(2)
+                .zip(v.windows(2))
+                .map(|(t, v)| 0.5 * (v[0] + v[1]) * (t[1] - t[0]))
+                .sum();
+        travel.push(d);
+        if let Some(k) =
+            (0..v.len()).max_by(|a, b| (v[*a] * d.signum()).total_cmp(&(v[*b] * d.signum())))
+        {
+            peaks.push((tr.t[k], v[k].abs()));
+        }
+    }
+    let d = median(&mut travel);
+    if d.abs() < STILL_M {
+        return Lognormal {
+            d: 0.0,
+            t0: 0.0,
+            mu: -0.5,
+            sigma: 0.3,
+        };
+    }
+    let peak_t = median(&mut peaks.iter().map(|p| p.0).collect::<Vec<_>>());
+    let peak_v = median(&mut peaks.iter().map(|p| p.1).collect::<Vec<_>>()).max(1e-9);
+
+    let mut best: Option<(f64, Lognormal)> = None;
+    for sigma in [0.15, 0.3, 0.5] {
+        let mu = -(peak_v * sigma * (2.0 * std::f64::consts::PI).sqrt() / d.abs()).ln()
+            + 0.5 * sigma * sigma;
+        let t0 = peak_t - (mu - sigma * sigma).exp();
+        let start = Lognormal { d, t0, mu, sigma };
+        let problem = AxisProblem {
+            trials,
+            axis,
+            p: Vector4::new(d, t0, mu, sigma.ln()),
+        };
+        let (solved, _report) = LevenbergMarquardt::new()
+            .with_patience(200)
+            .minimize(problem);
+        // Keep whichever explains the data better: LM's end point or, if it wandered off, its
+        // start.
+        for candidate in [solved.stroke(), start] {
+            let cost = solved.cost(&candidate);
+            if cost.is_finite() && best.as_ref().is_none_or(|b| cost < b.0) {
+                best = Some((cost, candidate));
+            }
+        }
+    }
+    best.map_or(
+        Lognormal {
+            d,
+            t0: peak_t - 0.5,
+            mu: -0.7,
+            sigma: 0.3,
+        },
+        |b| b.1,
+    )
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+/// The least-squares problem of one axis: parameters (D, t0, μ, ln σ).
+struct AxisProblem<'a> {
+    trials: &'a [VelocityTrial],
+    axis: usize,
+    p: Vector4<f64>,
+}
+
+impl AxisProblem<'_> {
+    fn stroke(&self) -> Lognormal {
+        Lognormal {
+            d: self.p[0],
+            t0: self.p[1],
+            mu: self.p[2],
+            sigma: self.p[3].exp(),
+        }
+    }
+
+    fn samples(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.trials
+            .iter()
+            .flat_map(move |tr| tr.t.iter().copied().zip(tr.v[self.axis].iter().copied()))
+    }
+
+    fn cost(&self, s: &Lognormal) -> f64 {
+        self.samples()
+            .map(|(t, v)| (s.velocity(t) - v).powi(2))
+            .sum()
+    }
+}
+
+impl LeastSquaresProblem<f64, Dyn, U4> for AxisProblem<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, U4>;
+    type ParameterStorage = Owned<f64, U4>;
+
+    fn set_params(&mut self, p: &Vector4<f64>) {
+        self.p = *p;
+    }
+
+    fn params(&self) -> Vector4<f64> {
+        self.p
+    }
+
+    fn residuals(&self) -> Option<DVector<f64>> {
+        let s = self.stroke();
+        Some(DVector::from_iterator(
+            self.samples().count(),
+            self.samples().map(|(t, v)| s.velocity(t) - v),
+        ))
+    }
+
+    fn jacobian(&self) -> Option<OMatrix<f64, Dyn, U4>> {
+        let s = self.stroke();
+        let n = self.samples().count();
+        let mut j = OMatrix::<f64, Dyn, U4>::zeros(n);
+        for (row, (t, _)) in self.samples().enumerate() {
+            let Some(z) = s.z(t) else { continue };
+            let tau = t - s.t0;
+            let v = s.velocity(t);
+            // ∂v/∂D = Λ, ∂v/∂t0 = v (z/σ + 1)/τ, ∂v/∂μ = v z/σ, ∂v/∂ln σ = v (z² − 1).
+            j[(row, 0)] = s.lambda(t);
+            j[(row, 1)] = v * (z / s.sigma + 1.0) / tau;
+            j[(row, 2)] = v * z / s.sigma;
+            j[(row, 3)] = v * (z * z - 1.0);
+        }
+        Some(j)
+    }
+}

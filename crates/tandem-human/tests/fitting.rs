@@ -1,0 +1,188 @@
+//! Levenberg–Marquardt fitting: synthetic round trips, and the awkward features of recorded
+//! motion (a pause before the movement, a corrective sub-movement, quantised positions).
+
+use rand::rngs::ChaCha8Rng;
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use tandem_human::fit::{fit_stroke, FitError, VelocityTrial};
+use tandem_human::lognormal::Lognormal;
+use tandem_human::observe::velocities;
+
+const TRUE_X: Lognormal = Lognormal {
+    d: 0.25,
+    t0: -0.05,
+    mu: -0.6,
+    sigma: 0.3,
+};
+const TRUE_Y: Lognormal = Lognormal {
+    d: -0.12,
+    t0: -0.03,
+    mu: -0.7,
+    sigma: 0.25,
+};
+
+/// A trial sampled at `hz` over `duration` s: positions from the profiles plus `extra`, with
+/// Gaussian noise, optionally rounded to a grid of `quantum` metres; velocities from them.
+fn trial(
+    axes: &[Lognormal],
+    hz: f64,
+    duration: f64,
+    noise: f64,
+    quantum: f64,
+    extra: &dyn Fn(f64) -> [f64; 2],
+    seed: u64,
+) -> VelocityTrial {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let n = Normal::new(0.0, noise.max(1e-12)).unwrap();
+    let t: Vec<f64> = (0..(duration * hz) as usize)
+        .map(|k| k as f64 / hz)
+        .collect();
+    let v = axes
+        .iter()
+        .enumerate()
+        .map(|(i, a)| {
+            let x: Vec<f64> = t
+                .iter()
+                .map(|&t| {
+                    let x = a.travel(t) + extra(t)[i] + n.sample(&mut rng);
+                    if quantum > 0.0 {
+                        (x / quantum).round() * quantum
+                    } else {
+                        x
+                    }
+                })
+                .collect();
+            velocities(&t, &x, 3)
+        })
+        .collect();
+    VelocityTrial { t, v }
+}
+
+fn none(_: f64) -> [f64; 2] {
+    [0.0, 0.0]
+}
+
+fn assert_near(fitted: &Lognormal, truth: &Lognormal, tol: [f64; 4]) {
+    let ok = (fitted.d - truth.d).abs() <= tol[0] * truth.d.abs()
+        && (fitted.t0 - truth.t0).abs() <= tol[1]
+        && (fitted.mu - truth.mu).abs() <= tol[2]
+        && (fitted.sigma - truth.sigma).abs() <= tol[3];
+    assert!(ok, "fitted {fitted:?}, true {truth:?}");
+}
+
+#[test]
+fn recovers_known_parameters_from_one_noisy_trajectory() {
+    let tr = trial(&[TRUE_X, TRUE_Y], 120.0, 1.6, 0.0005, 0.0, &none, 1);
+    let fit = fit_stroke(&[tr]).unwrap();
+    // D within 2%, t0 within 20 ms, μ within 0.05, σ within 0.03.
+    assert_near(&fit.stroke.axes[0], &TRUE_X, [0.02, 0.02, 0.05, 0.03]);
+    assert_near(&fit.stroke.axes[1], &TRUE_Y, [0.02, 0.02, 0.05, 0.03]);
+    assert!(fit.snr_db > 20.0, "SNR {} dB", fit.snr_db);
+}
+
+#[test]
+fn fits_one_model_over_several_trials_of_an_action() {
+    // Five trials of one action, each with its own small deviation in tempo and amplitude.
+    let trials: Vec<VelocityTrial> = (0..5)
+        .map(|i| {
+            let s = 1.0 + 0.04 * (i as f64 - 2.0);
+            let x = Lognormal {
+                d: TRUE_X.d * (1.0 + 0.02 * (i as f64 - 2.0)),
+                mu: TRUE_X.mu + s.ln(),
+                ..TRUE_X
+            };
+            let y = Lognormal {
+                mu: TRUE_Y.mu + s.ln(),
+                ..TRUE_Y
+            };
+            trial(&[x, y], 100.0, 1.8, 0.0005, 0.0, &none, 10 + i)
+        })
+        .collect();
+    let fit = fit_stroke(&trials).unwrap();
+    assert_near(&fit.stroke.axes[0], &TRUE_X, [0.03, 0.03, 0.06, 0.04]);
+    assert_near(&fit.stroke.axes[1], &TRUE_Y, [0.03, 0.03, 0.06, 0.04]);
+}
+
+#[test]
+fn copes_with_how_recorded_motion_misbehaves() {
+    // The hand rests 0.4 s before moving, finishes with a 1 cm corrective sub-movement, and
+    // the tracker reports positions on a 0.5 mm grid (like a mouse's pixel grid).
+    let late_x = Lognormal {
+        t0: TRUE_X.t0 + 0.4,
+        ..TRUE_X
+    };
+    let late_y = Lognormal {
+        t0: TRUE_Y.t0 + 0.4,
+        ..TRUE_Y
+    };
+    let correction = Lognormal {
+        d: 0.01,
+        t0: 1.1,
+        mu: -1.6,
+        sigma: 0.25,
+    };
+    let extra = |t: f64| [correction.travel(t), 0.0];
+    let tr = trial(&[late_x, late_y], 125.0, 2.2, 0.0002, 0.0005, &extra, 3);
+    let fit = fit_stroke(&[tr]).unwrap();
+    // The pause lands in t0: the axis without a correction is recovered as if it were clean.
+    assert_near(&fit.stroke.axes[1], &late_y, [0.03, 0.03, 0.06, 0.04]);
+    // One lognormal cannot be two strokes: on x it stretches to cover the correction, but the
+    // main movement's peak stays where it is and D is the whole travel.
+    let x = fit.stroke.axes[0];
+    assert!((x.peak_time() - late_x.peak_time()).abs() < 0.03, "{x:?}");
+    assert!(
+        (x.peak_speed() - late_x.peak_speed()).abs() < 0.1 * late_x.peak_speed(),
+        "{x:?}"
+    );
+    assert!(
+        (x.d - (late_x.d + correction.d)).abs() < 0.03 * x.d,
+        "{x:?}"
+    );
+    // The quality says the single stroke does not explain everything.
+    let clean = fit_stroke(&[trial(&[late_x, late_y], 125.0, 2.2, 0.0002, 0.0, &none, 3)]).unwrap();
+    assert!(
+        fit.snr_db < clean.snr_db,
+        "{} vs {}",
+        fit.snr_db,
+        clean.snr_db
+    );
+}
+
+#[test]
+fn an_axis_that_does_not_move_gets_no_amplitude() {
+    let tr = trial(
+        &[TRUE_X, Lognormal { d: 0.0, ..TRUE_Y }],
+        100.0,
+        1.5,
+        0.0002,
+        0.0,
+        &none,
+        5,
+    );
+    let fit = fit_stroke(&[tr]).unwrap();
+    assert_eq!(fit.stroke.axes[1].d, 0.0);
+    assert_eq!(fit.stroke.axes[1].mu, fit.stroke.axes[0].mu);
+}
+
+#[test]
+fn bad_data_are_errors() {
+    let short = VelocityTrial {
+        t: (0..5).map(f64::from).collect(),
+        v: vec![vec![0.0; 5]],
+    };
+    assert_eq!(
+        fit_stroke(&[short]),
+        Err(FitError::TooFewSamples {
+            trial: 0,
+            got: 5,
+            min: 10
+        })
+    );
+    let mut back = trial(&[TRUE_X], 100.0, 1.0, 0.0, 0.0, &none, 1);
+    back.t[4] = back.t[2];
+    assert_eq!(
+        fit_stroke(&[back]),
+        Err(FitError::TimeNotIncreasing { trial: 0 })
+    );
+    assert_eq!(fit_stroke(&[]), Err(FitError::NoTrials));
+}
