@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod demo;
+mod fit_cmd;
 mod plan_cmd;
 
 /// The default scene, relative to the workspace root.
@@ -28,6 +29,17 @@ enum Command {
     Plan {
         /// The problem file, or `-` to read standard input.
         problem: String,
+    },
+    /// Fit a sigma-lognormal stroke to recorded hand trajectories (CSV columns trial,t,x,y).
+    Fit {
+        /// The trajectory file: one row a sample, seconds and metres.
+        trajectories: PathBuf,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Fit each trial on its own instead of one model over all of them.
+        #[arg(long)]
+        per_trial: bool,
     },
     /// Show a scene's task and the baseline and robust plans at its start (the default command).
     Task {
@@ -66,6 +78,11 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Plan { problem }) => plan_cmd::run(&problem),
+        Some(Command::Fit {
+            trajectories,
+            json,
+            per_trial,
+        }) => fit_cmd::run(&trajectories, json, per_trial),
         Some(Command::Task {
             scene,
             robot_factor,

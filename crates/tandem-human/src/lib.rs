@@ -18,5 +18,6 @@ pub mod lognormal;
 pub mod model;
 pub mod observe;
 pub mod path;
+pub mod trajectory;
 pub mod uncertainty;
 pub mod worker;
