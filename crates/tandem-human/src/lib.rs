@@ -18,6 +18,7 @@ pub mod lognormal;
 pub mod model;
 pub mod observe;
 pub mod path;
+pub mod recognize;
 pub mod trajectory;
 pub mod uncertainty;
 pub mod worker;
