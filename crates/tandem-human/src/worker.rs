@@ -124,6 +124,41 @@ impl WorkerProfile {
     }
 }
 
+/// Reads the custom workers of a scene file: every table under `[workers]`, by name.
+///
+/// ```toml
+/// [workers.hesitant]
+/// tempo = [1.3, 1.6]          # S_t per action, drawn uniformly
+/// jitter = 0.03               # S_t spread between the axes
+/// delay_s = [0.1, 0.3]        # s_t before each stroke
+/// idle = { action = [2, 3], duration_s = [3.0, 6.0] }
+/// noise_m = 0.002             # observation noise
+/// ```
+pub fn workers_from_toml(
+    source: &str,
+) -> Result<std::collections::BTreeMap<String, WorkerProfile>, ProfileError> {
+    #[derive(serde::Deserialize)]
+    struct File {
+        #[serde(default)]
+        workers: std::collections::BTreeMap<String, WorkerProfile>,
+    }
+    let file: File = toml::from_str(source).map_err(|e| {
+        let at = e.span().map(|s| {
+            let before = &source[..s.start.min(source.len())];
+            let line = before.matches('\n').count() + 1;
+            let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            format!("line {line}, column {column}: ")
+        });
+        ProfileError(format!("{}{}", at.unwrap_or_default(), e.message()))
+    })?;
+    for (name, profile) in &file.workers {
+        profile
+            .validate()
+            .map_err(|e| ProfileError(format!("workers.{name}: {}", e.0)))?;
+    }
+    Ok(file.workers)
+}
+
 /// Where an action takes the hand: from `start` to the object, then to its area.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActionGeometry {
