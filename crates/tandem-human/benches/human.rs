@@ -1,1 +1,92 @@
-fn main() {}
+//! One adaptation update, and one uncertainty estimate with n = 500 samples over the current
+//! action and five future ones. Target: under 100 µs together.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::hint::black_box;
+use tandem_human::adapt::{AdaptConfig, Adapter, Observation};
+use tandem_human::lognormal::Lognormal;
+use tandem_human::model::{ActionModel, Phase, Stroke};
+use tandem_human::uncertainty::{CurrentAction, Estimator, EstimatorConfig};
+
+fn stroke(dx: f64, dy: f64) -> Stroke {
+    let a = Lognormal {
+        d: dx,
+        t0: -0.05,
+        mu: -0.6,
+        sigma: 0.3,
+    };
+    Stroke {
+        axes: vec![
+            a,
+            Lognormal {
+                d: dy,
+                t0: -0.04,
+                mu: -0.62,
+                ..a
+            },
+        ],
+    }
+}
+
+fn action(i: usize) -> ActionModel {
+    let x = 0.1 + 0.05 * i as f64;
+    ActionModel {
+        reach: stroke(x, 0.25),
+        dwell_s: 0.3,
+        carry: stroke(-0.1, x),
+    }
+}
+
+/// An adapter that has seen part of a slow reach, so its spread is not zero.
+fn warmed_adapter(current: &Stroke) -> Adapter {
+    let mut adapter = Adapter::new(2, AdaptConfig::default());
+    let slow: Vec<Lognormal> = current
+        .axes
+        .iter()
+        .map(|a| Lognormal {
+            mu: a.mu + 2f64.ln(),
+            ..*a
+        })
+        .collect();
+    for k in 1..120 {
+        let t = k as f64 / 240.0;
+        let obs = Observation {
+            t,
+            to_go: slow.iter().map(|a| a.d - a.travel(t)).collect(),
+            velocity: slow.iter().map(|a| a.velocity(t)).collect(),
+        };
+        adapter.observe(current, &obs);
+    }
+    adapter
+}
+
+fn bench(c: &mut Criterion) {
+    let current = action(0);
+    let future: Vec<ActionModel> = (1..=5).map(action).collect();
+    let adapter = warmed_adapter(&current.reach);
+    let obs = Observation {
+        t: 0.5,
+        to_go: vec![0.08, 0.2],
+        velocity: vec![0.12, 0.3],
+    };
+
+    c.bench_function("adapt/one_update", |b| {
+        b.iter_batched_ref(
+            || adapter.clone(),
+            |a| a.observe(black_box(&current.reach), black_box(&obs)),
+            criterion::BatchSize::SmallInput,
+        )
+    });
+    let mut estimator = Estimator::new(EstimatorConfig::default(), 1);
+    let now = CurrentAction {
+        model: &current,
+        phase: Phase::Reach,
+        clock: 0.5,
+    };
+    c.bench_function("uncertainty/n500_current_plus_5", |b| {
+        b.iter(|| estimator.estimate(black_box(&adapter), now, black_box(&future)))
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -121,3 +121,44 @@ fn the_scene_step_lowers_k() {
         }
     }
 }
+
+#[test]
+fn beta_learned_on_one_action_rescales_the_others() {
+    // A lazy worker's first reach teaches β; its next action is predicted from it.
+    let g = geometry();
+    let mut worker = Worker::new(fixed_tempo(2.5), 8).unwrap();
+    let first = worker.perform(&action(), &g, 0.0);
+    let mut adapter = adapter();
+    adapt_reach(&mut adapter, &first, &g, 10.0, 108);
+
+    let next_geometry = tandem_human::worker::ActionGeometry {
+        start: g.area,
+        object: [0.25, -0.1],
+        area: [0.4, 0.3],
+    };
+    let next = worker.perform(&action(), &next_geometry, first.end_s);
+    let truth = next.end_s - next.path.start_s();
+    let d = |a: [f64; 2], b: [f64; 2]| [b[0] - a[0], b[1] - a[1]];
+    let model = tandem_human::model::ActionModel {
+        reach: tandem_human::model::Stroke::toward(
+            &timing(),
+            &d(next_geometry.start, next_geometry.object),
+        ),
+        dwell_s: action().dwell_s,
+        carry: tandem_human::model::Stroke::toward(
+            &timing(),
+            &d(next_geometry.object, next_geometry.area),
+        ),
+    };
+    let r = DEFAULT_TOLERANCE_M;
+    let nominal = model.duration(&[Beta::NOMINAL; 2], r);
+    let adapted = model.duration(adapter.beta(), r);
+    assert!(
+        (adapted - truth).abs() < 0.1 * truth,
+        "adapted {adapted}, true {truth}"
+    );
+    assert!(
+        (nominal - truth).abs() > 0.5 * truth,
+        "nominal {nominal}, true {truth}"
+    );
+}
