@@ -4,6 +4,7 @@
 mod common;
 
 use common::*;
+use tandem_human::adapt::Adapter;
 use tandem_human::model::{ActionModel, Phase, Stroke};
 use tandem_human::uncertainty::{CurrentAction, DurationEstimate, Estimator, EstimatorConfig};
 use tandem_human::worker::{IdleSpec, Worker, WorkerProfile};
@@ -21,8 +22,8 @@ fn future() -> Vec<ActionModel> {
         .collect()
 }
 
-/// Observes the reach of a worker up to `fraction` of it, then estimates.
-fn estimate_after(profile: WorkerProfile, seed: u64, fraction: f64) -> DurationEstimate {
+/// The adapter after observing a worker's reach up to `fraction` of it, and that clock.
+fn observed(profile: WorkerProfile, seed: u64, fraction: f64) -> (Adapter, f64) {
     let g = geometry();
     let p = Worker::new(profile, seed)
         .unwrap()
@@ -30,16 +31,26 @@ fn estimate_after(profile: WorkerProfile, seed: u64, fraction: f64) -> DurationE
     let until = fraction * (p.grasp_s - p.path.start_s());
     let mut adapter = adapter();
     adapt_reach(&mut adapter, &p, &g, until, seed + 1000);
+    (adapter, until)
+}
+
+/// The estimate from `observed`, with an estimator seeded by `draws`.
+fn estimate(adapter: &Adapter, clock: f64, draws: u64) -> DurationEstimate {
     let model = ActionModel {
-        reach: reach_stroke(&g),
+        reach: reach_stroke(&geometry()),
         ..action()
     };
     let current = CurrentAction {
         model: &model,
         phase: Phase::Reach,
-        clock: until,
+        clock,
     };
-    Estimator::new(EstimatorConfig::default(), 42).estimate(&adapter, current, &future())
+    Estimator::new(EstimatorConfig::default(), draws).estimate(adapter, current, &future())
+}
+
+fn estimate_after(profile: WorkerProfile, seed: u64, fraction: f64) -> DurationEstimate {
+    let (adapter, clock) = observed(profile, seed, fraction);
+    estimate(&adapter, clock, 42)
 }
 
 fn mean_future_sigma(e: &DurationEstimate) -> f64 {
@@ -103,25 +114,9 @@ fn sigma_grows_when_the_worker_deviates() {
 fn the_same_seed_gives_the_same_numbers() {
     let a = estimate_after(WorkerProfile::lazy(), 4, 0.3);
     assert_eq!(a, estimate_after(WorkerProfile::lazy(), 4, 0.3));
-    let g = geometry();
-    let p = Worker::new(WorkerProfile::lazy(), 4)
-        .unwrap()
-        .perform(&action(), &g, 0.0);
-    let mut adapter = adapter();
-    adapt_reach(&mut adapter, &p, &g, 1.0, 4 + 1000);
-    let model = ActionModel {
-        reach: reach_stroke(&g),
-        ..action()
-    };
-    let current = CurrentAction {
-        model: &model,
-        phase: Phase::Reach,
-        clock: 1.0,
-    };
-    let other =
-        Estimator::new(EstimatorConfig::default(), 43).estimate(&adapter, current, &future());
-    let same =
-        Estimator::new(EstimatorConfig::default(), 42).estimate(&adapter, current, &future());
+    let (adapter, clock) = observed(WorkerProfile::lazy(), 4, 0.3);
+    let (same, other) = (estimate(&adapter, clock, 42), estimate(&adapter, clock, 43));
+    assert_eq!(same, a);
     assert_ne!(
         other.remaining_sigma_s, same.remaining_sigma_s,
         "another seed, other draws"
