@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 mod demo;
 mod fit_cmd;
 mod plan_cmd;
+mod robot_cmd;
 
 /// The default scene, relative to the workspace root.
 const DEFAULT_SCENE: &str = "scenes/desktop_assembly.toml";
@@ -40,6 +41,14 @@ enum Command {
         /// Fit each trial on its own instead of one model over all of them.
         #[arg(long)]
         per_trial: bool,
+    },
+    /// Describe a URDF robot: what the file holds and what was loaded.
+    Robot {
+        /// The URDF file.
+        urdf: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
     },
     /// Show a scene's task and the baseline and robust plans at its start (the default command).
     Task {
@@ -78,6 +87,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Plan { problem }) => plan_cmd::run(&problem),
+        Some(Command::Robot { urdf, json }) => robot_cmd::run(&urdf, json),
         Some(Command::Fit {
             trajectories,
             json,

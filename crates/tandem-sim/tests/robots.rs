@@ -1,0 +1,199 @@
+//! Loading robot descriptions: the shipped arms, the broken files, and sloppy mesh references.
+
+use std::path::{Path, PathBuf};
+
+use tandem_sim::resolve::{Rule, SearchPath};
+use tandem_sim::robot::{RobotError, RobotModel, Role};
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+pub fn ur5() -> PathBuf {
+    workspace().join("robots/ur5/ur_description/urdf/ur5_robot.urdf")
+}
+
+fn panda() -> PathBuf {
+    workspace().join("robots/panda/moveit_resources_panda_description/urdf/panda.urdf")
+}
+
+/// The read-only shared folder beside the checkout (CI lays it there too).
+fn broken(rest: &str) -> PathBuf {
+    workspace().join("../shared/robots/broken").join(rest)
+}
+
+#[test]
+fn the_ur5_loads_with_every_collision_mesh() {
+    let r = RobotModel::load(&ur5(), &SearchPath::default()).unwrap();
+    assert_eq!(
+        (
+            r.name.as_str(),
+            r.dof(),
+            r.urdf.links.len(),
+            r.meshes_loaded()
+        ),
+        ("ur5", 6, 11, 7)
+    );
+    assert_eq!(
+        r.joints
+            .iter()
+            .find(|j| j.name == "shoulder_pan_joint")
+            .unwrap()
+            .velocity,
+        3.15
+    );
+    assert!(r.end_effector_candidates().contains(&"tool0".to_string()));
+    assert!(r
+        .meshes
+        .iter()
+        .filter(|m| m.role == Role::Collision)
+        .all(|m| m.resolved.as_ref().unwrap().rule == Rule::Package));
+    // The visual meshes are absent: warnings, not errors.
+    assert_eq!(r.warnings.len(), 7, "{:?}", r.warnings);
+    // Seven hulls and the box the file gives `ee_link`.
+    assert_eq!(r.shapes.iter().map(Vec::len).sum::<usize>(), 8);
+}
+
+#[test]
+fn the_panda_loads_with_its_mimic_finger() {
+    let r = RobotModel::load(&panda(), &SearchPath::default()).unwrap();
+    assert_eq!(
+        r.dof(),
+        9,
+        "7 revolute + 2 prismatic, the mimic one included"
+    );
+    let mimic = r
+        .joints
+        .iter()
+        .find(|j| j.name == "panda_finger_joint2")
+        .unwrap();
+    assert_eq!(mimic.mimic.as_deref(), Some("panda_finger_joint1"));
+    assert_eq!(r.end_effector_candidates()[0], "panda_hand");
+    assert_eq!(
+        r.without_inertial.len(),
+        12,
+        "no link of this file has <inertial>"
+    );
+}
+
+#[test]
+fn broken_files_fail_naming_the_defect() {
+    let e = RobotModel::load(
+        &broken("kinova_gen3_lite/kortex_description/arms/gen3_lite/6dof/urdf/GEN3-LITE.urdf"),
+        &SearchPath::default(),
+    )
+    .unwrap_err();
+    match &e {
+        RobotError::MissingMesh { link, uri, .. } => {
+            assert_eq!(link, "BASE");
+            assert!(uri.ends_with("BASE.STL"), "{uri}");
+        }
+        other => panic!("expected a missing mesh, got {other}"),
+    }
+    let e = RobotModel::load(
+        &broken("k_sample_dual_arm/sample.urdf"),
+        &SearchPath::default(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(&e, RobotError::UndeclaredLink { role: "parent", link, .. } if link == "root"),
+        "{e}"
+    );
+    assert!(
+        e.to_string()
+            .contains("names parent link `root`, which is not declared"),
+        "{e}"
+    );
+    let e = RobotModel::load(Path::new("/no/such/robot.urdf"), &SearchPath::default()).unwrap_err();
+    assert!(matches!(e, RobotError::Read { .. }));
+}
+
+/// A tetrahedron as ASCII STL and as OBJ.
+const STL: &str = "solid t\nfacet normal 0 0 -1\nouter loop\nvertex 0 0 0\nvertex 0.1 0 0\nvertex 0 0.1 0\nendloop\nendfacet\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0 0 0.1\nvertex 0.1 0 0\nendloop\nendfacet\nendsolid t\n";
+const OBJ: &str = "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n";
+
+fn urdf_with(meshes: &[&str]) -> String {
+    let mut s = String::from("<robot name=\"sloppy\">\n  <link name=\"base\"/>\n");
+    for (i, m) in meshes.iter().enumerate() {
+        s += &format!(
+            "  <link name=\"l{i}\"><collision><geometry><mesh filename=\"{m}\"/></geometry></collision></link>\n  <joint name=\"j{i}\" type=\"revolute\"><parent link=\"{}\"/><child link=\"l{i}\"/><axis xyz=\"0 0 1\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>\n",
+            if i == 0 { "base".to_string() } else { format!("l{}", i - 1) }
+        );
+    }
+    s + "</robot>\n"
+}
+
+#[test]
+fn sloppy_mesh_references_are_resolved_and_the_rule_reported() {
+    let dir = std::env::temp_dir().join(format!("tandem-sloppy-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    // A package whose folder is not its name (package.xml says it), a package found only on the
+    // search path, meshes beside the URDF, an upper-case extension.
+    let files = [
+        (
+            "ws/src/renamed_pkg/package.xml",
+            "<package><name>arm_pkg</name></package>",
+        ),
+        ("ws/src/renamed_pkg/meshes/a.stl", STL),
+        ("ws/src/renamed_pkg/urdf/arm.urdf", ""),
+        ("ws/src/renamed_pkg/meshes/c.obj", OBJ),
+        ("ws/src/renamed_pkg/meshes/D.STL", STL),
+        ("elsewhere/tools_pkg/meshes/b.stl", STL),
+    ];
+    for (path, text) in files {
+        let p = dir.join(path);
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(&p, text).unwrap();
+    }
+    let urdf = dir.join("ws/src/renamed_pkg/urdf/arm.urdf");
+    let text = urdf_with(&[
+        "package://arm_pkg/meshes/a.stl",
+        "package://tools_pkg/meshes/b.stl",
+        "package://gone_pkg/meshes/c.obj",
+        "../meshes/d.stl",
+    ]);
+    std::fs::write(&urdf, text).unwrap();
+    let search = SearchPath {
+        roots: vec![dir.join("elsewhere")],
+    };
+    let r = RobotModel::load(&urdf, &search).unwrap();
+    let rules: Vec<(Rule, bool)> = r
+        .meshes
+        .iter()
+        .map(|m| {
+            let res = m.resolved.as_ref().unwrap();
+            (res.rule.clone(), res.case_insensitive)
+        })
+        .collect();
+    assert_eq!(
+        rules,
+        [
+            (Rule::Package, false),
+            (Rule::Package, false),
+            (Rule::StrippedPackage, false),
+            (Rule::Relative, true)
+        ]
+    );
+    assert_eq!(r.meshes_loaded(), 4);
+    assert!(
+        r.shapes.iter().skip(1).all(|s| s.len() == 1),
+        "every link has its hull"
+    );
+
+    // Without the search path the second package is not found: an error naming link and file.
+    let e = RobotModel::load(&urdf, &SearchPath::default()).unwrap_err();
+    assert_eq!(e.to_string(), format!("{}: link `l1`: collision mesh `package://tools_pkg/meshes/b.stl` not found (searched the package path and the usual fallbacks)", urdf.display()));
+
+    // A file that is there but is not a mesh.
+    std::fs::write(
+        dir.join("ws/src/renamed_pkg/meshes/a.stl"),
+        "this is not an STL",
+    )
+    .unwrap();
+    let e = RobotModel::load(&urdf, &search).unwrap_err();
+    assert!(
+        matches!(&e, RobotError::BadMesh { link, .. } if link == "l0"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

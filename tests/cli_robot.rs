@@ -1,0 +1,67 @@
+//! `tandem robot` on the shipped arms and on the broken files.
+
+use std::process::{Command, Output};
+
+fn tandem(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tandem"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the tandem binary runs")
+}
+
+#[test]
+fn describes_the_ur5_as_json() {
+    let out = tandem(&[
+        "robot",
+        "robots/ur5/ur_description/urdf/ur5_robot.urdf",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["name"], "ur5");
+    assert_eq!(v["dof"], 6);
+    assert_eq!(v["links"], 11);
+    assert_eq!(v["meshes_loaded"], 7);
+    let first = &v["joints"][0];
+    assert_eq!(first["name"], "shoulder_pan_joint");
+    assert_eq!(first["type"], "revolute");
+    assert_eq!(first["velocity"], 3.15);
+    assert!((first["upper"].as_f64().unwrap() - 6.2831853).abs() < 1e-9);
+    assert!(
+        v["end_effector_candidates"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|c| c == "tool0"),
+        "{v}"
+    );
+    let rules: Vec<&str> = v["meshes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|m| m["rule"].as_str())
+        .collect();
+    assert_eq!(rules.len(), 7);
+}
+
+#[test]
+fn broken_robots_exit_2_with_the_defect() {
+    for (file, message) in [
+        (
+            "../shared/robots/broken/kinova_gen3_lite/kortex_description/arms/gen3_lite/6dof/urdf/GEN3-LITE.urdf",
+            "link `BASE`: collision mesh `package://kortex_description/gen3_lite/meshes/BASE.STL` not found",
+        ),
+        ("../shared/robots/broken/k_sample_dual_arm/sample.urdf", "names parent link `root`, which is not declared"),
+    ] {
+        let out = tandem(&["robot", file, "--json"]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{file}: {stderr}");
+        assert!(out.stdout.is_empty());
+        assert!(stderr.contains(message), "{file}: {stderr}");
+    }
+}
