@@ -31,7 +31,8 @@ fn describes_the_ur5_as_json() {
     assert_eq!(first["name"], "shoulder_pan_joint");
     assert_eq!(first["type"], "revolute");
     assert_eq!(first["velocity"], 3.15);
-    assert!((first["upper"].as_f64().unwrap() - 6.2831853).abs() < 1e-9);
+    // The file writes 2π to eight digits.
+    assert!((first["upper"].as_f64().unwrap() - std::f64::consts::TAU).abs() < 1e-6);
     assert!(
         v["end_effector_candidates"]
             .as_array()

@@ -1,0 +1,430 @@
+//! The arm in the world: its joints, motors, forward and inverse kinematics.
+
+use std::path::Path;
+
+use rapier3d::prelude::*;
+use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+
+use crate::robot::RobotModel;
+use crate::scene::Scene;
+use crate::world::WorldError;
+
+/// Motor gains (acceleration-based: independent of the links' masses): a critically damped
+/// tracking loop of about 8 Hz.
+const STIFFNESS: f32 = 2500.0;
+const DAMPING: f32 = 100.0;
+/// Velocity limit for joints whose URDF gives none, rad/s or m/s.
+pub const DEFAULT_VELOCITY: f32 = 1.0;
+/// Mass of a link with neither `<inertial>` nor collision geometry, kg.
+pub const EMPTY_LINK_MASS: f32 = 0.01;
+/// Density that gives mass to links without `<inertial>` from their collision geometry, kg/m³.
+pub const LINK_DENSITY: f32 = 1000.0;
+
+/// A movable joint of the arm.
+#[derive(Debug, Clone)]
+pub struct ArmJoint {
+    pub name: String,
+    /// The multibody link this joint moves.
+    pub link_id: usize,
+    pub prismatic: bool,
+    pub lower: f32,
+    pub upper: f32,
+    pub max_velocity: f32,
+    /// For a `<mimic>` joint: the joint it copies (index into `Arm::joints`), multiplier, offset.
+    pub mimic: Option<(usize, f32, f32)>,
+    /// Whether it moves the end effector (and so takes part in IK).
+    pub moves_tool: bool,
+}
+
+impl ArmJoint {
+    fn axis(&self) -> JointAxis {
+        if self.prismatic {
+            JointAxis::LinX
+        } else {
+            JointAxis::AngX
+        }
+    }
+}
+
+/// Why a tool pose cannot be reached.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unreachable {
+    /// How far the best solution leaves the tool from the target, metres.
+    pub position_error: f32,
+    /// And its tilt from pointing straight down, radians.
+    pub tilt_error: f32,
+}
+
+/// Tolerances of an IK solution.
+pub const IK_POSITION_TOLERANCE: f32 = 0.003;
+pub const IK_TILT_TOLERANCE: f32 = 0.03;
+
+#[derive(Debug, Clone)]
+pub struct Arm {
+    pub name: String,
+    pub multibody: MultibodyIndex,
+    /// The rigid body of every URDF link, in file order.
+    pub links: Vec<RigidBodyHandle>,
+    pub colliders: Vec<ColliderHandle>,
+    /// Movable joints, in file order.
+    pub joints: Vec<ArmJoint>,
+    pub ee_body: RigidBodyHandle,
+    pub ee_link: usize,
+    /// The tool centre point in the end-effector frame.
+    pub tool_offset: Pose,
+    pub max_acceleration: f32,
+    pub speed_scale: f32,
+    /// The home configuration, a fallback starting point for IK.
+    pub home: Vec<f32>,
+}
+
+impl Arm {
+    /// Inserts the robot of `scene` into the sets, holding its home pose.
+    pub(crate) fn insert(
+        scene: &Scene,
+        robot: &RobotModel,
+        bodies: &mut RigidBodySet,
+        colliders: &mut ColliderSet,
+        multibody_joints: &mut MultibodyJointSet,
+    ) -> Result<Arm, WorldError> {
+        let spec = &scene.spec.robot;
+        // rapier3d-urdf builds bodies and joints; the collision shapes are ours (already
+        // loaded and checked), so it gets the description without geometry.
+        let mut bare = robot.urdf.clone();
+        for link in &mut bare.links {
+            link.collision.clear();
+            link.visual.clear();
+        }
+        let base = Pose::from_parts(
+            Vector::new(
+                spec.base[0] as f32,
+                spec.base[1] as f32,
+                spec.base[2] as f32,
+            ),
+            Rotation::from_rotation_z(spec.base_yaw as f32),
+        );
+        let options = UrdfLoaderOptions {
+            make_roots_fixed: true,
+            squeeze_empty_fixed_links: false,
+            shift: base,
+            // Gravity-compensated, and never asleep: a new motor target must move it.
+            rigid_body_blueprint: RigidBodyBuilder::dynamic()
+                .gravity_scale(0.0)
+                .can_sleep(false),
+            ..UrdfLoaderOptions::default()
+        };
+        let urdf_robot = UrdfRobot::from_robot(&bare, options, Path::new("/"));
+        let handles = urdf_robot.insert_using_multibody_joints(
+            bodies,
+            colliders,
+            multibody_joints,
+            UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+        );
+        let links: Vec<RigidBodyHandle> = handles.links.iter().map(|l| l.body).collect();
+
+        let none = InteractionGroups::new(Group::NONE, Group::NONE, InteractionTestMode::And);
+        let mut arm_colliders = Vec::new();
+        for (i, link) in robot.urdf.links.iter().enumerate() {
+            let massless = robot.without_inertial.contains(&link.name);
+            for s in &robot.shapes[i] {
+                let c = ColliderBuilder::new(s.shape.clone())
+                    .position(s.pose)
+                    .density(if massless { LINK_DENSITY } else { 0.0 })
+                    .collision_groups(none);
+                arm_colliders.push(colliders.insert_with_parent(c, links[i], bodies));
+            }
+            if massless && robot.shapes[i].is_empty() {
+                let props = MassProperties::new(Vector::ZERO, EMPTY_LINK_MASS, Vector::splat(1e-5));
+                bodies[links[i]].set_additional_mass_properties(props, false);
+            }
+        }
+
+        let link_of = |name: &str| robot.link_index(name).map(|i| links[i]);
+        let multibody_link =
+            |body: RigidBodyHandle| multibody_joints.rigid_body_link(body).copied();
+        let ee_body = link_of(&spec.end_effector)?;
+        let ee = multibody_link(ee_body)
+            .ok_or_else(|| WorldError::EndEffector(spec.end_effector.clone()))?;
+        let branch = multibody_joints[ee.multibody].kinematic_branch(ee.id);
+
+        let movable: Vec<&crate::robot::JointInfo> =
+            robot.joints.iter().filter(|j| j.is_movable()).collect();
+        let mut joints = Vec::with_capacity(movable.len());
+        for j in &movable {
+            let child = link_of(&j.child)?;
+            let link_id = multibody_link(child)
+                .map(|l| l.id)
+                .ok_or_else(|| WorldError::EndEffector(j.child.clone()))?;
+            let continuous = j.kind == "continuous";
+            joints.push(ArmJoint {
+                name: j.name.clone(),
+                link_id,
+                prismatic: j.kind == "prismatic",
+                lower: if continuous {
+                    f32::NEG_INFINITY
+                } else {
+                    j.lower as f32
+                },
+                upper: if continuous {
+                    f32::INFINITY
+                } else {
+                    j.upper as f32
+                },
+                max_velocity: if j.velocity > 0.0 {
+                    j.velocity as f32
+                } else {
+                    DEFAULT_VELOCITY
+                },
+                mimic: None,
+                moves_tool: branch.contains(&link_id),
+            });
+        }
+        for (k, j) in movable.iter().enumerate() {
+            if let Some(leader) = &j.mimic {
+                let m = robot
+                    .urdf
+                    .joints
+                    .iter()
+                    .find(|u| u.name == j.name)
+                    .and_then(|u| u.mimic.as_ref());
+                let (mult, off) = m.map_or((1.0, 0.0), |m| {
+                    (
+                        m.multiplier.unwrap_or(1.0) as f32,
+                        m.offset.unwrap_or(0.0) as f32,
+                    )
+                });
+                if let Some(li) = joints.iter().position(|x| &x.name == leader) {
+                    joints[k].mimic = Some((li, mult, off));
+                }
+            }
+        }
+        if !joints.iter().any(|j| j.moves_tool) {
+            return Err(WorldError::EndEffector(spec.end_effector.clone()));
+        }
+        if !spec.home.is_empty() && spec.home.len() != joints.len() {
+            return Err(WorldError::Home {
+                expected: joints.len(),
+                got: spec.home.len(),
+            });
+        }
+        let t = spec.tool_offset;
+        Ok(Arm {
+            name: robot.name.clone(),
+            multibody: ee.multibody,
+            links,
+            colliders: arm_colliders,
+            joints,
+            ee_body,
+            ee_link: ee.id,
+            tool_offset: Pose::from_translation(Vector::new(t[0] as f32, t[1] as f32, t[2] as f32)),
+            max_acceleration: spec.max_acceleration as f32,
+            speed_scale: spec.speed_scale as f32,
+            home: Vec::new(),
+        })
+    }
+
+    /// Joint positions, in `joints` order.
+    pub fn joint_positions(&self, mb: &MultibodyJointSet) -> Vec<f32> {
+        let multibody = &mb[self.multibody];
+        self.joints
+            .iter()
+            .map(|j| {
+                let coords = multibody
+                    .link(j.link_id)
+                    .map_or([0.0; 6], |l| l.joint().coords());
+                if j.prismatic {
+                    coords[0]
+                } else {
+                    coords[3]
+                }
+            })
+            .collect()
+    }
+
+    /// Sets every motor to track (position, velocity); `<mimic>` joints follow their leader.
+    pub fn set_targets(&self, mb: &mut MultibodyJointSet, position: &[f32], velocity: &[f32]) {
+        let Some(multibody) = mb.get_multibody_mut(self.multibody) else {
+            return;
+        };
+        for (k, j) in self.joints.iter().enumerate() {
+            let (p, v) = match j.mimic {
+                Some((leader, mult, off)) => {
+                    (position[leader] * mult + off, velocity[leader] * mult)
+                }
+                None => (position[k], velocity[k]),
+            };
+            if let Some(link) = multibody.link_mut(j.link_id) {
+                link.joint
+                    .data
+                    .set_motor(j.axis(), p, v, STIFFNESS, DAMPING);
+            }
+        }
+    }
+
+    /// Puts the arm at `q` at once (no motion): for the start of a scene.
+    pub fn teleport(&self, bodies: &mut RigidBodySet, mb: &mut MultibodyJointSet, q: &[f32]) {
+        let current = self.joint_positions(mb);
+        let Some(multibody) = mb.get_multibody_mut(self.multibody) else {
+            return;
+        };
+        let mut disp = vec![0.0; multibody.ndofs()];
+        for (k, j) in self.joints.iter().enumerate() {
+            if let Some(link) = multibody.link(j.link_id) {
+                disp[link.assembly_id()] = q[k] - current[k];
+            }
+        }
+        multibody.apply_displacements(&disp);
+        multibody.forward_kinematics(bodies, true);
+        multibody.update_rigid_bodies(bodies, true);
+        self.set_targets(mb, q, &vec![0.0; q.len()]);
+    }
+
+    /// Makes `q` the home pose and puts the arm there.
+    pub fn go_home(&mut self, bodies: &mut RigidBodySet, mb: &mut MultibodyJointSet, q: &[f32]) {
+        self.home = q.to_vec();
+        self.teleport(bodies, mb, q);
+    }
+
+    /// The tool centre point's pose.
+    pub fn tool_pose(&self, bodies: &RigidBodySet) -> Pose {
+        *bodies[self.ee_body].position() * self.tool_offset
+    }
+
+    /// Joint velocity limits × the speed scale, and the acceleration limit × the speed scale.
+    pub fn limits(&self) -> (Vec<f32>, Vec<f32>) {
+        let v = self
+            .joints
+            .iter()
+            .map(|j| j.max_velocity * self.speed_scale)
+            .collect();
+        let a = self
+            .joints
+            .iter()
+            .map(|_| self.max_acceleration * self.speed_scale)
+            .collect();
+        (v, a)
+    }
+
+    /// Joint positions that put the tool at `target` pointing straight down (any rotation
+    /// about the vertical). Damped least squares converges locally, so the search starts from
+    /// `seed`, and if that fails from the home pose, then from the home pose with the first
+    /// joint turned to each of eight headings; the first solution found wins.
+    pub fn solve_ik(
+        &self,
+        bodies: &RigidBodySet,
+        mb: &MultibodyJointSet,
+        target: Vector,
+        seed: &[f32],
+    ) -> Result<Vec<f32>, Unreachable> {
+        let mut seeds = vec![seed.to_vec()];
+        if self.home.len() == seed.len() {
+            seeds.push(self.home.clone());
+            if let Some(first) = self.joints.iter().position(|j| j.moves_tool) {
+                let j = &self.joints[first];
+                for k in 0..8 {
+                    let heading = -std::f32::consts::PI + k as f32 * std::f32::consts::FRAC_PI_4;
+                    let mut s = self.home.clone();
+                    s[first] = heading.clamp(j.lower, j.upper);
+                    seeds.push(s);
+                }
+            }
+        }
+        let mut best = Unreachable {
+            position_error: f32::INFINITY,
+            tilt_error: f32::INFINITY,
+        };
+        for s in &seeds {
+            match self.solve_ik_from(bodies, mb, target, s) {
+                Ok(q) => return Ok(q),
+                Err(e) if e.position_error < best.position_error => best = e,
+                Err(_) => {}
+            }
+        }
+        Err(best)
+    }
+
+    /// One damped-least-squares search from `seed`: joints that would pass a limit are held at
+    /// it and the rest solve again; the answer is checked by forward kinematics.
+    fn solve_ik_from(
+        &self,
+        bodies: &RigidBodySet,
+        mb: &MultibodyJointSet,
+        target: Vector,
+        seed: &[f32],
+    ) -> Result<Vec<f32>, Unreachable> {
+        let multibody = &mb[self.multibody];
+        let current = self.joint_positions(mb);
+        let dof = |j: &ArmJoint| multibody.link(j.link_id).map(|l| l.assembly_id());
+        let mut disp = DVector::zeros(multibody.ndofs());
+        for (k, j) in self.joints.iter().enumerate() {
+            if let Some(d) = dof(j) {
+                disp[d] = seed[k] - current[k];
+            }
+        }
+        // Tool straight down: its z axis along −Z.
+        let down = Rotation::from_rotation_x(std::f32::consts::PI);
+        let target_ee = Pose::from_parts(target, down) * self.tool_offset.inverse();
+        let options = InverseKinematicsOption {
+            damping: 0.05,
+            max_iters: 150,
+            constrained_axes: JointAxesMask::LIN_AXES | JointAxesMask::ANG_X | JointAxesMask::ANG_Y,
+            epsilon_linear: 1e-4,
+            epsilon_angular: 1e-3,
+        };
+        let mut frozen: Vec<usize> = Vec::new();
+        for _ in 0..4 {
+            let movable: Vec<usize> = self
+                .joints
+                .iter()
+                .filter(|j| j.moves_tool && !frozen.contains(&j.link_id))
+                .map(|j| j.link_id)
+                .collect();
+            multibody.inverse_kinematics(
+                bodies,
+                self.ee_link,
+                &options,
+                &target_ee,
+                |l| movable.contains(&l.link_id()),
+                &mut disp,
+            );
+            let mut clamped = false;
+            for (k, j) in self.joints.iter().enumerate() {
+                let Some(d) = dof(j) else { continue };
+                let q = current[k] + disp[d];
+                if q < j.lower || q > j.upper {
+                    disp[d] = q.clamp(j.lower, j.upper) - current[k];
+                    if !frozen.contains(&j.link_id) {
+                        frozen.push(j.link_id);
+                    }
+                    clamped = true;
+                }
+            }
+            if !clamped {
+                break;
+            }
+        }
+        let branch = multibody.kinematic_branch(self.ee_link);
+        let ee = multibody.forward_kinematics_single_branch(
+            bodies,
+            &branch,
+            Some(disp.as_slice()),
+            None,
+        );
+        let tool = ee * self.tool_offset;
+        let position_error = (tool.translation - target).length();
+        let tool_z = tool.rotation * Vector::Z;
+        let tilt_error = tool_z.dot(-Vector::Z).clamp(-1.0, 1.0).acos();
+        if position_error > IK_POSITION_TOLERANCE || tilt_error > IK_TILT_TOLERANCE {
+            return Err(Unreachable {
+                position_error,
+                tilt_error,
+            });
+        }
+        Ok(self
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(k, j)| dof(j).map_or(current[k], |d| current[k] + disp[d]))
+            .collect())
+    }
+}

@@ -1,0 +1,238 @@
+//! The physical part of a scene file: table, objects, areas, robot, hand. SI units: metres,
+//! kilograms, seconds, radians. World frame: Z up, the table top at z = 0.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+/// A problem with the physical scene.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SceneError {
+    #[error("{0}")]
+    Syntax(String),
+    #[error("{0}")]
+    Invalid(String),
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhysicsSpec {
+    /// Fixed physics rate, steps per second.
+    #[serde(default = "default_rate")]
+    pub rate_hz: f64,
+}
+
+fn default_rate() -> f64 {
+    240.0
+}
+
+impl Default for PhysicsSpec {
+    fn default() -> Self {
+        PhysicsSpec {
+            rate_hz: default_rate(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TableSpec {
+    /// Extent along x and y, and thickness; the top is at z = 0, centred on the origin.
+    pub size: [f64; 3],
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct ObjectSpec {
+    pub name: String,
+    /// Box extents x, y, z.
+    pub size: [f64; 3],
+    pub mass: f64,
+    /// Where it starts on the table (x, y); it rests on the top.
+    pub start: [f64; 2],
+    #[serde(default)]
+    pub yaw: f64,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AreaSpec {
+    pub name: String,
+    pub center: [f64; 2],
+    pub size: [f64; 2],
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    /// The URDF, relative to the scene file.
+    pub urdf: PathBuf,
+    /// Position of the URDF root link, and its rotation about Z.
+    pub base: [f64; 3],
+    #[serde(default)]
+    pub base_yaw: f64,
+    /// The link the tool is mounted on, and the tool centre point in that link's frame.
+    pub end_effector: String,
+    #[serde(default)]
+    pub tool_offset: [f64; 3],
+    /// Joint angles at the start, one per movable joint in file order (default: zeros).
+    #[serde(default)]
+    pub home: Vec<f64>,
+    /// Multiplies every joint's velocity and acceleration limit.
+    #[serde(default = "one")]
+    pub speed_scale: f64,
+    /// Joint acceleration limit (URDF has none), rad/s² or m/s².
+    #[serde(default = "default_acceleration")]
+    pub max_acceleration: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn default_acceleration() -> f64 {
+    6.0
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HandSpec {
+    /// The hand proxy is a ball of this radius.
+    pub radius: f64,
+    /// Its start; it moves at this height above the table.
+    pub start: [f64; 3],
+}
+
+/// The physical scene, as written.
+#[derive(Debug, Clone, Deserialize)]
+pub struct SceneSpec {
+    #[serde(default)]
+    pub physics: PhysicsSpec,
+    pub table: TableSpec,
+    pub objects: Vec<ObjectSpec>,
+    pub areas: Vec<AreaSpec>,
+    pub robot: RobotSpec,
+    pub hand: HandSpec,
+    /// Where each action puts its object: `[task]` actions name an object and an area.
+    #[serde(default)]
+    pub task: Option<TaskAreas>,
+}
+
+/// The part of `[task]` the physics needs: which object goes to which area.
+#[derive(Debug, Clone, Deserialize)]
+pub struct TaskAreas {
+    #[serde(default)]
+    pub actions: Vec<ActionArea>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct ActionArea {
+    pub name: String,
+    pub object: String,
+    pub area: String,
+}
+
+/// A validated physical scene.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub spec: SceneSpec,
+    /// The URDF path, resolved against the scene file's folder.
+    pub urdf: PathBuf,
+}
+
+impl Scene {
+    /// Reads the physical part of the scene file at `path`.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| SceneError::Syntax(format!("{}: {e}", path.display())))?;
+        Scene::from_toml(&text, path.parent().unwrap_or(Path::new("."))).map_err(|e| match e {
+            SceneError::Syntax(m) => SceneError::Syntax(format!("{}: {m}", path.display())),
+            SceneError::Invalid(m) => SceneError::Invalid(format!("{}: {m}", path.display())),
+        })
+    }
+
+    /// Reads a scene from text; relative paths count from `dir`.
+    pub fn from_toml(text: &str, dir: &Path) -> Result<Scene, SceneError> {
+        let spec: SceneSpec = toml::from_str(text).map_err(|e| {
+            let at = e.span().map(|s| {
+                let before = &text[..s.start.min(text.len())];
+                let line = before.matches('\n').count() + 1;
+                let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+                format!("line {line}, column {column}: ")
+            });
+            SceneError::Syntax(format!("{}{}", at.unwrap_or_default(), e.message()))
+        })?;
+        fn bad<T>(m: String) -> Result<T, SceneError> {
+            Err(SceneError::Invalid(m))
+        }
+        let positive = |what: String, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                bad(format!("{what} must be > 0, got {v}"))
+            }
+        };
+        positive("physics.rate_hz".into(), spec.physics.rate_hz)?;
+        for (i, s) in spec.table.size.iter().enumerate() {
+            positive(format!("table.size[{i}]"), *s)?;
+        }
+        let half = [spec.table.size[0] / 2.0, spec.table.size[1] / 2.0];
+        let on_table = |p: [f64; 2]| p[0].abs() <= half[0] && p[1].abs() <= half[1];
+        for o in &spec.objects {
+            for (i, s) in o.size.iter().enumerate() {
+                positive(format!("object `{}`: size[{i}]", o.name), *s)?;
+            }
+            positive(format!("object `{}`: mass", o.name), o.mass)?;
+            if !on_table(o.start) {
+                return bad(format!(
+                    "object `{}`: start {:?} is off the table",
+                    o.name, o.start
+                ));
+            }
+        }
+        for a in &spec.areas {
+            if !on_table(a.center) {
+                return bad(format!(
+                    "area `{}`: center {:?} is off the table",
+                    a.name, a.center
+                ));
+            }
+            positive(format!("area `{}`: size[0]", a.name), a.size[0])?;
+            positive(format!("area `{}`: size[1]", a.name), a.size[1])?;
+        }
+        if let Some(task) = &spec.task {
+            for a in &task.actions {
+                if !spec.areas.iter().any(|x| x.name == a.area) {
+                    return bad(format!(
+                        "action `{}` names area `{}`, which is not declared under [[areas]]",
+                        a.name, a.area
+                    ));
+                }
+            }
+        }
+        positive("robot.speed_scale".into(), spec.robot.speed_scale)?;
+        positive("robot.max_acceleration".into(), spec.robot.max_acceleration)?;
+        positive("hand.radius".into(), spec.hand.radius)?;
+        let urdf = dir.join(&spec.robot.urdf);
+        Ok(Scene { spec, urdf })
+    }
+
+    pub fn object_index(&self, name: &str) -> Option<usize> {
+        self.spec.objects.iter().position(|o| o.name == name)
+    }
+
+    pub fn area(&self, name: &str) -> Option<&AreaSpec> {
+        self.spec.areas.iter().find(|a| a.name == name)
+    }
+
+    /// The area an object goes to, from the task's actions.
+    pub fn area_of(&self, object: &str) -> Option<&AreaSpec> {
+        let action = self
+            .spec
+            .task
+            .as_ref()?
+            .actions
+            .iter()
+            .find(|a| a.object == object)?;
+        self.area(&action.area)
+    }
+}

@@ -1,0 +1,330 @@
+//! The rapier world of a scene: table, objects, the URDF arm as a multibody with a fixed base,
+//! and the kinematic hand proxy.
+//!
+//! Modelling choices, stated once:
+//! - the arm's links carry their URDF inertia; links without `<inertial>` get the mass of their
+//!   collision geometry at 1000 kg/m³, or 0.01 kg when they have none;
+//! - the arm is gravity-compensated (its links have gravity scale 0), as real arm controllers
+//!   are, and tracks joint trajectories with acceleration-based joint motors;
+//! - the arm and the hand do not collide with anything: they grasp by fixed joints (a suction
+//!   gripper, a closed hand), and their clearance is measured, not simulated;
+//! - objects are boxes that rest on, and collide with, the table and each other.
+
+use rapier3d::prelude::*;
+
+use crate::arm::Arm;
+use crate::robot::{RobotError, RobotModel};
+use crate::scene::Scene;
+
+const TABLE: Group = Group::GROUP_1;
+const OBJECTS: Group = Group::GROUP_2;
+
+/// A failure to build the world.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WorldError {
+    #[error(transparent)]
+    Robot(#[from] RobotError),
+    #[error("robot.home has {got} angles; the robot has {expected} movable joints")]
+    Home { expected: usize, got: usize },
+    #[error("robot.end_effector `{0}` is not a link moved by the arm's joints")]
+    EndEffector(String),
+}
+
+/// A box on the table.
+#[derive(Debug, Clone)]
+pub struct Object {
+    pub name: String,
+    pub body: RigidBodyHandle,
+    pub half_extents: Vector,
+}
+
+/// The human hand proxy: a kinematic ball that can hold one object.
+#[derive(Debug, Clone)]
+pub struct Hand {
+    pub body: RigidBodyHandle,
+    pub collider: ColliderHandle,
+    pub radius: f32,
+    pub holding: Option<(usize, ImpulseJointHandle)>,
+}
+
+/// The simulated scene.
+pub struct World {
+    pub dt: f32,
+    gravity: Vector,
+    params: IntegrationParameters,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad_phase: DefaultBroadPhase,
+    narrow_phase: NarrowPhase,
+    pub bodies: RigidBodySet,
+    pub colliders: ColliderSet,
+    pub impulse_joints: ImpulseJointSet,
+    pub multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    ccd: CCDSolver,
+    pub arm: Arm,
+    pub objects: Vec<Object>,
+    pub hand: Hand,
+    /// Simulated time, seconds, and steps taken.
+    pub time: f64,
+    pub steps: u64,
+    /// The hand–arm clearance after the last step, and the smallest since the start (m).
+    pub hand_arm_distance: f32,
+    pub min_hand_arm_distance: f32,
+}
+
+impl Clone for World {
+    /// A copy to run ahead in (a dry run); the pipeline holds only scratch space.
+    fn clone(&self) -> World {
+        World {
+            dt: self.dt,
+            gravity: self.gravity,
+            params: self.params,
+            pipeline: PhysicsPipeline::new(),
+            islands: self.islands.clone(),
+            broad_phase: self.broad_phase.clone(),
+            narrow_phase: self.narrow_phase.clone(),
+            bodies: self.bodies.clone(),
+            colliders: self.colliders.clone(),
+            impulse_joints: self.impulse_joints.clone(),
+            multibody_joints: self.multibody_joints.clone(),
+            soft_bodies: self.soft_bodies.clone(),
+            ccd: self.ccd.clone(),
+            arm: self.arm.clone(),
+            objects: self.objects.clone(),
+            hand: self.hand.clone(),
+            time: self.time,
+            steps: self.steps,
+            hand_arm_distance: self.hand_arm_distance,
+            min_hand_arm_distance: self.min_hand_arm_distance,
+        }
+    }
+}
+
+fn v3(a: [f64; 3]) -> Vector {
+    Vector::new(a[0] as f32, a[1] as f32, a[2] as f32)
+}
+
+impl World {
+    /// Builds the world of `scene`, loading its robot.
+    pub fn new(scene: &Scene) -> Result<World, WorldError> {
+        let robot = RobotModel::load(&scene.urdf, &crate::resolve::SearchPath::from_env())?;
+        World::with_robot(scene, &robot)
+    }
+
+    /// Builds the world of `scene` with an already loaded robot.
+    pub fn with_robot(scene: &Scene, robot: &RobotModel) -> Result<World, WorldError> {
+        let spec = &scene.spec;
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let mut impulse_joints = ImpulseJointSet::new();
+        let mut multibody_joints = MultibodyJointSet::new();
+
+        // The table: its top at z = 0.
+        let [tx, ty, tz] = spec.table.size.map(|v| v as f32);
+        let table =
+            bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -tz / 2.0)));
+        let table_groups = InteractionGroups::new(TABLE, OBJECTS, InteractionTestMode::And);
+        colliders.insert_with_parent(
+            ColliderBuilder::cuboid(tx / 2.0, ty / 2.0, tz / 2.0)
+                .friction(0.8)
+                .collision_groups(table_groups),
+            table,
+            &mut bodies,
+        );
+
+        // The objects, resting on it.
+        let object_groups =
+            InteractionGroups::new(OBJECTS, TABLE | OBJECTS, InteractionTestMode::And);
+        let objects = spec
+            .objects
+            .iter()
+            .map(|o| {
+                let half = v3(o.size) / 2.0;
+                let pose = Pose::from_parts(
+                    Vector::new(o.start[0] as f32, o.start[1] as f32, half.z),
+                    Rotation::from_rotation_z(o.yaw as f32),
+                );
+                let body = bodies.insert(RigidBodyBuilder::dynamic().pose(pose).ccd_enabled(false));
+                colliders.insert_with_parent(
+                    ColliderBuilder::cuboid(half.x, half.y, half.z)
+                        .mass(o.mass as f32)
+                        .friction(0.8)
+                        .collision_groups(object_groups),
+                    body,
+                    &mut bodies,
+                );
+                Object {
+                    name: o.name.clone(),
+                    body,
+                    half_extents: half,
+                }
+            })
+            .collect();
+
+        // The hand: a kinematic sensor ball.
+        let hand_body = bodies
+            .insert(RigidBodyBuilder::kinematic_position_based().translation(v3(spec.hand.start)));
+        let none = InteractionGroups::new(Group::NONE, Group::NONE, InteractionTestMode::And);
+        let hand_collider = colliders.insert_with_parent(
+            ColliderBuilder::ball(spec.hand.radius as f32)
+                .sensor(true)
+                .collision_groups(none),
+            hand_body,
+            &mut bodies,
+        );
+        let hand = Hand {
+            body: hand_body,
+            collider: hand_collider,
+            radius: spec.hand.radius as f32,
+            holding: None,
+        };
+
+        let arm = Arm::insert(
+            scene,
+            robot,
+            &mut bodies,
+            &mut colliders,
+            &mut multibody_joints,
+        )?;
+
+        let dt = (1.0 / spec.physics.rate_hz) as f32;
+        let params = IntegrationParameters {
+            dt,
+            ..IntegrationParameters::default()
+        };
+        let mut world = World {
+            dt,
+            gravity: Vector::new(0.0, 0.0, -9.81),
+            params,
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad_phase: DefaultBroadPhase::default(),
+            narrow_phase: NarrowPhase::new(),
+            bodies,
+            colliders,
+            impulse_joints: std::mem::take(&mut impulse_joints),
+            multibody_joints,
+            soft_bodies: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+            arm,
+            objects,
+            hand,
+            time: 0.0,
+            steps: 0,
+            hand_arm_distance: f32::INFINITY,
+            min_hand_arm_distance: f32::INFINITY,
+        };
+        // A multibody's degrees of freedom are only counted on its first step: take it, then
+        // put the arm at its home pose, and start the clock afterwards.
+        let zeros = vec![0.0; world.arm.joints.len()];
+        world
+            .arm
+            .set_targets(&mut world.multibody_joints, &zeros, &zeros);
+        world.step();
+        let home: Vec<f32> = if spec.robot.home.is_empty() {
+            zeros
+        } else {
+            spec.robot.home.iter().map(|q| *q as f32).collect()
+        };
+        world
+            .arm
+            .go_home(&mut world.bodies, &mut world.multibody_joints, &home);
+        world.step();
+        world.time = 0.0;
+        world.steps = 0;
+        world.min_hand_arm_distance = world.hand_arm_distance;
+        Ok(world)
+    }
+
+    /// One fixed physics step; then the hand–arm clearance is measured.
+    pub fn step(&mut self) {
+        self.pipeline.step(
+            self.gravity,
+            &self.params,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+        self.time += self.dt as f64;
+        self.steps += 1;
+        self.hand_arm_distance = self.measure_hand_arm_distance();
+        self.min_hand_arm_distance = self.min_hand_arm_distance.min(self.hand_arm_distance);
+    }
+
+    fn measure_hand_arm_distance(&self) -> f32 {
+        let hand = &self.colliders[self.hand.collider];
+        self.arm
+            .colliders
+            .iter()
+            .filter_map(|c| {
+                let c = &self.colliders[*c];
+                rapier3d::parry::query::distance(
+                    hand.position(),
+                    hand.shape(),
+                    c.position(),
+                    c.shape(),
+                )
+                .ok()
+                .map(|d| d.distance)
+            })
+            .fold(f32::INFINITY, f32::min)
+    }
+
+    /// The centre of object i.
+    pub fn object_position(&self, i: usize) -> Vector {
+        self.bodies[self.objects[i].body].translation()
+    }
+
+    pub fn object_speed(&self, i: usize) -> f32 {
+        self.bodies[self.objects[i].body].linvel().length()
+    }
+
+    /// Moves the hand to `target` by the next step (it is kinematic).
+    pub fn move_hand(&mut self, target: Vector) {
+        self.bodies[self.hand.body].set_next_kinematic_translation(target);
+    }
+
+    pub fn hand_position(&self) -> Vector {
+        self.bodies[self.hand.body].translation()
+    }
+
+    /// The hand takes object i where it is (closes on it). Returns false if it already holds one.
+    pub fn hand_grasp(&mut self, i: usize) -> bool {
+        if self.hand.holding.is_some() {
+            return false;
+        }
+        let joint = self.fix_together(self.hand.body, self.objects[i].body);
+        self.hand.holding = Some((i, joint));
+        true
+    }
+
+    /// The hand lets go of what it holds.
+    pub fn hand_release(&mut self) -> Option<usize> {
+        let (i, joint) = self.hand.holding.take()?;
+        self.impulse_joints.remove(joint, true);
+        self.bodies[self.objects[i].body].wake_up(true);
+        Some(i)
+    }
+
+    /// A fixed joint holding `b` where it is relative to `a`.
+    pub(crate) fn fix_together(
+        &mut self,
+        a: RigidBodyHandle,
+        b: RigidBodyHandle,
+    ) -> ImpulseJointHandle {
+        let relative = self.bodies[a].position().inv_mul(self.bodies[b].position());
+        let joint = FixedJointBuilder::new()
+            .local_frame1(relative)
+            .local_frame2(Pose::IDENTITY);
+        self.impulse_joints.insert(a, b, joint, true)
+    }
+}
