@@ -9,6 +9,7 @@ mod demo;
 mod fit_cmd;
 mod plan_cmd;
 mod robot_cmd;
+mod tune_cmd;
 
 /// The default scene, relative to the workspace root.
 const DEFAULT_SCENE: &str = "scenes/desktop_assembly.toml";
@@ -50,6 +51,19 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run every robot action of a scene in the physics world at several speed scales: estimated
+    /// and executed durations, and whether each object ended in its area.
+    Tune {
+        /// The scene file.
+        #[arg(default_value = DEFAULT_SCENE)]
+        scene: PathBuf,
+        /// Comma-separated speed scales (multiplying the joint velocity and acceleration limits).
+        #[arg(long, value_delimiter = ',', default_value = "1")]
+        speed_scale: Vec<f64>,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Show a scene's task and the baseline and robust plans at its start (the default command).
     Task {
         /// The scene file.
@@ -88,6 +102,18 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Plan { problem }) => plan_cmd::run(&problem),
         Some(Command::Robot { urdf, json }) => robot_cmd::run(&urdf, json),
+        Some(Command::Tune {
+            scene,
+            speed_scale,
+            json,
+        }) => {
+            let scene = if scene.as_os_str() == DEFAULT_SCENE {
+                default_scene()
+            } else {
+                scene
+            };
+            tune_cmd::run(&scene, &speed_scale, json)
+        }
         Some(Command::Fit {
             trajectories,
             json,

@@ -1,1 +1,47 @@
-fn main() {}
+//! Physics steps per second in the desktop scene with the arm moving (picking and placing the
+//! fan back and forth), at the scene's 240 Hz. Real-time factor = steps per second / 240.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use tandem_sim::pick::PickPlace;
+use tandem_sim::scene::{AreaSpec, Scene};
+use tandem_sim::world::World;
+
+fn bench(c: &mut Criterion) {
+    let scene = Scene::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/desktop_assembly.toml"),
+    )
+    .expect("scene");
+    let fan = scene.object_index("fan").expect("fan");
+    let there = scene.area_of("fan").expect("area").clone();
+    let start = scene.spec.objects[fan].start;
+    let back = AreaSpec {
+        name: "start".into(),
+        center: start,
+        size: [0.12, 0.12],
+    };
+    let mut group = c.benchmark_group("desktop_scene");
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("step_with_arm_moving", |b| {
+        b.iter_custom(|iters| {
+            let mut world = World::new(&scene).expect("world");
+            let mut to_area = true;
+            let mut action = PickPlace::plan(&world, fan, &there).expect("reachable");
+            let started = Instant::now();
+            for _ in 0..iters {
+                if action.step(&mut world).is_some() {
+                    to_area = !to_area;
+                    let area = if to_area { &there } else { &back };
+                    action = PickPlace::plan(&world, fan, area).expect("reachable");
+                }
+            }
+            started.elapsed().max(Duration::from_nanos(1))
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

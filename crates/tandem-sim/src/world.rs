@@ -189,8 +189,11 @@ impl World {
         )?;
 
         let dt = (1.0 / spec.physics.rate_hz) as f32;
+        // Two solver iterations at 240 Hz: the steps are short, the contacts are boxes resting on a
+        // table, and the arm is a reduced-coordinate multibody (no joint drift to correct).
         let params = IntegrationParameters {
             dt,
+            num_solver_iterations: 2,
             ..IntegrationParameters::default()
         };
         let mut world = World {
