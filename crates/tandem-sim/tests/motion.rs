@@ -228,3 +228,81 @@ fn the_hand_moves_an_object_and_its_distance_to_the_arm_is_measured() {
     let base = w.bodies[w.arm.links[1]].translation();
     assert!(w.hand_arm_distance <= (w.hand_position() - base).length());
 }
+
+#[test]
+fn joint_speeds_stay_within_the_urdf_limits() {
+    for scale in [1.0, 2.0] {
+        let scene = with_speed(scale);
+        let mut w = World::new(&scene).unwrap();
+        let mut action = PickPlace::plan(&w, 0, scene.area_of("fan").unwrap()).unwrap();
+        let limits: Vec<f32> = w
+            .arm
+            .joints
+            .iter()
+            .map(|j| j.max_velocity * scale as f32)
+            .collect();
+        let mut last = w.arm.joint_positions(&w.multibody_joints);
+        let mut peak = vec![0.0f32; last.len()];
+        for _ in 0..10_000 {
+            let done = action.step(&mut w).is_some();
+            let q = w.arm.joint_positions(&w.multibody_joints);
+            for j in 0..q.len() {
+                peak[j] = peak[j].max((q[j] - last[j]).abs() / w.dt);
+            }
+            last = q;
+            if done {
+                break;
+            }
+        }
+        for (j, (p, l)) in peak.iter().zip(&limits).enumerate() {
+            // The motors track the planned profile, which peaks exactly at the limit.
+            assert!(
+                *p <= 1.05 * l,
+                "scale {scale}, joint {j}: {p} rad/s against a limit of {l}"
+            );
+        }
+        if scale == 1.0 {
+            // At twice the speed these short moves are limited by acceleration instead.
+            assert!(
+                peak.iter().zip(&limits).any(|(p, l)| *p > 0.8 * l),
+                "some joint runs near its limit: {peak:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_seven_joint_arm_with_fingers_works_too() {
+    // The Panda: 7 revolute joints, asymmetric limits, two prismatic fingers (one a mimic), no
+    // <inertial> anywhere.
+    let mut scene = desktop();
+    scene.urdf = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../robots/panda/moveit_resources_panda_description/urdf/panda.urdf");
+    scene.spec.robot.end_effector = "panda_hand".into();
+    scene.spec.robot.tool_offset = [0.0, 0.0, 0.11];
+    scene.spec.robot.base = [0.0, 0.45, 0.0];
+    scene.spec.robot.home = vec![0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785, 0.03, 0.03];
+    let mut w = World::new(&scene).unwrap();
+    assert_eq!(w.arm.joints.len(), 9);
+    assert!(w.arm.joints[8].mimic.is_some());
+    let target = Vector::new(0.1, 0.05, 0.12);
+    let seed = w.arm.joint_positions(&w.multibody_joints);
+    let q = w
+        .arm
+        .solve_ik(&w.bodies, &w.multibody_joints, target, &seed)
+        .unwrap();
+    for (j, x) in w.arm.joints.iter().zip(&q) {
+        assert!(
+            (j.lower..=j.upper).contains(x),
+            "{}: {x} outside [{}, {}]",
+            j.name,
+            j.lower,
+            j.upper
+        );
+    }
+    move_to(&mut w, &q);
+    assert!((w.arm.tool_pose(&w.bodies).translation - target).length() < 0.005);
+    let tape = scene.object_index("tape").unwrap();
+    let r = estimate_and_execute(&mut w, tape, scene.area_of("tape").unwrap());
+    assert_eq!(r.executed.outcome, Outcome::Placed, "{r:?}");
+}
