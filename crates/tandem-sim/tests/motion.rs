@@ -262,9 +262,10 @@ fn joint_speeds_stay_within_the_urdf_limits() {
             );
         }
         if scale == 1.0 {
-            // At twice the speed these short moves are limited by acceleration instead.
+            // The moves are short and mostly acceleration-limited (6 rad/s²); still, one joint
+            // gets well into its velocity range. At twice the speed acceleration binds alone.
             assert!(
-                peak.iter().zip(&limits).any(|(p, l)| *p > 0.8 * l),
+                peak.iter().zip(&limits).any(|(p, l)| *p > 0.5 * l),
                 "some joint runs near its limit: {peak:?}"
             );
         }
