@@ -1,29 +1,50 @@
-//! The default job until the co-simulation exists: a scene's task, and the baseline and robust
-//! plans at its start for each action the human may begin with.
+//! The default job until the co-simulation exists: a scene's task, the robot's durations
+//! measured in its physics scene, and the baseline and robust plans at the start for each
+//! action the human may begin with.
 
 use std::path::Path;
 
 use tandem_plan::{
     robot_next_action, solve, Agent, Mode, PlanAction, Problem, UncertainDuration, DEFAULT_EPSILON,
 };
+use tandem_sim::pick::estimate;
+use tandem_sim::scene::Scene;
+use tandem_sim::world::World;
 use tandem_task::{ActionId, Progress, TaskTree};
 
 use crate::UsageError;
 
-pub fn run(scene: &Path, robot_factor: f64, sigma_factor: f64) -> Result<(), UsageError> {
-    for (name, v) in [
-        ("--robot-factor", robot_factor),
-        ("--sigma-factor", sigma_factor),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(UsageError(format!(
-                "{name} must be a finite number >= 0, got {v}"
-            )));
-        }
+pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
+    if !(sigma_factor.is_finite() && sigma_factor >= 0.0) {
+        return Err(UsageError(format!(
+            "--sigma-factor must be a finite number >= 0, got {sigma_factor}"
+        )));
     }
     let shown = scene.display();
     let text = std::fs::read_to_string(scene).map_err(|e| UsageError(format!("{shown}: {e}")))?;
     let tree = TaskTree::from_toml(&text).map_err(|e| UsageError(format!("{shown}: {e}")))?;
+    // The robot's duration for each action it can do: a dry run from the home pose.
+    let physical = Scene::load(scene).map_err(|e| UsageError(e.to_string()))?;
+    let world = World::new(&physical).map_err(|e| UsageError(format!("{shown}: {e}")))?;
+    let mut robot_s: Vec<Option<f64>> = vec![None; tree.len()];
+    for id in tree.ids().filter(|id| tree.action(*id).capability.robot) {
+        let a = tree.action(id);
+        let (Some(object), Some(area)) = (physical.object_index(&a.object), physical.area(&a.area))
+        else {
+            return Err(UsageError(format!(
+                "{shown}: action `{}` has no physical object or area",
+                a.name
+            )));
+        };
+        let report = estimate(&world, object, area);
+        if !report.placed() {
+            return Err(UsageError(format!(
+                "{shown}: the robot cannot do `{}`: {:?}",
+                a.name, report.outcome
+            )));
+        }
+        robot_s[id.0] = Some(report.duration_s);
+    }
 
     println!("Task of {shown}: {} actions", tree.len());
     for id in tree.ids() {
@@ -43,8 +64,9 @@ pub fn run(scene: &Path, robot_factor: f64, sigma_factor: f64) -> Result<(), Usa
             .filter(|b| tree.conflict(id, *b))
             .map(|b| tree.action(b).name.as_str())
             .collect();
+        let robot = robot_s[id.0].map_or(String::new(), |d| format!(", robot {d:.2} s"));
         println!(
-            "  {:<8} {:<22} {:<15} human {:.2} s{}{}",
+            "  {:<8} {:<22} {:<15} human {:.2} s{robot}{}{}",
             a.name,
             a.title.as_deref().unwrap_or(""),
             who,
@@ -63,9 +85,9 @@ pub fn run(scene: &Path, robot_factor: f64, sigma_factor: f64) -> Result<(), Usa
     }
     println!();
     println!(
-        "Plans at the start, when the human begins each action. Assumed until the physics scene \
-         measures them: robot = {robot_factor} x the human's nominal duration; human uncertainty \
-         sigma = {sigma_factor} x nominal (epsilon = {DEFAULT_EPSILON})."
+        "Plans at the start, when the human begins each action. Robot durations: measured by a dry \
+         run in the physics scene from the home pose. Human uncertainty: assumed until the \
+         co-simulation estimates it, sigma = {sigma_factor} x nominal (epsilon = {DEFAULT_EPSILON})."
     );
     let progress = Progress::new(&tree);
     for first in progress.enabled(&tree) {
@@ -75,7 +97,7 @@ pub fn run(scene: &Path, robot_factor: f64, sigma_factor: f64) -> Result<(), Usa
         let horizon = progress.horizon(&tree, Some(first));
         println!("  human starts {}:", tree.action(first).name);
         for mode in [Mode::Baseline, Mode::Robust] {
-            let problem = horizon_problem(&tree, first, &horizon, mode, robot_factor, sigma_factor)
+            let problem = horizon_problem(&tree, first, &horizon, mode, &robot_s, sigma_factor)
                 .map_err(|e| UsageError(format!("{shown}: {e}")))?;
             let plan = solve(&problem);
             let marks: Vec<String> = horizon
@@ -108,7 +130,7 @@ fn horizon_problem(
     current: ActionId,
     horizon: &[ActionId],
     mode: Mode,
-    robot_factor: f64,
+    robot_s: &[Option<f64>],
     sigma_factor: f64,
 ) -> Result<Problem, tandem_plan::PlanError> {
     let nominal = tree.action(current).human_s;
@@ -122,7 +144,7 @@ fn horizon_problem(
                     mean_s: a.human_s,
                     sigma_s: sigma_factor * a.human_s,
                 }),
-                robot_s: vec![a.capability.robot.then_some(robot_factor * a.human_s)],
+                robot_s: vec![robot_s[id.0]],
             }
         })
         .collect();

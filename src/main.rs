@@ -64,15 +64,11 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Show a scene's task and the baseline and robust plans at its start (the default command).
+    /// Show a scene's task, the robot's measured durations, and the baseline and robust plans at its start (the default command).
     Task {
         /// The scene file.
         #[arg(default_value = DEFAULT_SCENE)]
         scene: PathBuf,
-        /// Robot durations, as a multiple of each action's nominal human duration. The physical
-        /// scene, which will measure them, does not exist yet.
-        #[arg(long, default_value_t = 1.5)]
-        robot_factor: f64,
         /// Uncertainty half-width σ of each human duration, as a fraction of it.
         #[arg(long, default_value_t = 0.3)]
         sigma_factor: f64,
@@ -121,7 +117,6 @@ fn main() -> ExitCode {
         }) => fit_cmd::run(&trajectories, json, per_trial),
         Some(Command::Task {
             scene,
-            robot_factor,
             sigma_factor,
         }) => {
             let scene = if scene.as_os_str() == DEFAULT_SCENE {
@@ -129,9 +124,9 @@ fn main() -> ExitCode {
             } else {
                 scene
             };
-            demo::run(&scene, robot_factor, sigma_factor)
+            demo::run(&scene, sigma_factor)
         }
-        None => demo::run(&default_scene(), 1.5, 0.3),
+        None => demo::run(&default_scene(), 0.3),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
