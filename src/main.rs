@@ -90,6 +90,15 @@ fn default_scene() -> PathBuf {
     }
 }
 
+/// The scene given, with the default one found wherever `cargo run` starts from.
+fn locate(scene: PathBuf) -> PathBuf {
+    if scene.as_os_str() == DEFAULT_SCENE {
+        default_scene()
+    } else {
+        scene
+    }
+}
+
 /// A failure caused by the user's input: reported on one line, exit code 2.
 pub struct UsageError(pub String);
 
@@ -102,14 +111,7 @@ fn main() -> ExitCode {
             scene,
             speed_scale,
             json,
-        }) => {
-            let scene = if scene.as_os_str() == DEFAULT_SCENE {
-                default_scene()
-            } else {
-                scene
-            };
-            tune_cmd::run(&scene, &speed_scale, json)
-        }
+        }) => tune_cmd::run(&locate(scene), &speed_scale, json),
         Some(Command::Fit {
             trajectories,
             json,
@@ -118,14 +120,7 @@ fn main() -> ExitCode {
         Some(Command::Task {
             scene,
             sigma_factor,
-        }) => {
-            let scene = if scene.as_os_str() == DEFAULT_SCENE {
-                default_scene()
-            } else {
-                scene
-            };
-            demo::run(&scene, sigma_factor)
-        }
+        }) => demo::run(&locate(scene), sigma_factor),
         None => demo::run(&default_scene(), 0.3),
     };
     match result {
