@@ -2,10 +2,15 @@
 //! the parameters `{D, t0, μ, σ}` of each axis minimise the sum of squared velocity errors over
 //! every sample of every trial.
 //!
-//! The axes are independent given the data, so each is fitted on its own (four parameters,
-//! `σ` as `ln σ` so it stays positive), from closed-form starting points: the peak time and
-//! peak speed of the data give μ and t0 for a chosen σ, the integral of the velocity gives D.
-//! Three starting σ are tried and the best fit kept. The `levenberg-marquardt` crate works on
+//! The axes are independent given the data, so each is fitted on its own (four parameters),
+//! from closed-form starting points: the peak time and peak speed of the data give μ and t0
+//! for a chosen σ, the integral of the velocity gives D. Three starting σ are tried and the
+//! best fit kept.
+//!
+//! A lognormal with σ → 0 and t0 → −∞ tends to a Gaussian bump, and recorded motion (a long
+//! rest before the movement) can pull a free fit there: parameters that explain the data but
+//! mean nothing. So the fit works on bounded parameters: `σ = σ_min + (σ_max − σ_min)
+//! sigmoid(b)` within [`SIGMA_RANGE`], and `t0 = t_peak − e^a`, before the data's peak. The `levenberg-marquardt` crate works on
 //! nalgebra 0.34; that version stays inside this module.
 
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
@@ -56,6 +61,9 @@ pub enum FitError {
 
 /// Fewer samples than this cannot pin four parameters down with any confidence.
 pub const MIN_SAMPLES: usize = 10;
+
+/// The range of σ a fitted stroke may take (human strokes lie well inside it).
+pub const SIGMA_RANGE: (f64, f64) = (0.05, 1.2);
 
 /// An axis that travels less than this (metres) is taken as not moving: D = 0.
 const STILL_M: f64 = 1e-4;
@@ -172,7 +180,8 @@ fn fit_axis(trials: &[VelocityTrial], axis: usize) -> Lognormal {
         let problem = AxisProblem {
             trials,
             axis,
-            p: Vector4::new(d, t0, mu, sigma.ln()),
+            peak_t,
+            p: AxisProblem::encode(&start, peak_t),
         };
         let (solved, _report) = LevenbergMarquardt::new()
             .with_patience(200)
@@ -206,20 +215,38 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
-/// The least-squares problem of one axis: parameters (D, t0, μ, ln σ).
+/// The least-squares problem of one axis: parameters (D, a, μ, b) with `t0 = t_peak − e^a`
+/// and `σ = σ_min + (σ_max − σ_min) sigmoid(b)`.
 struct AxisProblem<'a> {
     trials: &'a [VelocityTrial],
     axis: usize,
+    peak_t: f64,
     p: Vector4<f64>,
 }
 
+fn sigmoid(x: f64) -> f64 {
+    1.0 / (1.0 + (-x).exp())
+}
+
 impl AxisProblem<'_> {
+    fn encode(s: &Lognormal, peak_t: f64) -> Vector4<f64> {
+        let (lo, hi) = SIGMA_RANGE;
+        let u = ((s.sigma - lo) / (hi - lo)).clamp(1e-6, 1.0 - 1e-6);
+        Vector4::new(
+            s.d,
+            (peak_t - s.t0).max(1e-6).ln(),
+            s.mu,
+            (u / (1.0 - u)).ln(),
+        )
+    }
+
     fn stroke(&self) -> Lognormal {
+        let (lo, hi) = SIGMA_RANGE;
         Lognormal {
             d: self.p[0],
-            t0: self.p[1],
+            t0: self.peak_t - self.p[1].exp(),
             mu: self.p[2],
-            sigma: self.p[3].exp(),
+            sigma: lo + (hi - lo) * sigmoid(self.p[3]),
         }
     }
 
@@ -265,11 +292,14 @@ impl LeastSquaresProblem<f64, Dyn, U4> for AxisProblem<'_> {
             let Some(z) = s.z(t) else { continue };
             let tau = t - s.t0;
             let v = s.velocity(t);
-            // ∂v/∂D = Λ, ∂v/∂t0 = v (z/σ + 1)/τ, ∂v/∂μ = v z/σ, ∂v/∂ln σ = v (z² − 1).
+            // ∂v/∂D = Λ, ∂v/∂t0 = v (z/σ + 1)/τ, ∂v/∂μ = v z/σ, ∂v/∂σ = v (z² − 1)/σ, through
+            // ∂t0/∂a = −e^a and ∂σ/∂b = (σ_max − σ_min) sigmoid(b) (1 − sigmoid(b)).
+            let (lo, hi) = SIGMA_RANGE;
+            let g = sigmoid(self.p[3]);
             j[(row, 0)] = s.lambda(t);
-            j[(row, 1)] = v * (z / s.sigma + 1.0) / tau;
+            j[(row, 1)] = -v * (z / s.sigma + 1.0) / tau * self.p[1].exp();
             j[(row, 2)] = v * z / s.sigma;
-            j[(row, 3)] = v * (z * z - 1.0);
+            j[(row, 3)] = v * (z * z - 1.0) / s.sigma * (hi - lo) * g * (1.0 - g);
         }
         Some(j)
     }

@@ -186,3 +186,64 @@ fn bad_data_are_errors() {
     );
     assert_eq!(fit_stroke(&[]), Err(FitError::NoTrials));
 }
+
+/// Real hand motion (see `tests/data/README.md`): fitted per trial, every fit explains most of
+/// the signal, stays inside the parameter bounds, and puts the peak and the amplitude where the
+/// data has them. Pooled over trials whose onsets differ, one model fits far worse: each trial
+/// counts from its own first sample, and the onsets here range over a second.
+#[test]
+fn fits_real_recorded_hand_motion() {
+    use tandem_human::fit::SIGMA_RANGE;
+    use tandem_human::trajectory::read_csv;
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/gunpoint_point_reach.csv"
+    ))
+    .unwrap();
+    let trials = read_csv(&text).unwrap();
+    assert_eq!(trials.len(), 5);
+    let mut snrs = Vec::new();
+    for trial in &trials {
+        let data = trial.velocity_trial();
+        let fit = fit_stroke(std::slice::from_ref(&data)).unwrap();
+        let x = fit.stroke.axes[0];
+        snrs.push(fit.snr_db);
+        // Measured: 11.5 to 25.2 dB.
+        assert!(fit.snr_db > 10.0, "trial {}: {} dB", trial.name, fit.snr_db);
+        assert!((SIGMA_RANGE.0..=SIGMA_RANGE.1).contains(&x.sigma));
+        let rise = trial.x.last().unwrap() - trial.x[0];
+        // The trials stop at the highest point, where a lognormal still has a little way to go:
+        // D may exceed the recorded rise (measured: up to 11%).
+        assert!(
+            (x.d - rise).abs() < 0.15 * rise,
+            "trial {}: D {} vs rise {rise}",
+            trial.name,
+            x.d
+        );
+        let peak = data.t[(0..data.t.len())
+            .max_by(|a, b| data.v[0][*a].total_cmp(&data.v[0][*b]))
+            .unwrap()];
+        eprintln!(
+            "trial {}: SNR {:.1} dB, peak {:.3} s vs {peak:.3} s, D {:.3} vs {rise:.3}",
+            trial.name,
+            fit.snr_db,
+            x.peak_time(),
+            x.d
+        );
+        // Within three frames: the velocity of a 30 fps track peaks on a frame, the fit between.
+        assert!(
+            (x.peak_time() - peak).abs() < 3.0 / 30.0,
+            "trial {}: peak {} vs {peak}",
+            trial.name,
+            x.peak_time()
+        );
+        assert_eq!(fit.stroke.axes[1].d, 0.0, "the y column is constant");
+    }
+    let all: Vec<VelocityTrial> = trials.iter().map(|t| t.velocity_trial()).collect();
+    let pooled = fit_stroke(&all).unwrap();
+    assert!(
+        pooled.snr_db < snrs.iter().copied().fold(f64::INFINITY, f64::min),
+        "{} dB pooled",
+        pooled.snr_db
+    );
+}
