@@ -54,10 +54,10 @@ fn describes_the_ur5_as_json() {
 fn broken_robots_exit_2_with_the_defect() {
     for (file, message) in [
         (
-            "../shared/robots/broken/kinova_gen3_lite/kortex_description/arms/gen3_lite/6dof/urdf/GEN3-LITE.urdf",
+            "robots/broken/kinova_gen3_lite/kortex_description/arms/gen3_lite/6dof/urdf/GEN3-LITE.urdf",
             "link `BASE`: collision mesh `package://kortex_description/gen3_lite/meshes/BASE.STL` not found",
         ),
-        ("../shared/robots/broken/k_sample_dual_arm/sample.urdf", "names parent link `root`, which is not declared"),
+        ("robots/broken/k_sample_dual_arm/sample.urdf", "names parent link `root`, which is not declared"),
     ] {
         let out = tandem(&["robot", file, "--json"]);
         let stderr = String::from_utf8_lossy(&out.stderr);

@@ -17,9 +17,9 @@ fn panda() -> PathBuf {
     workspace().join("robots/panda/moveit_resources_panda_description/urdf/panda.urdf")
 }
 
-/// The read-only shared folder beside the checkout (CI lays it there too).
+/// Real files with real defects, shipped under `robots/broken/`.
 fn broken(rest: &str) -> PathBuf {
-    workspace().join("../shared/robots/broken").join(rest)
+    workspace().join("robots/broken").join(rest)
 }
 
 #[test]
