@@ -209,6 +209,21 @@ impl Scene {
                 }
             }
         }
+        let finite = |what: &str, values: &[f64]| {
+            if values.iter().all(|v| v.is_finite()) {
+                Ok(())
+            } else {
+                bad(format!("{what} must be finite numbers, got {values:?}"))
+            }
+        };
+        finite("robot.base", &spec.robot.base)?;
+        finite("robot.base_yaw", &[spec.robot.base_yaw])?;
+        finite("robot.tool_offset", &spec.robot.tool_offset)?;
+        finite("robot.home", &spec.robot.home)?;
+        finite("hand.start", &spec.hand.start)?;
+        for o in &spec.objects {
+            finite(&format!("object `{}`: yaw", o.name), &[o.yaw])?;
+        }
         positive("robot.speed_scale".into(), spec.robot.speed_scale)?;
         positive("robot.max_acceleration".into(), spec.robot.max_acceleration)?;
         positive("hand.radius".into(), spec.hand.radius)?;

@@ -197,3 +197,64 @@ fn sloppy_mesh_references_are_resolved_and_the_rule_reported() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn bad_scenes_are_errors_naming_the_field() {
+    use tandem_sim::scene::Scene;
+    let text = std::fs::read_to_string(workspace().join("scenes/desktop_assembly.toml")).unwrap();
+    let dir = workspace().join("scenes");
+    assert!(Scene::from_toml(&text, &dir).is_ok());
+    for (from, to, message) in [
+        (
+            "start = [-0.28, -0.08]",
+            "start = [-2.28, -0.08]",
+            "object `fan`: start [-2.28, -0.08] is off the table",
+        ),
+        (
+            "mass = 0.15",
+            "mass = -0.15",
+            "object `fan`: mass must be > 0",
+        ),
+        (
+            "base_yaw = -1.5708",
+            "base_yaw = nan",
+            "robot.base_yaw must be finite",
+        ),
+        ("radius = 0.04", "radius = 0", "hand.radius must be > 0"),
+        (
+            "rate_hz = 240",
+            "rate_hz = 0",
+            "physics.rate_hz must be > 0",
+        ),
+        (
+            "area = \"tape_area\"",
+            "area = \"tap_area\"",
+            "action `tape` names area `tap_area`, which is not declared",
+        ),
+        ("end_effector = \"tool0\"", "end_effector = 7", "line "),
+    ] {
+        assert!(text.contains(from), "test setup: {from}");
+        let e = Scene::from_toml(&text.replacen(from, to, 1), &dir).unwrap_err();
+        assert!(e.to_string().contains(message), "{from} -> {to}: {e}");
+    }
+    // A scene whose robot file is broken fails when the world is built, naming the defect.
+    let broken = text.replacen(
+        "urdf = \"../robots/ur5/ur_description/urdf/ur5_robot.urdf\"",
+        "urdf = \"../robots/broken/k_sample_dual_arm/sample.urdf\"",
+        1,
+    );
+    let scene = Scene::from_toml(&broken, &dir).unwrap();
+    let e = tandem_sim::world::World::new(&scene)
+        .err()
+        .expect("a broken robot");
+    assert!(e.to_string().contains("names parent link `root`"), "{e}");
+    let mut wrong = Scene::from_toml(&text, &dir).unwrap();
+    wrong.spec.robot.end_effector = "no_such_link".into();
+    let e = tandem_sim::world::World::new(&wrong)
+        .err()
+        .expect("an unknown link");
+    assert!(
+        e.to_string().contains("link `no_such_link` not found"),
+        "{e}"
+    );
+}
