@@ -12,6 +12,9 @@
 
 use rapier3d::prelude::*;
 
+/// A point in the world, metres (rapier's vector type, re-exported for callers).
+pub type Vector3 = Vector;
+
 use crate::arm::Arm;
 use crate::robot::{RobotError, RobotModel};
 use crate::scene::Scene;

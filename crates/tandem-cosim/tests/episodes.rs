@@ -1,0 +1,125 @@
+//! Whole episodes of the closed loop on the desktop scene.
+
+use std::path::Path;
+
+use tandem_cosim::{run_episode, EpisodeConfig, Planner, Setup};
+use tandem_human::worker::{IdleSpec, WorkerProfile};
+
+fn setup() -> Setup {
+    Setup::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/desktop_assembly.toml"))
+        .unwrap()
+}
+
+#[test]
+fn an_episode_of_each_worker_completes_with_every_action_done() {
+    let setup = setup();
+    for worker in ["efficient", "lazy", "slacking"] {
+        for planner in [Planner::Baseline, Planner::Robust] {
+            let r = run_episode(
+                &setup,
+                &EpisodeConfig::new(WorkerProfile::named(worker).unwrap(), planner, 3),
+            )
+            .unwrap();
+            assert!(r.completed, "{worker} {planner:?}: {r:?}");
+            assert!(r.placed.iter().all(|p| p.1), "{worker} {planner:?}: every object in its area: {:?}", r.placed);
+            let mut names: Vec<&str> = r.actions.iter().map(|a| a.name.as_str()).collect();
+            names.sort();
+            assert_eq!(
+                names,
+                ["fan", "hood", "label", "memory", "tape"],
+                "{worker} {planner:?}"
+            );
+            // Only the human closes the hood, and it comes after the motherboard.
+            let hood = r.actions.iter().find(|a| a.name == "hood").unwrap();
+            assert_eq!(hood.agent, "human");
+            for part in ["fan", "memory", "tape"] {
+                let p = r.actions.iter().find(|a| a.name == part).unwrap();
+                assert!(
+                    p.end_s <= hood.start_s + 1e-9,
+                    "{worker}: {part} ends {} after the hood starts {}",
+                    p.end_s,
+                    hood.start_s
+                );
+            }
+            assert!(
+                r.actions.iter().any(|a| a.agent == "robot0"),
+                "the robot does something: {r:?}"
+            );
+            // The clearance is measured (zero when the hand and the arm touched).
+            assert!(
+                r.replans > 0
+                    && r.min_hand_arm_distance_m >= 0.0
+                    && r.min_hand_arm_distance_m < 1.0,
+                "{r:?}"
+            );
+            assert_eq!(
+                r.completion_s,
+                r.actions.iter().map(|a| a.end_s).fold(0.0, f64::max)
+            );
+        }
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_episode() {
+    let setup = setup();
+    let cfg = EpisodeConfig::new(WorkerProfile::slacking(), Planner::Robust, 11);
+    let (mut a, mut b) = (
+        run_episode(&setup, &cfg).unwrap(),
+        run_episode(&setup, &cfg).unwrap(),
+    );
+    // Everything but the planner's wall time is simulated, hence identical.
+    a.planner_time_s = 0.0;
+    b.planner_time_s = 0.0;
+    assert_eq!(a, b);
+}
+
+#[test]
+fn a_worker_who_stops_for_good_ends_as_an_incomplete_episode() {
+    let setup = setup();
+    let quitter = WorkerProfile {
+        idle: Some(IdleSpec {
+            action: [1, 1],
+            duration_s: [1e6, 1e6],
+        }),
+        ..WorkerProfile::efficient()
+    };
+    let cfg = EpisodeConfig {
+        time_limit_s: 25.0,
+        ..EpisodeConfig::new(quitter, Planner::Robust, 2)
+    };
+    let r = run_episode(&setup, &cfg).unwrap();
+    assert!(!r.completed, "{r:?}");
+    assert!(
+        (r.completion_s - 25.0).abs() < 0.01,
+        "ends at the time limit: {}",
+        r.completion_s
+    );
+    assert!(
+        !r.actions.iter().any(|a| a.name == "hood"),
+        "the hood waits for the human forever"
+    );
+}
+
+#[test]
+fn every_object_ends_in_its_area_and_recognition_mostly_names_the_right_action() {
+    let setup = setup();
+    for worker in ["efficient", "lazy"] {
+        let r = run_episode(
+            &setup,
+            &EpisodeConfig::new(WorkerProfile::named(worker).unwrap(), Planner::Robust, 5),
+        )
+        .unwrap();
+        assert!(r.completed);
+        for (name, inside) in &r.placed {
+            assert!(
+                inside,
+                "{worker}: {name} is not in its area at the end: {r:?}"
+            );
+        }
+        assert!(
+            r.recognized >= 3 && r.recognized_correctly as f64 >= 0.6 * r.recognized as f64,
+            "{r:?}"
+        );
+    }
+}
