@@ -5,10 +5,13 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod compare_cmd;
 mod demo;
 mod fit_cmd;
+mod gantt;
 mod plan_cmd;
 mod robot_cmd;
+mod run_cmd;
 mod tune_cmd;
 
 /// The default scene, relative to the workspace root.
@@ -42,6 +45,41 @@ enum Command {
         /// Fit each trial on its own instead of one model over all of them.
         #[arg(long)]
         per_trial: bool,
+    },
+    /// Run one episode of the co-simulation.
+    Run {
+        /// The scene file.
+        #[arg(default_value = DEFAULT_SCENE)]
+        scene: PathBuf,
+        /// `efficient`, `lazy`, `slacking`, or a worker described under [workers.NAME] in the scene.
+        #[arg(long, default_value = "efficient")]
+        worker: String,
+        /// `robust` or `baseline`.
+        #[arg(long, default_value = "robust")]
+        planner: String,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Write a chart of who did what when (SVG).
+        #[arg(long)]
+        gantt: Option<PathBuf>,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Monte Carlo over seeded workers for every worker × planner, in parallel.
+    Compare {
+        /// The scene file.
+        #[arg(default_value = DEFAULT_SCENE)]
+        scene: PathBuf,
+        /// Episodes per worker × planner cell.
+        #[arg(long, default_value_t = 100)]
+        seeds: u64,
+        /// Also write every episode as a CSV row.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
     },
     /// Describe a URDF robot: what the file holds and what was loaded.
     Robot {
@@ -107,6 +145,27 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Plan { problem }) => plan_cmd::run(&problem),
         Some(Command::Robot { urdf, json }) => robot_cmd::run(&urdf, json),
+        Some(Command::Run {
+            scene,
+            worker,
+            planner,
+            seed,
+            gantt,
+            json,
+        }) => run_cmd::run(
+            &locate(scene),
+            &worker,
+            &planner,
+            seed,
+            gantt.as_deref(),
+            json,
+        ),
+        Some(Command::Compare {
+            scene,
+            seeds,
+            csv,
+            json,
+        }) => compare_cmd::run(&locate(scene), seeds, csv.as_deref(), json),
         Some(Command::Tune {
             scene,
             speed_scale,

@@ -21,7 +21,11 @@ fn an_episode_of_each_worker_completes_with_every_action_done() {
             )
             .unwrap();
             assert!(r.completed, "{worker} {planner:?}: {r:?}");
-            assert!(r.placed.iter().all(|p| p.1), "{worker} {planner:?}: every object in its area: {:?}", r.placed);
+            assert!(
+                r.placed.iter().all(|p| p.1),
+                "{worker} {planner:?}: every object in its area: {:?}",
+                r.placed
+            );
             let mut names: Vec<&str> = r.actions.iter().map(|a| a.name.as_str()).collect();
             names.sort();
             assert_eq!(
