@@ -12,9 +12,22 @@ fn tandem(args: &[&str]) -> Output {
 
 #[test]
 fn run_prints_the_documented_json_and_is_reproducible() {
-    let args = ["run", "--worker", "lazy", "--planner", "robust", "--seed", "4", "--json"];
+    let args = [
+        "run",
+        "--worker",
+        "lazy",
+        "--planner",
+        "robust",
+        "--seed",
+        "4",
+        "--json",
+    ];
     let out = tandem(&args);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["completed"], true);
     assert!(v["completion_s"].as_f64().unwrap() > 5.0);
@@ -22,7 +35,10 @@ fn run_prints_the_documented_json_and_is_reproducible() {
     assert_eq!(actions.len(), 5);
     for a in actions {
         assert!(a["name"].is_string() && a["start_s"].is_f64() && a["end_s"].is_f64());
-        assert!(["human", "robot0"].contains(&a["agent"].as_str().unwrap()), "{a}");
+        assert!(
+            ["human", "robot0"].contains(&a["agent"].as_str().unwrap()),
+            "{a}"
+        );
     }
     assert!(v["replans"].as_u64().unwrap() > 0);
     // The same seed, the same episode (the planner's wall time aside).
@@ -34,12 +50,27 @@ fn run_prints_the_documented_json_and_is_reproducible() {
 #[test]
 fn run_writes_a_gantt_chart() {
     let path = std::env::temp_dir().join(format!("tandem-gantt-{}.svg", std::process::id()));
-    let out = tandem(&["run", "--worker", "slacking", "--seed", "2", "--gantt", path.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = tandem(&[
+        "run",
+        "--worker",
+        "slacking",
+        "--seed",
+        "2",
+        "--gantt",
+        path.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let svg = std::fs::read_to_string(&path).unwrap();
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
     for name in ["fan", "memory", "tape", "label", "hood", "human", "robot0"] {
-        assert!(svg.contains(&format!(">{name}<")), "{name} missing from the chart");
+        assert!(
+            svg.contains(&format!(">{name}<")),
+            "{name} missing from the chart"
+        );
     }
     std::fs::remove_file(&path).ok();
 }
@@ -48,7 +79,8 @@ fn run_writes_a_gantt_chart() {
 fn bad_run_options_are_refused() {
     let out = tandem(&["run", "--worker", "sleepy"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown worker `sleepy` (known: efficient, lazy, slacking)"));
+    assert!(String::from_utf8_lossy(&out.stderr)
+        .contains("unknown worker `sleepy` (known: efficient, lazy, slacking)"));
     let out = tandem(&["run", "--planner", "greedy"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown planner `greedy`"));
@@ -57,16 +89,34 @@ fn bad_run_options_are_refused() {
 #[test]
 fn compare_gives_every_cell_with_an_interval() {
     let csv = std::env::temp_dir().join(format!("tandem-compare-{}.csv", std::process::id()));
-    let out = tandem(&["compare", "--seeds", "2", "--json", "--csv", csv.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = tandem(&[
+        "compare",
+        "--seeds",
+        "2",
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let cells = v["cells"].as_array().unwrap();
     assert_eq!(cells.len(), 6);
     for c in cells {
         assert_eq!(c["n"], 2);
-        let (lo, mean, hi) = (c["ci95_s"][0].as_f64().unwrap(), c["mean_s"].as_f64().unwrap(), c["ci95_s"][1].as_f64().unwrap());
+        let (lo, mean, hi) = (
+            c["ci95_s"][0].as_f64().unwrap(),
+            c["mean_s"].as_f64().unwrap(),
+            c["ci95_s"][1].as_f64().unwrap(),
+        );
         assert!(lo <= mean && mean <= hi, "{c}");
     }
-    assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 1 + 12);
+    assert_eq!(
+        std::fs::read_to_string(&csv).unwrap().lines().count(),
+        1 + 12
+    );
     std::fs::remove_file(&csv).ok();
 }

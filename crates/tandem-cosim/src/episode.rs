@@ -48,6 +48,9 @@ pub struct Setup {
     pub timing: Stroke,
     /// The nominal grasp dwell, seconds.
     pub dwell_s: f64,
+    /// The robot's dry-run duration of each action it can do from the scene's start (arm at
+    /// home, every object where it starts): the same in every episode, so measured once.
+    pub home_estimates: HashMap<ActionId, f64>,
 }
 
 impl Setup {
@@ -89,12 +92,32 @@ impl Setup {
                 },
             ],
         };
+        let world =
+            World::with_robot(&scene, &robot).map_err(|e| CosimError::Scene(e.to_string()))?;
+        let mut home_estimates = HashMap::new();
+        for id in tree.ids().filter(|a| tree.action(*a).capability.robot) {
+            let a = tree.action(id);
+            let (Some(object), Some(area)) = (scene.object_index(&a.object), scene.area(&a.area))
+            else {
+                continue;
+            };
+            let report = estimate(&world, object, area);
+            home_estimates.insert(
+                id,
+                if report.placed() {
+                    report.duration_s
+                } else {
+                    f64::NAN
+                },
+            );
+        }
         Ok(Setup {
             tree,
             scene,
             robot,
             timing,
             dwell_s: 0.25,
+            home_estimates,
         })
     }
 
@@ -217,7 +240,9 @@ pub fn run_episode(setup: &Setup, cfg: &EpisodeConfig) -> Result<EpisodeResult, 
     let mut plan_event = true;
     let mut next_plan = 0.0;
     let mut robot_cannot: Vec<bool> = vec![false; tree.len()];
-    let mut estimates: HashMap<ActionId, f64> = HashMap::new();
+    // Dry-run durations, valid while the arm stays where it is (cleared when it finishes an
+    // action); at the start they are the setup's.
+    let mut estimates: HashMap<ActionId, f64> = setup.home_estimates.clone();
     let mut records = Vec::new();
     let (mut replans, mut planner_time) = (0, 0.0);
     let (mut recognized, mut recognized_correctly) = (0, 0);
@@ -365,7 +390,9 @@ pub fn run_episode(setup: &Setup, cfg: &EpisodeConfig) -> Result<EpisodeResult, 
                     start_s: job.perf.path.start_s(),
                     end_s: t,
                 });
-                estimates.clear();
+                // The robot's estimates stand: its arm has not moved, and the object the human moved
+                // is done with.
+
                 plan_event = true;
             }
         }
