@@ -1,12 +1,13 @@
 //! `tandem`: the command-line program.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
 mod compare_cmd;
 mod demo;
+mod experiment;
 mod fit_cmd;
 mod gantt;
 mod plan_cmd;
@@ -62,6 +63,9 @@ enum Command {
         /// Write a chart of who did what when (SVG).
         #[arg(long)]
         gantt: Option<PathBuf>,
+        /// Record the episode for the rerun viewer (`.rrd`).
+        #[arg(long)]
+        record: Option<PathBuf>,
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
@@ -151,6 +155,7 @@ fn main() -> ExitCode {
             planner,
             seed,
             gantt,
+            record,
             json,
         }) => run_cmd::run(
             &locate(scene),
@@ -158,6 +163,7 @@ fn main() -> ExitCode {
             &planner,
             seed,
             gantt.as_deref(),
+            record.as_deref(),
             json,
         ),
         Some(Command::Compare {
@@ -180,7 +186,7 @@ fn main() -> ExitCode {
             scene,
             sigma_factor,
         }) => demo::run(&locate(scene), sigma_factor),
-        None => demo::run(&default_scene(), 0.3),
+        None => experiment::run(&default_scene(), 30, Path::new(experiment::RECORDINGS)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,8 +3,9 @@
 use std::path::Path;
 
 use serde::Serialize;
-use tandem_cosim::{run_episode, EpisodeConfig, EpisodeResult, Planner, Setup};
+use tandem_cosim::{run_episode, run_recorded, EpisodeConfig, EpisodeResult, Planner, Setup};
 use tandem_human::worker::{workers_from_toml, WorkerProfile};
+use tandem_rerun::RerunRecorder;
 
 use crate::UsageError;
 
@@ -61,17 +62,37 @@ pub fn setup(scene: &Path) -> Result<Setup, UsageError> {
     Setup::load(scene).map_err(|e| UsageError(e.to_string()))
 }
 
+/// Runs one episode, recording it to `record` when given.
+pub fn episode(
+    setup: &Setup,
+    cfg: &EpisodeConfig,
+    record: Option<&Path>,
+) -> Result<EpisodeResult, UsageError> {
+    match record {
+        None => run_episode(setup, cfg).map_err(|e| UsageError(e.to_string())),
+        Some(path) => {
+            let mut recorder =
+                RerunRecorder::to_file(path).map_err(|e| UsageError(e.to_string()))?;
+            let r =
+                run_recorded(setup, cfg, &mut recorder).map_err(|e| UsageError(e.to_string()))?;
+            recorder.finish().map_err(|e| UsageError(e.to_string()))?;
+            Ok(r)
+        }
+    }
+}
+
 pub fn run(
     scene: &Path,
     worker_name: &str,
     planner_name: &str,
     seed: u64,
     gantt: Option<&Path>,
+    record: Option<&Path>,
     json: bool,
 ) -> Result<(), UsageError> {
     let cfg = EpisodeConfig::new(worker(scene, worker_name)?, planner(planner_name)?, seed);
     let setup = setup(scene)?;
-    let r = run_episode(&setup, &cfg).map_err(|e| UsageError(e.to_string()))?;
+    let r = episode(&setup, &cfg, record)?;
     if let Some(path) = gantt {
         let title = format!("{worker_name} worker, {planner_name} planner, seed {seed}");
         std::fs::write(path, crate::gantt::svg(&r, &title))

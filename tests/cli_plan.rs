@@ -142,8 +142,8 @@ fn bad_problems_fail_with_one_line_and_exit_2() {
 }
 
 #[test]
-fn the_default_command_shows_the_desktop_task_and_its_plans() {
-    let out = tandem(&[], "");
+fn the_task_command_shows_the_desktop_task_and_its_plans() {
+    let out = tandem(&["task"], "");
     assert!(
         out.status.success(),
         "{}",

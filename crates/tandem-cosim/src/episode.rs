@@ -205,8 +205,50 @@ struct RobotJob {
     start_s: f64,
 }
 
+/// A plan the planner made, as a recorder sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanEvent {
+    pub t: f64,
+    /// Each horizon action, its object's index in the scene, and who the plan gives it to.
+    pub assignment: Vec<(String, usize, String)>,
+    pub makespan_s: f64,
+    /// t̄_0 and σ_0 (the planner's, i.e. 3σ in robust mode) of the human's current action.
+    pub current: Option<(f64, f64)>,
+    /// The mean σ_h over the horizon's human actions.
+    pub sigma_h_mean_s: f64,
+    /// The action the robot starts, if any.
+    pub robot_starts: Option<String>,
+}
+
+/// Sees an episode as it runs (a recording, a live view). Every method has a default that
+/// does nothing.
+pub trait Recorder {
+    /// Before the first step.
+    fn start(&mut self, _setup: &Setup, _world: &World) {}
+    /// After every physics step.
+    fn step(&mut self, _world: &World) {}
+    /// After every plan.
+    fn plan(&mut self, _event: &PlanEvent) {}
+    /// A line of the episode's log.
+    fn log(&mut self, _t: f64, _text: &str) {}
+}
+
+/// A recorder that records nothing.
+pub struct NoRecorder;
+
+impl Recorder for NoRecorder {}
+
 /// Runs one episode to completion or to its time limit.
 pub fn run_episode(setup: &Setup, cfg: &EpisodeConfig) -> Result<EpisodeResult, CosimError> {
+    run_recorded(setup, cfg, &mut NoRecorder)
+}
+
+/// Runs one episode, showing it to `recorder`.
+pub fn run_recorded(
+    setup: &Setup,
+    cfg: &EpisodeConfig,
+    recorder: &mut dyn Recorder,
+) -> Result<EpisodeResult, CosimError> {
     let tree = &setup.tree;
     let scene = &setup.scene;
     let mut world =
@@ -247,6 +289,7 @@ pub fn run_episode(setup: &Setup, cfg: &EpisodeConfig) -> Result<EpisodeResult, 
     let (mut replans, mut planner_time) = (0, 0.0);
     let (mut recognized, mut recognized_correctly) = (0, 0);
 
+    recorder.start(setup, &world);
     let max_steps = (cfg.time_limit_s / world.dt as f64).ceil() as u64 + 1;
     for _ in 0..max_steps {
         let t = world.time;
@@ -305,6 +348,7 @@ pub fn run_episode(setup: &Setup, cfg: &EpisodeConfig) -> Result<EpisodeResult, 
                         phase: None,
                     });
                     observer.reset();
+                    recorder.log(t, &format!("human starts {}", tree.action(a).name));
                 }
             }
         }
@@ -342,6 +386,13 @@ pub fn run_episode(setup: &Setup, cfg: &EpisodeConfig) -> Result<EpisodeResult, 
                         recognized += 1;
                         recognized_correctly += usize::from(id == job.action.0);
                         plan_event = true;
+                        recorder.log(
+                            t,
+                            &format!(
+                                "recognised the human's action as {}",
+                                tree.action(ActionId(id)).name
+                            ),
+                        );
                     }
                 }
                 let dwell_end = job.perf.grasp_s + job.model.dwell_s * job.perf.beta[0].time_scale;
@@ -384,6 +435,10 @@ pub fn run_episode(setup: &Setup, cfg: &EpisodeConfig) -> Result<EpisodeResult, 
         if human_done {
             if let Some(job) = human.take() {
                 let _ = progress.finish(tree, job.action);
+                recorder.log(
+                    t,
+                    &format!("human finished {}", tree.action(job.action).name),
+                );
                 records.push(ActionRecord {
                     name: tree.action(job.action).name.clone(),
                     agent: "human".into(),
@@ -408,6 +463,14 @@ pub fn run_episode(setup: &Setup, cfg: &EpisodeConfig) -> Result<EpisodeResult, 
                     if !report.placed() {
                         robot_cannot[a.0] = true;
                     }
+                    recorder.log(
+                        world.time,
+                        &format!(
+                            "robot finished {}: {:?}",
+                            tree.action(a).name,
+                            report.outcome
+                        ),
+                    );
                     records.push(ActionRecord {
                         name: tree.action(a).name.clone(),
                         agent: "robot0".into(),
@@ -420,6 +483,7 @@ pub fn run_episode(setup: &Setup, cfg: &EpisodeConfig) -> Result<EpisodeResult, 
             }
             None => world.step(),
         }
+        recorder.step(&world);
 
         // Plan when something happened, and every so often while the robot waits.
         if robot.is_none() && (plan_event || world.time >= next_plan) {
@@ -558,7 +622,34 @@ pub fn run_episode(setup: &Setup, cfg: &EpisodeConfig) -> Result<EpisodeResult, 
                         .copied()
                         .zip(allocation.assignment.iter().copied())
                         .collect();
-                    if let Some(i) = robot_next_action(&problem, &allocation, 0) {
+                    let next = robot_next_action(&problem, &allocation, 0);
+                    let sigmas: Vec<f64> = problem
+                        .actions()
+                        .iter()
+                        .filter_map(|a| a.human.map(|h| h.sigma_s))
+                        .collect();
+                    recorder.plan(&PlanEvent {
+                        t: world.time,
+                        assignment: plan
+                            .iter()
+                            .map(|(a, who)| {
+                                (
+                                    tree.action(*a).name.clone(),
+                                    object_of[a.0],
+                                    who.to_string(),
+                                )
+                            })
+                            .collect(),
+                        makespan_s: allocation.makespan_s,
+                        current: current_u.map(|c| (c.mean_s, c.sigma_s)),
+                        sigma_h_mean_s: if sigmas.is_empty() {
+                            0.0
+                        } else {
+                            sigmas.iter().sum::<f64>() / sigmas.len() as f64
+                        },
+                        robot_starts: next.map(|i| tree.action(ids[i]).name.clone()),
+                    });
+                    if let Some(i) = next {
                         let a = ids[i];
                         if let (Some(area), true) = (&area_spec[a.0], progress.is_enabled(tree, a))
                         {

@@ -7,5 +7,6 @@
 mod episode;
 
 pub use episode::{
-    run_episode, ActionRecord, CosimError, EpisodeConfig, EpisodeResult, Planner, Setup,
+    run_episode, run_recorded, ActionRecord, CosimError, EpisodeConfig, EpisodeResult, NoRecorder,
+    PlanEvent, Planner, Recorder, Setup,
 };

@@ -127,3 +127,27 @@ fn every_object_ends_in_its_area_and_recognition_mostly_names_the_right_action()
         );
     }
 }
+
+#[test]
+fn robust_beats_baseline_for_a_lazy_worker_on_a_fixed_seed_set() {
+    // Over 100 seeds the robust mean is 2.6% lower with overlapping intervals (see the README):
+    // a small, real effect. On this fixed set of ten seeds it is lower too; a change that lost
+    // it would show here.
+    let setup = setup();
+    let mean = |planner| {
+        let total: f64 = (0..10)
+            .map(|seed| {
+                run_episode(
+                    &setup,
+                    &EpisodeConfig::new(WorkerProfile::lazy(), planner, seed),
+                )
+                .unwrap()
+                .completion_s
+            })
+            .sum();
+        total / 10.0
+    };
+    let (robust, baseline) = (mean(Planner::Robust), mean(Planner::Baseline));
+    eprintln!("lazy worker, seeds 0-9: robust {robust:.3} s, baseline {baseline:.3} s");
+    assert!(robust < baseline, "robust {robust} vs baseline {baseline}");
+}

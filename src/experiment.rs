@@ -1,0 +1,57 @@
+//! The default job: the paper's experiment on the default scene — three workers × two planners.
+
+use std::path::Path;
+use std::time::Instant;
+
+use indicatif::ProgressBar;
+use tandem_cosim::EpisodeConfig;
+use tandem_human::worker::WorkerProfile;
+
+use crate::compare_cmd::{print_table, run_cells, summarise, PLANNERS, WORKERS};
+use crate::UsageError;
+
+/// Where the default job writes its recordings (relative to the working directory).
+pub const RECORDINGS: &str = "recordings";
+
+pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError> {
+    println!(
+        "The experiment of Leu et al. (ISFA 2022) on {}: three workers x two planners.",
+        scene.display()
+    );
+    let started = Instant::now();
+    std::fs::create_dir_all(recordings)
+        .map_err(|e| UsageError(format!("{}: {e}", recordings.display())))?;
+    let setup = crate::run_cmd::setup(scene)?;
+    // One recorded episode per cell (seed 0), for the viewer.
+    println!("Recordings (seed 0), open with `rerun FILE.rrd`:");
+    for worker in WORKERS {
+        for (name, planner) in PLANNERS {
+            let profile = WorkerProfile::named(worker)
+                .ok_or_else(|| UsageError(format!("unknown worker {worker}")))?;
+            let path = recordings.join(format!("{worker}_{name}.rrd"));
+            let r = crate::run_cmd::episode(
+                &setup,
+                &EpisodeConfig::new(profile, planner, 0),
+                Some(&path),
+            )?;
+            let who: Vec<String> = r
+                .actions
+                .iter()
+                .map(|a| format!("{}:{}", a.name, if a.agent == "human" { "h" } else { "r" }))
+                .collect();
+            println!(
+                "  {:<40} {:>6.2} s  {}",
+                path.display().to_string(),
+                r.completion_s,
+                who.join(" ")
+            );
+        }
+    }
+    let bar = ProgressBar::new(0);
+    let results = run_cells(scene, seeds, &bar)?;
+    let (cells, ratios) = summarise(&results);
+    println!();
+    print_table(&cells, &ratios, seeds, started.elapsed().as_secs_f64());
+    println!("(More seeds: `tandem compare --seeds 100`. One episode: `tandem run --worker lazy --planner robust --seed 3`.)");
+    Ok(())
+}
