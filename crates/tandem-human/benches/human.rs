@@ -9,23 +9,7 @@ use tandem_human::model::{ActionModel, Phase, Stroke};
 use tandem_human::uncertainty::{CurrentAction, Estimator, EstimatorConfig};
 
 fn stroke(dx: f64, dy: f64) -> Stroke {
-    let a = Lognormal {
-        d: dx,
-        t0: -0.05,
-        mu: -0.6,
-        sigma: 0.3,
-    };
-    Stroke {
-        axes: vec![
-            a,
-            Lognormal {
-                d: dy,
-                t0: -0.04,
-                mu: -0.62,
-                ..a
-            },
-        ],
-    }
+    Stroke::toward(&Stroke::example(), &[dx, dy])
 }
 
 fn action(i: usize) -> ActionModel {

@@ -64,6 +64,28 @@ pub struct Stroke {
 }
 
 impl Stroke {
+    /// A plausible human stroke of about a second on each of two axes, with unit amplitudes
+    /// (move it with [`Stroke::toward`]): for examples, tests and benchmarks, not a fitted
+    /// model.
+    pub fn example() -> Stroke {
+        let a = Lognormal {
+            d: 1.0,
+            t0: -0.05,
+            mu: -0.6,
+            sigma: 0.3,
+        };
+        Stroke {
+            axes: vec![
+                a,
+                Lognormal {
+                    t0: -0.04,
+                    mu: -0.62,
+                    ..a
+                },
+            ],
+        }
+    }
+
     /// The nominal timing of `timing` moved to a new displacement: the lognormal timing
     /// parameters describe the worker's motor response, the amplitude comes from the scene.
     pub fn toward(timing: &Stroke, displacement: &[f64]) -> Stroke {

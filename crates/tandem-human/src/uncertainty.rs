@@ -292,27 +292,10 @@ impl StrokeTerms {
 mod tests {
     use super::*;
     use crate::adapt::{AdaptConfig, Observation};
-    use crate::lognormal::Lognormal;
     use crate::model::Stroke;
 
     fn stroke(dx: f64, dy: f64) -> Stroke {
-        let a = Lognormal {
-            d: dx,
-            t0: -0.05,
-            mu: -0.6,
-            sigma: 0.3,
-        };
-        Stroke {
-            axes: vec![
-                a,
-                Lognormal {
-                    d: dy,
-                    t0: -0.04,
-                    mu: -0.62,
-                    ..a
-                },
-            ],
-        }
+        Stroke::toward(&Stroke::example(), &[dx, dy])
     }
 
     /// The interpolated completion times give the same σ as evaluating every sample exactly.

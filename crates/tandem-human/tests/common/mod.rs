@@ -3,7 +3,6 @@
 #![allow(dead_code)]
 
 use tandem_human::adapt::{AdaptConfig, Adapter, Observation, UpdateReport};
-use tandem_human::lognormal::Lognormal;
 use tandem_human::model::{ActionModel, Stroke};
 use tandem_human::observe::Observer;
 use tandem_human::path::Vec2;
@@ -11,22 +10,7 @@ use tandem_human::worker::{ActionGeometry, Performance};
 
 /// Nominal timing of a reach or carry stroke of about a second.
 pub fn timing() -> Stroke {
-    let a = Lognormal {
-        d: 1.0,
-        t0: -0.05,
-        mu: -0.6,
-        sigma: 0.3,
-    };
-    Stroke {
-        axes: vec![
-            a,
-            Lognormal {
-                t0: -0.04,
-                mu: -0.62,
-                ..a
-            },
-        ],
-    }
+    Stroke::example()
 }
 
 pub fn action() -> ActionModel {
