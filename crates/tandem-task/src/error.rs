@@ -54,10 +54,8 @@ pub enum TaskErrorKind {
     Unreachable(String),
     #[error("action `{0}` lists no agent able to do it")]
     NoAgent(String),
-    #[error("action `{action}`: human_s must be a finite number >= 0, got {value}")]
-    BadDuration { action: String, value: f64 },
-    #[error("action `{0}` can be done by the human but has no human_s")]
-    MissingDuration(String),
+    #[error("action `{0}`: human_s is no longer read; the human's durations come from the human model (`[human] demonstrations`)")]
+    DurationGiven(String),
 }
 
 /// An invalid task description: what is wrong, and where in the file when that is known.

@@ -157,6 +157,20 @@ impl Progress {
         Ok(())
     }
 
+    /// Puts an action in progress back to pending: its agent gave up on it (a conflict, a
+    /// failed attempt, a recognition that was revised). Someone may start it again.
+    pub fn abandon(&mut self, tree: &TaskTree, action: ActionId) -> Result<(), ProgressError> {
+        match self.states[action.0] {
+            ActionState::InProgress(_) => {
+                self.states[action.0] = ActionState::Pending;
+                Ok(())
+            }
+            _ => Err(ProgressError::NotInProgress(
+                tree.action(action).name.clone(),
+            )),
+        }
+    }
+
     /// Marks an action in progress as done.
     pub fn finish(&mut self, tree: &TaskTree, action: ActionId) -> Result<(), ProgressError> {
         match self.states[action.0] {

@@ -17,7 +17,6 @@
 //! object = "hood"
 //! area = "hood_area"
 //! agents = ["human"]
-//! human_s = 2.2
 //! ```
 
 use serde::Deserialize;
@@ -90,7 +89,8 @@ pub struct ActionSpec {
     pub area: String,
     /// Who can do it: `"human"`, `"robot"` (every robot), or both.
     pub agents: Spanned<Vec<AgentName>>,
-    /// Nominal human duration in seconds; required when the human can do the action.
+    /// No longer read: the human's nominal durations follow from the human model (fitted to
+    /// demonstrations) and the scene's geometry. Kept here only to say so clearly.
     #[serde(default)]
     pub human_s: Option<Spanned<f64>>,
 }

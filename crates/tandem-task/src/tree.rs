@@ -27,8 +27,6 @@ pub struct Action {
     pub touches: Vec<String>,
     pub area: String,
     pub capability: Capability,
-    /// Nominal human duration in seconds (0 when the human cannot do it).
-    pub human_s: f64,
 }
 
 impl Action {
@@ -131,22 +129,9 @@ impl TaskTree {
             if !capability.human && !capability.robot {
                 return Err(err(&a.agents, TaskErrorKind::NoAgent(name.clone())));
             }
-            let human_s = match &a.human_s {
-                Some(d) if !(d.get_ref().is_finite() && *d.get_ref() >= 0.0) => {
-                    return Err(err(
-                        d,
-                        TaskErrorKind::BadDuration {
-                            action: name.clone(),
-                            value: *d.get_ref(),
-                        },
-                    ));
-                }
-                Some(d) => *d.get_ref(),
-                None if capability.human => {
-                    return Err(err(&a.name, TaskErrorKind::MissingDuration(name.clone())))
-                }
-                None => 0.0,
-            };
+            if let Some(d) = &a.human_s {
+                return Err(err(d, TaskErrorKind::DurationGiven(name.clone())));
+            }
             actions.push(Action {
                 name: name.clone(),
                 title: a.title.clone(),
@@ -154,7 +139,6 @@ impl TaskTree {
                 touches: a.touches.iter().map(|t| t.get_ref().clone()).collect(),
                 area: a.area.clone(),
                 capability,
-                human_s,
             });
         }
 

@@ -28,7 +28,6 @@ fn desktop_task_loads_with_its_relations() {
     assert!(!tree.conflict(id(&tree, "label"), id(&tree, "memory")));
     assert!(!tree.conflict(id(&tree, "fan"), id(&tree, "memory")));
     assert!(!tree.action(hood).capability.robot);
-    assert_eq!(tree.action(hood).human_s, 1.8);
 }
 
 #[test]
@@ -150,20 +149,13 @@ fn bad_scenes_name_the_problem_and_its_place() {
     let e = broken("agents = [\"human\"]", "agents = []");
     assert_eq!(e.kind, TaskErrorKind::NoAgent("hood".into()));
 
-    let e = broken("human_s = 1.8", "human_s = -1.8");
-    assert_eq!(
-        e.kind,
-        TaskErrorKind::BadDuration {
-            action: "hood".into(),
-            value: -1.8
-        }
+    // Nominal human durations come from the human model, not from the task file.
+    let e = broken(
+        "agents = [\"human\"]",
+        "agents = [\"human\"]\nhuman_s = 1.8",
     );
-    let e = broken("human_s = 1.8", "human_s = nan");
-    assert!(matches!(e.kind, TaskErrorKind::BadDuration { .. }), "{e}");
-    let e = broken("human_s = 1.8", "human_s = inf");
-    assert!(matches!(e.kind, TaskErrorKind::BadDuration { .. }), "{e}");
-    let e = broken("human_s = 1.8", "");
-    assert_eq!(e.kind, TaskErrorKind::MissingDuration("hood".into()));
+    assert_eq!(e.kind, TaskErrorKind::DurationGiven("hood".into()));
+    assert!(e.to_string().contains("demonstrations"), "{e}");
 
     let e = broken("root = \"desktop\"", "root = \"main_body\"");
     assert_eq!(
@@ -226,8 +218,8 @@ fn sequential_order_is_transitive_through_nested_nodes() {
         ]
         actions = [
           { name = "first", object = "a", area = "x", agents = ["robot"] },
-          { name = "b", object = "b", area = "x", agents = ["human"], human_s = 1.0 },
-          { name = "c", object = "c", area = "x", agents = ["human", "robot"], human_s = 0.0 },
+          { name = "b", object = "b", area = "x", agents = ["human"] },
+          { name = "c", object = "c", area = "x", agents = ["human", "robot"] },
         ]
     "#;
     let tree = TaskTree::from_toml(scene).unwrap();
@@ -235,7 +227,6 @@ fn sequential_order_is_transitive_through_nested_nodes() {
         names(&tree, tree.predecessors(id(&tree, "c"))),
         ["first", "b"]
     );
-    assert_eq!(tree.action(id(&tree, "first")).human_s, 0.0);
     let p = Progress::new(&tree);
     assert_eq!(names(&tree, &p.enabled(&tree)), ["first"]);
 }
