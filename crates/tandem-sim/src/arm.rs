@@ -5,9 +5,28 @@ use std::path::Path;
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
-use crate::robot::RobotModel;
+use crate::robot::{RobotError, RobotModel};
 use crate::scene::Scene;
-use crate::world::WorldError;
+
+/// A robot that cannot be put into the scene as the scene asks.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ArmError {
+    #[error(transparent)]
+    Robot(#[from] RobotError),
+    #[error(
+        "robot.home has {got} angles; give one per independent joint of the arm ({}), \
+         optionally followed by the gripper's ({}); mimic joints follow their leader",
+        .arm.join(", "),
+        if .gripper.is_empty() { "none".to_string() } else { .gripper.join(", ") }
+    )]
+    Home {
+        arm: Vec<String>,
+        gripper: Vec<String>,
+        got: usize,
+    },
+    #[error("robot.end_effector `{0}` is not a link moved by the arm's joints")]
+    EndEffector(String),
+}
 
 /// Motor gains (acceleration-based: independent of the links' masses): a critically damped
 /// tracking loop of about 8 Hz.
@@ -74,8 +93,57 @@ pub struct Arm {
     pub tool_offset: Pose,
     pub max_acceleration: f32,
     pub speed_scale: f32,
-    /// The home configuration, a fallback starting point for IK.
+    /// The home configuration (every movable joint), a fallback starting point for IK.
     pub home: Vec<f32>,
+}
+
+/// The full joint vector of a scene's `robot.home`, which lists the arm's independent joints
+/// (those that move the tool), optionally followed by the gripper's; an omitted gripper joint
+/// sits at its lower limit (0 when unbounded), and mimic joints follow their leader. Empty:
+/// every joint at 0 (or its lower limit when 0 is outside its range).
+fn expand_home(joints: &[ArmJoint], given: &[f64]) -> Result<Vec<f32>, ArmError> {
+    let independent = |tool: bool| -> Vec<usize> {
+        (0..joints.len())
+            .filter(|&k| joints[k].mimic.is_none() && joints[k].moves_tool == tool)
+            .collect()
+    };
+    let (arm, gripper) = (independent(true), independent(false));
+    let rest = |j: &ArmJoint| {
+        if j.lower.is_finite() && j.lower > 0.0 || j.upper.is_finite() && j.upper < 0.0 {
+            j.lower
+        } else {
+            0.0
+        }
+    };
+    let mut q: Vec<f32> = joints.iter().map(rest).collect();
+    if !given.is_empty() {
+        if given.len() != arm.len() && given.len() != arm.len() + gripper.len() {
+            let names = |ks: &[usize]| ks.iter().map(|&k| joints[k].name.clone()).collect();
+            return Err(ArmError::Home {
+                arm: names(&arm),
+                gripper: names(&gripper),
+                got: given.len(),
+            });
+        }
+        for (k, v) in arm.iter().chain(&gripper).zip(given) {
+            q[*k] = *v as f32;
+        }
+        if given.len() == arm.len() {
+            for &k in &gripper {
+                q[k] = if joints[k].lower.is_finite() {
+                    joints[k].lower
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+    for k in 0..joints.len() {
+        if let Some((leader, mult, off)) = joints[k].mimic {
+            q[k] = q[leader] * mult + off;
+        }
+    }
+    Ok(q)
 }
 
 impl Arm {
@@ -86,7 +154,7 @@ impl Arm {
         bodies: &mut RigidBodySet,
         colliders: &mut ColliderSet,
         multibody_joints: &mut MultibodyJointSet,
-    ) -> Result<Arm, WorldError> {
+    ) -> Result<Arm, ArmError> {
         let spec = &scene.spec.robot;
         // rapier3d-urdf builds bodies and joints; the collision shapes are ours (already
         // loaded and checked), so it gets the description without geometry.
@@ -144,7 +212,7 @@ impl Arm {
             |body: RigidBodyHandle| multibody_joints.rigid_body_link(body).copied();
         let ee_body = link_of(&spec.end_effector)?;
         let ee = multibody_link(ee_body)
-            .ok_or_else(|| WorldError::EndEffector(spec.end_effector.clone()))?;
+            .ok_or_else(|| ArmError::EndEffector(spec.end_effector.clone()))?;
         let branch = multibody_joints[ee.multibody].kinematic_branch(ee.id);
 
         let movable: Vec<&crate::robot::JointInfo> =
@@ -154,7 +222,7 @@ impl Arm {
             let child = link_of(&j.child)?;
             let link_id = multibody_link(child)
                 .map(|l| l.id)
-                .ok_or_else(|| WorldError::EndEffector(j.child.clone()))?;
+                .ok_or_else(|| ArmError::EndEffector(j.child.clone()))?;
             let continuous = j.kind == "continuous";
             joints.push(ArmJoint {
                 name: j.name.clone(),
@@ -199,14 +267,9 @@ impl Arm {
             }
         }
         if !joints.iter().any(|j| j.moves_tool) {
-            return Err(WorldError::EndEffector(spec.end_effector.clone()));
+            return Err(ArmError::EndEffector(spec.end_effector.clone()));
         }
-        if !spec.home.is_empty() && spec.home.len() != joints.len() {
-            return Err(WorldError::Home {
-                expected: joints.len(),
-                got: spec.home.len(),
-            });
-        }
+        let home = expand_home(&joints, &spec.home)?;
         let t = spec.tool_offset;
         Ok(Arm {
             name: robot.name.clone(),
@@ -219,7 +282,7 @@ impl Arm {
             tool_offset: Pose::from_translation(Vector::new(t[0] as f32, t[1] as f32, t[2] as f32)),
             max_acceleration: spec.max_acceleration as f32,
             speed_scale: spec.speed_scale as f32,
-            home: Vec::new(),
+            home,
         })
     }
 
@@ -279,10 +342,16 @@ impl Arm {
         self.set_targets(mb, q, &vec![0.0; q.len()]);
     }
 
-    /// Makes `q` the home pose and puts the arm there.
-    pub fn go_home(&mut self, bodies: &mut RigidBodySet, mb: &mut MultibodyJointSet, q: &[f32]) {
-        self.home = q.to_vec();
-        self.teleport(bodies, mb, q);
+    /// Puts the arm at its home pose.
+    pub fn go_home(&self, bodies: &mut RigidBodySet, mb: &mut MultibodyJointSet) {
+        self.teleport(bodies, mb, &self.home);
+    }
+
+    /// Holds the arm where it is (motors track the present joint positions at rest): after
+    /// an aborted motion.
+    pub fn hold(&self, mb: &mut MultibodyJointSet) {
+        let q = self.joint_positions(mb);
+        self.set_targets(mb, &q, &vec![0.0; q.len()]);
     }
 
     /// The tool centre point's pose.

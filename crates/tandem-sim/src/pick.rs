@@ -5,14 +5,19 @@
 //! top face (grasp), back up (lift), above the area (pre-place), the object just clear of the
 //! table (place; release), back up (retreat). The grasp is a fixed joint between the end
 //! effector and the object, made only if the tool is within [`GRASP_TOLERANCE`] of the top
-//! face; the action succeeds when the object comes to rest inside its area.
+//! face; the action succeeds when the object comes to rest inside its area, on what is below
+//! it ([`World::rests_in`]).
+//!
+//! The robot watches its target until it has it: if the object leaves the pose the motion was
+//! planned for, or the hand holds it, the robot stops where it is and reports a conflict
+//! (someone else is doing this action).
 
 use rapier3d::prelude::*;
 
 use crate::arm::Unreachable;
 use crate::scene::AreaSpec;
 use crate::trajectory::Segment;
-use crate::world::World;
+use crate::world::{World, REST_SPEED};
 
 /// Height of the approach and retreat above the grasp and place points, metres.
 pub const APPROACH: f32 = 0.10;
@@ -20,8 +25,6 @@ pub const APPROACH: f32 = 0.10;
 pub const GRASP_TOLERANCE: f32 = 0.01;
 /// Gap between the object and the table when it is let go, metres.
 const DROP: f32 = 0.003;
-/// The object counts as at rest below this speed, m/s.
-const REST_SPEED: f32 = 0.01;
 /// Longest wait for the object to settle after release, seconds.
 const SETTLE_LIMIT: f32 = 1.0;
 /// Slack on top of the planned motion before an action is declared stuck, seconds.
@@ -32,8 +35,11 @@ const SLACK: f32 = 3.0;
 pub enum Outcome {
     /// The object rests inside its area.
     Placed,
-    /// The motion ran, but the object did not end inside its area.
-    Missed { center: [f32; 2] },
+    /// The motion ran, but the object did not come to rest inside its area.
+    Missed { center: [f32; 3] },
+    /// The target left the pose the motion was planned for, or the hand holds it: the robot
+    /// stopped before taking it.
+    Conflict { moved_m: f32, held_by_hand: bool },
     /// A waypoint the arm cannot reach (which one, and how close IK got).
     Unreachable {
         waypoint: &'static str,
@@ -70,7 +76,9 @@ enum Then {
 #[derive(Debug, Clone)]
 pub struct PickPlace {
     object: usize,
-    area: [f32; 4],
+    area: AreaSpec,
+    /// Where the object was when the motion was planned.
+    pick_at: Vector,
     segments: Vec<(Segment, Then)>,
     current: usize,
     clock: f32,
@@ -138,10 +146,10 @@ impl PickPlace {
             (seg(&q[3], &q[2]), Then::Continue),
         ];
         let planned: f32 = segments.iter().map(|s| s.0.duration).sum();
-        let (hx, hy) = (area.size[0] as f32 / 2.0, area.size[1] as f32 / 2.0);
         Ok(PickPlace {
             object,
-            area: [cx - hx, cx + hx, cy - hy, cy + hy],
+            area: area.clone(),
+            pick_at: o,
             segments,
             current: 0,
             clock: 0.0,
@@ -152,6 +160,20 @@ impl PickPlace {
             position: Vec::new(),
             velocity: Vec::new(),
         })
+    }
+
+    /// The gripper lets go now, wherever the arm is (a grasp that did not hold).
+    pub fn drop_object(&mut self, world: &mut World) {
+        if let Some(j) = self.held.take() {
+            world.impulse_joints.remove(j, true);
+            world.held_by_robot = None;
+            world.bodies[world.objects[self.object].body].wake_up(true);
+        }
+    }
+
+    /// Whether the gripper holds the object.
+    pub fn holding(&self) -> bool {
+        self.held.is_some()
     }
 
     /// The planned motion's length (without the settling at the end), seconds.
@@ -171,8 +193,24 @@ impl PickPlace {
         if world.time > self.deadline {
             if let Some(j) = self.held.take() {
                 world.impulse_joints.remove(j, true);
+                world.held_by_robot = None;
             }
             return report(world, Outcome::TimedOut);
+        }
+        if self.held.is_none() && self.current <= 1 {
+            let moved_m = (world.object_position(self.object) - self.pick_at).length();
+            let held_by_hand = world.hand.holding.map(|h| h.0) == Some(self.object);
+            if moved_m > GRASP_TOLERANCE || held_by_hand {
+                world.arm.hold(&mut world.multibody_joints);
+                world.step();
+                return report(
+                    world,
+                    Outcome::Conflict {
+                        moved_m,
+                        held_by_hand,
+                    },
+                );
+            }
         }
         if let Some((segment, then)) = self.segments.get(self.current) {
             segment.sample(self.clock, &mut self.position, &mut self.velocity);
@@ -203,10 +241,12 @@ impl PickPlace {
                             return report(world, Outcome::GraspFailed { distance });
                         }
                         self.held = Some(world.fix_together(world.arm.ee_body, o.body));
+                        world.held_by_robot = Some(self.object);
                     }
                     Then::Release => {
                         if let Some(j) = self.held.take() {
                             world.impulse_joints.remove(j, true);
+                            world.held_by_robot = None;
                             world.bodies[world.objects[self.object].body].wake_up(true);
                         }
                     }
@@ -224,11 +264,12 @@ impl PickPlace {
             return None;
         }
         let c = world.object_position(self.object);
-        let [x0, x1, y0, y1] = self.area;
-        let outcome = if (x0..=x1).contains(&c.x) && (y0..=y1).contains(&c.y) {
+        let outcome = if world.rests_in(self.object, &self.area) {
             Outcome::Placed
         } else {
-            Outcome::Missed { center: [c.x, c.y] }
+            Outcome::Missed {
+                center: [c.x, c.y, c.z],
+            }
         };
         report(world, outcome)
     }

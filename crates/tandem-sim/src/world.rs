@@ -7,7 +7,8 @@
 //! - the arm is gravity-compensated (its links have gravity scale 0), as real arm controllers
 //!   are, and tracks joint trajectories with acceleration-based joint motors;
 //! - the arm and the hand do not collide with anything: they grasp by fixed joints (a suction
-//!   gripper, a closed hand), and their clearance is measured, not simulated;
+//!   gripper, a closed hand) made only when they touch what they take, and their clearance is
+//!   measured, not simulated;
 //! - objects are boxes that rest on, and collide with, the table and each other.
 
 use rapier3d::prelude::*;
@@ -15,7 +16,7 @@ use rapier3d::prelude::*;
 /// A point in the world, metres (rapier's vector type, re-exported for callers).
 pub type Vector3 = Vector;
 
-use crate::arm::Arm;
+use crate::arm::{Arm, ArmError};
 use crate::robot::{RobotError, RobotModel};
 use crate::scene::Scene;
 
@@ -27,10 +28,26 @@ const OBJECTS: Group = Group::GROUP_2;
 pub enum WorldError {
     #[error(transparent)]
     Robot(#[from] RobotError),
-    #[error("robot.home has {got} angles; the robot has {expected} movable joints")]
-    Home { expected: usize, got: usize },
-    #[error("robot.end_effector `{0}` is not a link moved by the arm's joints")]
-    EndEffector(String),
+    #[error(transparent)]
+    Arm(#[from] ArmError),
+}
+
+/// How close a hand or tool must come to an object's top to take it, metres.
+pub const CONTACT_TOLERANCE: f32 = 0.01;
+/// An object counts as at rest below this speed, m/s.
+pub const REST_SPEED: f32 = 0.01;
+/// How far an object's bottom may be from what it rests on, metres.
+pub const SUPPORT_TOLERANCE: f32 = 0.005;
+
+/// Why the hand could not take an object.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GraspFailure {
+    /// It already holds one.
+    Busy,
+    /// It is not touching the object's top: this far from it (metres).
+    NotTouching { distance: f32 },
+    /// The robot holds it.
+    HeldByRobot,
 }
 
 /// A box on the table.
@@ -74,6 +91,8 @@ pub struct World {
     /// The hand–arm clearance after the last step, and the smallest since the start (m).
     pub hand_arm_distance: f32,
     pub min_hand_arm_distance: f32,
+    /// The object the robot's gripper holds, if any.
+    pub held_by_robot: Option<usize>,
 }
 
 impl Clone for World {
@@ -100,6 +119,7 @@ impl Clone for World {
             steps: self.steps,
             hand_arm_distance: self.hand_arm_distance,
             min_hand_arm_distance: self.min_hand_arm_distance,
+            held_by_robot: self.held_by_robot,
         }
     }
 }
@@ -220,6 +240,7 @@ impl World {
             steps: 0,
             hand_arm_distance: f32::INFINITY,
             min_hand_arm_distance: f32::INFINITY,
+            held_by_robot: None,
         };
         // A multibody's degrees of freedom are only counted on its first step: take it, then
         // put the arm at its home pose, and start the clock afterwards.
@@ -228,14 +249,9 @@ impl World {
             .arm
             .set_targets(&mut world.multibody_joints, &zeros, &zeros);
         world.step();
-        let home: Vec<f32> = if spec.robot.home.is_empty() {
-            zeros
-        } else {
-            spec.robot.home.iter().map(|q| *q as f32).collect()
-        };
         world
             .arm
-            .go_home(&mut world.bodies, &mut world.multibody_joints, &home);
+            .go_home(&mut world.bodies, &mut world.multibody_joints);
         world.step();
         world.time = 0.0;
         world.steps = 0;
@@ -303,14 +319,61 @@ impl World {
         self.bodies[self.hand.body].translation()
     }
 
-    /// The hand takes object i where it is (closes on it). Returns false if it already holds one.
-    pub fn hand_grasp(&mut self, i: usize) -> bool {
+    /// The hand takes object i: only if it touches the object's top (the ball's bottom within
+    /// [`CONTACT_TOLERANCE`] of it, over its footprint) and nobody else holds it.
+    pub fn hand_grasp(&mut self, i: usize) -> Result<(), GraspFailure> {
         if self.hand.holding.is_some() {
-            return false;
+            return Err(GraspFailure::Busy);
+        }
+        if self.held_by_robot == Some(i) {
+            return Err(GraspFailure::HeldByRobot);
+        }
+        let distance = self.hand_to_top(i);
+        if distance > CONTACT_TOLERANCE {
+            return Err(GraspFailure::NotTouching { distance });
         }
         let joint = self.fix_together(self.hand.body, self.objects[i].body);
         self.hand.holding = Some((i, joint));
-        true
+        Ok(())
+    }
+
+    /// How far the bottom of the hand is from the top face of object i (0 when on it; the
+    /// horizontal part counts outside the footprint).
+    pub fn hand_to_top(&self, i: usize) -> f32 {
+        let o = &self.objects[i];
+        let c = self.object_position(i);
+        let bottom = self.hand_position() - Vector::Z * self.hand.radius;
+        let dx = ((bottom.x - c.x).abs() - o.half_extents.x).max(0.0);
+        let dy = ((bottom.y - c.y).abs() - o.half_extents.y).max(0.0);
+        let dz = bottom.z - (c.z + o.half_extents.z);
+        Vector::new(dx, dy, dz).length()
+    }
+
+    /// The height of what object i would rest on at its present x, y: the table (0) or the top
+    /// of an object below it whose footprint overlaps its own.
+    pub fn support_height(&self, i: usize) -> f32 {
+        let (c, e) = (self.object_position(i), self.objects[i].half_extents);
+        (0..self.objects.len())
+            .filter(|&j| j != i)
+            .filter_map(|j| {
+                let (p, f) = (self.object_position(j), self.objects[j].half_extents);
+                let overlaps = (p.x - c.x).abs() < e.x + f.x && (p.y - c.y).abs() < e.y + f.y;
+                let top = p.z + f.z;
+                (overlaps && top <= c.z - e.z + SUPPORT_TOLERANCE).then_some(top)
+            })
+            .fold(0.0, f32::max)
+    }
+
+    /// Whether object i rests, free, inside `area`: its centre within the area in x and y,
+    /// its bottom on what is below it, slower than [`REST_SPEED`], held by nobody.
+    pub fn rests_in(&self, i: usize, area: &crate::scene::AreaSpec) -> bool {
+        let c = self.object_position(i);
+        let inside = (c.x as f64 - area.center[0]).abs() <= area.size[0] / 2.0
+            && (c.y as f64 - area.center[1]).abs() <= area.size[1] / 2.0;
+        let bottom = c.z - self.objects[i].half_extents.z;
+        let supported = (bottom - self.support_height(i)).abs() <= SUPPORT_TOLERANCE;
+        let free = self.hand.holding.map(|h| h.0) != Some(i) && self.held_by_robot != Some(i);
+        inside && supported && free && self.object_speed(i) < REST_SPEED
     }
 
     /// The hand lets go of what it holds.

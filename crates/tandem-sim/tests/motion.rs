@@ -4,10 +4,11 @@
 use std::path::{Path, PathBuf};
 
 use rapier3d::prelude::*;
+use tandem_human::worker::{ActionGeometry, Worker, WorkerProfile};
 use tandem_sim::pick::{estimate, estimate_and_execute, Outcome, PickPlace};
 use tandem_sim::scene::{AreaSpec, Scene};
 use tandem_sim::trajectory::Segment;
-use tandem_sim::world::World;
+use tandem_sim::world::{GraspFailure, World};
 
 fn scene_path() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/desktop_assembly.toml")
@@ -147,60 +148,30 @@ fn the_same_run_twice_gives_identical_numbers() {
     assert_eq!(run(), run());
 }
 
-#[test]
-fn the_hand_moves_an_object_and_its_distance_to_the_arm_is_measured() {
-    use tandem_human::lognormal::Lognormal;
-    use tandem_human::model::{ActionModel, Stroke};
-    use tandem_human::worker::{ActionGeometry, Worker, WorkerProfile};
-
-    let scene = desktop();
-    let mut w = World::new(&scene).unwrap();
-    let memory = scene.object_index("memory").unwrap();
-    let area = scene.area_of("memory").unwrap();
-    let hover = scene.spec.hand.start[2] as f32;
-    let start = w.hand_position();
-    let object = w.object_position(memory);
-    // A worker's true hand path from its start to the memory, then to the memory's area.
-    let timing = Stroke {
-        axes: vec![
-            Lognormal {
-                d: 1.0,
-                t0: -0.05,
-                mu: -0.6,
-                sigma: 0.3
-            };
-            2
-        ],
-    };
-    let action = ActionModel {
-        reach: timing.clone(),
-        dwell_s: 0.3,
-        carry: timing,
-    };
-    let g = ActionGeometry {
-        start: [start.x as f64, start.y as f64],
-        object: [object.x as f64, object.y as f64],
-        area: [area.center[0], area.center[1]],
-    };
-    let p = Worker::new(WorkerProfile::efficient(), 1)
-        .unwrap()
-        .perform(&action, &g, 0.0);
+/// Plays a worker's hand path in `w`: the hand hovers, comes down onto the object to take it
+/// half-way through the grasp dwell, carries it 2 cm above the table, and sets it down at the
+/// end of the carry.
+fn play_hand(w: &mut World, object: usize, p: &tandem_human::worker::Performance, hover: f32) {
     let steps = ((p.end_s + 0.5) / w.dt as f64) as usize;
+    let half = w.objects[object].half_extents.z;
+    let radius = w.hand.radius;
     let mut held = false;
     for _ in 0..steps {
         let t = w.time;
         let xy = p.path.position(t);
-        // The hand hovers, comes down onto the object to take it, and carries it 2 cm up.
-        let z = if t < p.grasp_s {
+        let on_top = 2.0 * half + radius;
+        let z = if t < p.arrive_s {
             hover
-        } else if !held {
-            2.0 * w.objects[memory].half_extents.z
+        } else if t < p.grasp_s {
+            on_top
+        } else if t < p.release_s - 0.2 {
+            on_top + 0.02
         } else {
-            0.04
+            on_top + 0.003
         };
         w.move_hand(Vector::new(xy[0] as f32, xy[1] as f32, z));
-        if !held && t >= p.grasp_s + 0.1 {
-            assert!(w.hand_grasp(memory));
+        if !held && t >= p.grasp_s {
+            w.hand_grasp(object).expect("the hand touches the object");
             held = true;
         }
         if held && t >= p.release_s && w.hand.holding.is_some() {
@@ -208,16 +179,56 @@ fn the_hand_moves_an_object_and_its_distance_to_the_arm_is_measured() {
         }
         w.step();
     }
+}
+
+fn memory_geometry(w: &World, scene: &Scene) -> (usize, AreaSpec, ActionGeometry) {
+    let memory = scene.object_index("memory").unwrap();
+    let area = scene.area_of("memory").unwrap().clone();
+    let (start, object) = (w.hand_position(), w.object_position(memory));
+    let g = ActionGeometry {
+        start: [start.x as f64, start.y as f64],
+        object: [object.x as f64, object.y as f64],
+        area: [area.center[0], area.center[1]],
+    };
+    (memory, area, g)
+}
+
+#[test]
+fn the_hand_takes_only_what_it_touches_and_sets_it_down_in_its_area() {
+    let scene = desktop();
+    let mut w = World::new(&scene).unwrap();
+    let hover = scene.spec.hand.start[2] as f32;
+    let (memory, area, g) = memory_geometry(&w, &scene);
+    // From the hover height the hand cannot take the memory.
+    let o = w.object_position(memory);
+    w.move_hand(Vector::new(o.x, o.y, hover));
+    w.step();
+    assert!(matches!(
+        w.hand_grasp(memory),
+        Err(GraspFailure::NotTouching { distance }) if distance > 0.04
+    ));
+    let mut w = World::new(&scene).unwrap();
+    let p = Worker::new(WorkerProfile::efficient(), 1)
+        .unwrap()
+        .perform(&g, 0.0);
+    play_hand(&mut w, memory, &p, hover);
     let c = w.object_position(memory);
+    assert!(w.rests_in(memory, &area), "memory at {c:?}");
     assert!(
-        (c.x - area.center[0] as f32).abs() < area.size[0] as f32 / 2.0,
-        "memory at {c:?}"
+        (c.z - w.objects[memory].half_extents.z).abs() < 0.002,
+        "on the table: {c:?}"
     );
-    assert!(
-        (c.y - area.center[1] as f32).abs() < area.size[1] as f32 / 2.0,
-        "memory at {c:?}"
-    );
-    assert!(c.z < 0.02, "it rests on the table again: {c:?}");
+    // Held in the air, it is not "in" its area.
+    let mut lifted = w.clone();
+    let top = c + Vector::Z * (w.objects[memory].half_extents.z + lifted.hand.radius);
+    lifted.move_hand(top);
+    lifted.step();
+    lifted.hand_grasp(memory).unwrap();
+    lifted.move_hand(top + Vector::Z * 0.05);
+    for _ in 0..30 {
+        lifted.step();
+    }
+    assert!(!lifted.rests_in(memory, &area));
     // The clearance is a real distance: positive, and never above the hand's distance to the
     // arm's base link.
     assert!(
@@ -227,6 +238,47 @@ fn the_hand_moves_an_object_and_its_distance_to_the_arm_is_measured() {
     );
     let base = w.bodies[w.arm.links[1]].translation();
     assert!(w.hand_arm_distance <= (w.hand_position() - base).length());
+}
+
+#[test]
+fn the_robot_stops_when_the_hand_takes_its_target() {
+    let scene = desktop();
+    let mut w = World::new(&scene).unwrap();
+    let hover = scene.spec.hand.start[2] as f32;
+    let (memory, area, g) = memory_geometry(&w, &scene);
+    let mut pick = PickPlace::plan(&w, memory, &area).unwrap();
+    let p = Worker::new(WorkerProfile::efficient(), 1)
+        .unwrap()
+        .perform(&g, 0.0);
+    // The robot moves while the hand reaches; the hand gets there first.
+    let mut outcome = None;
+    let half = w.objects[memory].half_extents.z;
+    for _ in 0..((p.end_s + 1.0) / w.dt as f64) as usize {
+        let t = w.time;
+        let xy = p.path.position(t);
+        let z = if t < p.arrive_s {
+            hover
+        } else {
+            2.0 * half + w.hand.radius + 0.02
+        };
+        w.move_hand(Vector::new(xy[0] as f32, xy[1] as f32, z));
+        if t >= p.grasp_s && w.hand.holding.is_none() {
+            let o = w.object_position(memory);
+            w.move_hand(o + Vector::Z * (half + w.hand.radius));
+            w.step();
+            w.hand_grasp(memory).unwrap();
+        }
+        match outcome {
+            None => outcome = pick.step(&mut w),
+            Some(_) => w.step(),
+        }
+    }
+    let report = outcome.expect("the robot noticed");
+    assert!(
+        matches!(report.outcome, Outcome::Conflict { .. }),
+        "{report:?}"
+    );
+    assert_eq!(w.held_by_robot, None);
 }
 
 #[test]
@@ -282,10 +334,34 @@ fn a_seven_joint_arm_with_fingers_works_too() {
     scene.spec.robot.end_effector = "panda_hand".into();
     scene.spec.robot.tool_offset = [0.0, 0.0, 0.11];
     scene.spec.robot.base = [0.0, 0.45, 0.0];
-    scene.spec.robot.home = vec![0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785, 0.03, 0.03];
+    // robot.home names the arm's seven joints; the fingers may be left out (closed, at their
+    // lower limit) or given as one value (the second finger mimics the first).
+    let arm = [0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785];
+    scene.spec.robot.home = arm.to_vec();
+    let closed = World::new(&scene).unwrap();
+    assert_eq!(closed.arm.home[7..], [0.0, 0.0]);
+    scene.spec.robot.home.push(0.03);
     let mut w = World::new(&scene).unwrap();
     assert_eq!(w.arm.joints.len(), 9);
     assert!(w.arm.joints[8].mimic.is_some());
+    assert_eq!(w.arm.home[7..], [0.03, 0.03]);
+    let got = w.arm.joint_positions(&w.multibody_joints);
+    assert!(
+        (got[8] - 0.03).abs() < 1e-4,
+        "the mimic finger follows: {got:?}"
+    );
+    // A wrong count names the joints it expects.
+    let mut wrong = scene.clone();
+    wrong.spec.robot.home = vec![0.0; 6];
+    let e = World::new(&wrong).err().unwrap().to_string();
+    assert!(
+        e.contains("has 6 angles")
+            && e.contains("panda_joint1")
+            && e.contains("panda_joint7")
+            && e.contains("panda_finger_joint1")
+            && !e.contains("panda_finger_joint2"),
+        "{e}"
+    );
     let target = Vector::new(0.1, 0.05, 0.12);
     let seed = w.arm.joint_positions(&w.multibody_joints);
     let q = w
