@@ -4,8 +4,9 @@
 //!
 //! The axes are independent given the data, so each is fitted on its own (four parameters),
 //! from closed-form starting points: the peak time and peak speed of the data give μ and t0
-//! for a chosen σ, the integral of the velocity gives D. Three starting σ are tried and the
-//! best fit kept.
+//! for a chosen σ, the integral of the velocity gives D. Several starts are tried per axis (six
+//! σ, each with the peak time moved a little either way) and the best fit kept: on real, noisy
+//! recordings a single start often ends in a poor local minimum.
 //!
 //! A lognormal with σ → 0 and t0 → −∞ tends to a Gaussian bump, and recorded motion (a long
 //! rest before the movement) can pull a free fit there: parameters that explain the data but
@@ -34,6 +35,35 @@ pub struct Fit {
     /// `10 log10(Σ|v|² / Σ|v − v̂|²)` over every fitted sample, the sigma-lognormal
     /// literature's measure of fit quality.
     pub snr_db: f64,
+    /// The same per axis.
+    pub axis_snr_db: Vec<f64>,
+}
+
+/// Below this SNR a fit explains the data poorly: callers should say so.
+pub const POOR_SNR_DB: f64 = 10.0;
+
+/// R² of the positions a fitted axis predicts, `c + D Φ(z(t))`, against recorded positions
+/// `x` at times `t` (the offset c is the least-squares one): 1 is perfect, 0 no better than
+/// the mean. `None` when the positions do not vary.
+pub fn position_r2(axis: &Lognormal, t: &[f64], x: &[f64]) -> Option<f64> {
+    let n = x.len().min(t.len());
+    if n < 2 {
+        return None;
+    }
+    let model: Vec<f64> = t[..n].iter().map(|t| axis.travel(*t)).collect();
+    let offset = (0..n).map(|k| x[k] - model[k]).sum::<f64>() / n as f64;
+    let mean = x[..n].iter().sum::<f64>() / n as f64;
+    let sst: f64 = x[..n].iter().map(|v| (v - mean).powi(2)).sum();
+    let sse: f64 = (0..n).map(|k| (x[k] - model[k] - offset).powi(2)).sum();
+    (sst > 0.0).then(|| 1.0 - sse / sst)
+}
+
+fn snr(signal: f64, error: f64) -> f64 {
+    if error > 0.0 {
+        10.0 * (signal / error).log10()
+    } else {
+        f64::INFINITY
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -122,22 +152,24 @@ pub fn fit_stroke(trials: &[VelocityTrial]) -> Result<Fit, FitError> {
             }
         }
     }
-    let (mut signal, mut error) = (0.0, 0.0);
+    let mut signal = vec![0.0; axes];
+    let mut error = vec![0.0; axes];
     for tr in trials {
         for (k, &t) in tr.t.iter().enumerate() {
             for (axis, a) in stroke.axes.iter().enumerate() {
                 let v = tr.v[axis][k];
-                signal += v * v;
-                error += (v - a.velocity(t)).powi(2);
+                signal[axis] += v * v;
+                error[axis] += (v - a.velocity(t)).powi(2);
             }
         }
     }
-    let snr_db = if error > 0.0 {
-        10.0 * (signal / error).log10()
-    } else {
-        f64::INFINITY
-    };
-    Ok(Fit { stroke, snr_db })
+    let snr_db = snr(signal.iter().sum(), error.iter().sum());
+    let axis_snr_db = (0..axes).map(|a| snr(signal[a], error[a])).collect();
+    Ok(Fit {
+        stroke,
+        snr_db,
+        axis_snr_db,
+    })
 }
 
 /// The best of a few LM fits of one axis from closed-form starting points.
@@ -170,12 +202,17 @@ fn fit_axis(trials: &[VelocityTrial], axis: usize) -> Lognormal {
     }
     let peak_t = median(&mut peaks.iter().map(|p| p.0).collect::<Vec<_>>());
     let peak_v = median(&mut peaks.iter().map(|p| p.1).collect::<Vec<_>>()).max(1e-9);
+    // The movement's rough length, |D| / peak speed, scales the peak-time shifts of the starts.
+    let span = d.abs() / peak_v;
 
     let mut best: Option<(f64, Lognormal)> = None;
-    for sigma in [0.15, 0.3, 0.5] {
+    let starts = [0.1, 0.2, 0.3, 0.45, 0.65, 0.9]
+        .into_iter()
+        .flat_map(|sigma| [0.0, -0.15, 0.15].map(move |shift| (sigma, shift)));
+    for (sigma, shift) in starts {
         let mu = -(peak_v * sigma * (2.0 * std::f64::consts::PI).sqrt() / d.abs()).ln()
             + 0.5 * sigma * sigma;
-        let t0 = peak_t - (mu - sigma * sigma).exp();
+        let t0 = peak_t + shift * span - (mu - sigma * sigma).exp();
         let start = Lognormal { d, t0, mu, sigma };
         let problem = AxisProblem {
             trials,

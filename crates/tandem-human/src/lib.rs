@@ -1,9 +1,13 @@
-//! The human side of Tandem: a sigma-lognormal model of the hand (`../shared/DESIGN.md` §3).
+//! The human side of Tandem: a sigma-lognormal model of the hand (the maths is in the
+//! repository's `docs/DESIGN.md`, "The human model").
 //!
 //! * [`lognormal`]: one lognormal velocity profile and its closed forms;
 //! * [`model`]: strokes (one profile per axis), actions (reach, dwell, carry), the worker
 //!   parameters β;
 //! * [`fit`]: Levenberg–Marquardt fitting of a stroke to recorded trajectories (eq. 2);
+//! * [`nominal`]: the nominal model, fitted to a scene's demonstrations;
+//! * [`segment`]: the phases of an action (onset, grasp, carry, release) from the observed
+//!   hand;
 //! * [`adapt`]: online adaptation of β (eq. 4, eq. 5);
 //! * [`uncertainty`]: the sampling estimate of the durations' spread;
 //! * [`worker`] and [`path`]: simulated workers and the hand paths they play;
@@ -16,9 +20,11 @@ pub mod adapt;
 pub mod fit;
 pub mod lognormal;
 pub mod model;
+pub mod nominal;
 pub mod observe;
 pub mod path;
 pub mod recognize;
+pub mod segment;
 pub mod trajectory;
 pub mod uncertainty;
 pub mod worker;

@@ -137,11 +137,20 @@ pub enum Phase {
     Carry,
 }
 
+/// The grasp dwell under β: the nominal dwell times the mean time scale of the axes (a slow
+/// worker is slow to grasp too).
+pub fn dwell_under(dwell_s: f64, beta: &[Beta]) -> f64 {
+    if beta.is_empty() {
+        return dwell_s;
+    }
+    dwell_s * beta.iter().map(|b| b.time_scale).sum::<f64>() / beta.len() as f64
+}
+
 impl ActionModel {
     /// The whole action's duration under β.
     pub fn duration(&self, beta: &[Beta], tolerance: f64) -> f64 {
         self.reach.completion_time(beta, tolerance)
-            + self.dwell_s
+            + dwell_under(self.dwell_s, beta)
             + self.carry.completion_time(beta, tolerance)
     }
 
@@ -149,13 +158,12 @@ impl ActionModel {
     /// A phase that has overrun its prediction counts as about to end (nothing negative).
     pub fn remaining(&self, beta: &[Beta], tolerance: f64, phase: Phase, clock: f64) -> f64 {
         let carry = self.carry.completion_time(beta, tolerance);
+        let dwell = dwell_under(self.dwell_s, beta);
         match phase {
             Phase::Reach => {
-                (self.reach.completion_time(beta, tolerance) - clock).max(0.0)
-                    + self.dwell_s
-                    + carry
+                (self.reach.completion_time(beta, tolerance) - clock).max(0.0) + dwell + carry
             }
-            Phase::Dwell => (self.dwell_s - clock).max(0.0) + carry,
+            Phase::Dwell => (dwell - clock).max(0.0) + carry,
             Phase::Carry => (carry - clock).max(0.0),
         }
     }

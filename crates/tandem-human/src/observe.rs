@@ -83,14 +83,25 @@ impl Observer {
         self.recent.clear();
     }
 
-    /// Takes a sample of the true position at time t; returns the estimate once the window
-    /// has filled.
+    /// An observer of samples that are already noisy (a sensor made them): it only filters.
+    pub fn filter(window: usize) -> Observer {
+        Observer::new(0.0, window, 0)
+    }
+
+    /// Takes a sample of the true position at time t, adding the observer's noise; returns
+    /// the estimate once the window has filled.
     pub fn sample(&mut self, t: f64, true_position: Vec2) -> Option<Estimate> {
         let noisy = [
             true_position[0] + self.noise.sample(&mut self.rng),
             true_position[1] + self.noise.sample(&mut self.rng),
         ];
-        self.recent.push_back((t, noisy));
+        self.estimate(t, noisy)
+    }
+
+    /// Takes a measured (noisy) position at time t; returns the estimate once the window has
+    /// filled.
+    pub fn estimate(&mut self, t: f64, measured: Vec2) -> Option<Estimate> {
+        self.recent.push_back((t, measured));
         if self.recent.len() > self.window {
             self.recent.pop_front();
         }

@@ -40,9 +40,7 @@ pub enum CsvError {
         column: &'static str,
         value: String,
     },
-    #[error(
-        "line {line}: time {t} does not increase within trial `{trial}` (previous {previous})"
-    )]
+    #[error("line {line}: time goes backwards within trial `{trial}`: {t} after {previous}")]
     TimeNotIncreasing {
         line: u64,
         trial: String,
@@ -60,10 +58,45 @@ pub enum CsvError {
     Empty,
 }
 
+/// A row that was read but not kept: real loggers repeat a timestamp now and then (a frame
+/// logged twice); two positions at one instant cannot both be right, so the first is kept.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DroppedRow {
+    pub line: u64,
+    pub trial: String,
+    pub t: f64,
+    /// The row repeats the previous one exactly (time and position).
+    pub exact_repeat: bool,
+}
+
+impl std::fmt::Display for DroppedRow {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let what = if self.exact_repeat {
+            "repeats the previous sample exactly"
+        } else {
+            "repeats the previous time with another position (the first is kept)"
+        };
+        write!(
+            f,
+            "line {}: trial `{}` at t = {}: {what}; dropped",
+            self.line, self.trial, self.t
+        )
+    }
+}
+
+/// What a CSV file held: its trials, and the rows that were dropped (say so to the user).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recording {
+    pub trials: Vec<Trial>,
+    pub dropped: Vec<DroppedRow>,
+}
+
 /// Reads a CSV with a header naming the columns `trial`, `t` (seconds), `x` and `y` (metres),
 /// in any order (other columns are ignored). Rows of a trial keep their order; trials may come
-/// in any order and are returned sorted by name.
-pub fn read_csv(text: &str) -> Result<Vec<Trial>, CsvError> {
+/// in any order and are returned sorted by name. A row whose time equals the previous row's
+/// (of the same trial) is dropped and reported; time going backwards is an error.
+pub fn read_csv(text: &str) -> Result<Recording, CsvError> {
+    let mut dropped = Vec::new();
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .from_reader(text.as_bytes());
@@ -100,7 +133,17 @@ pub fn read_csv(text: &str) -> Result<Vec<Trial>, CsvError> {
             y: Vec::new(),
         });
         if let Some(&previous) = trial.t.last() {
-            if t <= previous {
+            if t == previous {
+                let exact = trial.x.last() == Some(&x) && trial.y.last() == Some(&y);
+                dropped.push(DroppedRow {
+                    line,
+                    trial: name,
+                    t,
+                    exact_repeat: exact,
+                });
+                continue;
+            }
+            if t < previous {
                 return Err(CsvError::TimeNotIncreasing {
                     line,
                     trial: name,
@@ -126,7 +169,25 @@ pub fn read_csv(text: &str) -> Result<Vec<Trial>, CsvError> {
             });
         }
     }
-    Ok(trials.into_values().collect())
+    Ok(Recording {
+        trials: trials.into_values().collect(),
+        dropped,
+    })
+}
+
+/// Writes trials as `trial,t,x,y` rows (times to 10 µs, positions to 10 µm), the format
+/// [`read_csv`] reads.
+pub fn write_csv(trials: &[Trial]) -> String {
+    let mut out = String::from("trial,t,x,y\n");
+    for trial in trials {
+        for k in 0..trial.t.len() {
+            out += &format!(
+                "{},{:.5},{:.5},{:.5}\n",
+                trial.name, trial.t[k], trial.x[k], trial.y[k]
+            );
+        }
+    }
+    out
 }
 
 fn malformed(e: &csv::Error) -> CsvError {
@@ -166,7 +227,7 @@ mod tests {
                 })
                 .collect::<String>()
         );
-        let trials = read_csv(&text).unwrap();
+        let trials = read_csv(&text).unwrap().trials;
         assert_eq!(trials.len(), 2);
         assert_eq!(trials[0].name, "a");
         assert_eq!(trials[1].t.len(), 12);
@@ -174,6 +235,34 @@ mod tests {
         let v = trials[1].velocity_trial();
         assert_eq!(v.t[0], 0.0);
         assert!((v.v[0][5] - 0.1).abs() < 1e-9);
+    }
+
+    #[test]
+    fn repeated_timestamps_are_dropped_and_reported() {
+        let ok = format!("trial,t,x,y\n{}", rows(12, "1", 0.0));
+        // Line 5 logged twice, and line 8's time logged again with another position.
+        let text = ok
+            .replacen(
+                "1,0.03,0.003,0.5\n",
+                "1,0.03,0.003,0.5\n1,0.03,0.003,0.5\n",
+                1,
+            )
+            .replacen(
+                "1,0.06,0.006,0.5\n",
+                "1,0.06,0.006,0.5\n1,0.06,0.0065,0.5\n",
+                1,
+            );
+        let r = read_csv(&text).unwrap();
+        assert_eq!(r.trials[0].t.len(), 12);
+        assert_eq!(r.trials[0].x[6], 0.006, "the first of two is kept");
+        assert_eq!(r.dropped.len(), 2);
+        assert!(r.dropped[0].exact_repeat && r.dropped[0].line == 6);
+        assert!(!r.dropped[1].exact_repeat && r.dropped[1].line == 10);
+        assert!(
+            r.dropped[1].to_string().contains("line 10"),
+            "{}",
+            r.dropped[1]
+        );
     }
 
     #[test]

@@ -23,7 +23,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 use crate::adapt::Adapter;
 use crate::lognormal::normal_quantile;
-use crate::model::{ActionModel, Beta, Phase};
+use crate::model::{dwell_under, ActionModel, Beta, Phase};
 
 /// The number of samples, and the weights w of C per parameter (S_t, s_t, S_D), in seconds:
 /// a rate of 1 s⁻¹ in S_t gives it a variance of w.
@@ -125,8 +125,7 @@ impl Estimator {
         let plan = |m: &ActionModel| [&m.reach, &m.carry].map(|s| StrokeTerms::new(s, r, &range));
         let (now, later): ([StrokeTerms; 2], Vec<[StrokeTerms; 2]>) =
             (plan(current.model), future.iter().map(plan).collect());
-        let dwell = current.model.dwell_s;
-        let remaining = |reach: f64, carry: f64| match current.phase {
+        let remaining = |reach: f64, dwell: f64, carry: f64| match current.phase {
             Phase::Reach => (reach - current.clock).max(0.0) + dwell + carry,
             Phase::Dwell => (dwell - current.clock).max(0.0) + carry,
             Phase::Carry => (carry - current.clock).max(0.0),
@@ -135,9 +134,18 @@ impl Estimator {
         let mut stats_later = vec![Moments::default(); future.len()];
         for (k, b) in self.samples.chunks_exact(axes).enumerate() {
             let x = &log_sd[k * axes..(k + 1) * axes];
-            stats_now.add(remaining(now[0].completion(b, x), now[1].completion(b, x)));
+            let dwell = dwell_under(current.model.dwell_s, b);
+            stats_now.add(remaining(
+                now[0].completion(b, x),
+                dwell,
+                now[1].completion(b, x),
+            ));
             for ((terms, m), stats) in later.iter().zip(future).zip(&mut stats_later) {
-                stats.add(terms[0].completion(b, x) + m.dwell_s + terms[1].completion(b, x));
+                stats.add(
+                    terms[0].completion(b, x)
+                        + dwell_under(m.dwell_s, b)
+                        + terms[1].completion(b, x),
+                );
             }
         }
         DurationEstimate {

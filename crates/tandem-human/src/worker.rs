@@ -1,18 +1,67 @@
-//! Simulated workers: the true hand motion the simulator plays.
+//! Simulated workers: the true hand motion the simulator plays. Nothing here is visible to the
+//! planner's side, which sees the hand only through noisy observations.
 //!
-//! A worker performs an action as the nominal model says, rescaled by its own β for that
-//! action: `efficient` stays near the nominal tempo, `lazy` is 2–3× slower on every action,
-//! `slacking` is efficient but stops for several seconds in the middle of one stroke early in
-//! the task. A custom worker is the same description with other numbers (see
-//! [`WorkerProfile`]). Every draw comes from the worker's seeded generator.
+//! Every worker moves like the *reference person* ([`reference_motor`]), rescaled by its own β
+//! for each action: `efficient` stays near the reference tempo, `lazy` is 2–3× slower on every
+//! action, `slacking` is efficient but stops for several seconds in the middle of one stroke
+//! early in the task. `natural` is not a sigma-lognormal mover at all: minimum-jerk reaches
+//! that undershoot and end with a corrective sub-movement, with physiological tremor. The
+//! planner's nominal model is fitted to demonstrations, never read from here. A custom worker
+//! is the same description with other numbers (see [`WorkerProfile`]). Every draw comes from
+//! the worker's seeded generator.
 
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
 use crate::lognormal::Lognormal;
-use crate::model::{ActionModel, Beta, Stroke};
-use crate::path::{HandPath, Pause, Segment, Vec2};
+use crate::model::{Beta, Stroke};
+use crate::path::{HandPath, Pause, Segment, SubMove, Tremor, Vec2};
+
+/// How the reference person moves: strokes of about 0.8 s whatever their length (lognormal
+/// timing describes the motor response; amplitudes come from the scene), and a quarter-second
+/// grasp. This is the simulator's person, from whom the desktop scene's demonstrations were
+/// recorded; the planner never reads it.
+pub fn reference_motor() -> (Stroke, f64) {
+    let axis = Lognormal {
+        d: 1.0,
+        t0: -0.05,
+        mu: -0.9,
+        sigma: 0.3,
+    };
+    let stroke = Stroke {
+        axes: vec![
+            axis,
+            Lognormal {
+                t0: -0.04,
+                mu: -0.92,
+                ..axis
+            },
+        ],
+    };
+    (stroke, 0.25)
+}
+
+/// How a worker's hand moves from one point to the next.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Motion {
+    /// Sigma-lognormal strokes of the reference person, rescaled by the worker's β.
+    Lognormal,
+    /// A minimum-jerk primary movement that stops short by a fraction drawn from
+    /// `undershoot`, then a corrective minimum-jerk sub-movement; tremor of `tremor_m` at a
+    /// frequency drawn from `tremor_hz`. The primary movement takes as long as the reference
+    /// person's stroke over the same distance, times the worker's tempo.
+    MinimumJerk {
+        undershoot: [f64; 2],
+        tremor_m: f64,
+        tremor_hz: [f64; 2],
+    },
+}
+
+fn lognormal_motion() -> Motion {
+    Motion::Lognormal
+}
 
 /// An idle stretch: during the `action`-th action the worker performs (0-based), the hand
 /// stops mid-stroke for a duration drawn from `duration_s`.
@@ -42,6 +91,8 @@ pub struct WorkerProfile {
     /// Standard deviation of the observation noise on the hand position, metres.
     #[serde(default = "default_noise")]
     pub noise_m: f64,
+    #[serde(default = "lognormal_motion")]
+    pub motion: Motion,
 }
 
 fn default_noise() -> f64 {
@@ -61,6 +112,20 @@ impl WorkerProfile {
             delay_s: [0.0, 0.05],
             idle: None,
             noise_m: 0.001,
+            motion: Motion::Lognormal,
+        }
+    }
+
+    /// Efficient in tempo, but moving as people do rather than as the model says.
+    pub fn natural() -> WorkerProfile {
+        WorkerProfile {
+            tempo: [0.9, 1.2],
+            motion: Motion::MinimumJerk {
+                undershoot: [0.03, 0.12],
+                tremor_m: 0.0015,
+                tremor_hz: [8.0, 12.0],
+            },
+            ..WorkerProfile::efficient()
         }
     }
 
@@ -81,12 +146,16 @@ impl WorkerProfile {
         }
     }
 
-    /// A preset by name: `efficient`, `lazy` or `slacking`.
+    /// The presets' names.
+    pub const PRESETS: [&'static str; 4] = ["efficient", "lazy", "slacking", "natural"];
+
+    /// A preset by name: `efficient`, `lazy`, `slacking` or `natural`.
     pub fn named(name: &str) -> Option<WorkerProfile> {
         match name {
             "efficient" => Some(WorkerProfile::efficient()),
             "lazy" => Some(WorkerProfile::lazy()),
             "slacking" => Some(WorkerProfile::slacking()),
+            "natural" => Some(WorkerProfile::natural()),
             _ => None,
         }
     }
@@ -108,6 +177,25 @@ impl WorkerProfile {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(ProfileError(format!(
                     "{name} must be a finite number >= 0, got {v}"
+                )));
+            }
+        }
+        if let Motion::MinimumJerk {
+            undershoot,
+            tremor_m,
+            tremor_hz,
+        } = self.motion
+        {
+            range("motion.undershoot", undershoot, 0.0)?;
+            range("motion.tremor_hz", tremor_hz, 0.0)?;
+            if undershoot[1] >= 0.5 {
+                return Err(ProfileError(format!(
+                    "motion.undershoot must stay below 0.5, got {undershoot:?}"
+                )));
+            }
+            if !(tremor_m.is_finite() && (0.0..0.02).contains(&tremor_m)) {
+                return Err(ProfileError(format!(
+                    "motion.tremor_m must be in [0, 0.02) m, got {tremor_m}"
                 )));
             }
         }
@@ -171,8 +259,12 @@ pub struct ActionGeometry {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Performance {
     pub path: HandPath,
-    /// When the hand closes on the object and when it lets go (absolute seconds).
+    /// When the hand arrives at the object, when it closes on it (half-way through the grasp
+    /// dwell, after reaching down) and when the carry starts (absolute seconds).
+    pub arrive_s: f64,
     pub grasp_s: f64,
+    pub carry_s: f64,
+    /// When the hand arrives at the area and lets go.
     pub release_s: f64,
     pub end_s: f64,
     /// The worker's true β for this action, per axis.
@@ -187,6 +279,8 @@ pub struct Worker {
     tolerance: f64,
     done: usize,
     idle_at: Option<(usize, f64)>,
+    timing: Stroke,
+    dwell_s: f64,
 }
 
 impl Worker {
@@ -199,27 +293,38 @@ impl Worker {
                 uniform(&mut rng, i.duration_s),
             )
         });
+        let (timing, dwell_s) = reference_motor();
         Ok(Worker {
             profile,
             rng,
             tolerance: crate::model::DEFAULT_TOLERANCE_M,
             done: 0,
             idle_at,
+            timing,
+            dwell_s,
         })
+    }
+
+    /// A worker who moves with another motor timing than the reference person's (the unit
+    /// tests of the adapter use one of their own).
+    pub fn with_motor(
+        profile: WorkerProfile,
+        seed: u64,
+        timing: Stroke,
+        dwell_s: f64,
+    ) -> Result<Worker, ProfileError> {
+        let mut w = Worker::new(profile, seed)?;
+        w.timing = timing;
+        w.dwell_s = dwell_s;
+        Ok(w)
     }
 
     pub fn profile(&self) -> &WorkerProfile {
         &self.profile
     }
 
-    /// Performs the next action, starting at `start_s`, with the nominal timing of `nominal`
-    /// (its amplitudes are replaced by the geometry's).
-    pub fn perform(
-        &mut self,
-        nominal: &ActionModel,
-        at: &ActionGeometry,
-        start_s: f64,
-    ) -> Performance {
+    /// Performs the next action, starting at `start_s`.
+    pub fn perform(&mut self, at: &ActionGeometry, start_s: f64) -> Performance {
         let tempo = uniform(&mut self.rng, self.profile.tempo);
         let jitter = Normal::new(0.0, self.profile.jitter.max(1e-12)).expect("validated jitter");
         let beta: [Beta; 2] = std::array::from_fn(|_| Beta {
@@ -240,34 +345,21 @@ impl Worker {
 
         let mut path = HandPath::new();
         let reach_pause = idle.filter(|i| i.0).map(|i| (i.1, i.2));
-        let grasp_s = self.stroke(
-            &mut path,
-            &nominal.reach,
-            &beta,
-            at.start,
-            at.object,
-            start_s,
-            reach_pause,
-        );
-        let dwell = nominal.dwell_s * tempo;
+        let arrive_s = self.stroke(&mut path, &beta, at.start, at.object, start_s, reach_pause);
+        let dwell = self.dwell_s * tempo;
         path.push(Segment::Hold {
-            start_s: grasp_s,
-            end_s: grasp_s + dwell,
+            start_s: arrive_s,
+            end_s: arrive_s + dwell,
             at: at.object,
         });
+        let carry_s = arrive_s + dwell;
         let carry_pause = idle.filter(|i| !i.0).map(|i| (i.1, i.2));
-        let release_s = self.stroke(
-            &mut path,
-            &nominal.carry,
-            &beta,
-            at.object,
-            at.area,
-            grasp_s + dwell,
-            carry_pause,
-        );
+        let release_s = self.stroke(&mut path, &beta, at.object, at.area, carry_s, carry_pause);
         Performance {
             path,
-            grasp_s,
+            arrive_s,
+            grasp_s: arrive_s + 0.5 * dwell,
+            carry_s,
             release_s,
             end_s: release_s,
             beta,
@@ -276,11 +368,9 @@ impl Worker {
 
     /// Appends one stroke from `from` to `to` starting at `start_s`; returns when it ends.
     /// `pause` is (fraction of the stroke, duration).
-    #[allow(clippy::too_many_arguments)]
     fn stroke(
-        &self,
+        &mut self,
         path: &mut HandPath,
-        timing: &Stroke,
         beta: &[Beta; 2],
         from: Vec2,
         to: Vec2,
@@ -288,7 +378,7 @@ impl Worker {
         pause: Option<(f64, f64)>,
     ) -> f64 {
         let displacement = [to[0] - from[0], to[1] - from[1]];
-        let nominal = Stroke::toward(timing, &displacement);
+        let nominal = Stroke::toward(&self.timing, &displacement);
         let mut axes: [Lognormal; 2] = std::array::from_fn(|i| beta[i].apply(&nominal.axes[i]));
         // Profiles that started before the clock's zero would leave part of the way behind:
         // stretch them so the hand ends at the target.
@@ -302,21 +392,107 @@ impl Worker {
             .iter()
             .filter_map(|a| a.completion_time(self.tolerance))
             .fold(0.0, f64::max);
-        let pause = pause.map(|(fraction, duration_s)| Pause {
-            at_s: fraction * duration,
-            duration_s,
+        let Motion::MinimumJerk {
+            undershoot,
+            tremor_m,
+            tremor_hz,
+        } = self.profile.motion
+        else {
+            let pause = pause_at(pause, duration);
+            let end_s = start_s + duration + pause.map_or(0.0, |p| p.duration_s);
+            path.push(Segment::Stroke {
+                start_s,
+                end_s,
+                from,
+                axes,
+                offset,
+                pause,
+            });
+            return end_s;
+        };
+        // The same time budget as the lognormal stroke, spent differently: a primary
+        // minimum-jerk movement that stops short, then a correction overlapping its end.
+        let short = uniform(&mut self.rng, undershoot);
+        let primary = duration.max(0.05);
+        let correction = (0.3 * primary).max(0.15);
+        let parts = vec![
+            SubMove {
+                start_s: 0.0,
+                duration_s: primary,
+                displacement: displacement.map(|d| d * (1.0 - short)),
+            },
+            SubMove {
+                start_s: 0.8 * primary,
+                duration_s: correction,
+                displacement: displacement.map(|d| d * short),
+            },
+        ];
+        let length = 0.8 * primary + correction;
+        let tremor = (tremor_m > 0.0).then(|| Tremor {
+            amplitude_m: tremor_m,
+            frequency_hz: uniform(&mut self.rng, tremor_hz),
+            phase: [
+                self.rng.random_range(0.0..std::f64::consts::TAU),
+                self.rng.random_range(0.0..std::f64::consts::TAU),
+            ],
         });
-        let end_s = start_s + duration + pause.map_or(0.0, |p| p.duration_s);
-        path.push(Segment::Stroke {
+        let pause = pause_at(pause, length);
+        let end_s = start_s + length + pause.map_or(0.0, |p| p.duration_s);
+        path.push(Segment::Submovements {
             start_s,
             end_s,
             from,
-            axes,
-            offset,
+            parts,
+            tremor,
             pause,
         });
         end_s
     }
+}
+
+/// Records demonstrations of `profile`: one trial per geometry (the hand still for 0.2 s, the
+/// action, still for 0.2 s), sampled at `rate_hz` with Gaussian noise of `noise_m` on each
+/// coordinate, as a motion-capture system would give them.
+pub fn demonstrate(
+    profile: &WorkerProfile,
+    geometries: &[ActionGeometry],
+    rate_hz: f64,
+    noise_m: f64,
+    seed: u64,
+) -> Result<Vec<crate::trajectory::Trial>, ProfileError> {
+    let mut worker = Worker::new(profile.clone(), seed)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_add(1));
+    let noise =
+        Normal::new(0.0, noise_m.max(0.0)).map_err(|e| ProfileError(format!("noise_m: {e}")))?;
+    let mut trials = Vec::with_capacity(geometries.len());
+    for (i, g) in geometries.iter().enumerate() {
+        let p = worker.perform(g, 0.2);
+        let samples = ((p.end_s + 0.2) * rate_hz).ceil() as usize + 1;
+        let mut trial = crate::trajectory::Trial {
+            name: format!("{:03}", i + 1),
+            first_line: 0,
+            t: Vec::with_capacity(samples),
+            x: Vec::with_capacity(samples),
+            y: Vec::with_capacity(samples),
+        };
+        for k in 0..samples {
+            let t = k as f64 / rate_hz;
+            let [x, y] = p.path.position(t);
+            trial.t.push(t);
+            trial.x.push(x + noise.sample(&mut rng));
+            trial.y.push(y + noise.sample(&mut rng));
+        }
+        trials.push(trial);
+    }
+    Ok(trials)
+}
+
+/// A pause at `fraction` of a stroke of `length_s`, for `duration_s`.
+fn pause_at(pause: Option<(f64, f64)>, length_s: f64) -> Option<Pause> {
+    pause.map(|(fraction, duration_s)| Pause {
+        at_s: fraction * length_s,
+        duration_s,
+    })
 }
 
 fn uniform(rng: &mut ChaCha8Rng, range: [f64; 2]) -> f64 {

@@ -5,7 +5,7 @@ mod common;
 use common::*;
 use tandem_human::adapt::{scene_objective, AdaptConfig};
 use tandem_human::model::{Beta, DEFAULT_TOLERANCE_M};
-use tandem_human::worker::{Worker, WorkerProfile};
+use tandem_human::worker::{Motion, WorkerProfile};
 
 fn fixed_tempo(s: f64) -> WorkerProfile {
     WorkerProfile {
@@ -14,6 +14,7 @@ fn fixed_tempo(s: f64) -> WorkerProfile {
         delay_s: [0.0, 0.0],
         idle: None,
         noise_m: 0.001,
+        motion: Motion::Lognormal,
     }
 }
 
@@ -25,10 +26,10 @@ fn a_slow_worker_is_caught_within_part_of_the_first_stroke() {
     // Before the velocity peak a slow stroke and a late one look alike; by half-way the
     // prediction is within 10% (measured: 3–9% for tempos 2–3, 8–13% at 40% of the way).
     for (tempo, seed) in [(2.5, 3), (2.5, 4), (2.0, 5), (3.0, 6), (2.5, 7), (3.0, 8)] {
-        let p = Worker::new(fixed_tempo(tempo), seed)
+        let p = common::worker(fixed_tempo(tempo), seed)
             .unwrap()
-            .perform(&action(), &g, 0.0);
-        let truth = p.grasp_s - p.path.start_s();
+            .perform(&g, 0.0);
+        let truth = p.arrive_s - p.path.start_s();
         let nominal = stroke.completion_time(&[Beta::NOMINAL; 2], r);
         // The nominal model is off by 1 − 1/tempo: 50% for 2×, 60% for 2.5×.
         assert!(
@@ -50,9 +51,9 @@ fn a_slow_worker_is_caught_within_part_of_the_first_stroke() {
 fn an_efficient_worker_leaves_beta_near_nominal() {
     let g = geometry();
     for seed in 20..25 {
-        let p = Worker::new(WorkerProfile::efficient(), seed)
+        let p = common::worker(WorkerProfile::efficient(), seed)
             .unwrap()
-            .perform(&action(), &g, 0.0);
+            .perform(&g, 0.0);
         let mut adapter = adapter();
         adapt_reach(&mut adapter, &p, &g, 10.0, seed + 100);
         for (b, truth) in adapter.beta().iter().zip(&p.beta) {
@@ -72,9 +73,9 @@ fn an_efficient_worker_leaves_beta_near_nominal() {
 #[test]
 fn the_scene_step_lowers_k() {
     let g = geometry();
-    let p = Worker::new(fixed_tempo(2.5), 3)
+    let p = common::worker(fixed_tempo(2.5), 3)
         .unwrap()
-        .perform(&action(), &g, 0.0);
+        .perform(&g, 0.0);
     let mut adapter = adapter();
     let (ks, seen) = adapt_reach(&mut adapter, &p, &g, 1.0, 13);
     // The scene step lowers K at the observation it uses, nearly always (the velocity step
@@ -126,8 +127,8 @@ fn the_scene_step_lowers_k() {
 fn beta_learned_on_one_action_rescales_the_others() {
     // A lazy worker's first reach teaches β; its next action is predicted from it.
     let g = geometry();
-    let mut worker = Worker::new(fixed_tempo(2.5), 8).unwrap();
-    let first = worker.perform(&action(), &g, 0.0);
+    let mut worker = common::worker(fixed_tempo(2.5), 8).unwrap();
+    let first = worker.perform(&g, 0.0);
     let mut adapter = adapter();
     adapt_reach(&mut adapter, &first, &g, 10.0, 108);
 
@@ -136,7 +137,7 @@ fn beta_learned_on_one_action_rescales_the_others() {
         object: [0.25, -0.1],
         area: [0.4, 0.3],
     };
-    let next = worker.perform(&action(), &next_geometry, first.end_s);
+    let next = worker.perform(&next_geometry, first.end_s);
     let truth = next.end_s - next.path.start_s();
     let d = |a: [f64; 2], b: [f64; 2]| [b[0] - a[0], b[1] - a[1]];
     let model = tandem_human::model::ActionModel {

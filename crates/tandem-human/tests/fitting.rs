@@ -200,7 +200,7 @@ fn fits_real_recorded_hand_motion() {
         "/tests/data/gunpoint_point_reach.csv"
     ))
     .unwrap();
-    let trials = read_csv(&text).unwrap();
+    let trials = read_csv(&text).unwrap().trials;
     assert_eq!(trials.len(), 5);
     let mut snrs = Vec::new();
     for trial in &trials {

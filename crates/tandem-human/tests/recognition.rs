@@ -9,7 +9,7 @@ use rand::{RngExt, SeedableRng};
 use tandem_human::observe::Observer;
 use tandem_human::path::Vec2;
 use tandem_human::recognize::{Recognizer, RecognizerConfig};
-use tandem_human::worker::{ActionGeometry, Worker, WorkerProfile};
+use tandem_human::worker::{ActionGeometry, WorkerProfile};
 
 /// Five objects on a 0.8 × 0.5 m table at least 10 cm apart, and a hand start 15 cm or more
 /// from each.
@@ -45,9 +45,7 @@ fn run(seed: u64, profile: WorkerProfile) -> Trial {
         object: objects[target],
         area: [0.0, 0.6],
     };
-    let p = Worker::new(profile, seed)
-        .unwrap()
-        .perform(&action(), &g, 0.0);
+    let p = common::worker(profile, seed).unwrap().perform(&g, 0.0);
     let mut observer = Observer::new(0.001, 9, seed + 7);
     let mut recognizer = Recognizer::new(
         objects.iter().copied().enumerate().collect(),
@@ -66,11 +64,11 @@ fn run(seed: u64, profile: WorkerProfile) -> Trial {
                 return Trial {
                     correct: id == target,
                     latency_s: t - onset,
-                    reach_s: p.grasp_s - onset,
+                    reach_s: p.arrive_s - onset,
                 };
             }
         }
-        assert!(t < p.grasp_s + 1.0, "seed {seed}: never recognised");
+        assert!(t < p.arrive_s + 1.0, "seed {seed}: never recognised");
     }
     unreachable!()
 }

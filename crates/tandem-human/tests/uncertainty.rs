@@ -7,7 +7,7 @@ use common::*;
 use tandem_human::adapt::Adapter;
 use tandem_human::model::{ActionModel, Phase, Stroke};
 use tandem_human::uncertainty::{CurrentAction, DurationEstimate, Estimator, EstimatorConfig};
-use tandem_human::worker::{IdleSpec, Worker, WorkerProfile};
+use tandem_human::worker::{IdleSpec, WorkerProfile};
 
 fn future() -> Vec<ActionModel> {
     (0..4)
@@ -25,10 +25,8 @@ fn future() -> Vec<ActionModel> {
 /// The adapter after observing a worker's reach up to `fraction` of it, and that clock.
 fn observed(profile: WorkerProfile, seed: u64, fraction: f64) -> (Adapter, f64) {
     let g = geometry();
-    let p = Worker::new(profile, seed)
-        .unwrap()
-        .perform(&action(), &g, 0.0);
-    let until = fraction * (p.grasp_s - p.path.start_s());
+    let p = common::worker(profile, seed).unwrap().perform(&g, 0.0);
+    let until = fraction * (p.arrive_s - p.path.start_s());
     let mut adapter = adapter();
     adapt_reach(&mut adapter, &p, &g, until, seed + 1000);
     (adapter, until)

@@ -4,11 +4,11 @@ mod common;
 
 use common::*;
 use tandem_human::model::{Beta, DEFAULT_TOLERANCE_M};
-use tandem_human::worker::{workers_from_toml, ActionGeometry, Performance, Worker, WorkerProfile};
+use tandem_human::worker::{workers_from_toml, ActionGeometry, Performance, WorkerProfile};
 
 /// Five actions in a row, each starting where the last ended.
 fn shift(profile: WorkerProfile, seed: u64) -> Vec<Performance> {
-    let mut worker = Worker::new(profile, seed).unwrap();
+    let mut worker = common::worker(profile, seed).unwrap();
     let mut hand = [0.0, -0.1];
     let mut t = 0.0;
     (0..5)
@@ -19,7 +19,7 @@ fn shift(profile: WorkerProfile, seed: u64) -> Vec<Performance> {
                 object: [x, 0.3],
                 area: [x + 0.05, 0.1],
             };
-            let p = worker.perform(&action(), &g, t);
+            let p = worker.perform(&g, t);
             hand = g.area;
             t = p.end_s + 0.2;
             p
@@ -99,7 +99,7 @@ fn a_slacking_worker_idles_once_early_in_the_task() {
 #[test]
 fn the_hand_reaches_the_object_and_the_area() {
     for p in shift(WorkerProfile::lazy(), 3) {
-        let g_object = p.path.position(p.grasp_s);
+        let g_object = p.path.position(p.arrive_s);
         let seg = p.path.segments();
         let object = seg[1].state(seg[1].start_s()).0;
         assert!(dist(g_object, object) < 1e-12);
@@ -164,7 +164,7 @@ fn custom_workers_come_from_the_scene_file() {
         "{e}"
     );
     assert!(workers_from_toml("[workers.w]\ntempo = [0.0, 1.0]\n").is_err());
-    assert!(Worker::new(
+    assert!(common::worker(
         WorkerProfile {
             noise_m: f64::NAN,
             ..WorkerProfile::efficient()

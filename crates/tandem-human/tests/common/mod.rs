@@ -6,19 +6,28 @@ use tandem_human::adapt::{AdaptConfig, Adapter, Observation, UpdateReport};
 use tandem_human::model::{ActionModel, Stroke};
 use tandem_human::observe::Observer;
 use tandem_human::path::Vec2;
-use tandem_human::worker::{ActionGeometry, Performance};
+use tandem_human::worker::{ActionGeometry, Performance, ProfileError, Worker, WorkerProfile};
 
-/// Nominal timing of a reach or carry stroke of about a second.
+/// Nominal timing of a reach or carry stroke of about a second. These tests check adaptation
+/// to a worker's β, so their workers move with this same timing ([`worker`]); the closed loop
+/// fits its nominal model to demonstrations instead.
 pub fn timing() -> Stroke {
     Stroke::example()
 }
 
+pub const DWELL_S: f64 = 0.3;
+
 pub fn action() -> ActionModel {
     ActionModel {
         reach: timing(),
-        dwell_s: 0.3,
+        dwell_s: DWELL_S,
         carry: timing(),
     }
+}
+
+/// A simulated worker moving with [`timing`], rescaled by its β.
+pub fn worker(profile: WorkerProfile, seed: u64) -> Result<Worker, ProfileError> {
+    Worker::with_motor(profile, seed, timing(), DWELL_S)
 }
 
 pub fn geometry() -> ActionGeometry {
@@ -51,7 +60,7 @@ pub fn adapt_reach(
     loop {
         let t = start + k as f64 / RATE_HZ;
         k += 1;
-        if t - start > until || t > p.grasp_s {
+        if t - start > until || t > p.arrive_s {
             break;
         }
         if let Some(e) = observer.sample(t, p.path.position(t)) {

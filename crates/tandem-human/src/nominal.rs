@@ -1,0 +1,329 @@
+//! The nominal human model: what the planner assumes about a person before it has seen them,
+//! fitted to demonstrations (never a constant in code).
+//!
+//! A demonstration is one whole action recorded as `trial,t,x,y` rows (the format of
+//! `tandem fit`): the hand reaches for an object, stays while it grasps, and carries it to
+//! its area. Each trial is cut at its grasp dwell (the interior stretch where the hand is
+//! still) into a reach and a carry. Every stroke's velocity is divided, axis by axis, by the
+//! stroke's displacement on that axis, so all strokes have unit amplitude, and the strokes are
+//! put on a common clock whose zero is where their speed first reaches a tenth of its peak.
+//! One stroke timing (t0, μ, σ per axis) is then fitted to all of them at once by
+//! Levenberg–Marquardt ([`crate::fit`]), and the nominal dwell is the median still stretch.
+//! The scene moves this timing to each action's displacement ([`Stroke::toward`]).
+//!
+//! A scene names its demonstrations under `[human]`:
+//!
+//! ```toml
+//! [human]
+//! demonstrations = "desktop_demonstrations.csv"   # relative to the scene file
+//! ```
+//!
+//! or a stroke already fitted (`tandem fit --json`) with its dwell:
+//!
+//! ```toml
+//! [human]
+//! strokes = "fitted.json"
+//! dwell_s = 0.25
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use crate::fit::{fit_stroke, Fit, VelocityTrial};
+use crate::lognormal::Lognormal;
+use crate::model::{ActionModel, Stroke};
+use crate::observe::velocities;
+use crate::path::Vec2;
+use crate::trajectory::{read_csv, Trial};
+
+/// Slower than this (m/s, after smoothing) the hand counts as still.
+const STILL_SPEED: f64 = 0.04;
+/// A stroke axis that travels less than this (m) says little about timing: left out.
+const MIN_AXIS_TRAVEL_M: f64 = 0.03;
+/// Half-width of the velocity window used to segment (samples).
+const SEGMENT_HALF_WINDOW: usize = 6;
+
+/// The nominal model: one stroke timing (unit amplitudes) and the grasp dwell.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NominalModel {
+    pub timing: Stroke,
+    pub dwell_s: f64,
+    /// Where it came from, for the user.
+    pub source: Source,
+}
+
+/// How the nominal model was obtained.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Source {
+    /// Fitted here to `strokes` strokes of `trials` demonstrations, with this SNR.
+    Demonstrations {
+        path: PathBuf,
+        trials: usize,
+        strokes: usize,
+        snr_db: f64,
+        dropped_rows: usize,
+    },
+    /// A stroke fitted elsewhere (`tandem fit --json`), with the dwell the scene gives.
+    Strokes { path: PathBuf },
+}
+
+/// What is wrong with the `[human]` part of a scene or the files it names.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NominalError {
+    #[error("{file}: [human]: {message}")]
+    Spec { file: PathBuf, message: String },
+    #[error("{file}: {message}")]
+    Data { file: PathBuf, message: String },
+}
+
+#[derive(serde::Deserialize)]
+struct SceneFile {
+    human: Option<HumanSpec>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HumanSpec {
+    demonstrations: Option<PathBuf>,
+    strokes: Option<PathBuf>,
+    dwell_s: Option<f64>,
+}
+
+#[derive(serde::Deserialize)]
+struct StrokeFile {
+    axes: Vec<AxisJson>,
+}
+
+#[derive(serde::Deserialize)]
+struct AxisJson {
+    #[serde(rename = "D")]
+    d: f64,
+    t0: f64,
+    mu: f64,
+    sigma: f64,
+}
+
+impl NominalModel {
+    /// Reads the `[human]` table of the scene file `scene` (its text is `source`) and builds
+    /// the nominal model it names.
+    pub fn from_scene(scene: &Path, source: &str) -> Result<NominalModel, NominalError> {
+        let spec_error = |message: String| NominalError::Spec {
+            file: scene.to_path_buf(),
+            message,
+        };
+        let file: SceneFile = toml::from_str(source).map_err(|e| spec_error(e.to_string()))?;
+        let spec = file.human.ok_or_else(|| {
+            spec_error(
+                "missing: name the demonstrations the nominal human model is fitted to \
+                 (`demonstrations = \"FILE.csv\"`) or a fitted stroke (`strokes = \"FILE.json\"` \
+                 with `dwell_s`)"
+                    .into(),
+            )
+        })?;
+        let dir = scene.parent().unwrap_or(Path::new("."));
+        match (spec.demonstrations, spec.strokes, spec.dwell_s) {
+            (Some(demos), None, None) => {
+                let path = dir.join(demos);
+                let text = std::fs::read_to_string(&path).map_err(|e| NominalError::Data {
+                    file: path.clone(),
+                    message: e.to_string(),
+                })?;
+                NominalModel::from_demonstrations_csv(&path, &text)
+            }
+            (None, Some(strokes), Some(dwell_s)) => {
+                if !(dwell_s.is_finite() && dwell_s >= 0.0) {
+                    return Err(spec_error(format!(
+                        "dwell_s must be a finite number >= 0, got {dwell_s}"
+                    )));
+                }
+                let path = dir.join(strokes);
+                let data = |message: String| NominalError::Data {
+                    file: path.clone(),
+                    message,
+                };
+                let text = std::fs::read_to_string(&path).map_err(|e| data(e.to_string()))?;
+                let parsed: StrokeFile =
+                    serde_json::from_str(&text).map_err(|e| data(e.to_string()))?;
+                let axes: Vec<Lognormal> = parsed
+                    .axes
+                    .iter()
+                    .map(|a| Lognormal {
+                        d: a.d.signum(),
+                        t0: a.t0,
+                        mu: a.mu,
+                        sigma: a.sigma,
+                    })
+                    .collect();
+                if axes.len() != 2
+                    || axes
+                        .iter()
+                        .any(|a| !(a.t0.is_finite() && a.mu.is_finite() && a.sigma > 0.0))
+                {
+                    return Err(data(
+                        "expected two axes with finite t0, mu and sigma > 0".into(),
+                    ));
+                }
+                Ok(NominalModel {
+                    timing: Stroke { axes },
+                    dwell_s,
+                    source: Source::Strokes { path },
+                })
+            }
+            (Some(_), Some(_), _) => Err(spec_error(
+                "give either demonstrations or strokes, not both".into(),
+            )),
+            (Some(_), None, Some(_)) => Err(spec_error(
+                "dwell_s goes with strokes; with demonstrations the dwell is measured".into(),
+            )),
+            (None, Some(_), None) => Err(spec_error("strokes needs dwell_s".into())),
+            (None, None, _) => Err(spec_error(
+                "name the demonstrations (`demonstrations = \"FILE.csv\"`) or a fitted stroke"
+                    .into(),
+            )),
+        }
+    }
+
+    /// Fits the model to the demonstrations in the CSV text `text` (read from `path`).
+    pub fn from_demonstrations_csv(path: &Path, text: &str) -> Result<NominalModel, NominalError> {
+        let data = |message: String| NominalError::Data {
+            file: path.to_path_buf(),
+            message,
+        };
+        let recording = read_csv(text).map_err(|e| data(e.to_string()))?;
+        let (fit, strokes, dwell_s) =
+            fit_demonstrations(&recording.trials).map_err(|e| data(e.to_string()))?;
+        Ok(NominalModel {
+            timing: fit.stroke,
+            dwell_s,
+            source: Source::Demonstrations {
+                path: path.to_path_buf(),
+                trials: recording.trials.len(),
+                strokes,
+                snr_db: fit.snr_db,
+                dropped_rows: recording.dropped.len(),
+            },
+        })
+    }
+
+    /// The nominal model of an action from hand position `from` via `object` to `area`.
+    pub fn action(&self, from: Vec2, object: Vec2, area: Vec2) -> ActionModel {
+        ActionModel {
+            reach: Stroke::toward(&self.timing, &[object[0] - from[0], object[1] - from[1]]),
+            dwell_s: self.dwell_s,
+            carry: Stroke::toward(&self.timing, &[area[0] - object[0], area[1] - object[1]]),
+        }
+    }
+}
+
+/// Why demonstrations could not be fitted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DemonstrationError {
+    #[error("trial `{0}`: no grasp dwell found (the hand never stops between reach and carry)")]
+    NoDwell(String),
+    #[error("no stroke moves far enough on axis {0} to fit its timing")]
+    NoMotion(usize),
+    #[error("fitting the strokes: {0}")]
+    Fit(String),
+}
+
+/// A stroke cut out of a trial: times from its alignment point, positions.
+struct Piece {
+    t: Vec<f64>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+}
+
+/// Cuts each trial into reach and carry, pools them at unit amplitude, fits one stroke.
+/// Returns the fit, how many strokes went into it, and the median dwell.
+pub fn fit_demonstrations(trials: &[Trial]) -> Result<(Fit, usize, f64), DemonstrationError> {
+    let mut pieces = Vec::new();
+    let mut dwells = Vec::new();
+    for trial in trials {
+        let (reach, carry, dwell) = split(trial)?;
+        dwells.push(dwell);
+        pieces.push(reach);
+        pieces.push(carry);
+    }
+    let mut axes = Vec::with_capacity(2);
+    for axis in 0..2 {
+        let normalised: Vec<VelocityTrial> = pieces
+            .iter()
+            .filter_map(|p| {
+                let pos = if axis == 0 { &p.x } else { &p.y };
+                let travel = pos.last()? - pos.first()?;
+                (travel.abs() >= MIN_AXIS_TRAVEL_M).then(|| {
+                    let v = velocities(&p.t, pos, 3);
+                    VelocityTrial {
+                        t: p.t.clone(),
+                        v: vec![v.iter().map(|v| v / travel).collect()],
+                    }
+                })
+            })
+            .collect();
+        if normalised.is_empty() {
+            return Err(DemonstrationError::NoMotion(axis));
+        }
+        let fit = fit_stroke(&normalised).map_err(|e| DemonstrationError::Fit(e.to_string()))?;
+        axes.push((fit.stroke.axes[0], fit.snr_db));
+    }
+    let snr_db = axes.iter().map(|a| a.1).sum::<f64>() / axes.len() as f64;
+    let stroke = Stroke {
+        axes: axes.iter().map(|a| a.0).collect(),
+    };
+    dwells.sort_by(f64::total_cmp);
+    let dwell = dwells[dwells.len() / 2];
+    Ok((
+        Fit {
+            stroke,
+            snr_db,
+            axis_snr_db: axes.iter().map(|a| a.1).collect(),
+        },
+        pieces.len(),
+        dwell,
+    ))
+}
+
+/// Splits one demonstration at its longest interior still stretch.
+fn split(trial: &Trial) -> Result<(Piece, Piece, f64), DemonstrationError> {
+    let t: Vec<f64> = trial.t.iter().map(|t| t - trial.t[0]).collect();
+    let vx = velocities(&t, &trial.x, SEGMENT_HALF_WINDOW);
+    let vy = velocities(&t, &trial.y, SEGMENT_HALF_WINDOW);
+    let speed: Vec<f64> = vx.iter().zip(&vy).map(|(a, b)| a.hypot(*b)).collect();
+    let peak = speed.iter().copied().fold(0.0, f64::max);
+    let n = speed.len();
+    // Still runs strictly inside the trial: after the first motion and before the last.
+    let first_move = speed.iter().position(|s| *s > 0.3 * peak);
+    let last_move = speed.iter().rposition(|s| *s > 0.3 * peak);
+    let no_dwell = || DemonstrationError::NoDwell(trial.name.clone());
+    let (Some(lo), Some(hi)) = (first_move, last_move) else {
+        return Err(no_dwell());
+    };
+    let mut best: Option<(usize, usize)> = None;
+    let mut k = lo;
+    while k < hi {
+        if speed[k] < STILL_SPEED {
+            let start = k;
+            while k < hi && speed[k] < STILL_SPEED {
+                k += 1;
+            }
+            if best.is_none_or(|(a, b)| k - start > b - a) {
+                best = Some((start, k));
+            }
+        }
+        k += 1;
+    }
+    let (still_start, still_end) = best.ok_or_else(no_dwell)?;
+    let piece = |range: std::ops::Range<usize>| {
+        let sp = &speed[range.clone()];
+        let top = sp.iter().copied().fold(0.0, f64::max);
+        let onset = sp.iter().position(|s| *s >= 0.1 * top).unwrap_or(0);
+        let origin = t[range.start + onset];
+        Piece {
+            t: t[range.clone()].iter().map(|x| x - origin).collect(),
+            x: trial.x[range.clone()].to_vec(),
+            y: trial.y[range].to_vec(),
+        }
+    };
+    let reach = piece(0..still_start);
+    let carry = piece(still_end..n);
+    Ok((reach, carry, t[still_end] - t[still_start]))
+}
