@@ -1,18 +1,32 @@
-//! The default job until the co-simulation exists: a scene's task, the robot's durations
-//! measured in its physics scene, and the baseline and robust plans at the start for each
-//! action the human may begin with.
+//! `tandem task`: a scene's task, the nominal human model and the durations it implies, the
+//! robot's durations measured in its physics scene, and the baseline and robust plans at the
+//! start for each action the human may begin with.
 
 use std::path::Path;
 
+use tandem_cosim::Setup;
+use tandem_human::model::{Beta, DEFAULT_TOLERANCE_M};
+use tandem_human::nominal::Source;
 use tandem_plan::{
     robot_next_action, solve, Agent, Mode, PlanAction, Problem, UncertainDuration, DEFAULT_EPSILON,
 };
-use tandem_sim::pick::estimate;
-use tandem_sim::scene::Scene;
-use tandem_sim::world::World;
-use tandem_task::{ActionId, Progress, TaskTree};
+use tandem_task::{ActionId, Progress};
 
 use crate::UsageError;
+
+/// The nominal human duration of each action, done from `from` on the scene as it starts.
+fn human_durations(setup: &Setup, from: [f64; 2]) -> Vec<f64> {
+    let spec = &setup.scene.spec;
+    setup
+        .tree
+        .ids()
+        .map(|a| {
+            let o = spec.objects[setup.layout.object[a.0]].start;
+            let m = setup.nominal.action(from, o, setup.layout.area_center(a));
+            m.duration(&[Beta::NOMINAL; 2], DEFAULT_TOLERANCE_M)
+        })
+        .collect()
+}
 
 pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
     if !(sigma_factor.is_finite() && sigma_factor >= 0.0) {
@@ -21,32 +35,56 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
         )));
     }
     let shown = scene.display();
-    let text = std::fs::read_to_string(scene).map_err(|e| UsageError(format!("{shown}: {e}")))?;
-    let tree = TaskTree::from_toml(&text).map_err(|e| UsageError(format!("{shown}: {e}")))?;
-    // The robot's duration for each action it can do: a dry run from the home pose.
-    let physical = Scene::load(scene).map_err(|e| UsageError(e.to_string()))?;
-    let world = World::new(&physical).map_err(|e| UsageError(format!("{shown}: {e}")))?;
+    let setup = crate::run_cmd::setup(scene)?;
+    let tree = &setup.tree;
+    let hand = setup.scene.spec.hand.start;
+    let human_s = human_durations(&setup, [hand[0], hand[1]]);
     let mut robot_s: Vec<Option<f64>> = vec![None; tree.len()];
     for id in tree.ids().filter(|id| tree.action(*id).capability.robot) {
-        let a = tree.action(id);
-        let (Some(object), Some(area)) = (physical.object_index(&a.object), physical.area(&a.area))
-        else {
-            return Err(UsageError(format!(
-                "{shown}: action `{}` has no physical object or area",
-                a.name
-            )));
-        };
-        let report = estimate(&world, object, area);
-        if !report.placed() {
-            return Err(UsageError(format!(
-                "{shown}: the robot cannot do `{}`: {:?}",
-                a.name, report.outcome
-            )));
+        match setup.home_estimates.get(&id).copied().flatten() {
+            Some(d) => robot_s[id.0] = Some(d),
+            None => {
+                return Err(UsageError(format!(
+                    "{shown}: the robot cannot do `{}` from its home pose",
+                    tree.action(id).name
+                )))
+            }
         }
-        robot_s[id.0] = Some(report.duration_s);
     }
 
     println!("Task of {shown}: {} actions", tree.len());
+    let n = &setup.nominal;
+    match &n.source {
+        Source::Demonstrations {
+            path,
+            trials,
+            strokes,
+            snr_db,
+            dropped_rows,
+        } => println!(
+            "Nominal human model: fitted to {strokes} strokes of {trials} demonstrations in {} \
+             (SNR {snr_db:.1} dB{}); grasp dwell {:.2} s",
+            path.display(),
+            if *dropped_rows > 0 {
+                format!(", {dropped_rows} repeated rows dropped")
+            } else {
+                String::new()
+            },
+            n.dwell_s
+        ),
+        Source::Strokes { path } => println!(
+            "Nominal human model: the stroke in {}; grasp dwell {:.2} s",
+            path.display(),
+            n.dwell_s
+        ),
+    }
+    for (name, a) in ["x", "y"].iter().zip(&n.timing.axes) {
+        println!(
+            "  {name}: t0 {:+.3} s  mu {:+.3}  sigma {:.3}",
+            a.t0, a.mu, a.sigma
+        );
+    }
+    println!("Actions (human: the nominal model's duration from the hand's start):");
     for id in tree.ids() {
         let a = tree.action(id);
         let who = match (a.capability.human, a.capability.robot) {
@@ -64,13 +102,17 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
             .filter(|b| tree.conflict(id, *b))
             .map(|b| tree.action(b).name.as_str())
             .collect();
+        let human = if a.capability.human {
+            format!("human {:.2} s", human_s[id.0])
+        } else {
+            String::new()
+        };
         let robot = robot_s[id.0].map_or(String::new(), |d| format!(", robot {d:.2} s"));
         println!(
-            "  {:<8} {:<22} {:<15} human {:.2} s{robot}{}{}",
+            "  {:<8} {:<22} {:<15} {human}{robot}{}{}",
             a.name,
             a.title.as_deref().unwrap_or(""),
             who,
-            a.human_s,
             if after.is_empty() {
                 String::new()
             } else {
@@ -86,19 +128,28 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
     println!();
     println!(
         "Plans at the start, when the human begins each action. Robot durations: measured by a dry \
-         run in the physics scene from the home pose. Human uncertainty: assumed until the \
-         co-simulation estimates it, sigma = {sigma_factor} x nominal (epsilon = {DEFAULT_EPSILON})."
+         run in the physics scene from the home pose. Human uncertainty: assumed, since nothing \
+         has been observed yet: sigma = {sigma_factor} x nominal (epsilon = {DEFAULT_EPSILON})."
     );
-    let progress = Progress::new(&tree);
-    for first in progress.enabled(&tree) {
+    let progress = Progress::new(tree);
+    for first in progress.enabled(tree) {
         if !tree.action(first).capability.human {
             continue;
         }
-        let horizon = progress.horizon(&tree, Some(first));
+        let horizon = progress.horizon(tree, Some(first));
+        // After the first action the hand starts from its area.
+        let later = human_durations(&setup, setup.layout.area_center(first));
         println!("  human starts {}:", tree.action(first).name);
         for mode in [Mode::Baseline, Mode::Robust] {
-            let problem = horizon_problem(&tree, first, &horizon, mode, &robot_s, sigma_factor)
-                .map_err(|e| UsageError(format!("{shown}: {e}")))?;
+            let problem = horizon_problem(
+                &setup,
+                (first, human_s[first.0]),
+                &horizon,
+                mode,
+                (&later, &robot_s),
+                sigma_factor,
+            )
+            .map_err(|e| UsageError(format!("{shown}: {e}")))?;
             let plan = solve(&problem);
             let marks: Vec<String> = horizon
                 .iter()
@@ -126,31 +177,30 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
 }
 
 fn horizon_problem(
-    tree: &TaskTree,
-    current: ActionId,
+    setup: &Setup,
+    (_current, current_s): (ActionId, f64),
     horizon: &[ActionId],
     mode: Mode,
-    robot_s: &[Option<f64>],
+    (human_s, robot_s): (&[f64], &[Option<f64>]),
     sigma_factor: f64,
 ) -> Result<Problem, tandem_plan::PlanError> {
-    let nominal = tree.action(current).human_s;
     let actions = horizon
         .iter()
         .map(|id| {
-            let a = tree.action(*id);
+            let a = setup.tree.action(*id);
             PlanAction {
                 name: a.name.clone(),
                 human: a.capability.human.then_some(UncertainDuration {
-                    mean_s: a.human_s,
-                    sigma_s: sigma_factor * a.human_s,
+                    mean_s: human_s[id.0],
+                    sigma_s: sigma_factor * human_s[id.0],
                 }),
                 robot_s: vec![robot_s[id.0]],
             }
         })
         .collect();
     let current = UncertainDuration {
-        mean_s: nominal,
-        sigma_s: sigma_factor * nominal,
+        mean_s: current_s,
+        sigma_s: sigma_factor * current_s,
     };
     Problem::new(mode, DEFAULT_EPSILON, Some(current), actions)
 }

@@ -1,7 +1,6 @@
-//! The default job: the paper's experiment on the default scene — three workers × two planners.
+//! The default job: the paper's experiment on the default scene — every worker × every planner.
 
 use std::path::Path;
-use std::time::Instant;
 
 use indicatif::ProgressBar;
 use tandem_cosim::EpisodeConfig;
@@ -15,17 +14,17 @@ pub const RECORDINGS: &str = "recordings";
 
 pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError> {
     println!(
-        "The experiment of Leu et al. (ISFA 2022) on {}: three workers x two planners.",
+        "The experiment of Leu et al. (ISFA 2022) on {}: four workers x three planners.",
         scene.display()
     );
-    let started = Instant::now();
     std::fs::create_dir_all(recordings)
         .map_err(|e| UsageError(format!("{}: {e}", recordings.display())))?;
     let setup = crate::run_cmd::setup(scene)?;
     // One recorded episode per cell (seed 0), for the viewer.
     println!("Recordings (seed 0), open with `rerun FILE.rrd`:");
     for worker in WORKERS {
-        for (name, planner) in PLANNERS {
+        for planner in PLANNERS {
+            let name = planner.name();
             let profile = WorkerProfile::named(worker)
                 .ok_or_else(|| UsageError(format!("unknown worker {worker}")))?;
             let path = recordings.join(format!("{worker}_{name}.rrd"));
@@ -37,7 +36,17 @@ pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError
             let who: Vec<String> = r
                 .actions
                 .iter()
-                .map(|a| format!("{}:{}", a.name, if a.agent == "human" { "h" } else { "r" }))
+                .map(|a| {
+                    format!(
+                        "{}:{}",
+                        a.name,
+                        if a.agent == tandem_cosim::Agent::Human {
+                            "h"
+                        } else {
+                            "r"
+                        }
+                    )
+                })
                 .collect();
             println!(
                 "  {:<40} {:>6.2} s  {}",
@@ -49,9 +58,9 @@ pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError
     }
     let bar = ProgressBar::new(0);
     let results = run_cells(scene, seeds, &bar)?;
-    let (cells, ratios) = summarise(&results);
+    let (cells, pairs, calibration) = summarise(&results);
     println!();
-    print_table(&cells, &ratios, seeds, started.elapsed().as_secs_f64());
+    print_table(&cells, &pairs, &calibration, seeds);
     println!("(More seeds: `tandem compare --seeds 100`. One episode: `tandem run --worker lazy --planner robust --seed 3`.)");
     Ok(())
 }

@@ -28,7 +28,7 @@ pub fn svg(r: &EpisodeResult, title: &str) -> String {
         );
     }
     for a in &r.actions {
-        let Some(i) = lanes.iter().position(|l| *l == a.agent) else {
+        let Some(i) = lanes.iter().position(|l| *l == a.agent.to_string()) else {
             continue;
         };
         let y = top + lane * i as f64 + 6.0;

@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod compare_cmd;
 mod demo;
+mod demonstrate_cmd;
 mod experiment;
 mod fit_cmd;
 mod gantt;
@@ -52,14 +53,17 @@ enum Command {
         /// The scene file.
         #[arg(default_value = DEFAULT_SCENE)]
         scene: PathBuf,
-        /// `efficient`, `lazy`, `slacking`, or a worker described under [workers.NAME] in the scene.
+        /// `efficient`, `lazy`, `slacking`, `natural`, or a worker described under [workers.NAME] in the scene.
         #[arg(long, default_value = "efficient")]
         worker: String,
-        /// `robust` or `baseline`.
+        /// `robust`, `baseline` or `adaptive`.
         #[arg(long, default_value = "robust")]
         planner: String,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Also report wall-clock figures (the planner's time), which differ between runs.
+        #[arg(long)]
+        timing: bool,
         /// Write a chart of who did what when (SVG).
         #[arg(long)]
         gantt: Option<PathBuf>,
@@ -84,6 +88,32 @@ enum Command {
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
+        /// Also report the wall-clock time, which differs between runs.
+        #[arg(long)]
+        timing: bool,
+    },
+    /// Record demonstrations of a simulated worker doing a scene's actions (trial,t,x,y CSV,
+    /// the format `tandem fit` and a scene's `[human] demonstrations` read).
+    Demonstrate {
+        /// The scene file.
+        #[arg(default_value = DEFAULT_SCENE)]
+        scene: PathBuf,
+        /// The worker to record.
+        #[arg(long, default_value = "efficient")]
+        worker: String,
+        /// How many demonstrations (each one action, from a random start, object and area of the scene).
+        #[arg(long, default_value_t = 24)]
+        trials: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Sample rate of the recording, Hz, and its noise, metres.
+        #[arg(long, default_value_t = 120.0)]
+        rate_hz: f64,
+        #[arg(long, default_value_t = 0.001)]
+        noise_m: f64,
+        /// Where to write the CSV.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Describe a URDF robot: what the file holds and what was loaded.
     Robot {
@@ -157,21 +187,45 @@ fn main() -> ExitCode {
             gantt,
             record,
             json,
+            timing,
         }) => run_cmd::run(
             &locate(scene),
             &worker,
             &planner,
             seed,
-            gantt.as_deref(),
-            record.as_deref(),
-            json,
+            run_cmd::Outputs {
+                gantt: gantt.as_deref(),
+                record: record.as_deref(),
+                json,
+                timing,
+            },
         ),
         Some(Command::Compare {
             scene,
             seeds,
             csv,
             json,
-        }) => compare_cmd::run(&locate(scene), seeds, csv.as_deref(), json),
+            timing,
+        }) => compare_cmd::run(&locate(scene), seeds, csv.as_deref(), json, timing),
+        Some(Command::Demonstrate {
+            scene,
+            worker,
+            trials,
+            seed,
+            rate_hz,
+            noise_m,
+            out,
+        }) => demonstrate_cmd::run(
+            &locate(scene),
+            &worker,
+            demonstrate_cmd::Recording {
+                trials,
+                seed,
+                rate_hz,
+                noise_m,
+            },
+            &out,
+        ),
         Some(Command::Tune {
             scene,
             speed_scale,

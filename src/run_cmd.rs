@@ -12,7 +12,7 @@ use crate::UsageError;
 #[derive(Serialize)]
 struct Action<'a> {
     name: &'a str,
-    agent: &'a str,
+    agent: String,
     start_s: f64,
     end_s: f64,
 }
@@ -23,10 +23,15 @@ struct Output<'a> {
     completion_s: f64,
     actions: Vec<Action<'a>>,
     replans: usize,
-    planner_time_s: f64,
+    failed_actions: usize,
+    conflicts: usize,
+    revisions: usize,
     min_hand_arm_distance_m: f64,
     recognized: usize,
     recognized_correctly: usize,
+    /// Wall-clock: only with `--timing` (it differs between runs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    planner_time_s: Option<f64>,
 }
 
 /// The worker named on the command line: a preset, or one the scene describes.
@@ -39,7 +44,7 @@ pub fn worker(scene: &Path, name: &str) -> Result<WorkerProfile, UsageError> {
     let custom =
         workers_from_toml(&text).map_err(|e| UsageError(format!("{}: {e}", scene.display())))?;
     custom.get(name).cloned().ok_or_else(|| {
-        let mut known: Vec<String> = ["efficient", "lazy", "slacking"].map(String::from).to_vec();
+        let mut known: Vec<String> = WorkerProfile::PRESETS.map(String::from).to_vec();
         known.extend(custom.keys().cloned());
         UsageError(format!(
             "unknown worker `{name}` (known: {})",
@@ -49,13 +54,11 @@ pub fn worker(scene: &Path, name: &str) -> Result<WorkerProfile, UsageError> {
 }
 
 pub fn planner(name: &str) -> Result<Planner, UsageError> {
-    match name {
-        "robust" => Ok(Planner::Robust),
-        "baseline" => Ok(Planner::Baseline),
-        other => Err(UsageError(format!(
-            "unknown planner `{other}` (robust or baseline)"
-        ))),
-    }
+    Planner::named(name).ok_or_else(|| {
+        UsageError(format!(
+            "unknown planner `{name}` (robust, baseline or adaptive)"
+        ))
+    })
 }
 
 pub fn setup(scene: &Path) -> Result<Setup, UsageError> {
@@ -81,15 +84,27 @@ pub fn episode(
     }
 }
 
+/// What `tandem run` writes besides the summary.
+pub struct Outputs<'a> {
+    pub gantt: Option<&'a Path>,
+    pub record: Option<&'a Path>,
+    pub json: bool,
+    pub timing: bool,
+}
+
 pub fn run(
     scene: &Path,
     worker_name: &str,
     planner_name: &str,
     seed: u64,
-    gantt: Option<&Path>,
-    record: Option<&Path>,
-    json: bool,
+    out: Outputs,
 ) -> Result<(), UsageError> {
+    let Outputs {
+        gantt,
+        record,
+        json,
+        timing,
+    } = out;
     let cfg = EpisodeConfig::new(worker(scene, worker_name)?, planner(planner_name)?, seed);
     let setup = setup(scene)?;
     let r = episode(&setup, &cfg, record)?;
@@ -101,7 +116,7 @@ pub fn run(
     if json {
         println!(
             "{}",
-            serde_json::to_string(&output(&r)).map_err(|e| UsageError(e.to_string()))?
+            serde_json::to_string(&output(&r, timing)).map_err(|e| UsageError(e.to_string()))?
         );
         return Ok(());
     }
@@ -120,17 +135,22 @@ pub fn run(
             a.name, a.agent, a.start_s, a.end_s
         );
     }
+    let f = &r.failures;
     println!(
-        "  closest hand–arm distance {:.3} m; recognised {} of {} human actions correctly; planner time {:.2} ms",
-        r.min_hand_arm_distance_m,
-        r.recognized_correctly,
-        r.recognized,
-        1e3 * r.planner_time_s
+        "  closest hand–arm distance {:.3} m; recognised {} of {} human actions correctly ({} revised)",
+        r.min_hand_arm_distance_m, r.recognized_correctly, r.recognized, f.revisions
     );
+    println!(
+        "  failed actions {} (redone), conflicts {} (both went for one object)",
+        f.failed_actions, f.conflicts
+    );
+    if timing {
+        println!("  planner time {:.2} ms", 1e3 * r.planner_time_s);
+    }
     Ok(())
 }
 
-fn output(r: &EpisodeResult) -> Output<'_> {
+fn output(r: &EpisodeResult, timing: bool) -> Output<'_> {
     Output {
         completed: r.completed,
         completion_s: r.completion_s,
@@ -139,15 +159,18 @@ fn output(r: &EpisodeResult) -> Output<'_> {
             .iter()
             .map(|a| Action {
                 name: &a.name,
-                agent: &a.agent,
+                agent: a.agent.to_string(),
                 start_s: a.start_s,
                 end_s: a.end_s,
             })
             .collect(),
         replans: r.replans,
-        planner_time_s: r.planner_time_s,
+        failed_actions: r.failures.failed_actions,
+        conflicts: r.failures.conflicts,
+        revisions: r.failures.revisions,
         min_hand_arm_distance_m: r.min_hand_arm_distance_m,
         recognized: r.recognized,
         recognized_correctly: r.recognized_correctly,
+        planner_time_s: timing.then_some(r.planner_time_s),
     }
 }

@@ -35,8 +35,19 @@ fn describe(r: &Report) -> String {
     match &r.outcome {
         Outcome::Placed => "placed".into(),
         Outcome::Missed { center } => format!(
-            "missed its area (ended at x {:.3}, y {:.3})",
-            center[0], center[1]
+            "not resting in its area (ended at x {:.3}, y {:.3}, z {:.3})",
+            center[0], center[1], center[2]
+        ),
+        Outcome::Conflict {
+            moved_m,
+            held_by_hand,
+        } => format!(
+            "stopped: the object moved {moved_m:.3} m{}",
+            if *held_by_hand {
+                ", held by the hand"
+            } else {
+                ""
+            }
         ),
         Outcome::Unreachable { waypoint, error } => {
             format!(

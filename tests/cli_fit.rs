@@ -140,7 +140,7 @@ fn bad_files_name_the_row_and_exit_2() {
         (
             "back.csv",
             good.replacen("7,10.050,", "7,10.000,", 1),
-            "line 17: time 10 does not increase within trial `7`",
+            "line 17: time goes backwards within trial `7`: 10 after 10.04",
         ),
         (
             "short.csv",

@@ -41,10 +41,15 @@ fn run_prints_the_documented_json_and_is_reproducible() {
         );
     }
     assert!(v["replans"].as_u64().unwrap() > 0);
-    // The same seed, the same episode (the planner's wall time aside).
-    let again: serde_json::Value = serde_json::from_slice(&tandem(&args).stdout).unwrap();
-    assert_eq!(v["actions"], again["actions"]);
-    assert_eq!(v["completion_s"], again["completion_s"]);
+    assert_eq!(v["failed_actions"], 0);
+    assert!(v["conflicts"].is_u64());
+    // The same seed, the same bytes; wall-clock figures only on request.
+    assert!(v.get("planner_time_s").is_none());
+    assert_eq!(tandem(&args).stdout, out.stdout);
+    let mut timed = args.to_vec();
+    timed.push("--timing");
+    let t: serde_json::Value = serde_json::from_slice(&tandem(&timed).stdout).unwrap();
+    assert!(t["planner_time_s"].as_f64().unwrap() > 0.0);
 }
 
 #[test]
@@ -80,7 +85,7 @@ fn bad_run_options_are_refused() {
     let out = tandem(&["run", "--worker", "sleepy"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr)
-        .contains("unknown worker `sleepy` (known: efficient, lazy, slacking)"));
+        .contains("unknown worker `sleepy` (known: efficient, lazy, slacking, natural)"));
     let out = tandem(&["run", "--planner", "greedy"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown planner `greedy`"));
@@ -104,7 +109,7 @@ fn compare_gives_every_cell_with_an_interval() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let cells = v["cells"].as_array().unwrap();
-    assert_eq!(cells.len(), 6);
+    assert_eq!(cells.len(), 12, "four workers x three planners");
     for c in cells {
         assert_eq!(c["n"], 2);
         let (lo, mean, hi) = (
@@ -116,7 +121,23 @@ fn compare_gives_every_cell_with_an_interval() {
     }
     assert_eq!(
         std::fs::read_to_string(&csv).unwrap().lines().count(),
-        1 + 12
+        1 + 24
     );
+    // Paired comparisons: robust against baseline and against adaptive, per worker, counting
+    // every seed once.
+    let paired = v["paired"].as_array().unwrap();
+    assert_eq!(paired.len(), 8);
+    for p in paired {
+        let n = p["wins"].as_u64().unwrap()
+            + p["ties"].as_u64().unwrap()
+            + p["losses"].as_u64().unwrap();
+        assert_eq!(n, p["n"].as_u64().unwrap(), "{p}");
+        assert_eq!(p["a"], "robust");
+    }
+    assert_eq!(v["calibration"].as_array().unwrap().len(), 4);
+    // Same arguments, same bytes (wall-clock figures only with --timing).
+    assert!(v.get("wall_s").is_none());
+    let again = tandem(&["compare", "--seeds", "2", "--json"]);
+    assert_eq!(out.stdout, again.stdout);
     std::fs::remove_file(&csv).ok();
 }

@@ -1,12 +1,47 @@
-//! The co-simulation of Tandem (`../shared/DESIGN.md` §1): every physics step the simulated
-//! worker moves the hand proxy, the observer samples it with noise, the recogniser names the
-//! human's action, the adapter updates β; on plan events the estimator gives σ_0 and σ_h, the
-//! robot's durations come from dry runs in the physics world, the planner (robust or baseline)
-//! assigns the horizon, and the robot starts its shortest assigned action.
+//! The co-simulation of Tandem: a simulated worker and a robot arm share an assembly task in
+//! one physics scene, and a planner decides who does what from what it observes.
+//!
+//! The loop is a diagram of systems joined by typed values (see the repository's
+//! `docs/DESIGN.md`, "The loop"):
+//!
+//! ```text
+//!            plan shown to the worker            robot's next action
+//!        ┌───────────────────────────────┐   ┌──────────────────────────┐
+//!        ▼                               │   ▼                          │
+//!  ┌─────────────── truth ───────────┐   │  ┌──────────┐                │
+//!  │ worker (true hand path, β, its  │   │  │ dispatch │                │
+//!  │ choices) · physics world · arm  │   │  └──────────┘                │
+//!  └──────────────┬──────────────────┘   │       ▲                      │
+//!                 │ perception: noisy hand samples, object sightings,   │
+//!                 │ the robot's own events                              │
+//!                 ▼                      │       │                      │
+//!  ┌─────────────── belief ──────────┐   │  ┌─────────┐  ┌────────────┐ │
+//!  │ filter · recognise · segment    │───┴─▶│ planner │◀─│ robot      │ │
+//!  │ phases · adapt β · estimate σ · │      │ baseline│  │ timing     │ │
+//!  │ task progress                   │      │ adaptive│  │ (dry runs) │ │
+//!  └─────────────────────────────────┘      │ robust  │  └────────────┘ │
+//!                                           └─────────┘─────────────────┘
+//! ```
+//!
+//! The truth's state is private to [`truth`](crate) (a module this crate does not export):
+//! the belief is built only from [`Percepts`], which carry no label — nothing in them says
+//! which action the hand is doing, when it grasped, or how fast this worker is. Recorders see
+//! the world to draw it, and decide nothing.
 
+mod belief;
 mod episode;
+mod perception;
+mod plan;
+mod result;
+mod setup;
+mod timing;
+mod truth;
 
-pub use episode::{
-    run_episode, run_recorded, ActionRecord, CosimError, EpisodeConfig, EpisodeResult, NoRecorder,
-    PlanEvent, Planner, Recorder, Setup,
-};
+pub use belief::{Belief, Noticed};
+pub use episode::{run_episode, run_recorded, BeliefSample, EpisodeConfig, NoRecorder, Recorder};
+pub use perception::{HandSample, ObjectSighting, Percepts, RobotEvent, SensorConfig};
+pub use plan::{PlanEvent, PlanView, Planner};
+pub use result::{ActionRecord, EpisodeResult, Failures, HumanInterval, Prediction};
+pub use setup::{CosimError, Layout, Setup};
+pub use tandem_task::Agent;
+pub use timing::RobotTiming;

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use tandem_cosim::{run_episode, EpisodeConfig, Planner, Setup};
+use tandem_cosim::{run_episode, Agent, EpisodeConfig, Planner, Setup};
 use tandem_human::worker::{IdleSpec, WorkerProfile};
 
 fn setup() -> Setup {
@@ -13,8 +13,8 @@ fn setup() -> Setup {
 #[test]
 fn an_episode_of_each_worker_completes_with_every_action_done() {
     let setup = setup();
-    for worker in ["efficient", "lazy", "slacking"] {
-        for planner in [Planner::Baseline, Planner::Robust] {
+    for worker in WorkerProfile::PRESETS {
+        for planner in Planner::ALL {
             let r = run_episode(
                 &setup,
                 &EpisodeConfig::new(WorkerProfile::named(worker).unwrap(), planner, 3),
@@ -35,7 +35,7 @@ fn an_episode_of_each_worker_completes_with_every_action_done() {
             );
             // Only the human closes the hood, and it comes after the motherboard.
             let hood = r.actions.iter().find(|a| a.name == "hood").unwrap();
-            assert_eq!(hood.agent, "human");
+            assert_eq!(hood.agent, Agent::Human);
             for part in ["fan", "memory", "tape"] {
                 let p = r.actions.iter().find(|a| a.name == part).unwrap();
                 assert!(
@@ -46,7 +46,7 @@ fn an_episode_of_each_worker_completes_with_every_action_done() {
                 );
             }
             assert!(
-                r.actions.iter().any(|a| a.agent == "robot0"),
+                r.actions.iter().any(|a| a.agent == Agent::Robot(0)),
                 "the robot does something: {r:?}"
             );
             // The clearance is measured (zero when the hand and the arm touched).
@@ -130,9 +130,8 @@ fn every_object_ends_in_its_area_and_recognition_mostly_names_the_right_action()
 
 #[test]
 fn robust_beats_baseline_for_a_lazy_worker_on_a_fixed_seed_set() {
-    // Over 100 seeds the robust mean is 2.6% lower with overlapping intervals (see the README):
-    // a small, real effect. On this fixed set of ten seeds it is lower too; a change that lost
-    // it would show here.
+    // Over 100 seeds the robust planner is faster for the lazy worker on every seed (see the
+    // README); on this fixed set of ten seeds too. A change that lost it would show here.
     let setup = setup();
     let mean = |planner| {
         let total: f64 = (0..10)

@@ -9,7 +9,8 @@
 //! | `world/arm/LINK/K` | the arm's collision shapes (convex hulls), moving |
 //! | `world/hand`, `world/hand/trail` | the hand proxy and the path it has taken |
 //! | `world/plan` | the latest plan's "h" / "r" marks above the objects |
-//! | `plots/t0`, `plots/sigma0`, `plots/sigma_h`, `plots/makespan` | the planner's inputs and output |
+//! | `plots/t0`, `plots/sigma0`, `plots/time_scale` | the belief, 4 Hz: t̄₀ and one σ₀ of what remains of the human's current action, the adapted tempo S_t |
+//! | `plots/plan_t0`, `plots/plan_sigma0`, `plots/sigma_h`, `plots/makespan` | at each plan: the planner's t̄₀ and σ₀ (3σ for robust, 0 otherwise), mean σ_h, makespan |
 //! | `log` | planning and progress events |
 //!
 //! rerun's math types are not rapier's (different glam versions): poses go through arrays.
@@ -18,7 +19,16 @@ use std::collections::VecDeque;
 use std::path::Path;
 
 use rerun::{RecordingStream, RecordingStreamBuilder};
-use tandem_cosim::{PlanEvent, Recorder, Setup};
+
+/// The archetypes and datatypes we log, by the names the `rerun` crate gives them.
+mod rr {
+    pub use re_sdk_types::archetypes::{
+        Boxes3D, LineStrips3D, Mesh3D, Points3D, Scalars, TextLog, Transform3D,
+    };
+    pub use re_sdk_types::components::Color;
+    pub use re_sdk_types::datatypes::{Quaternion, Rgba32};
+}
+use tandem_cosim::{Agent, BeliefSample, PlanEvent, Recorder, Setup};
 use tandem_sim::world::World;
 
 #[derive(Debug, thiserror::Error)]
@@ -115,13 +125,13 @@ impl RerunRecorder {
         }
         let r = self.rec.log(
             "world/hand",
-            &rerun::Points3D::new([hand]).with_radii([world.hand.radius]),
+            &rr::Points3D::new([hand]).with_radii([world.hand.radius]),
         );
         self.keep(r);
         let trail: Vec<[f32; 3]> = self.trail.iter().copied().collect();
         let r = self
             .rec
-            .log("world/hand/trail", &rerun::LineStrips3D::new([trail]));
+            .log("world/hand/trail", &rr::LineStrips3D::new([trail]));
         self.keep(r);
         if !self.marks.is_empty() {
             let at: Vec<[f32; 3]> = self
@@ -133,19 +143,19 @@ impl RerunRecorder {
                 })
                 .collect();
             let labels: Vec<&str> = self.marks.iter().map(|m| m.1).collect();
-            let colors: Vec<rerun::Color> = labels
+            let colors: Vec<rr::Color> = labels
                 .iter()
                 .map(|l| {
                     if *l == "h" {
-                        rerun::Color::from_rgb(76, 155, 232)
+                        rr::Color::from_rgb(76, 155, 232)
                     } else {
-                        rerun::Color::from_rgb(242, 142, 43)
+                        rr::Color::from_rgb(242, 142, 43)
                     }
                 })
                 .collect();
             let r = self.rec.log(
                 "world/plan",
-                &rerun::Points3D::new(at)
+                &rr::Points3D::new(at)
                     .with_labels(labels)
                     .with_colors(colors)
                     .with_radii([0.012]),
@@ -155,8 +165,8 @@ impl RerunRecorder {
     }
 }
 
-fn transform(t: [f32; 3], q: [f32; 4]) -> rerun::Transform3D {
-    rerun::Transform3D::from_translation_rotation(t, rerun::Quaternion::from_xyzw(q))
+fn transform(t: [f32; 3], q: [f32; 4]) -> rr::Transform3D {
+    rr::Transform3D::from_translation_rotation(t, rr::Quaternion::from_xyzw(q))
 }
 
 impl Recorder for RerunRecorder {
@@ -166,11 +176,11 @@ impl Recorder for RerunRecorder {
         let [tx, ty, tz] = spec.table.size.map(|v| v as f32);
         let r = self.rec.log_static(
             "world/table",
-            &rerun::Boxes3D::from_centers_and_half_sizes(
+            &rr::Boxes3D::from_centers_and_half_sizes(
                 [[0.0, 0.0, -tz / 2.0]],
                 [[tx / 2.0, ty / 2.0, tz / 2.0]],
             )
-            .with_colors([rerun::Color::from_rgb(190, 170, 140)]),
+            .with_colors([rr::Color::from_rgb(190, 170, 140)]),
         );
         self.keep(r);
         for a in &spec.areas {
@@ -189,7 +199,7 @@ impl Recorder for RerunRecorder {
             ];
             let r = self.rec.log_static(
                 format!("world/areas/{}", a.name),
-                &rerun::LineStrips3D::new([outline]).with_labels([a.name.as_str()]),
+                &rr::LineStrips3D::new([outline]).with_labels([a.name.as_str()]),
             );
             self.keep(r);
         }
@@ -198,7 +208,7 @@ impl Recorder for RerunRecorder {
             let h = o.half_extents.to_array();
             let r = self.rec.log_static(
                 format!("world/objects/{}", o.name),
-                &rerun::Boxes3D::from_half_sizes([h]).with_labels([o.name.as_str()]),
+                &rr::Boxes3D::from_half_sizes([h]).with_labels([o.name.as_str()]),
             );
             self.keep(r);
         }
@@ -225,14 +235,14 @@ impl Recorder for RerunRecorder {
                 let vertices: Vec<[f32; 3]> = vertices.iter().map(|v| v.to_array()).collect();
                 self.rec.log_static(
                     path.as_str(),
-                    &rerun::Mesh3D::new(vertices)
+                    &rr::Mesh3D::new(vertices)
                         .with_triangle_indices(indices)
-                        .with_albedo_factor(rerun::Rgba32::from_rgb(160, 170, 185)),
+                        .with_albedo_factor(rr::Rgba32::from_rgb(160, 170, 185)),
                 )
             } else if let Some(cuboid) = shape.as_cuboid() {
                 self.rec.log_static(
                     path.as_str(),
-                    &rerun::Boxes3D::from_half_sizes([cuboid.half_extents.to_array()]),
+                    &rr::Boxes3D::from_half_sizes([cuboid.half_extents.to_array()]),
                 )
             } else {
                 Ok(())
@@ -254,21 +264,21 @@ impl Recorder for RerunRecorder {
     fn plan(&mut self, event: &PlanEvent) {
         self.rec.set_duration_secs("sim_time", event.t);
         let scalars: [(&str, Option<f64>); 4] = [
-            ("plots/t0", event.current.map(|c| c.0)),
-            ("plots/sigma0", event.current.map(|c| c.1)),
+            ("plots/plan_t0", event.current.map(|c| c.0)),
+            ("plots/plan_sigma0", event.current.map(|c| c.1)),
             ("plots/sigma_h", Some(event.sigma_h_mean_s)),
             ("plots/makespan", Some(event.makespan_s)),
         ];
         for (path, value) in scalars {
             if let Some(v) = value {
-                let r = self.rec.log(path, &rerun::Scalars::single(v));
+                let r = self.rec.log(path, &rr::Scalars::single(v));
                 self.keep(r);
             }
         }
         let text = event
             .assignment
             .iter()
-            .map(|(a, _, who)| format!("{a}:{}", if who == "human" { "h" } else { "r" }))
+            .map(|(a, _, who)| format!("{a}:{}", if *who == Agent::Human { "h" } else { "r" }))
             .collect::<Vec<_>>()
             .join(" ");
         let starts = event
@@ -277,7 +287,7 @@ impl Recorder for RerunRecorder {
             .map_or(String::new(), |a| format!("; robot starts {a}"));
         let r = self.rec.log(
             "log",
-            &rerun::TextLog::new(format!(
+            &rr::TextLog::new(format!(
                 "plan: {text}, makespan {:.2} s{starts}",
                 event.makespan_s
             )),
@@ -286,13 +296,25 @@ impl Recorder for RerunRecorder {
         self.marks = event
             .assignment
             .iter()
-            .map(|(_, o, who)| (*o, if who == "human" { "h" } else { "r" }))
+            .map(|(_, o, who)| (*o, if *who == Agent::Human { "h" } else { "r" }))
             .collect();
+    }
+
+    fn belief(&mut self, s: &BeliefSample) {
+        self.rec.set_duration_secs("sim_time", s.t);
+        for (path, v) in [
+            ("plots/t0", s.remaining_s),
+            ("plots/sigma0", s.sigma_s),
+            ("plots/time_scale", s.time_scale),
+        ] {
+            let r = self.rec.log(path, &rr::Scalars::single(v));
+            self.keep(r);
+        }
     }
 
     fn log(&mut self, t: f64, text: &str) {
         self.rec.set_duration_secs("sim_time", t);
-        let r = self.rec.log("log", &rerun::TextLog::new(text));
+        let r = self.rec.log("log", &rr::TextLog::new(text));
         self.keep(r);
     }
 }

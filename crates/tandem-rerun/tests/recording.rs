@@ -57,6 +57,7 @@ fn a_recording_holds_the_scene_the_plan_and_the_time_range() {
         "world/plan",
         "plots/t0",
         "plots/sigma0",
+        "plots/time_scale",
         "plots/sigma_h",
         "plots/makespan",
         "log",

@@ -1,0 +1,525 @@
+//! The belief side: what the planner thinks is going on, built from observations only
+//! ([`Percepts`]): which action the human is doing and how far it has got, how fast this
+//! worker is (β), how uncertain that makes the rest, and the task's progress.
+//!
+//! - The hand's samples are filtered into estimates of position and velocity.
+//! - At each onset of motion the recogniser starts over on the actions the human may begin
+//!   (enabled in the belief's progress); once it names one, that action is in progress by the
+//!   human. It keeps listening: a later, stronger name revises the belief, and so does an object
+//!   seen moving with the hand.
+//! - The phase tracker dates the reach, the grasp dwell and the carry from the hand alone;
+//!   each stroke's clock starts where the nominal stroke would have crossed the onset speed.
+//! - The adapter updates β from each estimate against the recognised action's goal (the
+//!   object, then the area, as last seen by the camera).
+//! - The human's action is done when the hand stops in an area and the camera sees an object
+//!   resting there that moved during the action; the robot's actions end by its own report.
+
+use tandem_human::adapt::{AdaptConfig, Adapter, Observation};
+use tandem_human::model::{ActionModel, Beta, Phase};
+use tandem_human::observe::{Estimate, Observer};
+use tandem_human::recognize::{Recognizer, RecognizerConfig};
+use tandem_human::segment::{crossing_time, PhaseConfig, PhaseEvent, PhaseTracker, Targets};
+use tandem_human::uncertainty::{CurrentAction, DurationEstimate, Estimator, EstimatorConfig};
+use tandem_sim::pick::Outcome;
+use tandem_task::{ActionId, ActionState, Agent, Progress};
+
+use crate::perception::{HandSample, ObjectSighting, Percepts, RobotEvent};
+use crate::setup::Setup;
+
+/// An object counts as moved once seen this far from where it last rested, metres.
+const MOVED_M: f64 = 0.02;
+/// ... and as carried by the hand when it moved and is this close to it (x, y), metres.
+const CARRIED_M: f64 = 0.08;
+/// ... and lifted this far above where it rested, metres.
+const LIFTED_M: f64 = 0.015;
+/// A robot action that failed this often is left to the human.
+const ROBOT_ATTEMPTS: usize = 2;
+
+/// What the belief noticed in one step (each is a reason to plan again).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Noticed {
+    Recognised(ActionId),
+    Revised {
+        from: ActionId,
+        to: ActionId,
+    },
+    HumanFinished(ActionId),
+    /// The hand stopped in an area but nothing it moved rests there: the action is open again.
+    HumanGaveUp(ActionId),
+    RobotFinished(ActionId),
+    /// The robot found its target gone or held.
+    RobotConflict(ActionId),
+    RobotFailed(ActionId),
+}
+
+/// The human's current action, as believed.
+#[derive(Debug, Clone)]
+struct Current {
+    action: ActionId,
+    /// Where the hand was at the onset (the reach's start).
+    from: [f64; 2],
+    model: ActionModel,
+    /// The clock origin of the phase under way, and the phase.
+    phase: Phase,
+    origin_s: f64,
+}
+
+/// What the camera last saw of each object, and where it last rested.
+#[derive(Debug, Clone)]
+struct Objects {
+    seen: Vec<[f64; 3]>,
+    rest: Vec<[f64; 3]>,
+    /// Moved since the current human action's onset.
+    moved: Vec<bool>,
+}
+
+impl Objects {
+    /// Takes a camera frame; returns an object the hand is carrying (moved, lifted, beside
+    /// the hand), if any.
+    fn update(&mut self, sightings: &[ObjectSighting], hand: [f64; 2]) -> Option<usize> {
+        let mut carried = None;
+        for s in sightings {
+            let i = s.object;
+            self.seen[i] = s.position;
+            if dist3(s.position, self.rest[i]) > MOVED_M {
+                self.moved[i] = true;
+                let near = (s.position[0] - hand[0]).hypot(s.position[1] - hand[1]) < CARRIED_M;
+                let lifted = s.position[2] - self.rest[i][2] > LIFTED_M;
+                if near && lifted {
+                    carried = Some(i);
+                }
+            }
+        }
+        carried
+    }
+
+    fn xy(&self, i: usize) -> [f64; 2] {
+        [self.seen[i][0], self.seen[i][1]]
+    }
+}
+
+fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// The planner's knowledge of the episode.
+pub struct Belief<'a> {
+    setup: &'a Setup,
+    pub(crate) progress: Progress,
+    observer: Observer,
+    tracker: PhaseTracker,
+    recognizer: Option<Recognizer>,
+    adapter: Adapter,
+    estimator: Estimator,
+    current: Option<Current>,
+    objects: Objects,
+    last_estimate: Option<Estimate>,
+    robot_failures: Vec<usize>,
+    /// Actions the robot will not be given again (it cannot reach them or failed twice).
+    pub(crate) robot_cannot: Vec<bool>,
+    /// The onset speed's crossing time of the nominal stroke, to start stroke clocks.
+    onset_lead_s: f64,
+    /// The last onset: when, and where the hand was.
+    onset_at: Option<(f64, [f64; 2])>,
+    /// The hand stopped in an area at this time: waiting for the camera to see what it set
+    /// down (the current action stays open until then).
+    releasing: Option<f64>,
+    /// Tests: the next recognition names another candidate than the recogniser did.
+    #[cfg(test)]
+    pub(crate) mislabel_next: bool,
+}
+
+impl<'a> Belief<'a> {
+    pub fn new(setup: &'a Setup, seed: u64) -> Belief<'a> {
+        let tracker = PhaseTracker::new(PhaseConfig::default());
+        let n = setup.scene.spec.objects.len();
+        let start: Vec<[f64; 3]> = setup
+            .scene
+            .spec
+            .objects
+            .iter()
+            .map(|o| [o.start[0], o.start[1], o.size[2] / 2.0])
+            .collect();
+        // A representative stroke of the scene (30 cm) dates the onset crossing.
+        let probe = tandem_human::model::Stroke::toward(&setup.nominal.timing, &[0.3, 0.0]);
+        let onset_lead_s = crossing_time(&probe, tracker.config().onset_speed);
+        Belief {
+            setup,
+            progress: Progress::new(&setup.tree),
+            // 25 samples (0.1 s at 240 Hz): velocity noise below 1 cm/s for 1 mm position noise,
+            // so that "stopped" and "moving" can be told apart.
+            observer: Observer::filter(25),
+            recognizer: None,
+            adapter: Adapter::new(2, AdaptConfig::default()),
+            estimator: Estimator::new(EstimatorConfig::default(), seed.wrapping_add(2)),
+            current: None,
+            objects: Objects {
+                seen: start.clone(),
+                rest: start,
+                moved: vec![false; n],
+            },
+            last_estimate: None,
+            robot_failures: vec![0; setup.tree.len()],
+            robot_cannot: vec![false; setup.tree.len()],
+            tracker,
+            onset_lead_s,
+            onset_at: None,
+            releasing: None,
+            #[cfg(test)]
+            mislabel_next: false,
+        }
+    }
+
+    /// The action the human is believed to be doing, its phase and that phase's clock.
+    pub fn human_current(&self, t: f64) -> Option<(ActionId, Phase, f64)> {
+        self.current
+            .as_ref()
+            .map(|c| (c.action, c.phase, t - c.origin_s))
+    }
+
+    /// The nominal model of the current action (from where its reach began).
+    pub fn current_model(&self) -> Option<&ActionModel> {
+        self.current.as_ref().map(|c| &c.model)
+    }
+
+    pub fn beta(&self) -> &[Beta] {
+        self.adapter.beta()
+    }
+
+    /// Where the human will be when the current action ends (its area), or the hand now.
+    pub fn human_next_start(&self) -> [f64; 2] {
+        match &self.current {
+            Some(c) => self.setup.layout.area_center(c.action),
+            None => self.last_estimate.map_or(
+                [
+                    self.setup.scene.spec.hand.start[0],
+                    self.setup.scene.spec.hand.start[1],
+                ],
+                |e| e.position,
+            ),
+        }
+    }
+
+    /// The object of action `a` where the camera last saw it.
+    pub fn object_seen(&self, a: ActionId) -> [f64; 2] {
+        self.objects.xy(self.setup.layout.object[a.0])
+    }
+
+    /// The sampled durations of the current action's rest and of `future` actions.
+    pub fn estimate(&mut self, t: f64, future: &[ActionModel]) -> DurationEstimate {
+        let (model, phase, clock) = match &self.current {
+            Some(c) => (c.model.clone(), c.phase, t - c.origin_s),
+            None => (
+                future.first().cloned().unwrap_or_else(|| {
+                    let here = self.human_next_start();
+                    self.setup.nominal.action(here, here, here)
+                }),
+                Phase::Carry,
+                f64::INFINITY,
+            ),
+        };
+        let current = CurrentAction {
+            model: &model,
+            phase,
+            clock,
+        };
+        self.estimator.estimate(&self.adapter, current, future)
+    }
+
+    /// The robot starts `a`.
+    pub fn robot_started(&mut self, a: ActionId) -> bool {
+        self.progress
+            .start(&self.setup.tree, a, Agent::Robot(0))
+            .is_ok()
+    }
+
+    /// Takes what the sensors saw after one step.
+    pub fn observe(&mut self, p: &Percepts) -> Vec<Noticed> {
+        let mut noticed = Vec::new();
+        if let Some(e) = &p.robot {
+            noticed.push(self.robot_event(e));
+        }
+        let carried = p
+            .objects
+            .as_ref()
+            .and_then(|s| self.objects.update(s, p.hand.position));
+        if p.objects.is_some() {
+            if let Some(n) = self.confirm_release(p.hand.t) {
+                noticed.push(n);
+            }
+        }
+        if let Some(n) = self.hand_sample(&p.hand, carried) {
+            noticed.push(n);
+        }
+        noticed
+    }
+
+    fn robot_event(&mut self, e: &RobotEvent) -> Noticed {
+        let tree = &self.setup.tree;
+        let a = e.action;
+        match e.outcome {
+            Outcome::Placed => {
+                let _ = self.progress.finish(tree, a);
+                let o = self.setup.layout.object[a.0];
+                self.objects.rest[o] = self.objects.seen[o];
+                Noticed::RobotFinished(a)
+            }
+            Outcome::Conflict { .. } => {
+                let _ = self.progress.abandon(tree, a);
+                Noticed::RobotConflict(a)
+            }
+            _ => {
+                let _ = self.progress.abandon(tree, a);
+                self.robot_failures[a.0] += 1;
+                let unreachable = matches!(e.outcome, Outcome::Unreachable { .. });
+                if unreachable || self.robot_failures[a.0] >= ROBOT_ATTEMPTS {
+                    self.robot_cannot[a.0] = true;
+                }
+                Noticed::RobotFailed(a)
+            }
+        }
+    }
+
+    /// The robot could not even plan `a` (an unreachable waypoint).
+    pub fn robot_cannot_do(&mut self, a: ActionId) {
+        self.robot_cannot[a.0] = true;
+    }
+
+    fn hand_sample(&mut self, s: &HandSample, carried: Option<usize>) -> Option<Noticed> {
+        let e = self.observer.estimate(s.t, s.position)?;
+        self.last_estimate = Some(e);
+        let targets = self.current.as_ref().map(|c| self.targets(c.action));
+        let event = self.tracker.observe(&e, targets.as_ref());
+        let mut noticed = match event {
+            Some(PhaseEvent::Onset { t }) => self.onset(t, e.position),
+            Some(PhaseEvent::Arrived { t }) => {
+                self.enter(Phase::Dwell, t);
+                None
+            }
+            Some(PhaseEvent::Departed { t }) => {
+                self.enter(Phase::Carry, t - self.onset_lead_s);
+                None
+            }
+            Some(PhaseEvent::Released { t }) => {
+                self.releasing = Some(t);
+                self.recognizer = None;
+                None
+            }
+            None => None,
+        };
+        if noticed.is_none() {
+            noticed = self.recognise(&e, carried);
+        }
+        self.adapt(&e);
+        noticed
+    }
+
+    fn targets(&self, a: ActionId) -> Targets {
+        Targets {
+            object: self.object_seen(a),
+            area_center: self.setup.layout.area_center(a),
+            area_half: self.setup.layout.area_half(a),
+        }
+    }
+
+    /// The hand starts to move: a new action begins; which one is for the recogniser.
+    fn onset(&mut self, t: f64, at: [f64; 2]) -> Option<Noticed> {
+        let tree = &self.setup.tree;
+        // The hand moves on: what it set down must be seen now, or the action was given up.
+        let mut noticed = self
+            .releasing
+            .is_some()
+            .then(|| self.confirm_release(f64::INFINITY))
+            .flatten();
+        if let Some(c) = self.current.take() {
+            // A new reach while an action was still open: that one was given up.
+            let _ = self.progress.abandon(tree, c.action);
+            noticed = Some(Noticed::HumanGaveUp(c.action));
+        }
+        for m in &mut self.objects.moved {
+            *m = false;
+        }
+        let candidates: Vec<(usize, [f64; 2])> = self
+            .progress
+            .enabled(tree)
+            .into_iter()
+            .filter(|a| tree.action(*a).capability.human)
+            .map(|a| (a.0, self.object_seen(a)))
+            .collect();
+        self.recognizer = Some(Recognizer::new(candidates, RecognizerConfig::default()));
+        self.onset_at = Some((t, at));
+        self.adapter.start_stroke();
+        noticed
+    }
+
+    /// Listens to the recogniser and the camera: names, or renames, the human's action.
+    fn recognise(&mut self, e: &Estimate, carried: Option<usize>) -> Option<Noticed> {
+        let tree = &self.setup.tree;
+        let mut named = self
+            .recognizer
+            .as_mut()
+            .filter(|_| {
+                self.current
+                    .as_ref()
+                    .is_none_or(|c| c.phase != Phase::Carry)
+            })
+            .and_then(|r| r.observe(e))
+            .map(ActionId);
+        if let Some(o) = carried {
+            // An object moving with the hand names its action outright.
+            let by_object = tree.ids().find(|a| {
+                self.setup.layout.object[a.0] == o
+                    && tree.action(*a).capability.human
+                    && !self.progress.is_done(*a)
+            });
+            named = by_object.or(named);
+        }
+        let new = named?;
+        match self.current.as_ref().map(|c| c.action) {
+            Some(old) if old == new => None,
+            Some(old) => {
+                if self.progress.state(new) != ActionState::Pending
+                    || !self.enabled_without(old, new)
+                {
+                    return None;
+                }
+                let _ = self.progress.abandon(tree, old);
+                let _ = self.progress.start(tree, new, Agent::Human);
+                self.retarget(new);
+                Some(Noticed::Revised { from: old, to: new })
+            }
+            None => {
+                #[cfg(test)]
+                let new = self.mislabelled(new);
+                if self.progress.start(tree, new, Agent::Human).is_err() {
+                    return None;
+                }
+                let (onset_s, from) = self.onset_at.unwrap_or((e.t, e.position));
+                let model = self.model_from(from, new);
+                self.current = Some(Current {
+                    action: new,
+                    from,
+                    model,
+                    phase: Phase::Reach,
+                    origin_s: onset_s - self.onset_lead_s,
+                });
+                Some(Noticed::Recognised(new))
+            }
+        }
+    }
+
+    /// Tests: another enabled human action than `named`, once.
+    #[cfg(test)]
+    fn mislabelled(&mut self, named: ActionId) -> ActionId {
+        if !std::mem::take(&mut self.mislabel_next) {
+            return named;
+        }
+        let tree = &self.setup.tree;
+        self.progress
+            .enabled(tree)
+            .into_iter()
+            .find(|a| *a != named && tree.action(*a).capability.human)
+            .unwrap_or(named)
+    }
+
+    /// Whether `new` would be enabled once `old` is no longer in progress.
+    fn enabled_without(&self, old: ActionId, new: ActionId) -> bool {
+        let mut p = self.progress.clone();
+        let _ = p.abandon(&self.setup.tree, old);
+        p.is_enabled(&self.setup.tree, new)
+    }
+
+    fn model_from(&self, from: [f64; 2], a: ActionId) -> ActionModel {
+        self.setup
+            .nominal
+            .action(from, self.object_seen(a), self.setup.layout.area_center(a))
+    }
+
+    /// The current action becomes `a` (same phase and clock, its own goals).
+    fn retarget(&mut self, a: ActionId) {
+        let from = self.current.as_ref().map_or([0.0; 2], |c| c.from);
+        let model = self.model_from(from, a);
+        if let Some(c) = self.current.as_mut() {
+            c.action = a;
+            c.model = model;
+        }
+    }
+
+    fn enter(&mut self, phase: Phase, origin_s: f64) {
+        if let Some(c) = self.current.as_mut() {
+            c.phase = phase;
+            c.origin_s = origin_s;
+            self.adapter.start_stroke();
+        }
+    }
+
+    /// After the hand stopped in an area, on each camera frame: the action is done once an
+    /// object that moved during it is seen set down (low, inside the area) in the area of an
+    /// open human action — usually the current one. Nothing within half a second: given up.
+    fn confirm_release(&mut self, t: f64) -> Option<Noticed> {
+        let since = self.releasing?;
+        let tree = &self.setup.tree;
+        let c = self.current.as_ref()?.action;
+        let layout = &self.setup.layout;
+        let spec = &self.setup.scene.spec;
+        let set_down = |a: ActionId| {
+            let o = layout.object[a.0];
+            let p = self.objects.seen[o];
+            let inside =
+                (0..2).all(|i| (p[i] - layout.area[a.0].center[i]).abs() <= layout.area_half(a)[i]);
+            // Low: no higher than resting on the tallest object of the scene.
+            let tallest = spec.objects.iter().map(|x| x.size[2]).fold(0.0, f64::max);
+            let low = p[2] <= tallest + spec.objects[o].size[2] / 2.0 + 0.01;
+            self.objects.moved[o] && inside && low
+        };
+        let open = |a: &ActionId| {
+            tree.action(*a).capability.human
+                && matches!(
+                    self.progress.state(*a),
+                    ActionState::Pending | ActionState::InProgress(Agent::Human)
+                )
+        };
+        let done = std::iter::once(c)
+            .chain(tree.ids())
+            .find(|a| open(a) && set_down(*a));
+        let Some(a) = done else {
+            if t - since < 0.5 {
+                return None;
+            }
+            self.releasing = None;
+            self.current = None;
+            let _ = self.progress.abandon(tree, c);
+            return Some(Noticed::HumanGaveUp(c));
+        };
+        self.releasing = None;
+        self.current = None;
+        if a != c {
+            let _ = self.progress.abandon(tree, c);
+            let _ = self.progress.start(tree, a, Agent::Human);
+        }
+        let _ = self.progress.finish(tree, a);
+        let o = layout.object[a.0];
+        self.objects.rest[o] = self.objects.seen[o];
+        Some(Noticed::HumanFinished(a))
+    }
+
+    /// One adaptation step against the current phase's goal.
+    fn adapt(&mut self, e: &Estimate) {
+        let Some(c) = &self.current else { return };
+        let (stroke, goal) = match c.phase {
+            Phase::Reach => (&c.model.reach, self.object_seen(c.action)),
+            Phase::Carry => (&c.model.carry, self.setup.layout.area_center(c.action)),
+            Phase::Dwell => return,
+        };
+        let clock = e.t - c.origin_s;
+        if clock <= 0.0 {
+            return;
+        }
+        let obs = Observation {
+            t: clock,
+            to_go: vec![goal[0] - e.position[0], goal[1] - e.position[1]],
+            velocity: e.velocity.to_vec(),
+        };
+        self.adapter.observe(stroke, &obs);
+    }
+}

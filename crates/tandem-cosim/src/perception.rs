@@ -1,0 +1,112 @@
+//! What the planner's side can know of the world: typed observations, made by sensors that
+//! sit on the truth side. A hand tracker gives a noisy position of the hand every physics
+//! step; a camera gives a noisy position of every object at its own, lower rate; the robot
+//! reports its own events (an action ended, and how).
+//!
+//! These are the only values that cross from the truth to the belief. They carry no label:
+//! nothing says which action the hand is doing, when it grasped, or how fast the worker is.
+
+use rand::rngs::ChaCha8Rng;
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use tandem_sim::pick::Outcome;
+use tandem_sim::world::World;
+use tandem_task::ActionId;
+
+/// One noisy sample of the hand's position in the table plane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandSample {
+    pub t: f64,
+    pub position: [f64; 2],
+}
+
+/// One noisy sighting of an object's centre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectSighting {
+    pub object: usize,
+    pub position: [f64; 3],
+}
+
+/// What the robot reports when one of its actions ends.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotEvent {
+    pub t: f64,
+    pub action: ActionId,
+    pub outcome: Outcome,
+    pub duration_s: f64,
+}
+
+/// Everything observed after one physics step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Percepts {
+    pub hand: HandSample,
+    /// Every object, when the camera took a frame this step.
+    pub objects: Option<Vec<ObjectSighting>>,
+    pub robot: Option<RobotEvent>,
+}
+
+/// The sensors' settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorConfig {
+    /// Standard deviation of the hand tracker's noise, metres.
+    pub hand_noise_m: f64,
+    /// Standard deviation of the camera's noise on object positions, metres.
+    pub object_noise_m: f64,
+    /// The camera's frame rate, Hz.
+    pub camera_hz: f64,
+}
+
+/// The sensors: seeded, so that the same episode sees the same noise.
+#[derive(Debug)]
+pub(crate) struct Sensors {
+    config: SensorConfig,
+    hand: Normal<f64>,
+    object: Normal<f64>,
+    rng: ChaCha8Rng,
+    next_frame_s: f64,
+}
+
+impl Sensors {
+    pub(crate) fn new(config: SensorConfig, seed: u64) -> Sensors {
+        let normal = |sd: f64| {
+            Normal::new(0.0, sd.max(0.0)).unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("0"))
+        };
+        Sensors {
+            hand: normal(config.hand_noise_m),
+            object: normal(config.object_noise_m),
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            next_frame_s: 0.0,
+            config,
+        }
+    }
+
+    /// Observes `world` as it is after a step.
+    pub(crate) fn sense(&mut self, world: &World, robot: Option<RobotEvent>) -> Percepts {
+        let p = world.hand_position();
+        let hand = HandSample {
+            t: world.time,
+            position: [
+                p.x as f64 + self.hand.sample(&mut self.rng),
+                p.y as f64 + self.hand.sample(&mut self.rng),
+            ],
+        };
+        let objects = (world.time >= self.next_frame_s).then(|| {
+            self.next_frame_s = world.time + 1.0 / self.config.camera_hz;
+            (0..world.objects.len())
+                .map(|i| {
+                    let c = world.object_position(i);
+                    ObjectSighting {
+                        object: i,
+                        position: [c.x, c.y, c.z]
+                            .map(|v| v as f64 + self.object.sample(&mut self.rng)),
+                    }
+                })
+                .collect()
+        });
+        Percepts {
+            hand,
+            objects,
+            robot,
+        }
+    }
+}

@@ -1,0 +1,221 @@
+//! Planning: from the belief and the robot's timing to an allocation of the horizon, and the
+//! robot's next action (the paper's dispatch rule).
+//!
+//! The three planners differ only in the human durations they give the allocation:
+//! - **baseline**: the nominal model (β = nominal), trusted (σ = 0) — eq. 2 of the paper;
+//! - **adaptive**: the adapted β's durations, trusted (σ = 0) — eq. 2 on the adapted model;
+//! - **robust**: the adapted β's durations with the estimator's 3σ — eq. 7.
+//!
+//! Comparing adaptive with baseline isolates what adapting the means buys; robust with
+//! adaptive, what σ buys on top.
+
+use tandem_human::model::{Beta, DEFAULT_TOLERANCE_M};
+use tandem_plan::{
+    robot_next_action, solve, Agent as PlanAgent, Mode, PlanAction, Problem, UncertainDuration,
+    DEFAULT_EPSILON,
+};
+use tandem_task::{ActionId, Agent};
+
+use crate::belief::Belief;
+use crate::setup::Setup;
+
+/// Which planner assigns the horizon.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Planner {
+    /// Eq. 2 with the nominal human durations, trusted as constants.
+    Baseline,
+    /// Eq. 2 with the adapted human durations, trusted as constants.
+    Adaptive,
+    /// Eq. 7 with the adapted durations and the estimated uncertainty.
+    Robust,
+}
+
+impl Planner {
+    pub const ALL: [Planner; 3] = [Planner::Robust, Planner::Baseline, Planner::Adaptive];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Planner::Baseline => "baseline",
+            Planner::Adaptive => "adaptive",
+            Planner::Robust => "robust",
+        }
+    }
+
+    pub fn named(name: &str) -> Option<Planner> {
+        Planner::ALL.into_iter().find(|p| p.name() == name)
+    }
+}
+
+impl std::fmt::Display for Planner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The plan as shown to the worker (and to recorders).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PlanView {
+    pub assignment: Vec<(ActionId, Agent)>,
+}
+
+impl PlanView {
+    pub fn gives(&self, a: ActionId, who: Agent) -> bool {
+        self.assignment.contains(&(a, who))
+    }
+
+    pub fn gives_robot(&self, a: ActionId) -> bool {
+        self.assignment
+            .iter()
+            .any(|(b, who)| *b == a && matches!(who, Agent::Robot(_)))
+    }
+}
+
+/// A plan the planner made, as a recorder sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanEvent {
+    pub t: f64,
+    /// Each horizon action, its object's index in the scene, and who the plan gives it to.
+    pub assignment: Vec<(String, usize, Agent)>,
+    pub makespan_s: f64,
+    /// t̄_0 and the planner's σ_0 (3σ for the robust planner, 0 otherwise) of the human's
+    /// current action.
+    pub current: Option<(f64, f64)>,
+    /// The mean σ_h over the horizon's human actions.
+    pub sigma_h_mean_s: f64,
+    /// The action the robot starts, if any.
+    pub robot_starts: Option<String>,
+}
+
+/// What a plan decided.
+pub struct Decision {
+    pub view: PlanView,
+    pub event: PlanEvent,
+    pub robot_next: Option<ActionId>,
+}
+
+/// Plans the horizon now. `None` when the robot has nothing it could do.
+pub fn plan(
+    planner: Planner,
+    setup: &Setup,
+    belief: &mut Belief,
+    robot_duration: &mut dyn FnMut(ActionId) -> Option<f64>,
+    t: f64,
+) -> Option<Decision> {
+    let tree = &setup.tree;
+    let current = belief.human_current(t);
+    let horizon = belief.progress.horizon(tree, current.map(|c| c.0));
+    let cannot = belief.robot_cannot.clone();
+    let robot_can = |a: &ActionId| tree.action(*a).capability.robot && !cannot[a.0];
+    if !horizon.iter().any(robot_can) {
+        return None;
+    }
+    let from = belief.human_next_start();
+    let models: Vec<_> = horizon
+        .iter()
+        .map(|a| {
+            setup
+                .nominal
+                .action(from, belief.object_seen(*a), setup.layout.area_center(*a))
+        })
+        .collect();
+    let est = belief.estimate(t, &models);
+    let (current_u, future) = match planner {
+        Planner::Robust => (
+            current.map(|_| (est.remaining_s, 3.0 * est.remaining_sigma_s)),
+            est.future.iter().map(|(m, s)| (*m, 3.0 * s)).collect(),
+        ),
+        Planner::Adaptive => (
+            current.map(|_| (est.remaining_s, 0.0)),
+            est.future.iter().map(|(m, _)| (*m, 0.0)).collect(),
+        ),
+        Planner::Baseline => {
+            let nominal = [Beta::NOMINAL; 2];
+            let r = DEFAULT_TOLERANCE_M;
+            let remaining = current.and_then(|(_, phase, clock)| {
+                let m = belief.current_model()?;
+                Some((m.remaining(&nominal, r, phase, clock.max(0.0)), 0.0))
+            });
+            let future: Vec<(f64, f64)> = models
+                .iter()
+                .map(|m| (m.duration(&nominal, r), 0.0))
+                .collect();
+            (remaining, future)
+        }
+    };
+
+    let mut ids = Vec::with_capacity(horizon.len());
+    let mut actions = Vec::with_capacity(horizon.len());
+    for (k, a) in horizon.iter().enumerate() {
+        let spec = tree.action(*a);
+        let robot_s = if robot_can(a) {
+            robot_duration(*a)
+        } else {
+            None
+        };
+        if robot_can(a) && robot_s.is_none() {
+            belief.robot_cannot_do(*a);
+        }
+        let human = spec.capability.human.then(|| UncertainDuration {
+            mean_s: future[k].0,
+            sigma_s: future[k].1,
+        });
+        if human.is_none() && robot_s.is_none() {
+            continue;
+        }
+        ids.push(*a);
+        actions.push(PlanAction {
+            name: spec.name.clone(),
+            human,
+            robot_s: vec![robot_s],
+        });
+    }
+    let mode = if planner == Planner::Robust {
+        Mode::Robust
+    } else {
+        Mode::Baseline
+    };
+    let current_u = current_u.map(|(mean_s, sigma_s)| UncertainDuration { mean_s, sigma_s });
+    let problem = Problem::new(mode, DEFAULT_EPSILON, current_u, actions).ok()?;
+    let allocation = solve(&problem);
+    let view = PlanView {
+        assignment: ids
+            .iter()
+            .zip(&allocation.assignment)
+            .map(|(a, who)| (*a, task_agent(*who)))
+            .collect(),
+    };
+    let robot_next = robot_next_action(&problem, &allocation, 0).map(|i| ids[i]);
+    let sigmas: Vec<f64> = problem
+        .actions()
+        .iter()
+        .filter_map(|a| a.human.map(|h| h.sigma_s))
+        .collect();
+    let event = PlanEvent {
+        t,
+        assignment: view
+            .assignment
+            .iter()
+            .map(|(a, who)| (tree.action(*a).name.clone(), setup.layout.object[a.0], *who))
+            .collect(),
+        makespan_s: allocation.makespan_s,
+        current: current_u.map(|c| (c.mean_s, c.sigma_s)),
+        sigma_h_mean_s: if sigmas.is_empty() {
+            0.0
+        } else {
+            sigmas.iter().sum::<f64>() / sigmas.len() as f64
+        },
+        robot_starts: robot_next.map(|a| tree.action(a).name.clone()),
+    };
+    Some(Decision {
+        view,
+        event,
+        robot_next,
+    })
+}
+
+fn task_agent(a: PlanAgent) -> Agent {
+    match a {
+        PlanAgent::Human => Agent::Human,
+        PlanAgent::Robot(i) => Agent::Robot(i),
+    }
+}

@@ -1,0 +1,81 @@
+//! What an episode measured: who did what when (the truth, after the fact), what failed, what
+//! collided, and how well the belief predicted the human.
+
+use tandem_task::{ActionId, Agent};
+
+/// Who did an action, and when (only actions that were done: their object rests in its area).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActionRecord {
+    pub name: String,
+    pub agent: Agent,
+    pub start_s: f64,
+    pub end_s: f64,
+}
+
+/// One action the human really performed (done or not), for scoring predictions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HumanInterval {
+    pub action: ActionId,
+    pub start_s: f64,
+    pub end_s: f64,
+}
+
+/// One prediction of what remains of the human's current action, scored after the fact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prediction {
+    pub t: f64,
+    /// t̄_0 and one σ_0 from the adapted model and the estimator (whatever the planner).
+    pub predicted_s: f64,
+    pub sigma_s: f64,
+    /// What really remained of the action the human was doing at t.
+    pub true_s: f64,
+    /// Whether the belief named that action correctly at t.
+    pub recognised_correctly: bool,
+}
+
+impl Prediction {
+    /// Whether the truth lies within t̄ ± 3σ.
+    pub fn within_3_sigma(&self) -> bool {
+        (self.true_s - self.predicted_s).abs() <= 3.0 * self.sigma_s
+    }
+}
+
+/// Counts of what went wrong.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Failures {
+    /// Robot actions that ended without their object resting in its area (a miss, a failed
+    /// grasp, a time-out), and human actions the same.
+    pub failed_actions: usize,
+    /// Both agents went for the same object: the robot stopped (its target moved or was held)
+    /// or the hand found its object taken.
+    pub conflicts: usize,
+    /// The belief renamed the human's action (a revision replans).
+    pub revisions: usize,
+}
+
+/// What an episode measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeResult {
+    pub completed: bool,
+    /// When the last action ended (or the time limit, if incomplete).
+    pub completion_s: f64,
+    pub actions: Vec<ActionRecord>,
+    pub replans: usize,
+    /// Wall time spent in the planner's solves, seconds (not reproducible; reported only on
+    /// request).
+    pub planner_time_s: f64,
+    /// The smallest hand–arm distance over the episode, metres.
+    pub min_hand_arm_distance_m: f64,
+    /// Human actions the belief named, and how many of them were right when first named.
+    pub recognized: usize,
+    pub recognized_correctly: usize,
+    pub failures: Failures,
+    /// For each action, whether its object ended resting in its area.
+    pub placed: Vec<(String, bool)>,
+    pub predictions: Vec<Prediction>,
+}
+
+/// What the human really did at time t: the action and when it ended.
+pub(crate) fn truth_at(intervals: &[HumanInterval], t: f64) -> Option<&HumanInterval> {
+    intervals.iter().find(|h| h.start_s <= t && t < h.end_s)
+}

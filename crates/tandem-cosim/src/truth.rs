@@ -1,0 +1,393 @@
+//! The truth side: the physics world and the simulated worker. Its state is private to this
+//! module; the rest of the loop sees it only through the sensors ([`Truth::perceive`]), the
+//! robot's own events, and — for drawing and for the final tally, never for a decision — a
+//! read-only view of the world.
+//!
+//! The worker chooses its next action as a person at the bench would: among the actions that
+//! are really possible now (their predecessors really done, nobody on their object), the one the
+//! plan shown to it gives the human, else one only a human can do, else the first one the plan
+//! does not give the robot. Its hand reaches at hover height, comes down onto the object half-way
+//! through the grasp dwell and takes it only if it touches it, carries it clear of the table,
+//! sets it down at the end of the carry and lets go; the action is done when the object rests in
+//! its area. A grasp that finds the object gone (the robot took it) is given up.
+
+use tandem_human::worker::{ActionGeometry, Performance, Worker};
+use tandem_sim::pick::{Outcome, PickPlace, Report};
+use tandem_sim::world::{Vector3, World};
+use tandem_task::{ActionId, ActionState, Agent, Progress};
+
+use crate::perception::{Percepts, RobotEvent, SensorConfig, Sensors};
+use crate::plan::PlanView;
+use crate::result::{ActionRecord, HumanInterval};
+use crate::setup::{CosimError, Setup};
+use crate::EpisodeConfig;
+
+/// The carried object's bottom this high above the table, metres (clear of parts 3 cm tall).
+const CARRY_CLEARANCE_M: f32 = 0.06;
+/// How long the hand takes to set an object down at the end of a carry, seconds.
+const SET_DOWN_S: f64 = 0.25;
+/// After letting go, the hand withdraws this long before the action counts as over.
+const WITHDRAW_S: f64 = 0.1;
+
+/// What the worker's hand is doing.
+struct HandJob {
+    action: ActionId,
+    object: usize,
+    perf: Performance,
+    /// The hand's height on top of the object, and where it sets the object down.
+    on_top_z: f32,
+    place_z: f32,
+    grasped: bool,
+    released: bool,
+}
+
+/// The robot's action in progress.
+struct RobotJob {
+    action: ActionId,
+    pick: PickPlace,
+    /// Whether the truth let it start (the object was free); if not it will find out.
+    started_in_truth: bool,
+}
+
+/// What happened to the truth in one step that the tally needs (not the belief).
+#[derive(Debug, Default)]
+pub(crate) struct Happened {
+    /// The worker gave up a grasp: the object was gone or held.
+    pub human_conflict: bool,
+    /// A human action ended without its object resting in its area.
+    pub human_failed: bool,
+}
+
+pub(crate) struct Truth<'a> {
+    setup: &'a Setup,
+    world: World,
+    worker: Worker,
+    sensors: Sensors,
+    progress: Progress,
+    hand: Option<HandJob>,
+    robot: Option<RobotJob>,
+    hover_z: f32,
+    records: Vec<ActionRecord>,
+    intervals: Vec<HumanInterval>,
+    /// Tests: a displacement of the hand along x, metres.
+    #[cfg(test)]
+    hand_offset_x: f32,
+}
+
+impl<'a> Truth<'a> {
+    pub(crate) fn new(setup: &'a Setup, cfg: &EpisodeConfig) -> Result<Truth<'a>, CosimError> {
+        let world = World::with_robot(&setup.scene, &setup.robot)
+            .map_err(|e| CosimError::Scene(e.to_string()))?;
+        let worker = Worker::new(cfg.worker.clone(), cfg.seed)
+            .map_err(|e| CosimError::Scene(e.to_string()))?;
+        let sensors = Sensors::new(
+            SensorConfig {
+                hand_noise_m: cfg.worker.noise_m,
+                object_noise_m: 0.002,
+                camera_hz: 30.0,
+            },
+            cfg.seed.wrapping_add(1),
+        );
+        Ok(Truth {
+            setup,
+            hover_z: setup.scene.spec.hand.start[2] as f32,
+            world,
+            worker,
+            sensors,
+            progress: Progress::new(&setup.tree),
+            hand: None,
+            robot: None,
+            records: Vec::new(),
+            intervals: Vec::new(),
+            #[cfg(test)]
+            hand_offset_x: 0.0,
+        })
+    }
+
+    pub(crate) fn time(&self) -> f64 {
+        self.world.time
+    }
+
+    /// For recorders and the final tally only.
+    pub(crate) fn world(&self) -> &World {
+        &self.world
+    }
+
+    pub(crate) fn all_done(&self) -> bool {
+        self.progress.all_done()
+    }
+
+    pub(crate) fn robot_busy(&self) -> bool {
+        self.robot.is_some()
+    }
+
+    /// The robot's own prediction of an action from its present state: a dry run of the
+    /// motion in a copy of the world (the robot's model of itself and of the objects where
+    /// they are; the hand plays no part in it).
+    pub(crate) fn robot_dry_run(&self, a: ActionId) -> Option<f64> {
+        let l = &self.setup.layout;
+        let r = tandem_sim::pick::estimate(&self.world, l.object[a.0], &l.area[a.0]);
+        r.placed().then_some(r.duration_s)
+    }
+
+    /// Starts a robot action; an action it cannot even plan is reported at once.
+    pub(crate) fn dispatch_robot(&mut self, a: ActionId) -> Result<(), Report> {
+        let l = &self.setup.layout;
+        let pick = PickPlace::plan(&self.world, l.object[a.0], &l.area[a.0])?;
+        let started_in_truth = self
+            .progress
+            .start(&self.setup.tree, a, Agent::Robot(0))
+            .is_ok();
+        self.robot = Some(RobotJob {
+            action: a,
+            pick,
+            started_in_truth,
+        });
+        Ok(())
+    }
+
+    /// The worker picks its next action if its hand is free.
+    pub(crate) fn worker_chooses(&mut self, plan: &PlanView) {
+        if self.hand.is_some() {
+            return;
+        }
+        let tree = &self.setup.tree;
+        let robot_target = self.robot.as_ref().map(|r| r.action);
+        let possible: Vec<ActionId> = self
+            .progress
+            .enabled(tree)
+            .into_iter()
+            .filter(|a| tree.action(*a).capability.human && Some(*a) != robot_target)
+            .collect();
+        let choice = possible
+            .iter()
+            .find(|a| plan.gives(**a, Agent::Human))
+            .or_else(|| possible.iter().find(|a| !tree.action(**a).capability.robot))
+            .or_else(|| possible.iter().find(|a| !plan.gives_robot(**a)))
+            .copied();
+        let Some(a) = choice else { return };
+        if self.progress.start(tree, a, Agent::Human).is_err() {
+            return;
+        }
+        let l = &self.setup.layout;
+        let object = l.object[a.0];
+        let hand = self.world.hand_position();
+        let o = self.world.object_position(object);
+        let half = self.world.objects[object].half_extents.z;
+        let radius = self.world.hand.radius;
+        let geometry = ActionGeometry {
+            start: [hand.x as f64, hand.y as f64],
+            object: [o.x as f64, o.y as f64],
+            area: l.area_center(a),
+        };
+        let perf = self.worker.perform(&geometry, self.world.time);
+        let support = self.support_in_area(a, object);
+        self.hand = Some(HandJob {
+            action: a,
+            object,
+            on_top_z: o.z + half + radius,
+            place_z: support + 2.0 * half + radius + 0.002,
+            perf,
+            grasped: false,
+            released: false,
+        });
+    }
+
+    /// What the object of `a` will rest on in its area: the table or parts already there.
+    fn support_in_area(&self, a: ActionId, object: usize) -> f32 {
+        let c = self.setup.layout.area_center(a);
+        let e = self.world.objects[object].half_extents;
+        (0..self.world.objects.len())
+            .filter(|&j| j != object)
+            .filter_map(|j| {
+                let (p, f) = (
+                    self.world.object_position(j),
+                    self.world.objects[j].half_extents,
+                );
+                let overlaps =
+                    (p.x - c[0] as f32).abs() < e.x + f.x && (p.y - c[1] as f32).abs() < e.y + f.y;
+                overlaps.then_some(p.z + f.z)
+            })
+            .fold(0.0, f32::max)
+    }
+
+    /// One physics step: the hand moves, takes and lets go; the robot works or the world
+    /// steps. Returns the robot's event, if its action ended, and what the tally needs.
+    pub(crate) fn step(&mut self) -> (Option<RobotEvent>, Happened) {
+        let mut happened = Happened::default();
+        self.move_hand(&mut happened);
+        let ended = match self.robot.as_mut() {
+            Some(job) => job
+                .pick
+                .step(&mut self.world)
+                .map(|report| (job.action, job.started_in_truth, report)),
+            None => {
+                self.world.step();
+                None
+            }
+        };
+        let event = ended.map(|(action, started, report)| {
+            self.robot = None;
+            self.robot_ended(action, started, &report);
+            RobotEvent {
+                t: self.world.time,
+                action,
+                outcome: report.outcome,
+                duration_s: report.duration_s,
+            }
+        });
+        self.hand_finishes(&mut happened);
+        (event, happened)
+    }
+
+    fn robot_ended(&mut self, a: ActionId, started: bool, report: &Report) {
+        let tree = &self.setup.tree;
+        if report.outcome == Outcome::Placed {
+            // The worker was still on its way to this object: it sees the robot took it.
+            if self.progress.state(a) == ActionState::InProgress(Agent::Human) {
+                let _ = self.progress.abandon(tree, a);
+                self.hand = None;
+            }
+            if !started {
+                let _ = self.progress.start(tree, a, Agent::Robot(0));
+            }
+            let _ = self.progress.finish(tree, a);
+            self.records.push(ActionRecord {
+                name: tree.action(a).name.clone(),
+                agent: Agent::Robot(0),
+                start_s: self.world.time - report.duration_s,
+                end_s: self.world.time,
+            });
+        } else if started {
+            let _ = self.progress.abandon(tree, a);
+        }
+    }
+
+    /// The hand follows the worker's path, at the height its phase needs.
+    fn move_hand(&mut self, happened: &mut Happened) {
+        let t = self.world.time;
+        let Some(job) = self.hand.as_mut() else {
+            return;
+        };
+        let p = &job.perf;
+        let (xy, _) = p.path.state(t);
+        let ramp = |from: f64, to: f64| smoothstep((t - from) / (to - from).max(1e-9)) as f32;
+        let carry_z = job.on_top_z.max(job.place_z) + CARRY_CLEARANCE_M;
+        let z = if t < p.arrive_s {
+            self.hover_z
+        } else if !job.grasped {
+            let down = p.arrive_s + 0.8 * (p.grasp_s - p.arrive_s);
+            self.hover_z + (job.on_top_z - self.hover_z) * ramp(p.arrive_s, down)
+        } else if !job.released {
+            let set_down = p.release_s - SET_DOWN_S.min(0.5 * (p.release_s - p.carry_s));
+            let up = job.on_top_z + (carry_z - job.on_top_z) * ramp(p.grasp_s, p.carry_s);
+            up + (job.place_z - carry_z) * ramp(set_down, p.release_s)
+        } else {
+            job.place_z + (self.hover_z - job.place_z) * ramp(p.release_s, p.end_s + WITHDRAW_S)
+        };
+        #[cfg(test)]
+        let xy = [xy[0] + self.hand_offset_x as f64, xy[1]];
+        self.world
+            .move_hand(Vector3::new(xy[0] as f32, xy[1] as f32, z));
+        if !job.grasped && t >= p.grasp_s {
+            match self.world.hand_grasp(job.object) {
+                Ok(()) => job.grasped = true,
+                Err(_) => {
+                    // The object is gone or held: the worker gives this action up.
+                    let a = job.action;
+                    self.hand = None;
+                    let _ = self.progress.abandon(&self.setup.tree, a);
+                    happened.human_conflict = true;
+                    return;
+                }
+            }
+        }
+        if job.grasped && !job.released && t >= p.release_s {
+            self.world.hand_release();
+            job.released = true;
+        }
+    }
+
+    /// After letting go and withdrawing: done if the object rests in its area.
+    fn hand_finishes(&mut self, happened: &mut Happened) {
+        let t = self.world.time;
+        let Some(job) = &self.hand else { return };
+        if !(job.released && t >= job.perf.end_s + WITHDRAW_S) {
+            return;
+        }
+        let (a, start_s) = (job.action, job.perf.path.start_s());
+        let placed = self
+            .world
+            .rests_in(job.object, &self.setup.layout.area[a.0]);
+        // Still settling: give it a moment (bounded by the episode's own time limit).
+        if !placed && self.world.object_speed(job.object) > tandem_sim::world::REST_SPEED {
+            return;
+        }
+        self.hand = None;
+        let tree = &self.setup.tree;
+        self.intervals.push(HumanInterval {
+            action: a,
+            start_s,
+            end_s: t,
+        });
+        if placed {
+            let _ = self.progress.finish(tree, a);
+            self.records.push(ActionRecord {
+                name: tree.action(a).name.clone(),
+                agent: Agent::Human,
+                start_s,
+                end_s: t,
+            });
+        } else {
+            let _ = self.progress.abandon(tree, a);
+            happened.human_failed = true;
+        }
+    }
+
+    /// The sensors' view of the world after the step.
+    pub(crate) fn perceive(&mut self, robot: Option<RobotEvent>) -> Percepts {
+        self.sensors.sense(&self.world, robot)
+    }
+
+    /// What really happened: who did what when, and the human's actions as performed.
+    pub(crate) fn into_history(self) -> (World, Vec<ActionRecord>, Vec<HumanInterval>) {
+        (self.world, self.records, self.intervals)
+    }
+}
+
+/// Fault injection and hidden-state changes for the tests of the loop.
+#[cfg(test)]
+impl Truth<'_> {
+    /// Overwrites the worker's true β of the action it is doing (a value the sensors never
+    /// report: the hand's path is already laid out).
+    pub(crate) fn scramble_true_tempo(&mut self) {
+        if let Some(job) = self.hand.as_mut() {
+            job.perf.beta = [tandem_human::model::Beta {
+                time_scale: 99.0,
+                time_shift: -7.0,
+                amplitude_scale: 0.01,
+            }; 2];
+        }
+    }
+
+    /// Shifts the hand by `dx` along x from now on (the sensors do see this).
+    pub(crate) fn shift_hand(&mut self, dx: f32) {
+        self.hand_offset_x = dx;
+    }
+
+    /// The robot's gripper lets go of what it carries; true if it held something.
+    pub(crate) fn drop_robot_grasp(&mut self) -> bool {
+        match self.robot.as_mut() {
+            Some(job) if job.pick.holding() => {
+                job.pick.drop_object(&mut self.world);
+                true
+            }
+            _ => false,
+        }
+    }
+}
+
+fn smoothstep(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
