@@ -1,8 +1,8 @@
 //! The co-simulation of Tandem: a simulated worker and a robot arm share an assembly task in
 //! one physics scene, and a planner decides who does what from what it observes.
 //!
-//! The loop is a diagram of systems joined by typed values (see the repository's
-//! `docs/DESIGN.md`, "The loop"):
+//! The loop is a diagram of systems joined by typed values (see [the design document](design),
+//! §2):
 //!
 //! ```text
 //!            plan shown to the worker            robot's next action
@@ -23,10 +23,15 @@
 //!                                           └─────────┘─────────────────┘
 //! ```
 //!
-//! The truth's state is private to [`truth`](crate) (a module this crate does not export):
+//! The truth's state is private to the `truth` module (which this crate does not export):
 //! the belief is built only from [`Percepts`], which carry no label — nothing in them says
 //! which action the hand is doing, when it grasped, or how fast this worker is. Recorders see
 //! the world to draw it, and decide nothing.
+
+/// The design document of Tandem (`docs/DESIGN.md` in the repository), rendered here so that
+/// every crate's documentation can link to it.
+#[doc = include_str!("../../../docs/DESIGN.md")]
+pub mod design {}
 
 mod belief;
 mod episode;

@@ -1,5 +1,5 @@
-//! The human side of Tandem: a sigma-lognormal model of the hand (the maths is in the
-//! repository's `docs/DESIGN.md`, "The human model").
+//! The human side of Tandem: a sigma-lognormal model of the hand (the maths is in
+//! [the design document](../tandem_cosim/design/index.html), §4 and §5).
 //!
 //! * [`lognormal`]: one lognormal velocity profile and its closed forms;
 //! * [`model`]: strokes (one profile per axis), actions (reach, dwell, carry), the worker

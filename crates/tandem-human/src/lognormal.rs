@@ -1,4 +1,4 @@
-//! One lognormal velocity profile along one axis, with its closed forms (DESIGN.md §3).
+//! One lognormal velocity profile along one axis, with its closed forms (the design document, §4.1).
 //!
 //! `v(t) = D Λ(t; t0, μ, σ)`, `Λ = exp(−(ln(t − t0) − μ)² / 2σ²) / (σ √(2π) (t − t0))` for
 //! `t > t0`, zero before. With `z = (ln(t − t0) − μ) / σ` the travelled distance is `D Φ(z)`.

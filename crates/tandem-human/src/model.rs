@@ -4,7 +4,7 @@
 use crate::lognormal::Lognormal;
 
 /// The travel tolerance r: a stroke is complete when less than this is left to go on every
-/// axis (metres). DESIGN.md §3 makes the paper's "zero-crossing time" precise with it.
+/// axis (metres). The design document (§4.1) makes the paper's "zero-crossing time" precise with it.
 pub const DEFAULT_TOLERANCE_M: f64 = 0.002;
 
 /// A worker's deviation from the nominal model along one axis (eq. 3 of the paper):

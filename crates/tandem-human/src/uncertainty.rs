@@ -6,7 +6,7 @@
 //! every future action are recomputed; their sample standard deviations are σ_t0 and σ_th,i,
 //! and the planner takes 3σ.
 //!
-//! The paper (and DESIGN.md) write `C = diag(w ⊙ |∇β v̂ + ∇β K|)`. Taken literally that does
+//! The paper writes `C = diag(w ⊙ |∇β v̂ + ∇β K|)`. Taken literally that does
 //! not behave as the paper says it should: `∇β v̂` does not vanish when the model is right (mid-
 //! stroke it is large for a perfect worker), and for a slow worker it is *smaller* (its
 //! velocities are lower). We use the gradient information through the steps it produces —

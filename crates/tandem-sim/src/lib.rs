@@ -1,4 +1,4 @@
-//! The physical scene of Tandem (`../shared/DESIGN.md` §5): a rapier world with a table, boxes,
+//! The physical scene of Tandem ([the design document](../tandem_cosim/design/index.html), §6): a rapier world with a table, boxes,
 //! a URDF arm that picks and places them, and a kinematic hand proxy.
 
 pub mod arm;

@@ -221,6 +221,8 @@ impl RobotModel {
 
         let mut meshes = Vec::new();
         let mut warnings = Vec::new();
+        // Links whose visual meshes are missing: one warning names them all.
+        let mut missing_visual: Vec<String> = Vec::new();
         let mut shapes = Vec::with_capacity(urdf.links.len());
         for link in &urdf.links {
             let mut link_shapes = Vec::new();
@@ -267,11 +269,8 @@ impl RobotModel {
             for v in &link.visual {
                 if let Geometry::Mesh { filename, .. } = &v.geometry {
                     let resolved = resolve(filename, &path, search);
-                    if resolved.is_none() {
-                        warnings.push(format!(
-                            "link `{}`: visual mesh `{filename}` not found; showing the collision geometry instead",
-                            link.name
-                        ));
+                    if resolved.is_none() && !missing_visual.contains(&link.name) {
+                        missing_visual.push(link.name.clone());
                     }
                     meshes.push(MeshReport {
                         link: link.name.clone(),
@@ -282,6 +281,14 @@ impl RobotModel {
                 }
             }
             shapes.push(link_shapes);
+        }
+        if !missing_visual.is_empty() {
+            warnings.push(format!(
+                "visual meshes not found for {} link{} ({}); showing their collision geometry instead",
+                missing_visual.len(),
+                if missing_visual.len() == 1 { "" } else { "s" },
+                missing_visual.join(", ")
+            ));
         }
         let without_inertial = urdf
             .links

@@ -48,8 +48,13 @@ fn the_ur5_loads_with_every_collision_mesh() {
         .iter()
         .filter(|m| m.role == Role::Collision)
         .all(|m| m.resolved.as_ref().unwrap().rule == Rule::Package));
-    // The visual meshes are absent: warnings, not errors.
-    assert_eq!(r.warnings.len(), 7, "{:?}", r.warnings);
+    // The visual meshes are absent: a warning, not an error, and one line naming the links.
+    assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
+    assert!(
+        r.warnings[0].starts_with("visual meshes not found for 7 links (base_link, shoulder_link,"),
+        "{}",
+        r.warnings[0]
+    );
     // Seven hulls and the box the file gives `ee_link`.
     assert_eq!(r.shapes.iter().map(Vec::len).sum::<usize>(), 8);
 }
@@ -69,6 +74,8 @@ fn the_panda_loads_with_its_mimic_finger() {
         .unwrap();
     assert_eq!(mimic.mimic.as_deref(), Some("panda_finger_joint1"));
     assert_eq!(r.end_effector_candidates()[0], "panda_hand");
+    // Missing visual meshes, if any, make one warning line, not one per link.
+    assert!(r.warnings.len() <= 1, "{:?}", r.warnings);
     assert_eq!(
         r.without_inertial.len(),
         12,

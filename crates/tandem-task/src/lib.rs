@@ -1,7 +1,7 @@
 //! The hierarchical task model of Tandem.
 //!
 //! A task is a tree whose leaves are pick-and-place [`Action`]s and whose inner nodes say how
-//! their children relate (`../shared/DESIGN.md` §2):
+//! their children relate ([the design document](../tandem_cosim/design/index.html), §3):
 //!
 //! * **sequential** — children in order: every action of child j is done before any action of
 //!   child j + 1 starts;
