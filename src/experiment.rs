@@ -2,11 +2,12 @@
 
 use std::path::Path;
 
-use indicatif::ProgressBar;
 use tandem_cosim::EpisodeConfig;
 use tandem_human::worker::WorkerProfile;
 
-use crate::compare_cmd::{print_table, run_cells, summarise, PLANNERS, WORKERS};
+use crate::compare_cmd::{run_cells, PLANNERS, WORKERS};
+use crate::progress::Progress;
+use crate::shard::Shard;
 use crate::UsageError;
 
 /// Where the default job writes its recordings (relative to the working directory).
@@ -56,11 +57,15 @@ pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError
             );
         }
     }
-    let bar = ProgressBar::new(0);
-    let results = run_cells(scene, seeds, &bar)?;
-    let (cells, pairs, calibration) = summarise(&results);
+    let rows = run_cells(
+        scene,
+        seeds,
+        Shard::ALL,
+        &Progress::new("episodes", Shard::ALL),
+    )?;
+    let (cells, pairs, calibration) = crate::stats::summarise(&rows);
     println!();
-    print_table(&cells, &pairs, &calibration, seeds);
+    crate::stats::print_table(&cells, &pairs, &calibration, seeds);
     println!("(More seeds: `tandem compare --seeds 100`. One episode: `tandem run --worker lazy --planner robust --seed 3`.)");
     Ok(())
 }

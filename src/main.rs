@@ -11,9 +11,13 @@ mod demonstrate_cmd;
 mod experiment;
 mod fit_cmd;
 mod gantt;
+mod merge_cmd;
 mod plan_cmd;
+mod progress;
 mod robot_cmd;
 mod run_cmd;
+mod shard;
+mod stats;
 mod tune_cmd;
 
 /// The default scene, relative to the workspace root.
@@ -91,6 +95,22 @@ enum Command {
         /// Also report the wall-clock time, which differs between runs.
         #[arg(long)]
         timing: bool,
+        /// Run only shard I of N of the episodes (`auto/N`: I from SLURM_ARRAY_TASK_ID or
+        /// JOB_COMPLETION_INDEX) and write their rows to --csv for `tandem merge`.
+        #[arg(long)]
+        shard: Option<String>,
+    },
+    /// Combine the shard files of one `compare` or `tune` sweep into what the unsharded run prints.
+    Merge {
+        /// The shard files (every shard of the run, once each).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Also write the merged rows (as the unsharded run's --csv would).
+        #[arg(long)]
+        csv: Option<PathBuf>,
     },
     /// Record demonstrations of a simulated worker doing a scene's actions (trial,t,x,y CSV,
     /// the format `tandem fit` and a scene's `[human] demonstrations` read).
@@ -135,6 +155,12 @@ enum Command {
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
+        /// Also write one row per speed scale (the file `tandem merge` reads).
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// Run only shard I of N of the speed scales (`auto/N` as for compare); needs --csv.
+        #[arg(long)]
+        shard: Option<String>,
     },
     /// Show a scene's task, the robot's measured durations, and the baseline and robust plans at its start (the default command).
     Task {
@@ -171,7 +197,13 @@ fn locate(scene: PathBuf) -> PathBuf {
     }
 }
 
+/// The `--shard` option: all of the sweep when absent.
+fn shard_of(text: Option<&str>) -> Result<shard::Shard, UsageError> {
+    text.map_or(Ok(shard::Shard::ALL), shard::Shard::parse)
+}
+
 /// A failure caused by the user's input: reported on one line, exit code 2.
+#[derive(Debug)]
 pub struct UsageError(pub String);
 
 fn main() -> ExitCode {
@@ -206,7 +238,20 @@ fn main() -> ExitCode {
             csv,
             json,
             timing,
-        }) => compare_cmd::run(&locate(scene), seeds, csv.as_deref(), json, timing),
+            shard,
+        }) => shard_of(shard.as_deref()).and_then(|shard| {
+            compare_cmd::run(
+                &locate(scene),
+                compare_cmd::Options {
+                    seeds,
+                    csv: csv.as_deref(),
+                    json,
+                    timing,
+                    shard,
+                },
+            )
+        }),
+        Some(Command::Merge { files, json, csv }) => merge_cmd::run(&files, json, csv.as_deref()),
         Some(Command::Demonstrate {
             scene,
             worker,
@@ -230,7 +275,19 @@ fn main() -> ExitCode {
             scene,
             speed_scale,
             json,
-        }) => tune_cmd::run(&locate(scene), &speed_scale, json),
+            csv,
+            shard,
+        }) => shard_of(shard.as_deref()).and_then(|shard| {
+            tune_cmd::run(
+                &locate(scene),
+                tune_cmd::Options {
+                    scales: &speed_scale,
+                    json,
+                    csv: csv.as_deref(),
+                    shard,
+                },
+            )
+        }),
         Some(Command::Fit {
             trajectories,
             json,

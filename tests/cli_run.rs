@@ -119,10 +119,11 @@ fn compare_gives_every_cell_with_an_interval() {
         );
         assert!(lo <= mean && mean <= hi, "{c}");
     }
-    assert_eq!(
-        std::fs::read_to_string(&csv).unwrap().lines().count(),
-        1 + 24
-    );
+    // One row per episode (after the header), between the file's `#` lines.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(rows.len(), 1 + 24);
+    assert!(rows[0].starts_with("job,worker,planner,seed,completed,completion_s"));
     // Paired comparisons: robust against baseline and against adaptive, per worker, counting
     // every seed once.
     let paired = v["paired"].as_array().unwrap();

@@ -1,0 +1,248 @@
+//! The statistics of a compare sweep, from its per-episode rows in job order: cells, paired
+//! differences, calibration. The same rows give the same bytes, whether they were computed in
+//! this process or read back from shard files.
+
+use serde::Serialize;
+use statrs::distribution::{ContinuousCDF, StudentsT};
+use tandem_cosim::Planner;
+
+use crate::compare_cmd::{Row, PLANNERS, WORKERS};
+use crate::UsageError;
+
+/// A paired difference smaller than this is a tie, seconds.
+const TIE_S: f64 = 1e-3;
+
+/// One worker × planner cell.
+#[derive(Debug, Clone, Serialize)]
+pub struct Cell {
+    pub worker: String,
+    pub planner: String,
+    pub n: usize,
+    /// Completion time statistics over the episodes, seconds (an incomplete episode counts
+    /// with the time limit).
+    pub mean_s: f64,
+    pub std_s: f64,
+    /// 95% confidence interval of the mean (Student's t).
+    pub ci95_s: [f64; 2],
+    pub incomplete: usize,
+    pub failed_actions: usize,
+    pub conflicts: usize,
+}
+
+/// Planner a against planner b on the same seeds: diff = a − b.
+#[derive(Debug, Clone, Serialize)]
+pub struct Paired {
+    pub worker: String,
+    pub a: String,
+    pub b: String,
+    pub n: usize,
+    pub mean_diff_s: f64,
+    pub ci95_s: [f64; 2],
+    /// a faster by more than 1 ms; within 1 ms; slower by more.
+    pub wins: usize,
+    pub ties: usize,
+    pub losses: usize,
+}
+
+/// How well the belief predicted what remained of the human's current action (over every
+/// plan made while the human was busy, in the robust planner's episodes).
+#[derive(Debug, Clone, Serialize)]
+pub struct Calibration {
+    pub worker: String,
+    pub predictions: usize,
+    /// Mean |predicted − true| remaining time, seconds.
+    pub mean_abs_error_s: f64,
+    /// Mean predicted − true (negative: the belief expects the human to finish too soon).
+    pub mean_error_s: f64,
+    /// Fraction of predictions whose truth lies within t̄ ± 3σ.
+    pub within_3_sigma: f64,
+    /// Fraction made while the belief named the human's action correctly.
+    pub recognised: f64,
+}
+
+#[derive(Serialize)]
+struct Output<'a> {
+    cells: &'a [Cell],
+    paired: &'a [Paired],
+    calibration: &'a [Calibration],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    wall_s: Option<f64>,
+}
+
+/// The mean of `x` and its 95% t interval.
+fn mean_ci(x: &[f64]) -> (f64, f64, [f64; 2]) {
+    let n = x.len();
+    let mean = x.iter().sum::<f64>() / n.max(1) as f64;
+    let var = if n > 1 {
+        x.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / (n - 1) as f64
+    } else {
+        0.0
+    };
+    let sd = var.sqrt();
+    let half = if n > 1 {
+        let t = StudentsT::new(0.0, 1.0, (n - 1) as f64).map_or(1.96, |d| d.inverse_cdf(0.975));
+        t * sd / (n as f64).sqrt()
+    } else {
+        f64::INFINITY
+    };
+    (mean, sd, [mean - half, mean + half])
+}
+
+pub fn cell(worker: &str, planner: Planner, rows: &[&Row]) -> Cell {
+    let times: Vec<f64> = rows.iter().map(|r| r.completion_s).collect();
+    let (mean, sd, ci) = mean_ci(&times);
+    Cell {
+        worker: worker.into(),
+        planner: planner.to_string(),
+        n: rows.len(),
+        mean_s: mean,
+        std_s: sd,
+        ci95_s: ci,
+        incomplete: rows.iter().filter(|r| !r.completed).count(),
+        failed_actions: rows.iter().map(|r| r.failed_actions).sum(),
+        conflicts: rows.iter().map(|r| r.conflicts).sum(),
+    }
+}
+
+fn paired(rows: &[Row], worker: &str, a: Planner, b: Planner) -> Paired {
+    let of = |p: Planner| {
+        rows.iter()
+            .filter(move |r| r.worker == worker && r.planner == p.name())
+    };
+    let b_time: std::collections::HashMap<u64, f64> =
+        of(b).map(|r| (r.seed, r.completion_s)).collect();
+    let diffs: Vec<f64> = of(a)
+        .filter_map(|r| Some(r.completion_s - b_time.get(&r.seed)?))
+        .collect();
+    let (mean, _, ci) = mean_ci(&diffs);
+    Paired {
+        worker: worker.into(),
+        a: a.to_string(),
+        b: b.to_string(),
+        n: diffs.len(),
+        mean_diff_s: mean,
+        ci95_s: ci,
+        wins: diffs.iter().filter(|d| **d < -TIE_S).count(),
+        ties: diffs.iter().filter(|d| d.abs() <= TIE_S).count(),
+        losses: diffs.iter().filter(|d| **d > TIE_S).count(),
+    }
+}
+
+fn calibration(rows: &[Row], worker: &str) -> Calibration {
+    let robust: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.worker == worker && r.planner == Planner::Robust.name())
+        .collect();
+    let count: usize = robust.iter().map(|r| r.predictions).sum();
+    let n = count.max(1) as f64;
+    let mean = |f: fn(&Row) -> f64| robust.iter().map(|r| f(r)).sum::<f64>() / n;
+    Calibration {
+        worker: worker.into(),
+        predictions: count,
+        mean_abs_error_s: mean(|r| r.abs_error_sum_s),
+        mean_error_s: mean(|r| r.error_sum_s),
+        within_3_sigma: mean(|r| r.within_3_sigma as f64),
+        recognised: mean(|r| r.recognised as f64),
+    }
+}
+
+/// The cells, the paired comparisons (robust vs baseline, robust vs adaptive) and the
+/// calibration, per worker.
+pub fn summarise(rows: &[Row]) -> (Vec<Cell>, Vec<Paired>, Vec<Calibration>) {
+    let mut cells = Vec::new();
+    let mut pairs = Vec::new();
+    let mut calib = Vec::new();
+    for w in WORKERS {
+        for p in PLANNERS {
+            let rs: Vec<&Row> = rows
+                .iter()
+                .filter(|r| r.worker == w && r.planner == p.name())
+                .collect();
+            cells.push(cell(w, p, &rs));
+        }
+        pairs.push(paired(rows, w, Planner::Robust, Planner::Baseline));
+        pairs.push(paired(rows, w, Planner::Robust, Planner::Adaptive));
+        calib.push(calibration(rows, w));
+    }
+    (cells, pairs, calib)
+}
+
+/// Prints the summary of a whole sweep's rows: the table, or the JSON (`wall_s` only when
+/// given).
+pub fn report(rows: &[Row], seeds: u64, json: bool, wall_s: Option<f64>) -> Result<(), UsageError> {
+    let (cells, pairs, calib) = summarise(rows);
+    if json {
+        let out = Output {
+            cells: &cells,
+            paired: &pairs,
+            calibration: &calib,
+            wall_s,
+        };
+        let text = serde_json::to_string(&out).map_err(|e| UsageError(e.to_string()))?;
+        println!("{text}");
+        return Ok(());
+    }
+    print_table(&cells, &pairs, &calib, seeds);
+    if let Some(wall) = wall_s {
+        println!("({wall:.1} s wall)");
+    }
+    Ok(())
+}
+
+/// The published completion times (s), Leu et al. 2022: (worker, robust, baseline).
+pub const PAPER: [(&str, f64, f64); 3] = [
+    ("efficient", 7.88, 7.94),
+    ("lazy", 16.81, 21.52),
+    ("slacking", 17.06, 19.52),
+];
+
+pub fn print_table(cells: &[Cell], pairs: &[Paired], calib: &[Calibration], seeds: u64) {
+    println!("Completion time, {seeds} seeds per cell (the same seeds in every cell):");
+    println!(
+        "  {:<10} {:<9} {:>8} {:>7} {:>19} {:>5} {:>7} {:>9}  {:>6}",
+        "worker", "planner", "mean s", "std s", "95% CI s", "incl.", "failed", "conflicts", "paper"
+    );
+    for c in cells {
+        let paper = PAPER
+            .iter()
+            .find(|p| p.0 == c.worker)
+            .and_then(|p| match c.planner.as_str() {
+                "robust" => Some(p.1),
+                "baseline" => Some(p.2),
+                _ => None,
+            })
+            .map_or("—".to_string(), |x| format!("{x:.2}"));
+        println!(
+            "  {:<10} {:<9} {:>8.2} {:>7.2}     [{:>6.2}, {:>6.2}] {:>5} {:>7} {:>9}  {:>6}",
+            c.worker,
+            c.planner,
+            c.mean_s,
+            c.std_s,
+            c.ci95_s[0],
+            c.ci95_s[1],
+            c.n - c.incomplete,
+            c.failed_actions,
+            c.conflicts,
+            paper
+        );
+    }
+    println!("Paired differences (a − b, same seed; a win: a faster by more than 1 ms):");
+    for p in pairs {
+        println!(
+            "  {:<10} {} − {:<9} {:>+7.2} s  95% CI [{:>+6.2}, {:>+6.2}]  wins {:>3}  ties {:>3}  losses {:>3}",
+            p.worker, p.a, p.b, p.mean_diff_s, p.ci95_s[0], p.ci95_s[1], p.wins, p.ties, p.losses
+        );
+    }
+    println!("Prediction of the human's remaining time (robust planner's episodes):");
+    for c in calib {
+        println!(
+            "  {:<10} {:>5} predictions  mean |error| {:.2} s  mean error {:+.2} s  truth within 3σ {:>5.1}%  action named right {:>5.1}%",
+            c.worker,
+            c.predictions,
+            c.mean_abs_error_s,
+            c.mean_error_s,
+            100.0 * c.within_3_sigma,
+            100.0 * c.recognised
+        );
+    }
+}
