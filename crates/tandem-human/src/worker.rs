@@ -392,26 +392,46 @@ impl Worker {
             .iter()
             .filter_map(|a| a.completion_time(self.tolerance))
             .fold(0.0, f64::max);
-        let Motion::MinimumJerk {
-            undershoot,
-            tremor_m,
-            tremor_hz,
-        } = self.profile.motion
-        else {
-            let pause = pause_at(pause, duration);
-            let end_s = start_s + duration + pause.map_or(0.0, |p| p.duration_s);
-            path.push(Segment::Stroke {
-                start_s,
-                end_s,
-                from,
-                axes,
-                offset,
-                pause,
-            });
-            return end_s;
-        };
-        // The same time budget as the lognormal stroke, spent differently: a primary
-        // minimum-jerk movement that stops short, then a correction overlapping its end.
+        match self.profile.motion {
+            Motion::Lognormal => {
+                let pause = pause_at(pause, duration);
+                let end_s = start_s + duration + pause.map_or(0.0, |p| p.duration_s);
+                path.push(Segment::Stroke {
+                    start_s,
+                    end_s,
+                    from,
+                    axes,
+                    offset,
+                    pause,
+                });
+                end_s
+            }
+            Motion::MinimumJerk {
+                undershoot,
+                tremor_m,
+                tremor_hz,
+            } => {
+                let motion = (undershoot, tremor_m, tremor_hz);
+                let segment =
+                    self.submovements(motion, from, displacement, (start_s, duration), pause);
+                let end_s = segment.end_s();
+                path.push(segment);
+                end_s
+            }
+        }
+    }
+
+    /// The same time budget as a lognormal stroke of `duration`, spent differently: a primary
+    /// minimum-jerk movement that stops short, then a correction overlapping its end, with
+    /// tremor.
+    fn submovements(
+        &mut self,
+        (undershoot, tremor_m, tremor_hz): ([f64; 2], f64, [f64; 2]),
+        from: Vec2,
+        displacement: Vec2,
+        (start_s, duration): (f64, f64),
+        pause: Option<(f64, f64)>,
+    ) -> Segment {
         let short = uniform(&mut self.rng, undershoot);
         let primary = duration.max(0.05);
         let correction = (0.3 * primary).max(0.15);
@@ -437,16 +457,14 @@ impl Worker {
             ],
         });
         let pause = pause_at(pause, length);
-        let end_s = start_s + length + pause.map_or(0.0, |p| p.duration_s);
-        path.push(Segment::Submovements {
+        Segment::Submovements {
             start_s,
-            end_s,
+            end_s: start_s + length + pause.map_or(0.0, |p| p.duration_s),
             from,
             parts,
             tremor,
             pause,
-        });
-        end_s
+        }
     }
 }
 
