@@ -195,6 +195,55 @@ pub struct Options<'a> {
     pub json: bool,
     pub timing: bool,
     pub shard: Shard,
+    /// Record the best and the worst episode of each cell into this folder.
+    pub record_dir: Option<&'a Path>,
+}
+
+/// Records the best and the worst episode (by completion time; the lower seed on a tie) of
+/// every cell again, into `dir` as `WORKER_PLANNER_best_seedS.rrd` and `..._worst_...`: the
+/// same seed gives the same episode, so these are the episodes the table counted.
+fn record_extremes(scene: &Path, rows: &[Row], dir: &Path) -> Result<(), UsageError> {
+    std::fs::create_dir_all(dir).map_err(|e| UsageError(format!("{}: {e}", dir.display())))?;
+    let setup = crate::run_cmd::setup(scene)?;
+    let mut wanted = Vec::new();
+    for worker in WORKERS {
+        for planner in PLANNERS {
+            let cell: Vec<&Row> = rows
+                .iter()
+                .filter(|r| r.worker == worker && r.planner == planner.name())
+                .collect();
+            let by_time = |a: &&&Row, b: &&&Row| {
+                a.completion_s
+                    .total_cmp(&b.completion_s)
+                    .then(a.seed.cmp(&b.seed))
+            };
+            let best = cell.iter().min_by(by_time);
+            let worst = cell
+                .iter()
+                .max_by(|a, b| by_time(a, b).then(b.seed.cmp(&a.seed)));
+            for (which, row) in [("best", best), ("worst", worst)] {
+                if let Some(r) = row {
+                    wanted.push((worker, planner, which, r.seed));
+                }
+            }
+        }
+    }
+    wanted
+        .par_iter()
+        .map(|&(worker, planner, which, seed)| {
+            let profile = WorkerProfile::named(worker)
+                .ok_or_else(|| UsageError(format!("unknown worker {worker}")))?;
+            let path = dir.join(format!("{worker}_{planner}_{which}_seed{seed}.rrd"));
+            crate::run_cmd::episode(
+                &setup,
+                &EpisodeConfig::new(profile, planner, seed),
+                Some(&path),
+            )?;
+            eprintln!("recorded {}", path.display());
+            Ok(())
+        })
+        .collect::<Result<Vec<()>, UsageError>>()?;
+    Ok(())
 }
 
 pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
@@ -205,6 +254,12 @@ pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
         )));
     }
     let sharded = o.shard != Shard::ALL;
+    if sharded && o.record_dir.is_some() {
+        return Err(UsageError(
+            "--record-dir needs the whole sweep (a shard does not know each cell's best and worst)"
+                .into(),
+        ));
+    }
     let csv = match (sharded, o.csv) {
         (true, None) => {
             return Err(UsageError(
@@ -230,6 +285,9 @@ pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
             );
             return Ok(());
         }
+    }
+    if let Some(dir) = o.record_dir {
+        record_extremes(scene, &rows, dir)?;
     }
     crate::stats::report(&rows, o.seeds, o.json, o.timing.then_some(wall))
 }

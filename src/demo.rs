@@ -39,19 +39,12 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
     let tree = &setup.tree;
     let hand = setup.scene.spec.hand.start;
     let human_s = human_durations(&setup, [hand[0], hand[1]]);
-    let mut robot_s: Vec<Option<f64>> = vec![None; tree.len()];
-    for id in tree.ids().filter(|id| tree.action(*id).capability.robot) {
-        match setup.home_estimates.get(&id).copied().flatten() {
-            Some(d) => robot_s[id.0] = Some(d),
-            None => {
-                return Err(UsageError(format!(
-                    "{shown}: the robot cannot do `{}` from its home pose",
-                    tree.action(id).name
-                )))
-            }
-        }
-    }
-
+    // The robot's dry-run duration from its home pose; `None`: it cannot do the action from
+    // there (the co-simulation leaves such actions to the human).
+    let robot_s: Vec<Option<f64>> = tree
+        .ids()
+        .map(|id| setup.home_estimates.get(&id).copied().flatten())
+        .collect();
     println!("Task of {shown}: {} actions", tree.len());
     let n = &setup.nominal;
     match &n.source {
@@ -107,7 +100,11 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
         } else {
             String::new()
         };
-        let robot = robot_s[id.0].map_or(String::new(), |d| format!(", robot {d:.2} s"));
+        let robot = match (a.capability.robot, robot_s[id.0]) {
+            (true, Some(d)) => format!(", robot {d:.2} s"),
+            (true, None) => ", robot cannot from its home pose".to_string(),
+            (false, _) => String::new(),
+        };
         println!(
             "  {:<8} {:<22} {:<15} {human}{robot}{}{}",
             a.name,

@@ -99,6 +99,10 @@ enum Command {
         /// JOB_COMPLETION_INDEX) and write their rows to --csv for `tandem merge`.
         #[arg(long)]
         shard: Option<String>,
+        /// Record the best and the worst episode of each cell (by completion time) into this
+        /// folder, named after worker, planner and seed.
+        #[arg(long)]
+        record_dir: Option<PathBuf>,
     },
     /// Combine the shard files of one `compare` or `tune` sweep into what the unsharded run prints.
     Merge {
@@ -239,6 +243,7 @@ fn main() -> ExitCode {
             json,
             timing,
             shard,
+            record_dir,
         }) => shard_of(shard.as_deref()).and_then(|shard| {
             compare_cmd::run(
                 &locate(scene),
@@ -248,6 +253,7 @@ fn main() -> ExitCode {
                     json,
                     timing,
                     shard,
+                    record_dir: record_dir.as_deref(),
                 },
             )
         }),

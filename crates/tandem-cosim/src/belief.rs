@@ -205,9 +205,33 @@ impl<'a> Belief<'a> {
         self.objects.xy(self.setup.layout.object[a.0])
     }
 
-    /// The sampled durations of the current action's rest and of `future` actions.
+    /// The sampled durations of the current action's rest and of `future` actions, with the
+    /// planner's estimator.
     pub fn estimate(&mut self, t: f64, future: &[ActionModel]) -> DurationEstimate {
-        let (model, phase, clock) = match &self.current {
+        let (model, phase, clock) = self.current_for(t, future);
+        let current = CurrentAction {
+            model: &model,
+            phase,
+            clock,
+        };
+        self.estimator.estimate(&self.adapter, current, future)
+    }
+
+    /// The same with another estimator (monitors sample with their own generators, so that
+    /// watching an episode never changes its decisions).
+    pub fn estimate_with(&self, estimator: &mut Estimator, t: f64) -> DurationEstimate {
+        let (model, phase, clock) = self.current_for(t, &[]);
+        let current = CurrentAction {
+            model: &model,
+            phase,
+            clock,
+        };
+        estimator.estimate(&self.adapter, current, &[])
+    }
+
+    /// The current action's model, phase and clock (idle: the first future action, done).
+    fn current_for(&self, t: f64, future: &[ActionModel]) -> (ActionModel, Phase, f64) {
+        match &self.current {
             Some(c) => (c.model.clone(), c.phase, t - c.origin_s),
             None => (
                 future.first().cloned().unwrap_or_else(|| {
@@ -217,13 +241,7 @@ impl<'a> Belief<'a> {
                 Phase::Carry,
                 f64::INFINITY,
             ),
-        };
-        let current = CurrentAction {
-            model: &model,
-            phase,
-            clock,
-        };
-        self.estimator.estimate(&self.adapter, current, future)
+        }
     }
 
     /// The robot starts `a`.

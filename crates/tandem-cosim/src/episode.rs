@@ -6,7 +6,10 @@ use tandem_human::worker::WorkerProfile;
 use tandem_sim::world::World;
 use tandem_task::ActionId;
 
+use tandem_human::uncertainty::{Estimator, EstimatorConfig};
+
 use crate::belief::{Belief, Noticed};
+use crate::perception::RobotEvent;
 use crate::plan::{plan, Decision, PlanEvent, PlanView, Planner};
 use crate::result::{truth_at, EpisodeResult, Failures, Prediction};
 use crate::setup::{CosimError, Setup};
@@ -46,8 +49,19 @@ pub trait Recorder {
     fn step(&mut self, _world: &World) {}
     /// After every plan.
     fn plan(&mut self, _event: &PlanEvent) {}
-    /// What the belief expects of the human's current action, four times a second.
+    /// How often the recorder wants [`Recorder::belief`] samples (none by default). They are
+    /// drawn with a generator of their own: recording never changes an episode.
+    fn belief_period_s(&self) -> Option<f64> {
+        None
+    }
+    /// What the belief expects of the human's current action.
     fn belief(&mut self, _sample: &BeliefSample) {}
+    /// The belief counts the action on object `object` as done.
+    fn done(&mut self, _t: f64, _object: usize) {}
+    /// A robot action ended: its name, the duration the planner was given, the executed one.
+    fn robot_action(&mut self, _t: f64, _name: &str, _estimate_s: Option<f64>, _executed_s: f64) {}
+    /// The episode is over (the result holds the truth the predictions are scored against).
+    fn end(&mut self, _result: &EpisodeResult) {}
     /// A line of the episode's log.
     fn log(&mut self, _t: f64, _text: &str) {}
 }
@@ -60,8 +74,8 @@ pub struct BeliefSample {
     /// t̄_0 and one σ_0 of what remains of it.
     pub remaining_s: f64,
     pub sigma_s: f64,
-    /// The adapted time scale S_t, mean of the axes.
-    pub time_scale: f64,
+    /// The adapted β, mean of the axes: time scale S_t, time shift s_t (s), amplitude S_D.
+    pub beta: [f64; 3],
 }
 
 /// A recorder that records nothing.
@@ -87,6 +101,18 @@ struct Log {
     /// (time, action) of each first recognition, scored against the truth afterwards.
     recognitions: Vec<(f64, ActionId)>,
     predictions: Vec<(f64, ActionId, f64, f64)>,
+    /// The robot action under way and the duration the planner was given for it; then the
+    /// estimate of every robot action that was placed.
+    robot_estimate: Option<(ActionId, Option<f64>)>,
+    placed_estimates: Vec<(ActionId, Option<f64>)>,
+}
+
+/// Samples of the belief for scoring and for recorders, each with its own generator.
+struct Monitors {
+    scoring: Estimator,
+    recorder: Estimator,
+    next_scoring: f64,
+    next_recorder: f64,
 }
 
 /// Runs one episode, showing it to `recorder`.
@@ -110,7 +136,12 @@ fn run_loop(
     let mut timing = RobotTiming::new(&setup.home_estimates);
     let mut log = Log::default();
     let mut next_plan = 0.0;
-    let mut next_prediction = 0.0;
+    let mut monitors = Monitors {
+        scoring: Estimator::new(EstimatorConfig::default(), cfg.seed.wrapping_add(3)),
+        recorder: Estimator::new(EstimatorConfig::default(), cfg.seed.wrapping_add(4)),
+        next_scoring: 0.0,
+        next_recorder: 0.0,
+    };
     recorder.start(setup, truth.world());
     let max_steps = (cfg.time_limit_s / truth.world().dt as f64).ceil() as u64;
     for _ in 0..max_steps {
@@ -123,32 +154,16 @@ fn run_loop(
         log.failures.conflicts += usize::from(happened.human_conflict);
         log.failures.failed_actions += usize::from(happened.human_failed);
         let percepts = truth.perceive(robot_event);
+        if let Some(e) = &percepts.robot {
+            robot_ended(e, &mut log, setup, recorder);
+        }
         let noticed = belief.observe(&percepts);
         for n in &noticed {
             note(n, truth.time(), &mut log, &mut timing, setup, recorder);
         }
         recorder.step(truth.world());
-
         let t = truth.time();
-        // What the belief expects of the human's current action, four times a second (scored
-        // against the truth at the end).
-        if t >= next_prediction {
-            next_prediction = t + PREDICTION_PERIOD_S;
-            if let Some((a, _, _)) = belief.human_current(t) {
-                let e = belief.estimate(t, &[]);
-                log.predictions
-                    .push((t, a, e.remaining_s, e.remaining_sigma_s));
-                let beta = belief.beta();
-                recorder.belief(&BeliefSample {
-                    t,
-                    action: setup.tree.action(a).name.clone(),
-                    remaining_s: e.remaining_s,
-                    sigma_s: e.remaining_sigma_s,
-                    time_scale: beta.iter().map(|b| b.time_scale).sum::<f64>()
-                        / beta.len().max(1) as f64,
-                });
-            }
-        }
+        watch(&belief, &mut monitors, t, &mut log, setup, recorder);
         if !truth.robot_busy() && (!noticed.is_empty() || t >= next_plan) {
             next_plan = t + cfg.replan_period_s;
             let started = Instant::now();
@@ -160,7 +175,66 @@ fn run_loop(
             }
         }
     }
-    Ok(finish(truth, log, setup))
+    let result = finish(truth, log, setup);
+    recorder.end(&result);
+    Ok(result)
+}
+
+/// Samples the belief about the human's current action: four times a second for scoring, and
+/// as often as the recorder asks.
+fn watch(
+    belief: &Belief,
+    m: &mut Monitors,
+    t: f64,
+    log: &mut Log,
+    setup: &Setup,
+    recorder: &mut dyn Recorder,
+) {
+    let Some((a, _, _)) = belief.human_current(t) else {
+        return;
+    };
+    if t >= m.next_scoring {
+        m.next_scoring = t + PREDICTION_PERIOD_S;
+        let e = belief.estimate_with(&mut m.scoring, t);
+        log.predictions
+            .push((t, a, e.remaining_s, e.remaining_sigma_s));
+    }
+    let Some(period) = recorder.belief_period_s() else {
+        return;
+    };
+    if t >= m.next_recorder {
+        m.next_recorder = t + period;
+        let e = belief.estimate_with(&mut m.recorder, t);
+        let beta = belief.beta();
+        let mean = |f: fn(&tandem_human::model::Beta) -> f64| {
+            beta.iter().map(f).sum::<f64>() / beta.len().max(1) as f64
+        };
+        recorder.belief(&BeliefSample {
+            t,
+            action: setup.tree.action(a).name.clone(),
+            remaining_s: e.remaining_s,
+            sigma_s: e.remaining_sigma_s,
+            beta: [
+                mean(|b| b.time_scale),
+                mean(|b| b.time_shift),
+                mean(|b| b.amplitude_scale),
+            ],
+        });
+    }
+}
+
+/// The robot reported the end of an action: its estimate against its execution.
+fn robot_ended(e: &RobotEvent, log: &mut Log, setup: &Setup, recorder: &mut dyn Recorder) {
+    let estimate = log
+        .robot_estimate
+        .take()
+        .filter(|(a, _)| *a == e.action)
+        .and_then(|(_, d)| d);
+    if e.outcome == tandem_sim::pick::Outcome::Placed {
+        log.placed_estimates.push((e.action, estimate));
+    }
+    let name = &setup.tree.action(e.action).name;
+    recorder.robot_action(e.t, name, estimate, e.duration_s);
 }
 
 /// Books one thing the belief noticed.
@@ -182,10 +256,14 @@ fn note(
             log.failures.revisions += 1;
             format!("revised the human's action: {} -> {}", name(from), name(to))
         }
-        Noticed::HumanFinished(a) => format!("human finished {}", name(a)),
+        Noticed::HumanFinished(a) => {
+            recorder.done(t, setup.layout.object[a.0]);
+            format!("human finished {}", name(a))
+        }
         Noticed::HumanGaveUp(a) => format!("human left {} unfinished", name(a)),
         Noticed::RobotFinished(a) => {
             timing.arm_moved();
+            recorder.done(t, setup.layout.object[a.0]);
             format!("robot placed {}", name(a))
         }
         Noticed::RobotConflict(a) => {
@@ -221,6 +299,7 @@ fn dispatch(
     match truth.dispatch_robot(a) {
         Ok(()) => {
             belief.robot_started(a);
+            log.robot_estimate = Some((a, d.robot_estimate_s));
         }
         Err(_) => belief.robot_cannot_do(a),
     }
@@ -229,7 +308,15 @@ fn dispatch(
 /// Scores the episode against what really happened.
 fn finish(truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
     let completed = truth.all_done();
-    let (world, actions, intervals) = truth.into_history();
+    let (world, mut actions, intervals) = truth.into_history();
+    // Each robot action records the duration the planner was given for it.
+    let mut estimates = log.placed_estimates.iter();
+    for r in actions
+        .iter_mut()
+        .filter(|r| r.agent != tandem_task::Agent::Human)
+    {
+        r.estimated_s = estimates.next().and_then(|e| e.1);
+    }
     let tree = &setup.tree;
     let placed = tree
         .ids()

@@ -76,6 +76,8 @@ pub struct PlanEvent {
     pub t: f64,
     /// Each horizon action, its object's index in the scene, and who the plan gives it to.
     pub assignment: Vec<(String, usize, Agent)>,
+    /// Each horizon action's duration for that agent and its σ (the planner's), seconds.
+    pub planned: Vec<(f64, f64)>,
     pub makespan_s: f64,
     /// t̄_0 and the planner's σ_0 (3σ for the robust planner, 0 otherwise) of the human's
     /// current action.
@@ -91,6 +93,8 @@ pub struct Decision {
     pub view: PlanView,
     pub event: PlanEvent,
     pub robot_next: Option<ActionId>,
+    /// The duration the plan gave the robot for it.
+    pub robot_estimate_s: Option<f64>,
 }
 
 /// Plans the horizon now. `None` when the robot has nothing it could do.
@@ -184,7 +188,19 @@ pub fn plan(
             .map(|(a, who)| (*a, task_agent(*who)))
             .collect(),
     };
-    let robot_next = robot_next_action(&problem, &allocation, 0).map(|i| ids[i]);
+    let next = robot_next_action(&problem, &allocation, 0);
+    let robot_next = next.map(|i| ids[i]);
+    let robot_estimate_s = next.and_then(|i| problem.actions()[i].robot_s[0]);
+    // Each horizon action's duration (and σ) for the agent it is given to.
+    let planned: Vec<(f64, f64)> = problem
+        .actions()
+        .iter()
+        .zip(&allocation.assignment)
+        .map(|(a, who)| match who {
+            PlanAgent::Human => a.human.map_or((0.0, 0.0), |h| (h.mean_s, h.sigma_s)),
+            PlanAgent::Robot(r) => (a.robot_s.get(*r).copied().flatten().unwrap_or(0.0), 0.0),
+        })
+        .collect();
     let sigmas: Vec<f64> = problem
         .actions()
         .iter()
@@ -197,6 +213,7 @@ pub fn plan(
             .iter()
             .map(|(a, who)| (tree.action(*a).name.clone(), setup.layout.object[a.0], *who))
             .collect(),
+        planned,
         makespan_s: allocation.makespan_s,
         current: current_u.map(|c| (c.mean_s, c.sigma_s)),
         sigma_h_mean_s: if sigmas.is_empty() {
@@ -210,6 +227,7 @@ pub fn plan(
         view,
         event,
         robot_next,
+        robot_estimate_s,
     })
 }
 

@@ -10,6 +10,9 @@ pub struct ActionRecord {
     pub agent: Agent,
     pub start_s: f64,
     pub end_s: f64,
+    /// For a robot action, the duration the planner was given for it (its timing model's
+    /// estimate); the execution is `end_s − start_s`.
+    pub estimated_s: Option<f64>,
 }
 
 /// One action the human really performed (done or not), for scoring predictions.

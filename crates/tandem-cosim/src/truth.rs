@@ -257,6 +257,7 @@ impl<'a> Truth<'a> {
                 agent: Agent::Robot(0),
                 start_s: self.world.time - report.duration_s,
                 end_s: self.world.time,
+                estimated_s: None,
             });
         } else if started {
             let _ = self.progress.abandon(tree, a);
@@ -337,6 +338,7 @@ impl<'a> Truth<'a> {
                 agent: Agent::Human,
                 start_s,
                 end_s: t,
+                estimated_s: None,
             });
         } else {
             let _ = self.progress.abandon(tree, a);

@@ -4,14 +4,27 @@
 //!
 //! | entity | what |
 //! |---|---|
+//! | `world` | right-handed, Z up (static view coordinates) |
 //! | `world/table`, `world/areas/NAME` | the table and the designated areas (static) |
-//! | `world/objects/NAME` | each object's box, moving |
-//! | `world/arm/LINK/K` | the arm's collision shapes (convex hulls), moving |
+//! | `world/objects/NAME` | each object's box, moving (a held one rides with the hand or the gripper) |
+//! | `world/robot` | the robot's root link in the world: the transform to the frame named after it |
+//! | `world/robot/joints/JOINT` | each URDF joint: the transform from its parent link's frame to its child link's, updated every frame |
+//! | `world/robot/links/LINK` | each link's geometry, in the frame named after the link (the collision shapes: the visual meshes are not shipped) |
 //! | `world/hand`, `world/hand/trail` | the hand proxy and the path it has taken |
-//! | `world/plan` | the latest plan's "h" / "r" marks above the objects |
-//! | `plots/t0`, `plots/sigma0`, `plots/time_scale` | the belief, 4 Hz: t̄₀ and one σ₀ of what remains of the human's current action, the adapted tempo S_t |
-//! | `plots/plan_t0`, `plots/plan_sigma0`, `plots/sigma_h`, `plots/makespan` | at each plan: the planner's t̄₀ and σ₀ (3σ for robust, 0 otherwise), mean σ_h, makespan |
-//! | `log` | planning and progress events |
+//! | `world/plan` | the latest plan's "h" / "r" marks above the objects not yet done |
+//! | `plots/joints/JOINT` | every movable joint's position (rad or m) |
+//! | `plots/belief/t0`, `plots/belief/sigma0` | the belief, every frame while the human is busy: t̄₀ and one σ₀ of what remains of the human's current action |
+//! | `plots/belief/true_t0` | logged after the episode: what really remained at those instants |
+//! | `plots/belief/beta/{time_scale,time_shift,amplitude_scale}` | the adapted β (mean of the axes) |
+//! | `plots/plan/{t0,sigma0,sigma_h,makespan}` | at each plan: the planner's t̄₀ and σ₀ (3σ for robust, 0 otherwise), mean σ_h, makespan |
+//! | `plots/robot/{estimate_s,executed_s}` | at the end of each robot action: the duration the planner was given, the executed one |
+//! | `plots/separation_m` | the hand's distance to the nearest arm link |
+//! | `schedule/LANE`, `schedule/assignment` | at each plan: the planned schedule, one lane per agent (x: seconds from now), and the assignment as text |
+//! | `log` | recognitions, revisions, plans, conflicts, failures |
+//!
+//! The arm is logged from the model Tandem loads (not with rerun's URDF importer, which would
+//! cost the build its importer feature and knows neither the scene's base pose nor the joint
+//! states): one named frame per URDF link, joined by the joints' transforms.
 //!
 //! rerun's math types are not rapier's (different glam versions): poses go through arrays.
 
@@ -23,12 +36,13 @@ use rerun::{RecordingStream, RecordingStreamBuilder};
 /// The archetypes and datatypes we log, by the names the `rerun` crate gives them.
 mod rr {
     pub use re_sdk_types::archetypes::{
-        Boxes3D, LineStrips3D, Mesh3D, Points3D, Scalars, TextLog, Transform3D,
+        Boxes2D, Boxes3D, CoordinateFrame, LineStrips3D, Mesh3D, Points3D, Scalars, TextDocument,
+        TextLog, Transform3D, ViewCoordinates,
     };
     pub use re_sdk_types::components::Color;
     pub use re_sdk_types::datatypes::{Quaternion, Rgba32};
 }
-use tandem_cosim::{Agent, BeliefSample, PlanEvent, Recorder, Setup};
+use tandem_cosim::{Agent, BeliefSample, EpisodeResult, PlanEvent, Recorder, Setup};
 use tandem_sim::world::World;
 
 #[derive(Debug, thiserror::Error)]
@@ -40,15 +54,27 @@ pub const FRAME_RATE_HZ: f64 = 30.0;
 /// Points kept in the hand's trail.
 const TRAIL: usize = 240;
 
+/// A URDF joint as the recorder draws it: its entity, and the arm's link bodies it joins.
+struct JointFrame {
+    entity: String,
+    parent: usize,
+    child: usize,
+    parent_name: String,
+    child_name: String,
+    fixed: bool,
+}
+
 /// A recorder writing to a rerun stream.
 pub struct RerunRecorder {
     rec: RecordingStream,
     objects: Vec<String>,
-    /// For each arm collider: its entity path.
-    arm: Vec<String>,
+    joints: Vec<JointFrame>,
+    /// The movable joints' names, in the arm's order.
+    joint_names: Vec<String>,
     trail: VecDeque<[f32; 3]>,
     /// The latest plan's marks: object index and "h" or "r".
     marks: Vec<(usize, &'static str)>,
+    done: Vec<usize>,
     next_frame: f64,
     /// The first logging error, kept to report at the end (a recorder cannot fail a step).
     error: Option<String>,
@@ -75,9 +101,11 @@ impl RerunRecorder {
         RerunRecorder {
             rec,
             objects: Vec::new(),
-            arm: Vec::new(),
+            joints: Vec::new(),
+            joint_names: Vec::new(),
             trail: VecDeque::new(),
             marks: Vec::new(),
+            done: Vec::new(),
             next_frame: 0.0,
             error: None,
         }
@@ -94,10 +122,10 @@ impl RerunRecorder {
         }
     }
 
-    fn keep<T, E: std::fmt::Display>(&mut self, r: Result<T, E>) {
-        if let (Err(e), None) = (r, &self.error) {
-            self.error = Some(e.to_string());
-        }
+    /// Logs a scalar series point (the time must be set).
+    fn scalar(&mut self, path: &str, v: f64) {
+        let r = self.rec.log(path, &rr::Scalars::single(v));
+        keep(&mut self.error, r);
     }
 
     fn frame(&mut self, world: &World) {
@@ -108,60 +136,246 @@ impl RerunRecorder {
                 format!("world/objects/{name}"),
                 &transform(pose.translation.to_array(), pose.rotation.to_array()),
             );
-            self.keep(r);
+            keep(&mut self.error, r);
         }
-        for (k, path) in self.arm.clone().iter().enumerate() {
-            let pose = world.colliders[world.arm.colliders[k]].position();
-            let r = self.rec.log(
-                path.as_str(),
-                &transform(pose.translation.to_array(), pose.rotation.to_array()),
-            );
-            self.keep(r);
-        }
+        self.robot_frame(world);
         let hand = world.hand_position().to_array();
-        self.trail.push_back(hand);
-        if self.trail.len() > TRAIL {
-            self.trail.pop_front();
-        }
         let r = self.rec.log(
             "world/hand",
             &rr::Points3D::new([hand]).with_radii([world.hand.radius]),
         );
-        self.keep(r);
+        keep(&mut self.error, r);
+        self.trail.push_back(hand);
+        if self.trail.len() > TRAIL {
+            self.trail.pop_front();
+        }
         let trail: Vec<[f32; 3]> = self.trail.iter().copied().collect();
         let r = self
             .rec
             .log("world/hand/trail", &rr::LineStrips3D::new([trail]));
-        self.keep(r);
-        if !self.marks.is_empty() {
-            let at: Vec<[f32; 3]> = self
-                .marks
-                .iter()
-                .map(|(o, _)| {
-                    let p = world.object_position(*o);
-                    [p.x, p.y, p.z + world.objects[*o].half_extents.z + 0.04]
-                })
-                .collect();
-            let labels: Vec<&str> = self.marks.iter().map(|m| m.1).collect();
-            let colors: Vec<rr::Color> = labels
-                .iter()
-                .map(|l| {
-                    if *l == "h" {
-                        rr::Color::from_rgb(76, 155, 232)
-                    } else {
-                        rr::Color::from_rgb(242, 142, 43)
-                    }
-                })
-                .collect();
+        keep(&mut self.error, r);
+        self.scalar("plots/separation_m", world.hand_arm_distance as f64);
+        self.marks_frame(world);
+    }
+
+    /// The joints' transforms (parent link frame → child link frame) and their positions.
+    fn robot_frame(&mut self, world: &World) {
+        let arm = &world.arm;
+        for j in &self.joints {
+            if j.fixed {
+                continue;
+            }
+            let parent = world.bodies[arm.links[j.parent]].position();
+            let child = world.bodies[arm.links[j.child]].position();
+            let rel = parent.inv_mul(child);
             let r = self.rec.log(
-                "world/plan",
-                &rr::Points3D::new(at)
-                    .with_labels(labels)
-                    .with_colors(colors)
-                    .with_radii([0.012]),
+                j.entity.as_str(),
+                &transform(rel.translation.to_array(), rel.rotation.to_array())
+                    .with_parent_frame(j.parent_name.as_str())
+                    .with_child_frame(j.child_name.as_str()),
             );
-            self.keep(r);
+            keep(&mut self.error, r);
         }
+        let q = arm.joint_positions(&world.multibody_joints);
+        for (name, v) in self.joint_names.clone().iter().zip(q) {
+            self.scalar(&format!("plots/joints/{name}"), v as f64);
+        }
+    }
+
+    /// The latest plan's marks above the objects not yet done.
+    fn marks_frame(&mut self, world: &World) {
+        let marks: Vec<(usize, &str)> = self
+            .marks
+            .iter()
+            .filter(|(o, _)| !self.done.contains(o))
+            .copied()
+            .collect();
+        let at: Vec<[f32; 3]> = marks
+            .iter()
+            .map(|(o, _)| {
+                let p = world.object_position(*o);
+                [p.x, p.y, p.z + world.objects[*o].half_extents.z + 0.04]
+            })
+            .collect();
+        let labels: Vec<&str> = marks.iter().map(|m| m.1).collect();
+        let colors: Vec<rr::Color> = labels.iter().map(|l| agent_color(*l == "h")).collect();
+        let r = self.rec.log(
+            "world/plan",
+            &rr::Points3D::new(at)
+                .with_labels(labels)
+                .with_colors(colors)
+                .with_radii([0.012]),
+        );
+        keep(&mut self.error, r);
+    }
+
+    /// The arm as its URDF: the root link placed in the world, a transform per joint between
+    /// the links' named frames, and each link's geometry in its own frame.
+    fn robot_start(&mut self, setup: &Setup, world: &World) {
+        let robot = &setup.robot;
+        let arm = &world.arm;
+        let link_name = |i: usize| robot.urdf.links[i].name.clone();
+        self.joints.clear();
+        for j in &robot.urdf.joints {
+            let (Ok(parent), Ok(child)) = (
+                robot.link_index(&j.parent.link),
+                robot.link_index(&j.child.link),
+            ) else {
+                continue;
+            };
+            self.joints.push(JointFrame {
+                entity: format!("world/robot/joints/{}", j.name),
+                parent,
+                child,
+                parent_name: link_name(parent),
+                child_name: link_name(child),
+                fixed: matches!(j.joint_type, urdf_rs::JointType::Fixed),
+            });
+        }
+        // The root: the link no joint has as its child.
+        let root = (0..robot.urdf.links.len())
+            .find(|i| !self.joints.iter().any(|j| j.child == *i))
+            .unwrap_or(0);
+        let base = world.bodies[arm.links[root]].position();
+        let r = self.rec.log_static(
+            "world/robot",
+            &transform(base.translation.to_array(), base.rotation.to_array())
+                .with_child_frame(link_name(root).as_str()),
+        );
+        keep(&mut self.error, r);
+        // Fixed joints never move: their transforms are static.
+        for j in &self.joints {
+            if !j.fixed {
+                continue;
+            }
+            let rel = world.bodies[arm.links[j.parent]]
+                .position()
+                .inv_mul(world.bodies[arm.links[j.child]].position());
+            let r = self.rec.log_static(
+                j.entity.as_str(),
+                &transform(rel.translation.to_array(), rel.rotation.to_array())
+                    .with_parent_frame(j.parent_name.as_str())
+                    .with_child_frame(j.child_name.as_str()),
+            );
+            keep(&mut self.error, r);
+        }
+        let mut undrawn = Vec::new();
+        for (i, shapes) in robot.shapes.iter().enumerate() {
+            let name = link_name(i);
+            let entity = format!("world/robot/links/{name}");
+            let r = self
+                .rec
+                .log_static(entity.as_str(), &rr::CoordinateFrame::new(name.as_str()));
+            keep(&mut self.error, r);
+            for (k, s) in shapes.iter().enumerate() {
+                let Some(tandem_sim::robot::Triangles { vertices, faces }) = s.triangles() else {
+                    undrawn.push(name.clone());
+                    continue;
+                };
+                let r = self.rec.log_static(
+                    format!("{entity}/{k}"),
+                    &[
+                        &rr::Mesh3D::new(vertices)
+                            .with_triangle_indices(faces)
+                            .with_albedo_factor(rr::Rgba32::from_rgb(160, 170, 185))
+                            as &dyn rerun::AsComponents,
+                        &rr::CoordinateFrame::new(name.as_str()),
+                    ],
+                );
+                keep(&mut self.error, r);
+            }
+        }
+        if !undrawn.is_empty() {
+            let r = self.rec.log_static(
+                "log",
+                &rr::TextLog::new(format!(
+                    "not drawn (no triangle form): shapes of {}",
+                    undrawn.join(", ")
+                )),
+            );
+            keep(&mut self.error, r);
+        }
+        self.joint_names = arm.joints.iter().map(|j| j.name.clone()).collect();
+    }
+
+    /// The planned schedule: one lane per agent, boxes from the planned start to the end
+    /// (seconds from the plan; a human box includes its σ), and the assignment as text.
+    fn schedule(&mut self, event: &PlanEvent) {
+        /// One agent's lane: where its next box starts, and the boxes.
+        struct Lane {
+            agent: Agent,
+            next_s: f64,
+            mins: Vec<[f32; 2]>,
+            sizes: Vec<[f32; 2]>,
+            labels: Vec<String>,
+        }
+        let mut lanes: Vec<Lane> = Vec::new();
+        for ((name, _, who), (d, sigma)) in event.assignment.iter().zip(&event.planned) {
+            let lane = match lanes.iter().position(|l| l.agent == *who) {
+                Some(i) => &mut lanes[i],
+                None => {
+                    // The human starts after what remains of the current action.
+                    let next_s = match who {
+                        Agent::Human => event.current.map_or(0.0, |c| c.0 + c.1),
+                        Agent::Robot(_) => 0.0,
+                    };
+                    lanes.push(Lane {
+                        agent: *who,
+                        next_s,
+                        mins: Vec::new(),
+                        sizes: Vec::new(),
+                        labels: Vec::new(),
+                    });
+                    lanes.last_mut().expect("just pushed")
+                }
+            };
+            let y = match who {
+                Agent::Human => 0.0,
+                Agent::Robot(r) => 1.0 + *r as f32,
+            };
+            lane.mins.push([lane.next_s as f32, y - 0.35]);
+            lane.sizes.push([(d + sigma) as f32, 0.7]);
+            lane.labels.push(name.clone());
+            lane.next_s += d + sigma;
+        }
+        for l in lanes {
+            let r = self.rec.log(
+                format!("schedule/{}", l.agent),
+                &rr::Boxes2D::from_mins_and_sizes(l.mins, l.sizes)
+                    .with_labels(l.labels)
+                    .with_colors([agent_color(l.agent == Agent::Human)]),
+            );
+            keep(&mut self.error, r);
+        }
+        let text = event
+            .assignment
+            .iter()
+            .map(|(a, _, who)| format!("{a}: {who}"))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let r = self.rec.log(
+            "schedule/assignment",
+            &rr::TextDocument::new(format!(
+                "plan at {:.2} s, makespan {:.2} s\n{text}",
+                event.t, event.makespan_s
+            )),
+        );
+        keep(&mut self.error, r);
+    }
+}
+
+/// Keeps the first logging error (a recorder cannot fail a step; `finish` reports it).
+fn keep<T, E: std::fmt::Display>(error: &mut Option<String>, r: Result<T, E>) {
+    if let (Err(e), None) = (r, &error) {
+        *error = Some(e.to_string());
+    }
+}
+
+fn agent_color(human: bool) -> rr::Color {
+    if human {
+        rr::Color::from_rgb(76, 155, 232)
+    } else {
+        rr::Color::from_rgb(242, 142, 43)
     }
 }
 
@@ -172,6 +386,10 @@ fn transform(t: [f32; 3], q: [f32; 4]) -> rr::Transform3D {
 impl Recorder for RerunRecorder {
     fn start(&mut self, setup: &Setup, world: &World) {
         self.rec.set_duration_secs("sim_time", world.time);
+        let r = self
+            .rec
+            .log_static("world", &rr::ViewCoordinates::RIGHT_HAND_Z_UP());
+        keep(&mut self.error, r);
         let spec = &setup.scene.spec;
         let [tx, ty, tz] = spec.table.size.map(|v| v as f32);
         let r = self.rec.log_static(
@@ -182,7 +400,7 @@ impl Recorder for RerunRecorder {
             )
             .with_colors([rr::Color::from_rgb(190, 170, 140)]),
         );
-        self.keep(r);
+        keep(&mut self.error, r);
         for a in &spec.areas {
             let (cx, cy, hx, hy) = (
                 a.center[0] as f32,
@@ -201,7 +419,7 @@ impl Recorder for RerunRecorder {
                 format!("world/areas/{}", a.name),
                 &rr::LineStrips3D::new([outline]).with_labels([a.name.as_str()]),
             );
-            self.keep(r);
+            keep(&mut self.error, r);
         }
         self.objects = world.objects.iter().map(|o| o.name.clone()).collect();
         for o in &world.objects {
@@ -210,46 +428,9 @@ impl Recorder for RerunRecorder {
                 format!("world/objects/{}", o.name),
                 &rr::Boxes3D::from_half_sizes([h]).with_labels([o.name.as_str()]),
             );
-            self.keep(r);
+            keep(&mut self.error, r);
         }
-        // The arm's shapes, each in its collider's frame (visual meshes are not shipped: the
-        // collision geometry is what is shown).
-        let names: Vec<&str> = setup
-            .robot
-            .urdf
-            .links
-            .iter()
-            .map(|l| l.name.as_str())
-            .collect();
-        self.arm.clear();
-        for (k, handle) in world.arm.colliders.iter().enumerate() {
-            let c = &world.colliders[*handle];
-            let link = c
-                .parent()
-                .and_then(|b| world.arm.links.iter().position(|l| *l == b))
-                .map_or("link", |i| names[i]);
-            let path = format!("world/arm/{link}/{k}");
-            let shape = c.shape();
-            let logged = if let Some(hull) = shape.as_convex_polyhedron() {
-                let (vertices, indices) = hull.to_trimesh();
-                let vertices: Vec<[f32; 3]> = vertices.iter().map(|v| v.to_array()).collect();
-                self.rec.log_static(
-                    path.as_str(),
-                    &rr::Mesh3D::new(vertices)
-                        .with_triangle_indices(indices)
-                        .with_albedo_factor(rr::Rgba32::from_rgb(160, 170, 185)),
-                )
-            } else if let Some(cuboid) = shape.as_cuboid() {
-                self.rec.log_static(
-                    path.as_str(),
-                    &rr::Boxes3D::from_half_sizes([cuboid.half_extents.to_array()]),
-                )
-            } else {
-                Ok(())
-            };
-            self.keep(logged);
-            self.arm.push(path);
-        }
+        self.robot_start(setup, world);
         self.frame(world);
         self.next_frame = world.time + 1.0 / FRAME_RATE_HZ;
     }
@@ -264,15 +445,14 @@ impl Recorder for RerunRecorder {
     fn plan(&mut self, event: &PlanEvent) {
         self.rec.set_duration_secs("sim_time", event.t);
         let scalars: [(&str, Option<f64>); 4] = [
-            ("plots/plan_t0", event.current.map(|c| c.0)),
-            ("plots/plan_sigma0", event.current.map(|c| c.1)),
-            ("plots/sigma_h", Some(event.sigma_h_mean_s)),
-            ("plots/makespan", Some(event.makespan_s)),
+            ("plots/plan/t0", event.current.map(|c| c.0)),
+            ("plots/plan/sigma0", event.current.map(|c| c.1)),
+            ("plots/plan/sigma_h", Some(event.sigma_h_mean_s)),
+            ("plots/plan/makespan", Some(event.makespan_s)),
         ];
         for (path, value) in scalars {
             if let Some(v) = value {
-                let r = self.rec.log(path, &rr::Scalars::single(v));
-                self.keep(r);
+                self.scalar(path, v);
             }
         }
         let text = event
@@ -292,29 +472,60 @@ impl Recorder for RerunRecorder {
                 event.makespan_s
             )),
         );
-        self.keep(r);
+        keep(&mut self.error, r);
         self.marks = event
             .assignment
             .iter()
             .map(|(_, o, who)| (*o, if *who == Agent::Human { "h" } else { "r" }))
             .collect();
+        self.schedule(event);
+    }
+
+    fn belief_period_s(&self) -> Option<f64> {
+        Some(1.0 / FRAME_RATE_HZ)
     }
 
     fn belief(&mut self, s: &BeliefSample) {
         self.rec.set_duration_secs("sim_time", s.t);
-        for (path, v) in [
-            ("plots/t0", s.remaining_s),
-            ("plots/sigma0", s.sigma_s),
-            ("plots/time_scale", s.time_scale),
-        ] {
-            let r = self.rec.log(path, &rr::Scalars::single(v));
-            self.keep(r);
+        self.scalar("plots/belief/t0", s.remaining_s);
+        self.scalar("plots/belief/sigma0", s.sigma_s);
+        for (name, v) in ["time_scale", "time_shift", "amplitude_scale"]
+            .iter()
+            .zip(s.beta)
+        {
+            self.scalar(&format!("plots/belief/beta/{name}"), v);
+        }
+    }
+
+    fn done(&mut self, _t: f64, object: usize) {
+        self.done.push(object);
+    }
+
+    fn robot_action(&mut self, t: f64, name: &str, estimate_s: Option<f64>, executed_s: f64) {
+        self.rec.set_duration_secs("sim_time", t);
+        if let Some(e) = estimate_s {
+            self.scalar("plots/robot/estimate_s", e);
+        }
+        self.scalar("plots/robot/executed_s", executed_s);
+        let text = match estimate_s {
+            Some(e) => format!("robot {name}: estimated {e:.2} s, executed {executed_s:.2} s"),
+            None => format!("robot {name}: executed {executed_s:.2} s"),
+        };
+        let r = self.rec.log("log", &rr::TextLog::new(text));
+        keep(&mut self.error, r);
+    }
+
+    fn end(&mut self, result: &EpisodeResult) {
+        // What really remained, at the instants the belief was scored (after the fact).
+        for p in &result.predictions {
+            self.rec.set_duration_secs("sim_time", p.t);
+            self.scalar("plots/belief/true_t0", p.true_s);
         }
     }
 
     fn log(&mut self, t: f64, text: &str) {
         self.rec.set_duration_secs("sim_time", t);
         let r = self.rec.log("log", &rr::TextLog::new(text));
-        self.keep(r);
+        keep(&mut self.error, r);
     }
 }

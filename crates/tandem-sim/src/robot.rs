@@ -106,6 +106,40 @@ pub struct LinkShape {
     pub shape: SharedShape,
 }
 
+/// Triangles for drawing: vertices, and faces as indices into them.
+pub struct Triangles {
+    pub vertices: Vec<[f32; 3]>,
+    pub faces: Vec<[u32; 3]>,
+}
+
+impl LinkShape {
+    /// The shape as triangles in its link's frame (for drawing). `None` for a kind of shape
+    /// that has no triangle form here (reported by the caller).
+    pub fn triangles(&self) -> Option<Triangles> {
+        let s = self.shape.as_ref();
+        let (vertices, faces) = if let Some(h) = s.as_convex_polyhedron() {
+            h.to_trimesh()
+        } else if let Some(c) = s.as_cuboid() {
+            c.to_trimesh()
+        } else if let Some(b) = s.as_ball() {
+            b.to_trimesh(16, 12)
+        } else if let Some(c) = s.as_cylinder() {
+            c.to_trimesh(24)
+        } else if let Some(c) = s.as_capsule() {
+            c.to_trimesh(16, 8)
+        } else if let Some(m) = s.as_trimesh() {
+            (m.vertices().to_vec(), m.indices().to_vec())
+        } else {
+            return None;
+        };
+        let vertices = vertices
+            .iter()
+            .map(|v| self.pose.transform_point(*v).to_array())
+            .collect();
+        Some(Triangles { vertices, faces })
+    }
+}
+
 /// A robot description, validated, with its collision shapes loaded.
 #[derive(Clone)]
 pub struct RobotModel {
