@@ -448,6 +448,7 @@ mod tests {
             }
         });
         assert_ne!(right, wrong, "a wrong name changes the episode");
+
         assert!(
             wrong.recognized_correctly < wrong.recognized,
             "the tally sees it: {} of {}",
@@ -467,5 +468,29 @@ mod tests {
             ["fan", "hood", "label", "memory", "tape"],
             "each once"
         );
+    }
+
+    #[test]
+    fn a_robot_sent_for_what_the_human_took_stops_and_nothing_is_done_twice() {
+        let setup = setup();
+        let label = setup.tree.find("label").unwrap();
+        let cfg = EpisodeConfig::new(WorkerProfile::efficient(), Planner::Robust, 0);
+        // The worker goes for the label at once, before any plan: the first plan, which has
+        // seen nothing yet, sends the robot there too.
+        let mut first = true;
+        let (r, plans) = decisions(&setup, &cfg, &mut |t, _| {
+            if std::mem::take(&mut first) {
+                t.force_choice = Some(label);
+            }
+        });
+        assert_eq!(plans[0].robot_starts.as_deref(), Some("label"));
+        assert!(r.failures.conflicts >= 1, "{:?}", r.failures);
+        assert!(r.completed, "{r:?}");
+        let l = r.actions.iter().find(|a| a.name == "label").unwrap();
+        assert_eq!(l.agent, tandem_task::Agent::Human, "{r:?}");
+        let mut names: Vec<&str> = r.actions.iter().map(|a| a.name.as_str()).collect();
+        names.sort();
+        assert_eq!(names, ["fan", "hood", "label", "memory", "tape"], "each once");
+        assert!(r.placed.iter().all(|p| p.1), "{:?}", r.placed);
     }
 }

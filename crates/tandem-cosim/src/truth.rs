@@ -72,6 +72,9 @@ pub(crate) struct Truth<'a> {
     /// Tests: a displacement of the hand along x, metres.
     #[cfg(test)]
     hand_offset_x: f32,
+    /// Tests: the action the worker takes next, whatever the plan says.
+    #[cfg(test)]
+    pub(crate) force_choice: Option<ActionId>,
 }
 
 impl<'a> Truth<'a> {
@@ -101,6 +104,8 @@ impl<'a> Truth<'a> {
             intervals: Vec::new(),
             #[cfg(test)]
             hand_offset_x: 0.0,
+            #[cfg(test)]
+            force_choice: None,
         })
     }
 
@@ -165,6 +170,8 @@ impl<'a> Truth<'a> {
             .or_else(|| possible.iter().find(|a| !tree.action(**a).capability.robot))
             .or_else(|| possible.iter().find(|a| !plan.gives_robot(**a)))
             .copied();
+        #[cfg(test)]
+        let choice = self.force_choice.take().or(choice);
         let Some(a) = choice else { return };
         if self.progress.start(tree, a, Agent::Human).is_err() {
             return;
