@@ -253,36 +253,21 @@ pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
             o.seeds
         )));
     }
-    let sharded = o.shard != Shard::ALL;
-    if sharded && o.record_dir.is_some() {
+    if o.shard != Shard::ALL && o.record_dir.is_some() {
         return Err(UsageError(
             "--record-dir needs the whole sweep (a shard does not know each cell's best and worst)"
                 .into(),
         ));
     }
-    let csv = match (sharded, o.csv) {
-        (true, None) => {
-            return Err(UsageError(
-                "--shard needs --csv FILE: a shard writes its rows for `tandem merge`".into(),
-            ))
-        }
-        (_, csv) => csv,
-    };
+    shard::needs_csv(o.shard, o.csv)?;
     let identity = run_identity(scene, o.seeds)?;
     let started = Instant::now();
     let progress = Progress::new("episodes", o.shard);
     let rows = run_cells(scene, o.seeds, o.shard, &progress)?;
     let wall = started.elapsed().as_secs_f64();
-    if let Some(path) = csv {
+    if let Some(path) = o.csv {
         let lines: Vec<(usize, String)> = rows.iter().map(|r| (r.job, r.to_csv())).collect();
-        shard::write(path, "compare", &identity, o.shard, ROW_HEADER, &lines)?;
-        if sharded {
-            eprintln!(
-                "shard {}: {} episodes written to {}",
-                o.shard,
-                rows.len(),
-                path.display()
-            );
+        if shard::write_rows(path, "compare", &identity, o.shard, ROW_HEADER, &lines)? {
             return Ok(());
         }
     }

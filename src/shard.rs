@@ -92,6 +92,38 @@ impl std::fmt::Display for Shard {
     }
 }
 
+/// A shard must write its rows somewhere.
+pub fn needs_csv(shard: Shard, csv: Option<&Path>) -> Result<(), UsageError> {
+    if shard != Shard::ALL && csv.is_none() {
+        return Err(UsageError(
+            "--shard needs --csv FILE: a shard writes its rows for `tandem merge`".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// Writes a shard's rows; for a shard (not the whole sweep) says so on standard error and
+/// returns true: the shard's work is done.
+pub fn write_rows(
+    path: &Path,
+    kind: &str,
+    run: &str,
+    shard: Shard,
+    header: &str,
+    rows: &[(usize, String)],
+) -> Result<bool, UsageError> {
+    write(path, kind, run, shard, header, rows)?;
+    if shard == Shard::ALL {
+        return Ok(false);
+    }
+    eprintln!(
+        "shard {shard}: {} {kind} jobs written to {}",
+        rows.len(),
+        path.display()
+    );
+    Ok(true)
+}
+
 /// A 64-bit FNV-1a digest of a file's bytes: identifies a scene across machines (not a
 /// security measure).
 pub fn fnv64(bytes: &[u8]) -> String {

@@ -209,12 +209,7 @@ pub fn run(path: &Path, o: Options) -> Result<(), UsageError> {
             "--speed-scale values must be > 0, got {bad}"
         )));
     }
-    let sharded = o.shard != Shard::ALL;
-    if sharded && o.csv.is_none() {
-        return Err(UsageError(
-            "--shard needs --csv FILE: a shard writes its rows for `tandem merge`".into(),
-        ));
-    }
+    shard::needs_csv(o.shard, o.csv)?;
     let identity = run_identity(path, o.scales)?;
     let scene = Scene::load(path).map_err(|e| UsageError(e.to_string()))?;
     let work = robot_work(path, &scene)?;
@@ -241,14 +236,7 @@ pub fn run(path: &Path, o: Options) -> Result<(), UsageError> {
             .iter()
             .map(|(i, r)| Ok((*i, to_row(r)?)))
             .collect::<Result<Vec<_>, UsageError>>()?;
-        shard::write(csv_path, "tune", &identity, o.shard, ROW_HEADER, &rows)?;
-        if sharded {
-            eprintln!(
-                "shard {}: {} speed scales written to {}",
-                o.shard,
-                rows.len(),
-                csv_path.display()
-            );
+        if shard::write_rows(csv_path, "tune", &identity, o.shard, ROW_HEADER, &rows)? {
             return Ok(());
         }
     }

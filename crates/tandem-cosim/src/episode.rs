@@ -490,7 +490,11 @@ mod tests {
         assert_eq!(l.agent, tandem_task::Agent::Human, "{r:?}");
         let mut names: Vec<&str> = r.actions.iter().map(|a| a.name.as_str()).collect();
         names.sort();
-        assert_eq!(names, ["fan", "hood", "label", "memory", "tape"], "each once");
+        assert_eq!(
+            names,
+            ["fan", "hood", "label", "memory", "tape"],
+            "each once"
+        );
         assert!(r.placed.iter().all(|p| p.1), "{:?}", r.placed);
     }
 }

@@ -64,6 +64,19 @@ struct JointFrame {
     fixed: bool,
 }
 
+impl JointFrame {
+    /// The transform from the parent link's frame to the child link's, as the world has it.
+    fn transform(&self, world: &World) -> rr::Transform3D {
+        let links = &world.arm.links;
+        let rel = world.bodies[links[self.parent]]
+            .position()
+            .inv_mul(world.bodies[links[self.child]].position());
+        transform(rel.translation.to_array(), rel.rotation.to_array())
+            .with_parent_frame(self.parent_name.as_str())
+            .with_child_frame(self.child_name.as_str())
+    }
+}
+
 /// A recorder writing to a rerun stream.
 pub struct RerunRecorder {
     rec: RecordingStream,
@@ -165,15 +178,7 @@ impl RerunRecorder {
             if j.fixed {
                 continue;
             }
-            let parent = world.bodies[arm.links[j.parent]].position();
-            let child = world.bodies[arm.links[j.child]].position();
-            let rel = parent.inv_mul(child);
-            let r = self.rec.log(
-                j.entity.as_str(),
-                &transform(rel.translation.to_array(), rel.rotation.to_array())
-                    .with_parent_frame(j.parent_name.as_str())
-                    .with_child_frame(j.child_name.as_str()),
-            );
+            let r = self.rec.log(j.entity.as_str(), &j.transform(world));
             keep(&mut self.error, r);
         }
         let q = arm.joint_positions(&world.multibody_joints);
@@ -248,15 +253,7 @@ impl RerunRecorder {
             if !j.fixed {
                 continue;
             }
-            let rel = world.bodies[arm.links[j.parent]]
-                .position()
-                .inv_mul(world.bodies[arm.links[j.child]].position());
-            let r = self.rec.log_static(
-                j.entity.as_str(),
-                &transform(rel.translation.to_array(), rel.rotation.to_array())
-                    .with_parent_frame(j.parent_name.as_str())
-                    .with_child_frame(j.child_name.as_str()),
-            );
+            let r = self.rec.log_static(j.entity.as_str(), &j.transform(world));
             keep(&mut self.error, r);
         }
         let mut undrawn = Vec::new();
