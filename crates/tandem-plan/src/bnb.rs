@@ -271,8 +271,9 @@ impl<'a> Search<'a> {
             }
             return match sweep.critical {
                 _ if incumbent.prunes(sweep.bound) => Branch::Closed,
-                // With no split action the rounding is the node's LP optimum, offered above.
-                None => Branch::Closed,
+                // No split action, yet the rounding (offered above) did not reach the bound:
+                // closing here would not be justified, so branch without guidance.
+                None => Branch::Unguided,
                 Some(c) => Branch::On(c, vec![0, 1], None),
             };
         }
@@ -322,8 +323,10 @@ impl<'a> Search<'a> {
         incumbent.offer(rounded);
         match split.1 {
             _ if incumbent.prunes(bound) => Branch::Closed,
-            // An integral LP optimum is the best completion of this node, offered above.
-            None => Branch::Closed,
+            // Every share within 1e-6 of integral, yet the rounding (offered above) did not
+            // reach the bound (an interior-point optimum is not exact): closing here would not
+            // be justified, so branch without guidance.
+            None => Branch::Unguided,
             Some((i, order)) => Branch::On(i, order, Some(duals)),
         }
     }
