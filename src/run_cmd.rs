@@ -15,6 +15,8 @@ struct Action<'a> {
     agent: String,
     start_s: f64,
     end_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    estimated_s: Option<f64>,
 }
 
 #[derive(Serialize)]
@@ -162,6 +164,7 @@ fn output(r: &EpisodeResult, timing: bool) -> Output<'_> {
                 agent: a.agent.to_string(),
                 start_s: a.start_s,
                 end_s: a.end_s,
+                estimated_s: a.estimated_s,
             })
             .collect(),
         replans: r.replans,
