@@ -247,3 +247,33 @@ fn fits_real_recorded_hand_motion() {
         pooled.snr_db
     );
 }
+
+#[test]
+fn real_recorded_motion_fits_as_well_as_multi_start_minpack() {
+    use tandem_human::fit::position_r2;
+    use tandem_human::trajectory::read_csv;
+    let data = |name: &str| {
+        std::fs::read_to_string(format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR")))
+            .unwrap()
+    };
+    let trials = read_csv(&data("gunpoint_point_reach.csv")).unwrap().trials;
+    let reference: Vec<(String, f64)> = data("gunpoint_minpack_r2.csv")
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let (t, r) = l.split_once(',').unwrap();
+            (t.to_string(), r.parse().unwrap())
+        })
+        .collect();
+    assert_eq!(reference.len(), trials.len());
+    for (trial, (name, minpack)) in trials.iter().zip(&reference) {
+        assert_eq!(&trial.name, name);
+        let v = trial.velocity_trial();
+        let fit = fit_stroke(std::slice::from_ref(&v)).unwrap();
+        let r2 = position_r2(&fit.stroke.axes[0], &v.t, &trial.x).unwrap();
+        assert!(
+            r2 >= minpack - 1e-3,
+            "trial {name}: R² {r2:.5} against MINPACK's {minpack:.5}"
+        );
+    }
+}
