@@ -40,6 +40,10 @@ enum Command {
     Plan {
         /// The problem file, or `-` to read standard input.
         problem: String,
+        /// Stop after this many seconds with the best plan found, `"optimal":false` and the
+        /// proven relative `"gap"`.
+        #[arg(long)]
+        time_limit: Option<f64>,
     },
     /// Fit a sigma-lognormal stroke to recorded hand trajectories (CSV columns trial,t,x,y).
     Fit {
@@ -213,7 +217,10 @@ pub struct UsageError(pub String);
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Some(Command::Plan { problem }) => plan_cmd::run(&problem),
+        Some(Command::Plan {
+            problem,
+            time_limit,
+        }) => plan_cmd::run(&problem, time_limit),
         Some(Command::Robot { urdf, json }) => robot_cmd::run(&urdf, json),
         Some(Command::Run {
             scene,

@@ -4,7 +4,9 @@ use std::io::Read;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
-use tandem_plan::{solve, Mode, PlanAction, Problem, UncertainDuration, DEFAULT_EPSILON};
+use tandem_plan::{
+    solve_with, Mode, PlanAction, Problem, SolveOptions, UncertainDuration, DEFAULT_EPSILON,
+};
 
 use crate::UsageError;
 
@@ -49,13 +51,23 @@ struct Output {
     assignment: serde_json::Map<String, serde_json::Value>,
     makespan_s: f64,
     optimal: bool,
+    /// Relative gap to the proven lower bound (0 when optimal).
+    gap: f64,
     nodes: usize,
     solve_us: u128,
 }
 
 /// Reads, solves and prints; every failure is a one-line [`UsageError`] and prints nothing on
 /// standard output.
-pub fn run(source: &str) -> Result<(), UsageError> {
+pub fn run(source: &str, time_limit_s: Option<f64>) -> Result<(), UsageError> {
+    let time_limit = match time_limit_s {
+        Some(s) if !(s.is_finite() && s >= 0.0) => {
+            return Err(UsageError(format!(
+                "--time-limit must be a number of seconds >= 0, got {s}"
+            )))
+        }
+        s => s.map(std::time::Duration::from_secs_f64),
+    };
     let (name, text) = if source == "-" {
         let mut text = String::new();
         std::io::stdin()
@@ -69,7 +81,13 @@ pub fn run(source: &str) -> Result<(), UsageError> {
     };
     let problem = parse(&text).map_err(|e| UsageError(format!("{name}: {e}")))?;
     let start = Instant::now();
-    let allocation = solve(&problem);
+    let allocation = solve_with(
+        &problem,
+        SolveOptions {
+            time_limit,
+            ..SolveOptions::default()
+        },
+    );
     let solve_us = start.elapsed().as_micros();
     let assignment = problem
         .actions()
@@ -81,6 +99,7 @@ pub fn run(source: &str) -> Result<(), UsageError> {
         assignment,
         makespan_s: allocation.makespan_s,
         optimal: allocation.optimal,
+        gap: allocation.gap(),
         nodes: allocation.nodes,
         solve_us,
     };

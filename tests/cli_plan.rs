@@ -50,7 +50,14 @@ fn plan_reads_stdin_and_prints_the_documented_json() {
     let keys: Vec<&String> = v.as_object().unwrap().keys().collect();
     assert_eq!(
         keys,
-        ["assignment", "makespan_s", "optimal", "nodes", "solve_us"]
+        [
+            "assignment",
+            "makespan_s",
+            "optimal",
+            "gap",
+            "nodes",
+            "solve_us"
+        ]
     );
 }
 
@@ -174,4 +181,46 @@ fn a_broken_scene_is_a_clear_error() {
         "{stderr}"
     );
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_time_limit_returns_the_best_plan_with_an_honest_gap() {
+    // Twenty actions and two identical robots: far more than the first clock check's 256
+    // nodes, so a zero limit stops the search there, whatever the machine.
+    let actions: Vec<String> = (0..20)
+        .map(|i| {
+            let h = 1.0 + (i * 7 % 11) as f64 * 0.37;
+            let r = 1.5 + (i * 5 % 13) as f64 * 0.29;
+            format!(
+                r#"{{ "name": "a{i}", "human_s": {h}, "human_sigma_s": {}, "robot_s": [{r}, {r}] }}"#,
+                0.1 * h
+            )
+        })
+        .collect();
+    let problem = format!(
+        r#"{{ "mode": "robust", "epsilon": 0.3, "actions": [{}] }}"#,
+        actions.join(",")
+    );
+    let out = tandem(&["plan", "-", "--time-limit", "0"], &problem);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["optimal"], false, "{v}");
+    let gap = v["gap"].as_f64().unwrap();
+    assert!(gap > 0.0 && gap < 1.0, "{v}");
+    assert_eq!(v["assignment"].as_object().unwrap().len(), 20);
+    // Without a limit the gap is 0.
+    let small = tandem(&["plan", "-", "--time-limit", "60"], EXAMPLE);
+    let v: serde_json::Value = serde_json::from_slice(&small.stdout).unwrap();
+    assert_eq!(
+        (v["optimal"].clone(), v["gap"].as_f64()),
+        (true.into(), Some(0.0))
+    );
+    // Refused before the problem is read: nothing to send it.
+    let bad = tandem(&["plan", "-", "--time-limit=-1"], "");
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--time-limit"));
 }

@@ -17,6 +17,8 @@
 //! Every relaxation also suggests an assignment (its rounding), evaluated exactly as a
 //! candidate incumbent. Branching fixes the action the relaxation splits between agents.
 
+use std::time::{Duration, Instant};
+
 use crate::evaluate::{agent_of, Instance};
 use crate::lagrange;
 use crate::lp::LpRelaxation;
@@ -27,6 +29,8 @@ use crate::problem::{Allocation, Problem};
 pub struct SolveOptions {
     /// Nodes after which the search stops and returns its incumbent with `optimal: false`.
     pub max_nodes: usize,
+    /// Wall time after which the search stops the same way (none: no limit).
+    pub time_limit: Option<Duration>,
     /// Whether to use LP and Lagrangian bounds (off: combinatorial bounds only, still exact).
     pub lp_bounds: bool,
 }
@@ -35,19 +39,26 @@ impl Default for SolveOptions {
     fn default() -> Self {
         SolveOptions {
             max_nodes: 1_000_000,
+            time_limit: None,
             lp_bounds: true,
         }
     }
 }
+
+/// The search looks at the clock this often (nodes).
+const CLOCK_EVERY: usize = 256;
 
 /// Solves the allocation exactly with the default options.
 pub fn solve(problem: &Problem) -> Allocation {
     solve_with(problem, SolveOptions::default())
 }
 
-/// Solves the allocation, exactly unless the node limit is reached (then `optimal` is false
-/// and the best assignment found is returned).
+/// Solves the allocation, exactly unless a limit is reached: then `optimal` is false, the best
+/// assignment found is returned, and `bound_s` is a proven lower bound on the optimum — the
+/// smaller of the incumbent and the root bounds of the linear problems not searched to the end
+/// (the robust optimum is the least of their optima).
 pub fn solve_with(problem: &Problem, options: SolveOptions) -> Allocation {
+    let deadline = options.time_limit.map(|d| Instant::now() + d);
     let exact = Instance::new(problem);
     let mut incumbent = Incumbent {
         exact: &exact,
@@ -69,21 +80,26 @@ pub fn solve_with(problem: &Problem, options: SolveOptions) -> Allocation {
         .collect();
     subproblems.sort_by(|a, b| a.0.total_cmp(&b.0));
 
-    let (mut nodes, mut lp_solves, mut aborted) = (0, 0, false);
+    let (mut nodes, mut lp_solves) = (0, 0);
+    // The root bound of the first linear problem left unfinished, if any.
+    let mut unfinished: Option<f64> = None;
     for (root_bound, linear) in &subproblems {
         if incumbent.prunes(*root_bound) {
             continue;
         }
         let mut search = Search::new(linear, options);
         search.max_nodes = options.max_nodes.saturating_sub(nodes);
+        search.deadline = deadline;
         search.node(&mut incumbent, None);
         nodes += search.nodes;
         lp_solves += search.lp_solves;
         if search.aborted {
-            aborted = true;
+            // Sorted by root bound: this one's is the least of those left.
+            unfinished = Some(*root_bound);
             break;
         }
     }
+    let bound_s = unfinished.map_or(incumbent.best_t, |b| b.min(incumbent.best_t));
     Allocation {
         assignment: incumbent
             .best
@@ -92,7 +108,8 @@ pub fn solve_with(problem: &Problem, options: SolveOptions) -> Allocation {
             .map(|(i, c)| agent_of(exact.options[i][*c].0))
             .collect(),
         makespan_s: incumbent.best_t,
-        optimal: !aborted,
+        optimal: unfinished.is_none(),
+        bound_s,
         nodes,
         lp_solves,
     }
@@ -147,6 +164,7 @@ struct Search<'a> {
     nodes: usize,
     lp_solves: usize,
     max_nodes: usize,
+    deadline: Option<Instant>,
     aborted: bool,
     loads: Vec<f64>,
     scratch: Vec<f64>,
@@ -173,6 +191,7 @@ impl<'a> Search<'a> {
             nodes: 0,
             lp_solves: 0,
             max_nodes: options.max_nodes,
+            deadline: None,
             aborted: false,
             loads: Vec::new(),
             scratch: Vec::new(),
@@ -213,7 +232,9 @@ impl<'a> Search<'a> {
 
     fn node(&mut self, incumbent: &mut Incumbent, duals: Option<&[f64]>) {
         self.nodes += 1;
-        if self.nodes > self.max_nodes {
+        let late = self.nodes.is_multiple_of(CLOCK_EVERY)
+            && self.deadline.is_some_and(|d| Instant::now() >= d);
+        if self.nodes > self.max_nodes || late || self.aborted {
             self.aborted = true;
             return;
         }

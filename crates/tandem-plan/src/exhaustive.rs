@@ -38,6 +38,7 @@ pub fn solve_exhaustive(problem: &Problem) -> Allocation {
             .collect(),
         makespan_s: best.0,
         optimal: true,
+        bound_s: best.0,
         nodes: count,
         lp_solves: 0,
     }

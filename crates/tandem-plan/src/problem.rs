@@ -184,8 +184,21 @@ pub struct Allocation {
     pub makespan_s: f64,
     /// Whether the search finished, proving no assignment is better (to a relative 1e-6).
     pub optimal: bool,
+    /// A proven lower bound on the optimal makespan (the makespan itself when `optimal`).
+    pub bound_s: f64,
     /// Branch-and-bound nodes explored (assignments enumerated for the exhaustive solver).
     pub nodes: usize,
     /// LP relaxations solved by clarabel.
     pub lp_solves: usize,
+}
+
+impl Allocation {
+    /// The relative gap between the makespan and the proven bound: 0 when optimal.
+    pub fn gap(&self) -> f64 {
+        if self.makespan_s > 0.0 {
+            ((self.makespan_s - self.bound_s) / self.makespan_s).max(0.0)
+        } else {
+            0.0
+        }
+    }
 }

@@ -108,3 +108,41 @@ proptest! {
         prop_assert!((t - oracle).abs() <= 1e-6 * oracle, "makespan {t} vs {oracle}");
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// Stopped early (a node limit, as a time limit stops it), the search still returns a
+    /// real assignment and a bound that is proven: never above the true optimum.
+    #[test]
+    fn a_stopped_search_reports_a_proven_bound(
+        raw in prop::collection::vec(
+            ((0.1f64..6.0, 0.0f64..2.0), prop::collection::vec(0.1f64..6.0, 2)),
+            3..9,
+        ),
+        max_nodes in 1usize..40,
+    ) {
+        let actions: Vec<PlanAction> = raw
+            .iter()
+            .enumerate()
+            .map(|(i, ((m, s), r))| PlanAction {
+                name: format!("a{i}"),
+                human: Some(UncertainDuration { mean_s: *m, sigma_s: *s }),
+                robot_s: r.iter().map(|d| Some(*d)).collect(),
+            })
+            .collect();
+        let p = Problem::new(Mode::Robust, 0.005, None, actions).unwrap();
+        let optimum = tandem_plan::solve_exhaustive(&p).makespan_s;
+        let a = tandem_plan::solve_with(
+            &p,
+            tandem_plan::SolveOptions { max_nodes, ..Default::default() },
+        );
+        let tol = 1e-6 * optimum;
+        prop_assert!(a.bound_s <= optimum + tol, "bound {} above the optimum {optimum}", a.bound_s);
+        prop_assert!(a.makespan_s >= optimum - tol);
+        prop_assert!((0.0..=1.0).contains(&a.gap()));
+        if a.optimal {
+            prop_assert!(a.gap() == 0.0 && (a.makespan_s - optimum).abs() <= tol);
+        }
+    }
+}
