@@ -166,6 +166,8 @@ struct Search<'a> {
     max_nodes: usize,
     deadline: Option<Instant>,
     aborted: bool,
+    /// Interchangeable robots (agent indices a < b), whose symmetric copies are pruned.
+    twins: Vec<(usize, usize)>,
     loads: Vec<f64>,
     scratch: Vec<f64>,
     rounded: Vec<usize>,
@@ -193,10 +195,29 @@ impl<'a> Search<'a> {
             max_nodes: options.max_nodes,
             deadline: None,
             aborted: false,
+            twins: linear.twin_robots(),
             loads: Vec::new(),
             scratch: Vec::new(),
             rounded: Vec::new(),
         }
+    }
+
+    /// Whether the partial assignment can no longer be the canonical one of its class of
+    /// interchangeable robots: for twins a < b, the first action (by index) of a must come
+    /// before the first of b. Some relabelling of every assignment is canonical and just as
+    /// good, so pruning the others keeps the search exact.
+    fn breaks_symmetry(&self) -> bool {
+        let agent_of = |i: usize| self.choice[i].map(|c| self.linear.options[i][c].0);
+        self.twins.iter().any(|&(a, b)| {
+            let Some(first_b) = (0..self.linear.len()).find(|&i| agent_of(i) == Some(b)) else {
+                return false;
+            };
+            // a had, or can still get, an action before b's first.
+            !(0..first_b).any(|i| match agent_of(i) {
+                Some(x) => x == a,
+                None => self.linear.options[i].iter().any(|o| o.0 == a),
+            })
+        })
     }
 
     /// A lower bound on the whole linear problem, cheap enough to rank the shifts by.
@@ -236,6 +257,9 @@ impl<'a> Search<'a> {
             && self.deadline.is_some_and(|d| Instant::now() >= d);
         if self.nodes > self.max_nodes || late || self.aborted {
             self.aborted = true;
+            return;
+        }
+        if self.breaks_symmetry() {
             return;
         }
         let open: Vec<usize> = (0..self.linear.len())

@@ -81,6 +81,27 @@ impl Instance {
         self.options.len()
     }
 
+    /// Pairs of robots (agent indices a < b, consecutive within a group) that are
+    /// interchangeable: for every action, both can do it or neither, in the same time. Any
+    /// assignment stays as good with two such robots' actions swapped.
+    pub fn twin_robots(&self) -> Vec<(usize, usize)> {
+        let duration = |i: usize, agent: usize| {
+            self.options[i]
+                .iter()
+                .find(|o| o.0 == agent)
+                .map(|o| o.1.to_bits())
+        };
+        let same = |a: usize, b: usize| (0..self.len()).all(|i| duration(i, a) == duration(i, b));
+        let mut pairs = Vec::new();
+        for b in 2..self.agents {
+            // The nearest earlier robot b is interchangeable with, if any.
+            if let Some(a) = (1..b).rev().find(|&a| same(a, b)) {
+                pairs.push((a, b));
+            }
+        }
+        pairs
+    }
+
     /// Whether the budget is at least the number of terms, so every σ counts in full.
     pub fn is_box(&self) -> bool {
         self.gamma >= self.terms as f64

@@ -98,6 +98,26 @@ proptest! {
         let raw = raw.into_iter().map(|(h, mut r)| { r.truncate(robots); (h, r) }).collect();
         check(&problem(mode, epsilon, current, raw))?;
     }
+
+    /// Interchangeable robots (the same durations, or all unable, action by action), with a
+    /// third, different one sometimes: symmetric copies are pruned, the answer stays exact.
+    #[test]
+    fn identical_robots(mode in mode(), twins in 2usize..=3, other in any::<bool>(),
+                        epsilon in prop_oneof![Just(0.005), 0.05f64..0.6],
+                        current in prop::option::of((0.0f64..5.0, 0.0f64..2.0)),
+                        raw in prop::collection::vec(action(2, 0.8), 1..=7)) {
+        let raw = raw
+            .into_iter()
+            .map(|(h, r)| {
+                let mut robots = vec![r[0]; twins];
+                if other {
+                    robots.insert(0, r[1]);
+                }
+                (h, robots)
+            })
+            .collect();
+        check(&problem(mode, epsilon, current, raw))?;
+    }
 }
 
 /// Twelve actions in the budget regime with two robots, solved twice: the same answer, with
