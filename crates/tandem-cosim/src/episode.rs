@@ -396,6 +396,18 @@ mod tests {
         (r, plans.0)
     }
 
+    /// Every action of the desktop task done exactly once, every object resting in its area.
+    fn each_action_done_once(r: &EpisodeResult) {
+        let mut names: Vec<&str> = r.actions.iter().map(|a| a.name.as_str()).collect();
+        names.sort();
+        assert_eq!(
+            names,
+            ["fan", "hood", "label", "memory", "tape"],
+            "each once"
+        );
+        assert!(r.placed.iter().all(|p| p.1), "{:?}", r.placed);
+    }
+
     #[test]
     fn hidden_truth_changes_no_decision_and_observed_truth_does() {
         let setup = setup();
@@ -426,14 +438,7 @@ mod tests {
         assert!(dropped, "the robot carried something at 2.5 s");
         assert!(r.completed, "{r:?}");
         assert!(r.failures.failed_actions >= 1, "{:?}", r.failures);
-        let mut names: Vec<&str> = r.actions.iter().map(|a| a.name.as_str()).collect();
-        names.sort();
-        assert_eq!(
-            names,
-            ["fan", "hood", "label", "memory", "tape"],
-            "each once"
-        );
-        assert!(r.placed.iter().all(|p| p.1), "{:?}", r.placed);
+        each_action_done_once(&r);
     }
 
     #[test]
@@ -461,13 +466,7 @@ mod tests {
             wrong.failures
         );
         assert!(wrong.completed);
-        let mut names: Vec<&str> = wrong.actions.iter().map(|a| a.name.as_str()).collect();
-        names.sort();
-        assert_eq!(
-            names,
-            ["fan", "hood", "label", "memory", "tape"],
-            "each once"
-        );
+        each_action_done_once(&wrong);
     }
 
     #[test]
@@ -488,13 +487,6 @@ mod tests {
         assert!(r.completed, "{r:?}");
         let l = r.actions.iter().find(|a| a.name == "label").unwrap();
         assert_eq!(l.agent, tandem_task::Agent::Human, "{r:?}");
-        let mut names: Vec<&str> = r.actions.iter().map(|a| a.name.as_str()).collect();
-        names.sort();
-        assert_eq!(
-            names,
-            ["fan", "hood", "label", "memory", "tape"],
-            "each once"
-        );
-        assert!(r.placed.iter().all(|p| p.1), "{:?}", r.placed);
+        each_action_done_once(&r);
     }
 }
