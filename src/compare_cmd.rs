@@ -46,9 +46,11 @@ pub fn jobs(seeds: u64) -> Vec<Job> {
     out
 }
 
-/// What the statistics need of one episode: one CSV row.
-#[derive(Debug, Clone, PartialEq)]
+/// What the statistics need of one episode: one CSV row (after its job index, which the
+/// shard file writes itself).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Row {
+    #[serde(skip)]
     pub job: usize,
     pub worker: String,
     pub planner: String,
@@ -68,8 +70,6 @@ pub struct Row {
     pub within_3_sigma: usize,
     pub recognised: usize,
 }
-
-pub const ROW_HEADER: &str = "worker,planner,seed,completed,completion_s,replans,failed_actions,conflicts,revisions,min_hand_arm_distance_m,predictions,abs_error_sum_s,error_sum_s,within_3_sigma,recognised";
 
 impl Row {
     fn new(job: &Job, r: &EpisodeResult) -> Row {
@@ -94,56 +94,35 @@ impl Row {
         }
     }
 
-    /// The row's fields after the job index; floats in Rust's shortest round-trip form, so
-    /// reading them back gives the same numbers.
+    /// The column names, as `to_csv` writes the fields.
+    pub fn header() -> String {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let _ = w.serialize(Row::default());
+        let text = String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default();
+        text.lines().next().unwrap_or_default().to_string()
+    }
+
+    /// The row's fields (floats in their shortest round-trip form, so reading them back
+    /// gives the same numbers).
     pub fn to_csv(&self) -> String {
-        format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            self.worker,
-            self.planner,
-            self.seed,
-            self.completed,
-            self.completion_s,
-            self.replans,
-            self.failed_actions,
-            self.conflicts,
-            self.revisions,
-            self.min_hand_arm_distance_m,
-            self.predictions,
-            self.abs_error_sum_s,
-            self.error_sum_s,
-            self.within_3_sigma,
-            self.recognised
-        )
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(Vec::new());
+        let _ = w.serialize(self);
+        let text = String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default();
+        text.trim_end().to_string()
     }
 
     pub fn from_csv(job: usize, text: &str) -> Result<Row, String> {
-        let f: Vec<&str> = text.split(',').collect();
-        if f.len() != 15 {
-            return Err(format!("job {job}: {} fields, expected 15", f.len()));
-        }
-        fn num<T: std::str::FromStr>(job: usize, name: &str, v: &str) -> Result<T, String> {
-            v.parse()
-                .map_err(|_| format!("job {job}: {name} `{v}` is not a value"))
-        }
-        Ok(Row {
-            job,
-            worker: f[0].to_string(),
-            planner: f[1].to_string(),
-            seed: num(job, "seed", f[2])?,
-            completed: num(job, "completed", f[3])?,
-            completion_s: num(job, "completion_s", f[4])?,
-            replans: num(job, "replans", f[5])?,
-            failed_actions: num(job, "failed_actions", f[6])?,
-            conflicts: num(job, "conflicts", f[7])?,
-            revisions: num(job, "revisions", f[8])?,
-            min_hand_arm_distance_m: num(job, "min_hand_arm_distance_m", f[9])?,
-            predictions: num(job, "predictions", f[10])?,
-            abs_error_sum_s: num(job, "abs_error_sum_s", f[11])?,
-            error_sum_s: num(job, "error_sum_s", f[12])?,
-            within_3_sigma: num(job, "within_3_sigma", f[13])?,
-            recognised: num(job, "recognised", f[14])?,
-        })
+        let mut r = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(text.as_bytes());
+        let row: Row = r
+            .deserialize()
+            .next()
+            .ok_or_else(|| format!("job {job}: empty row"))?
+            .map_err(|e| format!("job {job}: {e}"))?;
+        Ok(Row { job, ..row })
     }
 }
 
@@ -267,7 +246,7 @@ pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
     let wall = started.elapsed().as_secs_f64();
     if let Some(path) = o.csv {
         let lines: Vec<(usize, String)> = rows.iter().map(|r| (r.job, r.to_csv())).collect();
-        if shard::write_rows(path, "compare", &identity, o.shard, ROW_HEADER, &lines)? {
+        if shard::write_rows(path, "compare", &identity, o.shard, &Row::header(), &lines)? {
             return Ok(());
         }
     }

@@ -140,7 +140,7 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
         for mode in [Mode::Baseline, Mode::Robust] {
             let problem = horizon_problem(
                 &setup,
-                (first, human_s[first.0]),
+                human_s[first.0],
                 &horizon,
                 mode,
                 (&later, &robot_s),
@@ -175,7 +175,7 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
 
 fn horizon_problem(
     setup: &Setup,
-    (_current, current_s): (ActionId, f64),
+    current_s: f64,
     horizon: &[ActionId],
     mode: Mode,
     (human_s, robot_s): (&[f64], &[Option<f64>]),

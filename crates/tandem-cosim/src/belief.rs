@@ -200,6 +200,11 @@ impl<'a> Belief<'a> {
         }
     }
 
+    /// Every object's centre where the camera last saw it, by object index.
+    pub fn objects_seen(&self) -> &[[f64; 3]] {
+        &self.objects.seen
+    }
+
     /// The object of action `a` where the camera last saw it.
     pub fn object_seen(&self, a: ActionId) -> [f64; 2] {
         self.objects.xy(self.setup.layout.object[a.0])
@@ -447,7 +452,9 @@ impl<'a> Belief<'a> {
         p.is_enabled(&self.setup.tree, new)
     }
 
-    fn model_from(&self, from: [f64; 2], a: ActionId) -> ActionModel {
+    /// The nominal model of action `a` done from hand position `from`, its object where the
+    /// camera last saw it.
+    pub(crate) fn model_from(&self, from: [f64; 2], a: ActionId) -> ActionModel {
         self.setup
             .nominal
             .action(from, self.object_seen(a), self.setup.layout.area_center(a))

@@ -167,7 +167,8 @@ fn run_loop(
         if !truth.robot_busy() && (!noticed.is_empty() || t >= next_plan) {
             next_plan = t + cfg.replan_period_s;
             let started = Instant::now();
-            let mut dry_run = |a| timing.duration(a, || truth.robot_dry_run(a));
+            let seen = belief.objects_seen().to_vec();
+            let mut dry_run = |a| timing.duration(a, || truth.robot_dry_run(a, &seen));
             let decision = plan(cfg.planner, setup, &mut belief, &mut dry_run, t);
             log.planner_time_s += started.elapsed().as_secs_f64();
             if let Some(d) = decision {

@@ -116,22 +116,18 @@ pub fn plan(
     let from = belief.human_next_start();
     let models: Vec<_> = horizon
         .iter()
-        .map(|a| {
-            setup
-                .nominal
-                .action(from, belief.object_seen(*a), setup.layout.area_center(*a))
-        })
+        .map(|a| belief.model_from(from, *a))
         .collect();
-    let est = belief.estimate(t, &models);
+    // The sampled estimate only where it is used: σ for robust, the adapted means for both.
     let (current_u, future) = match planner {
-        Planner::Robust => (
-            current.map(|_| (est.remaining_s, 3.0 * est.remaining_sigma_s)),
-            est.future.iter().map(|(m, s)| (*m, 3.0 * s)).collect(),
-        ),
-        Planner::Adaptive => (
-            current.map(|_| (est.remaining_s, 0.0)),
-            est.future.iter().map(|(m, _)| (*m, 0.0)).collect(),
-        ),
+        Planner::Robust | Planner::Adaptive => {
+            let est = belief.estimate(t, &models);
+            let k = if planner == Planner::Robust { 3.0 } else { 0.0 };
+            (
+                current.map(|_| (est.remaining_s, k * est.remaining_sigma_s)),
+                est.future.iter().map(|(m, s)| (*m, k * s)).collect(),
+            )
+        }
         Planner::Baseline => {
             let nominal = [Beta::NOMINAL; 2];
             let r = DEFAULT_TOLERANCE_M;

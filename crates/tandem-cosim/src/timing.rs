@@ -1,8 +1,8 @@
 //! The robot's timing model: how long each action would take it from its present state.
 //!
 //! Each duration is the robot's own dry run of the motion (a copy of the physics world: its
-//! arm as it stands, the objects where they are), kept until the arm next moves; from the
-//! scene's start the setup's measurements serve. The hand plays no part in a dry run.
+//! arm as it stands, the objects where the camera last saw them), kept until the arm next
+//! moves; from the scene's start the setup's measurements serve. The hand plays no part.
 
 use std::collections::HashMap;
 

@@ -126,12 +126,25 @@ impl<'a> Truth<'a> {
         self.robot.is_some()
     }
 
-    /// The robot's own prediction of an action from its present state: a dry run of the
-    /// motion in a copy of the world (the robot's model of itself and of the objects where
-    /// they are; the hand plays no part in it).
-    pub(crate) fn robot_dry_run(&self, a: ActionId) -> Option<f64> {
+    /// The robot's own prediction of an action: a dry run of the motion in a copy of the
+    /// world with its arm as it stands (its joint sensors) and every free object moved to
+    /// where the camera last saw it (`seen`, by object index) — the truth's object poses play
+    /// no part, nor does the hand.
+    pub(crate) fn robot_dry_run(&self, a: ActionId, seen: &[[f64; 3]]) -> Option<f64> {
+        let mut copy = self.world.clone();
+        let held = [
+            self.world.hand.holding.map(|h| h.0),
+            self.world.held_by_robot,
+        ];
+        for (i, p) in seen.iter().enumerate() {
+            if !held.contains(&Some(i)) {
+                let body = copy.objects[i].body;
+                copy.bodies[body]
+                    .set_translation(Vector3::new(p[0] as f32, p[1] as f32, p[2] as f32), true);
+            }
+        }
         let l = &self.setup.layout;
-        let r = tandem_sim::pick::estimate(&self.world, l.object[a.0], &l.area[a.0]);
+        let r = tandem_sim::pick::estimate(&copy, l.object[a.0], &l.area[a.0]);
         r.placed().then_some(r.duration_s)
     }
 
@@ -188,7 +201,8 @@ impl<'a> Truth<'a> {
             area: l.area_center(a),
         };
         let perf = self.worker.perform(&geometry, self.world.time);
-        let support = self.support_in_area(a, object);
+        let c = geometry.area.map(|v| v as f32);
+        let support = self.world.support_at(object, c[0], c[1], f32::INFINITY);
         self.hand = Some(HandJob {
             action: a,
             object,
@@ -198,24 +212,6 @@ impl<'a> Truth<'a> {
             grasped: false,
             released: false,
         });
-    }
-
-    /// What the object of `a` will rest on in its area: the table or parts already there.
-    fn support_in_area(&self, a: ActionId, object: usize) -> f32 {
-        let c = self.setup.layout.area_center(a);
-        let e = self.world.objects[object].half_extents;
-        (0..self.world.objects.len())
-            .filter(|&j| j != object)
-            .filter_map(|j| {
-                let (p, f) = (
-                    self.world.object_position(j),
-                    self.world.objects[j].half_extents,
-                );
-                let overlaps =
-                    (p.x - c[0] as f32).abs() < e.x + f.x && (p.y - c[1] as f32).abs() < e.y + f.y;
-                overlaps.then_some(p.z + f.z)
-            })
-            .fold(0.0, f32::max)
     }
 
     /// One physics step: the hand moves, takes and lets go; the robot works or the world

@@ -147,6 +147,82 @@ fn robust_beats_baseline_for_a_lazy_worker_on_a_fixed_seed_set() {
         total / 10.0
     };
     let (robust, baseline) = (mean(Planner::Robust), mean(Planner::Baseline));
-    eprintln!("lazy worker, seeds 0-9: robust {robust:.3} s, baseline {baseline:.3} s");
+    let adaptive = mean(Planner::Adaptive);
+    eprintln!(
+        "lazy worker, seeds 0-9: robust {robust:.3} s, baseline {baseline:.3} s, adaptive {adaptive:.3} s"
+    );
     assert!(robust < baseline, "robust {robust} vs baseline {baseline}");
+    // The adapted means alone already beat the nominal ones.
+    assert!(
+        adaptive < baseline,
+        "adaptive {adaptive} vs baseline {baseline}"
+    );
+}
+
+#[test]
+fn the_nominal_model_fitted_to_the_demonstrations_is_what_the_baseline_plans_with() {
+    use tandem_cosim::{run_recorded, PlanEvent, Recorder};
+    struct FirstPlan(Option<PlanEvent>);
+    impl Recorder for FirstPlan {
+        fn plan(&mut self, e: &PlanEvent) {
+            self.0.get_or_insert_with(|| e.clone());
+        }
+    }
+    let setup = setup();
+    let cfg = EpisodeConfig::new(WorkerProfile::efficient(), Planner::Baseline, 0);
+    let first = |s: &Setup| {
+        let mut rec = FirstPlan(None);
+        run_recorded(s, &cfg, &mut rec).unwrap();
+        rec.0.expect("a plan at the start")
+    };
+    // The same scene with demonstrations of a person twice as slow.
+    let mut slow = setup.clone();
+    for a in &mut slow.nominal.timing.axes {
+        a.mu += 2f64.ln();
+        a.t0 *= 2.0;
+    }
+    slow.nominal.dwell_s *= 2.0;
+    let (fast_plan, slow_plan) = (first(&setup), first(&slow));
+    let human = |e: &PlanEvent| -> Vec<(String, f64)> {
+        e.assignment
+            .iter()
+            .zip(&e.planned)
+            .filter(|((_, _, who), _)| *who == Agent::Human)
+            .map(|((name, _, _), p)| (name.clone(), p.0))
+            .collect()
+    };
+    let slow_human = human(&slow_plan);
+    let common: Vec<f64> = human(&fast_plan)
+        .iter()
+        .filter_map(|(a, d)| Some(slow_human.iter().find(|(b, _)| b == a)?.1 / d))
+        .collect();
+    assert!(!common.is_empty(), "{fast_plan:?} {slow_plan:?}");
+    for ratio in common {
+        // Twice as slow strokes and dwell: every human duration doubles.
+        assert!(
+            (ratio - 2.0).abs() < 1e-6,
+            "the durations follow the model: {ratio}"
+        );
+    }
+}
+
+#[test]
+fn the_belief_predicts_an_efficient_workers_remaining_time_closely() {
+    let setup = setup();
+    let r = run_episode(
+        &setup,
+        &EpisodeConfig::new(WorkerProfile::efficient(), Planner::Robust, 2),
+    )
+    .unwrap();
+    assert!(r.predictions.len() > 10, "{}", r.predictions.len());
+    let error = r
+        .predictions
+        .iter()
+        .map(|p| (p.predicted_s - p.true_s).abs())
+        .sum::<f64>()
+        / r.predictions.len() as f64;
+    // Measured 0.12 s over 100 seeds; a belief whose phase clocks or goals were off would be
+    // out by the length of a stroke.
+    assert!(error < 0.3, "mean |error| {error} s");
+    assert!(r.predictions.iter().all(|p| p.recognised_correctly));
 }

@@ -168,3 +168,29 @@ impl ActionModel {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_slow_worker_is_slow_to_grasp_too() {
+        let m = ActionModel {
+            reach: Stroke::example(),
+            dwell_s: 0.3,
+            carry: Stroke::example(),
+        };
+        let r = DEFAULT_TOLERANCE_M;
+        let slow = [Beta {
+            time_scale: 2.0,
+            ..Beta::NOMINAL
+        }; 2];
+        let strokes = |b: &[Beta]| m.reach.completion_time(b, r) + m.carry.completion_time(b, r);
+        // The dwell doubles with the tempo, in the whole duration and in what remains of it.
+        assert!((m.duration(&slow, r) - strokes(&slow) - 0.6).abs() < 1e-12);
+        let nominal = [Beta::NOMINAL; 2];
+        assert!((m.duration(&nominal, r) - strokes(&nominal) - 0.3).abs() < 1e-12);
+        let carry = m.carry.completion_time(&slow, r);
+        assert!((m.remaining(&slow, r, Phase::Dwell, 0.1) - (0.5 + carry)).abs() < 1e-12);
+    }
+}

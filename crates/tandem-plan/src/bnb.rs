@@ -33,6 +33,9 @@ pub struct SolveOptions {
     pub time_limit: Option<Duration>,
     /// Whether to use LP and Lagrangian bounds (off: combinatorial bounds only, still exact).
     pub lp_bounds: bool,
+    /// Whether to prune the symmetric copies of interchangeable robots (off: every copy is
+    /// searched; still exact, for comparison).
+    pub symmetry_breaking: bool,
 }
 
 impl Default for SolveOptions {
@@ -41,6 +44,7 @@ impl Default for SolveOptions {
             max_nodes: 1_000_000,
             time_limit: None,
             lp_bounds: true,
+            symmetry_breaking: true,
         }
     }
 }
@@ -195,7 +199,11 @@ impl<'a> Search<'a> {
             max_nodes: options.max_nodes,
             deadline: None,
             aborted: false,
-            twins: linear.twin_robots(),
+            twins: if options.symmetry_breaking {
+                linear.twin_robots()
+            } else {
+                Vec::new()
+            },
             loads: Vec::new(),
             scratch: Vec::new(),
             rounded: Vec::new(),

@@ -181,3 +181,41 @@ fn bad_problems_are_typed_errors() {
         }
     );
 }
+
+/// Two identical robots: pruning their symmetric copies searches fewer nodes and finds the
+/// same optimum.
+#[test]
+fn symmetry_breaking_prunes_the_copies_of_identical_robots() {
+    use tandem_plan::{solve_with, SolveOptions};
+    let actions = (0..12)
+        .map(|i| {
+            let x = i as f64;
+            let r = 1.5 + (x * 0.29) % 1.3;
+            PlanAction {
+                name: format!("a{i}"),
+                human: Some(UncertainDuration {
+                    mean_s: 1.0 + (x * 0.37) % 1.1,
+                    sigma_s: 0.1,
+                }),
+                robot_s: vec![Some(r), Some(r)],
+            }
+        })
+        .collect();
+    let p = Problem::new(Mode::Robust, 0.3, None, actions).unwrap();
+    let with = solve_with(&p, SolveOptions::default());
+    let without = solve_with(
+        &p,
+        SolveOptions {
+            symmetry_breaking: false,
+            ..SolveOptions::default()
+        },
+    );
+    assert!(with.optimal && without.optimal);
+    assert!((with.makespan_s - without.makespan_s).abs() < 1e-9);
+    assert!(
+        with.nodes < without.nodes,
+        "{} nodes with, {} without",
+        with.nodes,
+        without.nodes
+    );
+}

@@ -101,16 +101,7 @@ impl PickPlace {
         // What the object will rest on: the table, or the tops of objects already in the area
         // (the hood goes over the parts).
         let (cx, cy) = (area.center[0] as f32, area.center[1] as f32);
-        let footprint = world.objects[object].half_extents;
-        let support = (0..world.objects.len())
-            .filter(|&j| j != object)
-            .filter_map(|j| {
-                let (p, e) = (world.object_position(j), world.objects[j].half_extents);
-                let overlaps =
-                    (p.x - cx).abs() < footprint.x + e.x && (p.y - cy).abs() < footprint.y + e.y;
-                overlaps.then_some(p.z + e.z)
-            })
-            .fold(0.0, f32::max);
+        let support = world.support_at(object, cx, cy, f32::INFINITY);
         let place = Vector::new(cx, cy, support + 2.0 * h + DROP);
         let up = Vector::Z * APPROACH;
         let targets: [(&'static str, Vector); 4] = [

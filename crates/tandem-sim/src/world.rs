@@ -349,19 +349,27 @@ impl World {
         Vector::new(dx, dy, dz).length()
     }
 
-    /// The height of what object i would rest on at its present x, y: the table (0) or the top
-    /// of an object below it whose footprint overlaps its own.
-    pub fn support_height(&self, i: usize) -> f32 {
-        let (c, e) = (self.object_position(i), self.objects[i].half_extents);
+    /// The height object i would rest on if put at (x, y), from above no higher than
+    /// `below`: the table (0) or the highest top under it of another object whose footprint
+    /// overlaps its own.
+    pub fn support_at(&self, i: usize, x: f32, y: f32, below: f32) -> f32 {
+        let e = self.objects[i].half_extents;
         (0..self.objects.len())
             .filter(|&j| j != i)
             .filter_map(|j| {
                 let (p, f) = (self.object_position(j), self.objects[j].half_extents);
-                let overlaps = (p.x - c.x).abs() < e.x + f.x && (p.y - c.y).abs() < e.y + f.y;
+                let overlaps = (p.x - x).abs() < e.x + f.x && (p.y - y).abs() < e.y + f.y;
                 let top = p.z + f.z;
-                (overlaps && top <= c.z - e.z + SUPPORT_TOLERANCE).then_some(top)
+                (overlaps && top <= below).then_some(top)
             })
             .fold(0.0, f32::max)
+    }
+
+    /// The height of what object i rests on at its present x, y.
+    pub fn support_height(&self, i: usize) -> f32 {
+        let c = self.object_position(i);
+        let bottom = c.z - self.objects[i].half_extents.z;
+        self.support_at(i, c.x, c.y, bottom + SUPPORT_TOLERANCE)
     }
 
     /// Whether object i rests, free, inside `area`: its centre within the area in x and y,
