@@ -62,6 +62,8 @@ struct Current {
     /// The clock origin of the phase under way, and the phase.
     phase: Phase,
     origin_s: f64,
+    /// The camera has seen its object lifted with the hand.
+    lifted: bool,
 }
 
 /// What the camera last saw of each object, and where it last rested.
@@ -333,8 +335,40 @@ impl<'a> Belief<'a> {
         if noticed.is_none() {
             noticed = self.recognise(&e, carried);
         }
+        self.set_down_seen(&e, carried);
         self.adapt(&e);
         noticed
+    }
+
+    /// A carry too short for the tracker to see (the object was already at its area): once
+    /// the camera has seen the current object lifted, the hand still and the object set down
+    /// in its area mean a release all the same.
+    fn set_down_seen(&mut self, e: &Estimate, carried: Option<usize>) {
+        let Some(c) = self.current.as_mut() else {
+            return;
+        };
+        let object = self.setup.layout.object[c.action.0];
+        c.lifted |= carried == Some(object);
+        let (lifted, a) = (c.lifted, c.action);
+        let still = e.velocity[0].hypot(e.velocity[1]) < self.tracker.config().stop_speed;
+        if lifted && still && self.releasing.is_none() && self.set_down(a) {
+            self.releasing = Some(e.t);
+            self.recognizer = None;
+            self.tracker.reset();
+        }
+    }
+
+    /// Whether the camera sees the object of `a`, moved during this action, set down (low,
+    /// no higher than resting on the tallest object of the scene) inside the area of `a`.
+    fn set_down(&self, a: ActionId) -> bool {
+        let (layout, spec) = (&self.setup.layout, &self.setup.scene.spec);
+        let o = layout.object[a.0];
+        let p = self.objects.seen[o];
+        let inside =
+            (0..2).all(|i| (p[i] - layout.area[a.0].center[i]).abs() <= layout.area_half(a)[i]);
+        let tallest = spec.objects.iter().map(|x| x.size[2]).fold(0.0, f64::max);
+        let low = p[2] <= tallest + spec.objects[o].size[2] / 2.0 + 0.01;
+        self.objects.moved[o] && inside && low
     }
 
     fn targets(&self, a: ActionId) -> Targets {
@@ -425,6 +459,7 @@ impl<'a> Belief<'a> {
                     model,
                     phase: Phase::Reach,
                     origin_s: onset_s - self.onset_lead_s,
+                    lifted: false,
                 });
                 Some(Noticed::Recognised(new))
             }
@@ -486,17 +521,6 @@ impl<'a> Belief<'a> {
         let tree = &self.setup.tree;
         let c = self.current.as_ref()?.action;
         let layout = &self.setup.layout;
-        let spec = &self.setup.scene.spec;
-        let set_down = |a: ActionId| {
-            let o = layout.object[a.0];
-            let p = self.objects.seen[o];
-            let inside =
-                (0..2).all(|i| (p[i] - layout.area[a.0].center[i]).abs() <= layout.area_half(a)[i]);
-            // Low: no higher than resting on the tallest object of the scene.
-            let tallest = spec.objects.iter().map(|x| x.size[2]).fold(0.0, f64::max);
-            let low = p[2] <= tallest + spec.objects[o].size[2] / 2.0 + 0.01;
-            self.objects.moved[o] && inside && low
-        };
         let open = |a: &ActionId| {
             tree.action(*a).capability.human
                 && matches!(
@@ -506,7 +530,7 @@ impl<'a> Belief<'a> {
         };
         let done = std::iter::once(c)
             .chain(tree.ids())
-            .find(|a| open(a) && set_down(*a));
+            .find(|a| open(a) && self.set_down(*a));
         let Some(a) = done else {
             if t - since < 0.5 {
                 return None;

@@ -235,6 +235,9 @@ fn robot_ended(e: &RobotEvent, log: &mut Log, setup: &Setup, recorder: &mut dyn 
         log.placed_estimates.push((e.action, estimate));
     }
     let name = &setup.tree.action(e.action).name;
+    if e.outcome != tandem_sim::pick::Outcome::Placed {
+        recorder.log(e.t, &format!("robot {name}: {:?}", e.outcome));
+    }
     recorder.robot_action(e.t, name, estimate, e.duration_s);
 }
 

@@ -320,7 +320,8 @@ impl World {
     }
 
     /// The hand takes object i: only if it touches the object's top (the ball's bottom within
-    /// [`CONTACT_TOLERANCE`] of it, over its footprint) and nobody else holds it.
+    /// [`CONTACT_TOLERANCE`] of it, over its footprint) and nobody else holds it. It holds the
+    /// object level.
     pub fn hand_grasp(&mut self, i: usize) -> Result<(), GraspFailure> {
         if self.hand.holding.is_some() {
             return Err(GraspFailure::Busy);
@@ -332,6 +333,12 @@ impl World {
         if distance > CONTACT_TOLERANCE {
             return Err(GraspFailure::NotTouching { distance });
         }
+        // A person rights what they pick up: the object is held level, keeping its heading
+        // (one knocked over would otherwise be carried, and set down, tilted for ever).
+        let body = &mut self.bodies[self.objects[i].body];
+        let x = body.rotation() * Vector::X;
+        body.set_rotation(Rotation::from_rotation_z(x.y.atan2(x.x)), true);
+        body.set_angvel(Vector::ZERO, true);
         let joint = self.fix_together(self.hand.body, self.objects[i].body);
         self.hand.holding = Some((i, joint));
         Ok(())
