@@ -217,6 +217,7 @@ fn record_extremes(scene: &Path, rows: &[Row], dir: &Path) -> Result<(), UsageEr
                 &setup,
                 &EpisodeConfig::new(profile, planner, seed),
                 Some(&path),
+                None,
             )?;
             eprintln!("recorded {}", path.display());
             Ok(())

@@ -39,11 +39,14 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
     let tree = &setup.tree;
     let hand = setup.scene.spec.hand.start;
     let human_s = human_durations(&setup, [hand[0], hand[1]]);
-    // The robot's dry-run duration from its home pose; `None`: it cannot do the action from
+    // The robot's planned motion from its home pose; `None`: it cannot do the action from
     // there (the co-simulation leaves such actions to the human).
+    let home = setup
+        .planned_from_home()
+        .map_err(|e| UsageError(e.to_string()))?;
     let robot_s: Vec<Option<f64>> = tree
         .ids()
-        .map(|id| setup.home_estimates.get(&id).copied().flatten())
+        .map(|id| home.iter().find(|(a, _)| *a == id).and_then(|(_, d)| *d))
         .collect();
     println!("Task of {shown}: {} actions", tree.len());
     let n = &setup.nominal;
@@ -77,6 +80,7 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
             a.t0, a.mu, a.sigma
         );
     }
+    print_safety(&setup);
     println!("Actions (human: the nominal model's duration from the hand's start):");
     for id in tree.ids() {
         let a = tree.action(id);
@@ -124,8 +128,8 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
     }
     println!();
     println!(
-        "Plans at the start, when the human begins each action. Robot durations: measured by a dry \
-         run in the physics scene from the home pose. Human uncertainty: assumed, since nothing \
+        "Plans at the start, when the human begins each action. Robot durations: the planned \
+         motion from the home pose (IK and the time law). Human uncertainty: assumed, since nothing \
          has been observed yet: sigma = {sigma_factor} x nominal (epsilon = {DEFAULT_EPSILON})."
     );
     let progress = Progress::new(tree);
@@ -200,4 +204,35 @@ fn horizon_problem(
         sigma_s: sigma_factor * current_s,
     };
     Problem::new(mode, DEFAULT_EPSILON, Some(current), actions)
+}
+
+/// The scene's safety settings and what they imply for its arm.
+fn print_safety(setup: &tandem_cosim::Setup) {
+    let s = &setup.safety;
+    let speed = match s.human_speed {
+        tandem_cosim::HumanSpeed::Iso => "ISO 13855 constant 1.6 m/s".to_string(),
+        tandem_cosim::HumanSpeed::Observed => {
+            format!("observed, at least {} m/s", s.human_speed_floor_mps)
+        }
+    };
+    println!(
+        "Safety: mode {} — hand speed {speed}; reaction T_r {} s; braking T_b {:.3} s (the arm's \
+         time law); intrusion C {} m; uncertainties Z_d {} m, Z_r {} m; resume over {} s",
+        s.mode.name(),
+        s.reaction_time_s,
+        setup.arm_braking_s,
+        s.intrusion_m,
+        s.hand_uncertainty_m,
+        s.robot_uncertainty_m,
+        s.resume_s
+    );
+    println!(
+        "  PFL: hand force limit {} N, stiffness {} N/m, mass {} kg; arm moving mass {:.1} kg \
+         -> speed cap {:.2} m/s",
+        s.hand_force_limit_n,
+        s.hand_stiffness_n_per_m,
+        s.hand_mass_kg,
+        setup.arm_moving_mass_kg,
+        s.pfl_speed_limit(setup.arm_moving_mass_kg, 0.0)
+    );
 }

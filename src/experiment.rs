@@ -33,6 +33,7 @@ pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError
                 &setup,
                 &EpisodeConfig::new(profile, planner, 0),
                 Some(&path),
+                None,
             )?;
             let who: Vec<String> = r
                 .actions

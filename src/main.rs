@@ -18,6 +18,7 @@ mod robot_cmd;
 mod run_cmd;
 mod shard;
 mod stats;
+mod trace;
 mod tune_cmd;
 
 /// The default scene, relative to the workspace root.
@@ -78,6 +79,10 @@ enum Command {
         /// Record the episode for the rerun viewer (`.rrd`).
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Write one CSV row per physics step: the hand, the arm's speed, the separation, the
+        /// protective distance, the speed override and the robot's state.
+        #[arg(long)]
+        trace: Option<PathBuf>,
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
@@ -229,6 +234,7 @@ fn main() -> ExitCode {
             seed,
             gantt,
             record,
+            trace,
             json,
             timing,
         }) => run_cmd::run(
@@ -239,6 +245,7 @@ fn main() -> ExitCode {
             run_cmd::Outputs {
                 gantt: gantt.as_deref(),
                 record: record.as_deref(),
+                trace: trace.as_deref(),
                 json,
                 timing,
             },

@@ -3,7 +3,10 @@
 use std::path::Path;
 
 use serde::Serialize;
-use tandem_cosim::{run_episode, run_recorded, EpisodeConfig, EpisodeResult, Planner, Setup};
+use tandem_cosim::{
+    run_recorded, EpisodeConfig, EpisodeResult, NoRecorder, Planner, Recorder, SafetyReport, Setup,
+    Tee,
+};
 use tandem_human::worker::{workers_from_toml, WorkerProfile};
 use tandem_rerun::RerunRecorder;
 
@@ -15,8 +18,38 @@ struct Action<'a> {
     agent: String,
     start_s: f64,
     end_s: f64,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    /// The duration the planner was given (robot actions; null for the human's).
     estimated_s: Option<f64>,
+    /// The robot's planned motion at full speed and its largest joint tracking error.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    planned_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    tracking_error_rad: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct Safety {
+    mode: &'static str,
+    min_separation_m: f64,
+    protective_stops: usize,
+    ssm_slowdown_s: f64,
+    contacts_while_moving: usize,
+    contacts_while_stopped: usize,
+    max_contact_force_n: f64,
+}
+
+impl From<&SafetyReport> for Safety {
+    fn from(s: &SafetyReport) -> Safety {
+        Safety {
+            mode: s.mode,
+            min_separation_m: s.min_separation_m,
+            protective_stops: s.protective_stops,
+            ssm_slowdown_s: s.slowdown_s,
+            contacts_while_moving: s.contacts_while_moving,
+            contacts_while_stopped: s.contacts_while_stopped,
+            max_contact_force_n: s.max_contact_force_n,
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -31,6 +64,7 @@ struct Output<'a> {
     min_hand_arm_distance_m: f64,
     recognized: usize,
     recognized_correctly: usize,
+    safety: Safety,
     /// Wall-clock: only with `--timing` (it differs between runs).
     #[serde(skip_serializing_if = "Option::is_none")]
     planner_time_s: Option<f64>,
@@ -67,29 +101,49 @@ pub fn setup(scene: &Path) -> Result<Setup, UsageError> {
     Setup::load(scene).map_err(|e| UsageError(e.to_string()))
 }
 
-/// Runs one episode, recording it to `record` when given.
+/// Runs one episode, recording it to `record` and tracing it to `trace` when given.
 pub fn episode(
     setup: &Setup,
     cfg: &EpisodeConfig,
     record: Option<&Path>,
+    trace: Option<&Path>,
 ) -> Result<EpisodeResult, UsageError> {
-    match record {
-        None => run_episode(setup, cfg).map_err(|e| UsageError(e.to_string())),
+    let at = |p: &Path, e: &dyn std::fmt::Display| UsageError(format!("{}: {e}", p.display()));
+    let mut recording = match record {
+        Some(path) => Some(RerunRecorder::to_file(path).map_err(|e| at(path, &e))?),
+        None => None,
+    };
+    let mut tracing = match trace {
         Some(path) => {
-            let mut recorder =
-                RerunRecorder::to_file(path).map_err(|e| UsageError(e.to_string()))?;
-            let r =
-                run_recorded(setup, cfg, &mut recorder).map_err(|e| UsageError(e.to_string()))?;
-            recorder.finish().map_err(|e| UsageError(e.to_string()))?;
-            Ok(r)
+            let file = std::fs::File::create(path).map_err(|e| at(path, &e))?;
+            Some(crate::trace::Trace::new(std::io::BufWriter::new(file)))
         }
+        None => None,
+    };
+    let (mut none_a, mut none_b) = (NoRecorder, NoRecorder);
+    let a: &mut dyn Recorder = match recording.as_mut() {
+        Some(r) => r,
+        None => &mut none_a,
+    };
+    let b: &mut dyn Recorder = match tracing.as_mut() {
+        Some(t) => t,
+        None => &mut none_b,
+    };
+    let r = run_recorded(setup, cfg, &mut Tee(a, b)).map_err(|e| UsageError(e.to_string()))?;
+    if let (Some(rec), Some(path)) = (recording, record) {
+        rec.finish().map_err(|e| at(path, &e))?;
     }
+    if let (Some(t), Some(path)) = (tracing, trace) {
+        t.finish().map_err(|e| at(path, &e))?;
+    }
+    Ok(r)
 }
 
 /// What `tandem run` writes besides the summary.
 pub struct Outputs<'a> {
     pub gantt: Option<&'a Path>,
     pub record: Option<&'a Path>,
+    pub trace: Option<&'a Path>,
     pub json: bool,
     pub timing: bool,
 }
@@ -104,12 +158,13 @@ pub fn run(
     let Outputs {
         gantt,
         record,
+        trace,
         json,
         timing,
     } = out;
     let cfg = EpisodeConfig::new(worker(scene, worker_name)?, planner(planner_name)?, seed);
     let setup = setup(scene)?;
-    let r = episode(&setup, &cfg, record)?;
+    let r = episode(&setup, &cfg, record, trace)?;
     if let Some(path) = gantt {
         let title = format!("{worker_name} worker, {planner_name} planner, seed {seed}");
         std::fs::write(path, crate::gantt::svg(&r, &title))
@@ -146,6 +201,17 @@ pub fn run(
         "  failed actions {} (redone), conflicts {} (both went for one object)",
         f.failed_actions, f.conflicts
     );
+    let s = &r.safety;
+    println!(
+        "  safety ({}): {} protective stops, {:.2} s lost to slowing; contacts {} while the arm \
+         moved, {} while it stood (largest {:.1} N)",
+        s.mode,
+        s.protective_stops,
+        s.slowdown_s,
+        s.contacts_while_moving,
+        s.contacts_while_stopped,
+        s.max_contact_force_n
+    );
     if timing {
         println!("  planner time {:.2} ms", 1e3 * r.planner_time_s);
     }
@@ -165,6 +231,8 @@ fn output(r: &EpisodeResult, timing: bool) -> Output<'_> {
                 start_s: a.start_s,
                 end_s: a.end_s,
                 estimated_s: a.estimated_s,
+                planned_s: a.planned_s,
+                tracking_error_rad: a.tracking_error_rad,
             })
             .collect(),
         replans: r.replans,
@@ -174,6 +242,7 @@ fn output(r: &EpisodeResult, timing: bool) -> Output<'_> {
         min_hand_arm_distance_m: r.min_hand_arm_distance_m,
         recognized: r.recognized,
         recognized_correctly: r.recognized_correctly,
+        safety: Safety::from(&r.safety),
         planner_time_s: timing.then_some(r.planner_time_s),
     }
 }

@@ -64,6 +64,10 @@ fn describe(r: &Report) -> String {
         Outcome::GraspFailed { distance } => {
             format!("grasp failed (tool {distance:.3} m from the object)")
         }
+        Outcome::Dropped { load_n } => format!("dropped: a {load_n:.1} N load on the cup"),
+        Outcome::EffortLimited { joint, ratio } => {
+            format!("{joint} cannot carry its gravity torque ({ratio:.2} x its effort limit)")
+        }
         Outcome::TimedOut => "timed out".into(),
     }
 }

@@ -11,10 +11,11 @@ use tandem_human::uncertainty::{Estimator, EstimatorConfig};
 use crate::belief::{Belief, Noticed};
 use crate::perception::RobotEvent;
 use crate::plan::{plan, Decision, PlanEvent, PlanView, Planner};
-use crate::result::{truth_at, EpisodeResult, Failures, Prediction};
+use crate::result::{truth_at, EpisodeResult, Failures, Prediction, SafetyReport};
+use crate::safety::SafetyMonitor;
 use crate::setup::{CosimError, Setup};
 use crate::timing::RobotTiming;
-use crate::truth::Truth;
+use crate::truth::{SafetySample, Truth};
 
 /// One episode's settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,6 +48,8 @@ pub trait Recorder {
     fn start(&mut self, _setup: &Setup, _world: &World) {}
     /// After every physics step.
     fn step(&mut self, _world: &World) {}
+    /// After every physics step: the safety monitor's decision and what really happened.
+    fn safety(&mut self, _sample: &SafetySample) {}
     /// After every plan.
     fn plan(&mut self, _event: &PlanEvent) {}
     /// How often the recorder wants [`Recorder::belief`] samples (none by default). They are
@@ -82,6 +85,54 @@ pub struct BeliefSample {
 pub struct NoRecorder;
 
 impl Recorder for NoRecorder {}
+
+/// Two recorders seeing the same episode (a recording and a trace, say).
+pub struct Tee<'a>(pub &'a mut dyn Recorder, pub &'a mut dyn Recorder);
+
+impl Recorder for Tee<'_> {
+    fn start(&mut self, setup: &Setup, world: &World) {
+        self.0.start(setup, world);
+        self.1.start(setup, world);
+    }
+    fn step(&mut self, world: &World) {
+        self.0.step(world);
+        self.1.step(world);
+    }
+    fn safety(&mut self, sample: &SafetySample) {
+        self.0.safety(sample);
+        self.1.safety(sample);
+    }
+    fn plan(&mut self, event: &PlanEvent) {
+        self.0.plan(event);
+        self.1.plan(event);
+    }
+    fn belief_period_s(&self) -> Option<f64> {
+        match (self.0.belief_period_s(), self.1.belief_period_s()) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
+    }
+    fn belief(&mut self, sample: &BeliefSample) {
+        self.0.belief(sample);
+        self.1.belief(sample);
+    }
+    fn done(&mut self, t: f64, object: usize) {
+        self.0.done(t, object);
+        self.1.done(t, object);
+    }
+    fn robot_action(&mut self, t: f64, name: &str, estimate_s: Option<f64>, executed_s: f64) {
+        self.0.robot_action(t, name, estimate_s, executed_s);
+        self.1.robot_action(t, name, estimate_s, executed_s);
+    }
+    fn end(&mut self, result: &EpisodeResult) {
+        self.0.end(result);
+        self.1.end(result);
+    }
+    fn log(&mut self, t: f64, text: &str) {
+        self.0.log(t, text);
+        self.1.log(t, text);
+    }
+}
 
 /// Runs one episode to completion or to its time limit.
 pub fn run_episode(setup: &Setup, cfg: &EpisodeConfig) -> Result<EpisodeResult, CosimError> {
@@ -133,7 +184,14 @@ fn run_loop(
 ) -> Result<EpisodeResult, CosimError> {
     let mut truth = Truth::new(setup, cfg)?;
     let mut belief = Belief::new(setup, cfg.seed);
-    let mut timing = RobotTiming::new(&setup.home_estimates);
+    let mut timing = RobotTiming::new();
+    let mut safety = SafetyMonitor::new(
+        setup.safety.clone(),
+        setup.arm_braking_s,
+        setup.arm_moving_mass_kg,
+        setup.scene.spec.hand.radius,
+    );
+    let mut hand_seen = setup.scene.spec.hand.start;
     let mut log = Log::default();
     let mut next_plan = 0.0;
     let mut monitors = Monitors {
@@ -150,12 +208,17 @@ fn run_loop(
         }
         meddle(&mut truth, &mut belief);
         truth.worker_chooses(&log.view);
-        let (robot_event, happened) = truth.step();
+        let dt = truth.world().dt as f64;
+        let decision = safety.decide(truth.time(), hand_seen, &truth.robot_self(), dt);
+        let (robot_event, happened, sample) = truth.step(decision);
+        recorder.safety(&sample);
         log.failures.conflicts += usize::from(happened.human_conflict);
         log.failures.failed_actions += usize::from(happened.human_failed);
         let percepts = truth.perceive(robot_event);
+        let h = &percepts.hand;
+        hand_seen = [h.position[0], h.position[1], h.height];
         if let Some(e) = &percepts.robot {
-            robot_ended(e, &mut log, setup, recorder);
+            robot_ended(e, &mut log, &mut timing, setup, recorder);
         }
         let noticed = belief.observe(&percepts);
         for n in &noticed {
@@ -168,11 +231,11 @@ fn run_loop(
             next_plan = t + cfg.replan_period_s;
             let started = Instant::now();
             let seen = belief.objects_seen().to_vec();
-            let mut dry_run = |a| timing.duration(a, || truth.robot_dry_run(a, &seen));
-            let decision = plan(cfg.planner, setup, &mut belief, &mut dry_run, t);
+            let mut duration = |a| timing.duration(a, || truth.robot_planned(a, &seen));
+            let decision = plan(cfg.planner, setup, &mut belief, &mut duration, t);
             log.planner_time_s += started.elapsed().as_secs_f64();
             if let Some(d) = decision {
-                dispatch(d, &mut truth, &mut belief, &mut log, setup, recorder);
+                dispatch(d, &seen, &mut truth, &mut belief, &mut log, setup, recorder);
             }
         }
     }
@@ -224,8 +287,15 @@ fn watch(
     }
 }
 
-/// The robot reported the end of an action: its estimate against its execution.
-fn robot_ended(e: &RobotEvent, log: &mut Log, setup: &Setup, recorder: &mut dyn Recorder) {
+/// The robot reported the end of an action: its estimate against its execution, which the
+/// timing model learns from when the action succeeded.
+fn robot_ended(
+    e: &RobotEvent,
+    log: &mut Log,
+    timing: &mut RobotTiming,
+    setup: &Setup,
+    recorder: &mut dyn Recorder,
+) {
     let estimate = log
         .robot_estimate
         .take()
@@ -233,6 +303,7 @@ fn robot_ended(e: &RobotEvent, log: &mut Log, setup: &Setup, recorder: &mut dyn 
         .and_then(|(_, d)| d);
     if e.outcome == tandem_sim::pick::Outcome::Placed {
         log.placed_estimates.push((e.action, estimate));
+        timing.learn(e.planned_s, e.duration_s);
     }
     let name = &setup.tree.action(e.action).name;
     if e.outcome != tandem_sim::pick::Outcome::Placed {
@@ -287,6 +358,7 @@ fn note(
 /// Shows the plan to the worker and starts the robot's next action.
 fn dispatch(
     d: Decision,
+    seen: &[[f64; 3]],
     truth: &mut Truth,
     belief: &mut Belief,
     log: &mut Log,
@@ -300,7 +372,7 @@ fn dispatch(
     if !belief.progress.is_enabled(&setup.tree, a) {
         return;
     }
-    match truth.dispatch_robot(a) {
+    match truth.dispatch_robot(a, seen) {
         Ok(()) => {
             belief.robot_started(a);
             log.robot_estimate = Some((a, d.robot_estimate_s));
@@ -312,6 +384,16 @@ fn dispatch(
 /// Scores the episode against what really happened.
 fn finish(truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
     let completed = truth.all_done();
+    let t = truth.safety_tally();
+    let safety = SafetyReport {
+        mode: setup.safety.mode.name(),
+        min_separation_m: t.min_separation_m,
+        protective_stops: t.protective_stops,
+        slowdown_s: t.slowdown_s,
+        contacts_while_moving: t.contacts_while_moving,
+        contacts_while_stopped: t.contacts_while_stopped,
+        max_contact_force_n: t.max_contact_force_n,
+    };
     let (world, mut actions, intervals) = truth.into_history();
     // Each robot action records the duration the planner was given for it.
     let mut estimates = log.placed_estimates.iter();
@@ -365,6 +447,7 @@ fn finish(truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
         failures: log.failures,
         placed,
         predictions,
+        safety,
     }
 }
 
@@ -476,20 +559,22 @@ mod tests {
     #[test]
     fn a_robot_sent_for_what_the_human_took_stops_and_nothing_is_done_twice() {
         let setup = setup();
-        let label = setup.tree.find("label").unwrap();
         let cfg = EpisodeConfig::new(WorkerProfile::efficient(), Planner::Robust, 0);
-        // The worker goes for the label at once, before any plan: the first plan, which has
-        // seen nothing yet, sends the robot there too.
+        // The worker goes at once, before any plan, for the action the first plan gives the
+        // robot: that plan has seen nothing yet, so it sends the robot there too.
+        let (_, plain) = decisions(&setup, &cfg, &mut |_, _| {});
+        let target = plain[0].robot_starts.clone().unwrap();
+        let id = setup.tree.find(&target).unwrap();
         let mut first = true;
         let (r, plans) = decisions(&setup, &cfg, &mut |t, _| {
             if std::mem::take(&mut first) {
-                t.force_choice = Some(label);
+                t.force_choice = Some(id);
             }
         });
-        assert_eq!(plans[0].robot_starts.as_deref(), Some("label"));
+        assert_eq!(plans[0].robot_starts.as_deref(), Some(target.as_str()));
         assert!(r.failures.conflicts >= 1, "{:?}", r.failures);
         assert!(r.completed, "{r:?}");
-        let l = r.actions.iter().find(|a| a.name == "label").unwrap();
+        let l = r.actions.iter().find(|a| a.name == target).unwrap();
         assert_eq!(l.agent, tandem_task::Agent::Human, "{r:?}");
         each_action_done_once(&r);
     }

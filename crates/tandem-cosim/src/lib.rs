@@ -18,9 +18,10 @@
 //!  ┌─────────────── belief ──────────┐   │  ┌─────────┐  ┌────────────┐ │
 //!  │ filter · recognise · segment    │───┴─▶│ planner │◀─│ robot      │ │
 //!  │ phases · adapt β · estimate σ · │      │ baseline│  │ timing     │ │
-//!  │ task progress                   │      │ adaptive│  │ (dry runs) │ │
-//!  └─────────────────────────────────┘      │ robust  │  └────────────┘ │
-//!                                           └─────────┘─────────────────┘
+//!  │ task progress                   │      │ adaptive│  │ (planned   │ │
+//!  │                                 │      │ robust  │  │ + learned) │ │
+//!  └─────────────────────────────────┘      └─────────┘  └────────────┘ │
+//!     the hand as seen ──▶ safety monitor (SSM / PFL) ──▶ speed override ┘
 //! ```
 //!
 //! The truth's state is private to the `truth` module (which this crate does not export):
@@ -38,15 +39,20 @@ mod episode;
 mod perception;
 mod plan;
 mod result;
+mod safety;
 mod setup;
 mod timing;
 mod truth;
 
 pub use belief::{Belief, Noticed};
-pub use episode::{run_episode, run_recorded, BeliefSample, EpisodeConfig, NoRecorder, Recorder};
+pub use episode::{
+    run_episode, run_recorded, BeliefSample, EpisodeConfig, NoRecorder, Recorder, Tee,
+};
 pub use perception::{HandSample, ObjectSighting, Percepts, RobotEvent, SensorConfig};
 pub use plan::{PlanEvent, PlanView, Planner};
-pub use result::{ActionRecord, EpisodeResult, Failures, HumanInterval, Prediction};
+pub use result::{ActionRecord, EpisodeResult, Failures, HumanInterval, Prediction, SafetyReport};
+pub use safety::{HumanSpeed, RobotState, SafetyDecision, SafetyMode, SafetySpec, STILL_MPS};
 pub use setup::{CosimError, Layout, Setup};
 pub use tandem_task::Agent;
-pub use timing::RobotTiming;
+pub use timing::{RobotDuration, RobotTiming};
+pub use truth::SafetySample;

@@ -13,11 +13,12 @@ use tandem_sim::pick::Outcome;
 use tandem_sim::world::World;
 use tandem_task::ActionId;
 
-/// One noisy sample of the hand's position in the table plane.
+/// One noisy sample of the hand's position: in the table plane, and its height.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HandSample {
     pub t: f64,
     pub position: [f64; 2],
+    pub height: f64,
 }
 
 /// One noisy sighting of an object's centre.
@@ -34,6 +35,8 @@ pub struct RobotEvent {
     pub action: ActionId,
     pub outcome: Outcome,
     pub duration_s: f64,
+    /// The motion's planned length at full speed (the robot knows its own plan).
+    pub planned_s: f64,
 }
 
 /// Everything observed after one physics step.
@@ -89,6 +92,7 @@ impl Sensors {
                 p.x as f64 + self.hand.sample(&mut self.rng),
                 p.y as f64 + self.hand.sample(&mut self.rng),
             ],
+            height: p.z as f64 + self.hand.sample(&mut self.rng),
         };
         let objects = (world.time >= self.next_frame_s).then(|| {
             self.next_frame_s = world.time + 1.0 / self.config.camera_hz;

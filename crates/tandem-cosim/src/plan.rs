@@ -7,7 +7,9 @@
 //! - **robust**: the adapted β's durations with the estimator's 3σ — eq. 7.
 //!
 //! Comparing adaptive with baseline isolates what adapting the means buys; robust with
-//! adaptive, what σ buys on top.
+//! adaptive, what σ buys on top. All three take the robot's durations from its timing model
+//! (planned motion × learned correction); robust takes them at the top of their interval
+//! (mean + σ: the correction is one factor shared by every action, see [`crate::timing`]).
 
 use tandem_human::model::{Beta, DEFAULT_TOLERANCE_M};
 use tandem_plan::{
@@ -18,6 +20,7 @@ use tandem_task::{ActionId, Agent};
 
 use crate::belief::Belief;
 use crate::setup::Setup;
+use crate::timing::RobotDuration;
 
 /// Which planner assigns the horizon.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -102,7 +105,7 @@ pub fn plan(
     planner: Planner,
     setup: &Setup,
     belief: &mut Belief,
-    robot_duration: &mut dyn FnMut(ActionId) -> Option<f64>,
+    robot_duration: &mut dyn FnMut(ActionId) -> Option<RobotDuration>,
     t: f64,
 ) -> Option<Decision> {
     let tree = &setup.tree;
@@ -147,11 +150,15 @@ pub fn plan(
     let mut actions = Vec::with_capacity(horizon.len());
     for (k, a) in horizon.iter().enumerate() {
         let spec = tree.action(*a);
-        let robot_s = if robot_can(a) {
+        let robot = if robot_can(a) {
             robot_duration(*a)
         } else {
             None
         };
+        let robot_s = robot.map(|d| match planner {
+            Planner::Robust => d.mean_s + d.sigma_s,
+            Planner::Baseline | Planner::Adaptive => d.mean_s,
+        });
         if robot_can(a) && robot_s.is_none() {
             belief.robot_cannot_do(*a);
         }

@@ -13,6 +13,24 @@ pub struct ActionRecord {
     /// For a robot action, the duration the planner was given for it (its timing model's
     /// estimate); the execution is `end_s − start_s`.
     pub estimated_s: Option<f64>,
+    /// For a robot action, its motion's planned length at full speed, and the largest joint
+    /// tracking error while it moved (rad).
+    pub planned_s: Option<f64>,
+    pub tracking_error_rad: Option<f64>,
+}
+
+/// The safety figures of an episode (what really happened between the hand and the arm).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SafetyReport {
+    /// `ssm`, `pfl` or `off`.
+    pub mode: &'static str,
+    pub min_separation_m: f64,
+    pub protective_stops: usize,
+    /// Time the speed override cost the robot's actions, seconds.
+    pub slowdown_s: f64,
+    pub contacts_while_moving: usize,
+    pub contacts_while_stopped: usize,
+    pub max_contact_force_n: f64,
 }
 
 /// One action the human really performed (done or not), for scoring predictions.
@@ -76,6 +94,7 @@ pub struct EpisodeResult {
     /// For each action, whether its object ended resting in its area.
     pub placed: Vec<(String, bool)>,
     pub predictions: Vec<Prediction>,
+    pub safety: SafetyReport,
 }
 
 /// What the human really did at time t: the action and when it ended.

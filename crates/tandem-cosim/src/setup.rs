@@ -1,17 +1,17 @@
 //! What every episode of a scene shares: the task, the physical scene, the robot, the nominal
-//! human model (fitted to the scene's demonstrations), and the robot's durations from the
-//! scene's start.
+//! human model (fitted to the scene's demonstrations), the safety settings and what they need
+//! of the arm.
 
-use std::collections::HashMap;
 use std::path::Path;
 
 use tandem_human::nominal::NominalModel;
-use tandem_sim::pick::estimate;
 use tandem_sim::resolve::SearchPath;
 use tandem_sim::robot::RobotModel;
 use tandem_sim::scene::{AreaSpec, Scene};
 use tandem_sim::world::World;
 use tandem_task::{ActionId, TaskTree};
+
+use crate::safety::SafetySpec;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CosimError {
@@ -46,10 +46,12 @@ pub struct Setup {
     pub layout: Layout,
     /// The planner's nominal human model, fitted to the scene's demonstrations.
     pub nominal: NominalModel,
-    /// The robot's dry-run duration of each action it can do from the scene's start (arm at
-    /// home, every object where it starts): the same in every episode, so measured once.
-    /// `None`: the robot cannot do it from there.
-    pub home_estimates: HashMap<ActionId, Option<f64>>,
+    /// The scene's `[safety]` settings.
+    pub safety: SafetySpec,
+    /// What safety needs of the arm: the mass of its moving links (kg) and the time its time
+    /// law takes to brake from top speed (s).
+    pub arm_moving_mass_kg: f64,
+    pub arm_braking_s: f64,
 }
 
 impl Setup {
@@ -81,23 +83,39 @@ impl Setup {
                 }
             }
         }
+        let safety = SafetySpec::from_scene(&text).map_err(|e| at(&e))?;
         let world =
             World::with_robot(&scene, &robot).map_err(|e| CosimError::Scene(e.to_string()))?;
-        let home_estimates = tree
-            .ids()
-            .filter(|a| tree.action(*a).capability.robot)
-            .map(|a| {
-                let report = estimate(&world, layout.object[a.0], &layout.area[a.0]);
-                (a, report.placed().then_some(report.duration_s))
-            })
-            .collect();
+        let arm = &world.arm;
         Ok(Setup {
             tree,
             scene,
             robot,
             layout,
             nominal,
-            home_estimates,
+            safety,
+            arm_moving_mass_kg: arm.moving_mass(&world.bodies, &world.multibody_joints) as f64,
+            arm_braking_s: arm.braking_time() as f64,
         })
+    }
+
+    /// The robot's planned motion for each action it can do, from its home pose with every
+    /// object where the scene puts it (IK and the time law; nothing is stepped). `None`: it
+    /// cannot plan it from there.
+    pub fn planned_from_home(&self) -> Result<Vec<(ActionId, Option<f64>)>, CosimError> {
+        let world = World::with_robot(&self.scene, &self.robot)
+            .map_err(|e| CosimError::Scene(e.to_string()))?;
+        let seen = tandem_sim::pick::true_positions(&world);
+        let l = &self.layout;
+        Ok(self
+            .tree
+            .ids()
+            .filter(|a| self.tree.action(*a).capability.robot)
+            .map(|a| {
+                let plan =
+                    tandem_sim::pick::PickPlace::plan(&world, l.object[a.0], &l.area[a.0], &seen);
+                (a, plan.ok().map(|p| p.planned_s() as f64))
+            })
+            .collect())
     }
 }

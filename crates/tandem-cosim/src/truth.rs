@@ -19,8 +19,25 @@ use tandem_task::{ActionId, ActionState, Agent, Progress};
 use crate::perception::{Percepts, RobotEvent, SensorConfig, Sensors};
 use crate::plan::PlanView;
 use crate::result::{ActionRecord, HumanInterval};
+use crate::safety::{RobotSelf, SafetyDecision, SafetyTally};
 use crate::setup::{CosimError, Setup};
 use crate::EpisodeConfig;
+
+/// One physics step as the safety trace shows it (truth, for analysis; it decides nothing).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SafetySample {
+    pub t: f64,
+    /// The hand's true centre.
+    pub hand: [f64; 3],
+    /// The fastest point of the arm or the part it carries, m/s.
+    pub robot_speed_mps: f64,
+    /// The true separation of the hand and the arm, m.
+    pub separation_m: f64,
+    /// The monitor's decision for this step (its separation is the one it measured).
+    pub decision: SafetyDecision,
+    /// The hand touching the arm: the transient contact force its relative speed implies, N.
+    pub contact_n: Option<f64>,
+}
 
 /// The carried object's bottom this high above the table, metres (clear of parts 3 cm tall).
 const CARRY_CLEARANCE_M: f32 = 0.06;
@@ -28,6 +45,8 @@ const CARRY_CLEARANCE_M: f32 = 0.06;
 const SET_DOWN_S: f64 = 0.25;
 /// After letting go, the hand withdraws this long before the action counts as over.
 const WITHDRAW_S: f64 = 0.1;
+/// The longest the worker waits for a part still moving after it let go, seconds.
+const SETTLE_WAIT_S: f64 = 2.0;
 
 /// What the worker's hand is doing.
 struct HandJob {
@@ -69,6 +88,7 @@ pub(crate) struct Truth<'a> {
     hover_z: f32,
     records: Vec<ActionRecord>,
     intervals: Vec<HumanInterval>,
+    tally: SafetyTally,
     /// Tests: a displacement of the hand along x, metres.
     #[cfg(test)]
     hand_offset_x: f32,
@@ -102,6 +122,7 @@ impl<'a> Truth<'a> {
             robot: None,
             records: Vec::new(),
             intervals: Vec::new(),
+            tally: SafetyTally::new(),
             #[cfg(test)]
             hand_offset_x: 0.0,
             #[cfg(test)]
@@ -126,32 +147,23 @@ impl<'a> Truth<'a> {
         self.robot.is_some()
     }
 
-    /// The robot's own prediction of an action: a dry run of the motion in a copy of the
-    /// world with its arm as it stands (its joint sensors) and every free object moved to
-    /// where the camera last saw it (`seen`, by object index) — the truth's object poses play
-    /// no part, nor does the hand.
-    pub(crate) fn robot_dry_run(&self, a: ActionId, seen: &[[f64; 3]]) -> Option<f64> {
-        let mut copy = self.world.clone();
-        let held = [
-            self.world.hand.holding.map(|h| h.0),
-            self.world.held_by_robot,
-        ];
-        for (i, p) in seen.iter().enumerate() {
-            if !held.contains(&Some(i)) {
-                let body = copy.objects[i].body;
-                copy.bodies[body]
-                    .set_translation(Vector3::new(p[0] as f32, p[1] as f32, p[2] as f32), true);
-            }
-        }
+    /// The robot's own plan of an action: the motion's length at full speed, planned from its
+    /// arm as it stands (its joint sensors) and every object where the camera last saw it
+    /// (`seen`, by object index) — no physics is stepped, and the truth's object poses play
+    /// no part. `None`: it cannot plan it.
+    pub(crate) fn robot_planned(&self, a: ActionId, seen: &[[f64; 3]]) -> Option<f64> {
         let l = &self.setup.layout;
-        let r = tandem_sim::pick::estimate(&copy, l.object[a.0], &l.area[a.0]);
-        r.placed().then_some(r.duration_s)
+        let seen = as_vectors(seen);
+        PickPlace::plan(&self.world, l.object[a.0], &l.area[a.0], &seen)
+            .ok()
+            .map(|p| p.planned_s() as f64)
     }
 
-    /// Starts a robot action; an action it cannot even plan is reported at once.
-    pub(crate) fn dispatch_robot(&mut self, a: ActionId) -> Result<(), Report> {
+    /// Starts a robot action planned from the objects as seen; an action it cannot even plan
+    /// is reported at once.
+    pub(crate) fn dispatch_robot(&mut self, a: ActionId, seen: &[[f64; 3]]) -> Result<(), Report> {
         let l = &self.setup.layout;
-        let pick = PickPlace::plan(&self.world, l.object[a.0], &l.area[a.0])?;
+        let pick = PickPlace::plan(&self.world, l.object[a.0], &l.area[a.0], &as_vectors(seen))?;
         let started_in_truth = self
             .progress
             .start(&self.setup.tree, a, Agent::Robot(0))
@@ -162,6 +174,20 @@ impl<'a> Truth<'a> {
             started_in_truth,
         });
         Ok(())
+    }
+
+    /// What the robot knows of itself, for the safety monitor.
+    pub(crate) fn robot_self(&self) -> RobotView<'_> {
+        RobotView {
+            world: &self.world,
+            setup: self.setup,
+            pick: self.robot.as_ref().map(|r| &r.pick),
+        }
+    }
+
+    /// The safety tally so far.
+    pub(crate) fn safety_tally(&self) -> &SafetyTally {
+        &self.tally
     }
 
     /// The worker picks its next action if its hand is free.
@@ -193,6 +219,12 @@ impl<'a> Truth<'a> {
         let object = l.object[a.0];
         let hand = self.world.hand_position();
         let o = self.world.object_position(object);
+        // A part that fell off the table is out of the worker's reach: the action stays
+        // undone (the episode ends incomplete at its time limit).
+        if o.z < -0.05 {
+            let _ = self.progress.abandon(tree, a);
+            return;
+        }
         let half = self.world.objects[object].half_extents.z;
         let radius = self.world.hand.radius;
         let geometry = ActionGeometry {
@@ -214,21 +246,28 @@ impl<'a> Truth<'a> {
         });
     }
 
-    /// One physics step: the hand moves, takes and lets go; the robot works or the world
-    /// steps. Returns the robot's event, if its action ended, and what the tally needs.
-    pub(crate) fn step(&mut self) -> (Option<RobotEvent>, Happened) {
+    /// One physics step: the hand moves, takes and lets go; the robot works at the safety
+    /// monitor's speed override or the world steps. Returns the robot's event, if its action
+    /// ended, what the tally needs, and the step's safety sample.
+    pub(crate) fn step(
+        &mut self,
+        safety: SafetyDecision,
+    ) -> (Option<RobotEvent>, Happened, SafetySample) {
         let mut happened = Happened::default();
         self.move_hand(&mut happened);
         let ended = match self.robot.as_mut() {
-            Some(job) => job
-                .pick
-                .step(&mut self.world)
-                .map(|report| (job.action, job.started_in_truth, report)),
+            Some(job) => {
+                job.pick.set_speed_override(safety.speed_override as f32);
+                job.pick
+                    .step(&mut self.world)
+                    .map(|report| (job.action, job.started_in_truth, report))
+            }
             None => {
                 self.world.step();
                 None
             }
         };
+        let sample = self.safety_sample(safety);
         let event = ended.map(|(action, started, report)| {
             self.robot = None;
             self.robot_ended(action, started, &report);
@@ -237,10 +276,41 @@ impl<'a> Truth<'a> {
                 action,
                 outcome: report.outcome,
                 duration_s: report.duration_s,
+                planned_s: report.planned_s,
             }
         });
         self.hand_finishes(&mut happened);
-        (event, happened)
+        (event, happened, sample)
+    }
+
+    /// Measures the step for the safety tally and trace.
+    fn safety_sample(&mut self, decision: SafetyDecision) -> SafetySample {
+        let w = &self.world;
+        let h = w.hand_position();
+        let robot_speed_mps = w.robot_speed() as f64;
+        let contact_n = w.hand_touches_arm().then(|| {
+            let relative = robot_speed_mps + w.hand_velocity().length() as f64;
+            let payload = self.robot_self().payload_kg();
+            let s = &self.setup;
+            s.safety
+                .transient_force(relative, s.arm_moving_mass_kg, payload)
+        });
+        let sample = SafetySample {
+            t: w.time,
+            hand: [h.x as f64, h.y as f64, h.z as f64],
+            robot_speed_mps,
+            separation_m: w.hand_arm_distance as f64,
+            decision,
+            contact_n,
+        };
+        self.tally.book(
+            w.dt as f64,
+            sample.separation_m,
+            sample.robot_speed_mps,
+            sample.contact_n,
+            &decision,
+        );
+        sample
     }
 
     fn robot_ended(&mut self, a: ActionId, started: bool, report: &Report) {
@@ -261,6 +331,8 @@ impl<'a> Truth<'a> {
                 start_s: self.world.time - report.duration_s,
                 end_s: self.world.time,
                 estimated_s: None,
+                planned_s: Some(report.planned_s),
+                tracking_error_rad: Some(report.tracking_error as f64),
             });
         } else if started {
             let _ = self.progress.abandon(tree, a);
@@ -323,8 +395,9 @@ impl<'a> Truth<'a> {
         let placed = self
             .world
             .rests_in(job.object, &self.setup.layout.area[a.0]);
-        // Still settling: give it a moment (bounded by the episode's own time limit).
-        if !placed && self.world.object_speed(job.object) > tandem_sim::world::REST_SPEED {
+        // Still settling: give it a moment.
+        let settling = self.world.object_speed(job.object) > tandem_sim::world::REST_SPEED;
+        if !placed && settling && t < job.perf.end_s + WITHDRAW_S + SETTLE_WAIT_S {
             return;
         }
         self.hand = None;
@@ -342,6 +415,8 @@ impl<'a> Truth<'a> {
                 start_s,
                 end_s: t,
                 estimated_s: None,
+                planned_s: None,
+                tracking_error_rad: None,
             });
         } else {
             let _ = self.progress.abandon(tree, a);
@@ -389,6 +464,51 @@ impl Truth<'_> {
             }
             _ => false,
         }
+    }
+}
+
+fn as_vectors(seen: &[[f64; 3]]) -> Vec<Vector3> {
+    seen.iter()
+        .map(|p| Vector3::new(p[0] as f32, p[1] as f32, p[2] as f32))
+        .collect()
+}
+
+/// The robot's knowledge of itself: its geometry, its plan, what it holds.
+pub(crate) struct RobotView<'a> {
+    world: &'a World,
+    setup: &'a Setup,
+    pick: Option<&'a PickPlace>,
+}
+
+impl RobotSelf for RobotView<'_> {
+    fn busy(&self) -> bool {
+        self.pick.is_some()
+    }
+
+    fn separation_from(&self, c: [f64; 3], radius: f64) -> f64 {
+        let center = Vector3::new(c[0] as f32, c[1] as f32, c[2] as f32);
+        self.world.separation_from(center, radius as f32) as f64
+    }
+
+    fn full_speed_mps(&self) -> f64 {
+        let Some(pick) = self.pick.filter(|p| p.moving()) else {
+            return 0.0;
+        };
+        let w = self.world;
+        w.arm.predicted_point_speed(
+            &w.bodies,
+            &w.multibody_joints,
+            &w.colliders,
+            &pick.segment_peak_velocity(),
+            w.carried_collider(),
+        ) as f64
+    }
+
+    fn payload_kg(&self) -> f64 {
+        self.world
+            .held_by_robot
+            .and_then(|i| self.setup.scene.spec.objects.get(i))
+            .map_or(0.0, |o| o.mass)
     }
 }
 

@@ -5,7 +5,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use tandem_sim::pick::PickPlace;
+use tandem_sim::pick::{true_positions, PickPlace};
 use tandem_sim::scene::{AreaSpec, Scene};
 use tandem_sim::world::World;
 
@@ -28,13 +28,15 @@ fn bench(c: &mut Criterion) {
         b.iter_custom(|iters| {
             let mut world = World::new(&scene).expect("world");
             let mut to_area = true;
-            let mut action = PickPlace::plan(&world, fan, &there).expect("reachable");
+            let mut action =
+                PickPlace::plan(&world, fan, &there, &true_positions(&world)).expect("reachable");
             let started = Instant::now();
             for _ in 0..iters {
                 if action.step(&mut world).is_some() {
                     to_area = !to_area;
                     let area = if to_area { &there } else { &back };
-                    action = PickPlace::plan(&world, fan, area).expect("reachable");
+                    action = PickPlace::plan(&world, fan, area, &true_positions(&world))
+                        .expect("reachable");
                 }
             }
             started.elapsed().max(Duration::from_nanos(1))

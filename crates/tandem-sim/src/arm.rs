@@ -49,6 +49,8 @@ pub struct ArmJoint {
     pub lower: f32,
     pub upper: f32,
     pub max_velocity: f32,
+    /// The URDF effort limit, N·m or N (unbounded when the URDF gives none).
+    pub max_effort: f32,
     /// For a `<mimic>` joint: the joint it copies (index into `Arm::joints`), multiplier, offset.
     pub mimic: Option<(usize, f32, f32)>,
     /// Whether it moves the end effector (and so takes part in IK).
@@ -56,7 +58,7 @@ pub struct ArmJoint {
 }
 
 impl ArmJoint {
-    fn axis(&self) -> JointAxis {
+    pub(crate) fn axis(&self) -> JointAxis {
         if self.prismatic {
             JointAxis::LinX
         } else {
@@ -95,6 +97,13 @@ pub struct Arm {
     pub speed_scale: f32,
     /// The home configuration (every movable joint), a fallback starting point for IK.
     pub home: Vec<f32>,
+    /// The gravity torque each joint's motor carries (feed-forward), from the last step.
+    pub gravity_torque: Vec<f32>,
+    /// The tracking loop's integral correction per joint, rad (see `track`).
+    pub integral: Vec<f32>,
+    /// The suction gripper: its holding force (N) and the cup's friction coefficient.
+    pub grasp_force_n: f32,
+    pub grasp_friction: f32,
 }
 
 /// The full joint vector of a scene's `robot.home`, which lists the arm's independent joints
@@ -175,10 +184,9 @@ impl Arm {
             make_roots_fixed: true,
             squeeze_empty_fixed_links: false,
             shift: base,
-            // Gravity-compensated, and never asleep: a new motor target must move it.
-            rigid_body_blueprint: RigidBodyBuilder::dynamic()
-                .gravity_scale(0.0)
-                .can_sleep(false),
+            // Under gravity (the motors carry it, see `feed_forward`), and never asleep: a
+            // new motor target must move it.
+            rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
             ..UrdfLoaderOptions::default()
         };
         let urdf_robot = UrdfRobot::from_robot(&bare, options, Path::new("/"));
@@ -190,7 +198,6 @@ impl Arm {
         );
         let links: Vec<RigidBodyHandle> = handles.links.iter().map(|l| l.body).collect();
 
-        let none = InteractionGroups::new(Group::NONE, Group::NONE, InteractionTestMode::And);
         let mut arm_colliders = Vec::new();
         for (i, link) in robot.urdf.links.iter().enumerate() {
             let massless = robot.without_inertial.contains(&link.name);
@@ -198,7 +205,7 @@ impl Arm {
                 let c = ColliderBuilder::new(s.shape.clone())
                     .position(s.pose)
                     .density(if massless { LINK_DENSITY } else { 0.0 })
-                    .collision_groups(none);
+                    .collision_groups(crate::world::arm_groups());
                 arm_colliders.push(colliders.insert_with_parent(c, links[i], bodies));
             }
             if massless && robot.shapes[i].is_empty() {
@@ -243,6 +250,11 @@ impl Arm {
                 } else {
                     DEFAULT_VELOCITY
                 },
+                max_effort: if j.effort > 0.0 {
+                    j.effort as f32
+                } else {
+                    f32::INFINITY
+                },
                 mimic: None,
                 moves_tool: branch.contains(&link_id),
             });
@@ -282,6 +294,10 @@ impl Arm {
             tool_offset: Pose::from_translation(Vector::new(t[0] as f32, t[1] as f32, t[2] as f32)),
             max_acceleration: spec.max_acceleration as f32,
             speed_scale: spec.speed_scale as f32,
+            gravity_torque: vec![0.0; home.len()],
+            integral: vec![0.0; home.len()],
+            grasp_force_n: spec.grasp_force_n as f32,
+            grasp_friction: spec.grasp_friction as f32,
             home,
         })
     }
@@ -354,9 +370,54 @@ impl Arm {
         self.set_targets(mb, &q, &vec![0.0; q.len()]);
     }
 
+    /// Where the tool centre point would be with the joints at `q` (forward kinematics, the
+    /// arm itself unmoved).
+    pub fn tool_position_at(
+        &self,
+        bodies: &RigidBodySet,
+        mb: &MultibodyJointSet,
+        q: &[f32],
+    ) -> Vector {
+        let multibody = &mb[self.multibody];
+        let current = self.joint_positions(mb);
+        let mut disp = vec![0.0; multibody.ndofs()];
+        for (k, j) in self.joints.iter().enumerate() {
+            if let (Some(link), Some(target)) = (multibody.link(j.link_id), q.get(k)) {
+                if let Some(d) = disp.get_mut(link.assembly_id()) {
+                    *d = target - current[k];
+                }
+            }
+        }
+        let branch = multibody.kinematic_branch(self.ee_link);
+        let ee = multibody.forward_kinematics_single_branch(bodies, &branch, Some(&disp), None);
+        (ee * self.tool_offset).translation
+    }
+
     /// The tool centre point's pose.
     pub fn tool_pose(&self, bodies: &RigidBodySet) -> Pose {
         *bodies[self.ee_body].position() * self.tool_offset
+    }
+
+    /// How long the time law takes to stop the arm from its top speed at its acceleration limit
+    /// (the longest over the joints), seconds: the braking that speed monitoring counts on.
+    pub fn braking_time(&self) -> f32 {
+        self.joints
+            .iter()
+            .filter(|j| j.moves_tool)
+            .map(|j| j.max_velocity / self.max_acceleration)
+            .fold(0.0, f32::max)
+    }
+
+    /// Whether the gripper holds a part of mass `mass` accelerating at `acceleration` under
+    /// `gravity`: the cup must supply L = m (a − g); its tension T (along the vertical, the
+    /// cup pointing down) and shear S hold while S ≤ μ (F − T). Returns (load |L|, holds).
+    pub fn grasp_holds(&self, mass: f32, acceleration: Vector, gravity: Vector) -> (f32, bool) {
+        let load = (acceleration - gravity) * mass;
+        let tension = load.z;
+        let shear = (load.x * load.x + load.y * load.y).sqrt();
+        let holds = shear <= self.grasp_friction * (self.grasp_force_n - tension)
+            && tension <= self.grasp_force_n;
+        (load.length(), holds)
     }
 
     /// Joint velocity limits × the speed scale, and the acceleration limit × the speed scale.

@@ -2,6 +2,7 @@
 //! a URDF arm that picks and places them, and a kinematic hand proxy.
 
 pub mod arm;
+pub mod drive;
 pub mod pick;
 pub mod resolve;
 pub mod robot;

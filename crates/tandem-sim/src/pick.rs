@@ -11,6 +11,13 @@
 //! The robot watches its target until it has it: if the object leaves the pose the motion was
 //! planned for, or the hand holds it, the robot stops where it is and reports a conflict
 //! (someone else is doing this action).
+//!
+//! The motion is planned from where the robot's camera saw the objects, not from the world's
+//! truth. A speed override in [0, 1] (safety monitoring sets it) scales the time law's clock:
+//! the path stays, and since the velocities scale by k and the accelerations by k² (plus the
+//! change of k, which the monitor bounds), the joint limits still hold. While the gripper holds
+//! the part, its load m (a − g) is checked against the suction cup each step: a part the cup
+//! cannot hold falls, and the action fails ([`Outcome::Dropped`]).
 
 use rapier3d::prelude::*;
 
@@ -27,8 +34,11 @@ pub const GRASP_TOLERANCE: f32 = 0.01;
 const DROP: f32 = 0.003;
 /// Longest wait for the object to settle after release, seconds.
 const SETTLE_LIMIT: f32 = 1.0;
-/// Slack on top of the planned motion before an action is declared stuck, seconds.
+/// Slack on top of the planned motion before an action is declared stuck, seconds of the
+/// motion's own clock (time spent slowed or stopped by the override does not count).
 const SLACK: f32 = 3.0;
+/// However the override holds it back, an action ends after this long, seconds.
+const HELD_BACK_LIMIT: f64 = 60.0;
 
 /// How a pick-and-place ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,6 +57,11 @@ pub enum Outcome {
     },
     /// The tool was too far from the object to take it.
     GraspFailed { distance: f32 },
+    /// The gripper could not hold the part: its load exceeded what the cup holds, newtons.
+    Dropped { load_n: f32 },
+    /// A joint's gravity torque exceeded its effort limit (joint name, torque / limit), and
+    /// the motion could not be followed.
+    EffortLimited { joint: String, ratio: f32 },
     /// The motion did not finish in the time it was planned for plus slack.
     TimedOut,
 }
@@ -56,6 +71,10 @@ pub enum Outcome {
 pub struct Report {
     pub outcome: Outcome,
     pub duration_s: f64,
+    /// The planned motion's length at full speed (IK and the time law), seconds.
+    pub planned_s: f64,
+    /// The largest joint tracking error while moving, radians (or metres).
+    pub tracking_error: f32,
 }
 
 impl Report {
@@ -85,23 +104,54 @@ pub struct PickPlace {
     started: f64,
     settling: Option<f32>,
     held: Option<ImpulseJointHandle>,
+    /// Limits on the motion's own clock and on the time since the start.
+    motion_limit: f32,
+    motion_clock: f32,
     deadline: f64,
     position: Vec<f32>,
     velocity: Vec<f32>,
+    /// The speed override for the coming steps, and the part's velocity at the last step.
+    speed_override: f32,
+    part_velocity: Option<Vector>,
+    tracking_error: f32,
+    effort_shortfall: Option<(usize, f32)>,
+}
+
+/// An action that cannot even be planned, as a report (nothing moved).
+fn unplanned(outcome: Outcome) -> Report {
+    Report {
+        outcome,
+        duration_s: 0.0,
+        planned_s: 0.0,
+        tracking_error: 0.0,
+    }
 }
 
 impl PickPlace {
-    /// Plans the motion from the arm's present state. An unreachable waypoint is reported
-    /// before anything moves.
-    pub fn plan(world: &World, object: usize, area: &AreaSpec) -> Result<PickPlace, Report> {
+    /// Plans the motion from the arm's present state and the objects' centres as seen
+    /// (`seen`, by object index). An unreachable waypoint is reported before anything moves.
+    pub fn plan(
+        world: &World,
+        object: usize,
+        area: &AreaSpec,
+        seen: &[Vector],
+    ) -> Result<PickPlace, Report> {
         let arm = &world.arm;
-        let o = world.object_position(object);
+        let Some(&o) = seen.get(object) else {
+            return Err(unplanned(Outcome::Unreachable {
+                waypoint: "unseen object",
+                error: Unreachable {
+                    position_error: f32::INFINITY,
+                    tilt_error: f32::INFINITY,
+                },
+            }));
+        };
         let h = world.objects[object].half_extents.z;
         let top = o + Vector::Z * h;
         // What the object will rest on: the table, or the tops of objects already in the area
         // (the hood goes over the parts).
         let (cx, cy) = (area.center[0] as f32, area.center[1] as f32);
-        let support = world.support_at(object, cx, cy, f32::INFINITY);
+        let support = world.support_among(seen, object, cx, cy, f32::INFINITY);
         let place = Vector::new(cx, cy, support + 2.0 * h + DROP);
         let up = Vector::Z * APPROACH;
         let targets: [(&'static str, Vector); 4] = [
@@ -116,12 +166,11 @@ impl PickPlace {
         for (name, target) in targets {
             let solution = arm
                 .solve_ik(&world.bodies, &world.multibody_joints, target, &seed)
-                .map_err(|error| Report {
-                    outcome: Outcome::Unreachable {
+                .map_err(|error| {
+                    unplanned(Outcome::Unreachable {
                         waypoint: name,
                         error,
-                    },
-                    duration_s: 0.0,
+                    })
                 })?;
             seed = solution.clone();
             q.push(solution);
@@ -147,19 +196,52 @@ impl PickPlace {
             started: world.time,
             settling: None,
             held: None,
-            deadline: world.time + (planned + SETTLE_LIMIT + SLACK) as f64,
+            motion_limit: planned + SETTLE_LIMIT + SLACK,
+            motion_clock: 0.0,
+            deadline: world.time + (planned + SETTLE_LIMIT + SLACK) as f64 + HELD_BACK_LIMIT,
             position: Vec::new(),
             velocity: Vec::new(),
+            speed_override: 1.0,
+            part_velocity: None,
+            tracking_error: 0.0,
+            effort_shortfall: None,
         })
+    }
+
+    /// Sets the speed override in [0, 1] for the coming steps.
+    pub fn set_speed_override(&mut self, k: f32) {
+        self.speed_override = k.clamp(0.0, 1.0);
+    }
+
+    /// The joint velocities the time law asks for now at full speed (override 1), in
+    /// `Arm::joints` order; zeros once the motion is over.
+    pub fn nominal_joint_velocity(&self) -> Vec<f32> {
+        let (mut p, mut v) = (Vec::new(), Vec::new());
+        match self.segments.get(self.current) {
+            Some((segment, _)) => {
+                segment.sample(self.clock, &mut p, &mut v);
+                v
+            }
+            None => vec![0.0; self.position.len().max(1)],
+        }
+    }
+
+    /// The peak joint velocities of the present segment at full speed.
+    pub fn segment_peak_velocity(&self) -> Vec<f32> {
+        self.segments
+            .get(self.current)
+            .map(|(s, _)| s.peak_velocity())
+            .unwrap_or_default()
+    }
+
+    /// Whether the motion is still under way (not yet settling at its end).
+    pub fn moving(&self) -> bool {
+        self.current < self.segments.len()
     }
 
     /// The gripper lets go now, wherever the arm is (a grasp that did not hold).
     pub fn drop_object(&mut self, world: &mut World) {
-        if let Some(j) = self.held.take() {
-            world.impulse_joints.remove(j, true);
-            world.held_by_robot = None;
-            world.bodies[world.objects[self.object].body].wake_up(true);
-        }
+        self.release(world);
     }
 
     /// Whether the gripper holds the object.
@@ -175,18 +257,16 @@ impl PickPlace {
     /// Advances the action by one physics step (and steps the world). Returns the report
     /// when the action has ended.
     pub fn step(&mut self, world: &mut World) -> Option<Report> {
-        let report = |world: &World, outcome| {
-            Some(Report {
-                outcome,
-                duration_s: world.time - self.started,
-            })
-        };
-        if world.time > self.deadline {
-            if let Some(j) = self.held.take() {
-                world.impulse_joints.remove(j, true);
-                world.held_by_robot = None;
-            }
-            return report(world, Outcome::TimedOut);
+        if self.motion_clock > self.motion_limit || world.time > self.deadline {
+            self.drop_object(world);
+            let outcome = match self.effort_shortfall {
+                Some((k, ratio)) => Outcome::EffortLimited {
+                    joint: world.arm.joints[k].name.clone(),
+                    ratio,
+                },
+                None => Outcome::TimedOut,
+            };
+            return Some(self.report(world, outcome));
         }
         if self.held.is_none() && self.current <= 1 {
             let moved_m = (world.object_position(self.object) - self.pick_at).length();
@@ -194,58 +274,15 @@ impl PickPlace {
             if moved_m > GRASP_TOLERANCE || held_by_hand {
                 world.arm.hold(&mut world.multibody_joints);
                 world.step();
-                return report(
-                    world,
-                    Outcome::Conflict {
-                        moved_m,
-                        held_by_hand,
-                    },
-                );
+                let outcome = Outcome::Conflict {
+                    moved_m,
+                    held_by_hand,
+                };
+                return Some(self.report(world, outcome));
             }
         }
-        if let Some((segment, then)) = self.segments.get(self.current) {
-            segment.sample(self.clock, &mut self.position, &mut self.velocity);
-            world
-                .arm
-                .set_targets(&mut world.multibody_joints, &self.position, &self.velocity);
-            world.step();
-            self.clock += world.dt;
-            // A segment is over when its time is up and the arm has caught up with its end.
-            let tool = world.arm.tool_pose(&world.bodies).translation;
-            if self.clock >= segment.duration {
-                let reached = world.arm.joint_positions(&world.multibody_joints);
-                let lag = reached
-                    .iter()
-                    .zip(&segment.to)
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0, f32::max);
-                if lag > 2e-3 {
-                    return None;
-                }
-                match then {
-                    Then::Continue => {}
-                    Then::Grasp => {
-                        let o = &world.objects[self.object];
-                        let top = world.object_position(self.object) + Vector::Z * o.half_extents.z;
-                        let distance = (tool - top).length();
-                        if distance > GRASP_TOLERANCE {
-                            return report(world, Outcome::GraspFailed { distance });
-                        }
-                        self.held = Some(world.fix_together(world.arm.ee_body, o.body));
-                        world.held_by_robot = Some(self.object);
-                    }
-                    Then::Release => {
-                        if let Some(j) = self.held.take() {
-                            world.impulse_joints.remove(j, true);
-                            world.held_by_robot = None;
-                            world.bodies[world.objects[self.object].body].wake_up(true);
-                        }
-                    }
-                }
-                self.current += 1;
-                self.clock = 0.0;
-            }
-            return None;
+        if self.current < self.segments.len() {
+            return self.step_motion(world);
         }
         // Motion done: hold still until the object rests, then judge.
         world.step();
@@ -262,7 +299,124 @@ impl PickPlace {
                 center: [c.x, c.y, c.z],
             }
         };
-        report(world, outcome)
+        Some(self.report(world, outcome))
+    }
+
+    fn report(&self, world: &World, outcome: Outcome) -> Report {
+        Report {
+            outcome,
+            duration_s: world.time - self.started,
+            planned_s: self.planned_s() as f64,
+            tracking_error: self.tracking_error,
+        }
+    }
+
+    /// One step along the present segment, on the override's clock.
+    fn step_motion(&mut self, world: &mut World) -> Option<Report> {
+        let (duration, then) = (
+            self.segments[self.current].0.duration,
+            self.segments[self.current].1,
+        );
+        let k = self.speed_override;
+        self.segments[self.current]
+            .0
+            .sample(self.clock, &mut self.position, &mut self.velocity);
+        for v in &mut self.velocity {
+            *v *= k;
+        }
+        let dt = world.dt;
+        world.arm.track(
+            &mut world.multibody_joints,
+            &self.position,
+            &self.velocity,
+            dt,
+        );
+        world.step();
+        self.clock += world.dt * k;
+        self.motion_clock += world.dt * k;
+        let reached = world.arm.joint_positions(&world.multibody_joints);
+        let lag = reached
+            .iter()
+            .zip(&self.position)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f32::max);
+        self.tracking_error = self.tracking_error.max(lag);
+        if let Some(short) = world.arm.effort_shortfall() {
+            self.effort_shortfall = Some(short);
+        }
+        if let Some(load_n) = self.grasp_lost(world) {
+            // The part leaves the cup moving as the cup does (not with the solver's impulse
+            // from whatever it struck).
+            let ee = &world.bodies[world.arm.ee_body];
+            let part = world.objects[self.object].body;
+            let v = ee.velocity_at_point(world.bodies[part].center_of_mass());
+            let w = ee.angvel();
+            self.drop_object(world);
+            world.bodies[part].set_linvel(v, true);
+            world.bodies[part].set_angvel(w, true);
+            world.arm.hold(&mut world.multibody_joints);
+            return Some(self.report(world, Outcome::Dropped { load_n }));
+        }
+        // A segment is over when its time is up and the arm has caught up with its end.
+        if self.clock < duration {
+            return None;
+        }
+        // Caught up: every joint within 2 mrad of the segment's end, or the tool within 1 mm
+        // of where that end puts it (a redundant arm may still drift in its null space).
+        let end = &self.segments[self.current].0.to;
+        let end_lag = reached
+            .iter()
+            .zip(end)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f32::max);
+        if end_lag > 2e-3 {
+            let arm = &world.arm;
+            let want = arm.tool_position_at(&world.bodies, &world.multibody_joints, end);
+            if (arm.tool_pose(&world.bodies).translation - want).length() > 1e-3 {
+                return None;
+            }
+        }
+        match then {
+            Then::Continue => {}
+            Then::Grasp => {
+                let tool = world.arm.tool_pose(&world.bodies).translation;
+                let o = &world.objects[self.object];
+                let top = world.object_position(self.object) + Vector::Z * o.half_extents.z;
+                let distance = (tool - top).length();
+                if distance > GRASP_TOLERANCE {
+                    return Some(self.report(world, Outcome::GraspFailed { distance }));
+                }
+                self.held = Some(world.fix_together(world.arm.ee_body, o.body));
+                world.held_by_robot = Some(self.object);
+                self.part_velocity = None;
+            }
+            Then::Release => self.release(world),
+        }
+        self.current += 1;
+        self.clock = 0.0;
+        None
+    }
+
+    /// The load on the cup if it exceeds what the cup holds. The part's acceleration is the
+    /// gripper's at the part's centre (the end effector's velocity there, one step apart): the
+    /// rigid grasp's own solver jitter is not a load.
+    fn grasp_lost(&mut self, world: &World) -> Option<f32> {
+        self.held?;
+        let body = &world.bodies[world.objects[self.object].body];
+        let ee = &world.bodies[world.arm.ee_body];
+        let v = ee.velocity_at_point(body.center_of_mass());
+        let previous = self.part_velocity.replace(v)?;
+        let a = (v - previous) / world.dt;
+        let (load, holds) = world.arm.grasp_holds(body.mass(), a, world.gravity());
+        (!holds).then_some(load)
+    }
+
+    fn release(&mut self, world: &mut World) {
+        if let Some(j) = self.held.take() {
+            world.impulse_joints.remove(j, true);
+            world.held_by_robot = None;
+            world.bodies[world.objects[self.object].body].wake_up(true);
+        }
     }
 
     /// Runs the action to its end in `world`.
@@ -274,10 +428,7 @@ impl PickPlace {
                 return r;
             }
         }
-        Report {
-            outcome: Outcome::TimedOut,
-            duration_s: world.time - self.started,
-        }
+        self.report(world, Outcome::TimedOut)
     }
 }
 
@@ -289,20 +440,30 @@ pub struct Executed {
     pub executed: Report,
 }
 
-/// The duration the robot would take for this action from its present state: a dry run in
-/// a copy of the world (measured, not assumed).
-pub fn estimate(world: &World, object: usize, area: &AreaSpec) -> Report {
+/// Every object's centre as the world has it (for callers that may use the truth: tools and
+/// tests, not the co-simulation's robot).
+pub fn true_positions(world: &World) -> Vec<Vector> {
+    (0..world.objects.len())
+        .map(|i| world.object_position(i))
+        .collect()
+}
+
+/// The duration the robot would take for this action from its present state, the objects
+/// where `seen` puts them: a dry run in a copy of the world (measured, not assumed).
+pub fn estimate(world: &World, object: usize, area: &AreaSpec, seen: &[Vector]) -> Report {
     let mut copy = world.clone();
-    match PickPlace::plan(&copy, object, area) {
+    match PickPlace::plan(&copy, object, area, seen) {
         Ok(action) => action.run(&mut copy),
         Err(report) => report,
     }
 }
 
-/// Estimates, then executes, the action in `world`.
+/// Estimates (a dry run), then executes, the action in `world`, with the objects where they
+/// are.
 pub fn estimate_and_execute(world: &mut World, object: usize, area: &AreaSpec) -> Executed {
-    let estimate = estimate(world, object, area);
-    let executed = match PickPlace::plan(world, object, area) {
+    let seen = true_positions(world);
+    let estimate = estimate(world, object, area, &seen);
+    let executed = match PickPlace::plan(world, object, area, &seen) {
         Ok(action) => action.run(world),
         Err(report) => report,
     };

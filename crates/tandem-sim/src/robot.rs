@@ -89,6 +89,8 @@ pub struct JointInfo {
     pub upper: f64,
     /// Velocity limit (rad/s or m/s); rapier ignores it, the trajectories honour it.
     pub velocity: f64,
+    /// Effort limit (N·m or N); 0 when the URDF gives none. The motors are bounded by it.
+    pub effort: f64,
     /// The joint this one copies, if it is a `<mimic>` joint.
     pub mimic: Option<String>,
 }
@@ -249,6 +251,7 @@ impl RobotModel {
                 lower: j.limit.lower,
                 upper: j.limit.upper,
                 velocity: j.limit.velocity,
+                effort: j.limit.effort,
                 mimic: j.mimic.as_ref().map(|m| m.joint.clone()),
             })
             .collect();

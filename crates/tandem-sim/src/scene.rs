@@ -83,6 +83,21 @@ pub struct RobotSpec {
     /// Joint acceleration limit (URDF has none), rad/s² or m/s².
     #[serde(default = "default_acceleration")]
     pub max_acceleration: f64,
+    /// The suction gripper's holding force, newtons (default: a Ø10 mm cup at −60 kPa,
+    /// 60 kPa × π × (5 mm)² = 4.7 N).
+    #[serde(default = "default_grasp_force")]
+    pub grasp_force_n: f64,
+    /// Friction coefficient between the cup and a part: what holds it sideways.
+    #[serde(default = "default_grasp_friction")]
+    pub grasp_friction: f64,
+}
+
+fn default_grasp_force() -> f64 {
+    60e3 * std::f64::consts::PI * 0.005 * 0.005
+}
+
+fn default_grasp_friction() -> f64 {
+    0.5
 }
 
 fn one() -> f64 {
@@ -226,6 +241,8 @@ impl Scene {
         }
         positive("robot.speed_scale".into(), spec.robot.speed_scale)?;
         positive("robot.max_acceleration".into(), spec.robot.max_acceleration)?;
+        positive("robot.grasp_force_n".into(), spec.robot.grasp_force_n)?;
+        positive("robot.grasp_friction".into(), spec.robot.grasp_friction)?;
         positive("hand.radius".into(), spec.hand.radius)?;
         let urdf = dir.join(&spec.robot.urdf);
         Ok(Scene { spec, urdf })

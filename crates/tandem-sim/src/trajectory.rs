@@ -47,6 +47,16 @@ impl Segment {
         }
     }
 
+    /// Each joint's velocity at the middle of the segment (its peak, signed).
+    pub fn peak_velocity(&self) -> Vec<f32> {
+        let cruise = 1.0 / ((1.0 - RAMP) * self.duration.max(f32::EPSILON));
+        self.from
+            .iter()
+            .zip(&self.to)
+            .map(|(a, b)| (b - a) * cruise)
+            .collect()
+    }
+
     /// Position and velocity of every joint at time t into the segment (clamped).
     pub fn sample(&self, t: f32, position: &mut Vec<f32>, velocity: &mut Vec<f32>) {
         let (s, ds) = if self.duration <= 0.0 {

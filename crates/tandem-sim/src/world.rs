@@ -4,11 +4,15 @@
 //! Modelling choices, stated once:
 //! - the arm's links carry their URDF inertia; links without `<inertial>` get the mass of their
 //!   collision geometry at 1000 kg/m³, or 0.01 kg when they have none;
-//! - the arm is gravity-compensated (its links have gravity scale 0), as real arm controllers
-//!   are, and tracks joint trajectories with acceleration-based joint motors;
-//! - the arm and the hand do not collide with anything: they grasp by fixed joints (a suction
-//!   gripper, a closed hand) made only when they touch what they take, and their clearance is
-//!   measured, not simulated;
+//! - the arm is under gravity; its motors carry it by feed-forward and track joint trajectories,
+//!   every joint's torque within its URDF effort limit ([`crate::drive`]);
+//! - the hand and the arm do not push each other: the hand is a kinematic proxy, whose contact
+//!   forces with the arm would be the solver's (a body of infinite mass), not a hand's. Their
+//!   clearance is measured each step (the held object counts) and a contact is the clearance
+//!   reaching zero ([`World::hand_touches_arm`]); its force is estimated from the hand's
+//!   stiffness by the co-simulation's safety tally;
+//! - they grasp by fixed joints (a suction gripper, a closed hand) made only when they touch
+//!   what they take;
 //! - objects are boxes that rest on, and collide with, the table and each other.
 
 use rapier3d::prelude::*;
@@ -22,6 +26,18 @@ use crate::scene::Scene;
 
 const TABLE: Group = Group::GROUP_1;
 const OBJECTS: Group = Group::GROUP_2;
+const HAND: Group = Group::GROUP_3;
+const ARM: Group = Group::GROUP_4;
+
+/// The collision groups of a free object: it rests on the table and on other objects.
+fn object_groups() -> InteractionGroups {
+    InteractionGroups::new(OBJECTS, TABLE | OBJECTS, InteractionTestMode::And)
+}
+
+/// The collision groups of the arm's colliders: they touch the hand only.
+pub(crate) fn arm_groups() -> InteractionGroups {
+    InteractionGroups::new(ARM, HAND, InteractionTestMode::And)
+}
 
 /// A failure to build the world.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -55,6 +71,7 @@ pub enum GraspFailure {
 pub struct Object {
     pub name: String,
     pub body: RigidBodyHandle,
+    pub collider: ColliderHandle,
     pub half_extents: Vector,
 }
 
@@ -157,8 +174,7 @@ impl World {
         );
 
         // The objects, resting on it.
-        let object_groups =
-            InteractionGroups::new(OBJECTS, TABLE | OBJECTS, InteractionTestMode::And);
+        let object_groups = object_groups();
         let objects = spec
             .objects
             .iter()
@@ -169,7 +185,7 @@ impl World {
                     Rotation::from_rotation_z(o.yaw as f32),
                 );
                 let body = bodies.insert(RigidBodyBuilder::dynamic().pose(pose).ccd_enabled(false));
-                colliders.insert_with_parent(
+                let collider = colliders.insert_with_parent(
                     ColliderBuilder::cuboid(half.x, half.y, half.z)
                         .mass(o.mass as f32)
                         .friction(0.8)
@@ -180,19 +196,19 @@ impl World {
                 Object {
                     name: o.name.clone(),
                     body,
+                    collider,
                     half_extents: half,
                 }
             })
             .collect();
 
-        // The hand: a kinematic sensor ball.
+        // The hand: a kinematic sensor ball (its clearance to the arm is measured, not solved).
         let hand_body = bodies
             .insert(RigidBodyBuilder::kinematic_position_based().translation(v3(spec.hand.start)));
-        let none = InteractionGroups::new(Group::NONE, Group::NONE, InteractionTestMode::And);
         let hand_collider = colliders.insert_with_parent(
             ColliderBuilder::ball(spec.hand.radius as f32)
                 .sensor(true)
-                .collision_groups(none),
+                .collision_groups(InteractionGroups::new(HAND, ARM, InteractionTestMode::And)),
             hand_body,
             &mut bodies,
         );
@@ -259,8 +275,11 @@ impl World {
         Ok(world)
     }
 
-    /// One fixed physics step; then the hand–arm clearance is measured.
+    /// One fixed physics step: the arm's gravity feed-forward, the step, then the hand–arm
+    /// clearance and contact are measured.
     pub fn step(&mut self) {
+        self.arm
+            .feed_forward(&mut self.bodies, &mut self.multibody_joints, self.gravity);
         self.pipeline.step(
             self.gravity,
             &self.params,
@@ -278,27 +297,54 @@ impl World {
         );
         self.time += self.dt as f64;
         self.steps += 1;
-        self.hand_arm_distance = self.measure_hand_arm_distance();
+        let hand = self.hand_position();
+        self.hand_arm_distance = self.separation_from(hand, self.hand.radius);
         self.min_hand_arm_distance = self.min_hand_arm_distance.min(self.hand_arm_distance);
     }
 
-    fn measure_hand_arm_distance(&self) -> f32 {
-        let hand = &self.colliders[self.hand.collider];
+    /// Whether the hand touched the arm (or what it carries) in the last step.
+    pub fn hand_touches_arm(&self) -> bool {
+        self.hand_arm_distance <= 0.0
+    }
+
+    /// The hand's velocity over the last step, m/s.
+    pub fn hand_velocity(&self) -> Vector {
+        self.bodies[self.hand.body].linvel()
+    }
+
+    /// The collider the robot carries, if any.
+    pub fn carried_collider(&self) -> Option<ColliderHandle> {
+        self.held_by_robot.map(|i| self.objects[i].collider)
+    }
+
+    /// The distance from a ball (centre, radius) to the nearest arm collider or the object the
+    /// arm carries, metres (0 when they overlap): the separation of speed and separation
+    /// monitoring, for the hand where it is, or where a sensor saw it.
+    pub fn separation_from(&self, center: Vector, radius: f32) -> f32 {
+        let ball = rapier3d::parry::shape::Ball::new(radius);
+        let at = Pose::from_translation(center);
         self.arm
             .colliders
             .iter()
+            .chain(self.carried_collider().as_ref())
             .filter_map(|c| {
                 let c = &self.colliders[*c];
-                rapier3d::parry::query::distance(
-                    hand.position(),
-                    hand.shape(),
-                    c.position(),
-                    c.shape(),
-                )
-                .ok()
-                .map(|d| d.distance)
+                rapier3d::parry::query::distance(&at, &ball, c.position(), c.shape())
+                    .ok()
+                    .map(|d| d.distance)
             })
             .fold(f32::INFINITY, f32::min)
+    }
+
+    /// The largest speed of any point of the arm or the object it carries, m/s.
+    pub fn robot_speed(&self) -> f32 {
+        self.arm
+            .max_point_speed(&self.bodies, &self.colliders, self.carried_collider())
+    }
+
+    /// The gravity vector, m/s².
+    pub fn gravity(&self) -> Vector {
+        self.gravity
     }
 
     /// The centre of object i.
@@ -341,6 +387,13 @@ impl World {
         body.set_angvel(Vector::ZERO, true);
         let joint = self.fix_together(self.hand.body, self.objects[i].body);
         self.hand.holding = Some((i, joint));
+        // Carried by a kinematic proxy (infinite mass), the part would strike others with
+        // unbounded impulses: while carried it touches the table only.
+        self.colliders[self.objects[i].collider].set_collision_groups(InteractionGroups::new(
+            OBJECTS,
+            TABLE,
+            InteractionTestMode::And,
+        ));
         Ok(())
     }
 
@@ -360,11 +413,20 @@ impl World {
     /// `below`: the table (0) or the highest top under it of another object whose footprint
     /// overlaps its own.
     pub fn support_at(&self, i: usize, x: f32, y: f32, below: f32) -> f32 {
+        let positions: Vec<Vector> = (0..self.objects.len())
+            .map(|j| self.object_position(j))
+            .collect();
+        self.support_among(&positions, i, x, y, below)
+    }
+
+    /// As [`World::support_at`], with every object's centre taken from `positions` (where a
+    /// camera saw them, say) instead of the world.
+    pub fn support_among(&self, positions: &[Vector], i: usize, x: f32, y: f32, below: f32) -> f32 {
         let e = self.objects[i].half_extents;
-        (0..self.objects.len())
+        (0..self.objects.len().min(positions.len()))
             .filter(|&j| j != i)
             .filter_map(|j| {
-                let (p, f) = (self.object_position(j), self.objects[j].half_extents);
+                let (p, f) = (positions[j], self.objects[j].half_extents);
                 let overlaps = (p.x - x).abs() < e.x + f.x && (p.y - y).abs() < e.y + f.y;
                 let top = p.z + f.z;
                 (overlaps && top <= below).then_some(top)
@@ -395,6 +457,7 @@ impl World {
     pub fn hand_release(&mut self) -> Option<usize> {
         let (i, joint) = self.hand.holding.take()?;
         self.impulse_joints.remove(joint, true);
+        self.colliders[self.objects[i].collider].set_collision_groups(object_groups());
         self.bodies[self.objects[i].body].wake_up(true);
         Some(i)
     }

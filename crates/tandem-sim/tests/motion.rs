@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use rapier3d::prelude::*;
 use tandem_human::worker::{ActionGeometry, Worker, WorkerProfile};
-use tandem_sim::pick::{estimate, estimate_and_execute, Outcome, PickPlace};
+use tandem_sim::pick::{estimate, estimate_and_execute, true_positions, Outcome, PickPlace};
 use tandem_sim::scene::{AreaSpec, Scene};
 use tandem_sim::trajectory::Segment;
 use tandem_sim::world::{GraspFailure, World};
@@ -79,7 +79,7 @@ fn the_arm_reaches_reachable_targets_and_reports_unreachable_ones() {
         center: [0.69, -0.49],
         size: [0.02, 0.02],
     };
-    match PickPlace::plan(&w, 0, &far)
+    match PickPlace::plan(&w, 0, &far, &true_positions(&w))
         .map(|_| ())
         .unwrap_err()
         .outcome
@@ -98,6 +98,15 @@ fn the_robot_picks_and_places_every_object_of_the_desktop_scene() {
     for (i, o) in scene.spec.objects.iter().enumerate() {
         let area = scene.area_of(&o.name).unwrap().clone();
         let r = estimate_and_execute(&mut w, i, &area);
+        if o.name == "hood" {
+            // 0.5 kg weighs 4.9 N, more than the 4.7 N the suction cup holds: it falls as the
+            // lift begins (only the human can close the hood).
+            assert!(
+                matches!(r.executed.outcome, Outcome::Dropped { .. }),
+                "{r:?}"
+            );
+            continue;
+        }
         assert_eq!(r.executed.outcome, Outcome::Placed, "{}: {r:?}", o.name);
         // Measured in a copy of the world before the real run: the same physics, the same time.
         assert!(
@@ -122,7 +131,7 @@ fn durations_fall_as_the_speed_scale_rises() {
     for scale in [0.5, 1.0, 2.0] {
         let scene = with_speed(scale);
         let w = World::new(&scene).unwrap();
-        let r = estimate(&w, 0, scene.area_of("fan").unwrap());
+        let r = estimate(&w, 0, scene.area_of("fan").unwrap(), &true_positions(&w));
         assert!(r.placed(), "{scale}: {r:?}");
         assert!(
             r.duration_s < last * 0.9,
@@ -246,7 +255,7 @@ fn the_robot_stops_when_the_hand_takes_its_target() {
     let mut w = World::new(&scene).unwrap();
     let hover = scene.spec.hand.start[2] as f32;
     let (memory, area, g) = memory_geometry(&w, &scene);
-    let mut pick = PickPlace::plan(&w, memory, &area).unwrap();
+    let mut pick = PickPlace::plan(&w, memory, &area, &true_positions(&w)).unwrap();
     let p = Worker::new(WorkerProfile::efficient(), 1)
         .unwrap()
         .perform(&g, 0.0);
@@ -286,7 +295,8 @@ fn joint_speeds_stay_within_the_urdf_limits() {
     for scale in [1.0, 2.0] {
         let scene = with_speed(scale);
         let mut w = World::new(&scene).unwrap();
-        let mut action = PickPlace::plan(&w, 0, scene.area_of("fan").unwrap()).unwrap();
+        let mut action =
+            PickPlace::plan(&w, 0, scene.area_of("fan").unwrap(), &true_positions(&w)).unwrap();
         let limits: Vec<f32> = w
             .arm
             .joints

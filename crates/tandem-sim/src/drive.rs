@@ -1,0 +1,188 @@
+//! The arm's drive: the motors carry gravity by feed-forward within the URDF effort limits, and
+//! how fast the arm's points move (measured, or predicted from joint velocities).
+//!
+//! Gravity acts on every link. Each step the controller applies, at each link's centre of mass,
+//! the force that cancels its weight. (The payload is not modelled by the controller: the
+//! tracking loop's integral action carries it, as on an arm that is not told what it holds.)
+//! Those forces reach the joints as τ_ff = Σᵢ Jᵢᵀ (−mᵢ g), the torque a real
+//! controller's gravity model commands; the tracking motor may then add at most
+//! `effort − |τ_ff|`, so the total torque at each joint stays within its effort limit. A pose
+//! whose gravity torque alone exceeds a limit cannot be held: the shortfall is reported
+//! ([`Arm::effort_shortfall`]) and the arm sags under the motor's bound.
+
+use rapier3d::prelude::*;
+
+use crate::arm::Arm;
+
+/// The tracking loop's integral time, seconds, and the largest correction it may add, rad.
+const INTEGRAL_TIME_S: f32 = 0.3;
+const MAX_INTEGRAL_RAD: f32 = 0.02;
+
+impl Arm {
+    /// Applies the gravity feed-forward for the coming step and bounds each motor by what its
+    /// effort limit leaves. `gravity` is the world's.
+    pub fn feed_forward(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        mb: &mut MultibodyJointSet,
+        gravity: Vector,
+    ) {
+        let Some(multibody) = mb.get_multibody_mut(self.multibody) else {
+            return;
+        };
+        let ndofs = multibody.ndofs();
+        let mut tau = vec![0.0f32; ndofs];
+        for link in multibody.links() {
+            let handle = link.rigid_body_handle();
+            let body = &mut bodies[handle];
+            body.reset_forces(false);
+            let force = -gravity * body.mass();
+            let torque = Vector::ZERO;
+            body.add_force(force, false);
+            body.add_torque(torque, false);
+            let j = multibody.body_jacobian(link.link_id());
+            if j.ncols() != ndofs {
+                continue; // Before the first step the Jacobians are not sized yet.
+            }
+            let wrench = [force.x, force.y, force.z, torque.x, torque.y, torque.z];
+            for (d, t) in tau.iter_mut().enumerate() {
+                *t += (0..6).map(|r| j[(r, d)] * wrench[r]).sum::<f32>();
+            }
+        }
+        for (k, joint) in self.joints.iter().enumerate() {
+            let Some(link) = multibody.link_mut(joint.link_id) else {
+                continue;
+            };
+            let t = tau.get(link.assembly_id()).copied().unwrap_or(0.0);
+            self.gravity_torque[k] = t;
+            let headroom = (joint.max_effort - t.abs()).max(0.0);
+            link.joint.data.set_motor_max_force(joint.axis(), headroom);
+        }
+    }
+
+    /// Tracks (position, velocity) with integral action: the motors' targets are offset by
+    /// the integral of the tracking error, so what the feed-forward misses (the payload, the
+    /// model's error) is carried without a steady lag.
+    pub fn track(
+        &mut self,
+        mb: &mut MultibodyJointSet,
+        position: &[f32],
+        velocity: &[f32],
+        dt: f32,
+    ) {
+        let q = self.joint_positions(mb);
+        let mut command = position.to_vec();
+        for (k, c) in command.iter_mut().enumerate() {
+            let i = &mut self.integral[k];
+            *i = (*i + (position[k] - q[k]) * dt / INTEGRAL_TIME_S)
+                .clamp(-MAX_INTEGRAL_RAD, MAX_INTEGRAL_RAD);
+            *c += *i;
+        }
+        self.set_targets(mb, &command, velocity);
+    }
+
+    /// The joint whose gravity torque exceeds its effort limit, the most (by ratio), if any:
+    /// (index into `joints`, gravity torque / effort limit).
+    pub fn effort_shortfall(&self) -> Option<(usize, f32)> {
+        self.joints
+            .iter()
+            .zip(&self.gravity_torque)
+            .enumerate()
+            .map(|(k, (j, t))| (k, t.abs() / j.max_effort))
+            .filter(|(_, r)| *r > 1.0)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    /// The largest speed of any point of the arm's colliders (and `extra`, a collider the arm
+    /// carries), measured from the bodies' velocities: for each collider the speed at its
+    /// bounding sphere's centre plus |ω|·radius.
+    pub fn max_point_speed(
+        &self,
+        bodies: &RigidBodySet,
+        colliders: &ColliderSet,
+        extra: Option<ColliderHandle>,
+    ) -> f32 {
+        self.colliders
+            .iter()
+            .chain(extra.as_ref())
+            .filter_map(|c| {
+                let c = &colliders[*c];
+                let body = &bodies[c.parent()?];
+                let sphere = c.shape().compute_bounding_sphere(c.position());
+                let v = body.velocity_at_point(sphere.center);
+                Some(v.length() + body.angvel().length() * sphere.radius)
+            })
+            .fold(0.0, f32::max)
+    }
+
+    /// The largest speed any point of the arm (and `extra`, carried by the end effector) would
+    /// have with joint velocities `qdot` (in `joints` order) at the present pose: each link's
+    /// twist from the multibody's Jacobians, then as in [`Arm::max_point_speed`].
+    pub fn predicted_point_speed(
+        &self,
+        bodies: &RigidBodySet,
+        mb: &MultibodyJointSet,
+        colliders: &ColliderSet,
+        qdot: &[f32],
+        extra: Option<ColliderHandle>,
+    ) -> f32 {
+        let multibody = &mb[self.multibody];
+        let ndofs = multibody.ndofs();
+        let mut v = vec![0.0f32; ndofs];
+        for (k, j) in self.joints.iter().enumerate() {
+            if let (Some(link), Some(q)) = (multibody.link(j.link_id), qdot.get(k)) {
+                if let Some(slot) = v.get_mut(link.assembly_id()) {
+                    *slot = *q;
+                }
+            }
+        }
+        // The carried collider moves with the end effector.
+        let owner = |h: &ColliderHandle| {
+            if Some(*h) == extra {
+                Some(self.ee_body)
+            } else {
+                colliders[*h].parent()
+            }
+        };
+        let mut fastest: f32 = 0.0;
+        for link in multibody.links() {
+            let jac = multibody.body_jacobian(link.link_id());
+            if jac.ncols() != ndofs {
+                continue;
+            }
+            let mut twist = [0.0f32; 6];
+            for (r, t) in twist.iter_mut().enumerate() {
+                *t = (0..ndofs).map(|d| jac[(r, d)] * v[d]).sum();
+            }
+            let lin = Vector::new(twist[0], twist[1], twist[2]);
+            let ang = Vector::new(twist[3], twist[4], twist[5]);
+            let handle = link.rigid_body_handle();
+            let com = bodies[handle].center_of_mass();
+            for h in self.colliders.iter().chain(extra.as_ref()) {
+                if owner(h) != Some(handle) {
+                    continue;
+                }
+                let c = &colliders[*h];
+                let sphere = c.shape().compute_bounding_sphere(c.position());
+                let at_center = lin + ang.cross(sphere.center - com);
+                fastest = fastest.max(at_center.length() + ang.length() * sphere.radius);
+            }
+        }
+        fastest
+    }
+}
+
+impl Arm {
+    /// The mass of the links that move (those below a movable joint), kg: ISO/TS 15066's M.
+    pub fn moving_mass(&self, bodies: &RigidBodySet, mb: &MultibodyJointSet) -> f32 {
+        let multibody = &mb[self.multibody];
+        multibody
+            .links()
+            .filter(|link| {
+                let branch = multibody.kinematic_branch(link.link_id());
+                self.joints.iter().any(|j| branch.contains(&j.link_id))
+            })
+            .map(|link| bodies[link.rigid_body_handle()].mass())
+            .sum()
+    }
+}

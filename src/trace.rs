@@ -1,0 +1,51 @@
+//! `tandem run --trace FILE.csv`: one row per physics step of what safety saw and did.
+
+use std::io::Write;
+
+use tandem_cosim::{Recorder, SafetySample};
+
+pub const HEADER: &str = "t,hand_x,hand_y,hand_z,robot_speed_mps,separation_m,\
+                          protective_distance_m,speed_override,robot_state";
+
+/// Writes the trace; the first write error is kept and reported by [`Trace::finish`].
+pub struct Trace<W: Write> {
+    out: W,
+    error: Option<std::io::Error>,
+}
+
+impl<W: Write> Trace<W> {
+    pub fn new(mut out: W) -> Trace<W> {
+        let error = writeln!(out, "{HEADER}").err();
+        Trace { out, error }
+    }
+
+    pub fn finish(mut self) -> std::io::Result<()> {
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        self.out.flush()
+    }
+}
+
+impl<W: Write> Recorder for Trace<W> {
+    fn safety(&mut self, s: &SafetySample) {
+        if self.error.is_some() {
+            return;
+        }
+        let d = &s.decision;
+        let row = writeln!(
+            self.out,
+            "{:.6},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{:.4},{}",
+            s.t,
+            s.hand[0],
+            s.hand[1],
+            s.hand[2],
+            s.robot_speed_mps,
+            s.separation_m,
+            d.protective_distance_m,
+            d.speed_override,
+            d.state.name()
+        );
+        self.error = row.err();
+    }
+}
