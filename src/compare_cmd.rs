@@ -85,7 +85,7 @@ impl Row {
             failed_actions: r.failures.failed_actions,
             conflicts: r.failures.conflicts,
             revisions: r.failures.revisions,
-            min_hand_arm_distance_m: r.min_hand_arm_distance_m,
+            min_hand_arm_distance_m: r.safety.min_separation_m,
             predictions: p.len(),
             abs_error_sum_s: p.iter().map(|q| (q.predicted_s - q.true_s).abs()).sum(),
             error_sum_s: p.iter().map(|q| q.predicted_s - q.true_s).sum(),

@@ -195,7 +195,7 @@ pub fn run(
     let f = &r.failures;
     println!(
         "  closest hand–arm distance {:.3} m; recognised {} of {} human actions correctly ({} revised)",
-        r.min_hand_arm_distance_m, r.recognized_correctly, r.recognized, f.revisions
+        r.safety.min_separation_m, r.recognized_correctly, r.recognized, f.revisions
     );
     println!(
         "  failed actions {} (redone), conflicts {} (both went for one object)",
@@ -239,7 +239,7 @@ fn output(r: &EpisodeResult, timing: bool) -> Output<'_> {
         failed_actions: r.failures.failed_actions,
         conflicts: r.failures.conflicts,
         revisions: r.failures.revisions,
-        min_hand_arm_distance_m: r.min_hand_arm_distance_m,
+        min_hand_arm_distance_m: r.safety.min_separation_m,
         recognized: r.recognized,
         recognized_correctly: r.recognized_correctly,
         safety: Safety::from(&r.safety),

@@ -11,7 +11,7 @@ use tandem_human::uncertainty::{Estimator, EstimatorConfig};
 use crate::belief::{Belief, Noticed};
 use crate::perception::RobotEvent;
 use crate::plan::{plan, Decision, PlanEvent, PlanView, Planner};
-use crate::result::{truth_at, EpisodeResult, Failures, Prediction, SafetyReport};
+use crate::result::{truth_at, EpisodeResult, Failures, Prediction};
 use crate::safety::SafetyMonitor;
 use crate::setup::{CosimError, Setup};
 use crate::timing::RobotTiming;
@@ -210,7 +210,7 @@ fn run_loop(
         truth.worker_chooses(&log.view);
         let dt = truth.world().dt as f64;
         let decision = safety.decide(truth.time(), hand_seen, &truth.robot_self(), dt);
-        let (robot_event, happened, sample) = truth.step(decision);
+        let (robot_event, happened, sample) = truth.step(decision, belief.objects_seen());
         recorder.safety(&sample);
         log.failures.conflicts += usize::from(happened.human_conflict);
         log.failures.failed_actions += usize::from(happened.human_failed);
@@ -384,16 +384,7 @@ fn dispatch(
 /// Scores the episode against what really happened.
 fn finish(truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
     let completed = truth.all_done();
-    let t = truth.safety_tally();
-    let safety = SafetyReport {
-        mode: setup.safety.mode.name(),
-        min_separation_m: t.min_separation_m,
-        protective_stops: t.protective_stops,
-        slowdown_s: t.slowdown_s,
-        contacts_while_moving: t.contacts_while_moving,
-        contacts_while_stopped: t.contacts_while_stopped,
-        max_contact_force_n: t.max_contact_force_n,
-    };
+    let safety = truth.safety_tally().figures.clone();
     let (world, mut actions, intervals) = truth.into_history();
     // Each robot action records the duration the planner was given for it.
     let mut estimates = log.placed_estimates.iter();
@@ -441,7 +432,6 @@ fn finish(truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
         actions,
         replans: log.replans,
         planner_time_s: log.planner_time_s,
-        min_hand_arm_distance_m: world.min_hand_arm_distance as f64,
         recognized: log.recognitions.len(),
         recognized_correctly,
         failures: log.failures,

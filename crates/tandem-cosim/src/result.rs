@@ -85,8 +85,6 @@ pub struct EpisodeResult {
     /// Wall time spent in the planner's solves, seconds (not reproducible; reported only on
     /// request).
     pub planner_time_s: f64,
-    /// The smallest hand–arm distance over the episode, metres.
-    pub min_hand_arm_distance_m: f64,
     /// Human actions the belief named, and how many of them were right when first named.
     pub recognized: usize,
     pub recognized_correctly: usize,

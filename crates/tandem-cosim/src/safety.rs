@@ -28,6 +28,8 @@ use std::collections::VecDeque;
 
 use serde::Deserialize;
 
+use crate::result::SafetyReport;
+
 /// How the robot keeps the hand safe.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -268,18 +270,18 @@ impl SafetyMonitor {
             self.recent.pop_front();
         }
         let separation_m = robot.separation_from(hand, self.hand_radius_m);
-        let full = robot.full_speed_mps();
         let (wanted, protective) = match self.spec.mode {
             SafetyMode::Off => (1.0, 0.0),
             SafetyMode::Pfl => {
                 let cap = self
                     .spec
                     .pfl_speed_limit(self.arm_mass_kg, robot.payload_kg());
-                ((cap / full.max(1e-9)).min(1.0), 0.0)
+                ((cap / robot.full_speed_mps().max(1e-9)).min(1.0), 0.0)
             }
             SafetyMode::Ssm => {
-                let k = self.ssm_override(separation_m, full);
-                (k, self.protective_distance(k, full))
+                let sp = self.protective(robot.full_speed_mps());
+                let k = sp.largest_override(separation_m);
+                (k, sp.at(k))
             }
         };
         // The override falls no faster than the arm brakes, and rises over `resume_s`.
@@ -311,26 +313,37 @@ impl SafetyMonitor {
         }
     }
 
-    /// S_p at override k for a segment of full speed `full`.
-    pub fn protective_distance(&self, k: f64, full: f64) -> f64 {
+    /// S_p as a function of the override, for a segment of full speed `full` (m/s) and the
+    /// hand speed assumed now.
+    pub fn protective(&self, full: f64) -> ProtectiveDistance {
         let s = &self.spec;
         let (tr, tb, vh) = (s.reaction_time_s, self.braking_s, self.hand_speed());
-        let ts = k * tb;
-        vh * (tr + ts)
-            + k * full * tr
-            + k * full * ts / 2.0
-            + s.intrusion_m
-            + s.hand_uncertainty_m
-            + s.robot_uncertainty_m
+        // S_p(k) = vh (tr + k tb) + k full tr + k full k tb / 2 + C + Z_d + Z_r.
+        ProtectiveDistance {
+            a: full * tb / 2.0,
+            b: vh * tb + full * tr,
+            c: vh * tr + s.intrusion_m + s.hand_uncertainty_m + s.robot_uncertainty_m,
+        }
+    }
+}
+
+/// S_p(k) = a k² + b k + c: the protective separation distance at speed override k, metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProtectiveDistance {
+    a: f64,
+    b: f64,
+    c: f64,
+}
+
+impl ProtectiveDistance {
+    pub fn at(&self, k: f64) -> f64 {
+        (self.a * k + self.b) * k + self.c
     }
 
-    /// The largest k in [0, 1] with S_p(k) ≤ S: S_p is a quadratic a k² + b k + c in k.
-    fn ssm_override(&self, separation: f64, full: f64) -> f64 {
-        let s = &self.spec;
-        let (tr, tb, vh) = (s.reaction_time_s, self.braking_s, self.hand_speed());
-        let a = full * tb / 2.0;
-        let b = vh * tb + full * tr;
-        let c = vh * tr + s.intrusion_m + s.hand_uncertainty_m + s.robot_uncertainty_m - separation;
+    /// The largest k in [0, 1] with S_p(k) ≤ `separation` (0 when even a stopped arm is too
+    /// close: a protective stop).
+    pub fn largest_override(&self, separation: f64) -> f64 {
+        let (a, b, c) = (self.a, self.b, self.c - separation);
         if c >= 0.0 {
             return 0.0;
         }
@@ -370,17 +383,9 @@ fn slope_speed(samples: &VecDeque<(f64, [f64; 3])>) -> f64 {
 
 /// What really happened between the hand and the arm over an episode (from the truth, for
 /// the result: it decides nothing).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct SafetyTally {
-    pub min_separation_m: f64,
-    /// Times the override reached 0 with an action under way.
-    pub protective_stops: usize,
-    /// Time lost to the override: the integral of 1 − k while an action was under way, s.
-    pub slowdown_s: f64,
-    /// Contacts (their onsets) while the arm moved, and while it stood still.
-    pub contacts_while_moving: usize,
-    pub contacts_while_stopped: usize,
-    pub max_contact_force_n: f64,
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct SafetyTally {
+    pub(crate) figures: SafetyReport,
     touching: bool,
     stopped: bool,
 }
@@ -389,16 +394,25 @@ pub struct SafetyTally {
 pub const STILL_MPS: f64 = 0.005;
 
 impl SafetyTally {
-    pub fn new() -> SafetyTally {
+    pub(crate) fn new(mode: SafetyMode) -> SafetyTally {
         SafetyTally {
-            min_separation_m: f64::INFINITY,
-            ..SafetyTally::default()
+            figures: SafetyReport {
+                mode: mode.name(),
+                min_separation_m: f64::INFINITY,
+                protective_stops: 0,
+                slowdown_s: 0.0,
+                contacts_while_moving: 0,
+                contacts_while_stopped: 0,
+                max_contact_force_n: 0.0,
+            },
+            touching: false,
+            stopped: false,
         }
     }
 
     /// Books one step: the true separation, the arm's fastest point speed, the contact force
     /// if the hand touched the arm, and the monitor's decision.
-    pub fn book(
+    pub(crate) fn book(
         &mut self,
         dt: f64,
         separation_m: f64,
@@ -406,24 +420,24 @@ impl SafetyTally {
         contact_n: Option<f64>,
         decision: &SafetyDecision,
     ) {
-        self.min_separation_m = self.min_separation_m.min(separation_m);
-        let busy = decision.state != RobotState::Idle;
-        if busy {
-            self.slowdown_s += dt * (1.0 - decision.speed_override);
+        let f = &mut self.figures;
+        f.min_separation_m = f.min_separation_m.min(separation_m);
+        if decision.state != RobotState::Idle {
+            f.slowdown_s += dt * (1.0 - decision.speed_override);
         }
         let stopped = decision.state == RobotState::Stopped;
         if stopped && !self.stopped {
-            self.protective_stops += 1;
+            f.protective_stops += 1;
         }
         self.stopped = stopped;
         match contact_n {
-            Some(f) => {
-                self.max_contact_force_n = self.max_contact_force_n.max(f);
+            Some(force) => {
+                f.max_contact_force_n = f.max_contact_force_n.max(force);
                 if !self.touching {
                     if robot_speed_mps > STILL_MPS {
-                        self.contacts_while_moving += 1;
+                        f.contacts_while_moving += 1;
                     } else {
-                        self.contacts_while_stopped += 1;
+                        f.contacts_while_stopped += 1;
                     }
                 }
                 self.touching = true;

@@ -122,7 +122,7 @@ impl<'a> Truth<'a> {
             robot: None,
             records: Vec::new(),
             intervals: Vec::new(),
-            tally: SafetyTally::new(),
+            tally: SafetyTally::new(setup.safety.mode),
             #[cfg(test)]
             hand_offset_x: 0.0,
             #[cfg(test)]
@@ -249,15 +249,21 @@ impl<'a> Truth<'a> {
     /// One physics step: the hand moves, takes and lets go; the robot works at the safety
     /// monitor's speed override or the world steps. Returns the robot's event, if its action
     /// ended, what the tally needs, and the step's safety sample.
+    /// `seen` is where the camera last saw each object: the robot watches its target by it.
     pub(crate) fn step(
         &mut self,
         safety: SafetyDecision,
+        seen: &[[f64; 3]],
     ) -> (Option<RobotEvent>, Happened, SafetySample) {
         let mut happened = Happened::default();
         self.move_hand(&mut happened);
         let ended = match self.robot.as_mut() {
             Some(job) => {
                 job.pick.set_speed_override(safety.speed_override as f32);
+                if let Some(p) = seen.get(self.setup.layout.object[job.action.0]) {
+                    job.pick
+                        .watch(Vector3::new(p[0] as f32, p[1] as f32, p[2] as f32));
+                }
                 job.pick
                     .step(&mut self.world)
                     .map(|report| (job.action, job.started_in_truth, report))
@@ -287,7 +293,12 @@ impl<'a> Truth<'a> {
     fn safety_sample(&mut self, decision: SafetyDecision) -> SafetySample {
         let w = &self.world;
         let h = w.hand_position();
-        let robot_speed_mps = w.robot_speed() as f64;
+        // An idle arm holds still: its speed is only measured while it works.
+        let robot_speed_mps = if self.robot.is_some() {
+            w.robot_speed() as f64
+        } else {
+            0.0
+        };
         let contact_n = w.hand_touches_arm().then(|| {
             let relative = robot_speed_mps + w.hand_velocity().length() as f64;
             let payload = self.robot_self().payload_kg();
@@ -315,6 +326,11 @@ impl<'a> Truth<'a> {
 
     fn robot_ended(&mut self, a: ActionId, started: bool, report: &Report) {
         let tree = &self.setup.tree;
+        if matches!(self.progress.state(a), ActionState::Done(_)) {
+            // The human had already done it: the robot moved a finished part again, which
+            // adds no action.
+            return;
+        }
         if report.outcome == Outcome::Placed {
             // The worker was still on its way to this object: it sees the robot took it.
             if self.progress.state(a) == ActionState::InProgress(Agent::Human) {

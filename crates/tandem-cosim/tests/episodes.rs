@@ -50,8 +50,8 @@ fn an_episode_of_each_worker_completes_with_every_action_done() {
             // The clearance is measured (zero when the hand and the arm touched).
             assert!(
                 r.replans > 0
-                    && r.min_hand_arm_distance_m >= 0.0
-                    && r.min_hand_arm_distance_m < 1.0,
+                    && r.safety.min_separation_m >= 0.0
+                    && r.safety.min_separation_m < 1.0,
                 "{r:?}"
             );
             assert_eq!(

@@ -205,7 +205,7 @@ impl Arm {
                 let c = ColliderBuilder::new(s.shape.clone())
                     .position(s.pose)
                     .density(if massless { LINK_DENSITY } else { 0.0 })
-                    .collision_groups(crate::world::arm_groups());
+                    .collision_groups(crate::world::no_contact());
                 arm_colliders.push(colliders.insert_with_parent(c, links[i], bodies));
             }
             if massless && robot.shapes[i].is_empty() {

@@ -37,16 +37,15 @@ impl Arm {
             let body = &mut bodies[handle];
             body.reset_forces(false);
             let force = -gravity * body.mass();
-            let torque = Vector::ZERO;
             body.add_force(force, false);
-            body.add_torque(torque, false);
             let j = multibody.body_jacobian(link.link_id());
             if j.ncols() != ndofs {
                 continue; // Before the first step the Jacobians are not sized yet.
             }
-            let wrench = [force.x, force.y, force.z, torque.x, torque.y, torque.z];
+            // τ += Jᵀ (force, 0): only the linear rows meet a force at the centre of mass.
+            let f = [force.x, force.y, force.z];
             for (d, t) in tau.iter_mut().enumerate() {
-                *t += (0..6).map(|r| j[(r, d)] * wrench[r]).sum::<f32>();
+                *t += (0..3).map(|r| j[(r, d)] * f[r]).sum::<f32>();
             }
         }
         for (k, joint) in self.joints.iter().enumerate() {
@@ -170,9 +169,7 @@ impl Arm {
         }
         fastest
     }
-}
 
-impl Arm {
     /// The mass of the links that move (those below a movable joint), kg: ISO/TS 15066's M.
     pub fn moving_mass(&self, bodies: &RigidBodySet, mb: &MultibodyJointSet) -> f32 {
         let multibody = &mb[self.multibody];

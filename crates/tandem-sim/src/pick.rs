@@ -8,8 +8,9 @@
 //! face; the action succeeds when the object comes to rest inside its area, on what is below
 //! it ([`World::rests_in`]).
 //!
-//! The robot watches its target until it has it: if the object leaves the pose the motion was
-//! planned for, or the hand holds it, the robot stops where it is and reports a conflict
+//! The robot watches its target until it has it, through whatever sighting its caller gives
+//! it ([`PickPlace::watch`]: the camera's, in the co-simulation): if the object is seen to leave
+//! the pose the motion was planned for, the robot stops where it is and reports a conflict
 //! (someone else is doing this action).
 //!
 //! The motion is planned from where the robot's camera saw the objects, not from the world's
@@ -47,9 +48,10 @@ pub enum Outcome {
     Placed,
     /// The motion ran, but the object did not come to rest inside its area.
     Missed { center: [f32; 3] },
-    /// The target left the pose the motion was planned for, or the hand holds it: the robot
-    /// stopped before taking it.
-    Conflict { moved_m: f32, held_by_hand: bool },
+    /// Someone else has the target: it was seen to leave the pose the motion was planned for
+    /// (`moved_m`), or at the grasp the cup met the hand on it and could not seal. The robot
+    /// stopped without taking it.
+    Conflict { moved_m: f32 },
     /// A waypoint the arm cannot reach (which one, and how close IK got).
     Unreachable {
         waypoint: &'static str,
@@ -96,8 +98,9 @@ enum Then {
 pub struct PickPlace {
     object: usize,
     area: AreaSpec,
-    /// Where the object was when the motion was planned.
+    /// Where the object was seen when the motion was planned, and where it was seen last.
     pick_at: Vector,
+    target_seen: Option<Vector>,
     segments: Vec<(Segment, Then)>,
     current: usize,
     clock: f32,
@@ -151,7 +154,7 @@ impl PickPlace {
         // What the object will rest on: the table, or the tops of objects already in the area
         // (the hood goes over the parts).
         let (cx, cy) = (area.center[0] as f32, area.center[1] as f32);
-        let support = world.support_among(seen, object, cx, cy, f32::INFINITY);
+        let support = world.support_among(|j| seen.get(j).copied(), object, cx, cy, f32::INFINITY);
         let place = Vector::new(cx, cy, support + 2.0 * h + DROP);
         let up = Vector::Z * APPROACH;
         let targets: [(&'static str, Vector); 4] = [
@@ -190,6 +193,7 @@ impl PickPlace {
             object,
             area: area.clone(),
             pick_at: o,
+            target_seen: None,
             segments,
             current: 0,
             clock: 0.0,
@@ -208,22 +212,15 @@ impl PickPlace {
         })
     }
 
+    /// Where the target was seen now (before the gripper holds it, a sighting away from the
+    /// planned pick pose stops the robot).
+    pub fn watch(&mut self, seen: Vector) {
+        self.target_seen = Some(seen);
+    }
+
     /// Sets the speed override in [0, 1] for the coming steps.
     pub fn set_speed_override(&mut self, k: f32) {
         self.speed_override = k.clamp(0.0, 1.0);
-    }
-
-    /// The joint velocities the time law asks for now at full speed (override 1), in
-    /// `Arm::joints` order; zeros once the motion is over.
-    pub fn nominal_joint_velocity(&self) -> Vec<f32> {
-        let (mut p, mut v) = (Vec::new(), Vec::new());
-        match self.segments.get(self.current) {
-            Some((segment, _)) => {
-                segment.sample(self.clock, &mut p, &mut v);
-                v
-            }
-            None => vec![0.0; self.position.len().max(1)],
-        }
     }
 
     /// The peak joint velocities of the present segment at full speed.
@@ -239,9 +236,14 @@ impl PickPlace {
         self.current < self.segments.len()
     }
 
-    /// The gripper lets go now, wherever the arm is (a grasp that did not hold).
+    /// The gripper lets go now, wherever the arm is (a release, or a grasp that did not
+    /// hold).
     pub fn drop_object(&mut self, world: &mut World) {
-        self.release(world);
+        if let Some(j) = self.held.take() {
+            world.impulse_joints.remove(j, true);
+            world.held_by_robot = None;
+            world.bodies[world.objects[self.object].body].wake_up(true);
+        }
     }
 
     /// Whether the gripper holds the object.
@@ -268,18 +270,13 @@ impl PickPlace {
             };
             return Some(self.report(world, outcome));
         }
-        if self.held.is_none() && self.current <= 1 {
-            let moved_m = (world.object_position(self.object) - self.pick_at).length();
-            let held_by_hand = world.hand.holding.map(|h| h.0) == Some(self.object);
-            if moved_m > GRASP_TOLERANCE || held_by_hand {
-                world.arm.hold(&mut world.multibody_joints);
-                world.step();
-                let outcome = Outcome::Conflict {
-                    moved_m,
-                    held_by_hand,
-                };
-                return Some(self.report(world, outcome));
-            }
+        let moved_m = self
+            .target_seen
+            .map_or(0.0, |p| (p - self.pick_at).length());
+        if self.held.is_none() && self.current <= 1 && moved_m > GRASP_TOLERANCE {
+            world.arm.hold(&mut world.multibody_joints);
+            world.step();
+            return Some(self.report(world, Outcome::Conflict { moved_m }));
         }
         if self.current < self.segments.len() {
             return self.step_motion(world);
@@ -383,6 +380,13 @@ impl PickPlace {
                 let o = &world.objects[self.object];
                 let top = world.object_position(self.object) + Vector::Z * o.half_extents.z;
                 let distance = (tool - top).length();
+                if world.hand.holding.map(|h| h.0) == Some(self.object) {
+                    world.arm.hold(&mut world.multibody_joints);
+                    let moved_m = self
+                        .target_seen
+                        .map_or(0.0, |p| (p - self.pick_at).length());
+                    return Some(self.report(world, Outcome::Conflict { moved_m }));
+                }
                 if distance > GRASP_TOLERANCE {
                     return Some(self.report(world, Outcome::GraspFailed { distance }));
                 }
@@ -390,7 +394,7 @@ impl PickPlace {
                 world.held_by_robot = Some(self.object);
                 self.part_velocity = None;
             }
-            Then::Release => self.release(world),
+            Then::Release => self.drop_object(world),
         }
         self.current += 1;
         self.clock = 0.0;
@@ -409,14 +413,6 @@ impl PickPlace {
         let a = (v - previous) / world.dt;
         let (load, holds) = world.arm.grasp_holds(body.mass(), a, world.gravity());
         (!holds).then_some(load)
-    }
-
-    fn release(&mut self, world: &mut World) {
-        if let Some(j) = self.held.take() {
-            world.impulse_joints.remove(j, true);
-            world.held_by_robot = None;
-            world.bodies[world.objects[self.object].body].wake_up(true);
-        }
     }
 
     /// Runs the action to its end in `world`.

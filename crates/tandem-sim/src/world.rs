@@ -26,17 +26,16 @@ use crate::scene::Scene;
 
 const TABLE: Group = Group::GROUP_1;
 const OBJECTS: Group = Group::GROUP_2;
-const HAND: Group = Group::GROUP_3;
-const ARM: Group = Group::GROUP_4;
 
 /// The collision groups of a free object: it rests on the table and on other objects.
 fn object_groups() -> InteractionGroups {
     InteractionGroups::new(OBJECTS, TABLE | OBJECTS, InteractionTestMode::And)
 }
 
-/// The collision groups of the arm's colliders: they touch the hand only.
-pub(crate) fn arm_groups() -> InteractionGroups {
-    InteractionGroups::new(ARM, HAND, InteractionTestMode::And)
+/// The collision groups of the arm's and the hand's colliders: they touch nothing (their
+/// clearance is measured by distance queries, not by the narrow phase).
+pub(crate) fn no_contact() -> InteractionGroups {
+    InteractionGroups::new(Group::NONE, Group::NONE, InteractionTestMode::And)
 }
 
 /// A failure to build the world.
@@ -208,7 +207,7 @@ impl World {
         let hand_collider = colliders.insert_with_parent(
             ColliderBuilder::ball(spec.hand.radius as f32)
                 .sensor(true)
-                .collision_groups(InteractionGroups::new(HAND, ARM, InteractionTestMode::And)),
+                .collision_groups(no_contact()),
             hand_body,
             &mut bodies,
         );
@@ -413,20 +412,24 @@ impl World {
     /// `below`: the table (0) or the highest top under it of another object whose footprint
     /// overlaps its own.
     pub fn support_at(&self, i: usize, x: f32, y: f32, below: f32) -> f32 {
-        let positions: Vec<Vector> = (0..self.objects.len())
-            .map(|j| self.object_position(j))
-            .collect();
-        self.support_among(&positions, i, x, y, below)
+        self.support_among(|j| Some(self.object_position(j)), i, x, y, below)
     }
 
-    /// As [`World::support_at`], with every object's centre taken from `positions` (where a
-    /// camera saw them, say) instead of the world.
-    pub fn support_among(&self, positions: &[Vector], i: usize, x: f32, y: f32, below: f32) -> f32 {
+    /// As [`World::support_at`], with each object's centre from `position` (where a camera saw
+    /// it, say) instead of the world; an object it does not know is left out.
+    pub fn support_among(
+        &self,
+        position: impl Fn(usize) -> Option<Vector>,
+        i: usize,
+        x: f32,
+        y: f32,
+        below: f32,
+    ) -> f32 {
         let e = self.objects[i].half_extents;
-        (0..self.objects.len().min(positions.len()))
+        (0..self.objects.len())
             .filter(|&j| j != i)
             .filter_map(|j| {
-                let (p, f) = (positions[j], self.objects[j].half_extents);
+                let (p, f) = (position(j)?, self.objects[j].half_extents);
                 let overlaps = (p.x - x).abs() < e.x + f.x && (p.y - y).abs() < e.y + f.y;
                 let top = p.z + f.z;
                 (overlaps && top <= below).then_some(top)

@@ -278,7 +278,11 @@ fn the_robot_stops_when_the_hand_takes_its_target() {
             w.hand_grasp(memory).unwrap();
         }
         match outcome {
-            None => outcome = pick.step(&mut w),
+            None => {
+                // The robot sees its target where it is (a perfect camera, here).
+                pick.watch(w.object_position(memory));
+                outcome = pick.step(&mut w);
+            }
             Some(_) => w.step(),
         }
     }
