@@ -234,8 +234,10 @@ fn run_loop(
             let mut duration = |a| timing.duration(a, || truth.robot_planned(a, &seen));
             let decision = plan(cfg.planner, setup, &mut belief, &mut duration, t);
             log.planner_time_s += started.elapsed().as_secs_f64();
-            if let Some(d) = decision {
-                dispatch(d, &seen, &mut truth, &mut belief, &mut log, setup, recorder);
+            match decision {
+                Some(d) => dispatch(d, &seen, &mut truth, &mut belief, &mut log, setup, recorder),
+                // Nothing the robot could do: the plan shown gives the robot nothing.
+                None => log.view = PlanView::default(),
             }
         }
     }

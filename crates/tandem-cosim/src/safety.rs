@@ -22,7 +22,8 @@
 //! **Power and force limiting** (ISO/TS 15066, Annex A). The transient contact of the arm
 //! with a hand must stay under the hand's force limit F: with the hand's stiffness k_H and
 //! the reduced mass μ = (1/m_H + 1/m_R)⁻¹ (m_R = M/2 + payload, M the arm's moving mass), the
-//! relative speed may reach v = F / √(μ k_H). The override caps the arm's fastest point there.
+//! relative speed may reach v = F / √(μ k_H). The override caps the arm's fastest point at v
+//! less the tracked hand's speed (the closing speed is the sum of the two).
 
 use std::collections::VecDeque;
 
@@ -273,10 +274,12 @@ impl SafetyMonitor {
         let (wanted, protective) = match self.spec.mode {
             SafetyMode::Off => (1.0, 0.0),
             SafetyMode::Pfl => {
+                // The cap is on the closing speed: what the hand brings is taken off the arm's.
                 let cap = self
                     .spec
                     .pfl_speed_limit(self.arm_mass_kg, robot.payload_kg());
-                ((cap / robot.full_speed_mps().max(1e-9)).min(1.0), 0.0)
+                let arm_cap = (cap - slope_speed(&self.recent)).max(0.0);
+                ((arm_cap / robot.full_speed_mps().max(1e-9)).min(1.0), 0.0)
             }
             SafetyMode::Ssm => {
                 let sp = self.protective(robot.full_speed_mps());
@@ -462,6 +465,111 @@ mod tests {
         assert!(e.to_string().contains("reaction_time_s"), "{e}");
         let e = SafetySpec::from_scene("[safety]\nmode = \"fast\"\n").unwrap_err();
         assert!(e.to_string().contains("[safety]"), "{e}");
+    }
+
+    /// A robot point moving along +x at k × `full`, toward a hand on the same line.
+    struct LineRobot {
+        x: f64,
+        full: f64,
+    }
+
+    impl RobotSelf for LineRobot {
+        fn busy(&self) -> bool {
+            true
+        }
+        fn separation_from(&self, c: [f64; 3], radius: f64) -> f64 {
+            (c[0] - self.x - radius).max(0.0)
+        }
+        fn full_speed_mps(&self) -> f64 {
+            self.full
+        }
+        fn payload_kg(&self) -> f64 {
+            0.0
+        }
+    }
+
+    #[test]
+    fn ssm_slows_stops_and_resumes_for_an_approaching_hand_and_keeps_s_above_s_p() {
+        // The hand comes at the ISO speed from 1.5 m, waits 1 s, and goes back; the arm's
+        // point moves toward it at k × 1 m/s. The monitor sees the hand with 1 cm of error.
+        let spec = SafetySpec::default();
+        let mut m = SafetyMonitor::new(spec.clone(), 0.5, 17.0, 0.04);
+        let mut robot = LineRobot { x: 0.0, full: 1.0 };
+        let dt = 1.0 / 240.0;
+        let (mut states, mut worst) = (Vec::new(), f64::INFINITY);
+        for i in 0..(6.0 / dt) as usize {
+            let t = i as f64 * dt;
+            let hand_x = if t < 0.6 {
+                1.5 - 1.6 * t
+            } else if t < 1.6 {
+                1.5 - 1.6 * 0.6
+            } else {
+                (1.5 - 1.6 * 0.6 + 1.6 * (t - 1.6)).min(3.0)
+            };
+            let seen = [hand_x + 0.01 * (i as f64 * 0.7).sin(), 0.0, 0.0];
+            let d = m.decide(t, seen, &robot, dt);
+            // The true separation stays above S_p at the override the arm runs, less the
+            // hand's measurement uncertainty Z_d that S_p holds for exactly this error.
+            let true_gap = hand_x - robot.x - 0.04;
+            robot.x += d.speed_override * robot.full * dt;
+            worst = worst.min(true_gap - (d.protective_distance_m - spec.hand_uncertainty_m));
+            states.push(d.state);
+        }
+        assert!(worst > -1e-3, "S fell {:.4} m below S_p", -worst);
+        let first = |s: RobotState| states.iter().position(|x| *x == s);
+        let slowed = first(RobotState::Slowed).expect("slows");
+        let stopped = first(RobotState::Stopped).expect("stops");
+        assert!(slowed < stopped);
+        let resumed = states[stopped..]
+            .iter()
+            .position(|s| *s == RobotState::Moving)
+            .expect("resumes when clear");
+        assert!(resumed > 0);
+        // Without monitoring the arm runs into the hand.
+        let mut off = SafetyMonitor::new(
+            SafetySpec {
+                mode: SafetyMode::Off,
+                ..spec
+            },
+            0.5,
+            17.0,
+            0.04,
+        );
+        let d = off.decide(0.0, [0.05, 0.0, 0.0], &LineRobot { x: 0.0, full: 1.0 }, dt);
+        assert_eq!(d.speed_override, 1.0);
+    }
+
+    #[test]
+    fn pfl_slows_only_an_arm_faster_than_its_cap() {
+        let spec = SafetySpec {
+            mode: SafetyMode::Pfl,
+            ..SafetySpec::default()
+        };
+        let cap = spec.pfl_speed_limit(17.0, 0.0);
+        let settle = |full: f64| {
+            let mut m = SafetyMonitor::new(spec.clone(), 0.5, 17.0, 0.04);
+            let robot = LineRobot { x: 0.0, full };
+            let mut k = 1.0;
+            for i in 0..480 {
+                k = m
+                    .decide(i as f64 / 240.0, [2.0, 0.0, 0.0], &robot, 1.0 / 240.0)
+                    .speed_override;
+            }
+            k
+        };
+        assert_eq!(settle(0.5 * cap), 1.0);
+        assert!((settle(2.0 * cap) - 0.5).abs() < 1e-9);
+        // A hand coming at 0.5 m/s takes its speed off the arm's cap.
+        let mut m = SafetyMonitor::new(spec.clone(), 0.5, 17.0, 0.04);
+        let robot = LineRobot { x: 0.0, full: cap };
+        let mut k = 1.0;
+        for i in 0..480 {
+            let t = i as f64 / 240.0;
+            k = m
+                .decide(t, [2.0 - 0.5 * t, 0.0, 0.0], &robot, 1.0 / 240.0)
+                .speed_override;
+        }
+        assert!((k - (cap - 0.5) / cap).abs() < 1e-6, "{k}");
     }
 
     #[test]

@@ -48,6 +48,18 @@ const WITHDRAW_S: f64 = 0.1;
 /// The longest the worker waits for a part still moving after it let go, seconds.
 const SETTLE_WAIT_S: f64 = 2.0;
 
+/// An idle hand's way back to where it rests (the scene's hand start): a person waiting for
+/// the next thing to do does not leave the hand over the parts.
+struct Return {
+    from: Vector3,
+    start_s: f64,
+    duration_s: f64,
+}
+
+/// The speed of a relaxed return to rest, m/s, and its shortest duration, s.
+const RETURN_SPEED_MPS: f64 = 0.4;
+const RETURN_MIN_S: f64 = 0.6;
+
 /// What the worker's hand is doing.
 struct HandJob {
     action: ActionId,
@@ -84,6 +96,7 @@ pub(crate) struct Truth<'a> {
     sensors: Sensors,
     progress: Progress,
     hand: Option<HandJob>,
+    returning: Option<Return>,
     robot: Option<RobotJob>,
     hover_z: f32,
     records: Vec<ActionRecord>,
@@ -119,6 +132,7 @@ impl<'a> Truth<'a> {
             sensors,
             progress: Progress::new(&setup.tree),
             hand: None,
+            returning: None,
             robot: None,
             records: Vec::new(),
             intervals: Vec::new(),
@@ -211,7 +225,11 @@ impl<'a> Truth<'a> {
             .copied();
         #[cfg(test)]
         let choice = self.force_choice.take().or(choice);
-        let Some(a) = choice else { return };
+        let Some(a) = choice else {
+            self.go_to_rest();
+            return;
+        };
+        self.returning = None;
         if self.progress.start(tree, a, Agent::Human).is_err() {
             return;
         }
@@ -355,10 +373,34 @@ impl<'a> Truth<'a> {
         }
     }
 
-    /// The hand follows the worker's path, at the height its phase needs.
+    /// With nothing to do, the hand starts back to its rest (once, if it is away from it).
+    fn go_to_rest(&mut self) {
+        let rest = self.rest();
+        let from = self.world.hand_position();
+        let distance = (rest - from).length() as f64;
+        if self.returning.is_none() && distance > 0.01 {
+            self.returning = Some(Return {
+                from,
+                start_s: self.world.time,
+                duration_s: (distance / RETURN_SPEED_MPS).max(RETURN_MIN_S),
+            });
+        }
+    }
+
+    fn rest(&self) -> Vector3 {
+        let r = self.setup.scene.spec.hand.start;
+        Vector3::new(r[0] as f32, r[1] as f32, r[2] as f32)
+    }
+
+    /// The hand follows the worker's path, at the height its phase needs (or returns to rest).
     fn move_hand(&mut self, happened: &mut Happened) {
         let t = self.world.time;
         let Some(job) = self.hand.as_mut() else {
+            if let Some(r) = &self.returning {
+                let s = smoothstep((t - r.start_s) / r.duration_s) as f32;
+                let at = r.from + (self.rest() - r.from) * s;
+                self.world.move_hand(at);
+            }
             return;
         };
         let p = &job.perf;

@@ -229,3 +229,98 @@ fn the_belief_predicts_an_efficient_workers_remaining_time_closely() {
     assert!(error < 0.3, "mean |error| {error} s");
     assert!(r.predictions.iter().all(|p| p.recognised_correctly));
 }
+
+/// The desktop scene with another safety mode.
+fn with_safety(mode: tandem_cosim::SafetyMode) -> Setup {
+    let mut s = setup();
+    s.safety.mode = mode;
+    s
+}
+
+#[test]
+fn speed_and_separation_monitoring_slows_the_robot_and_keeps_it_off_the_hand() {
+    use tandem_cosim::SafetyMode;
+    let cfg = |seed| {
+        let mut c = EpisodeConfig::new(WorkerProfile::lazy(), Planner::Adaptive, seed);
+        c.time_limit_s = 60.0;
+        c
+    };
+    for seed in 0..3 {
+        let ssm = run_episode(&with_safety(SafetyMode::Ssm), &cfg(seed)).unwrap();
+        let off = run_episode(&with_safety(SafetyMode::Off), &cfg(seed)).unwrap();
+        let s = &ssm.safety;
+        assert_eq!(s.contacts_while_moving, 0, "seed {seed}: {s:?}");
+        assert!(
+            s.slowdown_s > 1.0 && s.protective_stops >= 1,
+            "seed {seed}: {s:?}"
+        );
+        assert_eq!(off.safety.slowdown_s, 0.0);
+        assert!(ssm.completion_s > off.completion_s, "seed {seed}");
+        // The hand held the robot back: its first action took far longer than planned.
+        let first = ssm.actions.iter().find(|r| r.agent != Agent::Human);
+        if let Some(r) = first {
+            let planned = r.planned_s.unwrap();
+            assert!(r.end_s - r.start_s > planned + 1.0, "seed {seed}: {r:?}");
+            assert_eq!(
+                r.estimated_s,
+                Some(planned),
+                "the prior: nothing learned yet"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_robots_estimates_learn_from_its_executions() {
+    // The adaptive planner takes the robot's duration as planned × the mean ratio executed /
+    // planned (prior 1, worth two actions): the second action's estimate carries the first's.
+    let cfg = EpisodeConfig::new(WorkerProfile::lazy(), Planner::Adaptive, 0);
+    let r = run_episode(&setup(), &cfg).unwrap();
+    let robot: Vec<_> = r
+        .actions
+        .iter()
+        .filter(|a| a.agent != Agent::Human)
+        .collect();
+    assert!(robot.len() >= 2, "{r:?}");
+    let ratio = |a: &tandem_cosim::ActionRecord| (a.end_s - a.start_s) / a.planned_s.unwrap();
+    let learned = (2.0 + ratio(robot[0])) / 3.0;
+    let used = robot[1].estimated_s.unwrap() / robot[1].planned_s.unwrap();
+    eprintln!(
+        "first ratio {:.4}, learned {learned:.4}, used {used:.4}",
+        ratio(robot[0])
+    );
+    assert!(
+        (used - learned).abs() < 2e-3,
+        "used {used}, learned {learned}"
+    );
+    assert!(
+        (used - 1.0).abs() > 5e-3,
+        "the correction did something: {used}"
+    );
+}
+
+#[test]
+fn a_part_dropped_by_too_fast_a_robot_is_redone() {
+    // The memory made as heavy as the fan (0.15 kg): the 4.7 N cup holds it at the scene's
+    // speed, but at 4× the robot's acceleration asks more than the cup holds. The part falls,
+    // the action is a failure, and it is done again.
+    let failures = |scale: f64| {
+        let mut s = setup();
+        s.scene.spec.objects[1].mass = 0.15;
+        s.scene.spec.robot.speed_scale = scale;
+        let mut failed = 0;
+        for seed in 0..3 {
+            let cfg = EpisodeConfig::new(WorkerProfile::lazy(), Planner::Robust, seed);
+            let r = run_episode(&s, &cfg).unwrap();
+            assert!(r.completed, "{scale}x seed {seed}: {r:?}");
+            assert!(r.placed.iter().all(|p| p.1), "{:?}", r.placed);
+            let mut names: Vec<&str> = r.actions.iter().map(|a| a.name.as_str()).collect();
+            names.sort();
+            assert_eq!(names, ["fan", "hood", "label", "memory", "tape"]);
+            failed += r.failures.failed_actions;
+        }
+        failed
+    };
+    assert_eq!(failures(1.0), 0);
+    assert!(failures(4.0) >= 1, "no part fell at 4x");
+}

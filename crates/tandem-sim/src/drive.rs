@@ -1,14 +1,14 @@
 //! The arm's drive: the motors carry gravity by feed-forward within the URDF effort limits, and
 //! how fast the arm's points move (measured, or predicted from joint velocities).
 //!
-//! Gravity acts on every link. Each step the controller applies, at each link's centre of mass,
-//! the force that cancels its weight. (The payload is not modelled by the controller: the
-//! tracking loop's integral action carries it, as on an arm that is not told what it holds.)
-//! Those forces reach the joints as τ_ff = Σᵢ Jᵢᵀ (−mᵢ g), the torque a real
-//! controller's gravity model commands; the tracking motor may then add at most
-//! `effort − |τ_ff|`, so the total torque at each joint stays within its effort limit. A pose
-//! whose gravity torque alone exceeds a limit cannot be held: the shortfall is reported
-//! ([`Arm::effort_shortfall`]) and the arm sags under the motor's bound.
+//! Gravity acts on every link. Each step the controller computes the joint torques that carry
+//! the links' weight, τ_ff = −Σᵢ Jᵢᵀ (mᵢ g) from the link Jacobians (a controller's gravity
+//! model), and each joint applies it — clamped to its URDF effort limit — as an action–reaction
+//! pair on the two links it joins. The tracking motor may then add at most `effort − |τ_ff|`,
+//! so the total torque at each joint stays within its effort limit. A pose whose gravity torque
+//! exceeds a limit cannot be held: the shortfall is reported ([`Arm::effort_shortfall`]) and
+//! the arm sags. (The payload is not modelled by the controller: the tracking loop's integral
+//! action carries it, as on an arm that is not told what it holds.)
 
 use rapier3d::prelude::*;
 
@@ -30,32 +30,59 @@ impl Arm {
         let Some(multibody) = mb.get_multibody_mut(self.multibody) else {
             return;
         };
+        // The gravity torque of every degree of freedom: τ = Σ Jᵢᵀ (mᵢ g, 0), the linear rows
+        // of each link's Jacobian meeting its weight at its centre of mass.
         let ndofs = multibody.ndofs();
-        let mut tau = vec![0.0f32; ndofs];
+        let mut gravity_tau = vec![0.0f32; ndofs];
         for link in multibody.links() {
-            let handle = link.rigid_body_handle();
-            let body = &mut bodies[handle];
-            body.reset_forces(false);
-            let force = -gravity * body.mass();
-            body.add_force(force, false);
             let j = multibody.body_jacobian(link.link_id());
             if j.ncols() != ndofs {
                 continue; // Before the first step the Jacobians are not sized yet.
             }
-            // τ += Jᵀ (force, 0): only the linear rows meet a force at the centre of mass.
-            let f = [force.x, force.y, force.z];
-            for (d, t) in tau.iter_mut().enumerate() {
-                *t += (0..3).map(|r| j[(r, d)] * f[r]).sum::<f32>();
+            let w = gravity * bodies[link.rigid_body_handle()].mass();
+            for (d, t) in gravity_tau.iter_mut().enumerate() {
+                *t += j[(0, d)] * w.x + j[(1, d)] * w.y + j[(2, d)] * w.z;
             }
         }
+        for link in multibody.links() {
+            let body = &mut bodies[link.rigid_body_handle()];
+            body.reset_forces(false);
+            body.reset_torques(false);
+        }
+        // Each joint's motor cancels its gravity torque, as far as its effort allows, applied
+        // as an action–reaction pair on the two links it joins (a torque about its axis, a
+        // force along it), which loads that joint alone; the tracking loop gets the rest.
         for (k, joint) in self.joints.iter().enumerate() {
-            let Some(link) = multibody.link_mut(joint.link_id) else {
+            let Some(link) = multibody.link(joint.link_id) else {
                 continue;
             };
-            let t = tau.get(link.assembly_id()).copied().unwrap_or(0.0);
-            self.gravity_torque[k] = t;
-            let headroom = (joint.max_effort - t.abs()).max(0.0);
-            link.joint.data.set_motor_max_force(joint.axis(), headroom);
+            let Some(parent) = link.parent_id().and_then(|p| multibody.link(p)) else {
+                continue;
+            };
+            let needed = -gravity_tau.get(link.assembly_id()).copied().unwrap_or(0.0);
+            self.gravity_torque[k] = needed;
+            let applied = needed.clamp(-joint.max_effort, joint.max_effort);
+            let (child, parent) = (link.rigid_body_handle(), parent.rigid_body_handle());
+            // The joint's axis in the world, as the multibody defines it: the column of this
+            // degree of freedom in its link's Jacobian (angular rows, or linear for a slider).
+            let jac = multibody.body_jacobian(joint.link_id);
+            let d = link.assembly_id();
+            if jac.ncols() != ndofs || d >= ndofs {
+                continue;
+            }
+            let row = if joint.prismatic { 0 } else { 3 };
+            let axis = Vector::new(jac[(row, d)], jac[(row + 1, d)], jac[(row + 2, d)]);
+            if joint.prismatic {
+                bodies[child].add_force(axis * applied, false);
+                bodies[parent].add_force(-axis * applied, false);
+            } else {
+                bodies[child].add_torque(axis * applied, false);
+                bodies[parent].add_torque(-axis * applied, false);
+            }
+            let headroom = joint.max_effort - applied.abs();
+            if let Some(l) = multibody.link_mut(joint.link_id) {
+                l.joint.data.set_motor_max_force(joint.axis(), headroom);
+            }
         }
     }
 

@@ -397,3 +397,65 @@ fn a_seven_joint_arm_with_fingers_works_too() {
     let r = estimate_and_execute(&mut w, tape, scene.area_of("tape").unwrap());
     assert_eq!(r.executed.outcome, Outcome::Placed, "{r:?}");
 }
+
+#[test]
+fn the_effort_limits_bound_the_motors() {
+    // Held at its home pose, the UR5's shoulder carries about 30 N·m of gravity: within its
+    // 150 N·m it holds still; bounded at 5 N·m it sags, and the shortfall names the joint.
+    let sag = |effort: Option<f32>| {
+        let mut w = World::new(&desktop()).unwrap();
+        if let Some(e) = effort {
+            w.arm.joints[1].max_effort = e;
+        }
+        let q0 = w.arm.joint_positions(&w.multibody_joints);
+        for _ in 0..240 {
+            w.step();
+        }
+        let q1 = w.arm.joint_positions(&w.multibody_joints);
+        ((q1[1] - q0[1]).abs(), w.arm.effort_shortfall())
+    };
+    let (held, none) = sag(None);
+    assert!(held < 1e-3, "{held}");
+    assert_eq!(none, None);
+    let (sagged, short) = sag(Some(5.0));
+    assert!(sagged > 0.05, "{sagged}");
+    let (joint, ratio) = short.expect("the shoulder cannot carry its weight");
+    assert_eq!(joint, 1);
+    assert!(ratio > 5.0, "{ratio}");
+    // A pick-and-place with that shoulder cannot follow its motion, and says why.
+    let mut w = World::new(&desktop()).unwrap();
+    w.arm.joints[1].max_effort = 5.0;
+    let r = estimate(
+        &w,
+        0,
+        desktop().area_of("fan").unwrap(),
+        &true_positions(&w),
+    );
+    assert!(
+        matches!(&r.outcome, Outcome::EffortLimited { joint, .. } if joint == "shoulder_lift_joint"),
+        "{r:?}"
+    );
+}
+
+#[test]
+fn too_fast_a_move_drops_the_part_the_cup_holds() {
+    // The fan (0.15 kg) on the 4.7 N cup: placed at the scene's speed, dropped at 4×, where the
+    // gripper's acceleration asks more of the cup than it holds.
+    let fan = |scale: f64| {
+        let scene = with_speed(scale);
+        let mut w = World::new(&scene).unwrap();
+        estimate_and_execute(&mut w, 0, scene.area_of("fan").unwrap()).executed
+    };
+    assert_eq!(fan(1.0).outcome, Outcome::Placed);
+    let fast = fan(4.0);
+    assert!(
+        matches!(fast.outcome, Outcome::Dropped { load_n } if load_n > 0.15 * 9.81),
+        "{fast:?}"
+    );
+    // A stronger cup holds it.
+    let mut scene = with_speed(4.0);
+    scene.spec.robot.grasp_force_n = 20.0;
+    let mut w = World::new(&scene).unwrap();
+    let r = estimate_and_execute(&mut w, 0, scene.area_of("fan").unwrap());
+    assert_eq!(r.executed.outcome, Outcome::Placed, "{r:?}");
+}
