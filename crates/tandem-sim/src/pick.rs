@@ -31,6 +31,9 @@ use crate::world::{World, REST_SPEED};
 pub const APPROACH: f32 = 0.10;
 /// How far the tool may be from the object's top face to take it, metres.
 pub const GRASP_TOLERANCE: f32 = 0.01;
+/// How far from its planned pick pose the target must be seen to count as taken, metres: far
+/// beyond a camera's few millimetres of noise, well within the 6 cm a carried part is lifted.
+pub const TAKEN_DISTANCE: f32 = 0.03;
 /// Gap between the object and the table when it is let go, metres.
 const DROP: f32 = 0.003;
 /// Longest wait for the object to settle after release, seconds.
@@ -273,7 +276,7 @@ impl PickPlace {
         let moved_m = self
             .target_seen
             .map_or(0.0, |p| (p - self.pick_at).length());
-        if self.held.is_none() && self.current <= 1 && moved_m > GRASP_TOLERANCE {
+        if self.held.is_none() && self.current <= 1 && moved_m > TAKEN_DISTANCE {
             world.arm.hold(&mut world.multibody_joints);
             world.step();
             return Some(self.report(world, Outcome::Conflict { moved_m }));
