@@ -27,6 +27,37 @@ pub struct Cell {
     pub incomplete: usize,
     pub failed_actions: usize,
     pub conflicts: usize,
+    pub safety: CellSafety,
+}
+
+/// What safety did over a cell's episodes.
+#[derive(Debug, Clone, Serialize)]
+pub struct CellSafety {
+    /// The smallest hand–arm separation of any episode, m.
+    pub min_separation_m: f64,
+    /// Sums over the episodes.
+    pub protective_stops: usize,
+    pub contacts_while_moving: usize,
+    pub contacts_while_stopped: usize,
+    /// Mean time lost to the speed override per episode, s.
+    pub mean_slowdown_s: f64,
+    /// The largest contact force of any episode, N.
+    pub max_contact_force_n: f64,
+}
+
+fn cell_safety(rows: &[&Row]) -> CellSafety {
+    let sum = |f: fn(&Row) -> usize| rows.iter().map(|r| f(r)).sum();
+    let fold = |f: fn(&Row) -> f64, init: f64, g: fn(f64, f64) -> f64| {
+        rows.iter().map(|r| f(r)).fold(init, g)
+    };
+    CellSafety {
+        min_separation_m: fold(|r| r.min_hand_arm_distance_m, f64::INFINITY, f64::min),
+        protective_stops: sum(|r| r.protective_stops),
+        contacts_while_moving: sum(|r| r.contacts_while_moving),
+        contacts_while_stopped: sum(|r| r.contacts_while_stopped),
+        mean_slowdown_s: fold(|r| r.ssm_slowdown_s, 0.0, |a, b| a + b) / rows.len().max(1) as f64,
+        max_contact_force_n: fold(|r| r.max_contact_force_n, 0.0, f64::max),
+    }
 }
 
 /// Planner a against planner b on the same seeds: diff = a − b.
@@ -101,6 +132,7 @@ pub fn cell(worker: &str, planner: Planner, rows: &[&Row]) -> Cell {
         incomplete: rows.iter().filter(|r| !r.completed).count(),
         failed_actions: rows.iter().map(|r| r.failed_actions).sum(),
         conflicts: rows.iter().map(|r| r.conflicts).sum(),
+        safety: cell_safety(rows),
     }
 }
 
@@ -224,6 +256,25 @@ pub fn print_table(cells: &[Cell], pairs: &[Paired], calib: &[Calibration], seed
             c.failed_actions,
             c.conflicts,
             paper
+        );
+    }
+    println!("Safety (contacts are counted at their onset; forces from the hand's stiffness):");
+    println!(
+        "  {:<10} {:<9} {:>9} {:>6} {:>11} {:>15} {:>16} {:>8}",
+        "worker", "planner", "min sep m", "stops", "slowed s/ep", "contacts moving", "contacts standing", "max N"
+    );
+    for c in cells {
+        let s = &c.safety;
+        println!(
+            "  {:<10} {:<9} {:>9.3} {:>6} {:>11.2} {:>15} {:>16} {:>8.1}",
+            c.worker,
+            c.planner,
+            s.min_separation_m,
+            s.protective_stops,
+            s.mean_slowdown_s,
+            s.contacts_while_moving,
+            s.contacts_while_stopped,
+            s.max_contact_force_n
         );
     }
     println!("Paired differences (a − b, same seed; a win: a faster by more than 1 ms):");
