@@ -9,7 +9,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use rayon::prelude::*;
-use tandem_cosim::{run_episode, EpisodeConfig, EpisodeResult, Planner};
+use tandem_cosim::{run_episode, EpisodeConfig, EpisodeResult, Planner, SafetyMode, Setup};
 use tandem_human::worker::WorkerProfile;
 
 use crate::progress::Progress;
@@ -139,12 +139,11 @@ impl Row {
 
 /// Runs this shard's episodes in parallel; rows in job order.
 pub fn run_cells(
-    scene: &Path,
+    setup: &Setup,
     seeds: u64,
     shard: Shard,
     progress: &Progress,
 ) -> Result<Vec<Row>, UsageError> {
-    let setup = crate::run_cmd::setup(scene)?;
     let mine: Vec<Job> = jobs(seeds)
         .into_iter()
         .filter(|j| shard.takes(j.index))
@@ -155,7 +154,7 @@ pub fn run_cells(
         .map(|job| {
             let profile = WorkerProfile::named(job.worker)
                 .ok_or_else(|| format!("unknown worker {}", job.worker))?;
-            let r = run_episode(&setup, &EpisodeConfig::new(profile, job.planner, job.seed))
+            let r = run_episode(setup, &EpisodeConfig::new(profile, job.planner, job.seed))
                 .map_err(|e| e.to_string())?;
             progress.inc();
             Ok(Row::new(job, &r))
@@ -166,10 +165,11 @@ pub fn run_cells(
 }
 
 /// The parameters that make a compare sweep, as its shard files record them.
-pub fn run_identity(scene: &Path, seeds: u64) -> Result<String, UsageError> {
+pub fn run_identity(scene: &Path, setup: &Setup, seeds: u64) -> Result<String, UsageError> {
     Ok(serde_json::json!({
         "scene": scene.display().to_string(),
         "scene_fnv64": shard::scene_digest(scene)?,
+        "safety": setup.safety.mode.name(),
         "seeds": seeds,
         "workers": WORKERS,
         "planners": PLANNERS.map(|p| p.name()),
@@ -187,14 +187,15 @@ pub struct Options<'a> {
     pub shard: Shard,
     /// Record the best and the worst episode of each cell into this folder.
     pub record_dir: Option<&'a Path>,
+    /// The safety mode instead of the scene's.
+    pub safety: Option<SafetyMode>,
 }
 
 /// Records the best and the worst episode (by completion time; the lower seed on a tie) of
 /// every cell again, into `dir` as `WORKER_PLANNER_best_seedS.rrd` and `..._worst_...`: the
 /// same seed gives the same episode, so these are the episodes the table counted.
-fn record_extremes(scene: &Path, rows: &[Row], dir: &Path) -> Result<(), UsageError> {
+fn record_extremes(setup: &Setup, rows: &[Row], dir: &Path) -> Result<(), UsageError> {
     std::fs::create_dir_all(dir).map_err(|e| UsageError(format!("{}: {e}", dir.display())))?;
-    let setup = crate::run_cmd::setup(scene)?;
     let mut wanted = Vec::new();
     for worker in WORKERS {
         for planner in PLANNERS {
@@ -225,7 +226,7 @@ fn record_extremes(scene: &Path, rows: &[Row], dir: &Path) -> Result<(), UsageEr
                 .ok_or_else(|| UsageError(format!("unknown worker {worker}")))?;
             let path = dir.join(format!("{worker}_{planner}_{which}_seed{seed}.rrd"));
             crate::run_cmd::episode(
-                &setup,
+                setup,
                 &EpisodeConfig::new(profile, planner, seed),
                 Some(&path),
                 None,
@@ -251,10 +252,11 @@ pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
         ));
     }
     shard::needs_csv(o.shard, o.csv)?;
-    let identity = run_identity(scene, o.seeds)?;
+    let setup = crate::run_cmd::setup(scene, o.safety)?;
+    let identity = run_identity(scene, &setup, o.seeds)?;
     let started = Instant::now();
     let progress = Progress::new("episodes", o.shard);
-    let rows = run_cells(scene, o.seeds, o.shard, &progress)?;
+    let rows = run_cells(&setup, o.seeds, o.shard, &progress)?;
     let wall = started.elapsed().as_secs_f64();
     if let Some(path) = o.csv {
         let lines: Vec<(usize, String)> = rows.iter().map(|r| (r.job, r.to_csv())).collect();
@@ -263,7 +265,7 @@ pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
         }
     }
     if let Some(dir) = o.record_dir {
-        record_extremes(scene, &rows, dir)?;
+        record_extremes(&setup, &rows, dir)?;
     }
     crate::stats::report(&rows, o.seeds, o.json, o.timing.then_some(wall))
 }

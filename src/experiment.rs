@@ -20,7 +20,7 @@ pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError
     );
     std::fs::create_dir_all(recordings)
         .map_err(|e| UsageError(format!("{}: {e}", recordings.display())))?;
-    let setup = crate::run_cmd::setup(scene)?;
+    let setup = crate::run_cmd::setup(scene, None)?;
     // One recorded episode per cell (seed 0), for the viewer.
     println!("Recordings (seed 0), open with `rerun FILE.rrd`:");
     for worker in WORKERS {
@@ -59,7 +59,7 @@ pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError
         }
     }
     let rows = run_cells(
-        scene,
+        &setup,
         seeds,
         Shard::ALL,
         &Progress::new("episodes", Shard::ALL),

@@ -20,6 +20,7 @@ mod shard;
 mod stats;
 mod trace;
 mod tune_cmd;
+mod tune_plot;
 
 /// The default scene, relative to the workspace root.
 const DEFAULT_SCENE: &str = "scenes/desktop_assembly.toml";
@@ -83,6 +84,9 @@ enum Command {
         /// protective distance, the speed override and the robot's state.
         #[arg(long)]
         trace: Option<PathBuf>,
+        /// `ssm`, `pfl` or `off` instead of the scene's `[safety] mode`.
+        #[arg(long)]
+        safety: Option<String>,
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
@@ -112,6 +116,9 @@ enum Command {
         /// folder, named after worker, planner and seed.
         #[arg(long)]
         record_dir: Option<PathBuf>,
+        /// `ssm`, `pfl` or `off` instead of the scene's `[safety] mode`.
+        #[arg(long)]
+        safety: Option<String>,
     },
     /// Combine the shard files of one `compare` or `tune` sweep into what the unsharded run prints.
     Merge {
@@ -174,6 +181,22 @@ enum Command {
         /// Run only shard I of N of the speed scales (`auto/N` as for compare); needs --csv.
         #[arg(long)]
         shard: Option<String>,
+        /// Also run N seeded co-simulated episodes at each speed scale.
+        #[arg(long)]
+        episodes: Option<u64>,
+        /// The worker of the episodes (as for `run`).
+        #[arg(long, default_value = "efficient")]
+        worker: String,
+        /// The planner of the episodes.
+        #[arg(long, default_value = "robust")]
+        planner: String,
+        /// `ssm`, `pfl` or `off` instead of the scene's `[safety] mode`, for the episodes.
+        #[arg(long)]
+        safety: Option<String>,
+        /// Plot completion time and the safety figures against the speed scale (SVG; needs
+        /// --episodes).
+        #[arg(long)]
+        svg: Option<PathBuf>,
     },
     /// Show a scene's task, the robot's measured durations, and the baseline and robust plans at its start (the default command).
     Task {
@@ -235,21 +258,29 @@ fn main() -> ExitCode {
             gantt,
             record,
             trace,
+            safety,
             json,
             timing,
-        }) => run_cmd::run(
-            &locate(scene),
-            &worker,
-            &planner,
-            seed,
-            run_cmd::Outputs {
-                gantt: gantt.as_deref(),
-                record: record.as_deref(),
-                trace: trace.as_deref(),
-                json,
-                timing,
-            },
-        ),
+        }) => safety
+            .as_deref()
+            .map(run_cmd::safety_mode)
+            .transpose()
+            .and_then(|safety| {
+                run_cmd::run(
+                    &locate(scene),
+                    &worker,
+                    &planner,
+                    seed,
+                    run_cmd::Outputs {
+                        gantt: gantt.as_deref(),
+                        record: record.as_deref(),
+                        trace: trace.as_deref(),
+                        safety,
+                        json,
+                        timing,
+                    },
+                )
+            }),
         Some(Command::Compare {
             scene,
             seeds,
@@ -258,7 +289,9 @@ fn main() -> ExitCode {
             timing,
             shard,
             record_dir,
+            safety,
         }) => shard_of(shard.as_deref()).and_then(|shard| {
+            let safety = safety.as_deref().map(run_cmd::safety_mode).transpose()?;
             compare_cmd::run(
                 &locate(scene),
                 compare_cmd::Options {
@@ -268,6 +301,7 @@ fn main() -> ExitCode {
                     timing,
                     shard,
                     record_dir: record_dir.as_deref(),
+                    safety,
                 },
             )
         }),
@@ -297,14 +331,32 @@ fn main() -> ExitCode {
             json,
             csv,
             shard,
+            episodes,
+            worker,
+            planner,
+            safety,
+            svg,
         }) => shard_of(shard.as_deref()).and_then(|shard| {
+            let scene = locate(scene);
+            let episodes = match episodes {
+                Some(n) => Some(tune_cmd::EpisodeOptions {
+                    n,
+                    worker: run_cmd::worker(&scene, &worker)?,
+                    worker_name: worker,
+                    planner: run_cmd::planner(&planner)?,
+                    safety: safety.as_deref().map(run_cmd::safety_mode).transpose()?,
+                }),
+                None => None,
+            };
             tune_cmd::run(
-                &locate(scene),
+                &scene,
                 tune_cmd::Options {
                     scales: &speed_scale,
                     json,
                     csv: csv.as_deref(),
                     shard,
+                    episodes,
+                    svg: svg.as_deref(),
                 },
             )
         }),

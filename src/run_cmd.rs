@@ -4,8 +4,8 @@ use std::path::Path;
 
 use serde::Serialize;
 use tandem_cosim::{
-    run_recorded, EpisodeConfig, EpisodeResult, NoRecorder, Planner, Recorder, SafetyReport, Setup,
-    Tee,
+    run_recorded, EpisodeConfig, EpisodeResult, NoRecorder, Planner, Recorder, SafetyMode,
+    SafetyReport, Setup, Tee,
 };
 use tandem_human::worker::{workers_from_toml, WorkerProfile};
 use tandem_rerun::RerunRecorder;
@@ -97,8 +97,19 @@ pub fn planner(name: &str) -> Result<Planner, UsageError> {
     })
 }
 
-pub fn setup(scene: &Path) -> Result<Setup, UsageError> {
-    Setup::load(scene).map_err(|e| UsageError(e.to_string()))
+/// The scene's setup, with `safety` instead of its safety mode when given.
+pub fn setup(scene: &Path, safety: Option<SafetyMode>) -> Result<Setup, UsageError> {
+    let mut setup = Setup::load(scene).map_err(|e| UsageError(e.to_string()))?;
+    if let Some(mode) = safety {
+        setup.safety.mode = mode;
+    }
+    Ok(setup)
+}
+
+/// A `--safety` argument.
+pub fn safety_mode(name: &str) -> Result<SafetyMode, UsageError> {
+    SafetyMode::named(name)
+        .ok_or_else(|| UsageError(format!("unknown safety mode `{name}` (ssm, pfl or off)")))
 }
 
 /// Runs one episode, recording it to `record` and tracing it to `trace` when given.
@@ -144,6 +155,8 @@ pub struct Outputs<'a> {
     pub gantt: Option<&'a Path>,
     pub record: Option<&'a Path>,
     pub trace: Option<&'a Path>,
+    /// The safety mode instead of the scene's.
+    pub safety: Option<SafetyMode>,
     pub json: bool,
     pub timing: bool,
 }
@@ -159,11 +172,12 @@ pub fn run(
         gantt,
         record,
         trace,
+        safety,
         json,
         timing,
     } = out;
     let cfg = EpisodeConfig::new(worker(scene, worker_name)?, planner(planner_name)?, seed);
-    let setup = setup(scene)?;
+    let setup = setup(scene, safety)?;
     let r = episode(&setup, &cfg, record, trace)?;
     if let Some(path) = gantt {
         let title = format!("{worker_name} worker, {planner_name} planner, seed {seed}");

@@ -101,7 +101,7 @@ struct Output<'a> {
 }
 
 /// The mean of `x` and its 95% t interval.
-fn mean_ci(x: &[f64]) -> (f64, f64, [f64; 2]) {
+pub fn mean_ci(x: &[f64]) -> (f64, f64, [f64; 2]) {
     let n = x.len();
     let mean = x.iter().sum::<f64>() / n.max(1) as f64;
     let var = if n > 1 {
@@ -261,7 +261,14 @@ pub fn print_table(cells: &[Cell], pairs: &[Paired], calib: &[Calibration], seed
     println!("Safety (contacts are counted at their onset; forces from the hand's stiffness):");
     println!(
         "  {:<10} {:<9} {:>9} {:>6} {:>11} {:>15} {:>16} {:>8}",
-        "worker", "planner", "min sep m", "stops", "slowed s/ep", "contacts moving", "contacts standing", "max N"
+        "worker",
+        "planner",
+        "min sep m",
+        "stops",
+        "slowed s/ep",
+        "contacts moving",
+        "contacts standing",
+        "max N"
     );
     for c in cells {
         let s = &c.safety;

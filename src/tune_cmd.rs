@@ -1,4 +1,6 @@
-//! `tandem tune`: the robot's actions of a scene, in the physics world, at several speeds.
+//! `tandem tune`: the robot's actions of a scene, in the physics world, at several speeds; with
+//! `--episodes N`, N co-simulated episodes of a worker and a planner at each speed too (the
+//! line engineer's question: is a faster robot worth it with a person at the bench?).
 //!
 //! Each speed scale is one job; `--shard I/N` runs every N-th and writes its rows for
 //! `tandem merge`, which prints exactly what the unsharded run prints.
@@ -6,7 +8,11 @@
 use std::path::Path;
 
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use tandem_cosim::{
+    run_episode, ActionRecord, Agent, EpisodeConfig, EpisodeResult, Planner, SafetyMode, Setup,
+};
+use tandem_human::worker::WorkerProfile;
 use tandem_sim::pick::{estimate_and_execute, Outcome, Report};
 use tandem_sim::scene::{AreaSpec, Scene};
 use tandem_sim::world::World;
@@ -16,20 +22,50 @@ use crate::progress::Progress;
 use crate::shard::{self, Shard};
 use crate::UsageError;
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// One robot action of the lone-robot run: the estimate the planner starts from (the planned
+/// motion), the full-physics dry run, the execution.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Action {
     name: String,
+    /// The planned motion at this speed (IK and the time law): the timing model's prior.
     estimated_s: f64,
+    /// A dry run of the action in a copy of the world: with nobody near, the execution.
+    dry_run_s: f64,
     executed_s: f64,
+    /// The largest joint tracking error while it moved, rad.
+    tracking_error_rad: f64,
     placed: bool,
     /// What happened, in words.
     outcome: String,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// Co-simulated episodes at one speed scale.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Episodes {
+    pub n: usize,
+    /// Completion time: mean and 95% interval (an incomplete episode counts with its limit).
+    pub mean_s: f64,
+    pub ci95_s: [f64; 2],
+    pub incomplete: usize,
+    /// Mean time per episode the safety override cost the robot, s.
+    pub ssm_slowdown_s: f64,
+    /// Over all episodes: protective stops, parts the cup dropped, contacts while the arm moved.
+    pub protective_stops: usize,
+    pub drops: usize,
+    pub contacts_while_moving: usize,
+    /// The smallest hand–arm separation of any episode, m.
+    pub min_separation_m: f64,
+    /// Robot actions placed: mean of executed − estimated (s), and the largest tracking error.
+    pub estimate_error_s: f64,
+    pub tracking_error_rad: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Run {
-    speed_scale: f64,
+    pub speed_scale: f64,
     actions: Vec<Action>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub episodes: Option<Episodes>,
 }
 
 #[derive(Serialize)]
@@ -89,57 +125,89 @@ fn robot_work(path: &Path, scene: &Scene) -> Result<Vec<(String, usize, AreaSpec
 }
 
 /// One speed scale: every robot action one after another from the home pose.
-fn run_scale(
+fn lone_robot(
     path: &Path,
     scene: &Scene,
     work: &[(String, usize, AreaSpec)],
     scale: f64,
-) -> Result<Run, UsageError> {
+) -> Result<Vec<Action>, UsageError> {
     let mut scene = scene.clone();
     scene.spec.robot.speed_scale = scale;
     let mut world =
         World::new(&scene).map_err(|e| UsageError(format!("{}: {e}", path.display())))?;
-    let actions = work
+    Ok(work
         .iter()
         .map(|(name, object, area)| {
             let r = estimate_and_execute(&mut world, *object, area);
             Action {
                 name: name.clone(),
-                estimated_s: r.estimate.duration_s,
+                estimated_s: r.executed.planned_s,
+                dry_run_s: r.estimate.duration_s,
                 executed_s: r.executed.duration_s,
+                tracking_error_rad: r.executed.tracking_error as f64,
                 placed: r.executed.placed(),
                 outcome: describe(&r.executed),
             }
         })
+        .collect())
+}
+
+/// `e.n` seeded episodes of the worker and planner with the robot at `scale`.
+fn episodes(
+    setup: &Setup,
+    e: &EpisodeOptions,
+    scale: f64,
+    progress: &Progress,
+) -> Result<Episodes, UsageError> {
+    let mut setup = setup.clone();
+    setup.scene.spec.robot.speed_scale = scale;
+    let results: Vec<EpisodeResult> = (0..e.n)
+        .into_par_iter()
+        .map(|seed| {
+            let cfg = EpisodeConfig::new(e.worker.clone(), e.planner, seed);
+            let r = run_episode(&setup, &cfg).map_err(|err| UsageError(err.to_string()));
+            progress.inc();
+            r
+        })
+        .collect::<Result<_, _>>()?;
+    let times: Vec<f64> = results.iter().map(|r| r.completion_s).collect();
+    let (mean_s, _, ci95_s) = crate::stats::mean_ci(&times);
+    let robot: Vec<&ActionRecord> = results
+        .iter()
+        .flat_map(|r| r.actions.iter().filter(|a| a.agent != Agent::Human))
         .collect();
-    Ok(Run {
-        speed_scale: scale,
-        actions,
+    let errors: Vec<f64> = robot
+        .iter()
+        .filter_map(|a| Some(a.end_s - a.start_s - a.estimated_s?))
+        .collect();
+    let sum = |f: fn(&EpisodeResult) -> usize| results.iter().map(f).sum::<usize>();
+    Ok(Episodes {
+        n: results.len(),
+        mean_s,
+        ci95_s,
+        incomplete: results.iter().filter(|r| !r.completed).count(),
+        ssm_slowdown_s: results.iter().map(|r| r.safety.slowdown_s).sum::<f64>()
+            / results.len().max(1) as f64,
+        protective_stops: sum(|r| r.safety.protective_stops),
+        drops: sum(|r| r.failures.drops),
+        contacts_while_moving: sum(|r| r.safety.contacts_while_moving),
+        min_separation_m: results
+            .iter()
+            .map(|r| r.safety.min_separation_m)
+            .fold(f64::INFINITY, f64::min),
+        estimate_error_s: errors.iter().sum::<f64>() / errors.len().max(1) as f64,
+        tracking_error_rad: robot
+            .iter()
+            .filter_map(|a| a.tracking_error_rad)
+            .fold(0.0, f64::max),
     })
 }
 
-/// A run as one shard row: the speed scale, then name, estimated, executed, placed, outcome
-/// for each action (CSV-quoted; floats in shortest round-trip form).
+/// A run as one shard row: its JSON, CSV-quoted (serde_json writes floats in their shortest
+/// round-trip form, so the merge reads back the same numbers).
 fn to_row(run: &Run) -> Result<String, UsageError> {
-    let mut w = csv::WriterBuilder::new()
-        .has_headers(false)
-        .terminator(csv::Terminator::Any(b'\n'))
-        .from_writer(Vec::new());
-    let mut fields = vec![run.speed_scale.to_string()];
-    for a in &run.actions {
-        fields.extend([
-            a.name.clone(),
-            a.estimated_s.to_string(),
-            a.executed_s.to_string(),
-            a.placed.to_string(),
-            a.outcome.clone(),
-        ]);
-    }
-    let err = |e: &dyn std::fmt::Display| UsageError(format!("writing a row: {e}"));
-    w.write_record(&fields).map_err(|e| err(&e))?;
-    let bytes = w.into_inner().map_err(|e| err(&e))?;
-    let text = String::from_utf8(bytes).map_err(|e| err(&e))?;
-    Ok(text.trim_end_matches('\n').to_string())
+    let json = serde_json::to_string(run).map_err(|e| UsageError(format!("writing a row: {e}")))?;
+    Ok(format!("\"{}\"", json.replace('"', "\"\"")))
 }
 
 fn from_row(job: usize, text: &str) -> Result<Run, String> {
@@ -152,43 +220,38 @@ fn from_row(job: usize, text: &str) -> Result<Run, String> {
         .next()
         .ok_or_else(|| bad("empty row"))?
         .map_err(|e| bad(&e.to_string()))?;
-    let f: Vec<&str> = rec.iter().collect();
-    if f.is_empty() || !(f.len() - 1).is_multiple_of(5) {
-        return Err(bad("expected a speed scale and five fields per action"));
-    }
-    let num = |v: &str| {
-        v.parse::<f64>()
-            .map_err(|_| bad(&format!("`{v}` is not a number")))
-    };
-    let actions = f[1..]
-        .chunks(5)
-        .map(|a| {
-            Ok(Action {
-                name: a[0].to_string(),
-                estimated_s: num(a[1])?,
-                executed_s: num(a[2])?,
-                placed: a[3]
-                    .parse()
-                    .map_err(|_| bad(&format!("`{}` is not true or false", a[3])))?,
-                outcome: a[4].to_string(),
-            })
-        })
-        .collect::<Result<Vec<_>, String>>()?;
-    Ok(Run {
-        speed_scale: num(f[0])?,
-        actions,
-    })
+    let field = rec.get(0).ok_or_else(|| bad("empty row"))?;
+    serde_json::from_str(field).map_err(|e| bad(&e.to_string()))
 }
 
 /// The parameters that make a tune sweep, as its shard files record them.
-fn run_identity(path: &Path, scales: &[f64]) -> Result<String, UsageError> {
+fn run_identity(path: &Path, o: &Options) -> Result<String, UsageError> {
+    let episodes = o.episodes.as_ref().map(|e| {
+        serde_json::json!({
+            "n": e.n,
+            "worker": e.worker_name,
+            "planner": e.planner.name(),
+            "safety": e.safety.map(|m| m.name()),
+        })
+    });
     Ok(serde_json::json!({
         "scene": path.display().to_string(),
         "scene_fnv64": shard::scene_digest(path)?,
-        "speed_scales": scales,
+        "speed_scales": o.scales,
+        "episodes": episodes,
         "version": env!("CARGO_PKG_VERSION"),
     })
     .to_string())
+}
+
+/// Co-simulated episodes at each speed scale: how many, with whom.
+pub struct EpisodeOptions {
+    pub n: u64,
+    pub worker: WorkerProfile,
+    pub worker_name: String,
+    pub planner: Planner,
+    /// The safety mode instead of the scene's.
+    pub safety: Option<SafetyMode>,
 }
 
 /// What `tandem tune` is asked for.
@@ -197,6 +260,9 @@ pub struct Options<'a> {
     pub json: bool,
     pub csv: Option<&'a Path>,
     pub shard: Shard,
+    pub episodes: Option<EpisodeOptions>,
+    /// Plot completion time and the safety figures against the speed scale (needs episodes).
+    pub svg: Option<&'a Path>,
 }
 
 pub fn run(path: &Path, o: Options) -> Result<(), UsageError> {
@@ -206,9 +272,21 @@ pub fn run(path: &Path, o: Options) -> Result<(), UsageError> {
         )));
     }
     shard::needs_csv(o.shard, o.csv)?;
-    let identity = run_identity(path, o.scales)?;
+    if o.svg.is_some() && o.episodes.is_none() {
+        return Err(UsageError("--svg plots the episodes: give --episodes N".into()));
+    }
+    if o.episodes.as_ref().is_some_and(|e| e.n < 2) {
+        return Err(UsageError(
+            "--episodes must be at least 2 (an interval needs two episodes)".into(),
+        ));
+    }
+    let identity = run_identity(path, &o)?;
     let scene = Scene::load(path).map_err(|e| UsageError(e.to_string()))?;
     let work = robot_work(path, &scene)?;
+    let setup = match &o.episodes {
+        Some(e) => Some(crate::run_cmd::setup(path, e.safety)?),
+        None => None,
+    };
     let mine: Vec<(usize, f64)> = o
         .scales
         .iter()
@@ -216,16 +294,29 @@ pub fn run(path: &Path, o: Options) -> Result<(), UsageError> {
         .enumerate()
         .filter(|(i, _)| o.shard.takes(*i))
         .collect();
-    let progress = Progress::new("speed scales", o.shard);
-    progress.start(mine.len());
+    let per_scale = o.episodes.as_ref().map_or(1, |e| e.n as usize);
+    let unit = if o.episodes.is_some() { "episodes" } else { "speed scales" };
+    let progress = Progress::new(unit, o.shard);
+    progress.start(mine.len() * per_scale);
     let runs: Vec<(usize, Run)> = mine
         .par_iter()
         .map(|&(i, scale)| {
-            let r = run_scale(path, &scene, &work, scale);
-            progress.inc();
-            r.map(|r| (i, r))
+            let actions = lone_robot(path, &scene, &work, scale)?;
+            let episodes = match (&setup, &o.episodes) {
+                (Some(s), Some(e)) => Some(episodes(s, e, scale, &progress)?),
+                _ => {
+                    progress.inc();
+                    None
+                }
+            };
+            let run = Run {
+                speed_scale: scale,
+                actions,
+                episodes,
+            };
+            Ok((i, run))
         })
-        .collect::<Result<_, _>>()?;
+        .collect::<Result<_, UsageError>>()?;
     progress.finish();
     if let Some(csv_path) = o.csv {
         let rows = runs
@@ -237,10 +328,13 @@ pub fn run(path: &Path, o: Options) -> Result<(), UsageError> {
         }
     }
     let runs: Vec<Run> = runs.into_iter().map(|r| r.1).collect();
+    if let Some(svg) = o.svg {
+        crate::tune_plot::write(svg, &runs)?;
+    }
     report(path, &runs, o.json)
 }
 
-const ROW_HEADER: &str = "speed_scale,[name,estimated_s,executed_s,placed,outcome]...";
+const ROW_HEADER: &str = "run";
 
 /// The runs of a whole tune sweep, from shard rows in job order.
 pub fn runs_from_rows(rows: &[(usize, String)]) -> Result<Vec<Run>, UsageError> {
@@ -265,12 +359,36 @@ pub fn report(path: &Path, runs: &[Run], json: bool) -> Result<(), UsageError> {
         println!("  speed scale {}:", r.speed_scale);
         for a in &r.actions {
             println!(
-                "    {:<8} estimated {:>6.2} s  executed {:>6.2} s  {}",
-                a.name, a.estimated_s, a.executed_s, a.outcome
+                "    {:<8} planned {:>5.2} s  dry run {:>5.2} s  executed {:>5.2} s  tracking {:>5.1} mrad  {}",
+                a.name,
+                a.estimated_s,
+                a.dry_run_s,
+                a.executed_s,
+                1e3 * a.tracking_error_rad,
+                a.outcome
             );
         }
         let total: f64 = r.actions.iter().map(|a| a.executed_s).sum();
-        println!("    {:<8} {:>39.2} s", "total", total);
+        println!("    {:<8} {:>57.2} s", "total", total);
+        if let Some(e) = &r.episodes {
+            println!(
+                "    {} episodes: {:.2} s [{:.2}, {:.2}], {} incomplete; slowed {:.2} s/episode, \
+                 {} protective stops, {} drops, {} contacts while moving, closest {:.3} m; \
+                 robot executed − estimated {:+.2} s, tracking error up to {:.1} mrad",
+                e.n,
+                e.mean_s,
+                e.ci95_s[0],
+                e.ci95_s[1],
+                e.incomplete,
+                e.ssm_slowdown_s,
+                e.protective_stops,
+                e.drops,
+                e.contacts_while_moving,
+                e.min_separation_m,
+                e.estimate_error_s,
+                1e3 * e.tracking_error_rad
+            );
+        }
     }
     Ok(())
 }

@@ -307,6 +307,9 @@ fn robot_ended(
         log.placed_estimates.push((e.action, estimate));
         timing.learn(e.planned_s, e.duration_s);
     }
+    if matches!(e.outcome, tandem_sim::pick::Outcome::Dropped { .. }) {
+        log.failures.drops += 1;
+    }
     let name = &setup.tree.action(e.action).name;
     if e.outcome != tandem_sim::pick::Outcome::Placed {
         recorder.log(e.t, &format!("robot {name}: {:?}", e.outcome));

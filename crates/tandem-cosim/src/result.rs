@@ -72,6 +72,8 @@ pub struct Failures {
     pub conflicts: usize,
     /// The belief renamed the human's action (a revision replans).
     pub revisions: usize,
+    /// Robot actions whose part the suction cup could not hold (among the failed actions).
+    pub drops: usize,
 }
 
 /// What an episode measured.

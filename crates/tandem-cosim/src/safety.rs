@@ -44,6 +44,12 @@ pub enum SafetyMode {
 }
 
 impl SafetyMode {
+    pub const ALL: [SafetyMode; 3] = [SafetyMode::Ssm, SafetyMode::Pfl, SafetyMode::Off];
+
+    pub fn named(name: &str) -> Option<SafetyMode> {
+        SafetyMode::ALL.into_iter().find(|m| m.name() == name)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             SafetyMode::Ssm => "ssm",
