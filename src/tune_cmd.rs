@@ -273,7 +273,9 @@ pub fn run(path: &Path, o: Options) -> Result<(), UsageError> {
     }
     shard::needs_csv(o.shard, o.csv)?;
     if o.svg.is_some() && o.episodes.is_none() {
-        return Err(UsageError("--svg plots the episodes: give --episodes N".into()));
+        return Err(UsageError(
+            "--svg plots the episodes: give --episodes N".into(),
+        ));
     }
     if o.episodes.as_ref().is_some_and(|e| e.n < 2) {
         return Err(UsageError(
@@ -295,7 +297,11 @@ pub fn run(path: &Path, o: Options) -> Result<(), UsageError> {
         .filter(|(i, _)| o.shard.takes(*i))
         .collect();
     let per_scale = o.episodes.as_ref().map_or(1, |e| e.n as usize);
-    let unit = if o.episodes.is_some() { "episodes" } else { "speed scales" };
+    let unit = if o.episodes.is_some() {
+        "episodes"
+    } else {
+        "speed scales"
+    };
     let progress = Progress::new(unit, o.shard);
     progress.start(mine.len() * per_scale);
     let runs: Vec<(usize, Run)> = mine

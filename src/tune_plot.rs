@@ -30,20 +30,32 @@ pub fn write(path: &Path, runs: &[Run]) -> Result<(), UsageError> {
     };
     // Completion time.
     let mut chart = ChartBuilder::on(&panels[0])
-        .caption("completion time (s), mean and 95% interval", ("sans-serif", 16))
+        .caption(
+            "completion time (s), mean and 95% interval",
+            ("sans-serif", 16),
+        )
         .margin(10)
         .x_label_area_size(30)
         .y_label_area_size(50)
         .build_cartesian_2d(xs.clone(), 0.0..top(|e| e.ci95_s[1]))
         .map_err(|e| err(&e))?;
-    chart.configure_mesh().x_desc("speed scale").draw().map_err(|e| err(&e))?;
     chart
-        .draw_series(LineSeries::new(points.iter().map(|(x, e)| (*x, e.mean_s)), &BLUE))
+        .configure_mesh()
+        .x_desc("speed scale")
+        .draw()
         .map_err(|e| err(&e))?;
     chart
-        .draw_series(points.iter().map(|(x, e)| {
-            PathElement::new(vec![(*x, e.ci95_s[0]), (*x, e.ci95_s[1])], BLUE)
-        }))
+        .draw_series(LineSeries::new(
+            points.iter().map(|(x, e)| (*x, e.mean_s)),
+            &BLUE,
+        ))
+        .map_err(|e| err(&e))?;
+    chart
+        .draw_series(
+            points
+                .iter()
+                .map(|(x, e)| PathElement::new(vec![(*x, e.ci95_s[0]), (*x, e.ci95_s[1])], BLUE)),
+        )
         .map_err(|e| err(&e))?;
     // Time lost to the safety override.
     let mut chart = ChartBuilder::on(&panels[1])
@@ -53,7 +65,11 @@ pub fn write(path: &Path, runs: &[Run]) -> Result<(), UsageError> {
         .y_label_area_size(50)
         .build_cartesian_2d(xs.clone(), 0.0..top(|e| e.ssm_slowdown_s))
         .map_err(|e| err(&e))?;
-    chart.configure_mesh().x_desc("speed scale").draw().map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("speed scale")
+        .draw()
+        .map_err(|e| err(&e))?;
     chart
         .draw_series(LineSeries::new(
             points.iter().map(|(x, e)| (*x, e.ssm_slowdown_s)),
@@ -78,7 +94,11 @@ pub fn write(path: &Path, runs: &[Run]) -> Result<(), UsageError> {
         .y_label_area_size(50)
         .build_cartesian_2d(xs, 0.0..ymax)
         .map_err(|e| err(&e))?;
-    chart.configure_mesh().x_desc("speed scale").draw().map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("speed scale")
+        .draw()
+        .map_err(|e| err(&e))?;
     chart
         .draw_series(LineSeries::new(
             points.iter().map(|(x, e)| (*x, per(e.protective_stops, e))),

@@ -67,7 +67,15 @@ fn bad_speed_scales_are_refused() {
 fn tune_episodes_report_completion_and_safety_and_plot_them() {
     let svg = std::env::temp_dir().join(format!("tandem_tune_{}.svg", std::process::id()));
     let out = Command::new(env!("CARGO_BIN_EXE_tandem"))
-        .args(["tune", "--speed-scale", "1,4", "--episodes", "3", "--worker", "lazy"])
+        .args([
+            "tune",
+            "--speed-scale",
+            "1,4",
+            "--episodes",
+            "3",
+            "--worker",
+            "lazy",
+        ])
         .args(["--planner", "adaptive", "--json", "--svg"])
         .arg(&svg)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -89,7 +97,12 @@ fn tune_episodes_report_completion_and_safety_and_plot_them() {
             e["ci95_s"][1].as_f64().unwrap(),
         );
         assert!(lo <= mean && mean <= hi && mean > 5.0, "{e}");
-        for key in ["ssm_slowdown_s", "protective_stops", "drops", "min_separation_m"] {
+        for key in [
+            "ssm_slowdown_s",
+            "protective_stops",
+            "drops",
+            "min_separation_m",
+        ] {
             assert!(e[key].is_number(), "{key}: {e}");
         }
     }

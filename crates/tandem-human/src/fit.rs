@@ -16,6 +16,7 @@
 
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra_lm::{storage::Owned, DVector, Dyn, OMatrix, Vector4, U4};
+use rayon::prelude::*;
 
 use crate::lognormal::Lognormal;
 use crate::model::Stroke;
@@ -26,6 +27,20 @@ pub struct VelocityTrial {
     pub t: Vec<f64>,
     /// `v[axis][sample]`.
     pub v: Vec<Vec<f64>>,
+}
+
+impl VelocityTrial {
+    /// Every `n`-th sample.
+    fn every(&self, n: usize) -> VelocityTrial {
+        VelocityTrial {
+            t: self.t.iter().step_by(n).copied().collect(),
+            v: self
+                .v
+                .iter()
+                .map(|a| a.iter().step_by(n).copied().collect())
+                .collect(),
+        }
+    }
 }
 
 /// A fitted stroke and how well it explains the data.
@@ -205,33 +220,27 @@ fn fit_axis(trials: &[VelocityTrial], axis: usize) -> Lognormal {
     // The movement's rough length, |D| / peak speed, scales the peak-time shifts of the starts.
     let span = d.abs() / peak_v;
 
-    let mut best: Option<(f64, Lognormal)> = None;
-    let starts = [0.1, 0.2, 0.3, 0.45, 0.65, 0.9]
+    let starts: Vec<Lognormal> = [0.1, 0.2, 0.3, 0.45, 0.65, 0.9]
         .into_iter()
-        .flat_map(|sigma| [0.0, -0.15, 0.15].map(move |shift| (sigma, shift)));
-    for (sigma, shift) in starts {
-        let mu = -(peak_v * sigma * (2.0 * std::f64::consts::PI).sqrt() / d.abs()).ln()
-            + 0.5 * sigma * sigma;
-        let t0 = peak_t + shift * span - (mu - sigma * sigma).exp();
-        let start = Lognormal { d, t0, mu, sigma };
-        let problem = AxisProblem {
-            trials,
-            axis,
-            peak_t,
-            p: AxisProblem::encode(&start, peak_t),
-        };
-        let (solved, _report) = LevenbergMarquardt::new()
-            .with_patience(200)
-            .minimize(problem);
-        // Keep whichever explains the data better: LM's end point or, if it wandered off, its
-        // start.
-        for candidate in [solved.stroke(), start] {
-            let cost = solved.cost(&candidate);
-            if cost.is_finite() && best.as_ref().is_none_or(|b| cost < b.0) {
-                best = Some((cost, candidate));
-            }
-        }
-    }
+        .flat_map(|sigma| [0.0, -0.15, 0.15].map(move |shift| (sigma, shift)))
+        .map(|(sigma, shift)| {
+            let mu = -(peak_v * sigma * (2.0 * std::f64::consts::PI).sqrt() / d.abs()).ln()
+                + 0.5 * sigma * sigma;
+            let t0 = peak_t + shift * span - (mu - sigma * sigma).exp();
+            Lognormal { d, t0, mu, sigma }
+        })
+        .collect();
+    // Coarse to fine: every start is solved on every COARSE-th sample (in parallel, judged in
+    // their fixed order, so the answer does not depend on the threads), and the best of them
+    // is solved again on all the samples.
+    let coarse: Vec<VelocityTrial> = trials.iter().map(|t| t.every(COARSE)).collect();
+    let from_starts: Vec<[(f64, Lognormal); 2]> = starts
+        .par_iter()
+        .map(|start| solve_from(&coarse, axis, peak_t, start))
+        .collect();
+    let best_coarse = first_best(from_starts.into_iter().flatten());
+    let best =
+        best_coarse.and_then(|(_, s)| first_best(solve_from(trials, axis, peak_t, &s).into_iter()));
     best.map_or(
         Lognormal {
             d,
@@ -241,6 +250,40 @@ fn fit_axis(trials: &[VelocityTrial], axis: usize) -> Lognormal {
         },
         |b| b.1,
     )
+}
+
+/// Fit on every COARSE-th sample first (the data are sampled far finer than a stroke varies).
+const COARSE: usize = 4;
+
+/// LM from `start`: its end point and the start itself, each with its cost on `trials`.
+fn solve_from(
+    trials: &[VelocityTrial],
+    axis: usize,
+    peak_t: f64,
+    start: &Lognormal,
+) -> [(f64, Lognormal); 2] {
+    let problem = AxisProblem {
+        trials,
+        axis,
+        peak_t,
+        p: AxisProblem::encode(start, peak_t),
+    };
+    let (solved, _report) = LevenbergMarquardt::new()
+        .with_patience(200)
+        .minimize(problem);
+    // Whichever explains the data better: LM's end point or, if it wandered off, its start.
+    [solved.stroke(), *start].map(|c| (solved.cost(&c), c))
+}
+
+/// The candidate of least finite cost; the first of equal ones.
+fn first_best(candidates: impl Iterator<Item = (f64, Lognormal)>) -> Option<(f64, Lognormal)> {
+    let mut best: Option<(f64, Lognormal)> = None;
+    for (cost, candidate) in candidates {
+        if cost.is_finite() && best.as_ref().is_none_or(|b| cost < b.0) {
+            best = Some((cost, candidate));
+        }
+    }
+    best
 }
 
 fn median(v: &mut [f64]) -> f64 {

@@ -87,6 +87,8 @@ pub struct Arm {
     /// The rigid body of every URDF link, in file order.
     pub links: Vec<RigidBodyHandle>,
     pub colliders: Vec<ColliderHandle>,
+    /// Each collider's bounding sphere in its own frame (for speeds and distance culling).
+    pub local_spheres: Vec<rapier3d::parry::bounding_volume::BoundingSphere>,
     /// Movable joints, in file order.
     pub joints: Vec<ArmJoint>,
     pub ee_body: RigidBodyHandle,
@@ -201,15 +203,26 @@ impl Arm {
         let mut arm_colliders = Vec::new();
         for (i, link) in robot.urdf.links.iter().enumerate() {
             let massless = robot.without_inertial.contains(&link.name);
+            // The colliders are the arm's geometry for distance queries only: disabled, they
+            // stay out of the broad phase (rapier still moves them with their links), so a
+            // link without <inertial> gets its geometry's mass explicitly.
             for s in &robot.shapes[i] {
                 let c = ColliderBuilder::new(s.shape.clone())
                     .position(s.pose)
-                    .density(if massless { LINK_DENSITY } else { 0.0 })
+                    .density(0.0)
+                    .enabled(false)
                     .collision_groups(crate::world::no_contact());
                 arm_colliders.push(colliders.insert_with_parent(c, links[i], bodies));
             }
-            if massless && robot.shapes[i].is_empty() {
-                let props = MassProperties::new(Vector::ZERO, EMPTY_LINK_MASS, Vector::splat(1e-5));
+            if massless {
+                let props = if robot.shapes[i].is_empty() {
+                    MassProperties::new(Vector::ZERO, EMPTY_LINK_MASS, Vector::splat(1e-5))
+                } else {
+                    robot.shapes[i]
+                        .iter()
+                        .map(|s| s.shape.mass_properties(LINK_DENSITY).transform_by(&s.pose))
+                        .sum()
+                };
                 bodies[links[i]].set_additional_mass_properties(props, false);
             }
         }
@@ -283,11 +296,16 @@ impl Arm {
         }
         let home = expand_home(&joints, &spec.home)?;
         let t = spec.tool_offset;
+        let local_spheres = arm_colliders
+            .iter()
+            .map(|c| colliders[*c].shape().compute_local_bounding_sphere())
+            .collect();
         Ok(Arm {
             name: robot.name.clone(),
             multibody: ee.multibody,
             links,
             colliders: arm_colliders,
+            local_spheres,
             joints,
             ee_body,
             ee_link: ee.id,

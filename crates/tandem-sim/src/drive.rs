@@ -119,6 +119,27 @@ impl Arm {
             .max_by(|a, b| a.1.total_cmp(&b.1))
     }
 
+    /// Every arm collider (and `extra`, a collider the arm carries) with its bounding sphere
+    /// in the world: (handle, centre, radius).
+    pub fn spheres<'a>(
+        &'a self,
+        colliders: &'a ColliderSet,
+        extra: Option<ColliderHandle>,
+    ) -> impl Iterator<Item = (ColliderHandle, Vector, f32)> + 'a {
+        let own = self
+            .colliders
+            .iter()
+            .zip(&self.local_spheres)
+            .map(|(h, s)| (*h, colliders[*h].position() * s.center, s.radius));
+        let carried = extra.map(|h| {
+            let s = colliders[h]
+                .shape()
+                .compute_bounding_sphere(colliders[h].position());
+            (h, s.center, s.radius)
+        });
+        own.chain(carried)
+    }
+
     /// The largest speed of any point of the arm's colliders (and `extra`, a collider the arm
     /// carries), measured from the bodies' velocities: for each collider the speed at its
     /// bounding sphere's centre plus |ω|·radius.
@@ -128,15 +149,11 @@ impl Arm {
         colliders: &ColliderSet,
         extra: Option<ColliderHandle>,
     ) -> f32 {
-        self.colliders
-            .iter()
-            .chain(extra.as_ref())
-            .filter_map(|c| {
-                let c = &colliders[*c];
-                let body = &bodies[c.parent()?];
-                let sphere = c.shape().compute_bounding_sphere(c.position());
-                let v = body.velocity_at_point(sphere.center);
-                Some(v.length() + body.angvel().length() * sphere.radius)
+        self.spheres(colliders, extra)
+            .filter_map(|(h, center, radius)| {
+                let body = &bodies[colliders[h].parent()?];
+                let v = body.velocity_at_point(center);
+                Some(v.length() + body.angvel().length() * radius)
             })
             .fold(0.0, f32::max)
     }
@@ -184,14 +201,12 @@ impl Arm {
             let ang = Vector::new(twist[3], twist[4], twist[5]);
             let handle = link.rigid_body_handle();
             let com = bodies[handle].center_of_mass();
-            for h in self.colliders.iter().chain(extra.as_ref()) {
-                if owner(h) != Some(handle) {
+            for (h, center, radius) in self.spheres(colliders, extra) {
+                if owner(&h) != Some(handle) {
                     continue;
                 }
-                let c = &colliders[*h];
-                let sphere = c.shape().compute_bounding_sphere(c.position());
-                let at_center = lin + ang.cross(sphere.center - com);
-                fastest = fastest.max(at_center.length() + ang.length() * sphere.radius);
+                let at_center = lin + ang.cross(center - com);
+                fastest = fastest.max(at_center.length() + ang.length() * radius);
             }
         }
         fastest

@@ -322,17 +322,25 @@ impl World {
     pub fn separation_from(&self, center: Vector, radius: f32) -> f32 {
         let ball = rapier3d::parry::shape::Ball::new(radius);
         let at = Pose::from_translation(center);
-        self.arm
-            .colliders
-            .iter()
-            .chain(self.carried_collider().as_ref())
-            .filter_map(|c| {
-                let c = &self.colliders[*c];
-                rapier3d::parry::query::distance(&at, &ball, c.position(), c.shape())
-                    .ok()
-                    .map(|d| d.distance)
-            })
-            .fold(f32::INFINITY, f32::min)
+        // Nearest bounding sphere first; a collider whose sphere is farther than the best
+        // exact distance so far cannot be nearer.
+        let mut candidates: Vec<(f32, ColliderHandle)> = self
+            .arm
+            .spheres(&self.colliders, self.carried_collider())
+            .map(|(h, c, r)| ((c - center).length() - r - radius, h))
+            .collect();
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut best = f32::INFINITY;
+        for (bound, h) in candidates {
+            if bound >= best {
+                break;
+            }
+            let c = &self.colliders[h];
+            if let Ok(d) = rapier3d::parry::query::distance(&at, &ball, c.position(), c.shape()) {
+                best = best.min(d.distance);
+            }
+        }
+        best
     }
 
     /// The largest speed of any point of the arm or the object it carries, m/s.
