@@ -253,7 +253,7 @@ fn fit_axis(trials: &[VelocityTrial], axis: usize) -> Lognormal {
 }
 
 /// Fit on every COARSE-th sample first (the data are sampled far finer than a stroke varies).
-const COARSE: usize = 4;
+const COARSE: usize = 8;
 
 /// LM from `start`: its end point and the start itself, each with its cost on `trials`.
 fn solve_from(
