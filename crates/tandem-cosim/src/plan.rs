@@ -89,6 +89,8 @@ pub struct PlanEvent {
     pub sigma_h_mean_s: f64,
     /// The action the robot starts, if any.
     pub robot_starts: Option<String>,
+    /// The robot timing model's σ (3σ half-width) for the action it starts, seconds.
+    pub robot_sigma_s: Option<f64>,
 }
 
 /// What a plan decided.
@@ -148,6 +150,7 @@ pub fn plan(
 
     let mut ids = Vec::with_capacity(horizon.len());
     let mut actions = Vec::with_capacity(horizon.len());
+    let mut robot_sigmas = Vec::with_capacity(horizon.len());
     for (k, a) in horizon.iter().enumerate() {
         let spec = tree.action(*a);
         let robot = if robot_can(a) {
@@ -170,6 +173,7 @@ pub fn plan(
             continue;
         }
         ids.push(*a);
+        robot_sigmas.push(robot.map_or(0.0, |d| d.sigma_s));
         actions.push(PlanAction {
             name: spec.name.clone(),
             human,
@@ -199,9 +203,13 @@ pub fn plan(
         .actions()
         .iter()
         .zip(&allocation.assignment)
-        .map(|(a, who)| match who {
+        .zip(&robot_sigmas)
+        .map(|((a, who), robot_sigma)| match who {
             PlanAgent::Human => a.human.map_or((0.0, 0.0), |h| (h.mean_s, h.sigma_s)),
-            PlanAgent::Robot(r) => (a.robot_s.get(*r).copied().flatten().unwrap_or(0.0), 0.0),
+            PlanAgent::Robot(r) => (
+                a.robot_s.get(*r).copied().flatten().unwrap_or(0.0),
+                *robot_sigma,
+            ),
         })
         .collect();
     let sigmas: Vec<f64> = problem
@@ -225,6 +233,7 @@ pub fn plan(
             sigmas.iter().sum::<f64>() / sigmas.len() as f64
         },
         robot_starts: robot_next.map(|a| tree.action(a).name.clone()),
+        robot_sigma_s: next.map(|i| robot_sigmas[i]),
     };
     Some(Decision {
         view,

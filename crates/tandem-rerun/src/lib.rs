@@ -18,7 +18,10 @@
 //! | `plots/belief/beta/{time_scale,time_shift,amplitude_scale}` | the adapted β (mean of the axes) |
 //! | `plots/plan/{t0,sigma0,sigma_h,makespan}` | at each plan: the planner's t̄₀ and σ₀ (3σ for robust, 0 otherwise), mean σ_h, makespan |
 //! | `plots/robot/{estimate_s,executed_s}` | at the end of each robot action: the duration the planner was given, the executed one |
-//! | `plots/separation_m` | the hand's distance to the nearest arm link |
+//! | `plots/robot/sigma_s` | at each plan that starts a robot action: the timing model's σ (3σ half-width) for it |
+//! | `plots/separation_m` | the hand's true distance to the nearest arm link or the part the arm carries |
+//! | `plots/safety/{monitor_separation_m,protective_distance_m,speed_override,robot_speed_mps}` | every frame: the separation the safety monitor measured (the hand as seen), S_p (SSM), the speed override, the arm's fastest point speed |
+//! | `plots/safety/contact_force_n` | at each contact onset: the transient force against the hand (also a `log` line) |
 //! | `schedule/LANE`, `schedule/assignment` | at each plan: the planned schedule, one lane per agent (x: seconds from now), and the assignment as text |
 //! | `log` | recognitions, revisions, plans, conflicts, failures |
 //!
@@ -42,7 +45,9 @@ mod rr {
     pub use re_sdk_types::components::Color;
     pub use re_sdk_types::datatypes::{Quaternion, Rgba32};
 }
-use tandem_cosim::{Agent, BeliefSample, EpisodeResult, PlanEvent, Recorder, Setup};
+use tandem_cosim::{
+    Agent, BeliefSample, EpisodeResult, PlanEvent, Recorder, SafetySample, Setup, STILL_MPS,
+};
 use tandem_sim::world::World;
 
 #[derive(Debug, thiserror::Error)]
@@ -89,6 +94,10 @@ pub struct RerunRecorder {
     marks: Vec<(usize, &'static str)>,
     done: Vec<usize>,
     next_frame: f64,
+    /// The safety monitor's latest decision (logged with each frame), and whether the hand
+    /// touched the arm in the last step.
+    safety: Option<SafetySample>,
+    touching: bool,
     /// The first logging error, kept to report at the end (a recorder cannot fail a step).
     error: Option<String>,
 }
@@ -120,6 +129,8 @@ impl RerunRecorder {
             marks: Vec::new(),
             done: Vec::new(),
             next_frame: 0.0,
+            safety: None,
+            touching: false,
             error: None,
         }
     }
@@ -168,6 +179,16 @@ impl RerunRecorder {
             .log("world/hand/trail", &rr::LineStrips3D::new([trail]));
         keep(&mut self.error, r);
         self.scalar("plots/separation_m", world.hand_arm_distance as f64);
+        if let Some(s) = self.safety {
+            let d = s.decision;
+            self.scalar("plots/safety/monitor_separation_m", d.separation_m);
+            self.scalar(
+                "plots/safety/protective_distance_m",
+                d.protective_distance_m,
+            );
+            self.scalar("plots/safety/speed_override", d.speed_override);
+            self.scalar("plots/safety/robot_speed_mps", s.robot_speed_mps);
+        }
         self.marks_frame(world);
     }
 
@@ -439,13 +460,34 @@ impl Recorder for RerunRecorder {
         }
     }
 
+    fn safety(&mut self, s: &SafetySample) {
+        self.safety = Some(*s);
+        let touching = s.contact_n.is_some();
+        if let (Some(f), false) = (s.contact_n, self.touching) {
+            self.rec.set_duration_secs("sim_time", s.t);
+            self.scalar("plots/safety/contact_force_n", f);
+            let arm = if s.robot_speed_mps > STILL_MPS {
+                "moving"
+            } else {
+                "standing"
+            };
+            let r = self.rec.log(
+                "log",
+                &rr::TextLog::new(format!("contact: the hand touched the {arm} arm, {f:.0} N")),
+            );
+            keep(&mut self.error, r);
+        }
+        self.touching = touching;
+    }
+
     fn plan(&mut self, event: &PlanEvent) {
         self.rec.set_duration_secs("sim_time", event.t);
-        let scalars: [(&str, Option<f64>); 4] = [
+        let scalars: [(&str, Option<f64>); 5] = [
             ("plots/plan/t0", event.current.map(|c| c.0)),
             ("plots/plan/sigma0", event.current.map(|c| c.1)),
             ("plots/plan/sigma_h", Some(event.sigma_h_mean_s)),
             ("plots/plan/makespan", Some(event.makespan_s)),
+            ("plots/robot/sigma_s", event.robot_sigma_s),
         ];
         for (path, value) in scalars {
             if let Some(v) = value {

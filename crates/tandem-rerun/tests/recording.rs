@@ -117,6 +117,11 @@ fn a_recording_holds_the_scene_the_planners_mind_and_the_schedule() {
         "plots/robot/estimate_s",
         "plots/robot/executed_s",
         "plots/separation_m",
+        "plots/robot/sigma_s",
+        "plots/safety/monitor_separation_m",
+        "plots/safety/protective_distance_m",
+        "plots/safety/speed_override",
+        "plots/safety/robot_speed_mps",
         "schedule/human",
         "schedule/robot0",
         "schedule/assignment",
@@ -129,4 +134,10 @@ fn a_recording_holds_the_scene_the_planners_mind_and_the_schedule() {
     assert!(lo < 1.0 && hi > r.completion_s - 2.0, "[{lo}, {hi}]");
     let (lo, hi) = entities["world/hand"].unwrap();
     assert!(lo == 0.0 && hi >= r.completion_s - 1.0 / FRAME_RATE_HZ);
+    // The safety monitor's override is a series over the whole episode too.
+    let (lo, hi) = entities["plots/safety/speed_override"].unwrap();
+    assert!(
+        lo < 0.1 && hi >= r.completion_s - 2.0 / FRAME_RATE_HZ,
+        "[{lo}, {hi}]"
+    );
 }
