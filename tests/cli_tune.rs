@@ -1,14 +1,19 @@
 //! `tandem tune` on the default scene.
 
-use std::process::Command;
+use std::process::{Command, Output};
+
+/// `tandem ARGS...` from the repository's root.
+fn tandem<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tandem"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("tandem runs")
+}
 
 #[test]
 fn tune_reports_every_robot_action_at_each_speed() {
-    let out = Command::new(env!("CARGO_BIN_EXE_tandem"))
-        .args(["tune", "--speed-scale", "1,2", "--json"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("tandem runs");
+    let out = tandem(&["tune", "--speed-scale", "1,2", "--json"]);
     assert!(
         out.status.success(),
         "{}",
@@ -52,11 +57,7 @@ fn tune_reports_every_robot_action_at_each_speed() {
 
 #[test]
 fn bad_speed_scales_are_refused() {
-    let out = Command::new(env!("CARGO_BIN_EXE_tandem"))
-        .args(["tune", "--speed-scale", "1,-2"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("tandem runs");
+    let out = tandem(&["tune", "--speed-scale", "1,-2"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(
         String::from_utf8_lossy(&out.stderr).contains("--speed-scale values must be > 0, got -2")
@@ -66,21 +67,21 @@ fn bad_speed_scales_are_refused() {
 #[test]
 fn tune_episodes_report_completion_and_safety_and_plot_them() {
     let svg = std::env::temp_dir().join(format!("tandem_tune_{}.svg", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_tandem"))
-        .args([
-            "tune",
-            "--speed-scale",
-            "1,4",
-            "--episodes",
-            "3",
-            "--worker",
-            "lazy",
-        ])
-        .args(["--planner", "adaptive", "--json", "--svg"])
-        .arg(&svg)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("tandem runs");
+    let svg_arg = svg.display().to_string();
+    let out = tandem(&[
+        "tune",
+        "--speed-scale",
+        "1,4",
+        "--episodes",
+        "3",
+        "--worker",
+        "lazy",
+        "--planner",
+        "adaptive",
+        "--json",
+        "--svg",
+        &svg_arg,
+    ]);
     assert!(
         out.status.success(),
         "{}",
@@ -113,11 +114,7 @@ fn tune_episodes_report_completion_and_safety_and_plot_them() {
     assert!(text.starts_with("<svg") && text.contains("completion time"));
     std::fs::remove_file(&svg).ok();
     // --svg without episodes is refused.
-    let out = Command::new(env!("CARGO_BIN_EXE_tandem"))
-        .args(["tune", "--svg", "x.svg"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("tandem runs");
+    let out = tandem(&["tune", "--svg", "x.svg"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--episodes"));
 }
