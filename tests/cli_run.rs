@@ -142,3 +142,74 @@ fn compare_gives_every_cell_with_an_interval() {
     assert_eq!(out.stdout, again.stdout);
     std::fs::remove_file(&csv).ok();
 }
+
+#[test]
+fn run_traces_every_step_and_reports_safety() {
+    let trace = std::env::temp_dir().join(format!("tandem_trace_{}.csv", std::process::id()));
+    let path = trace.display().to_string();
+    let out = tandem(&[
+        "run", "--worker", "lazy", "--seed", "1", "--safety", "ssm", "--trace", &path, "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let s = &v["safety"];
+    assert_eq!(s["mode"], "ssm", "{s}");
+    for key in [
+        "min_separation_m",
+        "protective_stops",
+        "ssm_slowdown_s",
+        "contacts_while_moving",
+        "contacts_while_stopped",
+        "max_contact_force_n",
+    ] {
+        assert!(s[key].is_number(), "{key}: {s}");
+    }
+    assert_eq!(s["contacts_while_moving"], 0, "{s}");
+    assert!(s["ssm_slowdown_s"].as_f64().unwrap() > 0.0, "{s}");
+    let text = std::fs::read_to_string(&trace).unwrap();
+    std::fs::remove_file(&trace).ok();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some(
+            "t,hand_x,hand_y,hand_z,robot_speed_mps,separation_m,protective_distance_m,\
+             speed_override,robot_state"
+        )
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    // One row per physics step of the episode (240 Hz).
+    let steps = v["completion_s"].as_f64().unwrap() * 240.0;
+    assert!(
+        (rows.len() as f64 - steps).abs() < 2.0,
+        "{} rows",
+        rows.len()
+    );
+    // On this desk SSM never lets the arm reach full speed (S_p at full speed exceeds the
+    // separations the hand leaves it): it is idle, slowed or stopped.
+    let states: std::collections::HashSet<&str> = rows.iter().map(|r| r[8]).collect();
+    for state in ["idle", "slowed", "stopped"] {
+        assert!(states.contains(state), "{state} never in {states:?}");
+    }
+    assert!(states
+        .iter()
+        .all(|s| ["idle", "moving", "slowed", "stopped"].contains(s)));
+    // The override is the monitor's: in [0, 1]; a working arm is stopped exactly at 0.
+    for r in &rows {
+        let k: f64 = r[7].parse().unwrap();
+        assert!((0.0..=1.0).contains(&k));
+        if r[8] != "idle" {
+            assert_eq!(r[8] == "stopped", k == 0.0, "{r:?}");
+        }
+    }
+}
+
+#[test]
+fn an_unknown_safety_mode_is_refused() {
+    let out = tandem(&["run", "--safety", "careful"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown safety mode `careful`"));
+}
