@@ -2,6 +2,16 @@
 
 use std::process::{Command, Output};
 
+/// The JSON a successful run printed.
+fn json_of(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 /// `tandem ARGS...` from the repository's root.
 fn tandem<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_tandem"))
@@ -14,12 +24,7 @@ fn tandem<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
 #[test]
 fn tune_reports_every_robot_action_at_each_speed() {
     let out = tandem(&["tune", "--speed-scale", "1,2", "--json"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out);
     let runs = v["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 2);
     assert_eq!(runs[0]["speed_scale"], 1.0);
@@ -82,12 +87,7 @@ fn tune_episodes_report_completion_and_safety_and_plot_them() {
         "--svg",
         &svg_arg,
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out);
     let runs = v["runs"].as_array().unwrap();
     for r in runs {
         let e = &r["episodes"];
