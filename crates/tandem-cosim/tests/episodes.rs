@@ -324,3 +324,42 @@ fn a_part_dropped_by_too_fast_a_robot_is_redone() {
     assert_eq!(failures(1.0), 0);
     assert!(failures(4.0) >= 1, "no part fell at 4x");
 }
+
+#[test]
+fn the_robust_planner_takes_the_robots_durations_at_the_top_of_their_interval() {
+    // Before the robot has executed anything, its correction is the prior (ratio 1, spread 0.1
+    // worth two actions): σ = 3 × 0.1 × √1.5 of the planned motion. The robust planner plans with
+    // mean + σ, the adaptive one with the mean.
+    let setup = setup();
+    let first_robot = |planner| {
+        let r = run_episode(
+            &setup,
+            &EpisodeConfig::new(WorkerProfile::lazy(), planner, 0),
+        )
+        .unwrap();
+        let a = r
+            .actions
+            .into_iter()
+            .find(|a| a.agent != Agent::Human)
+            .expect("the robot works");
+        (a.estimated_s.unwrap(), a.planned_s.unwrap())
+    };
+    let (robust, planned) = first_robot(Planner::Robust);
+    let padded = planned * (1.0 + 3.0 * 0.1 * 1.5f64.sqrt());
+    assert!((robust - padded).abs() < 1e-9, "{robust} vs {padded}");
+    let (adaptive, planned) = first_robot(Planner::Adaptive);
+    assert!((adaptive - planned).abs() < 1e-9, "{adaptive} vs {planned}");
+    // And the planners' episodes differ (σ on both sides: the human's and the robot's).
+    let differ = (0..5).any(|seed| {
+        let run = |planner| {
+            run_episode(
+                &setup,
+                &EpisodeConfig::new(WorkerProfile::natural(), planner, seed),
+            )
+            .unwrap()
+            .completion_s
+        };
+        run(Planner::Robust) != run(Planner::Adaptive)
+    });
+    assert!(differ, "robust and adaptive agree on every seed");
+}
