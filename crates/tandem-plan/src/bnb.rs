@@ -33,7 +33,8 @@ pub struct SolveOptions {
     pub time_limit: Option<Duration>,
     /// Whether to use LP and Lagrangian bounds (off: combinatorial bounds only, still exact).
     pub lp_bounds: bool,
-    /// Whether to prune the symmetric copies of interchangeable robots (off: every copy is
+    /// Whether to prune the symmetric copies of interchangeable robots and of interchangeable
+    /// actions (off: every copy is
     /// searched; still exact, for comparison).
     pub symmetry_breaking: bool,
 }
@@ -170,8 +171,10 @@ struct Search<'a> {
     max_nodes: usize,
     deadline: Option<Instant>,
     aborted: bool,
-    /// Interchangeable robots (agent indices a < b), whose symmetric copies are pruned.
+    /// Interchangeable robots (agent indices a < b), and interchangeable actions (i < j),
+    /// whose symmetric copies are pruned.
     twins: Vec<(usize, usize)>,
+    identical: Vec<(usize, usize)>,
     loads: Vec<f64>,
     scratch: Vec<f64>,
     rounded: Vec<usize>,
@@ -204,28 +207,40 @@ impl<'a> Search<'a> {
             } else {
                 Vec::new()
             },
+            identical: if options.symmetry_breaking {
+                linear.identical_actions()
+            } else {
+                Vec::new()
+            },
             loads: Vec::new(),
             scratch: Vec::new(),
             rounded: Vec::new(),
         }
     }
 
-    /// Whether the partial assignment can no longer be the canonical one of its class of
-    /// interchangeable robots: for twins a < b, the first action (by index) of a must come
-    /// before the first of b. Some relabelling of every assignment is canonical and just as
-    /// good, so pruning the others keeps the search exact.
+    /// Whether the partial assignment can no longer be the canonical one of its class:
+    /// for twin robots a < b, the first action (by index) of a must come before the first of
+    /// b; for interchangeable actions i < j, i's agent index may not exceed j's. Every
+    /// assignment has a canonical copy just as good (relabel the twins, then sort each group
+    /// of interchangeable actions by agent, which only moves a lower index earlier and so keeps
+    /// the twins' order), so pruning the others keeps the search exact.
     fn breaks_symmetry(&self) -> bool {
         let agent_of = |i: usize| self.choice[i].map(|c| self.linear.options[i][c].0);
-        self.twins.iter().any(|&(a, b)| {
-            let Some(first_b) = (0..self.linear.len()).find(|&i| agent_of(i) == Some(b)) else {
-                return false;
-            };
-            // a had, or can still get, an action before b's first.
-            !(0..first_b).any(|i| match agent_of(i) {
-                Some(x) => x == a,
-                None => self.linear.options[i].iter().any(|o| o.0 == a),
+        let unsorted = self
+            .identical
+            .iter()
+            .any(|&(i, j)| matches!((agent_of(i), agent_of(j)), (Some(a), Some(b)) if a > b));
+        unsorted
+            || self.twins.iter().any(|&(a, b)| {
+                let Some(first_b) = (0..self.linear.len()).find(|&i| agent_of(i) == Some(b)) else {
+                    return false;
+                };
+                // a had, or can still get, an action before b's first.
+                !(0..first_b).any(|i| match agent_of(i) {
+                    Some(x) => x == a,
+                    None => self.linear.options[i].iter().any(|o| o.0 == a),
+                })
             })
-        })
     }
 
     /// A lower bound on the whole linear problem, cheap enough to rank the shifts by.

@@ -102,6 +102,26 @@ impl Instance {
         pairs
     }
 
+    /// Pairs of actions (i < j, consecutive within a group) that are interchangeable: the same
+    /// agents can do them in the same times and with the same σ. Any assignment stays as good
+    /// with two such actions' agents swapped.
+    pub fn identical_actions(&self) -> Vec<(usize, usize)> {
+        let key = |i: usize| {
+            let opts: Vec<(usize, u64)> = self.options[i]
+                .iter()
+                .map(|&(a, d)| (a, d.to_bits()))
+                .collect();
+            (opts, self.sigma[i].to_bits())
+        };
+        let mut pairs = Vec::new();
+        for j in 1..self.len() {
+            if let Some(i) = (0..j).rev().find(|&i| key(i) == key(j)) {
+                pairs.push((i, j));
+            }
+        }
+        pairs
+    }
+
     /// Whether the budget is at least the number of terms, so every σ counts in full.
     pub fn is_box(&self) -> bool {
         self.gamma >= self.terms as f64

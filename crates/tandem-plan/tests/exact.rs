@@ -118,6 +118,27 @@ proptest! {
             .collect();
         check(&problem(mode, epsilon, current, raw))?;
     }
+
+    /// Interchangeable actions (copies of a few, as a line with repeated parts has), with one
+    /// or two robots, sometimes themselves identical: the copies are pruned, the answer stays
+    /// exact.
+    #[test]
+    fn identical_actions(mode in mode(), robots in 1usize..=2, twin in any::<bool>(),
+                         epsilon in prop_oneof![Just(0.005), 0.05f64..0.6],
+                         current in prop::option::of((0.0f64..5.0, 0.0f64..2.0)),
+                         kinds in prop::collection::vec(action(2, 0.8), 1..=3),
+                         copies in prop::collection::vec(1usize..=3, 3)) {
+        let mut raw = Vec::new();
+        for ((h, r), n) in kinds.into_iter().zip(copies) {
+            let robots = match (robots, twin) {
+                (1, _) => vec![r[0]],
+                (_, true) => vec![r[0], r[0]],
+                _ => r,
+            };
+            raw.extend(std::iter::repeat_n((h, robots), n));
+        }
+        check(&problem(mode, epsilon, current, raw))?;
+    }
 }
 
 /// Twelve actions in the budget regime with two robots, solved twice: the same answer, with
