@@ -186,7 +186,6 @@ fn bad_problems_are_typed_errors() {
 /// same optimum.
 #[test]
 fn symmetry_breaking_prunes_the_copies_of_identical_robots() {
-    use tandem_plan::{solve_with, SolveOptions};
     let actions = (0..12)
         .map(|i| {
             let x = i as f64;
@@ -202,29 +201,13 @@ fn symmetry_breaking_prunes_the_copies_of_identical_robots() {
         })
         .collect();
     let p = Problem::new(Mode::Robust, 0.3, None, actions).unwrap();
-    let with = solve_with(&p, SolveOptions::default());
-    let without = solve_with(
-        &p,
-        SolveOptions {
-            symmetry_breaking: false,
-            ..SolveOptions::default()
-        },
-    );
-    assert!(with.optimal && without.optimal);
-    assert!((with.makespan_s - without.makespan_s).abs() < 1e-9);
-    assert!(
-        with.nodes < without.nodes,
-        "{} nodes with, {} without",
-        with.nodes,
-        without.nodes
-    );
+    assert_symmetry_breaking_prunes(&p);
 }
 
 /// Ten copies of one part and four of another (a line with repeated parts): pruning the
 /// copies' permutations searches fewer nodes (53 against 109) and finds the same optimum.
 #[test]
 fn symmetry_breaking_prunes_the_permutations_of_identical_actions() {
-    use tandem_plan::{solve_with, SolveOptions};
     let part = |name: String, human: f64, robot: f64| PlanAction {
         name,
         human: Some(UncertainDuration {
@@ -238,9 +221,15 @@ fn symmetry_breaking_prunes_the_permutations_of_identical_actions() {
         .chain((0..4).map(|i| part(format!("clip{i}"), 2.3, 1.9)))
         .collect();
     let p = Problem::new(Mode::Robust, 0.3, None, actions).unwrap();
-    let with = solve_with(&p, SolveOptions::default());
+    assert_symmetry_breaking_prunes(&p);
+}
+
+/// Solved with and without symmetry breaking: both optimal, the same makespan, fewer nodes with.
+fn assert_symmetry_breaking_prunes(p: &Problem) {
+    use tandem_plan::{solve_with, SolveOptions};
+    let with = solve_with(p, SolveOptions::default());
     let without = solve_with(
-        &p,
+        p,
         SolveOptions {
             symmetry_breaking: false,
             ..SolveOptions::default()
