@@ -11,6 +11,7 @@ mod demonstrate_cmd;
 mod experiment;
 mod fit_cmd;
 mod gantt;
+mod generate_cmd;
 mod merge_cmd;
 mod plan_cmd;
 mod progress;
@@ -38,6 +39,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Scenes: `tandem scene generate` writes a random assembly line.
+    Scene {
+        #[command(subcommand)]
+        action: SceneCommand,
+    },
     /// Solve one allocation problem given as JSON (a file, or `-` for stdin); print the plan as JSON.
     Plan {
         /// The problem file, or `-` to read standard input.
@@ -209,6 +215,25 @@ enum Command {
     },
 }
 
+#[derive(Subcommand)]
+enum SceneCommand {
+    /// Write a random assembly line as a self-contained scene folder (scene.toml, the UR5's
+    /// description, demonstrations for the human model) that `tandem run DIR/scene.toml` runs.
+    Generate {
+        /// How many pick-and-place actions.
+        #[arg(long)]
+        actions: usize,
+        /// How many robot arms (one for now).
+        #[arg(long, default_value_t = 1)]
+        robots: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// The folder to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
 /// The default scene: relative to the working directory, else in the source tree this binary
 /// was built from (so `cargo run` works from any folder of the workspace).
 fn default_scene() -> PathBuf {
@@ -306,6 +331,20 @@ fn main() -> ExitCode {
             )
         }),
         Some(Command::Merge { files, json, csv }) => merge_cmd::run(&files, json, csv.as_deref()),
+        Some(Command::Scene {
+            action:
+                SceneCommand::Generate {
+                    actions,
+                    robots,
+                    seed,
+                    out,
+                },
+        }) => generate_cmd::run(generate_cmd::Request {
+            actions,
+            robots,
+            seed,
+            out: &out,
+        }),
         Some(Command::Demonstrate {
             scene,
             worker,

@@ -1,0 +1,330 @@
+//! `tandem scene generate`: a random assembly line on the desk, written as a self-contained
+//! scene folder (scene file, the UR5's description, demonstrations for the human model).
+//!
+//! The task tree nests sequential, parallel and independent nodes at random over N
+//! pick-and-place actions. Parts lie on a grid in the human's half of the table, areas on a grid
+//! in the robot's; every action the robot cannot plan from its home pose (IK and the time law,
+//! as the co-simulation plans) is left to the human. The demonstrations are recorded from the
+//! simulated efficient worker, as the desktop scene's were.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
+
+use crate::UsageError;
+
+/// Where parts may lie (the human's half) and areas may be (within the UR5's reach): grid
+/// columns and rows, metres. Every reach from the hand's rest and every carry is at least 0.2 m,
+/// long enough for the nominal fit to find the grasp dwell between them.
+const PART_XS: (f64, f64, usize) = (-0.55, 0.55, 11);
+const PART_YS: [f64; 2] = [-0.22, -0.12];
+const AREA_XS: (f64, f64, usize) = (-0.36, 0.36, 7);
+const AREA_YS: [f64; 3] = [0.08, 0.17, 0.26];
+const AREA_SIZE_M: f64 = 0.10;
+/// How many sets of demonstrations to try before giving up.
+const DEMONSTRATION_ATTEMPTS: u64 = 5;
+
+/// The most actions the grids hold.
+pub fn max_actions() -> usize {
+    (PART_XS.2 * PART_YS.len()).min(AREA_XS.2 * AREA_YS.len())
+}
+
+/// What to generate.
+pub struct Request<'a> {
+    pub actions: usize,
+    pub robots: usize,
+    pub seed: u64,
+    pub out: &'a Path,
+}
+
+pub fn run(r: Request) -> Result<(), UsageError> {
+    if r.actions == 0 || r.actions > max_actions() {
+        return Err(UsageError(format!(
+            "--actions must be between 1 and {} (the desk's grid), got {}",
+            max_actions(),
+            r.actions
+        )));
+    }
+    if r.robots != 1 {
+        return Err(UsageError(format!(
+            "--robots {}: a scene holds one arm for now (several arms in one world are not \
+             built yet)",
+            r.robots
+        )));
+    }
+    let at = |p: &Path, e: &dyn std::fmt::Display| UsageError(format!("{}: {e}", p.display()));
+    std::fs::create_dir_all(r.out).map_err(|e| at(r.out, &e))?;
+    copy_robot(&r.out.join("robots"))?;
+    let mut rng = ChaCha8Rng::seed_from_u64(r.seed);
+    let line = Line::random(r.actions, &mut rng);
+    let scene = r.out.join("scene.toml");
+    // First with every action open to the robot; then those it cannot plan go to the human.
+    std::fs::write(&scene, line.toml(r.seed, &[])).map_err(|e| at(&scene, &e))?;
+    let unreachable = unreachable_actions(&scene, &line)?;
+    std::fs::write(&scene, line.toml(r.seed, &unreachable)).map_err(|e| at(&scene, &e))?;
+    // The demonstrations; a set in which the fit finds no grasp dwell in some trial (a noisy
+    // recording can hide one) is recorded again with the next seeds, a bounded number of times.
+    let demonstrations = r.out.join("demonstrations.csv");
+    let mut loaded = Err(UsageError("no demonstrations recorded".into()));
+    for attempt in 0..DEMONSTRATION_ATTEMPTS {
+        crate::demonstrate_cmd::run(
+            &scene,
+            "efficient",
+            crate::demonstrate_cmd::Recording {
+                trials: 24,
+                seed: r.seed.wrapping_add(attempt),
+                rate_hz: 120.0,
+                noise_m: 0.001,
+            },
+            &demonstrations,
+        )?;
+        // The scene must load as a whole (task, physics, robot, human model).
+        loaded = tandem_cosim::Setup::load(&scene).map_err(|e| UsageError(e.to_string()));
+        if loaded.is_ok() {
+            break;
+        }
+    }
+    loaded?;
+    eprintln!(
+        "wrote {} ({} actions, {} for the human alone)",
+        scene.display(),
+        r.actions,
+        unreachable.len()
+    );
+    Ok(())
+}
+
+/// One generated line: the parts and areas (by action) and the task tree.
+struct Line {
+    parts: Vec<Part>,
+    areas: Vec<[f64; 2]>,
+    /// The tree's inner nodes: name, kind, children (node or action names).
+    nodes: Vec<(String, &'static str, Vec<String>)>,
+}
+
+struct Part {
+    at: [f64; 2],
+    size: [f64; 3],
+    mass: f64,
+    yaw: f64,
+}
+
+impl Line {
+    fn random(n: usize, rng: &mut ChaCha8Rng) -> Line {
+        let grid = |(lo, hi, k): (f64, f64, usize), ys: &[f64]| -> Vec<[f64; 2]> {
+            let step = (hi - lo) / (k - 1) as f64;
+            ys.iter()
+                .flat_map(|&y| (0..k).map(move |i| [lo + step * i as f64, y]))
+                .collect()
+        };
+        let part_slots = shuffled(grid(PART_XS, &PART_YS), rng);
+        let area_slots = shuffled(grid(AREA_XS, &AREA_YS), rng);
+        let parts = part_slots[..n]
+            .iter()
+            .map(|&at| Part {
+                at,
+                size: [
+                    rng.random_range(0.04..0.08),
+                    rng.random_range(0.03..0.08),
+                    rng.random_range(0.01..0.03),
+                ],
+                mass: rng.random_range(0.02..0.10),
+                yaw: rng.random_range(-0.3..0.3),
+            })
+            .collect();
+        let mut nodes = Vec::new();
+        let names: Vec<String> = (0..n).map(|i| format!("a{i:02}")).collect();
+        let root = tree(&names, &mut nodes, rng);
+        // The root must be a node; a single action gets one of its own.
+        if nodes.is_empty() {
+            nodes.push(("line".into(), "sequential", vec![root]));
+        }
+        Line {
+            parts,
+            areas: area_slots[..n].to_vec(),
+            nodes,
+        }
+    }
+
+    /// The scene file; the actions in `human_only` are not offered to the robot.
+    fn toml(&self, seed: u64, human_only: &[usize]) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "# A generated assembly line: `tandem scene generate --actions {} --robots 1 --seed {seed}`.\n\
+             # {} pick-and-place actions; SI units, Z up, the table top at z = 0, the human on the -y\n\
+             # side, the robot on the +y side.\n",
+            self.parts.len(),
+            self.parts.len()
+        );
+        for (i, p) in self.parts.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "[[objects]]\nname = \"part{i:02}\"\nsize = [{:.3}, {:.3}, {:.3}]\nmass = {:.3}\n\
+                 start = [{:.3}, {:.3}]\nyaw = {:.3}\n",
+                p.size[0], p.size[1], p.size[2], p.mass, p.at[0], p.at[1], p.yaw
+            );
+        }
+        let root = &self.nodes[self.nodes.len() - 1].0;
+        let _ = writeln!(s, "[task]\nroot = \"{root}\"\n");
+        for (name, kind, children) in &self.nodes {
+            let list: Vec<String> = children.iter().map(|c| format!("\"{c}\"")).collect();
+            let _ = writeln!(
+                s,
+                "[[task.nodes]]\nname = \"{name}\"\nkind = \"{kind}\"\nchildren = [{}]\n",
+                list.join(", ")
+            );
+        }
+        for i in 0..self.parts.len() {
+            let agents = if human_only.contains(&i) {
+                "[\"human\"]"
+            } else {
+                "[\"human\", \"robot\"]"
+            };
+            let _ = writeln!(
+                s,
+                "[[task.actions]]\nname = \"a{i:02}\"\nobject = \"part{i:02}\"\n\
+                 area = \"area{i:02}\"\nagents = {agents}\n"
+            );
+        }
+        s.push_str(SCENE_BODY);
+        for (i, a) in self.areas.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "[[areas]]\nname = \"area{i:02}\"\ncenter = [{:.3}, {:.3}]\nsize = [{AREA_SIZE_M}, {AREA_SIZE_M}]\n",
+                a[0], a[1]
+            );
+        }
+        s.push_str("[human]\ndemonstrations = \"demonstrations.csv\"\n");
+        s
+    }
+}
+
+/// The parts of the scene every generated line shares: physics, table, the UR5, the hand,
+/// safety (a shared desk, as the desktop scene's: power and force limiting).
+const SCENE_BODY: &str = r#"[physics]
+rate_hz = 240
+
+[table]
+size = [1.4, 1.0, 0.05]
+
+[robot]
+urdf = "robots/ur5/ur_description/urdf/ur5_robot.urdf"
+base = [0.0, 0.42, 0.0]
+base_yaw = -1.5708
+end_effector = "tool0"
+tool_offset = [0.0, 0.0, 0.04]
+home = [0.0, -1.2, 1.6, -1.97, -1.5708, 0.0]
+speed_scale = 1.0
+max_acceleration = 6.0
+
+[hand]
+radius = 0.04
+start = [-0.10, -0.42, 0.10]
+
+[safety]
+mode = "pfl"
+
+"#;
+
+/// A subtree over `names`: one action, or a node of a random kind over two or three parts.
+fn tree(
+    names: &[String],
+    nodes: &mut Vec<(String, &'static str, Vec<String>)>,
+    rng: &mut ChaCha8Rng,
+) -> String {
+    if names.len() == 1 {
+        return names[0].clone();
+    }
+    let parts = rng.random_range(2..=3usize.min(names.len()));
+    // Cut points, sorted and distinct, so that every part holds at least one action.
+    let mut cuts: Vec<usize> = shuffled((1..names.len()).collect(), rng)[..parts - 1].to_vec();
+    cuts.sort_unstable();
+    let mut children = Vec::with_capacity(parts);
+    let mut from = 0;
+    for to in cuts.into_iter().chain([names.len()]) {
+        children.push(tree(&names[from..to], nodes, rng));
+        from = to;
+    }
+    let kind = ["sequential", "parallel", "independent"][rng.random_range(0..3)];
+    let name = format!("n{:02}", nodes.len());
+    nodes.push((name.clone(), kind, children));
+    name
+}
+
+fn shuffled<T>(mut v: Vec<T>, rng: &mut ChaCha8Rng) -> Vec<T> {
+    for i in (1..v.len()).rev() {
+        v.swap(i, rng.random_range(0..=i));
+    }
+    v
+}
+
+/// The actions the robot cannot plan from its home pose (by index).
+fn unreachable_actions(scene: &Path, line: &Line) -> Result<Vec<usize>, UsageError> {
+    let physical = tandem_sim::scene::Scene::load(scene).map_err(|e| UsageError(e.to_string()))?;
+    let world = tandem_sim::world::World::new(&physical).map_err(|e| UsageError(e.to_string()))?;
+    let seen = tandem_sim::pick::true_positions(&world);
+    Ok((0..line.parts.len())
+        .filter(|&i| {
+            let area = physical.area(&format!("area{i:02}"));
+            area.is_none_or(|a| tandem_sim::pick::PickPlace::plan(&world, i, a, &seen).is_err())
+        })
+        .collect())
+}
+
+/// The UR5's description (and the robots' sources and licences), built into the binary so that
+/// a generated scene needs nothing outside its folder.
+const UR5_FILES: [(&str, &[u8]); 10] = [
+    ("README.md", include_bytes!("../robots/README.md")),
+    (
+        "ur5/ur_description/package.xml",
+        include_bytes!("../robots/ur5/ur_description/package.xml"),
+    ),
+    (
+        "ur5/ur_description/urdf/ur5_robot.urdf",
+        include_bytes!("../robots/ur5/ur_description/urdf/ur5_robot.urdf"),
+    ),
+    (
+        "ur5/ur_description/meshes/ur5/collision/base.stl",
+        include_bytes!("../robots/ur5/ur_description/meshes/ur5/collision/base.stl"),
+    ),
+    (
+        "ur5/ur_description/meshes/ur5/collision/forearm.stl",
+        include_bytes!("../robots/ur5/ur_description/meshes/ur5/collision/forearm.stl"),
+    ),
+    (
+        "ur5/ur_description/meshes/ur5/collision/shoulder.stl",
+        include_bytes!("../robots/ur5/ur_description/meshes/ur5/collision/shoulder.stl"),
+    ),
+    (
+        "ur5/ur_description/meshes/ur5/collision/upper_arm.stl",
+        include_bytes!("../robots/ur5/ur_description/meshes/ur5/collision/upper_arm.stl"),
+    ),
+    (
+        "ur5/ur_description/meshes/ur5/collision/wrist_1.stl",
+        include_bytes!("../robots/ur5/ur_description/meshes/ur5/collision/wrist_1.stl"),
+    ),
+    (
+        "ur5/ur_description/meshes/ur5/collision/wrist_2.stl",
+        include_bytes!("../robots/ur5/ur_description/meshes/ur5/collision/wrist_2.stl"),
+    ),
+    (
+        "ur5/ur_description/meshes/ur5/collision/wrist_3.stl",
+        include_bytes!("../robots/ur5/ur_description/meshes/ur5/collision/wrist_3.stl"),
+    ),
+];
+
+/// Writes the UR5's description into `to`.
+fn copy_robot(to: &Path) -> Result<(), UsageError> {
+    for (name, bytes) in UR5_FILES {
+        let path = to.join(name);
+        let err = |e: std::io::Error| UsageError(format!("{}: {e}", path.display()));
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(err)?;
+        }
+        std::fs::write(&path, bytes).map_err(err)?;
+    }
+    Ok(())
+}
