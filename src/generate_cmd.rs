@@ -17,11 +17,13 @@ use crate::UsageError;
 
 /// Where parts may lie (the human's half) and areas may be (within the UR5's reach): grid
 /// columns and rows, metres. Every reach from the hand's rest and every carry is at least 0.2 m,
-/// long enough for the nominal fit to find the grasp dwell between them.
+/// long enough for the nominal fit to find the grasp dwell between them; neighbouring areas are
+/// 3–4 cm apart and parts at most 7 cm across, so a part set down in its area does not land on
+/// its neighbour's.
 const PART_XS: (f64, f64, usize) = (-0.55, 0.55, 11);
 const PART_YS: [f64; 2] = [-0.22, -0.12];
-const AREA_XS: (f64, f64, usize) = (-0.36, 0.36, 7);
-const AREA_YS: [f64; 3] = [0.08, 0.17, 0.26];
+const AREA_XS: (f64, f64, usize) = (-0.42, 0.42, 7);
+const AREA_YS: [f64; 3] = [0.06, 0.19, 0.32];
 const AREA_SIZE_M: f64 = 0.10;
 /// How many sets of demonstrations to try before giving up.
 const DEMONSTRATION_ATTEMPTS: u64 = 5;
@@ -126,8 +128,8 @@ impl Line {
             .map(|&at| Part {
                 at,
                 size: [
-                    rng.random_range(0.04..0.08),
-                    rng.random_range(0.03..0.08),
+                    rng.random_range(0.04..0.07),
+                    rng.random_range(0.03..0.07),
                     rng.random_range(0.01..0.03),
                 ],
                 mass: rng.random_range(0.02..0.10),
