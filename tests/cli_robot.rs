@@ -1,14 +1,8 @@
 //! `tandem robot` on the shipped arms and on the broken files.
 
-use std::process::{Command, Output};
+mod common;
 
-fn tandem(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tandem"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the tandem binary runs")
-}
+use common::tandem;
 
 #[test]
 fn describes_the_ur5_as_json() {

@@ -1,14 +1,8 @@
 //! `tandem run` and `tandem compare` on the default scene.
 
-use std::process::{Command, Output};
+mod common;
 
-fn tandem(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tandem"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("tandem runs")
-}
+use common::tandem;
 
 #[test]
 fn run_prints_the_documented_json_and_is_reproducible() {

@@ -1,14 +1,8 @@
 //! `tandem scene generate`: a random line that `tandem run` completes.
 
-use std::process::{Command, Output};
+mod common;
 
-fn tandem(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tandem"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("tandem runs")
-}
+use common::tandem;
 
 fn generate(out: &std::path::Path, seed: &str) -> String {
     let dir = out.display().to_string();

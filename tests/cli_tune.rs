@@ -1,6 +1,9 @@
 //! `tandem tune` on the default scene.
 
-use std::process::{Command, Output};
+mod common;
+
+use common::tandem;
+use std::process::Output;
 
 /// The JSON a successful run printed.
 fn json_of(out: &Output) -> serde_json::Value {
@@ -10,15 +13,6 @@ fn json_of(out: &Output) -> serde_json::Value {
         String::from_utf8_lossy(&out.stderr)
     );
     serde_json::from_slice(&out.stdout).unwrap()
-}
-
-/// `tandem ARGS...` from the repository's root.
-fn tandem<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tandem"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("tandem runs")
 }
 
 #[test]
