@@ -85,6 +85,12 @@ pub fn run(source: &str, time_limit_s: Option<f64>) -> Result<(), UsageError> {
         &problem,
         SolveOptions {
             time_limit,
+            // A time limit is the user's bound on the search; the node cap is not theirs.
+            max_nodes: if time_limit.is_some() {
+                usize::MAX
+            } else {
+                SolveOptions::default().max_nodes
+            },
             ..SolveOptions::default()
         },
     );

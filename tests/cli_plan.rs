@@ -185,14 +185,14 @@ fn a_broken_scene_is_a_clear_error() {
 
 #[test]
 fn a_time_limit_returns_the_best_plan_with_an_honest_gap() {
-    // Twenty actions and two identical robots: far more than the first clock check's 256
-    // nodes, so a zero limit stops the search there, whatever the machine.
-    let actions: Vec<String> = (0..20)
+    // Thirty actions and three identical robots: hundreds of thousands of nodes, far more than
+    // the first clock check's 256, so a zero limit stops the search there, whatever the machine.
+    let actions: Vec<String> = (0..30)
         .map(|i| {
-            let h = 1.0 + (i * 7 % 11) as f64 * 0.37;
-            let r = 1.5 + (i * 5 % 13) as f64 * 0.29;
+            let h = 1.0 + (i * 7 % 11) as f64 * 0.173 + (i * i % 5) as f64 * 0.061;
+            let r = 1.5 + (i * 5 % 13) as f64 * 0.197 + (i * 3 % 7) as f64 * 0.043;
             format!(
-                r#"{{ "name": "a{i}", "human_s": {h}, "human_sigma_s": {}, "robot_s": [{r}, {r}] }}"#,
+                r#"{{ "name": "a{i}", "human_s": {h}, "human_sigma_s": {}, "robot_s": [{r}, {r}, {r}] }}"#,
                 0.1 * h
             )
         })
@@ -211,7 +211,7 @@ fn a_time_limit_returns_the_best_plan_with_an_honest_gap() {
     assert_eq!(v["optimal"], false, "{v}");
     let gap = v["gap"].as_f64().unwrap();
     assert!(gap > 0.0 && gap < 1.0, "{v}");
-    assert_eq!(v["assignment"].as_object().unwrap().len(), 20);
+    assert_eq!(v["assignment"].as_object().unwrap().len(), 30);
     // Without a limit the gap is 0.
     let small = tandem(&["plan", "-", "--time-limit", "60"], EXAMPLE);
     let v: serde_json::Value = serde_json::from_slice(&small.stdout).unwrap();

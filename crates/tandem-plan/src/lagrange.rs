@@ -7,28 +7,11 @@
 //! t ≥ λ_h t̄_0 + Σ_assigned λ_a d_ia + Σ_open min_a λ_a d_ia.
 //! ```
 //!
-//! The best λ gives the LP relaxation's optimum (LP duality). With several robots the
-//! children of a node reuse the duals of its LP (a valid bound for the price of one pass);
-//! with one robot the best λ is found exactly by a sweep over the breakpoints (a parametric
-//! fractional knapsack), so the LP is solved in closed form.
+//! The best λ gives the LP relaxation's optimum (LP duality). With one robot it is found
+//! exactly by a sweep over the breakpoints (a parametric fractional knapsack), so the LP is
+//! solved in closed form; with several, `ascent` climbs to it.
 
 use crate::evaluate::{Instance, HUMAN};
-
-/// The Lagrangian bound for weights `lambda` (one per agent, summing to 1) at node `choice`.
-pub(crate) fn bound(inst: &Instance, choice: &[Option<usize>], lambda: &[f64]) -> f64 {
-    let mut total = lambda[HUMAN] * inst.t0;
-    for (i, c) in choice.iter().enumerate() {
-        let weighted = |&(a, d): &(usize, f64)| lambda[a] * d;
-        total += match c {
-            Some(o) => weighted(&inst.options[i][*o]),
-            None => inst.options[i]
-                .iter()
-                .map(weighted)
-                .fold(f64::INFINITY, f64::min),
-        };
-    }
-    total
-}
 
 /// The LP optimum of a one-robot node.
 pub(crate) struct Sweep {
@@ -147,7 +130,7 @@ mod tests {
                         choice[fix - 1] =
                             Some(usize::from(next() < 0.5) % linear.options[fix - 1].len());
                     }
-                    let clarabel = lp.solve(&choice).unwrap().bound;
+                    let clarabel = lp.solve(&choice).unwrap();
                     let sweep = sweep_one_robot(&linear, &choice, &mut Vec::new()).bound;
                     assert!(
                         (clarabel - sweep).abs() < 1e-6 * clarabel.max(1.0),

@@ -9,19 +9,22 @@
 //! human's load is `t̄_0 + Σ t̄_h` and, in robust mode, the worst case of
 //! `σ_0 ξ_1 + Σ σ_h,i ξ_{i+1}` over `Z = {‖ξ‖∞ ≤ 1, ‖ξ‖₁ ≤ γ}`, `γ = √(2 ln(1/ε) L)`.
 //!
-//! [`solve`] is exact: branch-and-bound over clarabel LP relaxations with incumbents evaluated
+//! [`solve`] is exact: branch-and-bound over LP and Lagrangian bounds with incumbents evaluated
 //! in closed form ([`makespan`]); [`solve_exhaustive`] enumerates every assignment and is kept
 //! as the reference the tests compare against. [`robot_next_action`] is the paper's dispatch
 //! rule.
 
+mod ascent;
 mod bnb;
 mod evaluate;
 mod exhaustive;
+mod knapsack;
 mod lagrange;
+#[cfg(test)]
 mod lp;
 mod problem;
 
-pub use bnb::{solve, solve_with, SolveOptions};
+pub use bnb::{solve, solve_with, SolveOptions, DEFAULT_GAP};
 pub use evaluate::{budget, makespan, robust_margin};
 pub use exhaustive::solve_exhaustive;
 pub use problem::{

@@ -1,5 +1,6 @@
 //! The LP relaxation of a linear allocation problem (one shift of the robust problem, see
-//! `Instance::linearised`), solved by clarabel.
+//! `Instance::linearised`), solved by clarabel: the reference the tests hold the closed-form
+//! sweep and the Lagrangian climb to.
 //!
 //! Variables: `y[i][o] ∈ [0, 1]`, the share of action i given to its o-th capable agent, and
 //! the makespan t. Constraints: `Σ_o y[i][o] = 1`, and for every agent
@@ -17,44 +18,9 @@ use crate::evaluate::{Instance, HUMAN};
 
 pub(crate) struct LpRelaxation {
     solver: DefaultSolver<f64>,
-    /// Column of `y[i][o]`.
-    y_col: Vec<Vec<usize>>,
     /// Row of the constraint `y[i][o] ≤ ub`.
     ub_row: Vec<Vec<usize>>,
-    /// Row of each agent's load constraint.
-    load_row: Vec<usize>,
     b: Vec<f64>,
-}
-
-/// An LP optimum at a node: a lower bound on every assignment below it, the shares `y`, and
-/// the load rows' duals λ.
-pub(crate) struct LpSolution<'a> {
-    pub bound: f64,
-    relaxation: &'a LpRelaxation,
-}
-
-impl LpSolution<'_> {
-    pub fn share(&self, action: usize, option: usize) -> f64 {
-        self.relaxation.solver.solution.x[self.relaxation.y_col[action][option]]
-    }
-
-    /// The duals of the load rows, normalised to sum 1: the weights of a Lagrangian bound that
-    /// stays valid below this node (see `lagrange`).
-    pub fn load_duals(&self) -> Vec<f64> {
-        let z = &self.relaxation.solver.solution.z;
-        let mut lambda: Vec<f64> = self
-            .relaxation
-            .load_row
-            .iter()
-            .map(|r| z[*r].max(0.0))
-            .collect();
-        let total: f64 = lambda.iter().sum();
-        let n = lambda.len() as f64;
-        lambda
-            .iter_mut()
-            .for_each(|l| *l = if total > 0.0 { *l / total } else { 1.0 / n });
-        lambda
-    }
 }
 
 impl LpRelaxation {
@@ -88,9 +54,7 @@ impl LpRelaxation {
         }
         let equalities = row;
         // Every agent's load is at most t.
-        let mut load_row = Vec::with_capacity(inst.agents);
         for agent in 0..inst.agents {
-            load_row.push(row);
             for (i, opts) in inst.options.iter().enumerate() {
                 for (o, &(a, d)) in opts.iter().enumerate() {
                     if a == agent {
@@ -133,19 +97,12 @@ impl LpRelaxation {
             .build()
             .ok()?;
         let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
-        Some(LpRelaxation {
-            solver,
-            y_col,
-            ub_row,
-            load_row,
-            b,
-        })
+        Some(LpRelaxation { solver, ub_row, b })
     }
 
-    /// Solves the relaxation with the actions of `choice` fixed to their agents. `None` when
-    /// clarabel does not report a solution it is sure of; the caller then branches without
-    /// this bound.
-    pub fn solve(&mut self, choice: &[Option<usize>]) -> Option<LpSolution<'_>> {
+    /// The relaxation's optimum with the actions of `choice` fixed to their agents. `None` when
+    /// clarabel does not report a solution it is sure of.
+    pub fn solve(&mut self, choice: &[Option<usize>]) -> Option<f64> {
         for (i, c) in choice.iter().enumerate() {
             for (o, &r) in self.ub_row[i].iter().enumerate() {
                 self.b[r] = if c.is_none_or(|c| c == o) { 1.0 } else { 0.0 };
@@ -157,11 +114,6 @@ impl LpRelaxation {
         if solution.status != SolverStatus::Solved {
             return None;
         }
-        // Clarabel stops within a relative gap of 1e-8; the smaller objective is the safe bound.
-        let bound = solution.obj_val.min(solution.obj_val_dual);
-        Some(LpSolution {
-            bound,
-            relaxation: self,
-        })
+        Some(solution.obj_val)
     }
 }

@@ -182,7 +182,8 @@ pub struct Allocation {
     pub assignment: Vec<Agent>,
     /// The horizon's makespan t of this assignment in seconds (robust value in robust mode).
     pub makespan_s: f64,
-    /// Whether the search finished, proving no assignment is better (to a relative 1e-6).
+    /// Whether the search finished, proving no assignment is better by more than the
+    /// relative gap of the options (`DEFAULT_GAP`, 1e-6, unless set).
     pub optimal: bool,
     /// A proven lower bound on the optimal makespan (the makespan itself when `optimal`).
     pub bound_s: f64,

@@ -182,8 +182,8 @@ fn bad_problems_are_typed_errors() {
     );
 }
 
-/// Two identical robots: pruning their symmetric copies searches fewer nodes and finds the
-/// same optimum.
+/// Three identical robots: pruning their symmetric copies (six orders of three empty robots)
+/// searches fewer nodes and finds the same optimum.
 #[test]
 fn symmetry_breaking_prunes_the_copies_of_identical_robots() {
     let actions = (0..12)
@@ -196,7 +196,7 @@ fn symmetry_breaking_prunes_the_copies_of_identical_robots() {
                     mean_s: 1.0 + (x * 0.37) % 1.1,
                     sigma_s: 0.1,
                 }),
-                robot_s: vec![Some(r), Some(r)],
+                robot_s: vec![Some(r); 3],
             }
         })
         .collect();

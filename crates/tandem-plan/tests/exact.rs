@@ -120,10 +120,10 @@ proptest! {
     }
 
     /// Interchangeable actions (copies of a few, as a line with repeated parts has), with one
-    /// or two robots, sometimes themselves identical: the copies are pruned, the answer stays
-    /// exact.
+    /// to three robots, sometimes themselves identical (side by side, or with a different
+    /// robot between the twins): the copies are pruned, the answer stays exact.
     #[test]
-    fn identical_actions(mode in mode(), robots in 1usize..=2, twin in any::<bool>(),
+    fn identical_actions(mode in mode(), robots in 1usize..=3, twin in any::<bool>(),
                          epsilon in prop_oneof![Just(0.005), 0.05f64..0.6],
                          current in prop::option::of((0.0f64..5.0, 0.0f64..2.0)),
                          kinds in prop::collection::vec(action(2, 0.8), 1..=3),
@@ -132,8 +132,10 @@ proptest! {
         for ((h, r), n) in kinds.into_iter().zip(copies) {
             let robots = match (robots, twin) {
                 (1, _) => vec![r[0]],
-                (_, true) => vec![r[0], r[0]],
-                _ => r,
+                (2, true) => vec![r[0], r[0]],
+                (2, false) => r,
+                (_, true) => vec![r[0], r[1], r[0]],
+                (_, false) => vec![r[0], r[1], r[0].map(|d| d * 1.5)],
             };
             raw.extend(std::iter::repeat_n((h, robots), n));
         }

@@ -1,0 +1,153 @@
+//! One agent's share as a 0-1 knapsack: a bound at a node that knows an agent cannot take a
+//! fraction of an action.
+//!
+//! Pick an agent h and weigh the others by μ (summing to 1). Every completion below the cutoff
+//! T has `Σ_{i not h's} min_a μ_a d_ia ≤ Σ_a μ_a added_a < Σ_a μ_a room_a` (a ≠ h), while h's
+//! actions fit in h's room. Writing `w_i = min_a μ_a d_ia` (what the others are spared when h
+//! takes i) and W their sum over the open actions, a completion needs a set S that h can take
+//! with `W − Σ_S w_i < Σ_a μ_a room_a`: a knapsack of capacity room_h, weights d_ih and profits
+//! w_i. Its LP relaxation gives back the LP bound; solving it in integers is what is gained when
+//! h's room is the bottleneck (the human's, typically, who is fast at some actions and can do
+//! few more).
+
+use crate::ascent::Node;
+
+/// Knapsack nodes at most; past them the LP (Dantzig) bound of the whole knapsack is used.
+const MAX_NODES: usize = 4096;
+
+/// Whether no completion of `node` can stay below `cutoff`, judged by the knapsack of agent
+/// `h` with the others weighted as in `lambda`. `items` is a reusable buffer.
+pub(crate) fn prunes(
+    node: &Node,
+    lambda: &[f64],
+    h: usize,
+    cutoff: f64,
+    items: &mut Vec<(f64, f64)>,
+) -> bool {
+    let agents = lambda.len();
+    let others: f64 = (0..agents).filter(|&a| a != h).map(|a| lambda[a]).sum();
+    let mu = |a: usize| {
+        if others > 0.0 {
+            lambda[a] / others
+        } else {
+            1.0 / (agents - 1) as f64
+        }
+    };
+    let mut room_h = cutoff - node.loads[h];
+    let rooms: f64 = (0..agents)
+        .filter(|&a| a != h)
+        .map(|a| mu(a) * (cutoff - node.loads[a]))
+        .sum();
+    let mut spared_total = 0.0;
+    items.clear();
+    for group in node.groups() {
+        let own = group.iter().find(|o| o.0 == h).map(|o| o.1);
+        let spared = group
+            .iter()
+            .filter(|o| o.0 != h)
+            .map(|&(a, d)| mu(a) * d)
+            .fold(f64::INFINITY, f64::min);
+        match own {
+            _ if spared.is_infinite() => room_h -= own.unwrap_or(0.0),
+            Some(d) => {
+                spared_total += spared;
+                items.push((d, spared));
+            }
+            None => spared_total += spared,
+        }
+    }
+    if room_h < 0.0 {
+        return true;
+    }
+    spared_total - max_profit(items, room_h) >= rooms
+}
+
+/// An upper bound on the best total profit of items (weight, profit) with total weight at most
+/// `capacity`: the optimum, unless the search needs more than [`MAX_NODES`], then the LP
+/// bound. Reorders `items` (best profit per weight first).
+fn max_profit(items: &mut [(f64, f64)], capacity: f64) -> f64 {
+    let ratio = |&(w, p): &(f64, f64)| if w > 0.0 { p / w } else { f64::INFINITY };
+    items.sort_unstable_by(|x, y| ratio(y).total_cmp(&ratio(x)));
+    let mut search = Search {
+        items,
+        best: 0.0,
+        nodes: 0,
+    };
+    let root = search.dantzig(0, capacity);
+    search.dive(0, capacity, 0.0);
+    if search.nodes > MAX_NODES {
+        root
+    } else {
+        search.best
+    }
+}
+
+struct Search<'a> {
+    items: &'a [(f64, f64)],
+    best: f64,
+    nodes: usize,
+}
+
+impl Search<'_> {
+    /// The LP bound of items `from..` in `capacity`: whole items by ratio, then a fraction.
+    fn dantzig(&self, from: usize, mut capacity: f64) -> f64 {
+        let mut profit = 0.0;
+        for &(w, p) in &self.items[from..] {
+            if w <= capacity {
+                capacity -= w;
+                profit += p;
+            } else {
+                return profit + if w > 0.0 { p * capacity / w } else { p };
+            }
+        }
+        profit
+    }
+
+    fn dive(&mut self, from: usize, capacity: f64, profit: f64) {
+        self.nodes += 1;
+        if self.nodes > MAX_NODES {
+            return;
+        }
+        self.best = self.best.max(profit);
+        if from == self.items.len() || profit + self.dantzig(from, capacity) <= self.best {
+            return;
+        }
+        let (w, p) = self.items[from];
+        if w <= capacity {
+            self.dive(from + 1, capacity - w, profit + p);
+        }
+        self.dive(from + 1, capacity, profit);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn max_profit_is_the_knapsack_optimum() {
+        let mut seed = 7u64;
+        let mut next = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for case in 0..300 {
+            let n = case % 12;
+            let items: Vec<(f64, f64)> = (0..n).map(|_| (0.1 + 3.0 * next(), next())).collect();
+            let capacity = 6.0 * next();
+            let mut brute: f64 = 0.0;
+            for mask in 0..(1u32 << n) {
+                let (w, p) = (0..n)
+                    .filter(|i| mask & (1 << i) != 0)
+                    .fold((0.0, 0.0), |(w, p), i| (w + items[i].0, p + items[i].1));
+                if w <= capacity {
+                    brute = brute.max(p);
+                }
+            }
+            let got = max_profit(&mut items.clone(), capacity);
+            assert!((got - brute).abs() < 1e-12, "case {case}: {got} vs {brute}");
+        }
+    }
+}
