@@ -164,14 +164,15 @@ struct Incumbent<'a> {
 }
 
 impl Incumbent<'_> {
-    /// Evaluates a full assignment exactly and keeps it if strictly better. One that comes
-    /// close is polished by local search first.
+    /// Evaluates a full assignment exactly and keeps it if strictly better. With several
+    /// robots, one that comes close is polished by local search first (with one, the sweep's
+    /// two roundings find good candidates and polishing measured slower).
     fn offer(&mut self, full: Vec<usize>) {
         let s = &mut self.scratch;
         s.choice.clear();
         s.choice.extend(full.iter().map(|c| Some(*c)));
         let t = self.exact.makespan(&s.choice, &mut s.loads, &mut s.margin);
-        if t < self.best_t * (1.0 + POLISH_WITHIN) {
+        if self.exact.agents > 2 && t < self.best_t * (1.0 + POLISH_WITHIN) {
             let (t, polished) = self.polish(&full);
             self.keep(t, polished);
         }
