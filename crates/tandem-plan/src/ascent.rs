@@ -409,13 +409,7 @@ mod tests {
     /// optimum is the best such bound), and comes close to it: clarabel solves the LP.
     #[test]
     fn climb_stays_below_and_near_the_lp_optimum() {
-        let mut seed = 99u64;
-        let mut next = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::uniform_stream(99);
         let mut shortfalls = Vec::new();
         for case in 0..60 {
             let k = 6 + case % 25;

@@ -126,13 +126,7 @@ mod tests {
 
     #[test]
     fn max_profit_is_the_knapsack_optimum() {
-        let mut seed = 7u64;
-        let mut next = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::uniform_stream(7);
         for case in 0..300 {
             let n = case % 12;
             let items: Vec<(f64, f64)> = (0..n).map(|_| (0.1 + 3.0 * next(), next())).collect();

@@ -92,13 +92,7 @@ mod tests {
     /// and with some actions fixed.
     #[test]
     fn sweep_is_the_lp_optimum() {
-        let mut seed = 12345u64;
-        let mut next = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::uniform_stream(12345);
         for case in 0..200 {
             let k = 1 + case % 12;
             let actions = (0..k)

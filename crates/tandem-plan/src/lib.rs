@@ -31,6 +31,18 @@ pub use problem::{
     Agent, Allocation, Mode, PlanAction, PlanError, Problem, UncertainDuration, DEFAULT_EPSILON,
 };
 
+/// A seeded stream of uniform numbers in [0, 1) for the unit tests (an LCG: reproducible,
+/// no dependency).
+#[cfg(test)]
+fn uniform_stream(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 /// The paper's dispatch rule: of the actions assigned to `robot`, the one it does fastest
 /// (the first such action on a tie). `None` when the robot has nothing assigned.
 pub fn robot_next_action(
