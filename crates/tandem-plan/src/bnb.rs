@@ -65,6 +65,9 @@ const POLISH_WITHIN: f64 = 2e-3;
 /// Passes of the local search at most.
 const POLISH_PASSES: usize = 20;
 
+/// Nodes with at most this many actions fixed offer the human's knapsack as a candidate.
+const KNAPSACK_CANDIDATES: usize = 2;
+
 /// Rounds of reduced-cost fixing and re-climbing per node.
 const FIXING_ROUNDS: usize = 4;
 
@@ -288,7 +291,8 @@ struct Search<'a> {
     view: ascent::Node,
     ascent: Ascent,
     pick: Vec<usize>,
-    items: Vec<(f64, f64)>,
+    items: Vec<(f64, f64, usize)>,
+    taken: Vec<usize>,
 }
 
 /// How to go on below a node.
@@ -332,6 +336,7 @@ impl<'a> Search<'a> {
             ascent: Ascent::new(linear.agents, &linear.twin_robots()),
             pick: Vec::new(),
             items: Vec::new(),
+            taken: Vec::new(),
         }
     }
 
@@ -508,8 +513,18 @@ impl<'a> Search<'a> {
         }
         // The human cannot take a fraction of an action. (The robots' knapsacks, tried too,
         // pruned next to nothing more on the hardest instances and cost a third more time.)
-        if knapsack::prunes(&self.view, &lambda, HUMAN, cutoff, &mut self.items) {
+        if knapsack::prunes(
+            &self.view,
+            &lambda,
+            HUMAN,
+            cutoff,
+            &mut self.items,
+            &mut self.taken,
+        ) {
             return Branch::Closed;
+        }
+        if !self.taken.is_empty() && self.choice.iter().flatten().count() <= KNAPSACK_CANDIDATES {
+            incumbent.offer(self.knapsack_candidate());
         }
         // With the loads as they are (not charged), the weights bound every completion below
         // the cutoff; the others are above it.
@@ -537,6 +552,41 @@ impl<'a> Search<'a> {
             .collect();
         order.sort_by(|x, y| x.0.total_cmp(&y.0));
         Branch::On(i, order.into_iter().map(|o| o.1).collect(), Some(lambda))
+    }
+
+    /// A full assignment from the human's knapsack: the open actions of its set to the human,
+    /// the others longest first each to the robot that can do it and is least loaded.
+    fn knapsack_candidate(&mut self) -> Vec<usize> {
+        let linear = self.linear;
+        let mut full: Vec<usize> = self.choice.iter().map(|c| c.unwrap_or(0)).collect();
+        let mut to_robots = Vec::new();
+        for (g, &i) in self.view.actions.iter().enumerate() {
+            if self.taken.contains(&g) {
+                full[i] = option_of(&linear.options[i], HUMAN);
+            } else {
+                to_robots.push(i);
+            }
+        }
+        let longest = |i: &usize| {
+            linear.options[*i]
+                .iter()
+                .filter(|o| o.0 != HUMAN)
+                .map(|o| o.1)
+                .fold(0.0, f64::max)
+        };
+        to_robots.sort_by(|x, y| longest(y).total_cmp(&longest(x)));
+        let mut loads: Vec<f64> = self.loads.clone();
+        for &i in &to_robots {
+            let best = linear.options[i]
+                .iter()
+                .filter(|o| o.0 != HUMAN)
+                .min_by(|x, y| (loads[x.0] + x.1).total_cmp(&(loads[y.0] + y.1)));
+            if let Some(&(a, d)) = best {
+                full[i] = option_of(&linear.options[i], a);
+                loads[a] += d;
+            }
+        }
+        full
     }
 
     /// The open part of the node for the ascent, keeping only the options that leave their

@@ -16,13 +16,16 @@ use crate::ascent::Node;
 const MAX_NODES: usize = 4096;
 
 /// Whether no completion of `node` can stay below `cutoff`, judged by the knapsack of agent
-/// `h` with the others weighted as in `lambda`. `items` is a reusable buffer.
+/// `h` with the others weighted as in `lambda`. `items` is a reusable buffer; `taken` receives
+/// the groups of the best set h can take (none if the knapsack was not solved exactly): with
+/// the groups h alone can do, a good share for h to build a candidate on.
 pub(crate) fn prunes(
     node: &Node,
     lambda: &[f64],
     h: usize,
     cutoff: f64,
-    items: &mut Vec<(f64, f64)>,
+    items: &mut Vec<(f64, f64, usize)>,
+    taken: &mut Vec<usize>,
 ) -> bool {
     let agents = lambda.len();
     let others: f64 = (0..agents).filter(|&a| a != h).map(|a| lambda[a]).sum();
@@ -40,7 +43,8 @@ pub(crate) fn prunes(
         .sum();
     let mut spared_total = 0.0;
     items.clear();
-    for group in node.groups() {
+    taken.clear();
+    for (g, group) in node.groups().enumerate() {
         let own = group.iter().find(|o| o.0 == h).map(|o| o.1);
         let spared = group
             .iter()
@@ -48,10 +52,13 @@ pub(crate) fn prunes(
             .map(|&(a, d)| mu(a) * d)
             .fold(f64::INFINITY, f64::min);
         match own {
-            _ if spared.is_infinite() => room_h -= own.unwrap_or(0.0),
+            _ if spared.is_infinite() => {
+                room_h -= own.unwrap_or(0.0);
+                taken.push(g);
+            }
             Some(d) => {
                 spared_total += spared;
-                items.push((d, spared));
+                items.push((d, spared, g));
             }
             None => spared_total += spared,
         }
@@ -59,40 +66,55 @@ pub(crate) fn prunes(
     if room_h < 0.0 {
         return true;
     }
-    spared_total - max_profit(items, room_h) >= rooms
+    let (best, set) = max_profit(items, room_h);
+    match set {
+        Some(set) => taken.extend(
+            set.iter()
+                .zip(items.iter())
+                .filter(|t| *t.0)
+                .map(|t| t.1 .2),
+        ),
+        None => taken.clear(),
+    }
+    spared_total - best >= rooms
 }
 
-/// An upper bound on the best total profit of items (weight, profit) with total weight at most
-/// `capacity`: the optimum, unless the search needs more than [`MAX_NODES`], then the LP
-/// bound. Reorders `items` (best profit per weight first).
-fn max_profit(items: &mut [(f64, f64)], capacity: f64) -> f64 {
-    let ratio = |&(w, p): &(f64, f64)| if w > 0.0 { p / w } else { f64::INFINITY };
+/// An upper bound on the best total profit of items (weight, profit, tag) with total weight at
+/// most `capacity`: the optimum with the items it takes (flags in `items`' new order), unless
+/// the search needs more than [`MAX_NODES`], then the LP bound alone. Reorders `items` (best
+/// profit per weight first).
+fn max_profit(items: &mut [(f64, f64, usize)], capacity: f64) -> (f64, Option<Vec<bool>>) {
+    let ratio = |&(w, p, _): &(f64, f64, usize)| if w > 0.0 { p / w } else { f64::INFINITY };
     items.sort_unstable_by(|x, y| ratio(y).total_cmp(&ratio(x)));
     let mut search = Search {
         items,
         best: 0.0,
         nodes: 0,
+        taking: vec![false; items.len()],
+        best_set: vec![false; items.len()],
     };
     let root = search.dantzig(0, capacity);
     search.dive(0, capacity, 0.0);
     if search.nodes > MAX_NODES {
-        root
+        (root, None)
     } else {
-        search.best
+        (search.best, Some(search.best_set))
     }
 }
 
 struct Search<'a> {
-    items: &'a [(f64, f64)],
+    items: &'a [(f64, f64, usize)],
     best: f64,
     nodes: usize,
+    taking: Vec<bool>,
+    best_set: Vec<bool>,
 }
 
 impl Search<'_> {
     /// The LP bound of items `from..` in `capacity`: whole items by ratio, then a fraction.
     fn dantzig(&self, from: usize, mut capacity: f64) -> f64 {
         let mut profit = 0.0;
-        for &(w, p) in &self.items[from..] {
+        for &(w, p, _) in &self.items[from..] {
             if w <= capacity {
                 capacity -= w;
                 profit += p;
@@ -108,13 +130,18 @@ impl Search<'_> {
         if self.nodes > MAX_NODES {
             return;
         }
-        self.best = self.best.max(profit);
+        if profit > self.best {
+            self.best = profit;
+            self.best_set.copy_from_slice(&self.taking);
+        }
         if from == self.items.len() || profit + self.dantzig(from, capacity) <= self.best {
             return;
         }
-        let (w, p) = self.items[from];
+        let (w, p, _) = self.items[from];
         if w <= capacity {
+            self.taking[from] = true;
             self.dive(from + 1, capacity - w, profit + p);
+            self.taking[from] = false;
         }
         self.dive(from + 1, capacity, profit);
     }
@@ -129,7 +156,8 @@ mod tests {
         let mut next = crate::uniform_stream(7);
         for case in 0..300 {
             let n = case % 12;
-            let items: Vec<(f64, f64)> = (0..n).map(|_| (0.1 + 3.0 * next(), next())).collect();
+            let items: Vec<(f64, f64, usize)> =
+                (0..n).map(|i| (0.1 + 3.0 * next(), next(), i)).collect();
             let capacity = 6.0 * next();
             let mut brute: f64 = 0.0;
             for mask in 0..(1u32 << n) {
@@ -140,8 +168,17 @@ mod tests {
                     brute = brute.max(p);
                 }
             }
-            let got = max_profit(&mut items.clone(), capacity);
+            let mut sorted = items.clone();
+            let (got, set) = max_profit(&mut sorted, capacity);
             assert!((got - brute).abs() < 1e-12, "case {case}: {got} vs {brute}");
+            // The set taken is feasible and worth what is reported.
+            let set = set.expect("small knapsacks are solved exactly");
+            let (w, p) = sorted
+                .iter()
+                .zip(&set)
+                .filter(|t| *t.1)
+                .fold((0.0, 0.0), |(w, p), (it, _)| (w + it.0, p + it.1));
+            assert!(w <= capacity && (p - got).abs() < 1e-12, "case {case}");
         }
     }
 }
