@@ -52,6 +52,10 @@ enum Command {
         /// proven relative `"gap"`.
         #[arg(long)]
         time_limit: Option<f64>,
+        /// The relative optimality gap: a plan counts as optimal once no other can beat it by
+        /// more than this fraction (default 1e-6; MILP solvers' usual default is 1e-4).
+        #[arg(long)]
+        gap: Option<f64>,
     },
     /// Fit a sigma-lognormal stroke to recorded hand trajectories (CSV columns trial,t,x,y).
     Fit {
@@ -273,7 +277,8 @@ fn main() -> ExitCode {
         Some(Command::Plan {
             problem,
             time_limit,
-        }) => plan_cmd::run(&problem, time_limit),
+            gap,
+        }) => plan_cmd::run(&problem, time_limit, gap),
         Some(Command::Robot { urdf, json }) => robot_cmd::run(&urdf, json),
         Some(Command::Run {
             scene,

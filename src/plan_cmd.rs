@@ -59,7 +59,15 @@ struct Output {
 
 /// Reads, solves and prints; every failure is a one-line [`UsageError`] and prints nothing on
 /// standard output.
-pub fn run(source: &str, time_limit_s: Option<f64>) -> Result<(), UsageError> {
+pub fn run(source: &str, time_limit_s: Option<f64>, gap: Option<f64>) -> Result<(), UsageError> {
+    let relative_gap = match gap {
+        Some(g) if !(g.is_finite() && (0.0..1.0).contains(&g)) => {
+            return Err(UsageError(format!(
+                "--gap must be a fraction in [0, 1), got {g}"
+            )))
+        }
+        g => g.unwrap_or(tandem_plan::DEFAULT_GAP),
+    };
     let time_limit = match time_limit_s {
         Some(s) if !(s.is_finite() && s >= 0.0) => {
             return Err(UsageError(format!(
@@ -91,6 +99,7 @@ pub fn run(source: &str, time_limit_s: Option<f64>) -> Result<(), UsageError> {
             } else {
                 SolveOptions::default().max_nodes
             },
+            relative_gap,
             ..SolveOptions::default()
         },
     );

@@ -223,4 +223,14 @@ fn a_time_limit_returns_the_best_plan_with_an_honest_gap() {
     let bad = tandem(&["plan", "-", "--time-limit=-1"], "");
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--time-limit"));
+    // A looser optimality gap proves the same hard problem within the limit.
+    let loose = tandem(
+        &["plan", "-", "--gap", "0.01", "--time-limit", "60"],
+        &problem,
+    );
+    let v: serde_json::Value = serde_json::from_slice(&loose.stdout).unwrap();
+    assert_eq!(v["optimal"], true, "{v}");
+    let bad = tandem(&["plan", "-", "--gap", "2"], "");
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--gap must be a fraction"));
 }

@@ -61,6 +61,21 @@ fn check(p: &Problem) -> Result<(), TestCaseError> {
         let exact = makespan(p, &a.assignment).expect("feasible assignment");
         prop_assert!((exact - a.makespan_s).abs() <= 1e-12 * exact.max(1.0));
     }
+    // A looser gap: optimal within it.
+    let loose = solve_with(
+        p,
+        SolveOptions {
+            relative_gap: 0.05,
+            ..SolveOptions::default()
+        },
+    );
+    prop_assert!(loose.optimal);
+    prop_assert!(
+        loose.makespan_s <= reference.makespan_s * 1.05 + 1e-9,
+        "gap 5%: {} vs exhaustive {}",
+        loose.makespan_s,
+        reference.makespan_s
+    );
     Ok(())
 }
 
