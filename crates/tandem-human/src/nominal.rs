@@ -28,6 +28,8 @@
 
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
+
 use crate::fit::{fit_stroke, Fit, VelocityTrial};
 use crate::lognormal::Lognormal;
 use crate::model::{ActionModel, Stroke};
@@ -232,6 +234,29 @@ struct Piece {
     y: Vec<f64>,
 }
 
+/// One axis of the pooled strokes, at unit amplitude, fitted: its lognormal and SNR.
+fn fit_axis_of(pieces: &[Piece], axis: usize) -> Result<(Lognormal, f64), DemonstrationError> {
+    let normalised: Vec<VelocityTrial> = pieces
+        .iter()
+        .filter_map(|p| {
+            let pos = if axis == 0 { &p.x } else { &p.y };
+            let travel = pos.last()? - pos.first()?;
+            (travel.abs() >= MIN_AXIS_TRAVEL_M).then(|| {
+                let v = velocities(&p.t, pos, 3);
+                VelocityTrial {
+                    t: p.t.clone(),
+                    v: vec![v.iter().map(|v| v / travel).collect()],
+                }
+            })
+        })
+        .collect();
+    if normalised.is_empty() {
+        return Err(DemonstrationError::NoMotion(axis));
+    }
+    let fit = fit_stroke(&normalised).map_err(|e| DemonstrationError::Fit(e.to_string()))?;
+    Ok((fit.stroke.axes[0], fit.snr_db))
+}
+
 /// Cuts each trial into reach and carry, pools them at unit amplitude, fits one stroke.
 /// Returns the fit, how many strokes went into it, and the median dwell.
 pub fn fit_demonstrations(trials: &[Trial]) -> Result<(Fit, usize, f64), DemonstrationError> {
@@ -243,28 +268,13 @@ pub fn fit_demonstrations(trials: &[Trial]) -> Result<(Fit, usize, f64), Demonst
         pieces.push(reach);
         pieces.push(carry);
     }
-    let mut axes = Vec::with_capacity(2);
-    for axis in 0..2 {
-        let normalised: Vec<VelocityTrial> = pieces
-            .iter()
-            .filter_map(|p| {
-                let pos = if axis == 0 { &p.x } else { &p.y };
-                let travel = pos.last()? - pos.first()?;
-                (travel.abs() >= MIN_AXIS_TRAVEL_M).then(|| {
-                    let v = velocities(&p.t, pos, 3);
-                    VelocityTrial {
-                        t: p.t.clone(),
-                        v: vec![v.iter().map(|v| v / travel).collect()],
-                    }
-                })
-            })
-            .collect();
-        if normalised.is_empty() {
-            return Err(DemonstrationError::NoMotion(axis));
-        }
-        let fit = fit_stroke(&normalised).map_err(|e| DemonstrationError::Fit(e.to_string()))?;
-        axes.push((fit.stroke.axes[0], fit.snr_db));
-    }
+    // The two axes are fitted independently, so side by side (same answer, half the wait).
+    let fits: Vec<_> = (0..2)
+        .into_par_iter()
+        .map(|axis| fit_axis_of(&pieces, axis))
+        .collect();
+    // The first axis's error first, as a sequential fit would report it.
+    let axes: Vec<(Lognormal, f64)> = fits.into_iter().collect::<Result<_, _>>()?;
     let snr_db = axes.iter().map(|a| a.1).sum::<f64>() / axes.len() as f64;
     let stroke = Stroke {
         axes: axes.iter().map(|a| a.0).collect(),
