@@ -65,3 +65,73 @@ fn bad_generate_arguments_exit_2_with_one_line() {
         assert!(err.contains(says) && err.lines().count() == 1, "{err}");
     }
 }
+
+/// On the 20-action line of seed 2 the lazy worker gives up a grasp (the robot took the part)
+/// and starts its next reach with the hand down on the table, beside the arm: the hand rises to
+/// hover height as it goes, never in one step. (It used to jump 5 cm in one 4 ms step, 12 m/s,
+/// and the contact at that moment counted 2,600 N.)
+#[test]
+fn a_hand_that_gave_up_a_grasp_rises_smoothly() {
+    let dir = std::env::temp_dir().join(format!("tandem_scene_lift_{}", std::process::id()));
+    let r = tandem(&[
+        "scene",
+        "generate",
+        "--actions",
+        "20",
+        "--seed",
+        "2",
+        "--out",
+        &dir.display().to_string(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let trace = dir.join("trace.csv");
+    let run = tandem(&[
+        "run",
+        &dir.join("scene.toml").display().to_string(),
+        "--worker",
+        "lazy",
+        "--seed",
+        "2",
+        "--json",
+        "--trace",
+        &trace.display().to_string(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert!(
+        v["conflicts"].as_u64().unwrap() > 0,
+        "a grasp must be given up: {v}"
+    );
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let rows: Vec<[f64; 4]> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<f64> = l.split(',').take(4).map(|x| x.parse().unwrap()).collect();
+            [f[0], f[1], f[2], f[3]]
+        })
+        .collect();
+    let fastest = rows
+        .windows(2)
+        .map(|w| {
+            let d = (1..4)
+                .map(|k| (w[1][k] - w[0][k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            d / (w[1][0] - w[0][0])
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        fastest < 2.0,
+        "the hand moved at {fastest:.1} m/s between two steps"
+    );
+    assert!(
+        v["safety"]["max_contact_force_n"].as_f64().unwrap() < 1000.0,
+        "{v}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -58,6 +58,8 @@ struct Return {
 
 /// The speed of a relaxed return to rest, m/s, and its shortest duration, s.
 const RETURN_SPEED_MPS: f64 = 0.4;
+/// The share of a reach over which the hand rises to hover height from where it began.
+const LIFT_SHARE: f64 = 0.4;
 const RETURN_MIN_S: f64 = 0.6;
 
 /// What the worker's hand is doing.
@@ -65,7 +67,9 @@ struct HandJob {
     action: ActionId,
     object: usize,
     perf: Performance,
-    /// The hand's height on top of the object, and where it sets the object down.
+    /// The hand's height when the action began (low if it had just given up a grasp), on top
+    /// of the object, and where it sets the object down.
+    start_z: f32,
     on_top_z: f32,
     place_z: f32,
     grasped: bool,
@@ -256,6 +260,13 @@ impl<'a> Truth<'a> {
         self.hand = Some(HandJob {
             action: a,
             object,
+            // At hover height already, but for rounding (the withdraw ends there): keep it
+            // exactly, so that an ordinary reach is not touched.
+            start_z: if (hand.z - self.hover_z).abs() < 1e-3 {
+                self.hover_z
+            } else {
+                hand.z
+            },
             on_top_z: o.z + half + radius,
             place_z: support + 2.0 * half + radius + 0.002,
             perf,
@@ -408,7 +419,11 @@ impl<'a> Truth<'a> {
         let ramp = |from: f64, to: f64| smoothstep((t - from) / (to - from).max(1e-9)) as f32;
         let carry_z = job.on_top_z.max(job.place_z) + CARRY_CLEARANCE_M;
         let z = if t < p.arrive_s {
-            self.hover_z
+            // Up to hover height over the first part of the reach (a step would be a hand
+            // moving at metres per second).
+            let start = p.path.start_s();
+            let lifted = start + LIFT_SHARE * (p.arrive_s - start);
+            job.start_z + (self.hover_z - job.start_z) * ramp(start, lifted)
         } else if !job.grasped {
             let down = p.arrive_s + 0.8 * (p.grasp_s - p.arrive_s);
             self.hover_z + (job.on_top_z - self.hover_z) * ramp(p.arrive_s, down)
