@@ -61,7 +61,7 @@ fn check(p: &Problem) -> Result<(), TestCaseError> {
         let exact = makespan(p, &a.assignment).expect("feasible assignment");
         prop_assert!((exact - a.makespan_s).abs() <= 1e-12 * exact.max(1.0));
     }
-    // A looser gap: optimal within it.
+    // A looser gap: optimal within it, no assignment better by more than 5% of its makespan.
     let loose = solve_with(
         p,
         SolveOptions {
@@ -71,7 +71,7 @@ fn check(p: &Problem) -> Result<(), TestCaseError> {
     );
     prop_assert!(loose.optimal);
     prop_assert!(
-        loose.makespan_s <= reference.makespan_s * 1.05 + 1e-9,
+        loose.makespan_s * (1.0 - 0.05) <= reference.makespan_s + 1e-9,
         "gap 5%: {} vs exhaustive {}",
         loose.makespan_s,
         reference.makespan_s
