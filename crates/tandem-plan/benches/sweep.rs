@@ -43,7 +43,7 @@ fn main() {
     let mut total = Duration::ZERO;
     let mut unproven = 0;
     let mut summary = Vec::new();
-    println!("shape,seed,solve_ms,nodes,lp_solves,optimal,makespan_s,gap");
+    println!("shape,seed,solve_ms,nodes,lagrangian_bounds,optimal,makespan_s,gap");
     for shape in instances::sweep_shapes() {
         if only
             .as_ref()
@@ -65,7 +65,7 @@ fn main() {
                 shape.label(),
                 took.as_secs_f64() * 1e3,
                 a.nodes,
-                a.lp_solves,
+                a.lagrangian_bounds,
                 a.optimal,
                 a.makespan_s,
                 a.gap()

@@ -11,7 +11,7 @@
 
 /// The open part of a node: each agent's load so far, and for every open action the agents
 /// that can still take it with their durations.
-#[derive(Default)]
+#[derive(Default, Clone)]
 pub(crate) struct Node {
     pub loads: Vec<f64>,
     /// `(agent, duration)` of every open option, grouped by action.

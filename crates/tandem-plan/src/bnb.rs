@@ -107,7 +107,7 @@ pub fn solve_with(problem: &Problem, options: SolveOptions) -> Allocation {
         .collect();
     subproblems.sort_by(|a, b| a.0.total_cmp(&b.0));
 
-    let (mut nodes, mut lp_solves) = (0, 0);
+    let (mut nodes, mut lagrangian_bounds) = (0, 0);
     // A bound on what the search left unexplored, if it stopped early.
     let mut unfinished: Option<f64> = None;
     for (p, (root_bound, linear)) in subproblems.iter().enumerate() {
@@ -119,7 +119,7 @@ pub fn solve_with(problem: &Problem, options: SolveOptions) -> Allocation {
         search.deadline = deadline;
         search.node(&mut incumbent, None);
         nodes += search.nodes;
-        lp_solves += search.lp_solves;
+        lagrangian_bounds += search.lagrangian_bounds;
         if search.aborted {
             // Below this problem: its nodes left open, none below its root bound. The problems
             // not searched: sorted by root bound, the next one's is the least.
@@ -141,7 +141,7 @@ pub fn solve_with(problem: &Problem, options: SolveOptions) -> Allocation {
         optimal: unfinished.is_none(),
         bound_s,
         nodes,
-        lp_solves,
+        lagrangian_bounds,
     }
 }
 
@@ -270,7 +270,7 @@ struct Search<'a> {
     /// The partial assignment of the current node (an index into `options[i]`).
     choice: Vec<Option<usize>>,
     nodes: usize,
-    lp_solves: usize,
+    lagrangian_bounds: usize,
     /// The bound of the node being expanded, and the least bound of the nodes left
     /// unexplored when the search stopped early.
     node_bound: f64,
@@ -312,7 +312,7 @@ impl<'a> Search<'a> {
             relax: options.lp_bounds,
             choice: vec![None; linear.len()],
             nodes: 0,
-            lp_solves: 0,
+            lagrangian_bounds: 0,
             node_bound: f64::NEG_INFINITY,
             frontier: f64::INFINITY,
             max_nodes: options.max_nodes,
@@ -495,7 +495,7 @@ impl<'a> Search<'a> {
             Some(l) => l.to_vec(),
             None => vec![1.0 / linear.agents as f64; linear.agents],
         };
-        self.lp_solves += 1;
+        self.lagrangian_bounds += 1;
         let mut bound = self.ascent.climb(&self.view, &mut lambda, cutoff);
         // Drop the options the bound rules out, and climb again while that helps.
         for _ in 0..FIXING_ROUNDS {

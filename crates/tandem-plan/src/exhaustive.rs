@@ -40,6 +40,6 @@ pub fn solve_exhaustive(problem: &Problem) -> Allocation {
         optimal: true,
         bound_s: best.0,
         nodes: count,
-        lp_solves: 0,
+        lagrangian_bounds: 0,
     }
 }

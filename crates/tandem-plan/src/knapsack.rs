@@ -181,4 +181,74 @@ mod tests {
             assert!(w <= capacity && (p - got).abs() < 1e-12, "case {case}");
         }
     }
+
+    /// On random small nodes, against every completion: the tests the search stacks are sound
+    /// (none closes a node that has a completion below the cutoff), and each adds something —
+    /// charging the unusable room closes nodes the plain climb leaves open, and the human's
+    /// knapsack closes nodes both leave open.
+    #[test]
+    fn waste_and_knapsack_are_sound_and_each_closes_more() {
+        use crate::ascent::Ascent;
+        let mut next = crate::uniform_stream(5);
+        let (mut by_waste, mut by_knapsack) = (0, 0);
+        for case in 0..3000 {
+            let agents = 2 + case % 2;
+            let cutoff = 6.0 + 6.0 * next();
+            let mut node = Node::default();
+            let loads: Vec<f64> = (0..agents).map(|_| 4.0 * next()).collect();
+            node.clear(&loads);
+            for g in 0..3 + case % 5 {
+                let before = node.options.len();
+                for (a, load) in loads.iter().enumerate() {
+                    let d = 1.0 + 4.0 * next();
+                    if next() < 0.8 && load + d < cutoff {
+                        node.options.push((a, d));
+                    }
+                }
+                if node.options.len() == before {
+                    node.options.push((agents - 1, 0.5));
+                }
+                node.close_group(g);
+            }
+            // Some completion with every agent below the cutoff?
+            let groups: Vec<Vec<(usize, f64)>> = node.groups().map(<[_]>::to_vec).collect();
+            let combinations: usize = groups.iter().map(Vec::len).product();
+            let feasible = (0..combinations).any(|mut code| {
+                let mut l = loads.clone();
+                for g in &groups {
+                    let (a, d) = g[code % g.len()];
+                    code /= g.len();
+                    l[a] += d;
+                }
+                l.iter().all(|x| *x < cutoff)
+            });
+            let uniform = vec![1.0 / agents as f64; agents];
+            let mut ascent = Ascent::new(agents, &[]);
+            let mut lambda = uniform.clone();
+            let plain = ascent.climb(&node, &mut lambda, cutoff) >= cutoff;
+            let mut charged = node.clone();
+            charged.charge_waste(cutoff, &mut Vec::new());
+            let mut lambda = uniform;
+            let waste = ascent.climb(&charged, &mut lambda, cutoff) >= cutoff;
+            let knapsack = prunes(
+                &charged,
+                &lambda,
+                0,
+                cutoff,
+                &mut Vec::new(),
+                &mut Vec::new(),
+            );
+            assert!(
+                !(feasible && (plain || waste || knapsack)),
+                "case {case}: a node with a completion below the cutoff was closed \
+                 (plain {plain}, waste {waste}, knapsack {knapsack})"
+            );
+            by_waste += usize::from(waste && !plain);
+            by_knapsack += usize::from(knapsack && !waste && !plain);
+        }
+        assert!(
+            by_waste > 0 && by_knapsack > 0,
+            "waste {by_waste}, knapsack {by_knapsack}"
+        );
+    }
 }

@@ -189,8 +189,9 @@ pub struct Allocation {
     pub bound_s: f64,
     /// Branch-and-bound nodes explored (assignments enumerated for the exhaustive solver).
     pub nodes: usize,
-    /// LP relaxations solved by clarabel.
-    pub lp_solves: usize,
+    /// Lagrangian bounds climbed (searches with several robots; one robot's LP bound has a
+    /// closed form and is not counted).
+    pub lagrangian_bounds: usize,
 }
 
 impl Allocation {

@@ -159,7 +159,7 @@ proptest! {
 }
 
 /// Twelve actions in the budget regime with two robots, solved twice: the same answer, with
-/// clarabel's LP bounds in use.
+/// the Lagrangian bounds in use.
 #[test]
 fn twelve_actions_budget_regime_two_robots_is_deterministic() {
     let raw: Vec<_> = (0..12)
@@ -175,7 +175,7 @@ fn twelve_actions_budget_regime_two_robots_is_deterministic() {
     let p = problem(Mode::Robust, 0.005, Some((1.0, 0.4)), raw);
     assert!(p.uncertain_terms() > 10);
     let a = solve(&p);
-    assert!(a.optimal && a.lp_solves > 0, "{a:?}");
+    assert!(a.optimal && a.lagrangian_bounds > 0, "{a:?}");
     assert_eq!(a, solve(&p));
     assert!((a.makespan_s - solve_exhaustive(&p).makespan_s).abs() < 1e-6);
 }
