@@ -1,16 +1,11 @@
 //! `tandem fit` on trajectory files.
 
+mod common;
+
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
+use common::{json_of, tandem};
 use tandem_human::lognormal::Lognormal;
-
-fn tandem(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tandem"))
-        .args(args)
-        .output()
-        .expect("the tandem binary runs")
-}
 
 fn temp(name: &str, text: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("tandem-fit-{}", std::process::id()));
@@ -69,12 +64,7 @@ fn three_trials() -> String {
 fn fits_one_model_over_all_trials() {
     let file = temp("three.csv", &three_trials());
     let out = tandem(&["fit", file.to_str().unwrap(), "--json"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out);
     let axes = v["axes"].as_array().unwrap();
     assert_eq!(axes.len(), 2);
     for (axis, truth) in axes.iter().zip([X, Y]) {
@@ -102,12 +92,7 @@ fn fits_one_model_over_all_trials() {
 fn fits_each_trial_in_the_files_time_base() {
     let file = temp("per.csv", &three_trials());
     let out = tandem(&["fit", file.to_str().unwrap(), "--json", "--per-trial"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out);
     let trials = v["trials"].as_array().unwrap();
     assert_eq!(
         trials

@@ -1,7 +1,11 @@
 //! `tandem plan` and the default command, run as a user runs them.
 
+mod common;
+
 use std::io::Write;
 use std::process::{Command, Output, Stdio};
+
+use common::json_of;
 
 fn tandem(args: &[&str], stdin: &str) -> Output {
     let mut child = Command::new(env!("CARGO_BIN_EXE_tandem"))
@@ -30,12 +34,7 @@ const EXAMPLE: &str = r#"{ "mode": "robust", "epsilon": 0.005,
 #[test]
 fn plan_reads_stdin_and_prints_the_documented_json() {
     let out = tandem(&["plan", "-"], EXAMPLE);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out);
     assert_eq!(
         v["assignment"],
         serde_json::json!({ "fan": "robot0", "hood": "human" })
@@ -71,12 +70,7 @@ fn plan_reads_a_file_and_an_idle_human() {
         {"name":"b","human_s":2.0,"robot_s":[3.0]}]}"#;
     std::fs::write(&file, text).unwrap();
     let out = tandem(&["plan", file.to_str().unwrap()], "");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out);
     // One each: max(2, 3) = 3 beats 4 (both to the human) and 6 (both to the robot).
     assert_eq!(v["makespan_s"], 3.0);
     std::fs::remove_dir_all(&dir).ok();
@@ -202,12 +196,7 @@ fn a_time_limit_returns_the_best_plan_with_an_honest_gap() {
         actions.join(",")
     );
     let out = tandem(&["plan", "-", "--time-limit", "0"], &problem);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out);
     assert_eq!(v["optimal"], false, "{v}");
     let gap = v["gap"].as_f64().unwrap();
     assert!(gap > 0.0 && gap < 1.0, "{v}");

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::tandem;
+use common::{json_of, tandem};
 
 #[test]
 fn describes_the_ur5_as_json() {
@@ -11,12 +11,7 @@ fn describes_the_ur5_as_json() {
         "robots/ur5/ur_description/urdf/ur5_robot.urdf",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out);
     assert_eq!(v["name"], "ur5");
     assert_eq!(v["dof"], 6);
     assert_eq!(v["links"], 11);

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::tandem;
+use common::{json_of, tandem};
 
 #[test]
 fn run_prints_the_documented_json_and_is_reproducible() {
@@ -17,12 +17,7 @@ fn run_prints_the_documented_json_and_is_reproducible() {
         "--json",
     ];
     let out = tandem(&args);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out);
     assert_eq!(v["completed"], true);
     assert!(v["completion_s"].as_f64().unwrap() > 5.0);
     let actions = v["actions"].as_array().unwrap();
@@ -96,12 +91,7 @@ fn compare_gives_every_cell_with_an_interval() {
         "--csv",
         csv.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out);
     let cells = v["cells"].as_array().unwrap();
     assert_eq!(cells.len(), 12, "four workers x three planners");
     for c in cells {
@@ -144,12 +134,7 @@ fn run_traces_every_step_and_reports_safety() {
     let out = tandem(&[
         "run", "--worker", "lazy", "--seed", "1", "--safety", "ssm", "--trace", &path, "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&out);
     let s = &v["safety"];
     assert_eq!(s["mode"], "ssm", "{s}");
     for key in [

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::tandem;
+use common::{json_of, tandem};
 
 fn generate(out: &std::path::Path, seed: &str) -> String {
     let dir = out.display().to_string();
@@ -43,8 +43,7 @@ fn a_generated_line_is_self_contained_reproducible_and_runs_to_the_end() {
     assert!(text.contains("kind = "));
     let scene = a.join("scene.toml").display().to_string();
     let r = tandem(&["run", &scene, "--worker", "efficient", "--json"]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let v = json_of(&r);
     assert_eq!(v["completed"], true, "{v}");
     assert_eq!(v["actions"].as_array().unwrap().len(), 7);
     std::fs::remove_dir_all(&base).ok();
@@ -96,12 +95,7 @@ fn a_hand_that_gave_up_a_grasp_rises_smoothly() {
         "--trace",
         &trace.display().to_string(),
     ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let v = json_of(&run);
     assert!(
         v["conflicts"].as_u64().unwrap() > 0,
         "a grasp must be given up: {v}"
