@@ -1,5 +1,8 @@
 //! Hand-computed allocations.
 
+#[path = "../benches/instances.rs"]
+mod instances;
+
 use tandem_plan::{
     makespan, robot_next_action, solve, solve_exhaustive, Agent, Mode, PlanAction, PlanError,
     Problem, UncertainDuration, DEFAULT_EPSILON,
@@ -243,4 +246,29 @@ fn assert_symmetry_breaking_prunes(p: &Problem) {
         with.nodes,
         without.nodes
     );
+}
+
+/// The hardest shape of the sweep bench (30 actions, three identical robots, seed 1): the
+/// human's share decides the makespan, and the candidates built from the human's knapsack find
+/// the optimum early enough to close the search in about 31k nodes at a 1e-4 gap (258k without
+/// them, when the optimum turns up only at the end).
+#[test]
+fn the_knapsack_candidates_find_the_optimum_early() {
+    use instances::{Regime, Shape};
+    use tandem_plan::{solve_with, SolveOptions};
+    let shape = Shape {
+        actions: 30,
+        robots: 3,
+        identical_robots: true,
+        regime: Regime::Box,
+    };
+    let p = instances::instance(shape, 1, Mode::Robust);
+    let a = solve_with(
+        &p,
+        SolveOptions {
+            relative_gap: 1e-4,
+            ..SolveOptions::default()
+        },
+    );
+    assert!(a.optimal && a.nodes < 100_000, "{} nodes", a.nodes);
 }
