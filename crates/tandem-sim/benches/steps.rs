@@ -33,13 +33,13 @@ fn bench(c: &mut Criterion) {
             let mut world = World::new(&scene).expect("world");
             let mut to_area = true;
             let mut action =
-                PickPlace::plan(&world, fan, &there, &true_positions(&world)).expect("reachable");
+                PickPlace::plan(&world, 0, fan, &there, &true_positions(&world)).expect("reachable");
             let started = Instant::now();
             for _ in 0..iters {
                 if action.step(&mut world).is_some() {
                     to_area = !to_area;
                     let area = if to_area { &there } else { &back };
-                    action = PickPlace::plan(&world, fan, area, &true_positions(&world))
+                    action = PickPlace::plan(&world, 0, fan, area, &true_positions(&world))
                         .expect("reachable");
                 }
             }
@@ -51,28 +51,28 @@ fn bench(c: &mut Criterion) {
             let mut world = World::new(&scene).expect("world");
             let mut to_area = true;
             let mut action =
-                PickPlace::plan(&world, fan, &there, &true_positions(&world)).expect("reachable");
+                PickPlace::plan(&world, 0, fan, &there, &true_positions(&world)).expect("reachable");
             let mut sink = 0.0f32;
             let started = Instant::now();
             for _ in 0..iters {
                 // The hand rides just beside the tool.
-                let tool = world.arm.tool_pose(&world.bodies).translation;
+                let tool = world.arms[0].tool_pose(&world.bodies).translation;
                 world.move_hand(tool + rapier3d::prelude::Vector::new(0.0, -0.05, 0.0));
                 if action.step(&mut world).is_some() {
                     to_area = !to_area;
                     let area = if to_area { &there } else { &back };
-                    action = PickPlace::plan(&world, fan, area, &true_positions(&world))
+                    action = PickPlace::plan(&world, 0, fan, area, &true_positions(&world))
                         .expect("reachable");
                 }
                 let seen = world.hand_position();
-                sink += world.separation_from(seen, world.hand.radius);
-                sink += world.robot_speed();
-                sink += world.arm.predicted_point_speed(
+                sink += world.separation_from(0, seen, world.hand.radius);
+                sink += world.robot_speed(0);
+                sink += world.arms[0].predicted_point_speed(
                     &world.bodies,
                     &world.multibody_joints,
                     &world.colliders,
                     &action.segment_peak_velocity(),
-                    world.carried_collider(),
+                    world.carried_collider(0),
                 );
             }
             std::hint::black_box(sink);

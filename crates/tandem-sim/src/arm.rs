@@ -6,7 +6,7 @@ use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
 use crate::robot::{RobotError, RobotModel};
-use crate::scene::Scene;
+use crate::scene::RobotSpec;
 
 /// A robot that cannot be put into the scene as the scene asks.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -158,15 +158,14 @@ fn expand_home(joints: &[ArmJoint], given: &[f64]) -> Result<Vec<f32>, ArmError>
 }
 
 impl Arm {
-    /// Inserts the robot of `scene` into the sets, holding its home pose.
+    /// Inserts the robot `spec` places into the sets, holding its home pose.
     pub(crate) fn insert(
-        scene: &Scene,
+        spec: &RobotSpec,
         robot: &RobotModel,
         bodies: &mut RigidBodySet,
         colliders: &mut ColliderSet,
         multibody_joints: &mut MultibodyJointSet,
     ) -> Result<Arm, ArmError> {
-        let spec = &scene.spec.robot;
         // rapier3d-urdf builds bodies and joints; the collision shapes are ours (already
         // loaded and checked), so it gets the description without geometry.
         let mut bare = robot.urdf.clone();
@@ -397,6 +396,36 @@ impl Arm {
         q: &[f32],
     ) -> Vector {
         let multibody = &mb[self.multibody];
+        let disp = self.displacement_to(mb, q);
+        let branch = multibody.kinematic_branch(self.ee_link);
+        let ee = multibody.forward_kinematics_single_branch(bodies, &branch, Some(&disp), None);
+        (ee * self.tool_offset).translation
+    }
+
+    /// Every link's pose (in `links` order) with the joints at `q`, the arm itself unmoved.
+    pub fn link_poses_at(
+        &self,
+        bodies: &RigidBodySet,
+        mb: &MultibodyJointSet,
+        q: &[f32],
+    ) -> Vec<Pose> {
+        let multibody = &mb[self.multibody];
+        let disp = self.displacement_to(mb, q);
+        self.links
+            .iter()
+            .map(|body| match mb.rigid_body_link(*body) {
+                Some(link) => {
+                    let branch = multibody.kinematic_branch(link.id);
+                    multibody.forward_kinematics_single_branch(bodies, &branch, Some(&disp), None)
+                }
+                None => *bodies[*body].position(),
+            })
+            .collect()
+    }
+
+    /// The multibody's generalised displacement from its present joints to `q`.
+    fn displacement_to(&self, mb: &MultibodyJointSet, q: &[f32]) -> Vec<f32> {
+        let multibody = &mb[self.multibody];
         let current = self.joint_positions(mb);
         let mut disp = vec![0.0; multibody.ndofs()];
         for (k, j) in self.joints.iter().enumerate() {
@@ -406,9 +435,7 @@ impl Arm {
                 }
             }
         }
-        let branch = multibody.kinematic_branch(self.ee_link);
-        let ee = multibody.forward_kinematics_single_branch(bodies, &branch, Some(&disp), None);
-        (ee * self.tool_offset).translation
+        disp
     }
 
     /// The tool centre point's pose.

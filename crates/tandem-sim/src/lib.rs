@@ -1,7 +1,9 @@
 //! The physical scene of Tandem ([the design document](../tandem_cosim/design/index.html), §6): a rapier world with a table, boxes,
-//! a URDF arm that picks and places them, and a kinematic hand proxy.
+//! URDF arms that pick and place them (several sharing it without meeting, [`clearance`]), and a kinematic hand
+//! proxy.
 
 pub mod arm;
+pub mod clearance;
 pub mod drive;
 pub mod pick;
 pub mod resolve;

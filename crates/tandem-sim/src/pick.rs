@@ -23,6 +23,7 @@
 use rapier3d::prelude::*;
 
 use crate::arm::Unreachable;
+use crate::clearance::PathPoint;
 use crate::scene::AreaSpec;
 use crate::trajectory::Segment;
 use crate::world::{World, REST_SPEED};
@@ -99,6 +100,8 @@ enum Then {
 /// A pick-and-place in progress.
 #[derive(Debug, Clone)]
 pub struct PickPlace {
+    /// Which of the world's arms does it.
+    arm: usize,
     object: usize,
     area: AreaSpec,
     /// Where the object was seen when the motion was planned, and where it was seen last.
@@ -121,6 +124,8 @@ pub struct PickPlace {
     part_velocity: Option<Vector>,
     tracking_error: f32,
     effort_shortfall: Option<(usize, f32)>,
+    /// The action ends after the coming step, this way (the arm was told to hold).
+    ending: Option<Outcome>,
 }
 
 /// An action that cannot even be planned, as a report (nothing moved).
@@ -138,11 +143,12 @@ impl PickPlace {
     /// (`seen`, by object index). An unreachable waypoint is reported before anything moves.
     pub fn plan(
         world: &World,
+        arm_index: usize,
         object: usize,
         area: &AreaSpec,
         seen: &[Vector],
     ) -> Result<PickPlace, Report> {
-        let arm = &world.arm;
+        let arm = &world.arms[arm_index];
         let Some(&o) = seen.get(object) else {
             return Err(unplanned(Outcome::Unreachable {
                 waypoint: "unseen object",
@@ -167,7 +173,7 @@ impl PickPlace {
             ("place", place),
         ];
         let start = arm.joint_positions(&world.multibody_joints);
-        let mut q = Vec::with_capacity(4);
+        let mut q = Vec::with_capacity(5);
         let mut seed = start.clone();
         for (name, target) in targets {
             let solution = arm
@@ -183,7 +189,7 @@ impl PickPlace {
         }
         let (v, a) = arm.limits();
         let seg = |from: &[f32], to: &[f32]| Segment::fastest(from, to, &v, &a);
-        let segments = vec![
+        let mut segments = vec![
             (seg(&start, &q[0]), Then::Continue),
             (seg(&q[0], &q[1]), Then::Grasp),
             (seg(&q[1], &q[0]), Then::Continue),
@@ -191,8 +197,14 @@ impl PickPlace {
             (seg(&q[2], &q[3]), Then::Release),
             (seg(&q[3], &q[2]), Then::Continue),
         ];
+        // With several arms an idle arm stands at home, where the others' paths were checked
+        // against it (see `crate::clearance`): every action ends there.
+        if world.arms.len() > 1 {
+            segments.push((seg(&q[2], &arm.home), Then::Continue));
+        }
         let planned: f32 = segments.iter().map(|s| s.0.duration).sum();
         Ok(PickPlace {
+            arm: arm_index,
             object,
             area: area.clone(),
             pick_at: o,
@@ -212,6 +224,7 @@ impl PickPlace {
             part_velocity: None,
             tracking_error: 0.0,
             effort_shortfall: None,
+            ending: None,
         })
     }
 
@@ -244,9 +257,39 @@ impl PickPlace {
     pub fn drop_object(&mut self, world: &mut World) {
         if let Some(j) = self.held.take() {
             world.impulse_joints.remove(j, true);
-            world.held_by_robot = None;
+            world.held_by_robot[self.arm] = None;
             world.bodies[world.objects[self.object].body].wake_up(true);
         }
+    }
+
+    /// The path the arm has still to follow, from its joints now through the end of every
+    /// segment to come, with the part where it carries it (for [`crate::clearance`]).
+    pub fn remaining_path(&self, world: &World) -> Vec<PathPoint> {
+        let now = world.arms[self.arm].joint_positions(&world.multibody_joints);
+        let mut path = vec![PathPoint {
+            q: now,
+            carrying: self.held.map(|_| self.object),
+        }];
+        let mut holding = false;
+        for (i, (segment, then)) in self.segments.iter().enumerate() {
+            if i >= self.current {
+                path.push(PathPoint {
+                    q: segment.to.clone(),
+                    carrying: holding.then_some(self.object),
+                });
+            }
+            match then {
+                Then::Grasp => holding = true,
+                Then::Release => holding = false,
+                Then::Continue => {}
+            }
+        }
+        path
+    }
+
+    /// Which of the world's arms does it.
+    pub fn arm(&self) -> usize {
+        self.arm
     }
 
     /// Whether the gripper holds the object.
@@ -259,14 +302,25 @@ impl PickPlace {
         self.segments.iter().map(|s| s.0.duration).sum()
     }
 
-    /// Advances the action by one physics step (and steps the world). Returns the report
-    /// when the action has ended.
+    /// Advances the action by one physics step, stepping the world: for a world with one arm
+    /// (with several, call [`PickPlace::before_step`] for each, step once, then
+    /// [`PickPlace::after_step`]). Returns the report when the action has ended.
     pub fn step(&mut self, world: &mut World) -> Option<Report> {
+        if let Some(r) = self.before_step(world) {
+            return Some(r);
+        }
+        world.step();
+        self.after_step(world)
+    }
+
+    /// Sets the arm's motors for the coming step. Returns the report if the action ends
+    /// before it (it has run out of time).
+    pub fn before_step(&mut self, world: &mut World) -> Option<Report> {
         if self.motion_clock > self.motion_limit || world.time > self.deadline {
             self.drop_object(world);
             let outcome = match self.effort_shortfall {
                 Some((k, ratio)) => Outcome::EffortLimited {
-                    joint: world.arm.joints[k].name.clone(),
+                    joint: world.arms[self.arm].joints[k].name.clone(),
                     ratio,
                 },
                 None => Outcome::TimedOut,
@@ -277,15 +331,25 @@ impl PickPlace {
             .target_seen
             .map_or(0.0, |p| (p - self.pick_at).length());
         if self.held.is_none() && self.current <= 1 && moved_m > TAKEN_DISTANCE {
-            world.arm.hold(&mut world.multibody_joints);
-            world.step();
-            return Some(self.report(world, Outcome::Conflict { moved_m }));
+            world.arms[self.arm].hold(&mut world.multibody_joints);
+            self.ending = Some(Outcome::Conflict { moved_m });
+            return None;
         }
         if self.current < self.segments.len() {
-            return self.step_motion(world);
+            self.drive(world);
+        }
+        None
+    }
+
+    /// Takes the step's result. Returns the report when the action has ended.
+    pub fn after_step(&mut self, world: &mut World) -> Option<Report> {
+        if let Some(outcome) = self.ending.take() {
+            return Some(self.report(world, outcome));
+        }
+        if self.current < self.segments.len() {
+            return self.follow(world);
         }
         // Motion done: hold still until the object rests, then judge.
-        world.step();
         let waited = self.settling.get_or_insert(0.0);
         *waited += world.dt;
         if world.object_speed(self.object) > REST_SPEED && *waited < SETTLE_LIMIT {
@@ -311,12 +375,8 @@ impl PickPlace {
         }
     }
 
-    /// One step along the present segment, on the override's clock.
-    fn step_motion(&mut self, world: &mut World) -> Option<Report> {
-        let (duration, then) = (
-            self.segments[self.current].0.duration,
-            self.segments[self.current].1,
-        );
+    /// Sets the motors to the present segment's sample, on the override's clock.
+    fn drive(&mut self, world: &mut World) {
         let k = self.speed_override;
         self.segments[self.current]
             .0
@@ -325,36 +385,45 @@ impl PickPlace {
             *v *= k;
         }
         let dt = world.dt;
-        world.arm.track(
+        world.arms[self.arm].track(
             &mut world.multibody_joints,
             &self.position,
             &self.velocity,
             dt,
         );
-        world.step();
+    }
+
+    /// After a step along the present segment: the clock advances, the tracking and the grasp
+    /// are checked, and a segment whose end is reached does what comes next.
+    fn follow(&mut self, world: &mut World) -> Option<Report> {
+        let (duration, then) = (
+            self.segments[self.current].0.duration,
+            self.segments[self.current].1,
+        );
+        let k = self.speed_override;
         self.clock += world.dt * k;
         self.motion_clock += world.dt * k;
-        let reached = world.arm.joint_positions(&world.multibody_joints);
+        let reached = world.arms[self.arm].joint_positions(&world.multibody_joints);
         let lag = reached
             .iter()
             .zip(&self.position)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f32::max);
         self.tracking_error = self.tracking_error.max(lag);
-        if let Some(short) = world.arm.effort_shortfall() {
+        if let Some(short) = world.arms[self.arm].effort_shortfall() {
             self.effort_shortfall = Some(short);
         }
         if let Some(load_n) = self.grasp_lost(world) {
             // The part leaves the cup moving as the cup does (not with the solver's impulse
             // from whatever it struck).
-            let ee = &world.bodies[world.arm.ee_body];
+            let ee = &world.bodies[world.arms[self.arm].ee_body];
             let part = world.objects[self.object].body;
             let v = ee.velocity_at_point(world.bodies[part].center_of_mass());
             let w = ee.angvel();
             self.drop_object(world);
             world.bodies[part].set_linvel(v, true);
             world.bodies[part].set_angvel(w, true);
-            world.arm.hold(&mut world.multibody_joints);
+            world.arms[self.arm].hold(&mut world.multibody_joints);
             return Some(self.report(world, Outcome::Dropped { load_n }));
         }
         // A segment is over when its time is up and the arm has caught up with its end.
@@ -370,7 +439,7 @@ impl PickPlace {
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f32::max);
         if end_lag > 2e-3 {
-            let arm = &world.arm;
+            let arm = &world.arms[self.arm];
             let want = arm.tool_position_at(&world.bodies, &world.multibody_joints, end);
             if (arm.tool_pose(&world.bodies).translation - want).length() > 1e-3 {
                 return None;
@@ -379,12 +448,12 @@ impl PickPlace {
         match then {
             Then::Continue => {}
             Then::Grasp => {
-                let tool = world.arm.tool_pose(&world.bodies).translation;
+                let tool = world.arms[self.arm].tool_pose(&world.bodies).translation;
                 let o = &world.objects[self.object];
                 let top = world.object_position(self.object) + Vector::Z * o.half_extents.z;
                 let distance = (tool - top).length();
                 if world.hand.holding.map(|h| h.0) == Some(self.object) {
-                    world.arm.hold(&mut world.multibody_joints);
+                    world.arms[self.arm].hold(&mut world.multibody_joints);
                     let moved_m = self
                         .target_seen
                         .map_or(0.0, |p| (p - self.pick_at).length());
@@ -393,8 +462,8 @@ impl PickPlace {
                 if distance > GRASP_TOLERANCE {
                     return Some(self.report(world, Outcome::GraspFailed { distance }));
                 }
-                self.held = Some(world.fix_together(world.arm.ee_body, o.body));
-                world.held_by_robot = Some(self.object);
+                self.held = Some(world.fix_together(world.arms[self.arm].ee_body, o.body));
+                world.held_by_robot[self.arm] = Some(self.object);
                 self.part_velocity = None;
             }
             Then::Release => self.drop_object(world),
@@ -410,11 +479,11 @@ impl PickPlace {
     fn grasp_lost(&mut self, world: &World) -> Option<f32> {
         self.held?;
         let body = &world.bodies[world.objects[self.object].body];
-        let ee = &world.bodies[world.arm.ee_body];
+        let ee = &world.bodies[world.arms[self.arm].ee_body];
         let v = ee.velocity_at_point(body.center_of_mass());
         let previous = self.part_velocity.replace(v)?;
         let a = (v - previous) / world.dt;
-        let (load, holds) = world.arm.grasp_holds(body.mass(), a, world.gravity());
+        let (load, holds) = world.arms[self.arm].grasp_holds(body.mass(), a, world.gravity());
         (!holds).then_some(load)
     }
 
@@ -449,20 +518,31 @@ pub fn true_positions(world: &World) -> Vec<Vector> {
 
 /// The duration the robot would take for this action from its present state, the objects
 /// where `seen` puts them: a dry run in a copy of the world (measured, not assumed).
-pub fn estimate(world: &World, object: usize, area: &AreaSpec, seen: &[Vector]) -> Report {
+pub fn estimate(
+    world: &World,
+    arm: usize,
+    object: usize,
+    area: &AreaSpec,
+    seen: &[Vector],
+) -> Report {
     let mut copy = world.clone();
-    match PickPlace::plan(&copy, object, area, seen) {
+    match PickPlace::plan(&copy, arm, object, area, seen) {
         Ok(action) => action.run(&mut copy),
         Err(report) => report,
     }
 }
 
-/// Estimates (a dry run), then executes, the action in `world`, with the objects where they
+/// Estimates (a dry run), then executes, the action of arm `arm` in `world`, with the objects where they
 /// are.
-pub fn estimate_and_execute(world: &mut World, object: usize, area: &AreaSpec) -> Executed {
+pub fn estimate_and_execute(
+    world: &mut World,
+    arm: usize,
+    object: usize,
+    area: &AreaSpec,
+) -> Executed {
     let seen = true_positions(world);
-    let estimate = estimate(world, object, area, &seen);
-    let executed = match PickPlace::plan(world, object, area, &seen) {
+    let estimate = estimate(world, arm, object, area, &seen);
+    let executed = match PickPlace::plan(world, arm, object, area, &seen) {
         Ok(action) => action.run(world),
         Err(report) => report,
     };

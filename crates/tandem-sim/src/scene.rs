@@ -117,19 +117,63 @@ pub struct HandSpec {
     pub start: [f64; 3],
 }
 
-/// The physical scene, as written.
-#[derive(Debug, Clone, Deserialize)]
+/// The physical scene, as written (one `[robot]` or several `[[robots]]`, read as a list).
+#[derive(Debug, Clone)]
 pub struct SceneSpec {
-    #[serde(default)]
     pub physics: PhysicsSpec,
     pub table: TableSpec,
     pub objects: Vec<ObjectSpec>,
     pub areas: Vec<AreaSpec>,
-    pub robot: RobotSpec,
+    /// The arms, in scene order: `Agent::Robot(i)` is `robots[i]`.
+    pub robots: Vec<RobotSpec>,
     pub hand: HandSpec,
     /// Where each action puts its object: `[task]` actions name an object and an area.
-    #[serde(default)]
     pub task: Option<TaskAreas>,
+}
+
+/// The file's own shape: a single arm under `[robot]`, several under `[[robots]]`.
+#[derive(Debug, Clone, Deserialize)]
+struct SceneFile {
+    #[serde(default)]
+    physics: PhysicsSpec,
+    table: TableSpec,
+    objects: Vec<ObjectSpec>,
+    areas: Vec<AreaSpec>,
+    #[serde(default)]
+    robot: Option<RobotSpec>,
+    #[serde(default)]
+    robots: Vec<RobotSpec>,
+    hand: HandSpec,
+    #[serde(default)]
+    task: Option<TaskAreas>,
+}
+
+impl SceneFile {
+    fn into_spec(self) -> Result<SceneSpec, SceneError> {
+        let robots = match (self.robot, self.robots.is_empty()) {
+            (Some(one), true) => vec![one],
+            (None, false) => self.robots,
+            (Some(_), false) => {
+                return Err(SceneError::Invalid(
+                    "give either one [robot] or several [[robots]], not both".into(),
+                ))
+            }
+            (None, true) => {
+                return Err(SceneError::Invalid(
+                    "the scene has no robot: add a [robot] table (or [[robots]] entries)".into(),
+                ))
+            }
+        };
+        Ok(SceneSpec {
+            physics: self.physics,
+            table: self.table,
+            objects: self.objects,
+            areas: self.areas,
+            robots,
+            hand: self.hand,
+            task: self.task,
+        })
+    }
 }
 
 /// The part of `[task]` the physics needs: which object goes to which area.
@@ -150,8 +194,40 @@ pub struct ActionArea {
 #[derive(Debug, Clone)]
 pub struct Scene {
     pub spec: SceneSpec,
-    /// The URDF path, resolved against the scene file's folder.
-    pub urdf: PathBuf,
+    /// Each robot's URDF path, resolved against the scene file's folder.
+    pub urdfs: Vec<PathBuf>,
+}
+
+fn bad<T>(m: String) -> Result<T, SceneError> {
+    Err(SceneError::Invalid(m))
+}
+
+fn positive(what: String, v: f64) -> Result<(), SceneError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        bad(format!("{what} must be > 0, got {v}"))
+    }
+}
+
+fn finite(what: &str, values: &[f64]) -> Result<(), SceneError> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        bad(format!("{what} must be finite numbers, got {values:?}"))
+    }
+}
+
+/// One robot's numbers, named `name` in messages (`robot`, or `robots[i]`).
+fn check_robot(name: &str, r: &RobotSpec) -> Result<(), SceneError> {
+    finite(&format!("{name}.base"), &r.base)?;
+    finite(&format!("{name}.base_yaw"), &[r.base_yaw])?;
+    finite(&format!("{name}.tool_offset"), &r.tool_offset)?;
+    finite(&format!("{name}.home"), &r.home)?;
+    positive(format!("{name}.speed_scale"), r.speed_scale)?;
+    positive(format!("{name}.max_acceleration"), r.max_acceleration)?;
+    positive(format!("{name}.grasp_force_n"), r.grasp_force_n)?;
+    positive(format!("{name}.grasp_friction"), r.grasp_friction)
 }
 
 impl Scene {
@@ -167,7 +243,7 @@ impl Scene {
 
     /// Reads a scene from text; relative paths count from `dir`.
     pub fn from_toml(text: &str, dir: &Path) -> Result<Scene, SceneError> {
-        let spec: SceneSpec = toml::from_str(text).map_err(|e| {
+        let file: SceneFile = toml::from_str(text).map_err(|e| {
             let at = e.span().map(|s| {
                 let before = &text[..s.start.min(text.len())];
                 let line = before.matches('\n').count() + 1;
@@ -176,16 +252,7 @@ impl Scene {
             });
             SceneError::Syntax(format!("{}{}", at.unwrap_or_default(), e.message()))
         })?;
-        fn bad<T>(m: String) -> Result<T, SceneError> {
-            Err(SceneError::Invalid(m))
-        }
-        let positive = |what: String, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                bad(format!("{what} must be > 0, got {v}"))
-            }
-        };
+        let spec = file.into_spec()?;
         positive("physics.rate_hz".into(), spec.physics.rate_hz)?;
         for (i, s) in spec.table.size.iter().enumerate() {
             positive(format!("table.size[{i}]"), *s)?;
@@ -224,28 +291,21 @@ impl Scene {
                 }
             }
         }
-        let finite = |what: &str, values: &[f64]| {
-            if values.iter().all(|v| v.is_finite()) {
-                Ok(())
+        for (i, r) in spec.robots.iter().enumerate() {
+            let name = if spec.robots.len() == 1 {
+                "robot".to_string()
             } else {
-                bad(format!("{what} must be finite numbers, got {values:?}"))
-            }
-        };
-        finite("robot.base", &spec.robot.base)?;
-        finite("robot.base_yaw", &[spec.robot.base_yaw])?;
-        finite("robot.tool_offset", &spec.robot.tool_offset)?;
-        finite("robot.home", &spec.robot.home)?;
+                format!("robots[{i}]")
+            };
+            check_robot(&name, r)?;
+        }
         finite("hand.start", &spec.hand.start)?;
         for o in &spec.objects {
             finite(&format!("object `{}`: yaw", o.name), &[o.yaw])?;
         }
-        positive("robot.speed_scale".into(), spec.robot.speed_scale)?;
-        positive("robot.max_acceleration".into(), spec.robot.max_acceleration)?;
-        positive("robot.grasp_force_n".into(), spec.robot.grasp_force_n)?;
-        positive("robot.grasp_friction".into(), spec.robot.grasp_friction)?;
         positive("hand.radius".into(), spec.hand.radius)?;
-        let urdf = dir.join(&spec.robot.urdf);
-        Ok(Scene { spec, urdf })
+        let urdfs = spec.robots.iter().map(|r| dir.join(&r.urdf)).collect();
+        Ok(Scene { spec, urdfs })
     }
 
     pub fn object_index(&self, name: &str) -> Option<usize> {

@@ -45,6 +45,8 @@ pub enum WorldError {
     Robot(#[from] RobotError),
     #[error(transparent)]
     Arm(#[from] ArmError),
+    #[error("the scene places {scene} robot(s) but {given} robot description(s) were given")]
+    RobotCount { scene: usize, given: usize },
 }
 
 /// How close a hand or tool must come to an object's top to take it, metres.
@@ -98,17 +100,23 @@ pub struct World {
     pub multibody_joints: MultibodyJointSet,
     soft_bodies: SoftBodySet,
     ccd: CCDSolver,
-    pub arm: Arm,
+    /// The arms, in scene order.
+    pub arms: Vec<Arm>,
     pub objects: Vec<Object>,
     pub hand: Hand,
     /// Simulated time, seconds, and steps taken.
     pub time: f64,
     pub steps: u64,
-    /// The hand–arm clearance after the last step, and the smallest since the start (m).
+    /// The hand's clearance to the nearest arm after the last step, and the smallest since
+    /// the start (m).
     pub hand_arm_distance: f32,
     pub min_hand_arm_distance: f32,
-    /// The object the robot's gripper holds, if any.
-    pub held_by_robot: Option<usize>,
+    /// The clearance between the two nearest arms after the last step, and the smallest since
+    /// the start (m; infinite with one arm).
+    pub arm_arm_distance: f32,
+    pub min_arm_arm_distance: f32,
+    /// The object each arm's gripper holds, if any.
+    pub held_by_robot: Vec<Option<usize>>,
 }
 
 impl Clone for World {
@@ -128,14 +136,16 @@ impl Clone for World {
             multibody_joints: self.multibody_joints.clone(),
             soft_bodies: self.soft_bodies.clone(),
             ccd: self.ccd.clone(),
-            arm: self.arm.clone(),
+            arms: self.arms.clone(),
             objects: self.objects.clone(),
             hand: self.hand.clone(),
             time: self.time,
             steps: self.steps,
             hand_arm_distance: self.hand_arm_distance,
             min_hand_arm_distance: self.min_hand_arm_distance,
-            held_by_robot: self.held_by_robot,
+            arm_arm_distance: self.arm_arm_distance,
+            min_arm_arm_distance: self.min_arm_arm_distance,
+            held_by_robot: self.held_by_robot.clone(),
         }
     }
 }
@@ -145,15 +155,27 @@ fn v3(a: [f64; 3]) -> Vector {
 }
 
 impl World {
-    /// Builds the world of `scene`, loading its robot.
+    /// Builds the world of `scene`, loading its robots.
     pub fn new(scene: &Scene) -> Result<World, WorldError> {
-        let robot = RobotModel::load(&scene.urdf, &crate::resolve::SearchPath::from_env())?;
-        World::with_robot(scene, &robot)
+        let search = crate::resolve::SearchPath::from_env();
+        let robots = scene
+            .urdfs
+            .iter()
+            .map(|u| RobotModel::load(u, &search))
+            .collect::<Result<Vec<_>, _>>()?;
+        World::with_robots(scene, &robots)
     }
 
-    /// Builds the world of `scene` with an already loaded robot.
-    pub fn with_robot(scene: &Scene, robot: &RobotModel) -> Result<World, WorldError> {
+    /// Builds the world of `scene` with its robots already loaded (one per `[[robots]]`, in
+    /// order).
+    pub fn with_robots(scene: &Scene, robots: &[RobotModel]) -> Result<World, WorldError> {
         let spec = &scene.spec;
+        if robots.len() != spec.robots.len() {
+            return Err(WorldError::RobotCount {
+                scene: spec.robots.len(),
+                given: robots.len(),
+            });
+        }
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
         let mut impulse_joints = ImpulseJointSet::new();
@@ -218,13 +240,14 @@ impl World {
             holding: None,
         };
 
-        let arm = Arm::insert(
-            scene,
-            robot,
-            &mut bodies,
-            &mut colliders,
-            &mut multibody_joints,
-        )?;
+        let arms = spec
+            .robots
+            .iter()
+            .zip(robots)
+            .map(|(r, model)| {
+                Arm::insert(r, model, &mut bodies, &mut colliders, &mut multibody_joints)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
 
         let dt = (1.0 / spec.physics.rate_hz) as f32;
         // Two solver iterations at 240 Hz: the steps are short, the contacts are boxes resting on a
@@ -248,37 +271,41 @@ impl World {
             multibody_joints,
             soft_bodies: SoftBodySet::new(),
             ccd: CCDSolver::new(),
-            arm,
+            held_by_robot: vec![None; arms.len()],
+            arms,
             objects,
             hand,
             time: 0.0,
             steps: 0,
             hand_arm_distance: f32::INFINITY,
             min_hand_arm_distance: f32::INFINITY,
-            held_by_robot: None,
+            arm_arm_distance: f32::INFINITY,
+            min_arm_arm_distance: f32::INFINITY,
         };
         // A multibody's degrees of freedom are only counted on its first step: take it, then
-        // put the arm at its home pose, and start the clock afterwards.
-        let zeros = vec![0.0; world.arm.joints.len()];
-        world
-            .arm
-            .set_targets(&mut world.multibody_joints, &zeros, &zeros);
+        // put the arms at their home poses, and start the clock afterwards.
+        for arm in &world.arms {
+            let zeros = vec![0.0; arm.joints.len()];
+            arm.set_targets(&mut world.multibody_joints, &zeros, &zeros);
+        }
         world.step();
-        world
-            .arm
-            .go_home(&mut world.bodies, &mut world.multibody_joints);
+        for arm in &world.arms {
+            arm.go_home(&mut world.bodies, &mut world.multibody_joints);
+        }
         world.step();
         world.time = 0.0;
         world.steps = 0;
         world.min_hand_arm_distance = world.hand_arm_distance;
+        world.min_arm_arm_distance = world.arm_arm_distance;
         Ok(world)
     }
 
-    /// One fixed physics step: the arm's gravity feed-forward, the step, then the hand–arm
-    /// clearance and contact are measured.
+    /// One fixed physics step: the arms' gravity feed-forward, the step, then the hand–arm
+    /// and arm–arm clearances are measured.
     pub fn step(&mut self) {
-        self.arm
-            .feed_forward(&mut self.bodies, &mut self.multibody_joints, self.gravity);
+        for arm in &mut self.arms {
+            arm.feed_forward(&mut self.bodies, &mut self.multibody_joints, self.gravity);
+        }
         self.pipeline.step(
             self.gravity,
             &self.params,
@@ -297,8 +324,52 @@ impl World {
         self.time += self.dt as f64;
         self.steps += 1;
         let hand = self.hand_position();
-        self.hand_arm_distance = self.separation_from(hand, self.hand.radius);
+        self.hand_arm_distance = (0..self.arms.len())
+            .map(|r| self.separation_from(r, hand, self.hand.radius))
+            .fold(f32::INFINITY, f32::min);
         self.min_hand_arm_distance = self.min_hand_arm_distance.min(self.hand_arm_distance);
+        self.arm_arm_distance = self.closest_arms();
+        self.min_arm_arm_distance = self.min_arm_arm_distance.min(self.arm_arm_distance);
+    }
+
+    /// The clearance between the two nearest arms (what they carry counts), metres.
+    fn closest_arms(&self) -> f32 {
+        let mut best = f32::INFINITY;
+        for a in 0..self.arms.len() {
+            for b in a + 1..self.arms.len() {
+                best = best.min(self.arm_separation(a, b, best));
+            }
+        }
+        best
+    }
+
+    /// The clearance between arms `a` and `b`, or `stop` if it is at least that.
+    fn arm_separation(&self, a: usize, b: usize, stop: f32) -> f32 {
+        let sa: Vec<_> = self.arms[a]
+            .spheres(&self.colliders, self.carried_collider(a))
+            .collect();
+        let mut pairs: Vec<(f32, ColliderHandle, ColliderHandle)> = self.arms[b]
+            .spheres(&self.colliders, self.carried_collider(b))
+            .flat_map(|(hb, cb, rb)| {
+                sa.iter()
+                    .map(move |(ha, ca, ra)| ((*ca - cb).length() - ra - rb, *ha, hb))
+            })
+            .filter(|p| p.0 < stop)
+            .collect();
+        pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let mut best = stop;
+        for (bound, ha, hb) in pairs {
+            if bound >= best {
+                break;
+            }
+            let (ca, cb) = (&self.colliders[ha], &self.colliders[hb]);
+            if let Ok(d) =
+                rapier3d::parry::query::distance(ca.position(), ca.shape(), cb.position(), cb.shape())
+            {
+                best = best.min(d.distance);
+            }
+        }
+        best
     }
 
     /// Whether the hand touched the arm (or what it carries) in the last step.
@@ -311,22 +382,26 @@ impl World {
         self.bodies[self.hand.body].linvel()
     }
 
-    /// The collider the robot carries, if any.
-    pub fn carried_collider(&self) -> Option<ColliderHandle> {
-        self.held_by_robot.map(|i| self.objects[i].collider)
+    /// The collider arm `arm` carries, if any.
+    pub fn carried_collider(&self, arm: usize) -> Option<ColliderHandle> {
+        self.held_by_robot[arm].map(|i| self.objects[i].collider)
     }
 
-    /// The distance from a ball (centre, radius) to the nearest arm collider or the object the
-    /// arm carries, metres (0 when they overlap): the separation of speed and separation
+    /// Whether some arm holds object i.
+    pub fn held_by_an_arm(&self, i: usize) -> bool {
+        self.held_by_robot.contains(&Some(i))
+    }
+
+    /// The distance from a ball (centre, radius) to the nearest collider of arm `arm` or the
+    /// object it carries, metres (0 when they overlap): the separation of speed and separation
     /// monitoring, for the hand where it is, or where a sensor saw it.
-    pub fn separation_from(&self, center: Vector, radius: f32) -> f32 {
+    pub fn separation_from(&self, arm: usize, center: Vector, radius: f32) -> f32 {
         let ball = rapier3d::parry::shape::Ball::new(radius);
         let at = Pose::from_translation(center);
         // Nearest bounding sphere first; a collider whose sphere is farther than the best
         // exact distance so far cannot be nearer.
-        let mut candidates: Vec<(f32, ColliderHandle)> = self
-            .arm
-            .spheres(&self.colliders, self.carried_collider())
+        let mut candidates: Vec<(f32, ColliderHandle)> = self.arms[arm]
+            .spheres(&self.colliders, self.carried_collider(arm))
             .map(|(h, c, r)| ((c - center).length() - r - radius, h))
             .collect();
         candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -343,10 +418,9 @@ impl World {
         best
     }
 
-    /// The largest speed of any point of the arm or the object it carries, m/s.
-    pub fn robot_speed(&self) -> f32 {
-        self.arm
-            .max_point_speed(&self.bodies, &self.colliders, self.carried_collider())
+    /// The largest speed of any point of arm `arm` or the object it carries, m/s.
+    pub fn robot_speed(&self, arm: usize) -> f32 {
+        self.arms[arm].max_point_speed(&self.bodies, &self.colliders, self.carried_collider(arm))
     }
 
     /// The gravity vector, m/s².
@@ -379,7 +453,7 @@ impl World {
         if self.hand.holding.is_some() {
             return Err(GraspFailure::Busy);
         }
-        if self.held_by_robot == Some(i) {
+        if self.held_by_an_arm(i) {
             return Err(GraspFailure::HeldByRobot);
         }
         let distance = self.hand_to_top(i);
@@ -460,7 +534,7 @@ impl World {
             && (c.y as f64 - area.center[1]).abs() <= area.size[1] / 2.0;
         let bottom = c.z - self.objects[i].half_extents.z;
         let supported = (bottom - self.support_height(i)).abs() <= SUPPORT_TOLERANCE;
-        let free = self.hand.holding.map(|h| h.0) != Some(i) && self.held_by_robot != Some(i);
+        let free = self.hand.holding.map(|h| h.0) != Some(i) && !self.held_by_an_arm(i);
         inside && supported && free && self.object_speed(i) < REST_SPEED
     }
 

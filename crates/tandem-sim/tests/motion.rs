@@ -20,19 +20,19 @@ fn desktop() -> Scene {
 
 fn with_speed(scale: f64) -> Scene {
     let mut s = desktop();
-    s.spec.robot.speed_scale = scale;
+    s.spec.robots[0].speed_scale = scale;
     s
 }
 
 /// Drives the arm along one segment to `q` and lets it settle.
 fn move_to(w: &mut World, q: &[f32]) {
-    let start = w.arm.joint_positions(&w.multibody_joints);
-    let (v, a) = w.arm.limits();
+    let start = w.arms[0].joint_positions(&w.multibody_joints);
+    let (v, a) = w.arms[0].limits();
     let seg = Segment::fastest(&start, q, &v, &a);
     let (mut p, mut vel) = (Vec::new(), Vec::new());
     for k in 0..((seg.duration / w.dt) as usize + 240) {
         seg.sample(k as f32 * w.dt, &mut p, &mut vel);
-        w.arm.set_targets(&mut w.multibody_joints, &p, &vel);
+        w.arms[0].set_targets(&mut w.multibody_joints, &p, &vel);
         w.step();
     }
 }
@@ -47,13 +47,13 @@ fn the_arm_reaches_reachable_targets_and_reports_unreachable_ones() {
         [0.2, -0.25, 0.1],
     ] {
         let target = Vector::new(target[0], target[1], target[2]);
-        let seed = w.arm.joint_positions(&w.multibody_joints);
+        let seed = w.arms[0].joint_positions(&w.multibody_joints);
         let q = w
-            .arm
+            .arms[0]
             .solve_ik(&w.bodies, &w.multibody_joints, target, &seed)
             .unwrap();
         move_to(&mut w, &q);
-        let tool = w.arm.tool_pose(&w.bodies);
+        let tool = w.arms[0].tool_pose(&w.bodies);
         assert!(
             (tool.translation - target).length() < 0.005,
             "{target:?}: tool at {:?}",
@@ -63,9 +63,9 @@ fn the_arm_reaches_reachable_targets_and_reports_unreachable_ones() {
         assert!(down > 0.999, "the tool points down: {down}");
     }
     // Two metres away, and below the table's far edge: out of reach, with how close it got.
-    let seed = w.arm.joint_positions(&w.multibody_joints);
+    let seed = w.arms[0].joint_positions(&w.multibody_joints);
     let e = w
-        .arm
+        .arms[0]
         .solve_ik(
             &w.bodies,
             &w.multibody_joints,
@@ -79,7 +79,7 @@ fn the_arm_reaches_reachable_targets_and_reports_unreachable_ones() {
         center: [0.69, -0.49],
         size: [0.02, 0.02],
     };
-    match PickPlace::plan(&w, 0, &far, &true_positions(&w))
+    match PickPlace::plan(&w, 0, 0, &far, &true_positions(&w))
         .map(|_| ())
         .unwrap_err()
         .outcome
@@ -97,7 +97,7 @@ fn the_robot_picks_and_places_every_object_of_the_desktop_scene() {
     let mut w = World::new(&scene).unwrap();
     for (i, o) in scene.spec.objects.iter().enumerate() {
         let area = scene.area_of(&o.name).unwrap().clone();
-        let r = estimate_and_execute(&mut w, i, &area);
+        let r = estimate_and_execute(&mut w, 0, i, &area);
         if o.name == "hood" {
             // 0.5 kg weighs 4.9 N, more than the 4.7 N the suction cup holds: it falls as the
             // lift begins (only the human can close the hood).
@@ -131,7 +131,7 @@ fn durations_fall_as_the_speed_scale_rises() {
     for scale in [0.5, 1.0, 2.0] {
         let scene = with_speed(scale);
         let w = World::new(&scene).unwrap();
-        let r = estimate(&w, 0, scene.area_of("fan").unwrap(), &true_positions(&w));
+        let r = estimate(&w, 0, 0, scene.area_of("fan").unwrap(), &true_positions(&w));
         assert!(r.placed(), "{scale}: {r:?}");
         assert!(
             r.duration_s < last * 0.9,
@@ -147,11 +147,11 @@ fn the_same_run_twice_gives_identical_numbers() {
     let run = || {
         let scene = desktop();
         let mut w = World::new(&scene).unwrap();
-        let r = estimate_and_execute(&mut w, 2, scene.area_of("tape").unwrap());
+        let r = estimate_and_execute(&mut w, 0, 2, scene.area_of("tape").unwrap());
         (
             r,
             w.object_position(2).to_array(),
-            w.arm.joint_positions(&w.multibody_joints),
+            w.arms[0].joint_positions(&w.multibody_joints),
         )
     };
     assert_eq!(run(), run());
@@ -245,7 +245,7 @@ fn the_hand_takes_only_what_it_touches_and_sets_it_down_in_its_area() {
         "{}",
         w.min_hand_arm_distance
     );
-    let base = w.bodies[w.arm.links[1]].translation();
+    let base = w.bodies[w.arms[0].links[1]].translation();
     assert!(w.hand_arm_distance <= (w.hand_position() - base).length());
 }
 
@@ -255,7 +255,7 @@ fn the_robot_stops_when_the_hand_takes_its_target() {
     let mut w = World::new(&scene).unwrap();
     let hover = scene.spec.hand.start[2] as f32;
     let (memory, area, g) = memory_geometry(&w, &scene);
-    let mut pick = PickPlace::plan(&w, memory, &area, &true_positions(&w)).unwrap();
+    let mut pick = PickPlace::plan(&w, 0, memory, &area, &true_positions(&w)).unwrap();
     let p = Worker::new(WorkerProfile::efficient(), 1)
         .unwrap()
         .perform(&g, 0.0);
@@ -291,7 +291,7 @@ fn the_robot_stops_when_the_hand_takes_its_target() {
         matches!(report.outcome, Outcome::Conflict { .. }),
         "{report:?}"
     );
-    assert_eq!(w.held_by_robot, None);
+    assert_eq!(w.held_by_robot[0], None);
 }
 
 #[test]
@@ -300,18 +300,18 @@ fn joint_speeds_stay_within_the_urdf_limits() {
         let scene = with_speed(scale);
         let mut w = World::new(&scene).unwrap();
         let mut action =
-            PickPlace::plan(&w, 0, scene.area_of("fan").unwrap(), &true_positions(&w)).unwrap();
+            PickPlace::plan(&w, 0, 0, scene.area_of("fan").unwrap(), &true_positions(&w)).unwrap();
         let limits: Vec<f32> = w
-            .arm
+            .arms[0]
             .joints
             .iter()
             .map(|j| j.max_velocity * scale as f32)
             .collect();
-        let mut last = w.arm.joint_positions(&w.multibody_joints);
+        let mut last = w.arms[0].joint_positions(&w.multibody_joints);
         let mut peak = vec![0.0f32; last.len()];
         for _ in 0..10_000 {
             let done = action.step(&mut w).is_some();
-            let q = w.arm.joint_positions(&w.multibody_joints);
+            let q = w.arms[0].joint_positions(&w.multibody_joints);
             for j in 0..q.len() {
                 peak[j] = peak[j].max((q[j] - last[j]).abs() / w.dt);
             }
@@ -343,30 +343,30 @@ fn a_seven_joint_arm_with_fingers_works_too() {
     // The Panda: 7 revolute joints, asymmetric limits, two prismatic fingers (one a mimic), no
     // <inertial> anywhere.
     let mut scene = desktop();
-    scene.urdf = Path::new(env!("CARGO_MANIFEST_DIR"))
+    scene.urdfs[0] = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../robots/panda/moveit_resources_panda_description/urdf/panda.urdf");
-    scene.spec.robot.end_effector = "panda_hand".into();
-    scene.spec.robot.tool_offset = [0.0, 0.0, 0.11];
-    scene.spec.robot.base = [0.0, 0.45, 0.0];
+    scene.spec.robots[0].end_effector = "panda_hand".into();
+    scene.spec.robots[0].tool_offset = [0.0, 0.0, 0.11];
+    scene.spec.robots[0].base = [0.0, 0.45, 0.0];
     // robot.home names the arm's seven joints; the fingers may be left out (closed, at their
     // lower limit) or given as one value (the second finger mimics the first).
     let arm = [0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785];
-    scene.spec.robot.home = arm.to_vec();
+    scene.spec.robots[0].home = arm.to_vec();
     let closed = World::new(&scene).unwrap();
-    assert_eq!(closed.arm.home[7..], [0.0, 0.0]);
-    scene.spec.robot.home.push(0.03);
+    assert_eq!(closed.arms[0].home[7..], [0.0, 0.0]);
+    scene.spec.robots[0].home.push(0.03);
     let mut w = World::new(&scene).unwrap();
-    assert_eq!(w.arm.joints.len(), 9);
-    assert!(w.arm.joints[8].mimic.is_some());
-    assert_eq!(w.arm.home[7..], [0.03, 0.03]);
-    let got = w.arm.joint_positions(&w.multibody_joints);
+    assert_eq!(w.arms[0].joints.len(), 9);
+    assert!(w.arms[0].joints[8].mimic.is_some());
+    assert_eq!(w.arms[0].home[7..], [0.03, 0.03]);
+    let got = w.arms[0].joint_positions(&w.multibody_joints);
     assert!(
         (got[8] - 0.03).abs() < 1e-4,
         "the mimic finger follows: {got:?}"
     );
     // A wrong count names the joints it expects.
     let mut wrong = scene.clone();
-    wrong.spec.robot.home = vec![0.0; 6];
+    wrong.spec.robots[0].home = vec![0.0; 6];
     let e = World::new(&wrong).err().unwrap().to_string();
     assert!(
         e.contains("has 6 angles")
@@ -377,12 +377,12 @@ fn a_seven_joint_arm_with_fingers_works_too() {
         "{e}"
     );
     let target = Vector::new(0.1, 0.05, 0.12);
-    let seed = w.arm.joint_positions(&w.multibody_joints);
+    let seed = w.arms[0].joint_positions(&w.multibody_joints);
     let q = w
-        .arm
+        .arms[0]
         .solve_ik(&w.bodies, &w.multibody_joints, target, &seed)
         .unwrap();
-    for (j, x) in w.arm.joints.iter().zip(&q) {
+    for (j, x) in w.arms[0].joints.iter().zip(&q) {
         assert!(
             (j.lower..=j.upper).contains(x),
             "{}: {x} outside [{}, {}]",
@@ -392,9 +392,9 @@ fn a_seven_joint_arm_with_fingers_works_too() {
         );
     }
     move_to(&mut w, &q);
-    assert!((w.arm.tool_pose(&w.bodies).translation - target).length() < 0.005);
+    assert!((w.arms[0].tool_pose(&w.bodies).translation - target).length() < 0.005);
     let tape = scene.object_index("tape").unwrap();
-    let r = estimate_and_execute(&mut w, tape, scene.area_of("tape").unwrap());
+    let r = estimate_and_execute(&mut w, 0, tape, scene.area_of("tape").unwrap());
     assert_eq!(r.executed.outcome, Outcome::Placed, "{r:?}");
 }
 
@@ -405,14 +405,14 @@ fn the_effort_limits_bound_the_motors() {
     let sag = |effort: Option<f32>| {
         let mut w = World::new(&desktop()).unwrap();
         if let Some(e) = effort {
-            w.arm.joints[1].max_effort = e;
+            w.arms[0].joints[1].max_effort = e;
         }
-        let q0 = w.arm.joint_positions(&w.multibody_joints);
+        let q0 = w.arms[0].joint_positions(&w.multibody_joints);
         for _ in 0..240 {
             w.step();
         }
-        let q1 = w.arm.joint_positions(&w.multibody_joints);
-        ((q1[1] - q0[1]).abs(), w.arm.effort_shortfall())
+        let q1 = w.arms[0].joint_positions(&w.multibody_joints);
+        ((q1[1] - q0[1]).abs(), w.arms[0].effort_shortfall())
     };
     let (held, none) = sag(None);
     assert!(held < 1e-3, "{held}");
@@ -424,9 +424,10 @@ fn the_effort_limits_bound_the_motors() {
     assert!(ratio > 5.0, "{ratio}");
     // A pick-and-place with that shoulder cannot follow its motion, and says why.
     let mut w = World::new(&desktop()).unwrap();
-    w.arm.joints[1].max_effort = 5.0;
+    w.arms[0].joints[1].max_effort = 5.0;
     let r = estimate(
         &w,
+        0,
         0,
         desktop().area_of("fan").unwrap(),
         &true_positions(&w),
@@ -444,7 +445,7 @@ fn too_fast_a_move_drops_the_part_the_cup_holds() {
     let fan = |scale: f64| {
         let scene = with_speed(scale);
         let mut w = World::new(&scene).unwrap();
-        estimate_and_execute(&mut w, 0, scene.area_of("fan").unwrap()).executed
+        estimate_and_execute(&mut w, 0, 0, scene.area_of("fan").unwrap()).executed
     };
     assert_eq!(fan(1.0).outcome, Outcome::Placed);
     let fast = fan(4.0);
@@ -454,8 +455,8 @@ fn too_fast_a_move_drops_the_part_the_cup_holds() {
     );
     // A stronger cup holds it.
     let mut scene = with_speed(4.0);
-    scene.spec.robot.grasp_force_n = 20.0;
+    scene.spec.robots[0].grasp_force_n = 20.0;
     let mut w = World::new(&scene).unwrap();
-    let r = estimate_and_execute(&mut w, 0, scene.area_of("fan").unwrap());
+    let r = estimate_and_execute(&mut w, 0, 0, scene.area_of("fan").unwrap());
     assert_eq!(r.executed.outcome, Outcome::Placed, "{r:?}");
 }

@@ -256,7 +256,7 @@ fn bad_scenes_are_errors_naming_the_field() {
         .expect("a broken robot");
     assert!(e.to_string().contains("names parent link `root`"), "{e}");
     let mut wrong = Scene::from_toml(&text, &dir).unwrap();
-    wrong.spec.robot.end_effector = "no_such_link".into();
+    wrong.spec.robots[0].end_effector = "no_such_link".into();
     let e = tandem_sim::world::World::new(&wrong)
         .err()
         .expect("an unknown link");
