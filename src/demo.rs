@@ -39,15 +39,24 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
     let tree = &setup.tree;
     let hand = setup.scene.spec.hand.start;
     let human_s = human_durations(&setup, [hand[0], hand[1]]);
-    // The robot's planned motion from its home pose; `None`: it cannot do the action from
-    // there (the co-simulation leaves such actions to the human).
-    let home = setup
-        .planned_from_home()
-        .map_err(|e| UsageError(e.to_string()))?;
-    let robot_s: Vec<Option<f64>> = tree
-        .ids()
-        .map(|id| home.iter().find(|(a, _)| *a == id).and_then(|(_, d)| *d))
-        .collect();
+    // Each robot's planned motion from its home pose, by robot then action; `None`: it cannot
+    // do the action from there (the co-simulation leaves such actions to the others).
+    let robot_s = (0..setup.robots.len())
+        .map(|r| {
+            let home = setup
+                .planned_from_home(r)
+                .map_err(|e| UsageError(e.to_string()))?;
+            Ok(tree
+                .ids()
+                .map(|id| home.iter().find(|(a, _)| *a == id).and_then(|(_, d)| *d))
+                .collect())
+        })
+        .collect::<Result<Vec<Vec<Option<f64>>>, UsageError>>()?;
+    let several = robot_s.len() > 1;
+    let robot_name = |r: usize| match several {
+        true => Agent::Robot(r).to_string(),
+        false => "robot".to_string(),
+    };
     println!("Task of {shown}: {} actions", tree.len());
     let n = &setup.nominal;
     match &n.source {
@@ -104,11 +113,15 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
         } else {
             String::new()
         };
-        let robot = match (a.capability.robot, robot_s[id.0]) {
-            (true, Some(d)) => format!(", robot {d:.2} s"),
-            (true, None) => ", robot cannot from its home pose".to_string(),
-            (false, _) => String::new(),
-        };
+        let robot: String = robot_s
+            .iter()
+            .enumerate()
+            .filter(|_| a.capability.robot)
+            .map(|(r, d)| match d[id.0] {
+                Some(d) => format!(", {} {d:.2} s", robot_name(r)),
+                None => format!(", {} cannot from its home pose", robot_name(r)),
+            })
+            .collect();
         println!(
             "  {:<8} {:<22} {:<15} {human}{robot}{}{}",
             a.name,
@@ -156,21 +169,29 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
                 .iter()
                 .zip(&plan.assignment)
                 .map(|(a, who)| {
-                    format!(
-                        "{}:{}",
-                        tree.action(*a).name,
-                        if *who == Agent::Human { "h" } else { "r" }
-                    )
+                    let mark = match who {
+                        Agent::Human => "h".to_string(),
+                        Agent::Robot(r) if several => format!("r{r}"),
+                        Agent::Robot(_) => "r".to_string(),
+                    };
+                    format!("{}:{mark}", tree.action(*a).name)
                 })
                 .collect();
-            let next = robot_next_action(&problem, &plan, 0).map_or("nothing".to_string(), |i| {
-                tree.action(horizon[i]).name.clone()
-            });
+            let next: Vec<String> = (0..robot_s.len())
+                .map(|r| {
+                    let next = robot_next_action(&problem, &plan, r)
+                        .map_or("nothing".to_string(), |i| {
+                            tree.action(horizon[i]).name.clone()
+                        });
+                    format!("{} starts {next}", robot_name(r))
+                })
+                .collect();
             println!(
-                "    {:<8} {:<32} makespan {:>5.2} s  robot starts {next}",
+                "    {:<8} {:<32} makespan {:>5.2} s  {}",
                 format!("{mode:?}").to_lowercase(),
                 marks.join(" "),
-                plan.makespan_s
+                plan.makespan_s,
+                next.join(", ")
             );
         }
     }
@@ -182,7 +203,7 @@ fn horizon_problem(
     current_s: f64,
     horizon: &[ActionId],
     mode: Mode,
-    (human_s, robot_s): (&[f64], &[Option<f64>]),
+    (human_s, robot_s): (&[f64], &[Vec<Option<f64>>]),
     sigma_factor: f64,
 ) -> Result<Problem, tandem_plan::PlanError> {
     let actions = horizon
@@ -195,7 +216,7 @@ fn horizon_problem(
                     mean_s: human_s[id.0],
                     sigma_s: sigma_factor * human_s[id.0],
                 }),
-                robot_s: vec![robot_s[id.0]],
+                robot_s: robot_s.iter().map(|r| r[id.0]).collect(),
             }
         })
         .collect();
@@ -215,24 +236,31 @@ fn print_safety(setup: &tandem_cosim::Setup) {
             format!("observed, at least {} m/s", s.human_speed_floor_mps)
         }
     };
+    let braking: Vec<String> = setup
+        .arms
+        .iter()
+        .map(|a| format!("{:.3}", a.braking_s))
+        .collect();
     println!(
-        "Safety: mode {} — hand speed {speed}; reaction T_r {} s; braking T_b {:.3} s (the arm's \
+        "Safety: mode {} — hand speed {speed}; reaction T_r {} s; braking T_b {} s (the arm's \
          time law); intrusion C {} m; uncertainties Z_d {} m, Z_r {} m; resume over {} s",
         s.mode.name(),
         s.reaction_time_s,
-        setup.arm_braking_s,
+        braking.join(" / "),
         s.intrusion_m,
         s.hand_uncertainty_m,
         s.robot_uncertainty_m,
         s.resume_s
     );
-    println!(
-        "  PFL: hand force limit {} N, stiffness {} N/m, mass {} kg; arm moving mass {:.1} kg \
-         -> speed cap {:.2} m/s",
-        s.hand_force_limit_n,
-        s.hand_stiffness_n_per_m,
-        s.hand_mass_kg,
-        setup.arm_moving_mass_kg,
-        s.pfl_speed_limit(setup.arm_moving_mass_kg, 0.0)
-    );
+    for arm in &setup.arms {
+        println!(
+            "  PFL: hand force limit {} N, stiffness {} N/m, mass {} kg; arm moving mass {:.1} \
+             kg -> speed cap {:.2} m/s",
+            s.hand_force_limit_n,
+            s.hand_stiffness_n_per_m,
+            s.hand_mass_kg,
+            arm.moving_mass_kg,
+            s.pfl_speed_limit(arm.moving_mass_kg, 0.0)
+        );
+    }
 }

@@ -3,8 +3,9 @@
 //!
 //! The task tree nests sequential, parallel and independent nodes at random over N
 //! pick-and-place actions. Parts lie on a grid in the human's half of the table, areas on a grid
-//! in the robot's; every action the robot cannot plan from its home pose (IK and the time law,
-//! as the co-simulation plans) is left to the human. The demonstrations are recorded from the
+//! in the robots'; one to three UR5s stand side by side along the far edge. Every action no
+//! robot can plan from its home pose (IK and the time law, as the co-simulation plans) is left
+//! to the human. The demonstrations are recorded from the
 //! simulated efficient worker, as the desktop scene's were.
 
 use std::fmt::Write as _;
@@ -49,10 +50,10 @@ pub fn run(r: Request) -> Result<(), UsageError> {
             r.actions
         )));
     }
-    if r.robots != 1 {
+    if !(1..=MAX_ROBOTS).contains(&r.robots) {
         return Err(UsageError(format!(
-            "--robots {}: a scene holds one arm for now (several arms in one world are not \
-             built yet)",
+            "--robots must be between 1 and {MAX_ROBOTS} (UR5s side by side along the desk's far \
+             edge), got {}",
             r.robots
         )));
     }
@@ -60,7 +61,7 @@ pub fn run(r: Request) -> Result<(), UsageError> {
     std::fs::create_dir_all(r.out).map_err(|e| at(r.out, &e))?;
     copy_robot(&r.out.join("robots"))?;
     let mut rng = ChaCha8Rng::seed_from_u64(r.seed);
-    let line = Line::random(r.actions, &mut rng);
+    let line = Line::random(r.actions, r.robots, &mut rng);
     let scene = r.out.join("scene.toml");
     // First with every action open to the robot; then those it cannot plan go to the human.
     std::fs::write(&scene, line.toml(r.seed, &[])).map_err(|e| at(&scene, &e))?;
@@ -98,8 +99,14 @@ pub fn run(r: Request) -> Result<(), UsageError> {
     Ok(())
 }
 
-/// One generated line: the parts and areas (by action) and the task tree.
+/// The most arms a generated desk holds, and where their bases stand along its far edge (x,
+/// metres, by the number of arms; y is the desktop scene's 0.42).
+const MAX_ROBOTS: usize = 3;
+const ROBOT_XS: [&[&str]; MAX_ROBOTS] = [&["0.0"], &["-0.35", "0.35"], &["-0.5", "0.0", "0.5"]];
+
+/// One generated line: the parts and areas (by action), the task tree, the arms.
 struct Line {
+    robots: usize,
     parts: Vec<Part>,
     areas: Vec<[f64; 2]>,
     /// The tree's inner nodes: name, kind, children (node or action names).
@@ -114,7 +121,7 @@ struct Part {
 }
 
 impl Line {
-    fn random(n: usize, rng: &mut ChaCha8Rng) -> Line {
+    fn random(n: usize, robots: usize, rng: &mut ChaCha8Rng) -> Line {
         let grid = |(lo, hi, k): (f64, f64, usize), ys: &[f64]| -> Vec<[f64; 2]> {
             let step = (hi - lo) / (k - 1) as f64;
             ys.iter()
@@ -144,6 +151,7 @@ impl Line {
             nodes.push(("line".into(), "sequential", vec![root]));
         }
         Line {
+            robots,
             parts,
             areas: area_slots[..n].to_vec(),
             nodes,
@@ -155,11 +163,13 @@ impl Line {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "# A generated assembly line: `tandem scene generate --actions {} --robots 1 --seed {seed}`.\n\
+            "# A generated assembly line: `tandem scene generate --actions {} --robots {} --seed {seed}`.\n\
              # {} pick-and-place actions; SI units, Z up, the table top at z = 0, the human on the -y\n\
-             # side, the robot on the +y side.\n",
+             # side, the {} on the +y side.\n",
             self.parts.len(),
-            self.parts.len()
+            self.robots,
+            self.parts.len(),
+            if self.robots == 1 { "robot" } else { "robots" }
         );
         for (i, p) in self.parts.iter().enumerate() {
             let _ = writeln!(
@@ -191,7 +201,9 @@ impl Line {
                  area = \"area{i:02}\"\nagents = {agents}\n"
             );
         }
-        s.push_str(SCENE_BODY);
+        s.push_str(DESK);
+        s.push_str(&robots_toml(self.robots));
+        s.push_str(HAND_AND_SAFETY);
         for (i, a) in self.areas.iter().enumerate() {
             let _ = writeln!(
                 s,
@@ -204,25 +216,17 @@ impl Line {
     }
 }
 
-/// The parts of the scene every generated line shares: physics, table, the UR5, the hand,
-/// safety (a shared desk, as the desktop scene's: power and force limiting).
-const SCENE_BODY: &str = r#"[physics]
+/// The parts of the scene every generated line shares: physics, table; the hand, safety (a
+/// shared desk, as the desktop scene's: power and force limiting).
+const DESK: &str = r#"[physics]
 rate_hz = 240
 
 [table]
 size = [1.4, 1.0, 0.05]
 
-[robot]
-urdf = "robots/ur5/ur_description/urdf/ur5_robot.urdf"
-base = [0.0, 0.42, 0.0]
-base_yaw = -1.5708
-end_effector = "tool0"
-tool_offset = [0.0, 0.0, 0.04]
-home = [0.0, -1.2, 1.6, -1.97, -1.5708, 0.0]
-speed_scale = 1.0
-max_acceleration = 6.0
+"#;
 
-[hand]
+const HAND_AND_SAFETY: &str = r#"[hand]
 radius = 0.04
 start = [-0.10, -0.42, 0.10]
 
@@ -230,6 +234,22 @@ start = [-0.10, -0.42, 0.10]
 mode = "pfl"
 
 "#;
+
+/// The UR5s: one under `[robot]`, several under `[[robots]]`, bases along the far edge.
+fn robots_toml(robots: usize) -> String {
+    let table = if robots == 1 { "[robot]" } else { "[[robots]]" };
+    ROBOT_XS[robots - 1]
+        .iter()
+        .map(|x| {
+            format!(
+                "{table}\nurdf = \"robots/ur5/ur_description/urdf/ur5_robot.urdf\"\n\
+                 base = [{x}, 0.42, 0.0]\nbase_yaw = -1.5708\nend_effector = \"tool0\"\n\
+                 tool_offset = [0.0, 0.0, 0.04]\nhome = [0.0, -1.2, 1.6, -1.97, -1.5708, 0.0]\n\
+                 speed_scale = 1.0\nmax_acceleration = 6.0\n\n"
+            )
+        })
+        .collect()
+}
 
 /// A subtree over `names`: one action, or a node of a random kind over two or three parts.
 fn tree(
@@ -263,15 +283,18 @@ fn shuffled<T>(mut v: Vec<T>, rng: &mut ChaCha8Rng) -> Vec<T> {
     v
 }
 
-/// The actions the robot cannot plan from its home pose (by index).
+/// The actions no robot can plan from its home pose (by index).
 fn unreachable_actions(scene: &Path, line: &Line) -> Result<Vec<usize>, UsageError> {
     let physical = tandem_sim::scene::Scene::load(scene).map_err(|e| UsageError(e.to_string()))?;
     let world = tandem_sim::world::World::new(&physical).map_err(|e| UsageError(e.to_string()))?;
     let seen = tandem_sim::pick::true_positions(&world);
+    let plans = |arm: usize, i: usize, a: &tandem_sim::scene::AreaSpec| {
+        tandem_sim::pick::PickPlace::plan(&world, arm, i, a, &seen).is_ok()
+    };
     Ok((0..line.parts.len())
         .filter(|&i| {
             let area = physical.area(&format!("area{i:02}"));
-            area.is_none_or(|a| tandem_sim::pick::PickPlace::plan(&world, i, a, &seen).is_err())
+            area.is_none_or(|a| !(0..line.robots).any(|arm| plans(arm, i, a)))
         })
         .collect())
 }

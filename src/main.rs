@@ -227,7 +227,7 @@ enum SceneCommand {
         /// How many pick-and-place actions.
         #[arg(long)]
         actions: usize,
-        /// How many robot arms (one for now).
+        /// How many robot arms: UR5s side by side along the far edge (1 to 3).
         #[arg(long, default_value_t = 1)]
         robots: usize,
         #[arg(long, default_value_t = 0)]

@@ -36,6 +36,12 @@ struct Safety {
     contacts_while_moving: usize,
     contacts_while_stopped: usize,
     max_contact_force_n: f64,
+    /// With several robots: the closest two arms came, and the starts held back because two
+    /// arms' paths would meet.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    min_arm_separation_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    arm_path_waits: Option<usize>,
 }
 
 impl From<&SafetyReport> for Safety {
@@ -48,6 +54,8 @@ impl From<&SafetyReport> for Safety {
             contacts_while_moving: s.contacts_while_moving,
             contacts_while_stopped: s.contacts_while_stopped,
             max_contact_force_n: s.max_contact_force_n,
+            min_arm_separation_m: s.min_arm_separation_m,
+            arm_path_waits: s.min_arm_separation_m.map(|_| s.arm_path_waits),
         }
     }
 }
@@ -226,6 +234,12 @@ pub fn run(
         s.contacts_while_stopped,
         s.max_contact_force_n
     );
+    if let Some(d) = s.min_arm_separation_m {
+        println!(
+            "  arms: closest {d:.3} m apart; {} starts held back (their paths would meet)",
+            s.arm_path_waits
+        );
+    }
     if timing {
         println!("  planner time {:.2} ms", 1e3 * r.planner_time_s);
     }

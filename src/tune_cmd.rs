@@ -124,7 +124,8 @@ fn robot_work(path: &Path, scene: &Scene) -> Result<Vec<(String, usize, AreaSpec
     Ok(work)
 }
 
-/// One speed scale: every robot action one after another from the home pose.
+/// One speed scale: every robot action one after another from the home pose, by the scene's
+/// first robot.
 fn lone_robot(
     path: &Path,
     scene: &Scene,
@@ -132,13 +133,15 @@ fn lone_robot(
     scale: f64,
 ) -> Result<Vec<Action>, UsageError> {
     let mut scene = scene.clone();
-    scene.spec.robot.speed_scale = scale;
+    for r in &mut scene.spec.robots {
+        r.speed_scale = scale;
+    }
     let mut world =
         World::new(&scene).map_err(|e| UsageError(format!("{}: {e}", path.display())))?;
     Ok(work
         .iter()
         .map(|(name, object, area)| {
-            let r = estimate_and_execute(&mut world, *object, area);
+            let r = estimate_and_execute(&mut world, 0, *object, area);
             Action {
                 name: name.clone(),
                 estimated_s: r.executed.planned_s,
@@ -160,7 +163,9 @@ fn episodes(
     progress: &Progress,
 ) -> Result<Episodes, UsageError> {
     let mut setup = setup.clone();
-    setup.scene.spec.robot.speed_scale = scale;
+    for r in &mut setup.scene.spec.robots {
+        r.speed_scale = scale;
+    }
     let results: Vec<EpisodeResult> = (0..e.n)
         .into_par_iter()
         .map(|seed| {

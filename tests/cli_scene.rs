@@ -5,6 +5,10 @@ mod common;
 use common::{json_of, tandem};
 
 fn generate(out: &std::path::Path, seed: &str) -> String {
+    generate_with(out, seed, "1")
+}
+
+fn generate_with(out: &std::path::Path, seed: &str, robots: &str) -> String {
     let dir = out.display().to_string();
     let r = tandem(&[
         "scene",
@@ -12,7 +16,7 @@ fn generate(out: &std::path::Path, seed: &str) -> String {
         "--actions",
         "7",
         "--robots",
-        "1",
+        robots,
         "--seed",
         seed,
         "--out",
@@ -49,12 +53,47 @@ fn a_generated_line_is_self_contained_reproducible_and_runs_to_the_end() {
     std::fs::remove_dir_all(&base).ok();
 }
 
+/// Two UR5s side by side: both work, their paths are checked against each other, and they
+/// never come within a centimetre of each other.
+#[test]
+fn a_two_arm_line_runs_with_both_arms_and_they_keep_apart() {
+    let dir = std::env::temp_dir().join(format!("tandem_scene_two_{}", std::process::id()));
+    let text = generate_with(&dir, "4", "2");
+    assert_eq!(text.matches("[[robots]]").count(), 2, "{text}");
+    let scene = dir.join("scene.toml").display().to_string();
+    let mut used = std::collections::BTreeSet::new();
+    for seed in ["0", "1"] {
+        let r = tandem(&["run", &scene, "--worker", "lazy", "--seed", seed, "--json"]);
+        let v = json_of(&r);
+        assert_eq!(v["completed"], true, "{v}");
+        let apart = v["safety"]["min_arm_separation_m"].as_f64().unwrap();
+        assert!(apart > 0.01, "the arms came {apart} m apart: {v}");
+        let waits = v["safety"]["arm_path_waits"].as_u64().unwrap();
+        assert!(waits > 0, "no start was held back: {v}");
+        for a in v["actions"].as_array().unwrap() {
+            used.insert(a["agent"].as_str().unwrap().to_string());
+        }
+    }
+    assert!(
+        used.contains("robot0") && used.contains("robot1"),
+        "{used:?}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn bad_generate_arguments_exit_2_with_one_line() {
     for (args, says) in [
         (vec!["--actions", "0"], "--actions must be between 1 and"),
         (vec!["--actions", "99"], "--actions must be between 1 and"),
-        (vec!["--actions", "3", "--robots", "2"], "one arm for now"),
+        (
+            vec!["--actions", "3", "--robots", "0"],
+            "--robots must be between 1 and 3",
+        ),
+        (
+            vec!["--actions", "3", "--robots", "4"],
+            "--robots must be between 1 and 3",
+        ),
     ] {
         let mut all = vec!["scene", "generate", "--out", "/tmp/tandem_never_written"];
         all.extend(args);

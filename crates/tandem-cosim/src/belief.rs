@@ -46,10 +46,10 @@ pub enum Noticed {
     HumanFinished(ActionId),
     /// The hand stopped in an area but nothing it moved rests there: the action is open again.
     HumanGaveUp(ActionId),
-    RobotFinished(ActionId),
+    RobotFinished(usize, ActionId),
     /// The robot found its target gone or held.
-    RobotConflict(ActionId),
-    RobotFailed(ActionId),
+    RobotConflict(usize, ActionId),
+    RobotFailed(usize, ActionId),
 }
 
 /// The human's current action, as believed.
@@ -116,9 +116,13 @@ pub struct Belief<'a> {
     current: Option<Current>,
     objects: Objects,
     last_estimate: Option<Estimate>,
-    robot_failures: Vec<usize>,
-    /// Actions the robot will not be given again (it cannot reach them or failed twice).
-    pub(crate) robot_cannot: Vec<bool>,
+    /// Per robot, per action: its failures, and whether it will not be given the action again
+    /// (it cannot reach it, its path would meet another arm's, or it failed twice).
+    robot_failures: Vec<Vec<usize>>,
+    pub(crate) robot_cannot: Vec<Vec<bool>>,
+    /// Per robot, per action: the arm whose path or standing place the action's path would
+    /// pass too close to, until that arm starts or ends an action.
+    pub(crate) robot_blocked: Vec<Vec<Option<usize>>>,
     /// The onset speed's crossing time of the nominal stroke, to start stroke clocks.
     onset_lead_s: f64,
     /// The last onset: when, and where the hand was.
@@ -161,8 +165,9 @@ impl<'a> Belief<'a> {
                 moved: vec![false; n],
             },
             last_estimate: None,
-            robot_failures: vec![0; setup.tree.len()],
-            robot_cannot: vec![false; setup.tree.len()],
+            robot_failures: vec![vec![0; setup.tree.len()]; setup.robots.len()],
+            robot_cannot: vec![vec![false; setup.tree.len()]; setup.robots.len()],
+            robot_blocked: vec![vec![None; setup.tree.len()]; setup.robots.len()],
             tracker,
             onset_lead_s,
             onset_at: None,
@@ -251,17 +256,32 @@ impl<'a> Belief<'a> {
         }
     }
 
-    /// The robot starts `a`.
-    pub fn robot_started(&mut self, a: ActionId) -> bool {
+    /// Robot `r` starts `a`.
+    pub fn robot_started(&mut self, r: usize, a: ActionId) -> bool {
+        self.unblock(r);
         self.progress
-            .start(&self.setup.tree, a, Agent::Robot(0))
+            .start(&self.setup.tree, a, Agent::Robot(r))
             .is_ok()
+    }
+
+    /// Robot `r` may not start `a` while robot `by` stays as it is: their paths would meet.
+    pub fn robot_blocked_by(&mut self, r: usize, a: ActionId, by: usize) {
+        self.robot_blocked[r][a.0] = Some(by);
+    }
+
+    /// Robot `by` moves on (starts or ends an action): what it blocked is open again.
+    fn unblock(&mut self, by: usize) {
+        for b in self.robot_blocked.iter_mut().flatten() {
+            if *b == Some(by) {
+                *b = None;
+            }
+        }
     }
 
     /// Takes what the sensors saw after one step.
     pub fn observe(&mut self, p: &Percepts) -> Vec<Noticed> {
         let mut noticed = Vec::new();
-        if let Some(e) = &p.robot {
+        for e in &p.robots {
             noticed.push(self.robot_event(e));
         }
         let carried = p
@@ -280,6 +300,7 @@ impl<'a> Belief<'a> {
     }
 
     fn robot_event(&mut self, e: &RobotEvent) -> Noticed {
+        self.unblock(e.robot);
         let tree = &self.setup.tree;
         let a = e.action;
         match e.outcome {
@@ -287,27 +308,28 @@ impl<'a> Belief<'a> {
                 let _ = self.progress.finish(tree, a);
                 let o = self.setup.layout.object[a.0];
                 self.objects.rest[o] = self.objects.seen[o];
-                Noticed::RobotFinished(a)
+                Noticed::RobotFinished(e.robot, a)
             }
             Outcome::Conflict { .. } => {
                 let _ = self.progress.abandon(tree, a);
-                Noticed::RobotConflict(a)
+                Noticed::RobotConflict(e.robot, a)
             }
             _ => {
                 let _ = self.progress.abandon(tree, a);
-                self.robot_failures[a.0] += 1;
+                self.robot_failures[e.robot][a.0] += 1;
                 let unreachable = matches!(e.outcome, Outcome::Unreachable { .. });
-                if unreachable || self.robot_failures[a.0] >= ROBOT_ATTEMPTS {
-                    self.robot_cannot[a.0] = true;
+                if unreachable || self.robot_failures[e.robot][a.0] >= ROBOT_ATTEMPTS {
+                    self.robot_cannot[e.robot][a.0] = true;
                 }
-                Noticed::RobotFailed(a)
+                Noticed::RobotFailed(e.robot, a)
             }
         }
     }
 
-    /// The robot could not even plan `a` (an unreachable waypoint).
-    pub fn robot_cannot_do(&mut self, a: ActionId) {
-        self.robot_cannot[a.0] = true;
+    /// Robot `r` could not even plan `a` (an unreachable waypoint), or its path would meet an
+    /// arm that stands idle.
+    pub fn robot_cannot_do(&mut self, r: usize, a: ActionId) {
+        self.robot_cannot[r][a.0] = true;
     }
 
     fn hand_sample(&mut self, s: &HandSample, carried: Option<usize>) -> Option<Noticed> {

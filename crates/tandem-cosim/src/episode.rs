@@ -10,12 +10,12 @@ use tandem_human::uncertainty::{Estimator, EstimatorConfig};
 
 use crate::belief::{Belief, Noticed};
 use crate::perception::RobotEvent;
-use crate::plan::{plan, Decision, PlanEvent, PlanView, Planner};
+use crate::plan::{plan, Busy, Decision, PlanEvent, PlanView, Planner};
 use crate::result::{truth_at, EpisodeResult, Failures, Prediction};
 use crate::safety::SafetyMonitor;
 use crate::setup::{CosimError, Setup};
 use crate::timing::RobotTiming;
-use crate::truth::{SafetySample, Truth};
+use crate::truth::{Refusal, SafetySample, Truth};
 
 /// One episode's settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -152,10 +152,14 @@ struct Log {
     /// (time, action) of each first recognition, scored against the truth afterwards.
     recognitions: Vec<(f64, ActionId)>,
     predictions: Vec<(f64, ActionId, f64, f64)>,
-    /// The robot action under way and the duration the planner was given for it; then the
-    /// estimate of every robot action that was placed.
-    robot_estimate: Option<(ActionId, Option<f64>)>,
-    placed_estimates: Vec<(ActionId, Option<f64>)>,
+    /// Per robot: the action under way, the duration the planner gave it, and when it
+    /// started; then the estimate of every robot action that was placed, by robot.
+    robot_estimate: Vec<Option<(ActionId, Option<f64>, f64)>>,
+    placed_estimates: Vec<(usize, ActionId, Option<f64>)>,
+    /// Robot starts held back because their paths would meet another arm's; and whether to
+    /// plan again at the next step (one was).
+    path_waits: usize,
+    replan_now: bool,
 }
 
 /// Samples of the belief for scoring and for recorders, each with its own generator.
@@ -184,15 +188,25 @@ fn run_loop(
 ) -> Result<EpisodeResult, CosimError> {
     let mut truth = Truth::new(setup, cfg)?;
     let mut belief = Belief::new(setup, cfg.seed);
-    let mut timing = RobotTiming::new();
-    let mut safety = SafetyMonitor::new(
-        setup.safety.clone(),
-        setup.arm_braking_s,
-        setup.arm_moving_mass_kg,
-        setup.scene.spec.hand.radius,
-    );
+    let robots = setup.robots.len();
+    let mut timing = vec![RobotTiming::new(); robots];
+    let mut safety: Vec<SafetyMonitor> = setup
+        .arms
+        .iter()
+        .map(|arm| {
+            SafetyMonitor::new(
+                setup.safety.clone(),
+                arm.braking_s,
+                arm.moving_mass_kg,
+                setup.scene.spec.hand.radius,
+            )
+        })
+        .collect();
     let mut hand_seen = setup.scene.spec.hand.start;
-    let mut log = Log::default();
+    let mut log = Log {
+        robot_estimate: vec![None; robots],
+        ..Log::default()
+    };
     let mut next_plan = 0.0;
     let mut monitors = Monitors {
         scoring: Estimator::new(EstimatorConfig::default(), cfg.seed.wrapping_add(3)),
@@ -209,16 +223,20 @@ fn run_loop(
         meddle(&mut truth, &mut belief);
         truth.worker_chooses(&log.view);
         let dt = truth.world().dt as f64;
-        let decision = safety.decide(truth.time(), hand_seen, &truth.robot_self(), dt);
-        let (robot_event, happened, sample) = truth.step(decision, belief.objects_seen());
+        let decisions: Vec<_> = safety
+            .iter_mut()
+            .enumerate()
+            .map(|(r, s)| s.decide(truth.time(), hand_seen, &truth.robot_self(r), dt))
+            .collect();
+        let (robot_events, happened, sample) = truth.step(&decisions, belief.objects_seen());
         recorder.safety(&sample);
         log.failures.conflicts += usize::from(happened.human_conflict);
         log.failures.failed_actions += usize::from(happened.human_failed);
-        let percepts = truth.perceive(robot_event);
+        let percepts = truth.perceive(robot_events);
         let h = &percepts.hand;
         hand_seen = [h.position[0], h.position[1], h.height];
-        if let Some(e) = &percepts.robot {
-            robot_ended(e, &mut log, &mut timing, setup, recorder);
+        for e in &percepts.robots {
+            robot_ended(e, &mut log, &mut timing[e.robot], setup, recorder);
         }
         let noticed = belief.observe(&percepts);
         for n in &noticed {
@@ -227,12 +245,16 @@ fn run_loop(
         recorder.step(truth.world());
         let t = truth.time();
         watch(&belief, &mut monitors, t, &mut log, setup, recorder);
-        if !truth.robot_busy() && (!noticed.is_empty() || t >= next_plan) {
+        let some_idle = (0..robots).any(|r| !truth.robot_busy(r));
+        let replan_now = std::mem::take(&mut log.replan_now);
+        if some_idle && (replan_now || !noticed.is_empty() || t >= next_plan) {
             next_plan = t + cfg.replan_period_s;
             let started = Instant::now();
             let seen = belief.objects_seen().to_vec();
-            let mut duration = |a| timing.duration(a, || truth.robot_planned(a, &seen));
-            let decision = plan(cfg.planner, setup, &mut belief, &mut duration, t);
+            let busy = busy_robots(&log, t);
+            let mut duration =
+                |r: usize, a| timing[r].duration(a, || truth.robot_planned(r, a, &seen));
+            let decision = plan(cfg.planner, setup, &mut belief, &mut duration, &busy, t);
             log.planner_time_s += started.elapsed().as_secs_f64();
             match decision {
                 Some(d) => dispatch(d, &seen, &mut truth, &mut belief, &mut log, setup, recorder),
@@ -244,6 +266,19 @@ fn run_loop(
     let result = finish(truth, log, setup);
     recorder.end(&result);
     Ok(result)
+}
+
+/// The robots at work, as the planner sees them: what remains of the duration each was given.
+fn busy_robots(log: &Log, t: f64) -> Vec<Option<Busy>> {
+    log.robot_estimate
+        .iter()
+        .map(|e| {
+            e.map(|(action, estimate, start)| Busy {
+                action,
+                remaining_s: (estimate.unwrap_or(0.0) - (t - start)).max(0.0),
+            })
+        })
+        .collect()
 }
 
 /// Samples the belief about the human's current action: four times a second for scoring, and
@@ -298,13 +333,12 @@ fn robot_ended(
     setup: &Setup,
     recorder: &mut dyn Recorder,
 ) {
-    let estimate = log
-        .robot_estimate
+    let estimate = log.robot_estimate[e.robot]
         .take()
-        .filter(|(a, _)| *a == e.action)
-        .and_then(|(_, d)| d);
+        .filter(|(a, _, _)| *a == e.action)
+        .and_then(|(_, d, _)| d);
     if e.outcome == tandem_sim::pick::Outcome::Placed {
-        log.placed_estimates.push((e.action, estimate));
+        log.placed_estimates.push((e.robot, e.action, estimate));
         timing.learn(e.planned_s, e.duration_s);
     }
     if matches!(e.outcome, tandem_sim::pick::Outcome::Dropped { .. }) {
@@ -322,11 +356,16 @@ fn note(
     n: &Noticed,
     t: f64,
     log: &mut Log,
-    timing: &mut RobotTiming,
+    timing: &mut [RobotTiming],
     setup: &Setup,
     recorder: &mut dyn Recorder,
 ) {
     let name = |a: &ActionId| setup.tree.action(*a).name.as_str();
+    // "robot" alone, or "robot0", "robot1" with several.
+    let robot = |r: usize| match setup.robots.len() {
+        1 => "robot".to_string(),
+        _ => tandem_task::Agent::Robot(r).to_string(),
+    };
     let text = match n {
         Noticed::Recognised(a) => {
             log.recognitions.push((t, *a));
@@ -341,26 +380,26 @@ fn note(
             format!("human finished {}", name(a))
         }
         Noticed::HumanGaveUp(a) => format!("human left {} unfinished", name(a)),
-        Noticed::RobotFinished(a) => {
-            timing.arm_moved();
+        Noticed::RobotFinished(r, a) => {
+            timing[*r].arm_moved();
             recorder.done(t, setup.layout.object[a.0]);
-            format!("robot placed {}", name(a))
+            format!("{} placed {}", robot(*r), name(a))
         }
-        Noticed::RobotConflict(a) => {
-            timing.arm_moved();
+        Noticed::RobotConflict(r, a) => {
+            timing[*r].arm_moved();
             log.failures.conflicts += 1;
-            format!("robot stopped: {} was taken", name(a))
+            format!("{} stopped: {} was taken", robot(*r), name(a))
         }
-        Noticed::RobotFailed(a) => {
-            timing.arm_moved();
+        Noticed::RobotFailed(r, a) => {
+            timing[*r].arm_moved();
             log.failures.failed_actions += 1;
-            format!("robot failed {}", name(a))
+            format!("{} failed {}", robot(*r), name(a))
         }
     };
     recorder.log(t, &text);
 }
 
-/// Shows the plan to the worker and starts the robot's next action.
+/// Shows the plan to the worker and starts each idle robot's next action.
 fn dispatch(
     d: Decision,
     seen: &[[f64; 3]],
@@ -373,31 +412,65 @@ fn dispatch(
     log.replans += 1;
     recorder.plan(&d.event);
     log.view = d.view;
-    let Some(a) = d.robot_next else { return };
-    if !belief.progress.is_enabled(&setup.tree, a) {
-        return;
-    }
-    match truth.dispatch_robot(a, seen) {
-        Ok(()) => {
-            belief.robot_started(a);
-            log.robot_estimate = Some((a, d.robot_estimate_s));
+    for (r, a, estimate_s) in d.robot_next {
+        if !belief.progress.is_enabled(&setup.tree, a) {
+            continue;
         }
-        Err(_) => belief.robot_cannot_do(a),
+        match truth.dispatch_robot(r, a, seen) {
+            Ok(()) => {
+                belief.robot_started(r, a);
+                log.robot_estimate[r] = Some((a, estimate_s, truth.time()));
+            }
+            Err(refusal) => {
+                let name = &setup.tree.action(a).name;
+                let who = tandem_task::Agent::Robot(r);
+                if let Refusal::PathConflict {
+                    by,
+                    idle,
+                    clearance_m,
+                } = refusal
+                {
+                    // Not while `by` stays as it is: plan again at once without it.
+                    belief.robot_blocked_by(r, a, by);
+                    log.path_waits += 1;
+                    log.replan_now = true;
+                    let place = if idle { "where it stands" } else { "its path" };
+                    let text = format!(
+                        "{who} holds back from {name}: its path passes {:.0} mm from \
+                         robot{by}'s {place}",
+                        clearance_m * 1e3
+                    );
+                    recorder.log(truth.time(), &text);
+                }
+                if let Refusal::Unplannable(_) = refusal {
+                    belief.robot_cannot_do(r, a);
+                }
+            }
+        }
     }
 }
 
 /// Scores the episode against what really happened.
 fn finish(truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
     let completed = truth.all_done();
-    let safety = truth.safety_tally().figures.clone();
+    let mut safety = truth.safety_tally().figures.clone();
     let (world, mut actions, intervals) = truth.into_history();
-    // Each robot action records the duration the planner was given for it.
-    let mut estimates = log.placed_estimates.iter();
-    for r in actions
-        .iter_mut()
-        .filter(|r| r.agent != tandem_task::Agent::Human)
-    {
-        r.estimated_s = estimates.next().and_then(|e| e.1);
+    if world.arms.len() > 1 {
+        safety.min_arm_separation_m = Some(world.min_arm_arm_distance as f64);
+        safety.arm_path_waits = log.path_waits;
+    }
+    // Each robot action records the duration the planner was given for it: the first
+    // unclaimed placement by the same robot of the same action.
+    let mut estimates = log.placed_estimates.clone();
+    for record in actions.iter_mut() {
+        let tandem_task::Agent::Robot(robot) = record.agent else {
+            continue;
+        };
+        let name = &record.name;
+        let found = estimates
+            .iter()
+            .position(|(r, a, _)| *r == robot && setup.tree.action(*a).name == *name);
+        record.estimated_s = found.and_then(|i| estimates.remove(i).2);
     }
     let tree = &setup.tree;
     let placed = tree
@@ -507,6 +580,39 @@ mod tests {
         assert_ne!(plain.1, seen.1, "a change the belief can see must show");
     }
 
+    /// Two UR5s at one desk: with their paths checked against each other they keep more than
+    /// the checked clearance apart; started unchecked, they come closer than it (into each
+    /// other, on some seeds), so the check is what keeps them apart.
+    #[test]
+    fn two_arms_keep_apart_because_their_paths_are_checked() {
+        let setup = Setup::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../scenes/desktop_two_arms.toml"),
+        )
+        .unwrap();
+        let closest = |unchecked: bool, seed: u64| {
+            let cfg = EpisodeConfig::new(WorkerProfile::lazy(), Planner::Robust, seed);
+            let (r, _) = decisions(&setup, &cfg, &mut |t, _| t.unchecked_paths = unchecked);
+            assert!(r.completed, "{r:?}");
+            let waits = r.safety.arm_path_waits;
+            (r.safety.min_arm_separation_m.unwrap(), waits)
+        };
+        let mut unchecked_min = f64::INFINITY;
+        for seed in 0..4 {
+            let (checked, waits) = closest(false, seed);
+            assert!(checked > 0.02, "seed {seed}: {checked} m");
+            assert!(waits > 0, "seed {seed}: the check held nothing back");
+            let (free, no_waits) = closest(true, seed);
+            assert_eq!(no_waits, 0);
+            eprintln!("seed {seed}: checked {checked:.3} m, unchecked {free:.3} m");
+            unchecked_min = unchecked_min.min(free);
+        }
+        assert!(
+            unchecked_min < 0.02,
+            "unchecked, the arms still kept {unchecked_min} m apart"
+        );
+    }
+
     #[test]
     fn a_dropped_object_is_not_done_and_is_redone() {
         let setup = setup();
@@ -558,7 +664,7 @@ mod tests {
         // The worker goes at once, before any plan, for the action the first plan gives the
         // robot: that plan has seen nothing yet, so it sends the robot there too.
         let (_, plain) = decisions(&setup, &cfg, &mut |_, _| {});
-        let target = plain[0].robot_starts.clone().unwrap();
+        let target = plain[0].robot_starts[0].action.clone();
         let id = setup.tree.find(&target).unwrap();
         let mut first = true;
         let (r, plans) = decisions(&setup, &cfg, &mut |t, _| {
@@ -566,7 +672,7 @@ mod tests {
                 t.force_choice = Some(id);
             }
         });
-        assert_eq!(plans[0].robot_starts.as_deref(), Some(target.as_str()));
+        assert_eq!(plans[0].robot_starts[0].action, target);
         assert!(r.failures.conflicts >= 1, "{:?}", r.failures);
         assert!(r.completed, "{r:?}");
         let l = r.actions.iter().find(|a| a.name == target).unwrap();

@@ -49,10 +49,10 @@ pub use episode::{
     run_episode, run_recorded, BeliefSample, EpisodeConfig, NoRecorder, Recorder, Tee,
 };
 pub use perception::{HandSample, ObjectSighting, Percepts, RobotEvent, SensorConfig};
-pub use plan::{PlanEvent, PlanView, Planner};
+pub use plan::{Busy, PlanEvent, PlanView, Planner, RobotStart};
 pub use result::{ActionRecord, EpisodeResult, Failures, HumanInterval, Prediction, SafetyReport};
 pub use safety::{HumanSpeed, RobotState, SafetyDecision, SafetyMode, SafetySpec, STILL_MPS};
-pub use setup::{CosimError, Layout, Setup};
+pub use setup::{ArmFigures, CosimError, Layout, Setup};
 pub use tandem_task::Agent;
 pub use timing::{RobotDuration, RobotTiming};
 pub use truth::SafetySample;

@@ -32,6 +32,8 @@ pub struct ObjectSighting {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotEvent {
     pub t: f64,
+    /// Which robot (its index in the scene).
+    pub robot: usize,
     pub action: ActionId,
     pub outcome: Outcome,
     pub duration_s: f64,
@@ -45,7 +47,8 @@ pub struct Percepts {
     pub hand: HandSample,
     /// Every object, when the camera took a frame this step.
     pub objects: Option<Vec<ObjectSighting>>,
-    pub robot: Option<RobotEvent>,
+    /// The robots whose actions ended this step, each reporting its own.
+    pub robots: Vec<RobotEvent>,
 }
 
 /// The sensors' settings.
@@ -84,7 +87,7 @@ impl Sensors {
     }
 
     /// Observes `world` as it is after a step.
-    pub(crate) fn sense(&mut self, world: &World, robot: Option<RobotEvent>) -> Percepts {
+    pub(crate) fn sense(&mut self, world: &World, robots: Vec<RobotEvent>) -> Percepts {
         let p = world.hand_position();
         let hand = HandSample {
             t: world.time,
@@ -110,7 +113,7 @@ impl Sensors {
         Percepts {
             hand,
             objects,
-            robot,
+            robots,
         }
     }
 }

@@ -87,35 +87,57 @@ pub struct PlanEvent {
     pub current: Option<(f64, f64)>,
     /// The mean σ_h over the horizon's human actions.
     pub sigma_h_mean_s: f64,
-    /// The action the robot starts, if any.
-    pub robot_starts: Option<String>,
-    /// The robot timing model's σ (3σ half-width) for the action it starts, seconds.
-    pub robot_sigma_s: Option<f64>,
+    /// The actions the idle robots start (a robot that starts nothing is not listed).
+    pub robot_starts: Vec<RobotStart>,
+}
+
+/// A robot the plan starts on an action.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotStart {
+    pub robot: usize,
+    pub action: String,
+    /// The robot timing model's σ (3σ half-width) for it, seconds.
+    pub sigma_s: f64,
 }
 
 /// What a plan decided.
 pub struct Decision {
     pub view: PlanView,
     pub event: PlanEvent,
-    pub robot_next: Option<ActionId>,
-    /// The duration the plan gave the robot for it.
-    pub robot_estimate_s: Option<f64>,
+    /// Each idle robot the plan gives an action now (by the dispatch rule): the robot, the
+    /// action, and the duration the plan gave it.
+    pub robot_next: Vec<(usize, ActionId, Option<f64>)>,
 }
 
-/// Plans the horizon now. `None` when the robot has nothing it could do.
+/// A robot's action under way, as the plan sees it: a load it cannot shed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Busy {
+    pub action: ActionId,
+    /// What remains of the duration it was given, seconds (0 once overdue).
+    pub remaining_s: f64,
+}
+
+/// Plans the horizon now, for robots that are idle or `busy` (by robot). `None` when no
+/// idle robot has anything it could do.
 pub fn plan(
     planner: Planner,
     setup: &Setup,
     belief: &mut Belief,
-    robot_duration: &mut dyn FnMut(ActionId) -> Option<RobotDuration>,
+    robot_duration: &mut dyn FnMut(usize, ActionId) -> Option<RobotDuration>,
+    busy: &[Option<Busy>],
     t: f64,
 ) -> Option<Decision> {
     let tree = &setup.tree;
+    let robots = busy.len();
     let current = belief.human_current(t);
     let horizon = belief.progress.horizon(tree, current.map(|c| c.0));
     let cannot = belief.robot_cannot.clone();
-    let robot_can = |a: &ActionId| tree.action(*a).capability.robot && !cannot[a.0];
-    if !horizon.iter().any(robot_can) {
+    let blocked = belief.robot_blocked.clone();
+    let robot_can = |r: usize, a: &ActionId| {
+        tree.action(*a).capability.robot && !cannot[r][a.0] && blocked[r][a.0].is_none()
+    };
+    let idle_can = |a: &ActionId| (0..robots).any(|r| busy[r].is_none() && robot_can(r, a));
+    if !horizon.iter().any(idle_can) {
         return None;
     }
     let from = belief.human_next_start();
@@ -153,31 +175,48 @@ pub fn plan(
     let mut robot_sigmas = Vec::with_capacity(horizon.len());
     for (k, a) in horizon.iter().enumerate() {
         let spec = tree.action(*a);
-        let robot = if robot_can(a) {
-            robot_duration(*a)
-        } else {
-            None
-        };
-        let robot_s = robot.map(|d| match planner {
-            Planner::Robust => d.mean_s + d.sigma_s,
-            Planner::Baseline | Planner::Adaptive => d.mean_s,
-        });
-        if robot_can(a) && robot_s.is_none() {
-            belief.robot_cannot_do(*a);
+        let mut robot_s = Vec::with_capacity(robots);
+        let mut sigma = Vec::with_capacity(robots);
+        for r in 0..robots {
+            let d = if robot_can(r, a) {
+                robot_duration(r, *a)
+            } else {
+                None
+            };
+            if robot_can(r, a) && d.is_none() {
+                belief.robot_cannot_do(r, *a);
+            }
+            sigma.push(d.map_or(0.0, |d| d.sigma_s));
+            robot_s.push(d.map(|d| match planner {
+                Planner::Robust => d.mean_s + d.sigma_s,
+                Planner::Baseline | Planner::Adaptive => d.mean_s,
+            }));
         }
         let human = spec.capability.human.then(|| UncertainDuration {
             mean_s: future[k].0,
             sigma_s: future[k].1,
         });
-        if human.is_none() && robot_s.is_none() {
+        if human.is_none() && robot_s.iter().all(Option::is_none) {
             continue;
         }
         ids.push(*a);
-        robot_sigmas.push(robot.map_or(0.0, |d| d.sigma_s));
+        robot_sigmas.push(sigma);
         actions.push(PlanAction {
             name: spec.name.clone(),
             human,
-            robot_s: vec![robot_s],
+            robot_s,
+        });
+    }
+    let horizon_len = actions.len();
+    // Each busy robot's action under way: its remaining time, which only that robot can do.
+    for (r, b) in busy.iter().enumerate() {
+        let Some(b) = b else { continue };
+        let mut robot_s = vec![None; robots];
+        robot_s[r] = Some(b.remaining_s);
+        actions.push(PlanAction {
+            name: format!("{} (under way)", tree.action(b.action).name),
+            human: None,
+            robot_s,
         });
     }
     let mode = if planner == Planner::Robust {
@@ -195,20 +234,25 @@ pub fn plan(
             .map(|(a, who)| (*a, task_agent(*who)))
             .collect(),
     };
-    let next = robot_next_action(&problem, &allocation, 0);
-    let robot_next = next.map(|i| ids[i]);
-    let robot_estimate_s = next.and_then(|i| problem.actions()[i].robot_s[0]);
+    let robot_next: Vec<(usize, ActionId, Option<f64>)> = (0..robots)
+        .filter(|r| busy[*r].is_none())
+        .filter_map(|r| {
+            let i = robot_next_action(&problem, &allocation, r).filter(|i| *i < horizon_len)?;
+            Some((r, ids[i], problem.actions()[i].robot_s[r]))
+        })
+        .collect();
     // Each horizon action's duration (and σ) for the agent it is given to.
     let planned: Vec<(f64, f64)> = problem
         .actions()
         .iter()
+        .take(horizon_len)
         .zip(&allocation.assignment)
         .zip(&robot_sigmas)
         .map(|((a, who), robot_sigma)| match who {
             PlanAgent::Human => a.human.map_or((0.0, 0.0), |h| (h.mean_s, h.sigma_s)),
             PlanAgent::Robot(r) => (
                 a.robot_s.get(*r).copied().flatten().unwrap_or(0.0),
-                *robot_sigma,
+                robot_sigma.get(*r).copied().unwrap_or(0.0),
             ),
         })
         .collect();
@@ -217,6 +261,7 @@ pub fn plan(
         .iter()
         .filter_map(|a| a.human.map(|h| h.sigma_s))
         .collect();
+    let index = |a: ActionId| ids.iter().position(|b| *b == a).unwrap_or(0);
     let event = PlanEvent {
         t,
         assignment: view
@@ -232,14 +277,19 @@ pub fn plan(
         } else {
             sigmas.iter().sum::<f64>() / sigmas.len() as f64
         },
-        robot_starts: robot_next.map(|a| tree.action(a).name.clone()),
-        robot_sigma_s: next.map(|i| robot_sigmas[i]),
+        robot_starts: robot_next
+            .iter()
+            .map(|(r, a, _)| RobotStart {
+                robot: *r,
+                action: tree.action(*a).name.clone(),
+                sigma_s: robot_sigmas[index(*a)][*r],
+            })
+            .collect(),
     };
     Some(Decision {
         view,
         event,
         robot_next,
-        robot_estimate_s,
     })
 }
 

@@ -31,6 +31,10 @@ pub struct SafetyReport {
     pub contacts_while_moving: usize,
     pub contacts_while_stopped: usize,
     pub max_contact_force_n: f64,
+    /// With several arms: the closest any two came (what they carried counts), metres, and
+    /// how often a robot's start was held back because its path would meet a busy arm's.
+    pub min_arm_separation_m: Option<f64>,
+    pub arm_path_waits: usize,
 }
 
 /// One action the human really performed (done or not), for scoring predictions.

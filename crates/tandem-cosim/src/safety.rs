@@ -395,15 +395,16 @@ fn slope_speed(samples: &VecDeque<(f64, [f64; 3])>) -> f64 {
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct SafetyTally {
     pub(crate) figures: SafetyReport,
-    touching: bool,
-    stopped: bool,
+    /// Per arm: whether the hand touched it, and whether it was stopped, at the last step.
+    touching: Vec<bool>,
+    stopped: Vec<bool>,
 }
 
 /// Below this speed the arm counts as standing still, m/s.
 pub const STILL_MPS: f64 = 0.005;
 
 impl SafetyTally {
-    pub(crate) fn new(mode: SafetyMode) -> SafetyTally {
+    pub(crate) fn new(mode: SafetyMode, arms: usize) -> SafetyTally {
         SafetyTally {
             figures: SafetyReport {
                 mode: mode.name(),
@@ -413,16 +414,20 @@ impl SafetyTally {
                 contacts_while_moving: 0,
                 contacts_while_stopped: 0,
                 max_contact_force_n: 0.0,
+                min_arm_separation_m: None,
+                arm_path_waits: 0,
             },
-            touching: false,
-            stopped: false,
+            touching: vec![false; arms],
+            stopped: vec![false; arms],
         }
     }
 
-    /// Books one step: the true separation, the arm's fastest point speed, the contact force
-    /// if the hand touched the arm, and the monitor's decision.
+    /// Books one step of arm `arm`: the true separation, the arm's fastest point speed, the
+    /// contact force if the hand touched the arm, and the monitor's decision. Slow-down time
+    /// adds up over the arms (arm-seconds).
     pub(crate) fn book(
         &mut self,
+        arm: usize,
         dt: f64,
         separation_m: f64,
         robot_speed_mps: f64,
@@ -435,23 +440,23 @@ impl SafetyTally {
             f.slowdown_s += dt * (1.0 - decision.speed_override);
         }
         let stopped = decision.state == RobotState::Stopped;
-        if stopped && !self.stopped {
+        if stopped && !self.stopped[arm] {
             f.protective_stops += 1;
         }
-        self.stopped = stopped;
+        self.stopped[arm] = stopped;
         match contact_n {
             Some(force) => {
                 f.max_contact_force_n = f.max_contact_force_n.max(force);
-                if !self.touching {
+                if !self.touching[arm] {
                     if robot_speed_mps > STILL_MPS {
                         f.contacts_while_moving += 1;
                     } else {
                         f.contacts_while_stopped += 1;
                     }
                 }
-                self.touching = true;
+                self.touching[arm] = true;
             }
-            None => self.touching = false,
+            None => self.touching[arm] = false,
         }
     }
 }

@@ -37,21 +37,29 @@ impl Layout {
     }
 }
 
+/// What safety needs of one arm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmFigures {
+    /// The mass of its moving links, kg.
+    pub moving_mass_kg: f64,
+    /// The time its time law takes to brake from top speed, s.
+    pub braking_s: f64,
+}
+
 /// What an episode needs that does not change between episodes.
 #[derive(Clone)]
 pub struct Setup {
     pub tree: TaskTree,
     pub scene: Scene,
-    pub robot: RobotModel,
+    /// The robots' descriptions, in scene order.
+    pub robots: Vec<RobotModel>,
     pub layout: Layout,
     /// The planner's nominal human model, fitted to the scene's demonstrations.
     pub nominal: NominalModel,
     /// The scene's `[safety]` settings.
     pub safety: SafetySpec,
-    /// What safety needs of the arm: the mass of its moving links (kg) and the time its time
-    /// law takes to brake from top speed (s).
-    pub arm_moving_mass_kg: f64,
-    pub arm_braking_s: f64,
+    /// What safety needs of each arm, in scene order.
+    pub arms: Vec<ArmFigures>,
 }
 
 impl Setup {
@@ -61,7 +69,12 @@ impl Setup {
         let text = std::fs::read_to_string(path).map_err(|e| at(&e))?;
         let tree = TaskTree::from_toml(&text).map_err(|e| at(&e))?;
         let scene = Scene::load(path).map_err(|e| CosimError::Scene(e.to_string()))?;
-        let robot = RobotModel::load(&scene.urdf, &SearchPath::from_env())
+        let search = SearchPath::from_env();
+        let robots = scene
+            .urdfs
+            .iter()
+            .map(|u| RobotModel::load(u, &search))
+            .collect::<Result<Vec<_>, _>>()
             .map_err(|e| CosimError::Scene(e.to_string()))?;
         let nominal =
             NominalModel::from_scene(path, &text).map_err(|e| CosimError::Scene(e.to_string()))?;
@@ -85,26 +98,39 @@ impl Setup {
         }
         let safety = SafetySpec::from_scene(&text).map_err(|e| at(&e))?;
         let world =
-            World::with_robot(&scene, &robot).map_err(|e| CosimError::Scene(e.to_string()))?;
-        let arm = &world.arm;
+            World::with_robots(&scene, &robots).map_err(|e| CosimError::Scene(e.to_string()))?;
+        let arms = world
+            .arms
+            .iter()
+            .map(|arm| ArmFigures {
+                moving_mass_kg: arm.moving_mass(&world.bodies, &world.multibody_joints) as f64,
+                braking_s: arm.braking_time() as f64,
+            })
+            .collect();
         Ok(Setup {
             tree,
             scene,
-            robot,
+            robots,
             layout,
             nominal,
             safety,
-            arm_moving_mass_kg: arm.moving_mass(&world.bodies, &world.multibody_joints) as f64,
-            arm_braking_s: arm.braking_time() as f64,
+            arms,
         })
     }
 
-    /// The robot's planned motion for each action it can do, from its home pose with every
-    /// object where the scene puts it (IK and the time law; nothing is stepped). `None`: it
-    /// cannot plan it from there.
-    pub fn planned_from_home(&self) -> Result<Vec<(ActionId, Option<f64>)>, CosimError> {
-        let world = World::with_robot(&self.scene, &self.robot)
-            .map_err(|e| CosimError::Scene(e.to_string()))?;
+    /// The world at the start of every episode.
+    pub fn world(&self) -> Result<World, CosimError> {
+        World::with_robots(&self.scene, &self.robots).map_err(|e| CosimError::Scene(e.to_string()))
+    }
+
+    /// Robot `arm`'s planned motion for each action a robot can do, from its home pose with
+    /// every object where the scene puts it (IK and the time law; nothing is stepped). `None`:
+    /// it cannot plan it from there.
+    pub fn planned_from_home(
+        &self,
+        arm: usize,
+    ) -> Result<Vec<(ActionId, Option<f64>)>, CosimError> {
+        let world = self.world()?;
         let seen = tandem_sim::pick::true_positions(&world);
         let l = &self.layout;
         Ok(self
@@ -112,8 +138,13 @@ impl Setup {
             .ids()
             .filter(|a| self.tree.action(*a).capability.robot)
             .map(|a| {
-                let plan =
-                    tandem_sim::pick::PickPlace::plan(&world, l.object[a.0], &l.area[a.0], &seen);
+                let plan = tandem_sim::pick::PickPlace::plan(
+                    &world,
+                    arm,
+                    l.object[a.0],
+                    &l.area[a.0],
+                    &seen,
+                );
                 (a, plan.ok().map(|p| p.planned_s() as f64))
             })
             .collect())

@@ -12,6 +12,7 @@
 //! its area. A grasp that finds the object gone (the robot took it) is given up.
 
 use tandem_human::worker::{ActionGeometry, Performance, Worker};
+use tandem_sim::clearance::{densify, keeps_clear, sweep, Sweep, ARM_CLEARANCE_M};
 use tandem_sim::pick::{Outcome, PickPlace, Report};
 use tandem_sim::world::{Vector3, World};
 use tandem_task::{ActionId, ActionState, Agent, Progress};
@@ -80,8 +81,24 @@ struct HandJob {
 struct RobotJob {
     action: ActionId,
     pick: PickPlace,
+    /// The space its motion takes, with several arms (piece k is the pick's segment k).
+    sweep: Option<Sweep>,
     /// Whether the truth let it start (the object was free); if not it will find out.
     started_in_truth: bool,
+}
+
+/// Why a robot was not started on an action.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Refusal {
+    /// It cannot plan the motion (an unreachable waypoint): the report says why.
+    Unplannable(Report),
+    /// Its path would come closer than [`ARM_CLEARANCE_M`] to the path of arm `by` (what that
+    /// arm has still to do, or where it stands if `idle`).
+    PathConflict {
+        by: usize,
+        idle: bool,
+        clearance_m: f64,
+    },
 }
 
 /// What happened to the truth in one step that the tally needs (not the belief).
@@ -101,7 +118,8 @@ pub(crate) struct Truth<'a> {
     progress: Progress,
     hand: Option<HandJob>,
     returning: Option<Return>,
-    robot: Option<RobotJob>,
+    /// Each arm's action in progress, by arm.
+    robots: Vec<Option<RobotJob>>,
     hover_z: f32,
     records: Vec<ActionRecord>,
     intervals: Vec<HumanInterval>,
@@ -112,12 +130,14 @@ pub(crate) struct Truth<'a> {
     /// Tests: the action the worker takes next, whatever the plan says.
     #[cfg(test)]
     pub(crate) force_choice: Option<ActionId>,
+    /// Tests: start robots without checking their paths against the other arms'.
+    #[cfg(test)]
+    pub(crate) unchecked_paths: bool,
 }
 
 impl<'a> Truth<'a> {
     pub(crate) fn new(setup: &'a Setup, cfg: &EpisodeConfig) -> Result<Truth<'a>, CosimError> {
-        let world = World::with_robot(&setup.scene, &setup.robot)
-            .map_err(|e| CosimError::Scene(e.to_string()))?;
+        let world = setup.world()?;
         let worker = Worker::new(cfg.worker.clone(), cfg.seed)
             .map_err(|e| CosimError::Scene(e.to_string()))?;
         let sensors = Sensors::new(
@@ -137,14 +157,16 @@ impl<'a> Truth<'a> {
             progress: Progress::new(&setup.tree),
             hand: None,
             returning: None,
-            robot: None,
+            robots: (0..setup.robots.len()).map(|_| None).collect(),
             records: Vec::new(),
             intervals: Vec::new(),
-            tally: SafetyTally::new(setup.safety.mode),
+            tally: SafetyTally::new(setup.safety.mode, setup.robots.len()),
             #[cfg(test)]
             hand_offset_x: 0.0,
             #[cfg(test)]
             force_choice: None,
+            #[cfg(test)]
+            unchecked_paths: false,
         })
     }
 
@@ -161,45 +183,112 @@ impl<'a> Truth<'a> {
         self.progress.all_done()
     }
 
-    pub(crate) fn robot_busy(&self) -> bool {
-        self.robot.is_some()
+    pub(crate) fn robot_busy(&self, r: usize) -> bool {
+        self.robots[r].is_some()
     }
 
-    /// The robot's own plan of an action: the motion's length at full speed, planned from its
+    /// Robot `r`'s own plan of an action: the motion's length at full speed, planned from its
     /// arm as it stands (its joint sensors) and every object where the camera last saw it
     /// (`seen`, by object index) — no physics is stepped, and the truth's object poses play
     /// no part. `None`: it cannot plan it.
-    pub(crate) fn robot_planned(&self, a: ActionId, seen: &[[f64; 3]]) -> Option<f64> {
+    /// With several arms every action ends at home, so a busy arm's next motion is planned
+    /// from there.
+    pub(crate) fn robot_planned(&self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Option<f64> {
         let l = &self.setup.layout;
         let seen = as_vectors(seen);
-        PickPlace::plan(&self.world, l.object[a.0], &l.area[a.0], &seen)
+        let arm = &self.world.arms[r];
+        let start = if self.robots.len() > 1 {
+            arm.home.clone()
+        } else {
+            arm.joint_positions(&self.world.multibody_joints)
+        };
+        PickPlace::plan_from(&self.world, r, &start, l.object[a.0], &l.area[a.0], &seen)
             .ok()
             .map(|p| p.planned_s() as f64)
     }
 
-    /// Starts a robot action planned from the objects as seen; an action it cannot even plan
-    /// is reported at once.
-    pub(crate) fn dispatch_robot(&mut self, a: ActionId, seen: &[[f64; 3]]) -> Result<(), Report> {
+    /// Starts robot `r` on an action planned from the objects as seen. An action it cannot
+    /// even plan is refused at once, and so is one whose path would meet another arm's.
+    pub(crate) fn dispatch_robot(
+        &mut self,
+        r: usize,
+        a: ActionId,
+        seen: &[[f64; 3]],
+    ) -> Result<(), Refusal> {
         let l = &self.setup.layout;
-        let pick = PickPlace::plan(&self.world, l.object[a.0], &l.area[a.0], &as_vectors(seen))?;
+        let pick = PickPlace::plan(
+            &self.world,
+            r,
+            l.object[a.0],
+            &l.area[a.0],
+            &as_vectors(seen),
+        )
+        .map_err(Refusal::Unplannable)?;
+        let sweep = (self.robots.len() > 1).then(|| {
+            let path = densify(&pick.remaining_path(&self.world));
+            sweep(&self.world, r, &path)
+        });
+        if let Some(conflict) = sweep.as_ref().and_then(|s| self.path_conflict(r, s)) {
+            return Err(conflict);
+        }
         let started_in_truth = self
             .progress
-            .start(&self.setup.tree, a, Agent::Robot(0))
+            .start(&self.setup.tree, a, Agent::Robot(r))
             .is_ok();
-        self.robot = Some(RobotJob {
+        self.robots[r] = Some(RobotJob {
             action: a,
             pick,
+            sweep,
             started_in_truth,
         });
         Ok(())
     }
 
-    /// What the robot knows of itself, for the safety monitor.
-    pub(crate) fn robot_self(&self) -> RobotView<'_> {
+    /// Whether robot `r`'s planned motion would pass too close to another arm's: what that
+    /// arm has still to do, or where it stands. The robots know their own plans and joints;
+    /// the check steps nothing and does not depend on timing (see `tandem_sim::clearance`).
+    fn path_conflict(&self, r: usize, mine: &Sweep) -> Option<Refusal> {
+        #[cfg(test)]
+        if self.unchecked_paths {
+            return None;
+        }
+        (0..self.robots.len()).filter(|&i| i != r).find_map(|i| {
+            let (theirs, idle) = self.claim(i);
+            let c = keeps_clear(mine, &theirs, ARM_CLEARANCE_M).err()?;
+            Some(Refusal::PathConflict {
+                by: i,
+                idle,
+                clearance_m: c as f64,
+            })
+        })
+    }
+
+    /// The space arm `i` claims: the rest of its path (from the segment it is on), or where
+    /// it stands if idle.
+    fn claim(&self, i: usize) -> (Sweep, bool) {
+        match &self.robots[i] {
+            Some(RobotJob {
+                pick,
+                sweep: Some(s),
+                ..
+            }) => (s.from_piece(pick.segment()), false),
+            _ => {
+                let here = tandem_sim::clearance::PathPoint {
+                    q: self.world.arms[i].joint_positions(&self.world.multibody_joints),
+                    carrying: self.world.held_by_robot[i],
+                };
+                (sweep(&self.world, i, &[(0, here)]), true)
+            }
+        }
+    }
+
+    /// What robot `r` knows of itself, for its safety monitor.
+    pub(crate) fn robot_self(&self, r: usize) -> RobotView<'_> {
         RobotView {
             world: &self.world,
             setup: self.setup,
-            pick: self.robot.as_ref().map(|r| &r.pick),
+            arm: r,
+            pick: self.robots[r].as_ref().map(|j| &j.pick),
         }
     }
 
@@ -214,12 +303,12 @@ impl<'a> Truth<'a> {
             return;
         }
         let tree = &self.setup.tree;
-        let robot_target = self.robot.as_ref().map(|r| r.action);
+        let robot_targets: Vec<ActionId> = self.robots.iter().flatten().map(|j| j.action).collect();
         let possible: Vec<ActionId> = self
             .progress
             .enabled(tree)
             .into_iter()
-            .filter(|a| tree.action(*a).capability.human && Some(*a) != robot_target)
+            .filter(|a| tree.action(*a).capability.human && !robot_targets.contains(a))
             .collect();
         let choice = possible
             .iter()
@@ -275,85 +364,103 @@ impl<'a> Truth<'a> {
         });
     }
 
-    /// One physics step: the hand moves, takes and lets go; the robot works at the safety
-    /// monitor's speed override or the world steps. Returns the robot's event, if its action
-    /// ended, what the tally needs, and the step's safety sample.
-    /// `seen` is where the camera last saw each object: the robot watches its target by it.
+    /// One physics step: the hand moves, takes and lets go; each robot works at its safety
+    /// monitor's speed override (`safety`, by arm); the world steps once. Returns the events
+    /// of the robots whose actions ended, what the tally needs, and the step's safety sample.
+    /// `seen` is where the camera last saw each object: each robot watches its target by it.
     pub(crate) fn step(
         &mut self,
-        safety: SafetyDecision,
+        safety: &[SafetyDecision],
         seen: &[[f64; 3]],
-    ) -> (Option<RobotEvent>, Happened, SafetySample) {
+    ) -> (Vec<RobotEvent>, Happened, SafetySample) {
         let mut happened = Happened::default();
         self.move_hand(&mut happened);
-        let ended = match self.robot.as_mut() {
-            Some(job) => {
-                job.pick.set_speed_override(safety.speed_override as f32);
-                if let Some(p) = seen.get(self.setup.layout.object[job.action.0]) {
-                    job.pick
-                        .watch(Vector3::new(p[0] as f32, p[1] as f32, p[2] as f32));
-                }
+        let mut ended = Vec::new();
+        for (r, slot) in self.robots.iter_mut().enumerate() {
+            let Some(job) = slot else { continue };
+            job.pick.set_speed_override(safety[r].speed_override as f32);
+            if let Some(p) = seen.get(self.setup.layout.object[job.action.0]) {
                 job.pick
-                    .step(&mut self.world)
-                    .map(|report| (job.action, job.started_in_truth, report))
+                    .watch(Vector3::new(p[0] as f32, p[1] as f32, p[2] as f32));
             }
-            None => {
-                self.world.step();
-                None
+            if let Some(report) = job.pick.before_step(&mut self.world) {
+                ended.push((r, report));
             }
-        };
+        }
+        self.world.step();
+        for (r, slot) in self.robots.iter_mut().enumerate() {
+            let Some(job) = slot else { continue };
+            if ended.iter().any(|e| e.0 == r) {
+                continue;
+            }
+            if let Some(report) = job.pick.after_step(&mut self.world) {
+                ended.push((r, report));
+            }
+        }
+        ended.sort_by_key(|e| e.0);
         let sample = self.safety_sample(safety);
-        let event = ended.map(|(action, started, report)| {
-            self.robot = None;
-            self.robot_ended(action, started, &report);
-            RobotEvent {
+        let mut events = Vec::with_capacity(ended.len());
+        for (r, report) in ended {
+            let Some(job) = self.robots[r].take() else {
+                continue;
+            };
+            self.robot_ended(r, job.action, job.started_in_truth, &report);
+            events.push(RobotEvent {
                 t: self.world.time,
-                action,
+                robot: r,
+                action: job.action,
                 outcome: report.outcome,
                 duration_s: report.duration_s,
                 planned_s: report.planned_s,
-            }
-        });
+            });
+        }
         self.hand_finishes(&mut happened);
-        (event, happened, sample)
+        (events, happened, sample)
     }
 
-    /// Measures the step for the safety tally and trace.
-    fn safety_sample(&mut self, decision: SafetyDecision) -> SafetySample {
+    /// Measures the step for the safety tally (arm by arm) and the trace (the nearest arm's
+    /// decision, the fastest arm's speed).
+    fn safety_sample(&mut self, decisions: &[SafetyDecision]) -> SafetySample {
         let w = &self.world;
         let h = w.hand_position();
-        // An idle arm holds still: its speed is only measured while it works.
-        let robot_speed_mps = if self.robot.is_some() {
-            w.robot_speed() as f64
-        } else {
-            0.0
-        };
-        let contact_n = w.hand_touches_arm().then(|| {
-            let relative = robot_speed_mps + w.hand_velocity().length() as f64;
-            let payload = self.robot_self().payload_kg();
-            let s = &self.setup;
-            s.safety
-                .transient_force(relative, s.arm_moving_mass_kg, payload)
-        });
-        let sample = SafetySample {
+        let mut sample = SafetySample {
             t: w.time,
             hand: [h.x as f64, h.y as f64, h.z as f64],
-            robot_speed_mps,
-            separation_m: w.hand_arm_distance as f64,
-            decision,
-            contact_n,
+            robot_speed_mps: 0.0,
+            separation_m: f64::INFINITY,
+            decision: decisions[0],
+            contact_n: None,
         };
-        self.tally.book(
-            w.dt as f64,
-            sample.separation_m,
-            sample.robot_speed_mps,
-            sample.contact_n,
-            &decision,
-        );
+        for (r, decision) in decisions.iter().enumerate() {
+            // An idle arm holds still: its speed is only measured while it works.
+            let speed = if self.robots[r].is_some() {
+                w.robot_speed(r) as f64
+            } else {
+                0.0
+            };
+            let separation = w.hand_arm_distances[r] as f64;
+            let contact_n = (separation <= 0.0).then(|| {
+                let relative = speed + w.hand_velocity().length() as f64;
+                let payload = self.robot_self(r).payload_kg();
+                let s = &self.setup;
+                s.safety
+                    .transient_force(relative, s.arms[r].moving_mass_kg, payload)
+            });
+            self.tally
+                .book(r, w.dt as f64, separation, speed, contact_n, decision);
+            sample.robot_speed_mps = sample.robot_speed_mps.max(speed);
+            if separation < sample.separation_m {
+                sample.separation_m = separation;
+                sample.decision = *decision;
+            }
+            if let Some(f) = contact_n {
+                sample.contact_n = Some(sample.contact_n.map_or(f, |g: f64| g.max(f)));
+            }
+        }
         sample
     }
 
-    fn robot_ended(&mut self, a: ActionId, started: bool, report: &Report) {
+    fn robot_ended(&mut self, r: usize, a: ActionId, started: bool, report: &Report) {
         let tree = &self.setup.tree;
         if matches!(self.progress.state(a), ActionState::Done(_)) {
             // The human had already done it: the robot moved a finished part again, which
@@ -367,12 +474,12 @@ impl<'a> Truth<'a> {
                 self.hand = None;
             }
             if !started {
-                let _ = self.progress.start(tree, a, Agent::Robot(0));
+                let _ = self.progress.start(tree, a, Agent::Robot(r));
             }
             let _ = self.progress.finish(tree, a);
             self.records.push(ActionRecord {
                 name: tree.action(a).name.clone(),
-                agent: Agent::Robot(0),
+                agent: Agent::Robot(r),
                 start_s: self.world.time - report.duration_s,
                 end_s: self.world.time,
                 estimated_s: None,
@@ -498,8 +605,8 @@ impl<'a> Truth<'a> {
     }
 
     /// The sensors' view of the world after the step.
-    pub(crate) fn perceive(&mut self, robot: Option<RobotEvent>) -> Percepts {
-        self.sensors.sense(&self.world, robot)
+    pub(crate) fn perceive(&mut self, robots: Vec<RobotEvent>) -> Percepts {
+        self.sensors.sense(&self.world, robots)
     }
 
     /// What really happened: who did what when, and the human's actions as performed.
@@ -530,13 +637,13 @@ impl Truth<'_> {
 
     /// The robot's gripper lets go of what it carries; true if it held something.
     pub(crate) fn drop_robot_grasp(&mut self) -> bool {
-        match self.robot.as_mut() {
-            Some(job) if job.pick.holding() => {
+        for job in self.robots.iter_mut().flatten() {
+            if job.pick.holding() {
                 job.pick.drop_object(&mut self.world);
-                true
+                return true;
             }
-            _ => false,
         }
+        false
     }
 }
 
@@ -546,10 +653,11 @@ fn as_vectors(seen: &[[f64; 3]]) -> Vec<Vector3> {
         .collect()
 }
 
-/// The robot's knowledge of itself: its geometry, its plan, what it holds.
+/// A robot's knowledge of itself: its geometry, its plan, what it holds.
 pub(crate) struct RobotView<'a> {
     world: &'a World,
     setup: &'a Setup,
+    arm: usize,
     pick: Option<&'a PickPlace>,
 }
 
@@ -560,7 +668,7 @@ impl RobotSelf for RobotView<'_> {
 
     fn separation_from(&self, c: [f64; 3], radius: f64) -> f64 {
         let center = Vector3::new(c[0] as f32, c[1] as f32, c[2] as f32);
-        self.world.separation_from(center, radius as f32) as f64
+        self.world.separation_from(self.arm, center, radius as f32) as f64
     }
 
     fn full_speed_mps(&self) -> f64 {
@@ -568,18 +676,17 @@ impl RobotSelf for RobotView<'_> {
             return 0.0;
         };
         let w = self.world;
-        w.arm.predicted_point_speed(
+        w.arms[self.arm].predicted_point_speed(
             &w.bodies,
             &w.multibody_joints,
             &w.colliders,
             &pick.segment_peak_velocity(),
-            w.carried_collider(),
+            w.carried_collider(self.arm),
         ) as f64
     }
 
     fn payload_kg(&self) -> f64 {
-        self.world
-            .held_by_robot
+        self.world.held_by_robot[self.arm]
             .and_then(|i| self.setup.scene.spec.objects.get(i))
             .map_or(0.0, |o| o.mass)
     }

@@ -307,7 +307,7 @@ fn a_part_dropped_by_too_fast_a_robot_is_redone() {
     let failures = |scale: f64| {
         let mut s = setup();
         s.scene.spec.objects[1].mass = 0.15;
-        s.scene.spec.robot.speed_scale = scale;
+        s.scene.spec.robots[0].speed_scale = scale;
         let mut failed = 0;
         for seed in 0..3 {
             let cfg = EpisodeConfig::new(WorkerProfile::lazy(), Planner::Robust, seed);

@@ -7,12 +7,13 @@
 //! | `world` | right-handed, Z up (static view coordinates) |
 //! | `world/table`, `world/areas/NAME` | the table and the designated areas (static) |
 //! | `world/objects/NAME` | each object's box, moving (a held one rides with the hand or the gripper) |
-//! | `world/robot` | the robot's root link in the world: the transform to the frame named after it |
+//! | `world/robot` | the robot's root link in the world: the transform to the frame named after it (with several robots `world/robot0`, `world/robot1`, …, and their frames named `robot0/LINK`, …) |
 //! | `world/robot/joints/JOINT` | each URDF joint: the transform from its parent link's frame to its child link's, updated every frame |
 //! | `world/robot/links/LINK` | each link's geometry, in the frame named after the link (the collision shapes: the visual meshes are not shipped) |
 //! | `world/hand`, `world/hand/trail` | the hand proxy and the path it has taken |
 //! | `world/plan` | the latest plan's "h" / "r" marks above the objects not yet done |
-//! | `plots/joints/JOINT` | every movable joint's position (rad or m) |
+//! | `plots/joints/JOINT` | every movable joint's position (rad or m; `plots/joints/robotN/JOINT` with several robots) |
+//! | `plots/arm_separation_m` | with several robots: the clearance between the two nearest arms |
 //! | `plots/belief/t0`, `plots/belief/sigma0` | the belief, every frame while the human is busy: t̄₀ and one σ₀ of what remains of the human's current action |
 //! | `plots/belief/true_t0` | logged after the episode: what really remained at those instants |
 //! | `plots/belief/beta/{time_scale,time_shift,amplitude_scale}` | the adapted β (mean of the axes) |
@@ -61,6 +62,7 @@ const TRAIL: usize = 240;
 
 /// A URDF joint as the recorder draws it: its entity, and the arm's link bodies it joins.
 struct JointFrame {
+    arm: usize,
     entity: String,
     parent: usize,
     child: usize,
@@ -72,7 +74,7 @@ struct JointFrame {
 impl JointFrame {
     /// The transform from the parent link's frame to the child link's, as the world has it.
     fn transform(&self, world: &World) -> rr::Transform3D {
-        let links = &world.arm.links;
+        let links = &world.arms[self.arm].links;
         let rel = world.bodies[links[self.parent]]
             .position()
             .inv_mul(world.bodies[links[self.child]].position());
@@ -87,8 +89,8 @@ pub struct RerunRecorder {
     rec: RecordingStream,
     objects: Vec<String>,
     joints: Vec<JointFrame>,
-    /// The movable joints' names, in the arm's order.
-    joint_names: Vec<String>,
+    /// Per arm, its movable joints' plot paths, in the arm's order.
+    joint_plots: Vec<Vec<String>>,
     trail: VecDeque<[f32; 3]>,
     /// The latest plan's marks: object index and "h" or "r".
     marks: Vec<(usize, &'static str)>,
@@ -124,7 +126,7 @@ impl RerunRecorder {
             rec,
             objects: Vec::new(),
             joints: Vec::new(),
-            joint_names: Vec::new(),
+            joint_plots: Vec::new(),
             trail: VecDeque::new(),
             marks: Vec::new(),
             done: Vec::new(),
@@ -179,6 +181,9 @@ impl RerunRecorder {
             .log("world/hand/trail", &rr::LineStrips3D::new([trail]));
         keep(&mut self.error, r);
         self.scalar("plots/separation_m", world.hand_arm_distance as f64);
+        if world.arms.len() > 1 {
+            self.scalar("plots/arm_separation_m", world.arm_arm_distance as f64);
+        }
         if let Some(s) = self.safety {
             let d = s.decision;
             self.scalar("plots/safety/monitor_separation_m", d.separation_m);
@@ -194,7 +199,6 @@ impl RerunRecorder {
 
     /// The joints' transforms (parent link frame → child link frame) and their positions.
     fn robot_frame(&mut self, world: &World) {
-        let arm = &world.arm;
         for j in &self.joints {
             if j.fixed {
                 continue;
@@ -202,9 +206,11 @@ impl RerunRecorder {
             let r = self.rec.log(j.entity.as_str(), &j.transform(world));
             keep(&mut self.error, r);
         }
-        let q = arm.joint_positions(&world.multibody_joints);
-        for (name, v) in self.joint_names.clone().iter().zip(q) {
-            self.scalar(&format!("plots/joints/{name}"), v as f64);
+        for (arm, plots) in world.arms.iter().zip(self.joint_plots.clone()) {
+            let q = arm.joint_positions(&world.multibody_joints);
+            for (path, v) in plots.iter().zip(q) {
+                self.scalar(path, v as f64);
+            }
         }
     }
 
@@ -235,13 +241,42 @@ impl RerunRecorder {
         keep(&mut self.error, r);
     }
 
-    /// The arm as its URDF: the root link placed in the world, a transform per joint between
-    /// the links' named frames, and each link's geometry in its own frame.
-    fn robot_start(&mut self, setup: &Setup, world: &World) {
-        let robot = &setup.robot;
-        let arm = &world.arm;
-        let link_name = |i: usize| robot.urdf.links[i].name.clone();
+    /// Every arm, as in [`RerunRecorder::arm_start`].
+    fn robots_start(&mut self, setup: &Setup, world: &World) {
         self.joints.clear();
+        self.joint_plots.clear();
+        let several = setup.robots.len() > 1;
+        for (i, robot) in setup.robots.iter().enumerate() {
+            let (entity, frames, plots) = if several {
+                (
+                    format!("world/robot{i}"),
+                    format!("robot{i}/"),
+                    format!("plots/joints/robot{i}/"),
+                )
+            } else {
+                ("world/robot".into(), String::new(), "plots/joints/".into())
+            };
+            self.arm_start(robot, world, i, &entity, &frames);
+            let names = world.arms[i].joints.iter();
+            self.joint_plots
+                .push(names.map(|j| format!("{plots}{}", j.name)).collect());
+        }
+    }
+
+    /// Arm `arm` as its URDF: the root link placed in the world, a transform per joint between
+    /// the links' named frames (`frames` + the link's name), and each link's geometry in its
+    /// own frame, all under `entity`.
+    fn arm_start(
+        &mut self,
+        robot: &tandem_sim::robot::RobotModel,
+        world: &World,
+        arm: usize,
+        entity: &str,
+        frames: &str,
+    ) {
+        let links = &world.arms[arm].links;
+        let link_name = |i: usize| format!("{frames}{}", robot.urdf.links[i].name);
+        let first = self.joints.len();
         for j in &robot.urdf.joints {
             let (Ok(parent), Ok(child)) = (
                 robot.link_index(&j.parent.link),
@@ -250,7 +285,8 @@ impl RerunRecorder {
                 continue;
             };
             self.joints.push(JointFrame {
-                entity: format!("world/robot/joints/{}", j.name),
+                arm,
+                entity: format!("{entity}/joints/{}", j.name),
                 parent,
                 child,
                 parent_name: link_name(parent),
@@ -258,19 +294,20 @@ impl RerunRecorder {
                 fixed: matches!(j.joint_type, urdf_rs::JointType::Fixed),
             });
         }
+        let own = &self.joints[first..];
         // The root: the link no joint has as its child.
         let root = (0..robot.urdf.links.len())
-            .find(|i| !self.joints.iter().any(|j| j.child == *i))
+            .find(|i| !own.iter().any(|j| j.child == *i))
             .unwrap_or(0);
-        let base = world.bodies[arm.links[root]].position();
+        let base = world.bodies[links[root]].position();
         let r = self.rec.log_static(
-            "world/robot",
+            entity,
             &transform(base.translation.to_array(), base.rotation.to_array())
                 .with_child_frame(link_name(root).as_str()),
         );
         keep(&mut self.error, r);
         // Fixed joints never move: their transforms are static.
-        for j in &self.joints {
+        for j in &self.joints[first..] {
             if !j.fixed {
                 continue;
             }
@@ -280,10 +317,11 @@ impl RerunRecorder {
         let mut undrawn = Vec::new();
         for (i, shapes) in robot.shapes.iter().enumerate() {
             let name = link_name(i);
-            let entity = format!("world/robot/links/{name}");
-            let r = self
-                .rec
-                .log_static(entity.as_str(), &rr::CoordinateFrame::new(name.as_str()));
+            let link_entity = format!("{entity}/links/{}", robot.urdf.links[i].name);
+            let r = self.rec.log_static(
+                link_entity.as_str(),
+                &rr::CoordinateFrame::new(name.as_str()),
+            );
             keep(&mut self.error, r);
             for (k, s) in shapes.iter().enumerate() {
                 let Some(tandem_sim::robot::Triangles { vertices, faces }) = s.triangles() else {
@@ -291,7 +329,7 @@ impl RerunRecorder {
                     continue;
                 };
                 let r = self.rec.log_static(
-                    format!("{entity}/{k}"),
+                    format!("{link_entity}/{k}"),
                     &[
                         &rr::Mesh3D::new(vertices)
                             .with_triangle_indices(faces)
@@ -313,7 +351,6 @@ impl RerunRecorder {
             );
             keep(&mut self.error, r);
         }
-        self.joint_names = arm.joints.iter().map(|j| j.name.clone()).collect();
     }
 
     /// The planned schedule: one lane per agent, boxes from the planned start to the end
@@ -448,7 +485,7 @@ impl Recorder for RerunRecorder {
             );
             keep(&mut self.error, r);
         }
-        self.robot_start(setup, world);
+        self.robots_start(setup, world);
         self.frame(world);
         self.next_frame = world.time + 1.0 / FRAME_RATE_HZ;
     }
@@ -487,7 +524,10 @@ impl Recorder for RerunRecorder {
             ("plots/plan/sigma0", event.current.map(|c| c.1)),
             ("plots/plan/sigma_h", Some(event.sigma_h_mean_s)),
             ("plots/plan/makespan", Some(event.makespan_s)),
-            ("plots/robot/sigma_s", event.robot_sigma_s),
+            (
+                "plots/robot/sigma_s",
+                event.robot_starts.first().map(|s| s.sigma_s),
+            ),
         ];
         for (path, value) in scalars {
             if let Some(v) = value {
@@ -500,10 +540,15 @@ impl Recorder for RerunRecorder {
             .map(|(a, _, who)| format!("{a}:{}", if *who == Agent::Human { "h" } else { "r" }))
             .collect::<Vec<_>>()
             .join(" ");
-        let starts = event
+        let several = event.robot_starts.iter().any(|s| s.robot > 0);
+        let starts: String = event
             .robot_starts
-            .as_deref()
-            .map_or(String::new(), |a| format!("; robot starts {a}"));
+            .iter()
+            .map(|s| match several {
+                false => format!("; robot starts {}", s.action),
+                true => format!("; {} starts {}", Agent::Robot(s.robot), s.action),
+            })
+            .collect();
         let r = self.rec.log(
             "log",
             &rr::TextLog::new(format!(

@@ -52,7 +52,7 @@ fn record(scene: &str) -> (Setup, EpisodeResult, Entities) {
 
 fn check_robot(scene: &str) {
     let (setup, r, entities) = record(scene);
-    let urdf = &setup.robot.urdf;
+    let urdf = &setup.robots[0].urdf;
     let end = r.completion_s - 1.0 / FRAME_RATE_HZ;
     // One frame per URDF link, named after it; one transform per joint.
     let links: Vec<&str> = entities

@@ -32,8 +32,8 @@ fn bench(c: &mut Criterion) {
         b.iter_custom(|iters| {
             let mut world = World::new(&scene).expect("world");
             let mut to_area = true;
-            let mut action =
-                PickPlace::plan(&world, 0, fan, &there, &true_positions(&world)).expect("reachable");
+            let mut action = PickPlace::plan(&world, 0, fan, &there, &true_positions(&world))
+                .expect("reachable");
             let started = Instant::now();
             for _ in 0..iters {
                 if action.step(&mut world).is_some() {
@@ -50,8 +50,8 @@ fn bench(c: &mut Criterion) {
         b.iter_custom(|iters| {
             let mut world = World::new(&scene).expect("world");
             let mut to_area = true;
-            let mut action =
-                PickPlace::plan(&world, 0, fan, &there, &true_positions(&world)).expect("reachable");
+            let mut action = PickPlace::plan(&world, 0, fan, &there, &true_positions(&world))
+                .expect("reachable");
             let mut sink = 0.0f32;
             let started = Instant::now();
             for _ in 0..iters {

@@ -89,6 +89,8 @@ pub struct Arm {
     pub colliders: Vec<ColliderHandle>,
     /// Each collider's bounding sphere in its own frame (for speeds and distance culling).
     pub local_spheres: Vec<rapier3d::parry::bounding_volume::BoundingSphere>,
+    /// The capsule around each collider, in its link's frame (for cheap distance bounds).
+    pub local_capsules: Vec<crate::clearance::Capsule>,
     /// Movable joints, in file order.
     pub joints: Vec<ArmJoint>,
     pub ee_body: RigidBodyHandle,
@@ -299,7 +301,16 @@ impl Arm {
             .iter()
             .map(|c| colliders[*c].shape().compute_local_bounding_sphere())
             .collect();
+        let local_capsules = arm_colliders
+            .iter()
+            .map(|c| {
+                let c = &colliders[*c];
+                let local = c.position_wrt_parent().copied().unwrap_or_default();
+                crate::clearance::Capsule::around(c.shape()).moved(&local)
+            })
+            .collect();
         Ok(Arm {
+            local_capsules,
             name: robot.name.clone(),
             multibody: ee.multibody,
             links,

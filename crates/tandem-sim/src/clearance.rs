@@ -1,20 +1,26 @@
 //! Whether two arms' motions can share the world. Each arm's path is a polyline in joint
 //! space (its segments are straight lines there, see [`crate::trajectory`]); it is sampled
 //! finely enough that no point of the arm moves more than a few centimetres between samples,
-//! and at every sample each link's collision shapes (and the part it carries, as a ball) are
-//! placed by forward kinematics, with nothing stepped. The least distance between any sample
-//! of one path and any sample of the other is the paths' clearance: it does not depend on
-//! when either arm is where, so it holds however safety slows or stops either of them.
+//! and at every sample each link's collision shapes — as the capsules that enclose them — and
+//! the part it carries (as a ball) are placed by forward kinematics, with nothing stepped. Two paths keep clear when no sample of
+//! one comes within a clearance of any sample of the other: that does not depend on when
+//! either arm is where, so it holds however safety slows or stops either of them.
 
 use rapier3d::parry::bounding_volume::BoundingSphere;
-use rapier3d::parry::query;
+use rapier3d::parry::query::details::closest_points_segment_segment_with_locations_nD;
+use rapier3d::parry::shape::{Segment, Shape};
 use rapier3d::prelude::*;
 
 use crate::world::World;
 
-/// The largest change of any joint between two samples of a path, radians (or metres): with
-/// links under a metre long, a point moves at most about 2 cm between samples.
-pub const SAMPLE_STEP: f32 = 0.02;
+/// The largest change of any joint between two samples of a path, radians (or metres). A
+/// point of an arm moves at most Σ ρ_j · step between samples (ρ_j its distance from joint
+/// j's axis): under 2.5 cm for an arm of 2.5 m of summed lever arms (a UR5 at full stretch).
+pub const SAMPLE_STEP: f32 = 0.01;
+
+/// The clearance two arms' paths must keep, metres: twice the half-spacing of the samples
+/// (so the true clearance is still above about 2.5 cm) plus a few millimetres of tracking.
+pub const ARM_CLEARANCE_M: f32 = 0.05;
 
 /// One configuration on an arm's path, and the object it carries there, if any.
 #[derive(Debug, Clone, PartialEq)]
@@ -23,19 +29,95 @@ pub struct PathPoint {
     pub carrying: Option<usize>,
 }
 
-/// A shape where a path sample puts it, with its bounding sphere.
-#[derive(Clone)]
+/// A capsule around a shape: every point of the shape lies within `radius` of the segment
+/// (a, b). Capsule distances are cheap and never exceed the distance of what they enclose,
+/// so a check on them is conservative.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Capsule {
+    pub a: Vector,
+    pub b: Vector,
+    pub radius: f32,
+}
+
+impl Capsule {
+    /// The tightest capsule around `shape` along the longest axis of its local box (the
+    /// points of a convex polyhedron; the box's corners for other shapes).
+    pub fn around(shape: &dyn Shape) -> Capsule {
+        let aabb = shape.compute_local_aabb();
+        let points: Vec<Vector> = match shape.as_convex_polyhedron() {
+            Some(p) => p.points().to_vec(),
+            None => aabb.vertices().to_vec(),
+        };
+        let (c, half) = (aabb.center(), aabb.half_extents());
+        let axis = if half.x >= half.y && half.x >= half.z {
+            Vector::X
+        } else if half.y >= half.z {
+            Vector::Y
+        } else {
+            Vector::Z
+        };
+        let split = |p: &Vector| {
+            let along = (*p - c).dot(axis);
+            (along, ((*p - c) - axis * along).length())
+        };
+        let radius = points.iter().map(|p| split(p).1).fold(0.0, f32::max);
+        // A point beyond the segment's end is inside while (|along| - h)² + perp² ≤ r².
+        let h = points
+            .iter()
+            .map(|p| {
+                let (along, perp) = split(p);
+                along.abs() - (radius * radius - perp * perp).max(0.0).sqrt()
+            })
+            .fold(0.0, f32::max);
+        Capsule {
+            a: c - axis * h,
+            b: c + axis * h,
+            radius,
+        }
+    }
+
+    /// The capsule moved by `pose`.
+    pub fn moved(&self, pose: &Pose) -> Capsule {
+        Capsule {
+            a: pose * self.a,
+            b: pose * self.b,
+            radius: self.radius,
+        }
+    }
+
+    fn sphere(&self) -> BoundingSphere {
+        BoundingSphere::new(
+            (self.a + self.b) / 2.0,
+            (self.b - self.a).length() / 2.0 + self.radius,
+        )
+    }
+
+    /// The distance between two capsules (0 where they overlap).
+    pub fn distance(&self, other: &Capsule) -> f32 {
+        let (s, t) = closest_points_segment_segment_with_locations_nD(
+            (&self.a, &self.b),
+            (&other.a, &other.b),
+        );
+        let p = Segment::new(self.a, self.b).point_at(&s);
+        let q = Segment::new(other.a, other.b).point_at(&t);
+        ((p - q).length() - self.radius - other.radius).max(0.0)
+    }
+}
+
+/// A capsule where a path sample puts it, with its bounding sphere.
+#[derive(Debug, Clone, Copy)]
 struct Placed {
-    shape: SharedShape,
-    pose: Pose,
+    capsule: Capsule,
     sphere: BoundingSphere,
 }
 
-/// The space an arm takes along a path: the placed shapes of each sample, and each sample's
-/// bounding sphere.
-#[derive(Clone, Default)]
+/// The space an arm takes along a path: the placed capsules of each sample, and each
+/// sample's bounding sphere, and for each sample the piece of the path it lies on (piece k
+/// leads from corner k to corner k + 1).
+#[derive(Debug, Clone, Default)]
 pub struct Sweep {
     samples: Vec<(BoundingSphere, Vec<Placed>)>,
+    pieces: Vec<usize>,
 }
 
 impl Sweep {
@@ -47,84 +129,108 @@ impl Sweep {
     pub fn is_empty(&self) -> bool {
         self.samples.is_empty()
     }
+
+    /// The part of the sweep from piece `k` of its path on; past the last piece, the last
+    /// (an arm done moving still stands at its path's end).
+    pub fn from_piece(&self, k: usize) -> Sweep {
+        let k = k.min(self.pieces.last().copied().unwrap_or(0));
+        let first = self
+            .pieces
+            .iter()
+            .position(|p| *p >= k)
+            .unwrap_or(self.pieces.len());
+        Sweep {
+            samples: self.samples[first..].to_vec(),
+            pieces: self.pieces[first..].to_vec(),
+        }
+    }
 }
 
 /// The points of a joint-space polyline through `corners`, at most [`SAMPLE_STEP`] apart in
-/// every joint; each carries what its segment's end does.
-pub fn densify(corners: &[PathPoint]) -> Vec<PathPoint> {
+/// every joint, each with its piece (the corner it leaves from); each carries what its
+/// piece's end does.
+pub fn densify(corners: &[PathPoint]) -> Vec<(usize, PathPoint)> {
     let Some(first) = corners.first() else {
         return Vec::new();
     };
-    let mut out = vec![first.clone()];
-    for pair in corners.windows(2) {
+    let mut out = vec![(0, first.clone())];
+    for (piece, pair) in corners.windows(2).enumerate() {
         let (a, b) = (&pair[0], &pair[1]);
-        let travel = a
-            .q
-            .iter()
-            .zip(&b.q)
-            .map(|(x, y)| (y - x).abs())
-            .fold(0.0, f32::max);
+        let travel =
+            a.q.iter()
+                .zip(&b.q)
+                .map(|(x, y)| (y - x).abs())
+                .fold(0.0, f32::max);
         let n = (travel / SAMPLE_STEP).ceil().max(1.0) as usize;
         for k in 1..=n {
             let s = k as f32 / n as f32;
-            out.push(PathPoint {
-                q: a.q.iter().zip(&b.q).map(|(x, y)| x + (y - x) * s).collect(),
-                carrying: b.carrying,
-            });
+            let q = a.q.iter().zip(&b.q).map(|(x, y)| x + (y - x) * s).collect();
+            out.push((
+                piece,
+                PathPoint {
+                    q,
+                    carrying: b.carrying,
+                },
+            ));
         }
     }
     out
 }
 
-/// The sweep of arm `arm` of `world` along `path` (its joints in `joints` order).
-pub fn sweep(world: &World, arm: usize, path: &[PathPoint]) -> Sweep {
+/// The sweep of arm `arm` of `world` along `path` (its joints in `joints` order; each point
+/// with its piece, as [`densify`] gives them).
+pub fn sweep(world: &World, arm: usize, path: &[(usize, PathPoint)]) -> Sweep {
     let a = &world.arms[arm];
+    // Each collider's capsule, with the link it rides on.
+    let shapes: Vec<(usize, Capsule)> = a
+        .colliders
+        .iter()
+        .zip(&a.local_capsules)
+        .filter_map(|(h, capsule)| {
+            let parent = world.colliders[*h].parent();
+            let link = a.links.iter().position(|l| Some(*l) == parent)?;
+            Some((link, *capsule))
+        })
+        .collect();
+    let ee = a.links.iter().position(|l| *l == a.ee_body).unwrap_or(0);
     let samples = path
         .iter()
-        .map(|p| {
+        .map(|(_, p)| {
             let links = a.link_poses_at(&world.bodies, &world.multibody_joints, &p.q);
-            let mut placed: Vec<Placed> = a
-                .colliders
+            let mut placed: Vec<Placed> = shapes
                 .iter()
-                .filter_map(|h| {
-                    let c = &world.colliders[*h];
-                    let link = a.links.iter().position(|l| Some(*l) == c.parent())?;
-                    let pose = links[link] * c.position_wrt_parent().copied().unwrap_or_default();
-                    Some(place(c.shared_shape().clone(), pose))
-                })
+                .map(|(link, capsule)| place(capsule.moved(&links[*link])))
                 .collect();
             if let Some(i) = p.carrying {
                 // The part under the cup, as the ball around it (its heading in the cup is
                 // not known before the grasp).
                 let e = world.objects[i].half_extents;
-                let tool = links[a.links.iter().position(|l| *l == a.ee_body).unwrap_or(0)]
-                    * a.tool_offset;
-                let center = tool.translation - Vector::Z * e.z;
-                placed.push(place(
-                    SharedShape::ball(e.length()),
-                    Pose::from_translation(center),
-                ));
+                let center = (links[ee] * a.tool_offset).translation - Vector::Z * e.z;
+                placed.push(place(Capsule {
+                    a: center,
+                    b: center,
+                    radius: e.length(),
+                }));
             }
             (enclosing(&placed), placed)
         })
         .collect();
-    Sweep { samples }
+    let pieces = path.iter().map(|p| p.0).collect();
+    Sweep { samples, pieces }
 }
 
-fn place(shape: SharedShape, pose: Pose) -> Placed {
-    let sphere = shape.compute_bounding_sphere(&pose);
+fn place(capsule: Capsule) -> Placed {
     Placed {
-        shape,
-        pose,
-        sphere,
+        capsule,
+        sphere: capsule.sphere(),
     }
 }
 
-/// A sphere around every shape of one sample.
+/// A sphere around every capsule of one sample.
 fn enclosing(placed: &[Placed]) -> BoundingSphere {
-    let Some(first) = placed.first() else {
+    if placed.is_empty() {
         return BoundingSphere::new(Vector::ZERO, 0.0);
-    };
+    }
     let center = placed
         .iter()
         .map(|p| p.sphere.center)
@@ -133,36 +239,73 @@ fn enclosing(placed: &[Placed]) -> BoundingSphere {
     let radius = placed
         .iter()
         .map(|p| (p.sphere.center - center).length() + p.sphere.radius)
-        .fold(first.sphere.radius, f32::max);
+        .fold(0.0, f32::max);
     BoundingSphere::new(center, radius)
 }
 
-/// The least distance between any sample of `a` and any sample of `b`, metres (0 where they
-/// overlap). It stops early, returning a value below `enough`, once the clearance is known to
-/// be below `enough`.
-pub fn clearance(a: &Sweep, b: &Sweep, enough: f32) -> f32 {
-    let mut best = f32::INFINITY;
+/// Whether every sample of `a` keeps at least `enough` from every sample of `b`: `Err` with
+/// the distance of the first pair of capsules found closer. Capsule distances are computed only
+/// where the bounding spheres come within `enough`, so paths far apart cost sphere tests alone.
+pub fn keeps_clear(a: &Sweep, b: &Sweep, enough: f32) -> Result<(), f32> {
+    // The pairs of shapes whose reach over the whole paths comes within `enough`: the others
+    // never do, at any sample.
+    let (ra, rb) = (a.reach(), b.reach());
+    let near: Vec<(usize, usize)> = (0..ra.len())
+        .flat_map(|i| (0..rb.len()).map(move |j| (i, j)))
+        .filter(|&(i, j)| !boxes_apart(&ra[i], &rb[j], enough))
+        .collect();
+    if near.is_empty() {
+        return Ok(());
+    }
     for (sa, pa) in &a.samples {
         for (sb, pb) in &b.samples {
-            if gap(sa, sb) >= best {
+            if gap(sa, sb) >= enough {
                 continue;
             }
-            for x in pa {
-                for y in pb {
-                    if gap(&x.sphere, &y.sphere) >= best {
-                        continue;
-                    }
-                    if let Ok(d) = query::distance(&x.pose, &*x.shape, &y.pose, &*y.shape) {
-                        best = best.min(d.distance);
-                    }
+            for &(i, j) in &near {
+                let (Some(x), Some(y)) = (pa.get(i), pb.get(j)) else {
+                    continue;
+                };
+                if gap(&x.sphere, &y.sphere) >= enough {
+                    continue;
                 }
-            }
-            if best < enough {
-                return best;
+                let d = x.capsule.distance(&y.capsule);
+                if d < enough {
+                    return Err(d);
+                }
             }
         }
     }
-    best
+    Ok(())
+}
+
+impl Sweep {
+    /// For each shape (by its place in a sample; a carried part is last), the box around its
+    /// bounding spheres over every sample: [min, max].
+    fn reach(&self) -> Vec<[Vector; 2]> {
+        let n = self.samples.iter().map(|s| s.1.len()).max().unwrap_or(0);
+        let mut boxes = vec![
+            [
+                Vector::splat(f32::INFINITY),
+                Vector::splat(f32::NEG_INFINITY)
+            ];
+            n
+        ];
+        for (_, placed) in &self.samples {
+            for (k, p) in placed.iter().enumerate() {
+                let r = Vector::splat(p.sphere.radius);
+                boxes[k][0] = boxes[k][0].min(p.sphere.center - r);
+                boxes[k][1] = boxes[k][1].max(p.sphere.center + r);
+            }
+        }
+        boxes
+    }
+}
+
+/// Whether two boxes are at least `enough` apart.
+fn boxes_apart(a: &[Vector; 2], b: &[Vector; 2], enough: f32) -> bool {
+    let d = (a[0] - b[1]).max(b[0] - a[1]).max(Vector::ZERO);
+    d.length() >= enough
 }
 
 fn gap(a: &BoundingSphere, b: &BoundingSphere) -> f32 {

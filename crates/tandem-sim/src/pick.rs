@@ -148,6 +148,20 @@ impl PickPlace {
         area: &AreaSpec,
         seen: &[Vector],
     ) -> Result<PickPlace, Report> {
+        let start = world.arms[arm_index].joint_positions(&world.multibody_joints);
+        PickPlace::plan_from(world, arm_index, &start, object, area, seen)
+    }
+
+    /// As [`PickPlace::plan`], the motion starting from joints `start` instead (where the arm
+    /// will be when it starts: home, for an arm busy now in a world of several).
+    pub fn plan_from(
+        world: &World,
+        arm_index: usize,
+        start: &[f32],
+        object: usize,
+        area: &AreaSpec,
+        seen: &[Vector],
+    ) -> Result<PickPlace, Report> {
         let arm = &world.arms[arm_index];
         let Some(&o) = seen.get(object) else {
             return Err(unplanned(Outcome::Unreachable {
@@ -172,9 +186,8 @@ impl PickPlace {
             ("pre-place", place + up),
             ("place", place),
         ];
-        let start = arm.joint_positions(&world.multibody_joints);
-        let mut q = Vec::with_capacity(5);
-        let mut seed = start.clone();
+        let mut q = Vec::with_capacity(4);
+        let mut seed = start.to_vec();
         for (name, target) in targets {
             let solution = arm
                 .solve_ik(&world.bodies, &world.multibody_joints, target, &seed)
@@ -190,7 +203,7 @@ impl PickPlace {
         let (v, a) = arm.limits();
         let seg = |from: &[f32], to: &[f32]| Segment::fastest(from, to, &v, &a);
         let mut segments = vec![
-            (seg(&start, &q[0]), Then::Continue),
+            (seg(start, &q[0]), Then::Continue),
             (seg(&q[0], &q[1]), Then::Grasp),
             (seg(&q[1], &q[0]), Then::Continue),
             (seg(&q[0], &q[2]), Then::Continue),
@@ -285,6 +298,11 @@ impl PickPlace {
             }
         }
         path
+    }
+
+    /// The segment under way (the number of segments once the motion is done).
+    pub fn segment(&self) -> usize {
+        self.current
     }
 
     /// Which of the world's arms does it.

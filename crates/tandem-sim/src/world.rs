@@ -111,6 +111,8 @@ pub struct World {
     /// the start (m).
     pub hand_arm_distance: f32,
     pub min_hand_arm_distance: f32,
+    /// The hand's clearance to each arm after the last step (m), by arm.
+    pub hand_arm_distances: Vec<f32>,
     /// The clearance between the two nearest arms after the last step, and the smallest since
     /// the start (m; infinite with one arm).
     pub arm_arm_distance: f32,
@@ -143,6 +145,7 @@ impl Clone for World {
             steps: self.steps,
             hand_arm_distance: self.hand_arm_distance,
             min_hand_arm_distance: self.min_hand_arm_distance,
+            hand_arm_distances: self.hand_arm_distances.clone(),
             arm_arm_distance: self.arm_arm_distance,
             min_arm_arm_distance: self.min_arm_arm_distance,
             held_by_robot: self.held_by_robot.clone(),
@@ -272,6 +275,7 @@ impl World {
             soft_bodies: SoftBodySet::new(),
             ccd: CCDSolver::new(),
             held_by_robot: vec![None; arms.len()],
+            hand_arm_distances: vec![f32::INFINITY; arms.len()],
             arms,
             objects,
             hand,
@@ -324,8 +328,13 @@ impl World {
         self.time += self.dt as f64;
         self.steps += 1;
         let hand = self.hand_position();
-        self.hand_arm_distance = (0..self.arms.len())
-            .map(|r| self.separation_from(r, hand, self.hand.radius))
+        for r in 0..self.arms.len() {
+            self.hand_arm_distances[r] = self.separation_from(r, hand, self.hand.radius);
+        }
+        self.hand_arm_distance = self
+            .hand_arm_distances
+            .iter()
+            .copied()
             .fold(f32::INFINITY, f32::min);
         self.min_hand_arm_distance = self.min_hand_arm_distance.min(self.hand_arm_distance);
         self.arm_arm_distance = self.closest_arms();
@@ -343,17 +352,15 @@ impl World {
         best
     }
 
-    /// The clearance between arms `a` and `b`, or `stop` if it is at least that.
+    /// The clearance between arms `a` and `b`, or `stop` if it is at least that. The capsules
+    /// around the shapes bound each pair's distance from below: exact distances are computed
+    /// nearest bound first, until the bound passes the best found.
     fn arm_separation(&self, a: usize, b: usize, stop: f32) -> f32 {
-        let sa: Vec<_> = self.arms[a]
-            .spheres(&self.colliders, self.carried_collider(a))
-            .collect();
-        let mut pairs: Vec<(f32, ColliderHandle, ColliderHandle)> = self.arms[b]
-            .spheres(&self.colliders, self.carried_collider(b))
-            .flat_map(|(hb, cb, rb)| {
-                sa.iter()
-                    .map(move |(ha, ca, ra)| ((*ca - cb).length() - ra - rb, *ha, hb))
-            })
+        let sa = self.arm_capsules(a);
+        let mut pairs: Vec<(f32, ColliderHandle, ColliderHandle)> = self
+            .arm_capsules(b)
+            .into_iter()
+            .flat_map(|(hb, cb)| sa.iter().map(move |(ha, ca)| (ca.distance(&cb), *ha, hb)))
             .filter(|p| p.0 < stop)
             .collect();
         pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
@@ -363,13 +370,37 @@ impl World {
                 break;
             }
             let (ca, cb) = (&self.colliders[ha], &self.colliders[hb]);
-            if let Ok(d) =
-                rapier3d::parry::query::distance(ca.position(), ca.shape(), cb.position(), cb.shape())
-            {
+            if let Ok(d) = rapier3d::parry::query::distance(
+                ca.position(),
+                ca.shape(),
+                cb.position(),
+                cb.shape(),
+            ) {
                 best = best.min(d.distance);
             }
         }
         best
+    }
+
+    /// Arm `arm`'s colliders, and what it carries, each with its capsule in the world.
+    fn arm_capsules(&self, arm: usize) -> Vec<(ColliderHandle, crate::clearance::Capsule)> {
+        let a = &self.arms[arm];
+        let own = a
+            .colliders
+            .iter()
+            .zip(&a.local_capsules)
+            .filter_map(|(h, c)| {
+                let body = &self.bodies[self.colliders[*h].parent()?];
+                Some((*h, c.moved(body.position())))
+            });
+        let carried = self.carried_collider(arm).map(|h| {
+            let c = &self.colliders[h];
+            (
+                h,
+                crate::clearance::Capsule::around(c.shape()).moved(c.position()),
+            )
+        });
+        own.chain(carried).collect()
     }
 
     /// Whether the hand touched the arm (or what it carries) in the last step.

@@ -48,8 +48,7 @@ fn the_arm_reaches_reachable_targets_and_reports_unreachable_ones() {
     ] {
         let target = Vector::new(target[0], target[1], target[2]);
         let seed = w.arms[0].joint_positions(&w.multibody_joints);
-        let q = w
-            .arms[0]
+        let q = w.arms[0]
             .solve_ik(&w.bodies, &w.multibody_joints, target, &seed)
             .unwrap();
         move_to(&mut w, &q);
@@ -64,8 +63,7 @@ fn the_arm_reaches_reachable_targets_and_reports_unreachable_ones() {
     }
     // Two metres away, and below the table's far edge: out of reach, with how close it got.
     let seed = w.arms[0].joint_positions(&w.multibody_joints);
-    let e = w
-        .arms[0]
+    let e = w.arms[0]
         .solve_ik(
             &w.bodies,
             &w.multibody_joints,
@@ -301,8 +299,7 @@ fn joint_speeds_stay_within_the_urdf_limits() {
         let mut w = World::new(&scene).unwrap();
         let mut action =
             PickPlace::plan(&w, 0, 0, scene.area_of("fan").unwrap(), &true_positions(&w)).unwrap();
-        let limits: Vec<f32> = w
-            .arms[0]
+        let limits: Vec<f32> = w.arms[0]
             .joints
             .iter()
             .map(|j| j.max_velocity * scale as f32)
@@ -378,8 +375,7 @@ fn a_seven_joint_arm_with_fingers_works_too() {
     );
     let target = Vector::new(0.1, 0.05, 0.12);
     let seed = w.arms[0].joint_positions(&w.multibody_joints);
-    let q = w
-        .arms[0]
+    let q = w.arms[0]
         .solve_ik(&w.bodies, &w.multibody_joints, target, &seed)
         .unwrap();
     for (j, x) in w.arms[0].joints.iter().zip(&q) {

@@ -1,0 +1,141 @@
+//! Several arms in one world: the scene's `[[robots]]`, the capsules the path check uses, the
+//! check itself, and the arm–arm clearance the world measures.
+
+use std::path::{Path, PathBuf};
+
+use rapier3d::prelude::*;
+use tandem_sim::clearance::{densify, keeps_clear, sweep, Capsule, PathPoint, ARM_CLEARANCE_M};
+use tandem_sim::pick::{true_positions, PickPlace};
+use tandem_sim::scene::Scene;
+use tandem_sim::world::World;
+
+fn scenes() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes")
+}
+
+fn two_arms() -> Scene {
+    Scene::load(&scenes().join("desktop_two_arms.toml")).unwrap()
+}
+
+#[test]
+fn a_scene_has_one_robot_or_a_list_never_both_nor_none() {
+    let one = std::fs::read_to_string(scenes().join("desktop_assembly.toml")).unwrap();
+    let two = std::fs::read_to_string(scenes().join("desktop_two_arms.toml")).unwrap();
+    assert_eq!(Scene::from_toml(&one, &scenes()).unwrap().urdfs.len(), 1);
+    assert_eq!(Scene::from_toml(&two, &scenes()).unwrap().urdfs.len(), 2);
+    let both = one.replacen("[hand]", &format!("{}\n[hand]", robots_of(&two)), 1);
+    let e = Scene::from_toml(&both, &scenes()).unwrap_err();
+    assert!(e.to_string().contains("not both"), "{e}");
+    let none = two.replace(&robots_of(&two), "");
+    let e = Scene::from_toml(&none, &scenes()).unwrap_err();
+    assert!(e.to_string().contains("has no robot"), "{e}");
+    // A bad number names its robot.
+    let bad = two.replacen(
+        "max_acceleration = 6.0\n\n[hand]",
+        "max_acceleration = 0\n\n[hand]",
+        1,
+    );
+    let e = Scene::from_toml(&bad, &scenes()).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("robots[1].max_acceleration must be > 0"),
+        "{e}"
+    );
+}
+
+/// The `[[robots]]` entries of a scene file.
+fn robots_of(text: &str) -> String {
+    let start = text.find("[[robots]]").unwrap();
+    let end = text.find("[hand]").unwrap();
+    text[start..end].to_string()
+}
+
+/// Every point of every link of both arms lies inside its capsule, and the capsule distance
+/// of two links never exceeds their true distance (it is a lower bound, so the path check is
+/// conservative).
+#[test]
+fn capsules_enclose_the_links_and_bound_their_distance_from_below() {
+    let w = World::new(&two_arms()).unwrap();
+    let arm = &w.arms[0];
+    let mut checked = 0;
+    for (h, capsule) in arm.colliders.iter().zip(&arm.local_capsules) {
+        let c = &w.colliders[*h];
+        let local = c.position_wrt_parent().copied().unwrap_or_default();
+        // The mesh links (convex hulls); a primitive's capsule is built from its box.
+        let Some(poly) = c.shape().as_convex_polyhedron() else {
+            continue;
+        };
+        checked += 1;
+        let seg = rapier3d::parry::shape::Segment::new(capsule.a, capsule.b);
+        for p in poly.points() {
+            let at = local * *p;
+            let d = seg.distance_to_local_point(at, true);
+            assert!(d <= capsule.radius + 1e-5, "{d} > {}", capsule.radius);
+        }
+    }
+    assert!(checked >= 6, "the UR5's mesh links: {checked}");
+    // Random placements of two links (a seeded walk through poses).
+    let (a, b) = (arm.colliders[2], arm.colliders[3]);
+    let (ca, cb) = (&w.colliders[a], &w.colliders[b]);
+    let (ka, kb) = (Capsule::around(ca.shape()), Capsule::around(cb.shape()));
+    let mut x: u64 = 7;
+    let mut next = || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((x >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
+    };
+    let mut closer = 0;
+    for _ in 0..300 {
+        let pa = Pose::from_parts(
+            Vector::new(next(), next(), next()) * 0.4,
+            Rotation::from_scaled_axis(Vector::new(next(), next(), next()) * 3.0),
+        );
+        let pb = Pose::IDENTITY;
+        let exact = rapier3d::parry::query::distance(&pa, ca.shape(), &pb, cb.shape())
+            .unwrap()
+            .distance;
+        let bound = ka.moved(&pa).distance(&kb.moved(&pb));
+        assert!(bound <= exact + 1e-4, "{bound} > {exact}");
+        closer += usize::from(exact - bound < 0.05 && exact > 0.0);
+    }
+    assert!(
+        closer > 30,
+        "the bound is too loose to be of use: {closer} of 300"
+    );
+}
+
+/// Arm 0's motion to an area by arm 1's base passes through where arm 1 stands; to its own
+/// side of the desk it does not. The world measures the two arms' clearance each step.
+#[test]
+fn a_path_through_the_other_arm_is_caught_and_one_clear_of_it_is_not() {
+    let scene = two_arms();
+    let w = World::new(&scene).unwrap();
+    let seen = true_positions(&w);
+    let home = |arm: usize| {
+        let q = w.arms[arm].joint_positions(&w.multibody_joints);
+        sweep(&w, arm, &[(0, PathPoint { q, carrying: None })])
+    };
+    let path_to = |object: &str, area: &str| {
+        let o = scene.object_index(object).unwrap();
+        let pick = PickPlace::plan(&w, 0, o, scene.area(area).unwrap(), &seen).unwrap();
+        sweep(&w, 0, &densify(&pick.remaining_path(&w)))
+    };
+    // The fan to its own area (left of the middle): clear of arm 1 at home.
+    let own = path_to("fan", "fan_area");
+    assert!(own.len() > 50, "a densely sampled path: {}", own.len());
+    assert_eq!(keeps_clear(&own, &home(1), ARM_CLEARANCE_M), Ok(()));
+    // The label, by arm 1's base on the right, to its area: through arm 1.
+    let across = path_to("label", "label_area");
+    let e = keeps_clear(&across, &home(1), ARM_CLEARANCE_M).unwrap_err();
+    assert!(e < ARM_CLEARANCE_M);
+    // Both arms at home, the world's measured clearance is what their shapes say.
+    let mut w = w;
+    w.step();
+    assert!(
+        w.arm_arm_distance > 0.1 && w.arm_arm_distance.is_finite(),
+        "{}",
+        w.arm_arm_distance
+    );
+    assert_eq!(w.hand_arm_distances.len(), 2);
+}
