@@ -75,6 +75,10 @@ pub struct Row {
     pub error_sum_s: f64,
     pub within_3_sigma: usize,
     pub recognised: usize,
+    /// With several robots: the closest two arms came (m; empty with one), and the starts
+    /// held back because two arms' paths would meet.
+    pub min_arm_separation_m: Option<f64>,
+    pub arm_path_waits: usize,
 }
 
 impl Row {
@@ -102,6 +106,8 @@ impl Row {
             error_sum_s: p.iter().map(|q| q.predicted_s - q.true_s).sum(),
             within_3_sigma: p.iter().filter(|q| q.within_3_sigma()).count(),
             recognised: p.iter().filter(|q| q.recognised_correctly).count(),
+            min_arm_separation_m: r.safety.min_arm_separation_m,
+            arm_path_waits: r.safety.arm_path_waits,
         }
     }
 

@@ -1,13 +1,16 @@
-//! A Gantt chart of an episode as SVG: a lane for the human and one for the robot.
+//! A Gantt chart of an episode as SVG: a lane for the human and one for each robot.
 
 use tandem_cosim::EpisodeResult;
 
-pub fn svg(r: &EpisodeResult, title: &str) -> String {
+/// The chart of `r`, from a scene with `robots` arms.
+pub fn svg(r: &EpisodeResult, robots: usize, title: &str) -> String {
     let (left, right, lane, top) = (90.0, 30.0, 46.0, 50.0);
     let width = 900.0;
     let end = r.completion_s.max(1.0);
     let scale = (width - left - right) / end;
-    let lanes = ["human", "robot0"];
+    let lanes: Vec<String> = std::iter::once("human".to_string())
+        .chain((0..robots).map(|i| tandem_cosim::Agent::Robot(i).to_string()))
+        .collect();
     let height = top + lane * lanes.len() as f64 + 50.0;
     let mut s = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"{height}\" font-family=\"sans-serif\" font-size=\"13\">\n\

@@ -189,7 +189,7 @@ pub fn run(
     let r = episode(&setup, &cfg, record, trace)?;
     if let Some(path) = gantt {
         let title = format!("{worker_name} worker, {planner_name} planner, seed {seed}");
-        std::fs::write(path, crate::gantt::svg(&r, &title))
+        std::fs::write(path, crate::gantt::svg(&r, setup.robots.len(), &title))
             .map_err(|e| UsageError(format!("{}: {e}", path.display())))?;
     }
     if json {

@@ -43,6 +43,12 @@ pub struct CellSafety {
     pub mean_slowdown_s: f64,
     /// The largest contact force of any episode, N.
     pub max_contact_force_n: f64,
+    /// With several robots: the closest two arms came in any episode (m), and the starts held
+    /// back because their paths would meet, per episode.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_arm_separation_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mean_arm_path_waits: Option<f64>,
 }
 
 fn cell_safety(rows: &[&Row]) -> CellSafety {
@@ -57,6 +63,16 @@ fn cell_safety(rows: &[&Row]) -> CellSafety {
         contacts_while_stopped: sum(|r| r.contacts_while_stopped),
         mean_slowdown_s: fold(|r| r.ssm_slowdown_s, 0.0, |a, b| a + b) / rows.len().max(1) as f64,
         max_contact_force_n: fold(|r| r.max_contact_force_n, 0.0, f64::max),
+        min_arm_separation_m: rows
+            .iter()
+            .filter_map(|r| r.min_arm_separation_m)
+            .reduce(f64::min),
+        mean_arm_path_waits: rows
+            .iter()
+            .any(|r| r.min_arm_separation_m.is_some())
+            .then(|| {
+                rows.iter().map(|r| r.arm_path_waits as f64).sum::<f64>() / rows.len().max(1) as f64
+            }),
     }
 }
 
@@ -283,6 +299,26 @@ pub fn print_table(cells: &[Cell], pairs: &[Paired], calib: &[Calibration], seed
             s.contacts_while_stopped,
             s.max_contact_force_n
         );
+    }
+    if cells
+        .iter()
+        .any(|c| c.safety.min_arm_separation_m.is_some())
+    {
+        println!("Arms (several robots; starts held back because two arms' paths would meet):");
+        println!(
+            "  {:<10} {:<9} {:>13} {:>14}",
+            "worker", "planner", "min arm sep m", "held back /ep"
+        );
+        for c in cells {
+            let s = &c.safety;
+            println!(
+                "  {:<10} {:<9} {:>13.3} {:>14.1}",
+                c.worker,
+                c.planner,
+                s.min_arm_separation_m.unwrap_or(f64::INFINITY),
+                s.mean_arm_path_waits.unwrap_or(0.0)
+            );
+        }
     }
     println!("Paired differences (a − b, same seed; a win: a faster by more than 1 ms):");
     for p in pairs {

@@ -141,3 +141,36 @@ fn a_recording_holds_the_scene_the_planners_mind_and_the_schedule() {
         "[{lo}, {hi}]"
     );
 }
+
+/// Two arms: each under its own entity, with its own links, joints and joint series, and the
+/// arms' clearance as a series.
+#[test]
+fn two_arms_are_recorded_each_under_its_own_name() {
+    let (setup, _, entities) = record("desktop_two_arms.toml");
+    for (i, robot) in setup.robots.iter().enumerate() {
+        let links: Vec<&str> = entities
+            .keys()
+            .filter_map(|e| e.strip_prefix(&format!("world/robot{i}/links/")))
+            .filter(|e| !e.contains('/'))
+            .collect();
+        assert_eq!(links.len(), robot.urdf.links.len(), "robot{i}: {links:?}");
+        for j in &robot.urdf.joints {
+            let e = format!("world/robot{i}/joints/{}", j.name);
+            assert!(entities.contains_key(&e), "{e} missing");
+        }
+        let series = entities
+            .keys()
+            .filter(|e| e.starts_with(&format!("plots/joints/robot{i}/")))
+            .count();
+        assert_eq!(
+            series,
+            setup.robots[i]
+                .joints
+                .iter()
+                .filter(|j| j.is_movable())
+                .count()
+        );
+    }
+    assert!(!entities.contains_key("world/robot"), "no unnamed arm");
+    assert!(entities.contains_key("plots/arm_separation_m"));
+}

@@ -4,11 +4,16 @@
 //! sits at contact, the culling of the distance query cannot skip the near link) and makes, each
 //! step, the queries safety monitoring adds: the separation from a seen hand, and the arm's
 //! fastest point speed predicted from the time law and measured.
+//!
+//! `two_arms/...`: the desk with two UR5s (`scenes/desktop_two_arms.toml`), both picking and
+//! placing at once (each step also measures the arms' clearance), and one check of a
+//! pick-and-place's path against the other arm's (`tandem_sim::clearance`).
 
 use std::path::Path;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use tandem_sim::clearance::{densify, keeps_clear, sweep, ARM_CLEARANCE_M};
 use tandem_sim::pick::{true_positions, PickPlace};
 use tandem_sim::scene::{AreaSpec, Scene};
 use tandem_sim::world::World;
@@ -82,5 +87,67 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// Both arms of the two-arm desk move parts back and forth: arm 0 the fan, arm 1 the tape.
+fn two_arms(c: &mut Criterion) {
+    let scene = Scene::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/desktop_two_arms.toml"),
+    )
+    .expect("scene");
+    let jobs: Vec<(usize, AreaSpec, AreaSpec)> = ["fan", "tape"]
+        .iter()
+        .map(|name| {
+            let i = scene.object_index(name).expect("object");
+            let back = AreaSpec {
+                name: "start".into(),
+                center: scene.spec.objects[i].start,
+                size: [0.12, 0.12],
+            };
+            (i, scene.area_of(name).expect("area").clone(), back)
+        })
+        .collect();
+    let plan = |world: &World, arm: usize, there: bool| {
+        let (object, area, back) = &jobs[arm];
+        let to = if there { area } else { back };
+        PickPlace::plan(world, arm, *object, to, &true_positions(world)).expect("reachable")
+    };
+    let mut group = c.benchmark_group("two_arms");
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("step_with_both_arms_moving", |b| {
+        b.iter_custom(|iters| {
+            let mut world = World::new(&scene).expect("world");
+            let mut there = [true, true];
+            let mut actions = [plan(&world, 0, true), plan(&world, 1, true)];
+            let started = Instant::now();
+            for _ in 0..iters {
+                let mut ended = [false, false];
+                for (arm, action) in actions.iter_mut().enumerate() {
+                    ended[arm] = action.before_step(&mut world).is_some();
+                }
+                world.step();
+                for (arm, action) in actions.iter_mut().enumerate() {
+                    ended[arm] |= !ended[arm] && action.after_step(&mut world).is_some();
+                }
+                for arm in 0..2 {
+                    if ended[arm] {
+                        there[arm] = !there[arm];
+                        actions[arm] = plan(&world, arm, there[arm]);
+                    }
+                }
+            }
+            started.elapsed().max(Duration::from_nanos(1))
+        })
+    });
+    group.bench_function("path_check_against_the_other_arms_path", |b| {
+        let world = World::new(&scene).expect("world");
+        let (a, b_) = (plan(&world, 0, true), plan(&world, 1, true));
+        b.iter(|| {
+            let mine = sweep(&world, 0, &densify(&a.remaining_path(&world)));
+            let theirs = sweep(&world, 1, &densify(&b_.remaining_path(&world)));
+            std::hint::black_box(keeps_clear(&mine, &theirs, ARM_CLEARANCE_M))
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, two_arms);
 criterion_main!(benches);
