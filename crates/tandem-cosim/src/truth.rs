@@ -191,16 +191,13 @@ impl<'a> Truth<'a> {
     /// arm as it stands (its joint sensors) and every object where the camera last saw it
     /// (`seen`, by object index) — no physics is stepped, and the truth's object poses play
     /// no part. `None`: it cannot plan it.
-    /// With several arms every action ends at home, so a busy arm's next motion is planned
-    /// from there.
+    /// A busy arm's next motion is planned from where its present one ends.
     pub(crate) fn robot_planned(&self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Option<f64> {
         let l = &self.setup.layout;
         let seen = as_vectors(seen);
-        let arm = &self.world.arms[r];
-        let start = if self.robots.len() > 1 {
-            arm.home.clone()
-        } else {
-            arm.joint_positions(&self.world.multibody_joints)
+        let start = match self.robots[r].as_ref().and_then(|j| j.pick.final_joints()) {
+            Some(end) => end.to_vec(),
+            None => self.world.arms[r].joint_positions(&self.world.multibody_joints),
         };
         PickPlace::plan_from(&self.world, r, &start, l.object[a.0], &l.area[a.0], &seen)
             .ok()

@@ -202,7 +202,7 @@ impl PickPlace {
         }
         let (v, a) = arm.limits();
         let seg = |from: &[f32], to: &[f32]| Segment::fastest(from, to, &v, &a);
-        let mut segments = vec![
+        let segments = vec![
             (seg(start, &q[0]), Then::Continue),
             (seg(&q[0], &q[1]), Then::Grasp),
             (seg(&q[1], &q[0]), Then::Continue),
@@ -210,11 +210,7 @@ impl PickPlace {
             (seg(&q[2], &q[3]), Then::Release),
             (seg(&q[3], &q[2]), Then::Continue),
         ];
-        // With several arms an idle arm stands at home, where the others' paths were checked
-        // against it (see `crate::clearance`): every action ends there.
-        if world.arms.len() > 1 {
-            segments.push((seg(&q[2], &arm.home), Then::Continue));
-        }
+
         let planned: f32 = segments.iter().map(|s| s.0.duration).sum();
         Ok(PickPlace {
             arm: arm_index,
@@ -298,6 +294,11 @@ impl PickPlace {
             }
         }
         path
+    }
+
+    /// Where the motion ends: the joints of its last segment's end.
+    pub fn final_joints(&self) -> Option<&[f32]> {
+        self.segments.last().map(|s| s.0.to.as_slice())
     }
 
     /// The segment under way (the number of segments once the motion is done).
