@@ -299,3 +299,96 @@ fn task_agent(a: PlanAgent) -> Agent {
         PlanAgent::Robot(i) => Agent::Robot(i),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! With several robots: what a busy arm still has to do, and what an arm may not start,
+    //! reach the plan.
+
+    use super::*;
+
+    fn two_arms() -> Setup {
+        Setup::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../scenes/desktop_two_arms.toml"),
+        )
+        .unwrap()
+    }
+
+    /// Every robot takes 3 s for every action it can do.
+    fn three_seconds(_: usize, _: ActionId) -> Option<RobotDuration> {
+        Some(RobotDuration {
+            mean_s: 3.0,
+            sigma_s: 0.0,
+        })
+    }
+
+    fn robot_share(d: &Decision, r: usize) -> usize {
+        d.view
+            .assignment
+            .iter()
+            .filter(|(_, who)| *who == Agent::Robot(r))
+            .count()
+    }
+
+    #[test]
+    fn a_busy_arm_is_planned_with_what_it_still_has_to_do() {
+        let setup = two_arms();
+        let hood = setup.tree.find("hood").unwrap();
+        let plan_with = |remaining_s: f64| {
+            let mut belief = Belief::new(&setup, 0);
+            let busy = [
+                Some(Busy {
+                    action: hood,
+                    remaining_s,
+                }),
+                None,
+            ];
+            plan(
+                Planner::Baseline,
+                &setup,
+                &mut belief,
+                &mut three_seconds,
+                &busy,
+                0.0,
+            )
+            .unwrap()
+        };
+        // Almost done: it gets horizon actions for afterwards, though it starts none now.
+        let soon = plan_with(0.1);
+        assert!(robot_share(&soon, 0) > 0, "{:?}", soon.view);
+        assert!(soon.robot_next.iter().all(|(r, _, _)| *r == 1));
+        // Busy for a minute: the plan gives it nothing and the makespan counts its load.
+        let long = plan_with(60.0);
+        assert_eq!(robot_share(&long, 0), 0, "{:?}", long.view);
+        assert!(long.event.makespan_s >= 60.0);
+        assert!(long.robot_next.iter().any(|(r, _, _)| *r == 1));
+    }
+
+    #[test]
+    fn an_action_blocked_for_an_arm_goes_elsewhere() {
+        let setup = two_arms();
+        let plan_now = |belief: &mut Belief| {
+            plan(
+                Planner::Baseline,
+                &setup,
+                belief,
+                &mut three_seconds,
+                &[None, None],
+                0.0,
+            )
+            .unwrap()
+        };
+        let mut belief = Belief::new(&setup, 0);
+        let free = plan_now(&mut belief);
+        let (r, a, _) = free.robot_next[0];
+        belief.robot_blocked_by(r, a, 1 - r);
+        let blocked = plan_now(&mut belief);
+        assert!(
+            !blocked.view.gives(a, Agent::Robot(r)),
+            "{:?}",
+            blocked.view
+        );
+        assert!(!blocked.robot_next.iter().any(|n| n.0 == r && n.1 == a));
+    }
+}
