@@ -527,11 +527,7 @@ mod tests {
     use super::*;
 
     fn setup() -> Setup {
-        Setup::load(
-            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../../scenes/desktop_assembly.toml"),
-        )
-        .unwrap()
+        crate::setup::scene("desktop_assembly.toml")
     }
 
     fn decisions(
@@ -585,11 +581,7 @@ mod tests {
     /// other, on some seeds), so the check is what keeps them apart.
     #[test]
     fn two_arms_keep_apart_because_their_paths_are_checked() {
-        let setup = Setup::load(
-            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../../scenes/desktop_two_arms.toml"),
-        )
-        .unwrap();
+        let setup = crate::setup::scene("desktop_two_arms.toml");
         let closest = |unchecked: bool, seed: u64| {
             let cfg = EpisodeConfig::new(WorkerProfile::lazy(), Planner::Robust, seed);
             let (r, _) = decisions(&setup, &cfg, &mut |t, _| t.unchecked_paths = unchecked);

@@ -308,11 +308,7 @@ mod tests {
     use super::*;
 
     fn two_arms() -> Setup {
-        Setup::load(
-            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../../scenes/desktop_two_arms.toml"),
-        )
-        .unwrap()
+        crate::setup::scene("desktop_two_arms.toml")
     }
 
     /// Every robot takes 3 s for every action it can do.

@@ -150,3 +150,15 @@ impl Setup {
             .collect())
     }
 }
+
+/// A scene of the repository's `scenes/` folder, for the tests.
+#[cfg(test)]
+pub(crate) fn scene(file: &str) -> Setup {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenes")
+        .join(file);
+    match Setup::load(&path) {
+        Ok(setup) => setup,
+        Err(e) => panic!("{e}"),
+    }
+}
