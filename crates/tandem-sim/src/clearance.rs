@@ -257,12 +257,55 @@ pub fn keeps_clear(a: &Sweep, b: &Sweep, enough: f32) -> Result<(), f32> {
     if near.is_empty() {
         return Ok(());
     }
-    for (sa, pa) in &a.samples {
-        for (sb, pb) in &b.samples {
+    // Runs of samples first: a pair of runs whose spheres stay `enough` apart holds no pair
+    // of samples that comes closer.
+    let (ka, kb) = (a.runs(), b.runs());
+    for (x, run_a) in ka.iter().enumerate() {
+        for (y, run_b) in kb.iter().enumerate() {
+            if gap(&run_a.all, &run_b.all) >= enough {
+                continue;
+            }
+            let pairs: Vec<(usize, usize)> = near
+                .iter()
+                .copied()
+                .filter(|&(i, j)| match (run_a.shapes.get(i), run_b.shapes.get(j)) {
+                    (Some(Some(p)), Some(Some(q))) => gap(p, q) < enough,
+                    _ => false,
+                })
+                .collect();
+            if pairs.is_empty() {
+                continue;
+            }
+            let samples_a = &a.samples[x * RUN..((x + 1) * RUN).min(a.samples.len())];
+            let samples_b = &b.samples[y * RUN..((y + 1) * RUN).min(b.samples.len())];
+            samples_clear(samples_a, samples_b, &pairs, enough)?;
+        }
+    }
+    Ok(())
+}
+
+/// Samples per run in [`keeps_clear`]'s first pass.
+const RUN: usize = 8;
+
+/// A run of consecutive samples: a sphere around all of them, and one around each shape's.
+struct Run {
+    all: BoundingSphere,
+    shapes: Vec<Option<BoundingSphere>>,
+}
+
+/// Every pair of samples of `a` and `b`, the shapes `pairs` of each.
+fn samples_clear(
+    a: &[(BoundingSphere, Vec<Placed>)],
+    b: &[(BoundingSphere, Vec<Placed>)],
+    pairs: &[(usize, usize)],
+    enough: f32,
+) -> Result<(), f32> {
+    for (sa, pa) in a {
+        for (sb, pb) in b {
             if gap(sa, sb) >= enough {
                 continue;
             }
-            for &(i, j) in &near {
+            for &(i, j) in pairs {
                 let (Some(x), Some(y)) = (pa.get(i), pb.get(j)) else {
                     continue;
                 };
@@ -279,7 +322,36 @@ pub fn keeps_clear(a: &Sweep, b: &Sweep, enough: f32) -> Result<(), f32> {
     Ok(())
 }
 
+/// A sphere around `spheres` (none if there are none).
+fn around(spheres: impl Iterator<Item = BoundingSphere> + Clone) -> Option<BoundingSphere> {
+    let n = spheres.clone().count();
+    if n == 0 {
+        return None;
+    }
+    let center = spheres.clone().fold(Vector::ZERO, |s, b| s + b.center) / n as f32;
+    let radius = spheres
+        .map(|b| (b.center - center).length() + b.radius)
+        .fold(0.0, f32::max);
+    Some(BoundingSphere::new(center, radius))
+}
+
 impl Sweep {
+    /// The samples in runs of [`RUN`].
+    fn runs(&self) -> Vec<Run> {
+        self.samples
+            .chunks(RUN)
+            .map(|run| {
+                let n = run.iter().map(|s| s.1.len()).max().unwrap_or(0);
+                let shapes = (0..n)
+                    .map(|k| around(run.iter().filter_map(move |s| s.1.get(k).map(|p| p.sphere))))
+                    .collect();
+                let all = around(run.iter().map(|s| s.0))
+                    .unwrap_or_else(|| BoundingSphere::new(Vector::ZERO, 0.0));
+                Run { all, shapes }
+            })
+            .collect()
+    }
+
     /// For each shape (by its place in a sample; a carried part is last), the box around its
     /// bounding spheres over every sample: [min, max].
     fn reach(&self) -> Vec<[Vector; 2]> {
