@@ -139,3 +139,58 @@ fn a_path_through_the_other_arm_is_caught_and_one_clear_of_it_is_not() {
     );
     assert_eq!(w.hand_arm_distances.len(), 2);
 }
+
+/// A UR5 and a Panda in one world: each arm is its own multibody, with its own joints, and
+/// each plans its own pick-and-place.
+#[test]
+fn a_ur5_and_a_panda_share_one_world() {
+    let two = std::fs::read_to_string(scenes().join("desktop_two_arms.toml")).unwrap();
+    let second = two.rfind("[[robots]]").unwrap();
+    let end = two.find("[hand]").unwrap();
+    let panda = r#"[[robots]]
+urdf = "../robots/panda/moveit_resources_panda_description/urdf/panda.urdf"
+base = [0.40, 0.45, 0.0]
+base_yaw = -1.5708
+end_effector = "panda_hand"
+tool_offset = [0.0, 0.0, 0.11]
+home = [0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785]
+
+"#;
+    let text = format!("{}{panda}{}", &two[..second], &two[end..]);
+    let scene = Scene::from_toml(&text, &scenes()).unwrap();
+    let mut w = World::new(&scene).unwrap();
+    assert_eq!(w.arms.len(), 2);
+    assert_ne!(w.arms[0].multibody, w.arms[1].multibody);
+    assert_eq!(w.arms[0].name, "ur5");
+    assert!(
+        w.arms[1].joints.len() > w.arms[0].joints.len(),
+        "the Panda has 7 + fingers"
+    );
+    let seen = true_positions(&w);
+    let tape = scene.object_index("tape").unwrap();
+    let mut pick = PickPlace::plan(&w, 1, tape, scene.area("tape_area").unwrap(), &seen).unwrap();
+    assert_eq!(pick.arm(), 1);
+    let ur5_before = w.arms[0].joint_positions(&w.multibody_joints);
+    let panda_before = w.arms[1].joint_positions(&w.multibody_joints);
+    for _ in 0..240 {
+        pick.before_step(&mut w);
+        w.step();
+        pick.after_step(&mut w);
+    }
+    // The Panda moved; the UR5 held its pose.
+    let ur5_after = w.arms[0].joint_positions(&w.multibody_joints);
+    let moved = ur5_before
+        .iter()
+        .zip(&ur5_after)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f32::max);
+    assert!(moved < 0.01, "the UR5 drifted {moved} rad");
+    let panda_after = w.arms[1].joint_positions(&w.multibody_joints);
+    let went = panda_before
+        .iter()
+        .zip(&panda_after)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f32::max);
+    assert!(went > 0.05, "the Panda moved only {went} rad");
+    assert!(w.arm_arm_distance.is_finite() && w.arm_arm_distance > 0.0);
+}
