@@ -413,8 +413,46 @@ impl Arm {
         (ee * self.tool_offset).translation
     }
 
-    /// Every link's pose (in `links` order) with the joints at `q`, the arm itself unmoved.
+    /// Every link's pose (in `links` order) with the joints at `q`, the arm itself unmoved:
+    /// one pass from the root, each link placed on its parent (as rapier's forward kinematics
+    /// does branch by branch).
     pub fn link_poses_at(
+        &self,
+        bodies: &RigidBodySet,
+        mb: &MultibodyJointSet,
+        q: &[f32],
+    ) -> Vec<Pose> {
+        let multibody = &mb[self.multibody];
+        let disp = self.displacement_to(mb, q);
+        // Links are stored parents first.
+        let mut placed: Vec<Pose> = Vec::with_capacity(multibody.num_links());
+        for link in multibody.links() {
+            let mut joint = link.joint;
+            if let Some(d) = disp.get(link.assembly_id()..) {
+                joint.apply_displacement(d);
+            }
+            let local = joint.body_to_parent();
+            let pose = match link.parent_id().and_then(|p| placed.get(p)) {
+                Some(parent) => *parent * local,
+                None => local,
+            };
+            placed.push(pose);
+        }
+        self.links
+            .iter()
+            .map(|body| match mb.rigid_body_link(*body) {
+                Some(link) => placed
+                    .get(link.id)
+                    .copied()
+                    .unwrap_or(*bodies[*body].position()),
+                None => *bodies[*body].position(),
+            })
+            .collect()
+    }
+
+    /// Every link's pose at `q` by rapier's own forward kinematics, branch by branch (for the
+    /// tests of [`Arm::link_poses_at`]).
+    pub fn link_poses_by_branch(
         &self,
         bodies: &RigidBodySet,
         mb: &MultibodyJointSet,

@@ -194,3 +194,31 @@ home = [0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785]
     assert!(went > 0.05, "the Panda moved only {went} rad");
     assert!(w.arm_arm_distance.is_finite() && w.arm_arm_distance > 0.0);
 }
+
+/// The sweep's one-pass forward kinematics places every link where rapier's own, branch by
+/// branch, does.
+#[test]
+fn one_pass_forward_kinematics_agrees_with_rapiers() {
+    let w = World::new(&two_arms()).unwrap();
+    let arm = &w.arms[1];
+    let home = arm.joint_positions(&w.multibody_joints);
+    for k in 0..20 {
+        let q: Vec<f32> = home
+            .iter()
+            .enumerate()
+            .map(|(j, h)| h + 0.3 * ((k * 7 + j * 3) as f32).sin())
+            .collect();
+        let fast = arm.link_poses_at(&w.bodies, &w.multibody_joints, &q);
+        let slow = arm.link_poses_by_branch(&w.bodies, &w.multibody_joints, &q);
+        for (a, b) in fast.iter().zip(&slow) {
+            assert!(
+                (a.translation - b.translation).length() < 1e-5,
+                "{a:?} {b:?}"
+            );
+            let same = (a.rotation - b.rotation)
+                .length()
+                .min((a.rotation + b.rotation).length());
+            assert!(same < 1e-5, "{a:?} {b:?}");
+        }
+    }
+}
