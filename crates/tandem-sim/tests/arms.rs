@@ -178,21 +178,22 @@ home = [0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785]
         pick.after_step(&mut w);
     }
     // The Panda moved; the UR5 held its pose.
-    let ur5_after = w.arms[0].joint_positions(&w.multibody_joints);
-    let moved = ur5_before
-        .iter()
-        .zip(&ur5_after)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f32::max);
+    let moved = largest_change(&ur5_before, &w.arms[0].joint_positions(&w.multibody_joints));
     assert!(moved < 0.01, "the UR5 drifted {moved} rad");
-    let panda_after = w.arms[1].joint_positions(&w.multibody_joints);
-    let went = panda_before
-        .iter()
-        .zip(&panda_after)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f32::max);
+    let went = largest_change(
+        &panda_before,
+        &w.arms[1].joint_positions(&w.multibody_joints),
+    );
     assert!(went > 0.05, "the Panda moved only {went} rad");
     assert!(w.arm_arm_distance.is_finite() && w.arm_arm_distance > 0.0);
+}
+
+/// The largest change of any joint between two joint vectors.
+fn largest_change(a: &[f32], b: &[f32]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
 }
 
 /// The sweep's one-pass forward kinematics places every link where rapier's own, branch by
