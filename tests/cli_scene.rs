@@ -5,16 +5,21 @@ mod common;
 use common::{json_of, tandem};
 
 fn generate(out: &std::path::Path, seed: &str) -> String {
-    generate_with(out, seed, "1")
+    generate_line(out, "7", seed, "1")
 }
 
 fn generate_with(out: &std::path::Path, seed: &str, robots: &str) -> String {
+    generate_line(out, "7", seed, robots)
+}
+
+/// `tandem scene generate` into `out`; the scene file it wrote.
+fn generate_line(out: &std::path::Path, actions: &str, seed: &str, robots: &str) -> String {
     let dir = out.display().to_string();
     let r = tandem(&[
         "scene",
         "generate",
         "--actions",
-        "7",
+        actions,
         "--robots",
         robots,
         "--seed",
@@ -111,17 +116,7 @@ fn bad_generate_arguments_exit_2_with_one_line() {
 #[test]
 fn a_hand_that_gave_up_a_grasp_rises_smoothly() {
     let dir = std::env::temp_dir().join(format!("tandem_scene_lift_{}", std::process::id()));
-    let r = tandem(&[
-        "scene",
-        "generate",
-        "--actions",
-        "20",
-        "--seed",
-        "2",
-        "--out",
-        &dir.display().to_string(),
-    ]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    generate_line(&dir, "20", "2", "1");
     let trace = dir.join("trace.csv");
     let run = tandem(&[
         "run",

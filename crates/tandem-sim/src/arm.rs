@@ -370,16 +370,10 @@ impl Arm {
 
     /// Puts the arm at `q` at once (no motion): for the start of a scene.
     pub fn teleport(&self, bodies: &mut RigidBodySet, mb: &mut MultibodyJointSet, q: &[f32]) {
-        let current = self.joint_positions(mb);
+        let disp = self.displacement_to(mb, q);
         let Some(multibody) = mb.get_multibody_mut(self.multibody) else {
             return;
         };
-        let mut disp = vec![0.0; multibody.ndofs()];
-        for (k, j) in self.joints.iter().enumerate() {
-            if let Some(link) = multibody.link(j.link_id) {
-                disp[link.assembly_id()] = q[k] - current[k];
-            }
-        }
         multibody.apply_displacements(&disp);
         multibody.forward_kinematics(bodies, true);
         multibody.update_rigid_bodies(bodies, true);
@@ -415,7 +409,7 @@ impl Arm {
 
     /// Every link's pose (in `links` order) with the joints at `q`, the arm itself unmoved:
     /// one pass from the root, each link placed on its parent (as rapier's forward kinematics
-    /// does branch by branch).
+    /// does when the arm is put there, [`Arm::teleport`]).
     pub fn link_poses_at(
         &self,
         bodies: &RigidBodySet,
@@ -445,28 +439,6 @@ impl Arm {
                     .get(link.id)
                     .copied()
                     .unwrap_or(*bodies[*body].position()),
-                None => *bodies[*body].position(),
-            })
-            .collect()
-    }
-
-    /// Every link's pose at `q` by rapier's own forward kinematics, branch by branch (for the
-    /// tests of [`Arm::link_poses_at`]).
-    pub fn link_poses_by_branch(
-        &self,
-        bodies: &RigidBodySet,
-        mb: &MultibodyJointSet,
-        q: &[f32],
-    ) -> Vec<Pose> {
-        let multibody = &mb[self.multibody];
-        let disp = self.displacement_to(mb, q);
-        self.links
-            .iter()
-            .map(|body| match mb.rigid_body_link(*body) {
-                Some(link) => {
-                    let branch = multibody.kinematic_branch(link.id);
-                    multibody.forward_kinematics_single_branch(bodies, &branch, Some(&disp), None)
-                }
                 None => *bodies[*body].position(),
             })
             .collect()

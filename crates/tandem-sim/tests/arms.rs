@@ -196,22 +196,24 @@ fn largest_change(a: &[f32], b: &[f32]) -> f32 {
         .fold(0.0, f32::max)
 }
 
-/// The sweep's one-pass forward kinematics places every link where rapier's own, branch by
-/// branch, does.
+/// The sweep's one-pass forward kinematics places every link where rapier's own forward
+/// kinematics does when the arm is really put at those joints.
 #[test]
 fn one_pass_forward_kinematics_agrees_with_rapiers() {
     let w = World::new(&two_arms()).unwrap();
-    let arm = &w.arms[1];
-    let home = arm.joint_positions(&w.multibody_joints);
+    let home = w.arms[1].joint_positions(&w.multibody_joints);
     for k in 0..20 {
         let q: Vec<f32> = home
             .iter()
             .enumerate()
             .map(|(j, h)| h + 0.3 * ((k * 7 + j * 3) as f32).sin())
             .collect();
-        let fast = arm.link_poses_at(&w.bodies, &w.multibody_joints, &q);
-        let slow = arm.link_poses_by_branch(&w.bodies, &w.multibody_joints, &q);
-        for (a, b) in fast.iter().zip(&slow) {
+        let predicted = w.arms[1].link_poses_at(&w.bodies, &w.multibody_joints, &q);
+        let mut there = w.clone();
+        let arm = there.arms[1].clone();
+        arm.teleport(&mut there.bodies, &mut there.multibody_joints, &q);
+        for (a, body) in predicted.iter().zip(&arm.links) {
+            let b = there.bodies[*body].position();
             assert!(
                 (a.translation - b.translation).length() < 1e-5,
                 "{a:?} {b:?}"
