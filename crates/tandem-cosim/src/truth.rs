@@ -374,7 +374,11 @@ impl<'a> Truth<'a> {
         self.move_hand(&mut happened);
         let mut ended = Vec::new();
         for (r, slot) in self.robots.iter_mut().enumerate() {
-            let Some(job) = slot else { continue };
+            let Some(job) = slot else {
+                // Idle: once still, its links sleep (rapier skips them) until its next job.
+                self.world.rest_arm(r);
+                continue;
+            };
             job.pick.set_speed_override(safety[r].speed_override as f32);
             if let Some(p) = seen.get(self.setup.layout.object[job.action.0]) {
                 job.pick

@@ -330,6 +330,11 @@ impl Arm {
         })
     }
 
+    /// Whether the arm's links sleep (see `World::rest_arm`).
+    pub fn asleep(&self, bodies: &RigidBodySet) -> bool {
+        bodies[self.ee_body].is_sleeping()
+    }
+
     /// Joint positions, in `joints` order.
     pub fn joint_positions(&self, mb: &MultibodyJointSet) -> Vec<f32> {
         let multibody = &mb[self.multibody];

@@ -335,6 +335,7 @@ impl PickPlace {
     /// Sets the arm's motors for the coming step. Returns the report if the action ends
     /// before it (it has run out of time).
     pub fn before_step(&mut self, world: &mut World) -> Option<Report> {
+        world.wake_arm(self.arm);
         if self.motion_clock > self.motion_limit || world.time > self.deadline {
             self.drop_object(world);
             let outcome = match self.effort_shortfall {

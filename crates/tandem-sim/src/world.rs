@@ -53,6 +53,9 @@ pub enum WorldError {
 pub const CONTACT_TOLERANCE: f32 = 0.01;
 /// An object counts as at rest below this speed, m/s.
 pub const REST_SPEED: f32 = 0.01;
+/// The speed (m/s) under which an arm's every point must be for it to rest: see
+/// [`World::rest_arm`].
+pub const ARM_REST_SPEED: f32 = 0.001;
 /// How far an object's bottom may be from what it rests on, metres.
 pub const SUPPORT_TOLERANCE: f32 = 0.005;
 
@@ -308,6 +311,9 @@ impl World {
     /// and arm–arm clearances are measured.
     pub fn step(&mut self) {
         for arm in &mut self.arms {
+            if arm.asleep(&self.bodies) {
+                continue; // Asleep, it is not simulated: there is nothing to carry.
+            }
             arm.feed_forward(&mut self.bodies, &mut self.multibody_joints, self.gravity);
         }
         self.pipeline.step(
@@ -339,6 +345,31 @@ impl World {
         self.min_hand_arm_distance = self.min_hand_arm_distance.min(self.hand_arm_distance);
         self.arm_arm_distance = self.closest_arms();
         self.min_arm_arm_distance = self.min_arm_arm_distance.min(self.arm_arm_distance);
+    }
+
+    /// Arm `arm` has nothing to do: once it is still (no point faster than
+    /// [`ARM_REST_SPEED`]) and holds nothing, its links sleep, and rapier's solver skips them
+    /// until [`World::wake_arm`] (every step of a [`crate::pick::PickPlace`] wakes its arm).
+    /// Its motors would only hold it where it is; asleep it costs nothing to simulate.
+    pub fn rest_arm(&mut self, arm: usize) {
+        if self.held_by_robot[arm].is_some() || self.arms[arm].asleep(&self.bodies) {
+            return;
+        }
+        if self.robot_speed(arm) > ARM_REST_SPEED {
+            return;
+        }
+        for &h in &self.arms[arm].links {
+            self.bodies[h].sleep();
+        }
+    }
+
+    /// Wakes arm `arm` for a motion (a no-op when it is awake).
+    pub fn wake_arm(&mut self, arm: usize) {
+        for &h in &self.arms[arm].links {
+            if self.bodies[h].is_sleeping() {
+                self.bodies[h].wake_up(true);
+            }
+        }
     }
 
     /// The clearance between the two nearest arms (what they carry counts), metres.

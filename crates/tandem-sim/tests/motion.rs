@@ -456,3 +456,44 @@ fn too_fast_a_move_drops_the_part_the_cup_holds() {
     let r = estimate_and_execute(&mut w, 0, 0, scene.area_of("fan").unwrap());
     assert_eq!(r.executed.outcome, Outcome::Placed, "{r:?}");
 }
+
+#[test]
+fn an_idle_arm_sleeps_still_and_its_next_motion_wakes_it() {
+    let scene = desktop();
+    let mut w = World::new(&scene).unwrap();
+    let fan = scene.object_index("fan").unwrap();
+    let area = scene.area_of("fan").unwrap().clone();
+    // While it moves it may not rest.
+    let mut pick = PickPlace::plan(&w, 0, fan, &area, &true_positions(&w)).unwrap();
+    for _ in 0..120 {
+        assert!(pick.step(&mut w).is_none());
+    }
+    assert!(w.robot_speed(0) > 0.01);
+    w.rest_arm(0);
+    assert!(!w.arms[0].asleep(&w.bodies));
+    // Done and still, it sleeps: the solver leaves it exactly where it stopped.
+    assert_eq!(pick.run(&mut w).outcome, Outcome::Placed);
+    let mut slept_at = None;
+    for k in 0..480 {
+        w.rest_arm(0);
+        w.step();
+        if w.arms[0].asleep(&w.bodies) {
+            slept_at.get_or_insert(k);
+        }
+    }
+    assert!(slept_at.is_some_and(|k| k < 240), "{slept_at:?}");
+    let q = w.arms[0].joint_positions(&w.multibody_joints);
+    for _ in 0..240 {
+        w.step();
+    }
+    assert_eq!(w.arms[0].joint_positions(&w.multibody_joints), q);
+    // A new pick-and-place wakes it and is done as from an awake arm.
+    let back = AreaSpec {
+        name: "start".into(),
+        center: scene.spec.objects[fan].start,
+        size: [0.12, 0.12],
+    };
+    let again = PickPlace::plan(&w, 0, fan, &back, &true_positions(&w)).unwrap();
+    assert_eq!(again.run(&mut w).outcome, Outcome::Placed);
+    assert!(!w.arms[0].asleep(&w.bodies));
+}
