@@ -33,9 +33,10 @@ impl<W: Write> Recorder for Trace<W> {
             return;
         }
         let d = &s.decision;
+        // The override in full: `stopped` is exactly 0, and a crawl must not print as 0.
         let row = writeln!(
             self.out,
-            "{:.6},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{:.4},{}",
+            "{:.6},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{}",
             s.t,
             s.hand[0],
             s.hand[1],
