@@ -109,7 +109,7 @@ fn bad_generate_arguments_exit_2_with_one_line() {
     }
 }
 
-/// On the 20-action line of seed 2 the lazy worker gives up a grasp (the robot took the part)
+/// On the 20-action line of seed 2 the lazy worker of seed 4 gives up a grasp (the robot took the part)
 /// and starts its next reach with the hand down on the table, beside the arm: the hand rises to
 /// hover height as it goes, never in one step. (It used to jump 5 cm in one 4 ms step, 12 m/s,
 /// and the contact at that moment counted 2,600 N.)
@@ -124,7 +124,7 @@ fn a_hand_that_gave_up_a_grasp_rises_smoothly() {
         "--worker",
         "lazy",
         "--seed",
-        "2",
+        "4",
         "--json",
         "--trace",
         &trace.display().to_string(),

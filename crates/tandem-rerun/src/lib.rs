@@ -74,10 +74,10 @@ struct JointFrame {
 impl JointFrame {
     /// The transform from the parent link's frame to the child link's, as the world has it.
     fn transform(&self, world: &World) -> rr::Transform3D {
-        let links = &world.arms[self.arm].links;
-        let rel = world.bodies[links[self.parent]]
-            .position()
-            .inv_mul(world.bodies[links[self.child]].position());
+        let arm = &world.arms[self.arm];
+        let rel = arm
+            .link_pose(&world.bodies, self.parent)
+            .inv_mul(&arm.link_pose(&world.bodies, self.child));
         transform(rel.translation.to_array(), rel.rotation.to_array())
             .with_parent_frame(self.parent_name.as_str())
             .with_child_frame(self.child_name.as_str())
@@ -274,7 +274,6 @@ impl RerunRecorder {
         entity: &str,
         frames: &str,
     ) {
-        let links = &world.arms[arm].links;
         let link_name = |i: usize| format!("{frames}{}", robot.urdf.links[i].name);
         let first = self.joints.len();
         for j in &robot.urdf.joints {
@@ -299,7 +298,7 @@ impl RerunRecorder {
         let root = (0..robot.urdf.links.len())
             .find(|i| !own.iter().any(|j| j.child == *i))
             .unwrap_or(0);
-        let base = world.bodies[links[root]].position();
+        let base = world.arms[arm].link_pose(&world.bodies, root);
         let r = self.rec.log_static(
             entity,
             &transform(base.translation.to_array(), base.rotation.to_array())

@@ -76,6 +76,18 @@ pub struct Unreachable {
     pub tilt_error: f32,
 }
 
+/// An IK solution within this of its seed in every joint (rad or m) is taken without looking
+/// for a nearer one.
+pub const NEAR_SEED: f32 = 0.5;
+
+/// The largest change of any joint between `a` and `b`.
+fn largest_change(a: &[f32], b: &[f32]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
 /// Tolerances of an IK solution.
 pub const IK_POSITION_TOLERANCE: f32 = 0.003;
 pub const IK_TILT_TOLERANCE: f32 = 0.03;
@@ -84,8 +96,11 @@ pub const IK_TILT_TOLERANCE: f32 = 0.03;
 pub struct Arm {
     pub name: String,
     pub multibody: MultibodyIndex,
-    /// The rigid body of every URDF link, in file order.
+    /// The rigid body that carries each URDF link, in file order: a link a fixed joint
+    /// attaches rides on its parent's body (see `crate::lump`).
     pub links: Vec<RigidBodyHandle>,
+    /// Each URDF link's frame in the frame of the body that carries it.
+    pub link_frames: Vec<Pose>,
     pub colliders: Vec<ColliderHandle>,
     /// Each collider's bounding sphere in its own frame (for speeds and distance culling).
     pub local_spheres: Vec<rapier3d::parry::bounding_volume::BoundingSphere>,
@@ -95,7 +110,7 @@ pub struct Arm {
     pub joints: Vec<ArmJoint>,
     pub ee_body: RigidBodyHandle,
     pub ee_link: usize,
-    /// The tool centre point in the end-effector frame.
+    /// The tool centre point in the frame of the end effector's body.
     pub tool_offset: Pose,
     pub max_acceleration: f32,
     pub speed_scale: f32,
@@ -168,13 +183,10 @@ impl Arm {
         colliders: &mut ColliderSet,
         multibody_joints: &mut MultibodyJointSet,
     ) -> Result<Arm, ArmError> {
-        // rapier3d-urdf builds bodies and joints; the collision shapes are ours (already
-        // loaded and checked), so it gets the description without geometry.
-        let mut bare = robot.urdf.clone();
-        for link in &mut bare.links {
-            link.collision.clear();
-            link.visual.clear();
-        }
+        // rapier3d-urdf builds bodies and joints; the collision shapes and the masses are
+        // ours (already loaded and checked), so it gets the description without geometry or
+        // inertia, and with the links fixed joints attach lumped into their parents.
+        let lumped = crate::lump::lump(&robot.urdf);
         let base = Pose::from_parts(
             Vector::new(
                 spec.base[0] as f32,
@@ -187,51 +199,62 @@ impl Arm {
             make_roots_fixed: true,
             squeeze_empty_fixed_links: false,
             shift: base,
-            // Under gravity (the motors carry it, see `feed_forward`), and never asleep: a
-            // new motor target must move it.
+            // Under gravity (the motors carry it, see `feed_forward`), and asleep only when
+            // the world rests it (`World::rest_arm`).
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
             ..UrdfLoaderOptions::default()
         };
-        let urdf_robot = UrdfRobot::from_robot(&bare, options, Path::new("/"));
+        let urdf_robot = UrdfRobot::from_robot(&lumped.bare, options, Path::new("/"));
         let handles = urdf_robot.insert_using_multibody_joints(
             bodies,
             colliders,
             multibody_joints,
             UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
         );
-        let links: Vec<RigidBodyHandle> = handles.links.iter().map(|l| l.body).collect();
+        let body_of: Vec<RigidBodyHandle> = handles.links.iter().map(|l| l.body).collect();
+        let links: Vec<RigidBodyHandle> = lumped.carrier.iter().map(|c| body_of[c.0]).collect();
+        let link_frames: Vec<Pose> = lumped.carrier.iter().map(|c| c.1).collect();
 
         let mut arm_colliders = Vec::new();
+        let mut masses: Vec<Option<MassProperties>> = vec![None; body_of.len()];
         for (i, link) in robot.urdf.links.iter().enumerate() {
-            let massless = robot.without_inertial.contains(&link.name);
+            let frame = link_frames[i];
             // The colliders are the arm's geometry for distance queries only: disabled, they
-            // stay out of the broad phase (rapier still moves them with their links), so a
-            // link without <inertial> gets its geometry's mass explicitly.
+            // stay out of the broad phase (rapier still moves them with their links).
             for s in &robot.shapes[i] {
                 let c = ColliderBuilder::new(s.shape.clone())
-                    .position(s.pose)
+                    .position(frame * s.pose)
                     .density(0.0)
                     .enabled(false)
                     .collision_groups(crate::world::no_contact());
                 arm_colliders.push(colliders.insert_with_parent(c, links[i], bodies));
             }
-            if massless {
-                let props = if robot.shapes[i].is_empty() {
-                    MassProperties::new(Vector::ZERO, EMPTY_LINK_MASS, Vector::splat(1e-5))
-                } else {
+            // The link's mass from its <inertial>, or else from its collision geometry.
+            let own = crate::lump::inertial_mass(&link.inertial).or_else(|| {
+                (!robot.shapes[i].is_empty()).then(|| {
                     robot.shapes[i]
                         .iter()
                         .map(|s| s.shape.mass_properties(LINK_DENSITY).transform_by(&s.pose))
                         .sum()
-                };
-                bodies[links[i]].set_additional_mass_properties(props, false);
+                })
+            });
+            if let Some(m) = own.map(|m| m.transform_by(&frame)) {
+                let slot = &mut masses[lumped.carrier[i].0];
+                *slot = Some(slot.map_or(m, |sum| sum + m));
             }
+        }
+        for (body, mass) in body_of.iter().zip(masses) {
+            let props = mass.unwrap_or_else(|| {
+                MassProperties::new(Vector::ZERO, EMPTY_LINK_MASS, Vector::splat(1e-5))
+            });
+            bodies[*body].set_additional_mass_properties(props, false);
         }
 
         let link_of = |name: &str| robot.link_index(name).map(|i| links[i]);
         let multibody_link =
             |body: RigidBodyHandle| multibody_joints.rigid_body_link(body).copied();
         let ee_body = link_of(&spec.end_effector)?;
+        let ee_frame = link_frames[robot.link_index(&spec.end_effector)?];
         let ee = multibody_link(ee_body)
             .ok_or_else(|| ArmError::EndEffector(spec.end_effector.clone()))?;
         let branch = multibody_joints[ee.multibody].kinematic_branch(ee.id);
@@ -314,12 +337,14 @@ impl Arm {
             name: robot.name.clone(),
             multibody: ee.multibody,
             links,
+            link_frames,
             colliders: arm_colliders,
             local_spheres,
             joints,
             ee_body,
             ee_link: ee.id,
-            tool_offset: Pose::from_translation(Vector::new(t[0] as f32, t[1] as f32, t[2] as f32)),
+            tool_offset: ee_frame
+                * Pose::from_translation(Vector::new(t[0] as f32, t[1] as f32, t[2] as f32)),
             max_acceleration: spec.max_acceleration as f32,
             speed_scale: spec.speed_scale as f32,
             gravity_torque: vec![0.0; home.len()],
@@ -328,6 +353,11 @@ impl Arm {
             grasp_friction: spec.grasp_friction as f32,
             home,
         })
+    }
+
+    /// Where URDF link `i` is in the world.
+    pub fn link_pose(&self, bodies: &RigidBodySet, i: usize) -> Pose {
+        *bodies[self.links[i]].position() * self.link_frames[i]
     }
 
     /// Whether the arm's links sleep (see `World::rest_arm`).
@@ -507,9 +537,14 @@ impl Arm {
     }
 
     /// Joint positions that put the tool at `target` pointing straight down (any rotation
-    /// about the vertical). Damped least squares converges locally, so the search starts from
-    /// `seed`, and if that fails from the home pose, then from the home pose with the first
-    /// joint turned to each of eight headings; the first solution found wins.
+    /// about the vertical), as near `seed` as can be found. Damped least squares converges
+    /// locally, and from a seed far from the target it can settle in another branch (the elbow
+    /// flipped, a wrist a turn away): a joint move between branches sweeps the tool far from
+    /// both ends. So the search starts from `seed`, the home pose, and the home pose with the
+    /// first joint turned to each of eight headings; each solution has its joints of more than
+    /// a turn's range brought within half a turn of the seed (the same pose), and the one
+    /// nearest the seed wins. A solution within [`NEAR_SEED`] of the seed in every joint is
+    /// taken at once: no other branch comes that close.
     pub fn solve_ik(
         &self,
         bodies: &RigidBodySet,
@@ -534,14 +569,41 @@ impl Arm {
             position_error: f32::INFINITY,
             tilt_error: f32::INFINITY,
         };
+        let mut nearest: Option<(f32, Vec<f32>)> = None;
         for s in &seeds {
             match self.solve_ik_from(bodies, mb, target, s) {
-                Ok(q) => return Ok(q),
+                Ok(mut q) => {
+                    self.wrap_toward(&mut q, seed);
+                    let far = largest_change(&q, seed);
+                    if far <= NEAR_SEED {
+                        return Ok(q);
+                    }
+                    let d: f32 = q.iter().zip(seed).map(|(a, b)| (a - b) * (a - b)).sum();
+                    if nearest.as_ref().is_none_or(|n| d < n.0) {
+                        nearest = Some((d, q));
+                    }
+                }
                 Err(e) if e.position_error < best.position_error => best = e,
                 Err(_) => {}
             }
         }
-        Err(best)
+        nearest.map(|n| n.1).ok_or(best)
+    }
+
+    /// Brings each joint whose range spans more than a turn to within half a turn of `seed`
+    /// by whole turns, inside its limits: the same pose, reached by a shorter move.
+    fn wrap_toward(&self, q: &mut [f32], seed: &[f32]) {
+        use std::f32::consts::TAU;
+        for ((qk, sk), j) in q.iter_mut().zip(seed).zip(&self.joints) {
+            if j.prismatic || j.upper - j.lower < TAU {
+                continue;
+            }
+            let turns = ((*sk - *qk) / TAU).round();
+            let wrapped = *qk + turns * TAU;
+            if (j.lower..=j.upper).contains(&wrapped) {
+                *qk = wrapped;
+            }
+        }
     }
 
     /// One damped-least-squares search from `seed`: joints that would pass a limit are held at

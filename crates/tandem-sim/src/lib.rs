@@ -5,6 +5,7 @@
 pub mod arm;
 pub mod clearance;
 pub mod drive;
+mod lump;
 pub mod pick;
 pub mod resolve;
 pub mod robot;

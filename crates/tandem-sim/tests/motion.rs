@@ -297,8 +297,10 @@ fn joint_speeds_stay_within_the_urdf_limits() {
     for scale in [1.0, 2.0] {
         let scene = with_speed(scale);
         let mut w = World::new(&scene).unwrap();
-        let mut action =
-            PickPlace::plan(&w, 0, 0, scene.area_of("fan").unwrap(), &true_positions(&w)).unwrap();
+        // The label: a carry long enough to bring a joint well into its velocity range.
+        let label = scene.object_index("label").unwrap();
+        let area = scene.area_of("label").unwrap();
+        let mut action = PickPlace::plan(&w, 0, label, area, &true_positions(&w)).unwrap();
         let limits: Vec<f32> = w.arms[0]
             .joints
             .iter()
@@ -329,7 +331,7 @@ fn joint_speeds_stay_within_the_urdf_limits() {
             // gets well into its velocity range. At twice the speed acceleration binds alone.
             assert!(
                 peak.iter().zip(&limits).any(|(p, l)| *p > 0.5 * l),
-                "some joint runs near its limit: {peak:?}"
+                "some joint runs near its limit: {peak:?} against {limits:?}"
             );
         }
     }
@@ -496,4 +498,110 @@ fn an_idle_arm_sleeps_still_and_its_next_motion_wakes_it() {
     let again = PickPlace::plan(&w, 0, fan, &back, &true_positions(&w)).unwrap();
     assert_eq!(again.run(&mut w).outcome, Outcome::Placed);
     assert!(!w.arms[0].asleep(&w.bodies));
+}
+
+/// The lowest height (m) the tool reaches on the straight joint move from `a` to `b`, sampled
+/// every 0.02 rad of the joint that moves most.
+fn lowest_tool_height(w: &World, a: &[f32], b: &[f32]) -> f32 {
+    let n = ((largest_joint_change(a, b) / 0.02).ceil() as usize).max(1);
+    (0..=n)
+        .map(|k| {
+            let s = k as f32 / n as f32;
+            let q: Vec<f32> = a.iter().zip(b).map(|(x, y)| x + s * (y - x)).collect();
+            w.arms[0]
+                .tool_position_at(&w.bodies, &w.multibody_joints, &q)
+                .z
+        })
+        .fold(f32::INFINITY, f32::min)
+}
+
+fn largest_joint_change(a: &[f32], b: &[f32]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+/// A carry is one straight joint move between the poses 10 cm above the pick and the place.
+/// Between IK branches (the elbow flipped, a wrist a turn away) such a move sweeps the tool
+/// down through the table and the part under the cup strikes it. IK keeps to the branch of its
+/// seed, so over the whole desk every carry stays above its lower end, less 2 cm.
+#[test]
+fn carries_across_the_desk_keep_the_tool_up() {
+    let w = World::new(&desktop()).unwrap();
+    let arm = &w.arms[0];
+    let mut above = Vec::new();
+    for i in 0..7 {
+        for j in 0..3 {
+            let (x, y) = (-0.55 + i as f32 * 0.55 / 3.0, -0.25 + j as f32 * 0.15);
+            above.push(Vector::new(x, y, 0.12));
+        }
+    }
+    let mut carries = 0;
+    for a in &above {
+        let Ok(qa) = arm.solve_ik(&w.bodies, &w.multibody_joints, *a, &arm.home) else {
+            continue;
+        };
+        for b in &above {
+            let qb = arm
+                .solve_ik(&w.bodies, &w.multibody_joints, *b, &qa)
+                .unwrap();
+            let low = lowest_tool_height(&w, &qa, &qb);
+            assert!(low > 0.10, "{a:?} -> {b:?}: the tool comes down to {low} m");
+            carries += 1;
+        }
+    }
+    assert!(carries > 300, "{carries}");
+}
+
+/// The UR5's eleven URDF links: `world`, `base`, `ee_link` and `tool0` hang on fixed joints
+/// and ride on their parents' bodies, which leaves seven; `base_link` rides on `world`. The
+/// arm's mass is the URDF's (its inertials, and `ee_link`'s geometry at 1000 kg/m³, which it
+/// has instead), and each link sits where its fixed joint puts it.
+#[test]
+fn links_on_fixed_joints_ride_on_their_parents_bodies() {
+    let scene = desktop();
+    let w = World::new(&scene).unwrap();
+    let arm = &w.arms[0];
+    let model = tandem_sim::robot::RobotModel::load(&scene.urdfs[0], &Default::default()).unwrap();
+    let bodies: std::collections::HashSet<_> = arm.links.iter().collect();
+    assert_eq!((arm.links.len(), bodies.len()), (11, 7));
+    let link = |name: &str| model.link_index(name).unwrap();
+    assert_eq!(arm.links[link("tool0")], arm.links[link("wrist_3_link")]);
+    assert_eq!(arm.links[link("base_link")], arm.links[link("world")]);
+    let inertial: f32 = model
+        .urdf
+        .links
+        .iter()
+        .map(|l| l.inertial.mass.value as f32)
+        .sum();
+    let ee_geometry: f32 = model.shapes[link("ee_link")]
+        .iter()
+        .map(|s| s.shape.mass_properties(1000.0).mass())
+        .sum();
+    let total: f32 = bodies.iter().map(|b| w.bodies[**b].mass()).sum();
+    assert!(
+        (total - (inertial + ee_geometry)).abs() < 1e-4,
+        "{total} kg against {inertial} + {ee_geometry}"
+    );
+    // tool0 is 8.23 cm along wrist_3's y axis, turned -90° about x.
+    let fixed = model
+        .urdf
+        .joints
+        .iter()
+        .find(|j| j.child.link == "tool0")
+        .unwrap();
+    let [x, y, z] = fixed.origin.xyz.0.map(|v| v as f32);
+    let [r, p, yaw] = fixed.origin.rpy.0.map(|v| v as f32);
+    let origin = Pose::from_parts(
+        Vector::new(x, y, z),
+        Rotation::from_euler(rapier3d::math::glamx::EulerRot::ZYX, yaw, p, r),
+    );
+    let expected = arm.link_pose(&w.bodies, link("wrist_3_link")) * origin;
+    let got = arm.link_pose(&w.bodies, link("tool0"));
+    assert!((got.translation - expected.translation).length() < 1e-5);
+    assert!(
+        got.rotation.dot(expected.rotation).abs() > 1.0 - 1e-5,
+        "{got:?} against {expected:?}"
+    );
 }
