@@ -32,6 +32,17 @@ const MOVED_M: f64 = 0.02;
 const CARRIED_M: f64 = 0.08;
 /// ... and lifted this far above where it rested, metres.
 const LIFTED_M: f64 = 0.015;
+/// Why a robot may not be given an action for now.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Block {
+    /// Its path would pass too close to this arm's path or standing place: until that arm
+    /// starts or ends an action.
+    Arm(usize),
+    /// The part was taken from under the robot (a conflict): the hand has it until it is seen
+    /// to finish or give up what it does.
+    Human,
+}
+
 /// A robot action that failed this often is left to the human.
 const ROBOT_ATTEMPTS: usize = 2;
 
@@ -120,9 +131,8 @@ pub struct Belief<'a> {
     /// (it cannot reach it, its path would meet another arm's, or it failed twice).
     robot_failures: Vec<Vec<usize>>,
     pub(crate) robot_cannot: Vec<Vec<bool>>,
-    /// Per robot, per action: the arm whose path or standing place the action's path would
-    /// pass too close to, until that arm starts or ends an action.
-    pub(crate) robot_blocked: Vec<Vec<Option<usize>>>,
+    /// Per robot, per action: why it may not be given the action for now.
+    pub(crate) robot_blocked: Vec<Vec<Option<Block>>>,
     /// The onset speed's crossing time of the nominal stroke, to start stroke clocks.
     onset_lead_s: f64,
     /// The last onset: when, and where the hand was.
@@ -266,13 +276,17 @@ impl<'a> Belief<'a> {
 
     /// Robot `r` may not start `a` while robot `by` stays as it is: their paths would meet.
     pub fn robot_blocked_by(&mut self, r: usize, a: ActionId, by: usize) {
-        self.robot_blocked[r][a.0] = Some(by);
+        self.robot_blocked[r][a.0] = Some(Block::Arm(by));
     }
 
     /// Robot `by` moves on (starts or ends an action): what it blocked is open again.
     fn unblock(&mut self, by: usize) {
+        self.clear_blocks(Block::Arm(by));
+    }
+
+    fn clear_blocks(&mut self, which: Block) {
         for b in self.robot_blocked.iter_mut().flatten() {
-            if *b == Some(by) {
+            if *b == Some(which) {
                 *b = None;
             }
         }
@@ -296,6 +310,12 @@ impl<'a> Belief<'a> {
         if let Some(n) = self.hand_sample(&p.hand, carried) {
             noticed.push(n);
         }
+        let hand_free = noticed
+            .iter()
+            .any(|n| matches!(n, Noticed::HumanFinished(_) | Noticed::HumanGaveUp(_)));
+        if hand_free {
+            self.clear_blocks(Block::Human);
+        }
         noticed
     }
 
@@ -311,7 +331,10 @@ impl<'a> Belief<'a> {
                 Noticed::RobotFinished(e.robot, a)
             }
             Outcome::Conflict { .. } => {
+                // Someone took the part from under it: the hand has it, whatever the
+                // recognition says, until it is seen to finish or give up what it does.
                 let _ = self.progress.abandon(tree, a);
+                self.robot_blocked[e.robot][a.0] = Some(Block::Human);
                 Noticed::RobotConflict(e.robot, a)
             }
             _ => {
@@ -438,12 +461,15 @@ impl<'a> Belief<'a> {
             .recognizer
             .as_mut()
             .filter(|_| {
+                // Once the camera has seen the action's part lifted with the hand, only
+                // another part lifted with it renames the action.
                 self.current
                     .as_ref()
-                    .is_none_or(|c| c.phase != Phase::Carry)
+                    .is_none_or(|c| c.phase != Phase::Carry && !c.lifted)
             })
             .and_then(|r| r.observe(e))
             .map(ActionId);
+        let mut by_camera = false;
         if let Some(o) = carried {
             // An object moving with the hand names its action outright.
             let by_object = tree.ids().find(|a| {
@@ -451,6 +477,7 @@ impl<'a> Belief<'a> {
                     && tree.action(*a).capability.human
                     && !self.progress.is_done(*a)
             });
+            by_camera = by_object.is_some();
             named = by_object.or(named);
         }
         let new = named?;
@@ -465,6 +492,9 @@ impl<'a> Belief<'a> {
                 let _ = self.progress.abandon(tree, old);
                 let _ = self.progress.start(tree, new, Agent::Human);
                 self.retarget(new);
+                if let Some(c) = self.current.as_mut() {
+                    c.lifted = by_camera;
+                }
                 Some(Noticed::Revised { from: old, to: new })
             }
             None => {

@@ -221,7 +221,6 @@ fn run_loop(
             break;
         }
         meddle(&mut truth, &mut belief);
-        truth.worker_chooses(&log.view);
         let dt = truth.world().dt as f64;
         let decisions: Vec<_> = safety
             .iter_mut()
@@ -262,6 +261,8 @@ fn run_loop(
                 None => log.view = PlanView::default(),
             }
         }
+        // The worker chooses after the plan is made, so that at the start it has one.
+        truth.worker_chooses(&log.view);
     }
     let result = finish(truth, log, setup);
     recorder.end(&result);
@@ -611,11 +612,12 @@ mod tests {
         let cfg = EpisodeConfig::new(WorkerProfile::efficient(), Planner::Robust, 2);
         let mut dropped = false;
         let (r, _) = decisions(&setup, &cfg, &mut |t, _| {
-            if !dropped && t.time() > 2.5 {
+            // The first moment after 1.5 s that it holds its part.
+            if !dropped && t.time() > 1.5 {
                 dropped = t.drop_robot_grasp();
             }
         });
-        assert!(dropped, "the robot carried something at 2.5 s");
+        assert!(dropped, "the robot carried something after 1.5 s");
         assert!(r.completed, "{r:?}");
         assert!(r.failures.failed_actions >= 1, "{:?}", r.failures);
         each_action_done_once(&r);
@@ -662,6 +664,7 @@ mod tests {
         let (r, plans) = decisions(&setup, &cfg, &mut |t, _| {
             if std::mem::take(&mut first) {
                 t.force_choice = Some(id);
+                t.worker_chooses(&PlanView::default());
             }
         });
         assert_eq!(plans[0].robot_starts[0].action, target);
