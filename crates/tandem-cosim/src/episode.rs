@@ -668,7 +668,10 @@ mod tests {
             }
         });
         assert_eq!(plans[0].robot_starts[0].action, target);
-        assert!(r.failures.conflicts >= 1, "{:?}", r.failures);
+        // Stopped once, it is not sent back while the hand has the part (it was sent again
+        // and again, 7 times on this seed), and the camera's naming of the part sticks.
+        assert_eq!(r.failures.conflicts, 1, "{:?}", r.failures);
+        assert!(r.failures.revisions <= 1, "{:?}", r.failures);
         assert!(r.completed, "{r:?}");
         let l = r.actions.iter().find(|a| a.name == target).unwrap();
         assert_eq!(l.agent, tandem_task::Agent::Human, "{r:?}");
