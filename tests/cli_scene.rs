@@ -109,31 +109,26 @@ fn bad_generate_arguments_exit_2_with_one_line() {
     }
 }
 
-/// On the 20-action line of seed 2 the lazy worker of seed 4 gives up a grasp (the robot took the part)
-/// and starts its next reach with the hand down on the table, beside the arm: the hand rises to
-/// hover height as it goes, never in one step. (It used to jump 5 cm in one 4 ms step, 12 m/s,
-/// and the contact at that moment counted 2,600 N.)
+/// On the 20-action line of seed 2 a lazy worker (the first of seeds 0–19 to do so) gives up a
+/// grasp (the robot took the part) and starts its next reach with the hand down on the table,
+/// beside the arm: the hand rises to hover height as it goes, never in one step. (It used to
+/// jump 5 cm in one 4 ms step, 12 m/s, and the contact at that moment counted 2,600 N.)
 #[test]
 fn a_hand_that_gave_up_a_grasp_rises_smoothly() {
     let dir = std::env::temp_dir().join(format!("tandem_scene_lift_{}", std::process::id()));
     generate_line(&dir, "20", "2", "1");
     let trace = dir.join("trace.csv");
-    let run = tandem(&[
-        "run",
-        &dir.join("scene.toml").display().to_string(),
-        "--worker",
-        "lazy",
-        "--seed",
-        "4",
-        "--json",
-        "--trace",
-        &trace.display().to_string(),
-    ]);
-    let v = json_of(&run);
-    assert!(
-        v["conflicts"].as_u64().unwrap() > 0,
-        "a grasp must be given up: {v}"
-    );
+    let scene = dir.join("scene.toml").display().to_string();
+    let trace_arg = trace.display().to_string();
+    let v = (0..20)
+        .map(|seed| {
+            let seed = seed.to_string();
+            json_of(&tandem(&[
+                "run", &scene, "--worker", "lazy", "--seed", &seed, "--json", "--trace", &trace_arg,
+            ]))
+        })
+        .find(|v| v["conflicts"].as_u64().unwrap() > 0)
+        .expect("no lazy worker of 20 gave up a grasp");
     let text = std::fs::read_to_string(&trace).unwrap();
     let rows: Vec<[f64; 4]> = text
         .lines()

@@ -80,6 +80,11 @@ pub struct Unreachable {
 /// for a nearer one.
 pub const NEAR_SEED: f32 = 0.5;
 
+/// A distance as an integer key (micrometres), for sorting.
+fn ordered(d: f32) -> i64 {
+    (d * 1e6) as i64
+}
+
 /// The largest change of any joint between `a` and `b`.
 fn largest_change(a: &[f32], b: &[f32]) -> f32 {
     a.iter()
@@ -540,11 +545,12 @@ impl Arm {
     /// about the vertical), as near `seed` as can be found. Damped least squares converges
     /// locally, and from a seed far from the target it can settle in another branch (the elbow
     /// flipped, a wrist a turn away): a joint move between branches sweeps the tool far from
-    /// both ends. So the search starts from `seed`, the home pose, and the home pose with the
-    /// first joint turned to each of eight headings; each solution has its joints of more than
-    /// a turn's range brought within half a turn of the seed (the same pose), and the one
-    /// nearest the seed wins. A solution within [`NEAR_SEED`] of the seed in every joint is
-    /// taken at once: no other branch comes that close.
+    /// both ends. So two searches run: from `seed`, and from the home pose with the first
+    /// joint turned to whichever of eight headings puts the tool nearest the target (the home
+    /// pose's branch); each solution has its joints of more than a turn's range brought within
+    /// half a turn of the seed (the same pose), and the nearer to the seed wins. A first
+    /// solution within [`NEAR_SEED`] of the seed in every joint is taken at once. If neither
+    /// search succeeds, the home pose and the other headings are tried in turn.
     pub fn solve_ik(
         &self,
         bodies: &RigidBodySet,
@@ -554,28 +560,30 @@ impl Arm {
     ) -> Result<Vec<f32>, Unreachable> {
         let mut seeds = vec![seed.to_vec()];
         if self.home.len() == seed.len() {
-            seeds.push(self.home.clone());
-            if let Some(first) = self.joints.iter().position(|j| j.moves_tool) {
-                let j = &self.joints[first];
-                for k in 0..8 {
-                    let heading = -std::f32::consts::PI + k as f32 * std::f32::consts::FRAC_PI_4;
-                    let mut s = self.home.clone();
-                    s[first] = heading.clamp(j.lower, j.upper);
-                    seeds.push(s);
-                }
-            }
+            let mut headings = self.heading_seeds();
+            // Nearest the target first.
+            headings.sort_by_cached_key(|s| {
+                let at = self.tool_position_at(bodies, mb, s);
+                ordered((at - target).length())
+            });
+            let mut rest = vec![self.home.clone()];
+            rest.extend(headings.drain(1..));
+            seeds.extend(headings);
+            seeds.extend(rest);
         }
         let mut best = Unreachable {
             position_error: f32::INFINITY,
             tilt_error: f32::INFINITY,
         };
         let mut nearest: Option<(f32, Vec<f32>)> = None;
-        for s in &seeds {
+        for (i, s) in seeds.iter().enumerate() {
+            if i >= 2 && nearest.is_some() {
+                break;
+            }
             match self.solve_ik_from(bodies, mb, target, s) {
                 Ok(mut q) => {
                     self.wrap_toward(&mut q, seed);
-                    let far = largest_change(&q, seed);
-                    if far <= NEAR_SEED {
+                    if i == 0 && largest_change(&q, seed) <= NEAR_SEED {
                         return Ok(q);
                     }
                     let d: f32 = q.iter().zip(seed).map(|(a, b)| (a - b) * (a - b)).sum();
@@ -588,6 +596,23 @@ impl Arm {
             }
         }
         nearest.map(|n| n.1).ok_or(best)
+    }
+
+    /// The home pose with the first joint that moves the tool turned to each of eight
+    /// headings (within its limits).
+    fn heading_seeds(&self) -> Vec<Vec<f32>> {
+        let Some(first) = self.joints.iter().position(|j| j.moves_tool) else {
+            return Vec::new();
+        };
+        let j = &self.joints[first];
+        (0..8)
+            .map(|k| {
+                let heading = -std::f32::consts::PI + k as f32 * std::f32::consts::FRAC_PI_4;
+                let mut s = self.home.clone();
+                s[first] = heading.clamp(j.lower, j.upper);
+                s
+            })
+            .collect()
     }
 
     /// Brings each joint whose range spans more than a turn to within half a turn of `seed`
