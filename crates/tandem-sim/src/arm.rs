@@ -111,6 +111,9 @@ pub struct Arm {
     pub local_spheres: Vec<rapier3d::parry::bounding_volume::BoundingSphere>,
     /// The capsule around each collider, in its link's frame (for cheap distance bounds).
     pub local_capsules: Vec<crate::clearance::Capsule>,
+    /// Each collider's hull with its vertex graph, where it is a convex hull (for the exact
+    /// distance from the hand, [`crate::hull`]).
+    pub hulls: Vec<Option<std::sync::Arc<crate::hull::ClimbingHull>>>,
     /// Movable joints, in file order.
     pub joints: Vec<ArmJoint>,
     pub ee_body: RigidBodyHandle,
@@ -337,8 +340,18 @@ impl Arm {
                 crate::clearance::Capsule::around(c.shape()).moved(&local)
             })
             .collect();
+        let hulls = arm_colliders
+            .iter()
+            .map(|c| {
+                colliders[*c]
+                    .shape()
+                    .as_convex_polyhedron()
+                    .map(|h| std::sync::Arc::new(crate::hull::ClimbingHull::new(h)))
+            })
+            .collect();
         Ok(Arm {
             local_capsules,
+            hulls,
             name: robot.name.clone(),
             multibody: ee.multibody,
             links,

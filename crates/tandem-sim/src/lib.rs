@@ -5,6 +5,7 @@
 pub mod arm;
 pub mod clearance;
 pub mod drive;
+pub mod hull;
 mod lump;
 pub mod pick;
 pub mod resolve;

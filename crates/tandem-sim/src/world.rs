@@ -260,7 +260,7 @@ impl World {
         // table, and the arm is a reduced-coordinate multibody (no joint drift to correct).
         let params = IntegrationParameters {
             dt,
-            num_solver_iterations: 2,
+            num_solver_iterations: 1,
             ..IntegrationParameters::default()
         };
         let mut world = World {
@@ -460,11 +460,17 @@ impl World {
     pub fn separation_from(&self, arm: usize, center: Vector, radius: f32) -> f32 {
         let ball = rapier3d::parry::shape::Ball::new(radius);
         let at = Pose::from_translation(center);
-        // Nearest bounding sphere first; a collider whose sphere is farther than the best
-        // exact distance so far cannot be nearer.
-        let mut candidates: Vec<(f32, ColliderHandle)> = self.arms[arm]
-            .spheres(&self.colliders, self.carried_collider(arm))
-            .map(|(h, c, r)| ((c - center).length() - r - radius, h))
+        // Nearest capsule first; a collider whose capsule is farther than the best exact
+        // distance so far cannot be nearer.
+        let hand = crate::clearance::Capsule {
+            a: center,
+            b: center,
+            radius,
+        };
+        let mut candidates: Vec<(f32, ColliderHandle)> = self
+            .arm_capsules(arm)
+            .into_iter()
+            .map(|(h, c)| (c.distance(&hand), h))
             .collect();
         candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut best = f32::INFINITY;
@@ -473,7 +479,17 @@ impl World {
                 break;
             }
             let c = &self.colliders[h];
-            if let Ok(d) = rapier3d::parry::query::distance(&at, &ball, c.position(), c.shape()) {
+            let a = &self.arms[arm];
+            let hull = a
+                .colliders
+                .iter()
+                .position(|x| *x == h)
+                .and_then(|i| a.hulls[i].as_ref());
+            if let Some(hull) = hull {
+                best = best.min(hull.ball_distance(c.position(), center, radius));
+            } else if let Ok(d) =
+                rapier3d::parry::query::distance(&at, &ball, c.position(), c.shape())
+            {
                 best = best.min(d.distance);
             }
         }
