@@ -223,8 +223,9 @@ impl RobotState {
 /// One step of the monitor's reasoning.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SafetyDecision {
-    /// The separation the monitor measured (hand as seen), m.
-    pub separation_m: f64,
+    /// The separation the monitor measured (hand as seen), m: SSM only (PFL and off decide
+    /// without it).
+    pub separation_m: Option<f64>,
     /// S_p at the override chosen, m (0 outside SSM).
     pub protective_distance_m: f64,
     pub speed_override: f64,
@@ -276,7 +277,8 @@ impl SafetyMonitor {
         {
             self.recent.pop_front();
         }
-        let separation_m = robot.separation_from(hand, self.hand_radius_m);
+        let separation_m = (self.spec.mode == SafetyMode::Ssm)
+            .then(|| robot.separation_from(hand, self.hand_radius_m));
         let (wanted, protective) = match self.spec.mode {
             SafetyMode::Off => (1.0, 0.0),
             SafetyMode::Pfl => {
@@ -289,7 +291,7 @@ impl SafetyMonitor {
             }
             SafetyMode::Ssm => {
                 let sp = self.protective(robot.full_speed_mps());
-                let k = sp.largest_override(separation_m);
+                let k = sp.largest_override(separation_m.unwrap_or(f64::INFINITY));
                 (k, sp.at(k))
             }
         };

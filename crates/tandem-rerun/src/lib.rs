@@ -21,7 +21,7 @@
 //! | `plots/robot/{estimate_s,executed_s}` | at the end of each robot action: the duration the planner was given, the executed one |
 //! | `plots/robot/sigma_s` | at each plan that starts a robot action: the timing model's σ (3σ half-width) for it |
 //! | `plots/separation_m` | the hand's true distance to the nearest arm link or the part the arm carries |
-//! | `plots/safety/{monitor_separation_m,protective_distance_m,speed_override,robot_speed_mps}` | every frame: the separation the safety monitor measured (the hand as seen), S_p (SSM), the speed override, the arm's fastest point speed |
+//! | `plots/safety/{monitor_separation_m,protective_distance_m,speed_override,robot_speed_mps}` | every frame: the separation the safety monitor measured (the hand as seen; SSM only), S_p (SSM), the speed override, the arm's fastest point speed |
 //! | `plots/safety/contact_force_n` | at each contact onset: the transient force against the hand (also a `log` line) |
 //! | `schedule/LANE`, `schedule/assignment` | at each plan: the planned schedule, one lane per agent (x: seconds from now), and the assignment as text |
 //! | `log` | recognitions, revisions, plans, conflicts, failures |
@@ -186,7 +186,9 @@ impl RerunRecorder {
         }
         if let Some(s) = self.safety {
             let d = s.decision;
-            self.scalar("plots/safety/monitor_separation_m", d.separation_m);
+            if let Some(separation) = d.separation_m {
+                self.scalar("plots/safety/monitor_separation_m", separation);
+            }
             self.scalar(
                 "plots/safety/protective_distance_m",
                 d.protective_distance_m,

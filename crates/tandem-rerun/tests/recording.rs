@@ -118,7 +118,6 @@ fn a_recording_holds_the_scene_the_planners_mind_and_the_schedule() {
         "plots/robot/executed_s",
         "plots/separation_m",
         "plots/robot/sigma_s",
-        "plots/safety/monitor_separation_m",
         "plots/safety/protective_distance_m",
         "plots/safety/speed_override",
         "plots/safety/robot_speed_mps",
