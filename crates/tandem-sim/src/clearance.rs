@@ -92,6 +92,18 @@ impl Capsule {
         )
     }
 
+    /// The distance from a point to the capsule (0 inside it).
+    pub fn distance_to_point(&self, p: Vector) -> f32 {
+        let ab = self.b - self.a;
+        let length2 = ab.length_squared();
+        let t = if length2 > 0.0 {
+            ((p - self.a).dot(ab) / length2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        ((p - (self.a + ab * t)).length() - self.radius).max(0.0)
+    }
+
     /// The distance between two capsules (0 where they overlap).
     pub fn distance(&self, other: &Capsule) -> f32 {
         let (s, t) = closest_points_segment_segment_with_locations_nD(

@@ -49,6 +49,14 @@ pub enum WorldError {
     RobotCount { scene: usize, given: usize },
 }
 
+/// The distance from a ball to a collider by parry's query (0 when they overlap).
+fn ball_distance(c: &Collider, center: Vector, radius: f32) -> f32 {
+    let ball = rapier3d::parry::shape::Ball::new(radius);
+    let at = Pose::from_translation(center);
+    rapier3d::parry::query::distance(&at, &ball, c.position(), c.shape())
+        .map_or(f32::INFINITY, |d| d.distance)
+}
+
 /// How close a hand or tool must come to an object's top to take it, metres.
 pub const CONTACT_TOLERANCE: f32 = 0.01;
 /// An object counts as at rest below this speed, m/s.
@@ -256,11 +264,15 @@ impl World {
             .collect::<Result<Vec<_>, _>>()?;
 
         let dt = (1.0 / spec.physics.rate_hz) as f32;
-        // Two solver iterations at 240 Hz: the steps are short, the contacts are boxes resting on a
-        // table, and the arm is a reduced-coordinate multibody (no joint drift to correct).
+        // One substep per step (at 240 Hz, rapier's default substep length): the contacts are
+        // boxes resting on a table, and the arm is a reduced-coordinate multibody (no joint
+        // drift to correct). No continuous collision detection: the arm's colliders touch
+        // nothing, and a falling part moves a few millimetres a step against a table centimetres
+        // thick, well within the contact prediction distance.
         let params = IntegrationParameters {
             dt,
             num_solver_iterations: 1,
+            max_ccd_substeps: 0,
             ..IntegrationParameters::default()
         };
         let mut world = World {
@@ -458,39 +470,36 @@ impl World {
     /// object it carries, metres (0 when they overlap): the separation of speed and separation
     /// monitoring, for the hand where it is, or where a sensor saw it.
     pub fn separation_from(&self, arm: usize, center: Vector, radius: f32) -> f32 {
-        let ball = rapier3d::parry::shape::Ball::new(radius);
-        let at = Pose::from_translation(center);
-        // Nearest capsule first; a collider whose capsule is farther than the best exact
-        // distance so far cannot be nearer.
-        let hand = crate::clearance::Capsule {
-            a: center,
-            b: center,
-            radius,
+        // The capsule around a collider bounds its distance from below: the collider of the
+        // nearest capsule is measured first, then only those whose bound is below the best
+        // distance so far. (No list is built: this runs twice a step.)
+        let a = &self.arms[arm];
+        let bound = |i: usize| {
+            let body = self.colliders[a.colliders[i]].parent()?;
+            let capsule = a.local_capsules[i].moved(self.bodies[body].position());
+            Some(capsule.distance_to_point(center) - radius)
         };
-        let mut candidates: Vec<(f32, ColliderHandle)> = self
-            .arm_capsules(arm)
-            .into_iter()
-            .map(|(h, c)| (c.distance(&hand), h))
-            .collect();
-        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut best = f32::INFINITY;
-        for (bound, h) in candidates {
-            if bound >= best {
-                break;
+        let exact = |i: usize| {
+            let c = &self.colliders[a.colliders[i]];
+            match &a.hulls[i] {
+                Some(hull) => hull.ball_distance(c.position(), center, radius),
+                None => ball_distance(c, center, radius),
             }
+        };
+        let nearest = (0..a.colliders.len())
+            .filter_map(|i| Some((bound(i)?, i)))
+            .min_by(|x, y| x.0.total_cmp(&y.0));
+        let mut best = nearest.map_or(f32::INFINITY, |(_, i)| exact(i));
+        for i in 0..a.colliders.len() {
+            if Some(i) != nearest.map(|n| n.1) && bound(i).is_some_and(|b| b < best) {
+                best = best.min(exact(i));
+            }
+        }
+        if let Some(h) = self.carried_collider(arm) {
             let c = &self.colliders[h];
-            let a = &self.arms[arm];
-            let hull = a
-                .colliders
-                .iter()
-                .position(|x| *x == h)
-                .and_then(|i| a.hulls[i].as_ref());
-            if let Some(hull) = hull {
-                best = best.min(hull.ball_distance(c.position(), center, radius));
-            } else if let Ok(d) =
-                rapier3d::parry::query::distance(&at, &ball, c.position(), c.shape())
-            {
-                best = best.min(d.distance);
+            let capsule = crate::clearance::Capsule::around(c.shape()).moved(c.position());
+            if capsule.distance_to_point(center) - radius < best {
+                best = best.min(ball_distance(c, center, radius));
             }
         }
         best
