@@ -223,17 +223,38 @@ impl Adapter {
 
     /// Updates β with one observation of `stroke` (the nominal stroke toward the current goal):
     /// the damped step of eq. 4 on the velocity error, then the scene step of eq. 5 on K.
-    pub fn observe(&mut self, stroke: &Stroke, obs: &Observation) -> UpdateReport {
+    pub fn observe(&mut self, stroke: &Stroke, obs: &Observation) {
+        self.update(stroke, obs, None);
+    }
+
+    /// As [`Adapter::observe`], and reports K before the update and after each of its two
+    /// steps (two more evaluations of K per axis, for analysis).
+    pub fn observe_reporting(&mut self, stroke: &Stroke, obs: &Observation) -> UpdateReport {
+        let mut report = UpdateReport {
+            k_before: 0.0,
+            k_velocity_step: 0.0,
+            k_after: 0.0,
+        };
+        self.update(stroke, obs, Some(&mut report));
+        report
+    }
+
+    fn update(
+        &mut self,
+        stroke: &Stroke,
+        obs: &Observation,
+        mut report: Option<&mut UpdateReport>,
+    ) {
         let c = self.config;
         let dt = self.last_t.map_or(0.0, |last| (obs.t - last).max(0.0));
         self.last_t = Some(obs.t);
         let keep = (-dt / c.spread_time_s).exp();
-        let (mut k_before, mut k_velocity_step, mut k_after) = (0.0, 0.0, 0.0);
         for (axis, nominal) in stroke.axes.iter().enumerate() {
             let (to_go, v) = (obs.to_go[axis], obs.velocity[axis]);
             let mut b = self.beta[axis].to_array();
-            let (k0, _) = scene_objective(nominal, &Beta::from_array(b), obs.t, to_go, v, &c);
-            k_before += k0;
+            if let Some(r) = report.as_deref_mut() {
+                r.k_before += scene_objective(nominal, &self.beta[axis], obs.t, to_go, v, &c).0;
+            }
 
             // Eq. 4: β ← β − (v̂ − v) ∇v̂ ⊘ ((∇v̂)² + λ).
             let (vh, dv) = velocity_gradient(nominal, &Beta::from_array(b), obs.t);
@@ -243,12 +264,14 @@ impl Adapter {
             self.step(&mut b, steps);
             // Eq. 5 on K, as a descent: β ← β − K ∇K ⊘ ((∇K)² + λ'). (The paper prints +.)
             let (k, dk) = scene_objective(nominal, &Beta::from_array(b), obs.t, to_go, v, &c);
-            k_velocity_step += k;
             let steps: [f64; 3] =
                 std::array::from_fn(|j| -k * dk[j] / (dk[j] * dk[j] + c.scene_damping[j]));
             self.step(&mut b, steps);
             let beta = Beta::from_array(b);
-            k_after += scene_objective(nominal, &beta, obs.t, to_go, v, &c).0;
+            if let Some(r) = report.as_deref_mut() {
+                r.k_velocity_step += k;
+                r.k_after += scene_objective(nominal, &beta, obs.t, to_go, v, &c).0;
+            }
             if dt > 0.0 {
                 let before = self.beta[axis].to_array();
                 let pull = &mut self.pull[axis];
@@ -262,11 +285,6 @@ impl Adapter {
             self.pull_weight = keep * self.pull_weight + (1.0 - keep);
         }
         self.updates += 1;
-        UpdateReport {
-            k_before,
-            k_velocity_step,
-            k_after,
-        }
     }
 
     /// Adds `steps` to β, each within its step limit and bounds (a non-finite step is skipped).

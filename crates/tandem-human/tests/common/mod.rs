@@ -69,7 +69,7 @@ pub fn adapt_reach(
                 to_go: vec![g.object[0] - e.position[0], g.object[1] - e.position[1]],
                 velocity: e.velocity.to_vec(),
             };
-            let r = adapter.observe(&stroke, &obs);
+            let r = adapter.observe_reporting(&stroke, &obs);
             ks.push(r);
             seen.push(obs);
         }
