@@ -179,16 +179,25 @@ impl Arm {
                 }
             }
         }
-        // The carried collider moves with the end effector.
-        let owner = |h: &ColliderHandle| {
-            if Some(*h) == extra {
-                Some(self.ee_body)
-            } else {
-                colliders[*h].parent()
-            }
-        };
+        // Each sphere with the body it rides on (the carried collider moves with the end
+        // effector), placed once.
+        let spheres: Vec<(Option<RigidBodyHandle>, Vector, f32)> = self
+            .spheres(colliders, extra)
+            .map(|(h, center, radius)| {
+                let owner = if Some(h) == extra {
+                    Some(self.ee_body)
+                } else {
+                    colliders[h].parent()
+                };
+                (owner, center, radius)
+            })
+            .collect();
         let mut fastest: f32 = 0.0;
         for link in multibody.links() {
+            let handle = link.rigid_body_handle();
+            if !spheres.iter().any(|s| s.0 == Some(handle)) {
+                continue;
+            }
             let jac = multibody.body_jacobian(link.link_id());
             if jac.ncols() != ndofs {
                 continue;
@@ -199,13 +208,9 @@ impl Arm {
             }
             let lin = Vector::new(twist[0], twist[1], twist[2]);
             let ang = Vector::new(twist[3], twist[4], twist[5]);
-            let handle = link.rigid_body_handle();
             let com = bodies[handle].center_of_mass();
-            for (h, center, radius) in self.spheres(colliders, extra) {
-                if owner(&h) != Some(handle) {
-                    continue;
-                }
-                let at_center = lin + ang.cross(center - com);
+            for (_, center, radius) in spheres.iter().filter(|s| s.0 == Some(handle)) {
+                let at_center = lin + ang.cross(*center - com);
                 fastest = fastest.max(at_center.length() + ang.length() * radius);
             }
         }

@@ -472,7 +472,7 @@ impl World {
     pub fn separation_from(&self, arm: usize, center: Vector, radius: f32) -> f32 {
         // The capsule around a collider bounds its distance from below: the collider of the
         // nearest capsule is measured first, then only those whose bound is below the best
-        // distance so far. (No list is built: this runs twice a step.)
+        // distance so far.
         let a = &self.arms[arm];
         let bound = |i: usize| {
             let body = self.colliders[a.colliders[i]].parent()?;
@@ -486,12 +486,13 @@ impl World {
                 None => ball_distance(c, center, radius),
             }
         };
-        let nearest = (0..a.colliders.len())
-            .filter_map(|i| Some((bound(i)?, i)))
+        let bounds: Vec<Option<f32>> = (0..a.colliders.len()).map(bound).collect();
+        let nearest = (0..bounds.len())
+            .filter_map(|i| Some((bounds[i]?, i)))
             .min_by(|x, y| x.0.total_cmp(&y.0));
         let mut best = nearest.map_or(f32::INFINITY, |(_, i)| exact(i));
-        for i in 0..a.colliders.len() {
-            if Some(i) != nearest.map(|n| n.1) && bound(i).is_some_and(|b| b < best) {
+        for (i, b) in bounds.iter().enumerate() {
+            if Some(i) != nearest.map(|n| n.1) && b.is_some_and(|b| b < best) {
                 best = best.min(exact(i));
             }
         }
