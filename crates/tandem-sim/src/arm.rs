@@ -85,8 +85,8 @@ fn ordered(d: f32) -> i64 {
     (d * 1e6) as i64
 }
 
-/// The largest change of any joint between `a` and `b`.
-fn largest_change(a: &[f32], b: &[f32]) -> f32 {
+/// The largest change of any joint between `a` and `b` (rad or m).
+pub fn largest_change(a: &[f32], b: &[f32]) -> f32 {
     a.iter()
         .zip(b)
         .map(|(x, y)| (x - y).abs())

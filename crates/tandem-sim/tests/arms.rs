@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use rapier3d::prelude::*;
+use tandem_sim::arm::largest_change;
 use tandem_sim::clearance::{densify, keeps_clear, sweep, Capsule, PathPoint, ARM_CLEARANCE_M};
 use tandem_sim::pick::{true_positions, PickPlace};
 use tandem_sim::scene::Scene;
@@ -186,14 +187,6 @@ home = [0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785]
     );
     assert!(went > 0.05, "the Panda moved only {went} rad");
     assert!(w.arm_arm_distance.is_finite() && w.arm_arm_distance > 0.0);
-}
-
-/// The largest change of any joint between two joint vectors.
-fn largest_change(a: &[f32], b: &[f32]) -> f32 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f32::max)
 }
 
 /// The sweep's one-pass forward kinematics places every link where rapier's own forward

@@ -503,7 +503,7 @@ fn an_idle_arm_sleeps_still_and_its_next_motion_wakes_it() {
 /// The lowest height (m) the tool reaches on the straight joint move from `a` to `b`, sampled
 /// every 0.02 rad of the joint that moves most.
 fn lowest_tool_height(w: &World, a: &[f32], b: &[f32]) -> f32 {
-    let n = ((largest_joint_change(a, b) / 0.02).ceil() as usize).max(1);
+    let n = ((tandem_sim::arm::largest_change(a, b) / 0.02).ceil() as usize).max(1);
     (0..=n)
         .map(|k| {
             let s = k as f32 / n as f32;
@@ -513,13 +513,6 @@ fn lowest_tool_height(w: &World, a: &[f32], b: &[f32]) -> f32 {
                 .z
         })
         .fold(f32::INFINITY, f32::min)
-}
-
-fn largest_joint_change(a: &[f32], b: &[f32]) -> f32 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f32::max)
 }
 
 /// A carry is one straight joint move between the poses 10 cm above the pick and the place.
