@@ -80,11 +80,6 @@ pub struct Unreachable {
 /// for a nearer one.
 pub const NEAR_SEED: f32 = 0.5;
 
-/// A distance as an integer key (micrometres), for sorting.
-fn ordered(d: f32) -> i64 {
-    (d * 1e6) as i64
-}
-
 /// The largest change of any joint between `a` and `b` (rad or m).
 pub fn largest_change(a: &[f32], b: &[f32]) -> f32 {
     a.iter()
@@ -573,16 +568,17 @@ impl Arm {
     ) -> Result<Vec<f32>, Unreachable> {
         let mut seeds = vec![seed.to_vec()];
         if self.home.len() == seed.len() {
-            let mut headings = self.heading_seeds();
-            // Nearest the target first.
-            headings.sort_by_cached_key(|s| {
-                let at = self.tool_position_at(bodies, mb, s);
-                ordered((at - target).length())
-            });
-            let mut rest = vec![self.home.clone()];
-            rest.extend(headings.drain(1..));
+            // The headings nearest the target first.
+            let mut headings: Vec<(f32, Vec<f32>)> = self
+                .heading_seeds()
+                .into_iter()
+                .map(|s| ((self.tool_position_at(bodies, mb, &s) - target).length(), s))
+                .collect();
+            headings.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let mut headings = headings.into_iter().map(|h| h.1);
+            seeds.extend(headings.next());
+            seeds.push(self.home.clone());
             seeds.extend(headings);
-            seeds.extend(rest);
         }
         let mut best = Unreachable {
             position_error: f32::INFINITY,
