@@ -669,7 +669,8 @@ mod tests {
         });
         assert_eq!(plans[0].robot_starts[0].action, target);
         // Stopped once, it is not sent back while the hand has the part (it was sent again
-        // and again, 7 times on this seed), and the camera's naming of the part sticks.
+        // and again, 7 times on this seed), and the camera's naming of the part sticks (the
+        // recogniser renamed it 17 times).
         assert_eq!(r.failures.conflicts, 1, "{:?}", r.failures);
         assert!(r.failures.revisions <= 1, "{:?}", r.failures);
         assert!(r.completed, "{r:?}");
