@@ -651,6 +651,27 @@ mod tests {
         each_action_done_once(&wrong);
     }
 
+    /// The worker sees the first plan before it starts: it never goes first for the action
+    /// that plan sends the robot to. (Choosing before any plan, the efficient worker took the
+    /// fan on seed 0, and the first plan sent the robot for it too.)
+    #[test]
+    fn the_worker_starts_from_the_first_plan() {
+        let setup = setup();
+        for seed in 0..6 {
+            let cfg = EpisodeConfig::new(WorkerProfile::efficient(), Planner::Robust, seed);
+            let (r, plans) = decisions(&setup, &cfg, &mut |_, _| {});
+            let robot_first = &plans[0].robot_starts[0].action;
+            let human_first = r
+                .actions
+                .iter()
+                .filter(|a| a.agent == tandem_task::Agent::Human)
+                .min_by(|a, b| a.start_s.total_cmp(&b.start_s))
+                .map(|a| a.name.clone());
+            assert_ne!(human_first.as_ref(), Some(robot_first), "seed {seed}");
+            assert_eq!(r.failures.conflicts, 0, "seed {seed}: {:?}", r.failures);
+        }
+    }
+
     #[test]
     fn a_robot_sent_for_what_the_human_took_stops_and_nothing_is_done_twice() {
         let setup = setup();
