@@ -375,21 +375,29 @@ fn slope_speed(samples: &VecDeque<(f64, [f64; 3])>) -> f64 {
     if n < 3 {
         return 0.0;
     }
-    let t_mean = samples.iter().map(|s| s.0).sum::<f64>() / n as f64;
-    let var: f64 = samples.iter().map(|s| (s.0 - t_mean).powi(2)).sum();
+    // Two passes: the means, then the (co)variances. (Each sum runs in sample order, from
+    // −0.0 as `Iterator::sum` does.)
+    let (mut t_sum, mut p_sum) = (-0.0, [-0.0; 3]);
+    for (t, p) in samples {
+        t_sum += t;
+        for axis in 0..3 {
+            p_sum[axis] += p[axis];
+        }
+    }
+    let t_mean = t_sum / n as f64;
+    let p_mean = p_sum.map(|s| s / n as f64);
+    let (mut var, mut cov) = (-0.0, [-0.0; 3]);
+    for (t, p) in samples {
+        let dt = t - t_mean;
+        var += dt.powi(2);
+        for axis in 0..3 {
+            cov[axis] += dt * (p[axis] - p_mean[axis]);
+        }
+    }
     if var <= 0.0 {
         return 0.0;
     }
-    let mut v2 = 0.0;
-    for axis in 0..3 {
-        let p_mean = samples.iter().map(|s| s.1[axis]).sum::<f64>() / n as f64;
-        let cov: f64 = samples
-            .iter()
-            .map(|s| (s.0 - t_mean) * (s.1[axis] - p_mean))
-            .sum();
-        v2 += (cov / var).powi(2);
-    }
-    v2.sqrt()
+    cov.iter().map(|c| (c / var).powi(2)).sum::<f64>().sqrt()
 }
 
 /// What really happened between the hand and the arm over an episode (from the truth, for

@@ -110,6 +110,15 @@ pub(crate) struct Happened {
     pub human_failed: bool,
 }
 
+/// A motion an idle robot planned in one step, from the sightings `seen`.
+struct PlannedNow {
+    step: u64,
+    robot: usize,
+    action: ActionId,
+    seen: Vec<[f64; 3]>,
+    pick: PickPlace,
+}
+
 pub(crate) struct Truth<'a> {
     setup: &'a Setup,
     world: World,
@@ -124,6 +133,9 @@ pub(crate) struct Truth<'a> {
     records: Vec<ActionRecord>,
     intervals: Vec<HumanInterval>,
     tally: SafetyTally,
+    /// The motions idle robots planned this step (for their timing), for a start in the same
+    /// step to take instead of planning again.
+    planned_now: Vec<PlannedNow>,
     /// Tests: a displacement of the hand along x, metres.
     #[cfg(test)]
     hand_offset_x: f32,
@@ -161,6 +173,7 @@ impl<'a> Truth<'a> {
             records: Vec::new(),
             intervals: Vec::new(),
             tally: SafetyTally::new(setup.safety.mode, setup.robots.len()),
+            planned_now: Vec::new(),
             #[cfg(test)]
             hand_offset_x: 0.0,
             #[cfg(test)]
@@ -192,16 +205,52 @@ impl<'a> Truth<'a> {
     /// (`seen`, by object index) — no physics is stepped, and the truth's object poses play
     /// no part. `None`: it cannot plan it.
     /// A busy arm's next motion is planned from where its present one ends.
-    pub(crate) fn robot_planned(&self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Option<f64> {
+    pub(crate) fn robot_planned(
+        &mut self,
+        r: usize,
+        a: ActionId,
+        seen: &[[f64; 3]],
+    ) -> Option<f64> {
         let l = &self.setup.layout;
-        let seen = as_vectors(seen);
-        let start = match self.robots[r].as_ref().and_then(|j| j.pick.final_joints()) {
+        let objects = as_vectors(seen);
+        let busy_until = self.robots[r].as_ref().and_then(|j| j.pick.final_joints());
+        let start = match busy_until {
             Some(end) => end.to_vec(),
             None => self.world.arms[r].joint_positions(&self.world.multibody_joints),
         };
-        PickPlace::plan_from(&self.world, r, &start, l.object[a.0], &l.area[a.0], &seen)
-            .ok()
-            .map(|p| p.planned_s() as f64)
+        let idle = busy_until.is_none();
+        let pick = PickPlace::plan_from(
+            &self.world,
+            r,
+            &start,
+            l.object[a.0],
+            &l.area[a.0],
+            &objects,
+        )
+        .ok()?;
+        let planned_s = pick.planned_s() as f64;
+        if idle {
+            let step = self.world.steps;
+            self.planned_now.retain(|p| p.step == step);
+            self.planned_now.push(PlannedNow {
+                step,
+                robot: r,
+                action: a,
+                seen: seen.to_vec(),
+                pick,
+            });
+        }
+        Some(planned_s)
+    }
+
+    /// The plan robot `r` made of `a` this step from the same sightings, if any: planning
+    /// again from the same arm pose and sightings would give the same motion.
+    fn take_planned_now(&mut self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Option<PickPlace> {
+        let step = self.world.steps;
+        let i = self.planned_now.iter().position(|p| {
+            p.step == step && p.robot == r && p.action == a && p.seen.as_slice() == seen
+        })?;
+        Some(self.planned_now.swap_remove(i).pick)
     }
 
     /// Starts robot `r` on an action planned from the objects as seen. An action it cannot
@@ -213,14 +262,17 @@ impl<'a> Truth<'a> {
         seen: &[[f64; 3]],
     ) -> Result<(), Refusal> {
         let l = &self.setup.layout;
-        let pick = PickPlace::plan(
-            &self.world,
-            r,
-            l.object[a.0],
-            &l.area[a.0],
-            &as_vectors(seen),
-        )
-        .map_err(Refusal::Unplannable)?;
+        let pick = match self.take_planned_now(r, a, seen) {
+            Some(pick) => pick,
+            None => PickPlace::plan(
+                &self.world,
+                r,
+                l.object[a.0],
+                &l.area[a.0],
+                &as_vectors(seen),
+            )
+            .map_err(Refusal::Unplannable)?,
+        };
         let sweep = (self.robots.len() > 1).then(|| {
             let path = densify(&pick.remaining_path(&self.world));
             sweep(&self.world, r, &path)
