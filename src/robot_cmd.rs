@@ -122,7 +122,7 @@ pub fn run(path: &Path, json: bool) -> Result<(), UsageError> {
         }
     }
     if !summary.links_without_inertial.is_empty() {
-        println!("links without <inertial> (mass from collision geometry at 1000 kg/m³, else 0.01 kg): {}", summary.links_without_inertial.join(", "));
+        println!("links without <inertial> (mass from collision geometry at 1000 kg/m³; a body left with no mass gets 0.01 kg): {}", summary.links_without_inertial.join(", "));
     }
     for w in summary.warnings {
         eprintln!("warning: {w}");

@@ -34,7 +34,8 @@ const STIFFNESS: f32 = 2500.0;
 const DAMPING: f32 = 100.0;
 /// Velocity limit for joints whose URDF gives none, rad/s or m/s.
 pub const DEFAULT_VELOCITY: f32 = 1.0;
-/// Mass of a link with neither `<inertial>` nor collision geometry, kg.
+/// Mass of a body that nothing gives mass to (no link it carries has `<inertial>` or
+/// collision geometry), kg.
 pub const EMPTY_LINK_MASS: f32 = 0.01;
 /// Density that gives mass to links without `<inertial>` from their collision geometry, kg/m³.
 pub const LINK_DENSITY: f32 = 1000.0;

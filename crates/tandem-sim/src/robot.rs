@@ -153,7 +153,8 @@ pub struct RobotModel {
     /// Collision shapes per link, in `urdf.links` order.
     pub shapes: Vec<Vec<LinkShape>>,
     pub meshes: Vec<MeshReport>,
-    /// Links with no `<inertial>` (or a zero mass): they get the default of [`crate::world`].
+    /// Links with no `<inertial>` (or a zero mass): their mass comes from their collision
+    /// geometry (see `crate::arm::LINK_DENSITY`).
     pub without_inertial: Vec<String>,
     pub warnings: Vec<String>,
     pub root: String,
