@@ -65,9 +65,13 @@ pub struct Row {
     /// The safety figures (see `tandem run --json`).
     pub protective_stops: usize,
     pub ssm_slowdown_s: f64,
+    pub below_protective_s: f64,
     pub contacts_while_moving: usize,
-    pub contacts_while_stopped: usize,
-    pub max_contact_force_n: f64,
+    pub contacts_while_standing: usize,
+    /// Contacts with a moving arm over their region's limit, and the largest force of one as
+    /// a fraction of its limit.
+    pub exceedances: usize,
+    pub max_force_fraction: f64,
     /// The episode's predictions of the human's remaining time: how many, Σ|error|, Σ error,
     /// how many within 3σ, how many made while the action was named right.
     pub predictions: usize,
@@ -96,11 +100,13 @@ impl Row {
             conflicts: r.failures.conflicts,
             revisions: r.failures.revisions,
             min_hand_arm_distance_m: r.safety.min_separation_m,
-            protective_stops: r.safety.protective_stops,
+            protective_stops: r.safety.separation_stops + r.safety.contact_stops,
             ssm_slowdown_s: r.safety.slowdown_s,
-            contacts_while_moving: r.safety.contacts_while_moving,
-            contacts_while_stopped: r.safety.contacts_while_stopped,
-            max_contact_force_n: r.safety.max_contact_force_n,
+            below_protective_s: r.safety.below_protective_s,
+            contacts_while_moving: r.safety.contacts_while_moving(),
+            contacts_while_standing: r.safety.contacts_while_standing(),
+            exceedances: r.safety.exceedances(),
+            max_force_fraction: r.safety.worst_force_fraction(),
             predictions: p.len(),
             abs_error_sum_s: p.iter().map(|q| (q.predicted_s - q.true_s).abs()).sum(),
             error_sum_s: p.iter().map(|q| q.predicted_s - q.true_s).sum(),

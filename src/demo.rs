@@ -227,40 +227,70 @@ fn horizon_problem(
     Problem::new(mode, DEFAULT_EPSILON, Some(current), actions)
 }
 
-/// The scene's safety settings and what they imply for its arm.
+/// The scene's safety settings and what they imply for its arms: the reaction time, the
+/// stopping tests, the regions' permissible speeds.
 fn print_safety(setup: &tandem_cosim::Setup) {
+    use tandem_cosim::{robot_effective_mass, ContactKind, RegionLimits};
     let s = &setup.safety;
-    let speed = match s.human_speed {
-        tandem_cosim::HumanSpeed::Iso => "ISO 13855 constant 1.6 m/s".to_string(),
-        tandem_cosim::HumanSpeed::Observed => {
-            format!("observed, at least {} m/s", s.human_speed_floor_mps)
-        }
-    };
-    let braking: Vec<String> = setup
-        .arms
-        .iter()
-        .map(|a| format!("{:.3}", a.braking_s))
-        .collect();
     println!(
-        "Safety: mode {} — hand speed {speed}; reaction T_r {} s; braking T_b {} s (the arm's \
-         time law); intrusion C {} m; uncertainties Z_d {} m, Z_r {} m; resume over {} s",
+        "Safety: mode {} — body speed v_h {} m/s (ISO 13855, approach within 500 mm); reaction \
+         T_r {:.4} s (tracker {} Hz + {} s latency, command {} s); intrusion C {} m; \
+         uncertainties Z_d {} m, Z_r {} m; resume over {} s, after a contact once {} m clear",
         s.mode.name(),
-        s.reaction_time_s,
-        braking.join(" / "),
+        s.human_speed_mps,
+        s.reaction_time_s(),
+        s.tracker_hz,
+        s.tracker_latency_s,
+        s.command_delay_s,
         s.intrusion_m,
-        s.hand_uncertainty_m,
+        s.tracker_uncertainty_m,
         s.robot_uncertainty_m,
-        s.resume_s
+        s.resume_s,
+        s.release_m
     );
-    for arm in &setup.arms {
+    for (i, arm) in setup.arms.iter().enumerate() {
+        let m = &arm.stopping;
+        let excess: Vec<String> = m
+            .points
+            .iter()
+            .map(|(k, lag, over)| format!("{:.0} %: +{lag:.3} s, +{over:.3} s", 100.0 * k))
+            .collect();
         println!(
-            "  PFL: hand force limit {} N, stiffness {} N/m, mass {} kg; arm moving mass {:.1} \
-             kg -> speed cap {:.2} m/s",
-            s.hand_force_limit_n,
-            s.hand_stiffness_n_per_m,
-            s.hand_mass_kg,
+            "  arm {i}: stopping tests (speed, payload kg: fastest point m/s, stop time s, stop \
+             distance m); T_s(k) = {:.3} k + lag, S_s(k) = k V ({:.3} k + overrun), lag and \
+             overrun: {}",
+            m.braking_s,
+            m.braking_s / 2.0,
+            excess.join(", ")
+        );
+        for t in &arm.stopping_tests {
+            println!(
+                "    {:>4.0} %, {:.2} kg: {:.2} m/s, {:.3} s, {:.3} m",
+                100.0 * t.speed_fraction,
+                t.payload_kg,
+                t.speed_mps,
+                t.stop_time_s,
+                t.stop_distance_m
+            );
+        }
+        let m_r = robot_effective_mass(arm.moving_mass_kg, 0.0);
+        let speeds: Vec<String> = tandem_sim::body::Region::ALL
+            .iter()
+            .map(|r| {
+                let l = RegionLimits::of(*r);
+                format!(
+                    "{} {:.2} ({:.2} clamped)",
+                    r.name(),
+                    l.permissible_speed(ContactKind::Transient, m_r),
+                    l.permissible_speed(ContactKind::Clamped, m_r)
+                )
+            })
+            .collect();
+        println!(
+            "    PFL: moving mass {:.1} kg (m_R {:.1} kg); permissible relative speeds m/s: {}",
             arm.moving_mass_kg,
-            s.pfl_speed_limit(arm.moving_mass_kg, 0.0)
+            m_r,
+            speeds.join(", ")
         );
     }
 }

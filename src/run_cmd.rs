@@ -31,11 +31,15 @@ struct Action<'a> {
 struct Safety {
     mode: &'static str,
     min_separation_m: f64,
-    protective_stops: usize,
+    /// Arm-seconds an arm moved with a body region closer than its protective distance.
+    below_protective_s: f64,
+    /// Protective stops (category 2) by cause.
+    stops: Stops,
     ssm_slowdown_s: f64,
     contacts_while_moving: usize,
-    contacts_while_stopped: usize,
-    max_contact_force_n: f64,
+    contacts_while_standing: usize,
+    exceedances: usize,
+    regions: Vec<RegionOut>,
     /// With several robots: the closest two arms came, and the starts held back because two
     /// arms' paths would meet.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -44,16 +48,54 @@ struct Safety {
     arm_path_waits: Option<usize>,
 }
 
+#[derive(Serialize)]
+struct Stops {
+    category: u8,
+    separation: usize,
+    contact: usize,
+}
+
+#[derive(Serialize)]
+struct RegionOut {
+    region: &'static str,
+    contacts: usize,
+    max_force_n: f64,
+    limit_n: f64,
+    clamped: usize,
+    exceedances: usize,
+    standing_contacts: usize,
+    max_standing_force_n: f64,
+}
+
 impl From<&SafetyReport> for Safety {
     fn from(s: &SafetyReport) -> Safety {
         Safety {
             mode: s.mode,
             min_separation_m: s.min_separation_m,
-            protective_stops: s.protective_stops,
+            below_protective_s: s.below_protective_s,
+            stops: Stops {
+                category: 2,
+                separation: s.separation_stops,
+                contact: s.contact_stops,
+            },
             ssm_slowdown_s: s.slowdown_s,
-            contacts_while_moving: s.contacts_while_moving,
-            contacts_while_stopped: s.contacts_while_stopped,
-            max_contact_force_n: s.max_contact_force_n,
+            contacts_while_moving: s.contacts_while_moving(),
+            contacts_while_standing: s.contacts_while_standing(),
+            exceedances: s.exceedances(),
+            regions: s
+                .regions
+                .iter()
+                .map(|r| RegionOut {
+                    region: r.region.name(),
+                    contacts: r.contacts,
+                    max_force_n: r.max_force_n,
+                    limit_n: r.limit_n,
+                    clamped: r.clamped,
+                    exceedances: r.exceedances,
+                    standing_contacts: r.standing_contacts,
+                    max_standing_force_n: r.max_standing_force_n,
+                })
+                .collect(),
             min_arm_separation_m: s.min_arm_separation_m,
             arm_path_waits: s.min_arm_separation_m.map(|_| s.arm_path_waits),
         }
@@ -216,7 +258,7 @@ pub fn run(
     }
     let f = &r.failures;
     println!(
-        "  closest hand–arm distance {:.3} m; recognised {} of {} human actions correctly ({} revised)",
+        "  closest body–arm distance {:.3} m; recognised {} of {} human actions correctly ({} revised)",
         r.safety.min_separation_m, r.recognized_correctly, r.recognized, f.revisions
     );
     println!(
@@ -225,15 +267,36 @@ pub fn run(
     );
     let s = &r.safety;
     println!(
-        "  safety ({}): {} protective stops, {:.2} s lost to slowing; contacts {} while the arm \
-         moved, {} while it stood (largest {:.1} N)",
+        "  safety ({}): {} separation and {} contact stops, {:.2} s lost to slowing, {:.3} s \
+         moving below S_p; contacts {} while the arm moved ({} over their limit, largest {:.0} % \
+         of its limit), {} while it stood",
         s.mode,
-        s.protective_stops,
+        s.separation_stops,
+        s.contact_stops,
         s.slowdown_s,
-        s.contacts_while_moving,
-        s.contacts_while_stopped,
-        s.max_contact_force_n
+        s.below_protective_s,
+        s.contacts_while_moving(),
+        s.exceedances(),
+        100.0 * s.worst_force_fraction(),
+        s.contacts_while_standing()
     );
+    for r in s
+        .regions
+        .iter()
+        .filter(|r| r.contacts + r.standing_contacts > 0)
+    {
+        println!(
+            "    {:<9} {} contacts ({} clamped), largest {:.0} N of {:.0} N; {} with a standing \
+             arm (largest {:.0} N)",
+            r.region.name(),
+            r.contacts,
+            r.clamped,
+            r.max_force_n,
+            r.limit_n,
+            r.standing_contacts,
+            r.max_standing_force_n
+        );
+    }
     if let Some(d) = s.min_arm_separation_m {
         println!(
             "  arms: closest {d:.3} m apart; {} starts held back (their paths would meet)",

@@ -38,11 +38,14 @@ pub struct CellSafety {
     /// Sums over the episodes.
     pub protective_stops: usize,
     pub contacts_while_moving: usize,
-    pub contacts_while_stopped: usize,
-    /// Mean time lost to the speed override per episode, s.
+    pub contacts_while_standing: usize,
+    pub exceedances: usize,
+    /// Mean time lost to the speed override per episode, s; the time an arm moved closer to a
+    /// region than its S_p, summed.
     pub mean_slowdown_s: f64,
-    /// The largest contact force of any episode, N.
-    pub max_contact_force_n: f64,
+    pub below_protective_s: f64,
+    /// The largest force of a contact with a moving arm, as a fraction of its limit.
+    pub max_force_fraction: f64,
     /// With several robots: the closest two arms came in any episode (m), and the starts held
     /// back because their paths would meet, per episode.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -60,9 +63,11 @@ fn cell_safety(rows: &[&Row]) -> CellSafety {
         min_separation_m: fold(|r| r.min_hand_arm_distance_m, f64::INFINITY, f64::min),
         protective_stops: sum(|r| r.protective_stops),
         contacts_while_moving: sum(|r| r.contacts_while_moving),
-        contacts_while_stopped: sum(|r| r.contacts_while_stopped),
+        contacts_while_standing: sum(|r| r.contacts_while_standing),
+        exceedances: sum(|r| r.exceedances),
         mean_slowdown_s: fold(|r| r.ssm_slowdown_s, 0.0, |a, b| a + b) / rows.len().max(1) as f64,
-        max_contact_force_n: fold(|r| r.max_contact_force_n, 0.0, f64::max),
+        below_protective_s: fold(|r| r.below_protective_s, 0.0, |a, b| a + b),
+        max_force_fraction: fold(|r| r.max_force_fraction, 0.0, f64::max),
         min_arm_separation_m: rows
             .iter()
             .filter_map(|r| r.min_arm_separation_m)
@@ -274,30 +279,37 @@ pub fn print_table(cells: &[Cell], pairs: &[Paired], calib: &[Calibration], seed
             paper
         );
     }
-    println!("Safety (contacts are counted at their onset; forces from the hand's stiffness):");
     println!(
-        "  {:<10} {:<9} {:>9} {:>6} {:>11} {:>15} {:>16} {:>8}",
+        "Safety (every body region against every arm; forces from each contact's dynamics, as a \
+         fraction of the region's limit):"
+    );
+    println!(
+        "  {:<10} {:<9} {:>9} {:>6} {:>11} {:>10} {:>15} {:>16} {:>10} {:>11}",
         "worker",
         "planner",
         "min sep m",
         "stops",
         "slowed s/ep",
+        "below S_p s",
         "contacts moving",
         "contacts standing",
-        "max N"
+        "max F/limit",
+        "exceedances"
     );
     for c in cells {
         let s = &c.safety;
         println!(
-            "  {:<10} {:<9} {:>9.3} {:>6} {:>11.2} {:>15} {:>16} {:>8.1}",
+            "  {:<10} {:<9} {:>9.3} {:>6} {:>11.2} {:>10.3} {:>15} {:>16} {:>10.2} {:>11}",
             c.worker,
             c.planner,
             s.min_separation_m,
             s.protective_stops,
             s.mean_slowdown_s,
+            s.below_protective_s,
             s.contacts_while_moving,
-            s.contacts_while_stopped,
-            s.max_contact_force_n
+            s.contacts_while_standing,
+            s.max_force_fraction,
+            s.exceedances
         );
     }
     if cells

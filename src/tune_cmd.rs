@@ -193,9 +193,9 @@ fn episodes(
         incomplete: results.iter().filter(|r| !r.completed).count(),
         ssm_slowdown_s: results.iter().map(|r| r.safety.slowdown_s).sum::<f64>()
             / results.len().max(1) as f64,
-        protective_stops: sum(|r| r.safety.protective_stops),
+        protective_stops: sum(|r| r.safety.separation_stops + r.safety.contact_stops),
         drops: sum(|r| r.failures.drops),
-        contacts_while_moving: sum(|r| r.safety.contacts_while_moving),
+        contacts_while_moving: sum(|r| r.safety.contacts_while_moving()),
         min_separation_m: results
             .iter()
             .map(|r| r.safety.min_separation_m)

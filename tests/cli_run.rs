@@ -132,31 +132,54 @@ fn run_traces_every_step_and_reports_safety() {
     let trace = std::env::temp_dir().join(format!("tandem_trace_{}.csv", std::process::id()));
     let path = trace.display().to_string();
     let out = tandem(&[
-        "run", "--worker", "lazy", "--seed", "1", "--safety", "ssm", "--trace", &path, "--json",
+        "run", "--worker", "lazy", "--seed", "1", "--safety", "pfl", "--trace", &path, "--json",
     ]);
     let v = json_of(&out);
     let s = &v["safety"];
-    assert_eq!(s["mode"], "ssm", "{s}");
+    assert_eq!(s["mode"], "pfl", "{s}");
     for key in [
         "min_separation_m",
-        "protective_stops",
+        "below_protective_s",
         "ssm_slowdown_s",
         "contacts_while_moving",
-        "contacts_while_stopped",
-        "max_contact_force_n",
+        "contacts_while_standing",
+        "exceedances",
     ] {
         assert!(s[key].is_number(), "{key}: {s}");
     }
-    assert_eq!(s["contacts_while_moving"], 0, "{s}");
-    assert!(s["ssm_slowdown_s"].as_f64().unwrap() > 0.0, "{s}");
+    assert_eq!(s["stops"]["category"], 2, "{s}");
+    assert!(s["stops"]["separation"].is_number() && s["stops"]["contact"].is_number());
+    // One entry per body region, each with the limit that applies to it.
+    let regions = s["regions"].as_array().unwrap();
+    let names: Vec<&str> = regions
+        .iter()
+        .map(|r| r["region"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["hand", "lower_arm", "upper_arm", "chest", "head"]);
+    let limit = |name: &str| {
+        regions.iter().find(|r| r["region"] == name).unwrap()["limit_n"]
+            .as_f64()
+            .unwrap()
+    };
+    assert_eq!(limit("hand"), 280.0);
+    assert_eq!(limit("head"), 130.0);
+    for r in regions {
+        for key in ["contacts", "max_force_n", "clamped", "standing_contacts"] {
+            assert!(r[key].is_number(), "{key}: {r}");
+        }
+        assert!(
+            r["max_force_n"].as_f64().unwrap() <= r["limit_n"].as_f64().unwrap(),
+            "{r}"
+        );
+    }
     let text = std::fs::read_to_string(&trace).unwrap();
     std::fs::remove_file(&trace).ok();
     let mut lines = text.lines();
     assert_eq!(
         lines.next(),
         Some(
-            "t,hand_x,hand_y,hand_z,robot_speed_mps,separation_m,protective_distance_m,\
-             speed_override,robot_state"
+            "t,hand_x,hand_y,hand_z,robot_speed_mps,separation_m,nearest_region,\
+             protective_distance_m,speed_override,robot_state,contact_n"
         )
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
@@ -167,21 +190,22 @@ fn run_traces_every_step_and_reports_safety() {
         "{} rows",
         rows.len()
     );
-    // On this desk SSM never lets the arm reach full speed (S_p at full speed exceeds the
-    // separations the hand leaves it): it is idle, slowed or stopped.
-    let states: std::collections::HashSet<&str> = rows.iter().map(|r| r[8]).collect();
-    for state in ["idle", "slowed", "stopped"] {
+    // PFL slows the arm near the person and stops it near the hand on the table.
+    let states: std::collections::HashSet<&str> = rows.iter().map(|r| r[9]).collect();
+    for state in ["idle", "moving", "slowed", "stopped"] {
         assert!(states.contains(state), "{state} never in {states:?}");
     }
-    assert!(states
-        .iter()
-        .all(|s| ["idle", "moving", "slowed", "stopped"].contains(s)));
+    let regions_seen: std::collections::HashSet<&str> = rows.iter().map(|r| r[6]).collect();
+    assert!(
+        regions_seen.len() >= 2,
+        "the nearest region changes: {regions_seen:?}"
+    );
     // The override is the monitor's: in [0, 1]; a working arm is stopped exactly at 0.
     for r in &rows {
-        let k: f64 = r[7].parse().unwrap();
+        let k: f64 = r[8].parse().unwrap();
         assert!((0.0..=1.0).contains(&k));
-        if r[8] != "idle" {
-            assert_eq!(r[8] == "stopped", k == 0.0, "{r:?}");
+        if r[9] != "idle" {
+            assert_eq!(r[9] == "stopped", k == 0.0, "{r:?}");
         }
     }
 }

@@ -109,8 +109,8 @@ fn bad_generate_arguments_exit_2_with_one_line() {
     }
 }
 
-/// On the 20-action line of seed 2 a lazy worker (the first of seeds 0–19 to do so) gives up a
-/// grasp (the robot took the part) and starts its next reach with the hand down on the table,
+/// On the 20-action line of seed 2 a lazy worker (seed 45, the only one of seeds 0–59 since
+/// the safety layer slows the arm near the person) gives up a grasp (the robot took the part) and starts its next reach with the hand down on the table,
 /// beside the arm: the hand rises to hover height as it goes, never in one step. (It used to
 /// jump 5 cm in one 4 ms step, 12 m/s, and the contact at that moment counted 2,600 N.)
 #[test]
@@ -120,7 +120,7 @@ fn a_hand_that_gave_up_a_grasp_rises_smoothly() {
     let trace = dir.join("trace.csv");
     let scene = dir.join("scene.toml").display().to_string();
     let trace_arg = trace.display().to_string();
-    let v = (0..20)
+    let v = (40..50)
         .map(|seed| {
             let seed = seed.to_string();
             json_of(&tandem(&[
@@ -128,7 +128,7 @@ fn a_hand_that_gave_up_a_grasp_rises_smoothly() {
             ]))
         })
         .find(|v| v["conflicts"].as_u64().unwrap() > 0)
-        .expect("no lazy worker of 20 gave up a grasp");
+        .expect("no lazy worker of seeds 40-49 gave up a grasp");
     let text = std::fs::read_to_string(&trace).unwrap();
     let rows: Vec<[f64; 4]> = text
         .lines()
@@ -152,9 +152,9 @@ fn a_hand_that_gave_up_a_grasp_rises_smoothly() {
         fastest < 2.0,
         "the hand moved at {fastest:.1} m/s between two steps"
     );
-    assert!(
-        v["safety"]["max_contact_force_n"].as_f64().unwrap() < 1000.0,
-        "{v}"
-    );
+    assert_eq!(v["safety"]["exceedances"], 0, "{v}");
+    for r in v["safety"]["regions"].as_array().unwrap() {
+        assert!(r["max_standing_force_n"].as_f64().unwrap() < 1000.0, "{r}");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }

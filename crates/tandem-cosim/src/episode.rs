@@ -9,10 +9,10 @@ use tandem_task::ActionId;
 use tandem_human::uncertainty::{Estimator, EstimatorConfig};
 
 use crate::belief::{Belief, Noticed};
+use crate::monitor::SafetyMonitor;
 use crate::perception::RobotEvent;
 use crate::plan::{plan, Busy, Decision, PlanEvent, PlanView, Planner};
 use crate::result::{truth_at, EpisodeResult, Failures, Prediction};
-use crate::safety::SafetyMonitor;
 use crate::setup::{CosimError, Setup};
 use crate::timing::RobotTiming;
 use crate::truth::{Refusal, SafetySample, Truth};
@@ -190,19 +190,22 @@ fn run_loop(
     let mut belief = Belief::new(setup, cfg.seed);
     let robots = setup.robots.len();
     let mut timing = vec![RobotTiming::new(); robots];
+    let dt = truth.world().dt as f64;
     let mut safety: Vec<SafetyMonitor> = setup
         .arms
         .iter()
         .map(|arm| {
             SafetyMonitor::new(
                 setup.safety.clone(),
-                arm.braking_s,
-                arm.moving_mass_kg,
+                setup.scene.spec.body,
                 setup.scene.spec.hand.radius,
+                arm.stopping.clone(),
+                arm.moving_mass_kg,
+                dt,
             )
         })
         .collect();
-    let mut hand_seen = setup.scene.spec.hand.start;
+    let mut sensed = vec![false; robots];
     let mut log = Log {
         robot_estimate: vec![None; robots],
         ..Log::default()
@@ -221,19 +224,21 @@ fn run_loop(
             break;
         }
         meddle(&mut truth, &mut belief);
-        let dt = truth.world().dt as f64;
+        let parts = parts_seen(setup, belief.objects_seen());
         let decisions: Vec<_> = safety
             .iter_mut()
             .enumerate()
-            .map(|(r, s)| s.decide(truth.time(), hand_seen, &truth.robot_self(r), dt))
+            .map(|(r, s)| s.decide(truth.time(), &parts, &truth.robot_self(r), sensed[r], dt))
             .collect();
         let (robot_events, happened, sample) = truth.step(&decisions, belief.objects_seen());
         recorder.safety(&sample);
         log.failures.conflicts += usize::from(happened.human_conflict);
         log.failures.failed_actions += usize::from(happened.human_failed);
         let percepts = truth.perceive(robot_events);
-        let h = &percepts.hand;
-        hand_seen = [h.position[0], h.position[1], h.height];
+        if let Some(frame) = &percepts.body {
+            safety.iter_mut().for_each(|s| s.observe(frame));
+        }
+        sensed.clone_from(&percepts.contact_sensed);
         for e in &percepts.robots {
             robot_ended(e, &mut log, &mut timing[e.robot], setup, recorder);
         }
@@ -267,6 +272,16 @@ fn run_loop(
     let result = finish(truth, log, setup);
     recorder.end(&result);
     Ok(result)
+}
+
+/// The parts as the camera last saw them, with their half extents (the robot knows the parts'
+/// sizes from the scene): for the monitor, which counts a part lifted beside the hand as the
+/// hand's.
+fn parts_seen(setup: &Setup, seen: &[[f64; 3]]) -> Vec<([f64; 3], [f64; 3])> {
+    seen.iter()
+        .zip(&setup.scene.spec.objects)
+        .map(|(c, o)| (*c, o.size.map(|s| s / 2.0)))
+        .collect()
 }
 
 /// The robots at work, as the planner sees them: what remains of the duration each was given.
@@ -452,8 +467,9 @@ fn dispatch(
 }
 
 /// Scores the episode against what really happened.
-fn finish(truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
+fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
     let completed = truth.all_done();
+    truth.close_contacts();
     let mut safety = truth.safety_tally().figures.clone();
     let (world, mut actions, intervals) = truth.into_history();
     if world.arms.len() > 1 {

@@ -35,7 +35,9 @@
 pub mod design {}
 
 mod belief;
+mod contact;
 mod episode;
+mod monitor;
 mod perception;
 mod plan;
 mod result;
@@ -45,13 +47,17 @@ mod timing;
 mod truth;
 
 pub use belief::{Belief, Noticed};
+pub use contact::{MOVING_MPS, STILL_MPS};
 pub use episode::{
     run_episode, run_recorded, BeliefSample, EpisodeConfig, NoRecorder, Recorder, Tee,
 };
-pub use perception::{HandSample, ObjectSighting, Percepts, RobotEvent, SensorConfig};
+pub use monitor::{RobotState, SafetyDecision, StopCause, CLAMP_HEIGHT_M};
+pub use perception::{BodyFrame, HandSample, ObjectSighting, Percepts, RobotEvent, SensorConfig};
 pub use plan::{Busy, PlanEvent, PlanView, Planner, RobotStart};
-pub use result::{ActionRecord, EpisodeResult, Failures, HumanInterval, Prediction, SafetyReport};
-pub use safety::{HumanSpeed, RobotState, SafetyDecision, SafetyMode, SafetySpec, STILL_MPS};
+pub use result::{
+    ActionRecord, EpisodeResult, Failures, HumanInterval, Prediction, RegionReport, SafetyReport,
+};
+pub use safety::{robot_effective_mass, ContactKind, RegionLimits, SafetyMode, SafetySpec};
 pub use setup::{ArmFigures, CosimError, Layout, Setup};
 pub use tandem_task::Agent;
 pub use timing::{RobotDuration, RobotTiming};

@@ -28,6 +28,15 @@ pub struct ObjectSighting {
     pub position: [f64; 3],
 }
 
+/// One frame of the skeleton tracker: the body's keypoints (hand, elbow, shoulder, neck,
+/// head, pelvis; [`tandem_sim::body::Keypoints`] order) with their noise, as captured at `t`
+/// (it arrives `tracker_latency_s` later).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyFrame {
+    pub t: f64,
+    pub keypoints: [[f64; 3]; tandem_sim::body::Keypoints::COUNT],
+}
+
 /// What the robot reports when one of its actions ends.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotEvent {
@@ -49,6 +58,11 @@ pub struct Percepts {
     pub objects: Option<Vec<ObjectSighting>>,
     /// The robots whose actions ended this step, each reporting its own.
     pub robots: Vec<RobotEvent>,
+    /// The tracker's frame that arrived this step, if one did.
+    pub body: Option<BodyFrame>,
+    /// The arms whose collision detection senses a contact (each arm's own joint torque
+    /// monitoring), by arm.
+    pub contact_sensed: Vec<bool>,
 }
 
 /// The sensors' settings.
@@ -60,6 +74,10 @@ pub struct SensorConfig {
     pub object_noise_m: f64,
     /// The camera's frame rate, Hz.
     pub camera_hz: f64,
+    /// The skeleton tracker: frame rate (Hz), latency (s), noise per coordinate (m).
+    pub tracker_hz: f64,
+    pub tracker_latency_s: f64,
+    pub tracker_noise_m: f64,
 }
 
 /// The sensors: seeded, so that the same episode sees the same noise.
@@ -70,10 +88,16 @@ pub(crate) struct Sensors {
     object: Normal<f64>,
     rng: ChaCha8Rng,
     next_frame_s: f64,
+    /// The tracker draws from its own generator, so that adding it changed no other noise.
+    tracker: Normal<f64>,
+    tracker_rng: ChaCha8Rng,
+    next_body_s: f64,
+    /// Frames captured and not yet delivered, oldest first.
+    in_transit: std::collections::VecDeque<BodyFrame>,
 }
 
 impl Sensors {
-    pub(crate) fn new(config: SensorConfig, seed: u64) -> Sensors {
+    pub(crate) fn new(config: SensorConfig, seed: u64, tracker_seed: u64) -> Sensors {
         let normal = |sd: f64| {
             Normal::new(0.0, sd.max(0.0)).unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("0"))
         };
@@ -82,12 +106,23 @@ impl Sensors {
             object: normal(config.object_noise_m),
             rng: ChaCha8Rng::seed_from_u64(seed),
             next_frame_s: 0.0,
+            tracker: normal(config.tracker_noise_m),
+            tracker_rng: ChaCha8Rng::seed_from_u64(tracker_seed),
+            next_body_s: 0.0,
+            in_transit: std::collections::VecDeque::new(),
             config,
         }
     }
 
-    /// Observes `world` as it is after a step.
-    pub(crate) fn sense(&mut self, world: &World, robots: Vec<RobotEvent>) -> Percepts {
+    /// Observes `world` and the body posed as `body` as they are after a step; `contacts`
+    /// is what each arm's collision detection senses.
+    pub(crate) fn sense(
+        &mut self,
+        world: &World,
+        body: &tandem_sim::body::Keypoints,
+        robots: Vec<RobotEvent>,
+        contact_sensed: Vec<bool>,
+    ) -> Percepts {
         let p = world.hand_position();
         let hand = HandSample {
             t: world.time,
@@ -110,10 +145,31 @@ impl Sensors {
                 })
                 .collect()
         });
+        if world.time >= self.next_body_s {
+            self.next_body_s = world.time + 1.0 / self.config.tracker_hz;
+            let keypoints = body.to_array().map(|p| {
+                [p.x, p.y, p.z].map(|v| v as f64 + self.tracker.sample(&mut self.tracker_rng))
+            });
+            self.in_transit.push_back(BodyFrame {
+                t: world.time,
+                keypoints,
+            });
+        }
+        let latency = self.config.tracker_latency_s;
+        let mut delivered = None;
+        while self
+            .in_transit
+            .front()
+            .is_some_and(|f| f.t + latency <= world.time + 1e-9)
+        {
+            delivered = self.in_transit.pop_front();
+        }
         Percepts {
             hand,
             objects,
             robots,
+            body: delivered,
+            contact_sensed,
         }
     }
 }

@@ -19,22 +19,88 @@ pub struct ActionRecord {
     pub tracking_error_rad: Option<f64>,
 }
 
-/// The safety figures of an episode (what really happened between the hand and the arm).
+/// The safety figures of an episode (what really happened between the body and the arms).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SafetyReport {
     /// `ssm`, `pfl` or `off`.
     pub mode: &'static str,
+    /// Per body region ([`tandem_sim::body::Region::ALL`] order): its contacts.
+    pub regions: Vec<RegionReport>,
+    /// The smallest true separation of any region from any arm, m.
     pub min_separation_m: f64,
-    pub protective_stops: usize,
-    /// Time the speed override cost the robot's actions, seconds.
+    /// Arm-seconds an arm moved (faster than 1 cm/s) with a region closer than its S_p (by
+    /// more than 1 mm).
+    pub below_protective_s: f64,
+    /// Protective stops (category 2, the arm held powered): SSM's, which resume by themselves,
+    /// and those a sensed contact caused, which hold until the person has moved away.
+    pub separation_stops: usize,
+    pub contact_stops: usize,
+    /// Time the speed override cost the robot's actions, arm-seconds.
     pub slowdown_s: f64,
-    pub contacts_while_moving: usize,
-    pub contacts_while_stopped: usize,
-    pub max_contact_force_n: f64,
     /// With several arms: the closest any two came (what they carried counts), metres, and
     /// how often a robot's start was held back because its path would meet a busy arm's.
     pub min_arm_separation_m: Option<f64>,
     pub arm_path_waits: usize,
+}
+
+impl SafetyReport {
+    /// Contacts with a moving arm, over the regions.
+    pub fn contacts_while_moving(&self) -> usize {
+        self.regions.iter().map(|r| r.contacts).sum()
+    }
+
+    /// Contacts with a standing arm (the person walked into it), over the regions.
+    pub fn contacts_while_standing(&self) -> usize {
+        self.regions.iter().map(|r| r.standing_contacts).sum()
+    }
+
+    /// Contacts with a moving arm above their limit, over the regions.
+    pub fn exceedances(&self) -> usize {
+        self.regions.iter().map(|r| r.exceedances).sum()
+    }
+
+    /// The largest force of a contact with a moving arm as a fraction of its limit (0 with
+    /// none).
+    pub fn worst_force_fraction(&self) -> f64 {
+        self.regions
+            .iter()
+            .filter(|r| r.contacts > 0)
+            .map(|r| r.max_force_n / r.limit_n)
+            .fold(0.0, f64::max)
+    }
+}
+
+/// The contacts of one body region with the arms.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RegionReport {
+    pub region: tandem_sim::body::Region,
+    /// Contacts with a moving arm, how many were clamping, how many went over their limit.
+    pub contacts: usize,
+    pub clamped: usize,
+    pub exceedances: usize,
+    /// The peak force of the contact nearest its limit, and that limit (the transient limit
+    /// when there was no contact), N.
+    pub max_force_n: f64,
+    pub limit_n: f64,
+    /// Contacts with a standing arm, and the largest force of those, N.
+    pub standing_contacts: usize,
+    pub max_standing_force_n: f64,
+}
+
+impl RegionReport {
+    pub(crate) fn new(region: tandem_sim::body::Region) -> RegionReport {
+        RegionReport {
+            region,
+            contacts: 0,
+            clamped: 0,
+            exceedances: 0,
+            max_force_n: 0.0,
+            limit_n: crate::safety::RegionLimits::of(region)
+                .limit_n(crate::safety::ContactKind::Transient),
+            standing_contacts: 0,
+            max_standing_force_n: 0.0,
+        }
+    }
 }
 
 /// One action the human really performed (done or not), for scoring predictions.

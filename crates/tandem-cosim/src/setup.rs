@@ -8,6 +8,7 @@ use tandem_human::nominal::NominalModel;
 use tandem_sim::resolve::SearchPath;
 use tandem_sim::robot::RobotModel;
 use tandem_sim::scene::{AreaSpec, Scene};
+use tandem_sim::stopping::{stopping_tests, StoppingModel, StoppingTest};
 use tandem_sim::world::World;
 use tandem_task::{ActionId, TaskTree};
 
@@ -38,12 +39,14 @@ impl Layout {
 }
 
 /// What safety needs of one arm.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ArmFigures {
     /// The mass of its moving links, kg.
     pub moving_mass_kg: f64,
-    /// The time its time law takes to brake from top speed, s.
-    pub braking_s: f64,
+    /// Its stopping tests in the physics (ISO 10218-1 Annex B style), and the model of its
+    /// stopping time and distance that bounds them.
+    pub stopping_tests: Vec<StoppingTest>,
+    pub stopping: StoppingModel,
 }
 
 /// What an episode needs that does not change between episodes.
@@ -99,12 +102,28 @@ impl Setup {
         let safety = SafetySpec::from_scene(&text).map_err(|e| at(&e))?;
         let world =
             World::with_robots(&scene, &robots).map_err(|e| CosimError::Scene(e.to_string()))?;
+        // The stopping tests carry the heaviest part a robot may pick.
+        let payload = tree
+            .actions()
+            .iter()
+            .filter(|a| a.capability.robot)
+            .filter_map(|a| scene.object_index(&a.object))
+            .max_by(|a, b| {
+                scene.spec.objects[*a]
+                    .mass
+                    .total_cmp(&scene.spec.objects[*b].mass)
+            });
         let arms = world
             .arms
             .iter()
-            .map(|arm| ArmFigures {
-                moving_mass_kg: arm.moving_mass(&world.bodies, &world.multibody_joints) as f64,
-                braking_s: arm.braking_time() as f64,
+            .enumerate()
+            .map(|(i, arm)| {
+                let tests = stopping_tests(&world, i, payload);
+                ArmFigures {
+                    moving_mass_kg: arm.moving_mass(&world.bodies, &world.multibody_joints) as f64,
+                    stopping: StoppingModel::bounding(arm.braking_time() as f64, &tests),
+                    stopping_tests: tests,
+                }
             })
             .collect();
         Ok(Setup {

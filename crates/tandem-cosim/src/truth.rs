@@ -12,15 +12,20 @@
 //! its area. A grasp that finds the object gone (the robot took it) is given up.
 
 use tandem_human::worker::{ActionGeometry, Performance, Worker};
-use tandem_sim::clearance::{densify, keeps_clear, sweep, Sweep, ARM_CLEARANCE_M};
+use tandem_sim::body::{Keypoints, Region};
+use tandem_sim::clearance::{densify, keeps_clear, sweep, Capsule, Sweep, ARM_CLEARANCE_M};
+use tandem_sim::drive::SphereMotion;
 use tandem_sim::pick::{Outcome, PickPlace, Report};
+use tandem_sim::separation::BodyPart;
 use tandem_sim::world::{Vector3, World};
 use tandem_task::{ActionId, ActionState, Agent, Progress};
 
+use crate::contact::{SafetyTally, Slot, Touching};
+use crate::monitor::{RobotSelf, SafetyDecision};
 use crate::perception::{Percepts, RobotEvent, SensorConfig, Sensors};
 use crate::plan::PlanView;
 use crate::result::{ActionRecord, HumanInterval};
-use crate::safety::{RobotSelf, SafetyDecision, SafetyTally};
+use crate::safety::robot_effective_mass;
 use crate::setup::{CosimError, Setup};
 use crate::EpisodeConfig;
 
@@ -32,13 +37,25 @@ pub struct SafetySample {
     pub hand: [f64; 3],
     /// The fastest point of the arm or the part it carries, m/s.
     pub robot_speed_mps: f64,
-    /// The true separation of the hand and the arm, m.
+    /// The true separation of the body (the part the hand carries counts) and the arms, m,
+    /// and the region it is measured from.
     pub separation_m: f64,
-    /// The monitor's decision for this step (its separation is the one it measured).
+    pub nearest_region: Region,
+    /// S_p of that region at the override the nearest arm runs (the monitor's), m.
+    pub protective_distance_m: f64,
+    /// The nearest arm's monitor's decision for this step.
     pub decision: SafetyDecision,
-    /// The hand touching the arm: the transient contact force its relative speed implies, N.
+    /// The largest contact force of the step, N (from the contacts' dynamics).
     pub contact_n: Option<f64>,
 }
+
+/// The truth measures separations exactly up to this far beyond a region's S_p, m; beyond,
+/// the capsules' lower bound stands in (a separation that far is no close call: the trace
+/// and the tally then show the bound).
+const EXACT_WITHIN_M: f64 = 0.1;
+
+/// Contact slots per arm: the five regions, then the part the hand carries.
+const SLOTS: usize = 6;
 
 /// The carried object's bottom this high above the table, metres (clear of parts 3 cm tall).
 const CARRY_CLEARANCE_M: f32 = 0.06;
@@ -56,6 +73,10 @@ struct Return {
     start_s: f64,
     duration_s: f64,
 }
+
+/// A body part whose lowest point is this close to the table top, pressed down by the arm,
+/// is clamped against it, m.
+const CLAMP_SUPPORT_M: f64 = 0.02;
 
 /// The speed of a relaxed return to rest, m/s, and its shortest duration, s.
 const RETURN_SPEED_MPS: f64 = 0.4;
@@ -133,6 +154,14 @@ pub(crate) struct Truth<'a> {
     records: Vec<ActionRecord>,
     intervals: Vec<HumanInterval>,
     tally: SafetyTally,
+    /// The body as it is now and at the last step; the shoulder at rest.
+    body: Keypoints,
+    body_before: Keypoints,
+    shoulder: Vector3,
+    lean: Vector3,
+    /// Per arm: the contacts under way, and whether its collision detection senses one.
+    slots: Vec<[Slot; SLOTS]>,
+    sensed: Vec<bool>,
     /// The motions idle robots planned this step (for their timing), for a start in the same
     /// step to take instead of planning again.
     planned_now: Vec<PlannedNow>,
@@ -152,14 +181,23 @@ impl<'a> Truth<'a> {
         let world = setup.world()?;
         let worker = Worker::new(cfg.worker.clone(), cfg.seed)
             .map_err(|e| CosimError::Scene(e.to_string()))?;
+        let s = &setup.safety;
         let sensors = Sensors::new(
             SensorConfig {
                 hand_noise_m: cfg.worker.noise_m,
                 object_noise_m: 0.002,
                 camera_hz: 30.0,
+                tracker_hz: s.tracker_hz,
+                tracker_latency_s: s.tracker_latency_s,
+                tracker_noise_m: s.tracker_noise_m,
             },
             cfg.seed.wrapping_add(1),
+            cfg.seed.wrapping_add(5),
         );
+        let spec = &setup.scene.spec;
+        let shoulder = spec.body.rest_shoulder(spec.hand.start);
+        let body = spec.body.pose_settled(shoulder, world.hand_position());
+        let lean = body.shoulder - shoulder;
         Ok(Truth {
             setup,
             hover_z: setup.scene.spec.hand.start[2] as f32,
@@ -173,6 +211,14 @@ impl<'a> Truth<'a> {
             records: Vec::new(),
             intervals: Vec::new(),
             tally: SafetyTally::new(setup.safety.mode, setup.robots.len()),
+            body,
+            body_before: body,
+            shoulder,
+            lean,
+            slots: (0..setup.robots.len())
+                .map(|_| Default::default())
+                .collect(),
+            sensed: vec![false; setup.robots.len()],
             planned_now: Vec::new(),
             #[cfg(test)]
             hand_offset_x: 0.0,
@@ -432,6 +478,11 @@ impl<'a> Truth<'a> {
                 continue;
             };
             job.pick.set_speed_override(safety[r].speed_override as f32);
+            if safety[r].speed_override <= 0.0 {
+                // Stopped by its monitor: once still (and holding nothing), it rests as an
+                // idle arm does.
+                self.world.rest_arm(r);
+            }
             if let Some(p) = seen.get(self.setup.layout.object[job.action.0]) {
                 job.pick
                     .watch(Vector3::new(p[0] as f32, p[1] as f32, p[2] as f32));
@@ -471,46 +522,159 @@ impl<'a> Truth<'a> {
         (events, happened, sample)
     }
 
-    /// Measures the step for the safety tally (arm by arm) and the trace (the nearest arm's
-    /// decision, the fastest arm's speed).
+    /// Measures the step for the safety tally (arm by arm) and the trace (the nearest
+    /// arm's decision, the fastest arm's speed): every body region's true separation from
+    /// every arm, and the contacts' dynamics.
     fn safety_sample(&mut self, decisions: &[SafetyDecision]) -> SafetySample {
-        let w = &self.world;
-        let h = w.hand_position();
+        self.body_before = self.body;
+        let spec = &self.setup.scene.spec;
+        let hand = self.world.hand_position();
+        let wanted = spec.body.wanted_lean(self.shoulder, hand);
+        self.lean = spec.body.lean_toward(self.lean, wanted, self.world.dt);
+        self.body = spec.body.pose(self.shoulder, self.lean, hand);
+        let capsules = self.body.capsules(&spec.body, self.world.hand.radius);
+        let h = self.world.hand_position();
         let mut sample = SafetySample {
-            t: w.time,
+            t: self.world.time,
             hand: [h.x as f64, h.y as f64, h.z as f64],
             robot_speed_mps: 0.0,
             separation_m: f64::INFINITY,
+            nearest_region: Region::Hand,
+            protective_distance_m: 0.0,
             decision: decisions[0],
             contact_n: None,
         };
+        let dt = self.world.dt as f64;
         for (r, decision) in decisions.iter().enumerate() {
             // An idle arm holds still: its speed is only measured while it works.
             let speed = if self.robots[r].is_some() {
-                w.robot_speed(r) as f64
+                self.world.robot_speed(r) as f64
             } else {
                 0.0
             };
-            let separation = w.hand_arm_distances[r] as f64;
-            let contact_n = (separation <= 0.0).then(|| {
-                let relative = speed + w.hand_velocity().length() as f64;
-                let payload = self.robot_self(r).payload_kg();
-                let s = &self.setup;
-                s.safety
-                    .transient_force(relative, s.arms[r].moving_mass_kg, payload)
-            });
-            self.tally
-                .book(r, w.dt as f64, separation, speed, contact_n, decision);
-            sample.robot_speed_mps = sample.robot_speed_mps.max(speed);
-            if separation < sample.separation_m {
-                sample.separation_m = separation;
-                sample.decision = *decision;
+            let mut separations = [f64::INFINITY; 5];
+            let mut force: f64 = 0.0;
+            let parts = self.body_parts(&capsules);
+            // Exact where it matters (near, or near the region's S_p); beyond, the capsules'
+            // lower bound.
+            let present: Vec<(usize, Region, BodyPart)> = parts
+                .iter()
+                .enumerate()
+                .filter_map(|(slot, p)| p.map(|(region, part)| (slot, region, part)))
+                .collect();
+            let enough: Vec<f32> = present
+                .iter()
+                .map(|(_, region, _)| {
+                    (decision.protective_m[region.index()] + EXACT_WITHIN_M) as f32
+                })
+                .collect();
+            let shapes: Vec<BodyPart> = present.iter().map(|p| p.2).collect();
+            let distances = self.world.body_clearances_within(r, &shapes, &enough);
+            for slot in 0..SLOTS {
+                let at = present.iter().position(|p| p.0 == slot);
+                let (region, touching) = match at {
+                    Some(j) => {
+                        let (_, region, part) = present[j];
+                        let d = distances[j] as f64;
+                        let i = region.index();
+                        separations[i] = separations[i].min(d);
+                        let touching = (d <= 0.0)
+                            .then(|| self.touching(r, region, part, speed))
+                            .flatten();
+                        (region, touching)
+                    }
+                    None => (Region::Hand, None),
+                };
+                let (f, ended) = self.slots[r][slot].step(region, touching.as_ref(), dt);
+                force = force.max(f);
+                if let Some(e) = ended {
+                    self.tally.book_contact(&e);
+                }
             }
-            if let Some(f) = contact_n {
-                sample.contact_n = Some(sample.contact_n.map_or(f, |g: f64| g.max(f)));
+            self.sensed[r] = force > self.setup.safety.contact_detection_n;
+            self.tally.book_step(r, dt, &separations, speed, decision);
+            sample.robot_speed_mps = sample.robot_speed_mps.max(speed);
+            for region in Region::ALL {
+                let d = separations[region.index()];
+                if d < sample.separation_m {
+                    sample.separation_m = d;
+                    sample.nearest_region = region;
+                    sample.protective_distance_m = decision.protective_m[region.index()];
+                    sample.decision = *decision;
+                }
+            }
+            if force > 0.0 {
+                sample.contact_n = Some(sample.contact_n.map_or(force, |g: f64| g.max(force)));
             }
         }
         sample
+    }
+
+    /// The body's parts for contact slots: the five regions, then the part the hand carries
+    /// (a part of the hand, as far as safety is concerned).
+    fn body_parts<'c>(
+        &self,
+        capsules: &'c [(Region, Capsule); 5],
+    ) -> [Option<(Region, BodyPart<'c>)>; SLOTS] {
+        let held = self.world.hand.holding.map(|(i, _)| {
+            (
+                Region::Hand,
+                BodyPart::Collider(self.world.objects[i].collider),
+            )
+        });
+        let c = |i: usize| Some((capsules[i].0, BodyPart::Region(&capsules[i].1)));
+        [c(0), c(1), c(2), c(3), c(4), held]
+    }
+
+    /// How a body part touches arm `r`: where, how fast each side moves, and whether the part
+    /// is caught against the table (low over it, the arm pressing down).
+    fn touching(
+        &self,
+        r: usize,
+        region: Region,
+        part: BodyPart,
+        arm_speed: f64,
+    ) -> Option<Touching> {
+        let touch = self.world.body_touch(r, part)?;
+        let dt = self.world.dt;
+        let (now, before) = (self.body.to_array(), self.body_before.to_array());
+        let velocity = |i: usize| (now[i] - before[i]) / dt;
+        // The region's velocity: its keypoints', blended along the capsule to the contact.
+        let ends = match region {
+            Region::Hand => (0, 0),
+            Region::LowerArm => (1, 0),
+            Region::UpperArm => (2, 1),
+            Region::Chest => (5, 3),
+            Region::Head => (4, 4),
+        };
+        let (a, b) = (now[ends.0], now[ends.1]);
+        let along = if (b - a).length() > 1e-6 {
+            ((touch.point - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let body_velocity = velocity(ends.0) * (1.0 - along) + velocity(ends.1) * along;
+        // Clamped: pressed down, where the region lies on (or just over) the table.
+        let low = match part {
+            BodyPart::Region(c) => {
+                let near = Capsule {
+                    a: c.nearest_axis_point(touch.point),
+                    b: c.nearest_axis_point(touch.point),
+                    radius: c.radius,
+                };
+                crate::monitor::may_be_clamped(&self.setup.scene.spec.body, &near, CLAMP_SUPPORT_M)
+            }
+            BodyPart::Collider(_) => false,
+        };
+        let clamped = low && touch.normal.z < -0.5;
+        let payload = self.robot_self(r).payload_kg();
+        Some(Touching {
+            touch,
+            body_velocity,
+            clamped,
+            arm_speed_mps: arm_speed,
+            robot_kg: robot_effective_mass(self.setup.arms[r].moving_mass_kg, payload),
+        })
     }
 
     fn robot_ended(&mut self, r: usize, a: ActionId, started: bool, report: &Report) {
@@ -659,7 +823,20 @@ impl<'a> Truth<'a> {
 
     /// The sensors' view of the world after the step.
     pub(crate) fn perceive(&mut self, robots: Vec<RobotEvent>) -> Percepts {
-        self.sensors.sense(&self.world, robots)
+        self.sensors
+            .sense(&self.world, &self.body, robots, self.sensed.clone())
+    }
+
+    /// Books the contacts still under way at the end of the episode.
+    pub(crate) fn close_contacts(&mut self) {
+        for slots in &mut self.slots {
+            for (i, slot) in slots.iter_mut().enumerate() {
+                let region = Region::ALL.get(i).copied().unwrap_or(Region::Hand);
+                if let Some(e) = slot.close(region) {
+                    self.tally.book_contact(&e);
+                }
+            }
+        }
     }
 
     /// What really happened: who did what when, and the human's actions as performed.
@@ -719,23 +896,36 @@ impl RobotSelf for RobotView<'_> {
         self.pick.is_some()
     }
 
-    fn separation_from(&self, c: [f64; 3], radius: f64) -> f64 {
-        let center = Vector3::new(c[0] as f32, c[1] as f32, c[2] as f32);
-        self.world.separation_from(self.arm, center, radius as f32) as f64
+    fn clearances(&self, regions: &[Capsule], enough: f64) -> Vec<f64> {
+        let parts: Vec<BodyPart> = regions.iter().map(BodyPart::Region).collect();
+        self.world
+            .body_clearances_within(self.arm, &parts, &vec![enough as f32; parts.len()])
+            .into_iter()
+            .map(f64::from)
+            .collect()
     }
 
-    fn full_speed_mps(&self) -> f64 {
+    fn full_speed_motions(&self) -> Vec<SphereMotion> {
         let Some(pick) = self.pick.filter(|p| p.moving()) else {
-            return 0.0;
+            return Vec::new();
         };
         let w = self.world;
-        w.arms[self.arm].predicted_point_speed(
+        w.arms[self.arm].predicted_sphere_motions(
             &w.bodies,
             &w.multibody_joints,
             &w.colliders,
             &pick.segment_peak_velocity(),
             w.carried_collider(self.arm),
-        ) as f64
+        )
+    }
+
+    fn measured_motions(&self) -> Vec<SphereMotion> {
+        let w = self.world;
+        w.arms[self.arm].measured_sphere_motions(
+            &w.bodies,
+            &w.colliders,
+            w.carried_collider(self.arm),
+        )
     }
 
     fn payload_kg(&self) -> f64 {

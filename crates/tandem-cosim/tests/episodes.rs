@@ -133,9 +133,11 @@ fn every_object_ends_in_its_area_and_recognition_mostly_names_the_right_action()
 
 #[test]
 fn robust_beats_baseline_for_a_lazy_worker_on_a_fixed_seed_set() {
-    // Over 100 seeds the robust planner is faster for the lazy worker on every seed (see the
-    // README); on this fixed set of ten seeds too. A change that lost it would show here.
-    let setup = setup();
+    // The paper's result, in the paper's cell: no safety layer slowing the robot (the planner
+    // does not yet know what safety costs, so under PFL the advantage shrinks; see the
+    // README). Over 100 seeds the robust planner is faster for the lazy worker; on this fixed
+    // set of ten seeds too. A change that lost it would show here.
+    let setup = with_safety(tandem_cosim::SafetyMode::Off);
     let mean = |planner| {
         let total: f64 = (0..10)
             .map(|seed| {
@@ -249,9 +251,9 @@ fn speed_and_separation_monitoring_slows_the_robot_and_keeps_it_off_the_hand() {
         let ssm = run_episode(&with_safety(SafetyMode::Ssm), &cfg(seed)).unwrap();
         let off = run_episode(&with_safety(SafetyMode::Off), &cfg(seed)).unwrap();
         let s = &ssm.safety;
-        assert_eq!(s.contacts_while_moving, 0, "seed {seed}: {s:?}");
+        assert_eq!(s.contacts_while_moving(), 0, "seed {seed}: {s:?}");
         assert!(
-            s.slowdown_s > 1.0 && s.protective_stops >= 1,
+            s.slowdown_s > 1.0 && s.separation_stops >= 1,
             "seed {seed}: {s:?}"
         );
         assert_eq!(off.safety.slowdown_s, 0.0);

@@ -88,6 +88,29 @@ struct HumanSpec {
     demonstrations: Option<PathBuf>,
     strokes: Option<PathBuf>,
     dwell_s: Option<f64>,
+    // The body's dimensions are the physical scene's (tandem-sim reads them).
+    #[allow(dead_code)]
+    shoulder: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    upper_arm_m: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    forearm_m: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    shoulder_width_m: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    torso_m: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    head_height_m: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    lower_arm_radius_m: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    upper_arm_radius_m: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    chest_radius_m: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    head_radius_m: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    max_lean_m: Option<serde::de::IgnoredAny>,
 }
 
 #[derive(serde::Deserialize)]

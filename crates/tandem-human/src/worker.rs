@@ -380,6 +380,7 @@ impl Worker {
         let displacement = [to[0] - from[0], to[1] - from[1]];
         let nominal = Stroke::toward(&self.timing, &displacement);
         let mut axes: [Lognormal; 2] = std::array::from_fn(|i| beta[i].apply(&nominal.axes[i]));
+        slow_to_hand_speed_bound(&mut axes);
         // Profiles that started before the clock's zero would leave part of the way behind:
         // stretch them so the hand ends at the target.
         let mut offset = [0.0; 2];
@@ -518,5 +519,39 @@ fn uniform(rng: &mut ChaCha8Rng, range: [f64; 2]) -> f64 {
         rng.random_range(range[0]..range[1])
     } else {
         range[0]
+    }
+}
+
+/// The fastest a simulated hand moves in the table plane, m/s: ISO 13855's approach speed of
+/// the hands near a hazard (2.0 m/s), less 0.1 m/s for the hand's rise and descent. The
+/// reference person's strokes last about 0.8 s whatever their length, so a long reach would
+/// otherwise be faster than any bound a safety layer may assume.
+pub const MAX_PLANAR_HAND_SPEED_MPS: f64 = 1.9;
+
+/// Stretches a stroke in time (about its start) so that its planar speed stays within
+/// [`MAX_PLANAR_HAND_SPEED_MPS`]: a person makes a long reach a little slower.
+fn slow_to_hand_speed_bound(axes: &mut [Lognormal; 2]) {
+    let start = axes.iter().map(|a| a.t0).fold(f64::INFINITY, f64::min);
+    let end = axes
+        .iter()
+        .filter_map(|a| a.completion_time(1e-4))
+        .fold(start, f64::max);
+    const SAMPLES: usize = 400;
+    let peak = (0..=SAMPLES)
+        .map(|i| {
+            let t = start + (end - start) * i as f64 / SAMPLES as f64;
+            axes.iter()
+                .map(|a| a.velocity(t).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(0.0, f64::max);
+    // A little under the bound: the sampled peak may miss the true one by a hair.
+    let c = peak / (0.995 * MAX_PLANAR_HAND_SPEED_MPS);
+    if c > 1.0 {
+        for a in axes.iter_mut() {
+            a.t0 *= c;
+            a.mu += c.ln();
+        }
     }
 }

@@ -20,8 +20,8 @@
 //! | `plots/plan/{t0,sigma0,sigma_h,makespan}` | at each plan: the planner's t̄₀ and σ₀ (3σ for robust, 0 otherwise), mean σ_h, makespan |
 //! | `plots/robot/{estimate_s,executed_s}` | at the end of each robot action: the duration the planner was given, the executed one |
 //! | `plots/robot/sigma_s` | at each plan that starts a robot action: the timing model's σ (3σ half-width) for it |
-//! | `plots/separation_m` | the hand's true distance to the nearest arm link or the part the arm carries |
-//! | `plots/safety/{monitor_separation_m,protective_distance_m,speed_override,robot_speed_mps}` | every frame: the separation the safety monitor measured (the hand as seen; SSM only), S_p (SSM), the speed override, the arm's fastest point speed |
+//! | `plots/separation_m` | the body's true distance (every region, and the part the hand carries) to the nearest arm link or the part the arm carries |
+//! | `plots/safety/{monitor_separation_m,protective_distance_m,speed_override,robot_speed_mps}` | every frame: the separation the safety monitor measured (the body as the tracker saw it), S_p of the nearest region, the speed override applied, the arm's fastest point speed |
 //! | `plots/safety/contact_force_n` | at each contact onset: the transient force against the hand (also a `log` line) |
 //! | `schedule/LANE`, `schedule/assignment` | at each plan: the planned schedule, one lane per agent (x: seconds from now), and the assignment as text |
 //! | `log` | recognitions, revisions, plans, conflicts, failures |
@@ -180,7 +180,9 @@ impl RerunRecorder {
             .rec
             .log("world/hand/trail", &rr::LineStrips3D::new([trail]));
         keep(&mut self.error, r);
-        self.scalar("plots/separation_m", world.hand_arm_distance as f64);
+        if let Some(s) = self.safety {
+            self.scalar("plots/separation_m", s.separation_m);
+        }
         if world.arms.len() > 1 {
             self.scalar("plots/arm_separation_m", world.arm_arm_distance as f64);
         }
@@ -191,7 +193,7 @@ impl RerunRecorder {
             }
             self.scalar(
                 "plots/safety/protective_distance_m",
-                d.protective_distance_m,
+                s.protective_distance_m,
             );
             self.scalar("plots/safety/speed_override", d.speed_override);
             self.scalar("plots/safety/robot_speed_mps", s.robot_speed_mps);

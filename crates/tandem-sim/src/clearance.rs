@@ -94,6 +94,11 @@ impl Capsule {
 
     /// The distance from a point to the capsule (0 inside it).
     pub fn distance_to_point(&self, p: Vector) -> f32 {
+        ((p - self.nearest_axis_point(p)).length() - self.radius).max(0.0)
+    }
+
+    /// The point of the capsule's axis (a, b) nearest `p`.
+    pub fn nearest_axis_point(&self, p: Vector) -> Vector {
         let ab = self.b - self.a;
         let length2 = ab.length_squared();
         let t = if length2 > 0.0 {
@@ -101,7 +106,7 @@ impl Capsule {
         } else {
             0.0
         };
-        ((p - (self.a + ab * t)).length() - self.radius).max(0.0)
+        self.a + ab * t
     }
 
     /// The distance between two capsules (0 where they overlap).

@@ -13,6 +13,32 @@
 use rapier3d::prelude::*;
 
 use crate::arm::Arm;
+use crate::clearance::Capsule;
+
+/// How a bounding sphere of an arm collider moves: its centre's velocity and the link's
+/// angular speed (a point of the sphere moves at most |v| + |ω| r).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SphereMotion {
+    pub center: Vector,
+    pub velocity: Vector,
+    pub angular_speed: f32,
+    pub radius: f32,
+}
+
+impl SphereMotion {
+    /// The fastest any point of the sphere moves toward `target` (a capsule: the direction
+    /// is to its axis point nearest the sphere's centre), m/s, never below 0: ISO/TS 15066's
+    /// directed robot speed v_r.
+    pub fn speed_toward(&self, target: &Capsule) -> f32 {
+        let to = target.nearest_axis_point(self.center) - self.center;
+        let along = if to.length() > 1e-6 {
+            self.velocity.dot(to.normalize())
+        } else {
+            self.velocity.length()
+        };
+        (along + self.angular_speed * self.radius).max(0.0)
+    }
+}
 
 /// The tracking loop's integral time, seconds, and the largest correction it may add, rad.
 const INTEGRAL_TIME_S: f32 = 0.3;
@@ -158,6 +184,32 @@ impl Arm {
             .fold(0.0, f32::max)
     }
 
+    /// How each collider's bounding sphere (and `extra`'s) moves now, from the bodies'
+    /// velocities (what the encoders measure).
+    pub fn measured_sphere_motions(
+        &self,
+        bodies: &RigidBodySet,
+        colliders: &ColliderSet,
+        extra: Option<ColliderHandle>,
+    ) -> Vec<SphereMotion> {
+        self.spheres(colliders, extra)
+            .filter_map(|(h, center, radius)| {
+                let owner = if Some(h) == extra {
+                    self.ee_body
+                } else {
+                    colliders[h].parent()?
+                };
+                let body = &bodies[owner];
+                Some(SphereMotion {
+                    center,
+                    velocity: body.velocity_at_point(center),
+                    angular_speed: body.angvel().length(),
+                    radius,
+                })
+            })
+            .collect()
+    }
+
     /// The largest speed any point of the arm (and `extra`, carried by the end effector) would
     /// have with joint velocities `qdot` (in `joints` order) at the present pose: each link's
     /// twist from the multibody's Jacobians, then as in [`Arm::max_point_speed`].
@@ -169,6 +221,22 @@ impl Arm {
         qdot: &[f32],
         extra: Option<ColliderHandle>,
     ) -> f32 {
+        self.predicted_sphere_motions(bodies, mb, colliders, qdot, extra)
+            .iter()
+            .map(|m| m.velocity.length() + m.angular_speed * m.radius)
+            .fold(0.0, f32::max)
+    }
+
+    /// How each collider's bounding sphere (and `extra`'s) would move with joint velocities
+    /// `qdot` (in `joints` order) at the present pose, from the multibody's Jacobians.
+    pub fn predicted_sphere_motions(
+        &self,
+        bodies: &RigidBodySet,
+        mb: &MultibodyJointSet,
+        colliders: &ColliderSet,
+        qdot: &[f32],
+        extra: Option<ColliderHandle>,
+    ) -> Vec<SphereMotion> {
         let multibody = &mb[self.multibody];
         let ndofs = multibody.ndofs();
         let mut v = vec![0.0f32; ndofs];
@@ -192,7 +260,7 @@ impl Arm {
                 (owner, center, radius)
             })
             .collect();
-        let mut fastest: f32 = 0.0;
+        let mut motions = Vec::with_capacity(spheres.len());
         for link in multibody.links() {
             let handle = link.rigid_body_handle();
             if !spheres.iter().any(|s| s.0 == Some(handle)) {
@@ -210,11 +278,15 @@ impl Arm {
             let ang = Vector::new(twist[3], twist[4], twist[5]);
             let com = bodies[handle].center_of_mass();
             for (_, center, radius) in spheres.iter().filter(|s| s.0 == Some(handle)) {
-                let at_center = lin + ang.cross(*center - com);
-                fastest = fastest.max(at_center.length() + ang.length() * radius);
+                motions.push(SphereMotion {
+                    center: *center,
+                    velocity: lin + ang.cross(*center - com),
+                    angular_speed: ang.length(),
+                    radius: *radius,
+                });
             }
         }
-        fastest
+        motions
     }
 
     /// The mass of the links that move (those below a movable joint), kg: ISO/TS 15066's M.

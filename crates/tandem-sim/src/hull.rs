@@ -65,6 +65,26 @@ impl ClimbingHull {
     }
 }
 
+impl ClimbingHull {
+    /// The distance from a capsule (the segment a–b in the world, grown by `radius`) to the
+    /// hull at `pose`, m (0 when they overlap): GJK between the hull and the segment.
+    pub fn capsule_distance(&self, pose: &Pose, a: Vector, b: Vector, radius: f32) -> f32 {
+        if a == b {
+            return self.ball_distance(pose, a, radius);
+        }
+        let segment = rapier3d::parry::shape::Segment::new(
+            pose.inverse_transform_point(a),
+            pose.inverse_transform_point(b),
+        );
+        let d = rapier3d::parry::query::details::distance_support_map_support_map(
+            &Pose::IDENTITY,
+            self,
+            &segment,
+        );
+        (d - radius).max(0.0)
+    }
+}
+
 impl SupportMap for ClimbingHull {
     fn local_support_point(&self, dir: Vector) -> Vector {
         let Some(mut at) = self

@@ -3,6 +3,7 @@
 //! proxy.
 
 pub mod arm;
+pub mod body;
 pub mod clearance;
 pub mod drive;
 pub mod hull;
@@ -11,5 +12,7 @@ pub mod pick;
 pub mod resolve;
 pub mod robot;
 pub mod scene;
+pub mod separation;
+pub mod stopping;
 pub mod trajectory;
 pub mod world;

@@ -335,7 +335,12 @@ impl PickPlace {
     /// Sets the arm's motors for the coming step. Returns the report if the action ends
     /// before it (it has run out of time).
     pub fn before_step(&mut self, world: &mut World) -> Option<Report> {
-        world.wake_arm(self.arm);
+        // Held at override 0 and put to rest (`World::rest_arm`), the arm stays asleep: its
+        // motors would only hold it where it is.
+        let resting = self.speed_override <= 0.0 && world.arms[self.arm].asleep(&world.bodies);
+        if !resting {
+            world.wake_arm(self.arm);
+        }
         if self.motion_clock > self.motion_limit || world.time > self.deadline {
             self.drop_object(world);
             let outcome = match self.effort_shortfall {
@@ -355,7 +360,7 @@ impl PickPlace {
             self.ending = Some(Outcome::Conflict { moved_m });
             return None;
         }
-        if self.current < self.segments.len() {
+        if self.current < self.segments.len() && !resting {
             self.drive(world);
         }
         None

@@ -127,6 +127,9 @@ pub struct SceneSpec {
     /// The arms, in scene order: `Agent::Robot(i)` is `robots[i]`.
     pub robots: Vec<RobotSpec>,
     pub hand: HandSpec,
+    /// The worker's body (`[human]`: shoulder and segment lengths; defaults for a seated
+    /// adult).
+    pub body: crate::body::BodySpec,
     /// Where each action puts its object: `[task]` actions name an object and an area.
     pub task: Option<TaskAreas>,
 }
@@ -144,6 +147,8 @@ struct SceneFile {
     #[serde(default)]
     robots: Vec<RobotSpec>,
     hand: HandSpec,
+    #[serde(default)]
+    human: Option<crate::body::BodySpec>,
     #[serde(default)]
     task: Option<TaskAreas>,
 }
@@ -164,6 +169,7 @@ impl SceneFile {
                 ))
             }
         };
+        let table_half_m = [self.table.size[0] / 2.0, self.table.size[1] / 2.0];
         Ok(SceneSpec {
             physics: self.physics,
             table: self.table,
@@ -171,6 +177,10 @@ impl SceneFile {
             areas: self.areas,
             robots,
             hand: self.hand,
+            body: crate::body::BodySpec {
+                table_half_m,
+                ..self.human.unwrap_or_default()
+            },
             task: self.task,
         })
     }
@@ -304,6 +314,7 @@ impl Scene {
             finite(&format!("object `{}`: yaw", o.name), &[o.yaw])?;
         }
         positive("hand.radius".into(), spec.hand.radius)?;
+        spec.body.check().map_err(SceneError::Invalid)?;
         let urdfs = spec.robots.iter().map(|r| dir.join(&r.urdf)).collect();
         Ok(Scene { spec, urdfs })
     }
