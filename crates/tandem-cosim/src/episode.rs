@@ -576,6 +576,59 @@ mod tests {
         assert!(r.placed.iter().all(|p| p.1), "{:?}", r.placed);
     }
 
+    /// The speeds SSM assumes are bounds the simulated workers respect: at every step of
+    /// episodes of every preset worker, no part of the hand or arm moves faster than v_h
+    /// (ISO 13855's 2.0 m/s) and no part of the trunk or head faster than the trunk's.
+    #[test]
+    fn the_simulated_workers_respect_the_speeds_safety_assumes() {
+        use tandem_sim::body::Keypoints;
+        let setup = setup();
+        let s = &setup.safety;
+        for worker in WorkerProfile::PRESETS {
+            for seed in 0..3 {
+                let cfg = EpisodeConfig::new(
+                    WorkerProfile::named(worker).unwrap(),
+                    Planner::Robust,
+                    seed,
+                );
+                let mut before: Option<Keypoints> = None;
+                let (mut limb, mut trunk) = (0.0f64, 0.0f64);
+                let mut steps = 0;
+                decisions(&setup, &cfg, &mut |t, _| {
+                    let now = t.body();
+                    if let Some(b) = before {
+                        let v = |a: tandem_sim::world::Vector3, b: tandem_sim::world::Vector3| {
+                            ((a - b).length() * 240.0) as f64
+                        };
+                        limb = limb
+                            .max(v(now.hand, b.hand))
+                            .max(v(now.elbow, b.elbow))
+                            .max(v(now.shoulder, b.shoulder));
+                        trunk = trunk
+                            .max(v(now.neck, b.neck))
+                            .max(v(now.head, b.head))
+                            .max(v(now.pelvis, b.pelvis));
+                        steps += 1;
+                    }
+                    before = Some(now);
+                });
+                assert!(steps > 1000);
+                assert!(
+                    limb <= s.human_speed_mps,
+                    "{worker} {seed}: limb {limb} m/s"
+                );
+                assert!(
+                    trunk <= s.trunk_speed_mps + 1e-3,
+                    "{worker} {seed}: trunk {trunk}"
+                );
+                // Not vacuous: the hands come near the bound, and the trunk leans.
+                if worker == "efficient" {
+                    assert!(limb > 1.5, "{limb}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn hidden_truth_changes_no_decision_and_observed_truth_does() {
         let setup = setup();

@@ -531,7 +531,11 @@ impl<'a> Truth<'a> {
         let hand = self.world.hand_position();
         let wanted = spec.body.wanted_lean(self.shoulder, hand);
         self.lean = spec.body.lean_toward(self.lean, wanted, self.world.dt);
-        self.body = spec.body.pose(self.shoulder, self.lean, hand);
+        let mut body = spec.body.pose(self.shoulder, self.lean, hand);
+        body.elbow = spec
+            .body
+            .follow_elbow(self.body_before.elbow, body.elbow, self.world.dt);
+        self.body = body;
         let capsules = self.body.capsules(&spec.body, self.world.hand.radius);
         let h = self.world.hand_position();
         let mut sample = SafetySample {
@@ -848,6 +852,11 @@ impl<'a> Truth<'a> {
 /// Fault injection and hidden-state changes for the tests of the loop.
 #[cfg(test)]
 impl Truth<'_> {
+    /// The body as it is now (the tests check the speeds the safety layer assumes).
+    pub(crate) fn body(&self) -> tandem_sim::body::Keypoints {
+        self.body
+    }
+
     /// Overwrites the worker's true β of the action it is doing (a value the sensors never
     /// report: the hand's path is already laid out).
     pub(crate) fn scramble_true_tempo(&mut self) {

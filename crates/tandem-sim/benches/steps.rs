@@ -5,6 +5,11 @@
 //! step, the queries safety monitoring adds: the separation from a seen hand, and the arm's
 //! fastest point speed predicted from the time law and measured.
 //!
+//! `body/...`: the worker's five body regions posed from a hand 5 cm beside the tool, measured
+//! against the arm as the truth and the monitor do each step: exactly
+//! (`all_regions_exact`), and with the capsules' cut-off at 10 cm (`all_regions_within_10_cm`),
+//! at poses along a pick-and-place.
+//!
 //! `two_arms/...`: the desk with two UR5s (`scenes/desktop_two_arms.toml`), both picking and
 //! placing at once (each step also measures the arms' clearance), and one check of a
 //! pick-and-place's path against the other arm's (`tandem_sim::clearance`).
@@ -149,5 +154,55 @@ fn two_arms(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench, two_arms);
+/// The body regions against the arm at poses of a pick-and-place (recorded once, then queried).
+fn body(c: &mut Criterion) {
+    use tandem_sim::separation::BodyPart;
+    let scene = Scene::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/desktop_assembly.toml"),
+    )
+    .expect("scene");
+    let fan = scene.object_index("fan").expect("fan");
+    let there = scene.area_of("fan").expect("area").clone();
+    let mut world = World::new(&scene).expect("world");
+    let mut action =
+        PickPlace::plan(&world, 0, fan, &there, &true_positions(&world)).expect("reachable");
+    let spec = scene.spec.body;
+    let shoulder = spec.rest_shoulder(scene.spec.hand.start);
+    // Worlds at 50 poses of the motion, each with the hand 5 cm beside the tool.
+    let mut poses = Vec::new();
+    for i in 0..1200 {
+        let tool = world.arms[0].tool_pose(&world.bodies).translation;
+        world.move_hand(tool + rapier3d::prelude::Vector::new(0.0, -0.05, 0.0));
+        if action.step(&mut world).is_some() {
+            break;
+        }
+        if i % 24 == 0 {
+            poses.push(world.clone());
+        }
+    }
+    let mut group = c.benchmark_group("body");
+    group.throughput(Throughput::Elements(poses.len() as u64));
+    for (name, enough) in [
+        ("all_regions_exact", f32::INFINITY),
+        ("all_regions_within_10_cm", 0.1),
+    ] {
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let mut sink = 0.0f32;
+                for w in &poses {
+                    let k = spec.pose_settled(shoulder, w.hand_position());
+                    let capsules = k.capsules(&spec, w.hand.radius);
+                    let parts: Vec<BodyPart> =
+                        capsules.iter().map(|(_, c)| BodyPart::Region(c)).collect();
+                    let d = w.body_clearances_within(0, &parts, &[enough; 5]);
+                    sink += d.iter().sum::<f32>();
+                }
+                std::hint::black_box(sink)
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, two_arms, body);
 criterion_main!(benches);

@@ -103,6 +103,9 @@ impl Default for BodySpec {
     }
 }
 
+/// The fastest an elbow moves, m/s (under ISO 13855's 2.0 m/s for hands and arms).
+pub const ELBOW_SPEED_MPS: f32 = 1.9;
+
 /// The body's keypoints, as a skeleton tracker names them, m.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Keypoints {
@@ -280,6 +283,19 @@ impl BodySpec {
     pub fn over_table(&self, p: Vector) -> bool {
         let [hx, hy] = self.table_half_m;
         (p.x as f64).abs() <= hx && (p.y as f64).abs() <= hy
+    }
+
+    /// The elbow moved from `elbow` toward where the arm's inverse kinematics puts it
+    /// (`wanted`), by at most [`ELBOW_SPEED_MPS`] × `dt`: an elbow does not jump where the
+    /// swivel turns it out of the table or the hand passes below the shoulder.
+    pub fn follow_elbow(&self, elbow: Vector, wanted: Vector, dt: f32) -> Vector {
+        let step = wanted - elbow;
+        let most = ELBOW_SPEED_MPS * dt;
+        if step.length() <= most {
+            wanted
+        } else {
+            elbow + step.normalize() * most
+        }
     }
 
     /// The body at rest with the hand at `hand`: leant as far as the hand needs.
