@@ -67,7 +67,7 @@ pub struct Row {
     pub ssm_slowdown_s: f64,
     pub below_protective_s: f64,
     pub contacts_while_moving: usize,
-    pub contacts_while_standing: usize,
+    pub contacts_by_person: usize,
     /// Contacts with a moving arm over their region's limit, and the largest force of one as
     /// a fraction of its limit.
     pub exceedances: usize,
@@ -104,7 +104,7 @@ impl Row {
             ssm_slowdown_s: r.safety.slowdown_s,
             below_protective_s: r.safety.below_protective_s,
             contacts_while_moving: r.safety.contacts_while_moving(),
-            contacts_while_standing: r.safety.contacts_while_standing(),
+            contacts_by_person: r.safety.contacts_by_person(),
             exceedances: r.safety.exceedances(),
             max_force_fraction: r.safety.worst_force_fraction(),
             predictions: p.len(),

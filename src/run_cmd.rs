@@ -36,8 +36,10 @@ struct Safety {
     /// Protective stops (category 2) by cause.
     stops: Stops,
     ssm_slowdown_s: f64,
+    /// Contacts the robot caused, and those the person caused (walking or reaching into the
+    /// arm).
     contacts_while_moving: usize,
-    contacts_while_standing: usize,
+    contacts_by_person: usize,
     exceedances: usize,
     regions: Vec<RegionOut>,
     /// With several robots: the closest two arms came, and the starts held back because two
@@ -63,8 +65,8 @@ struct RegionOut {
     limit_n: f64,
     clamped: usize,
     exceedances: usize,
-    standing_contacts: usize,
-    max_standing_force_n: f64,
+    person_contacts: usize,
+    max_person_force_n: f64,
 }
 
 impl From<&SafetyReport> for Safety {
@@ -80,7 +82,7 @@ impl From<&SafetyReport> for Safety {
             },
             ssm_slowdown_s: s.slowdown_s,
             contacts_while_moving: s.contacts_while_moving(),
-            contacts_while_standing: s.contacts_while_standing(),
+            contacts_by_person: s.contacts_by_person(),
             exceedances: s.exceedances(),
             regions: s
                 .regions
@@ -92,8 +94,8 @@ impl From<&SafetyReport> for Safety {
                     limit_n: r.limit_n,
                     clamped: r.clamped,
                     exceedances: r.exceedances,
-                    standing_contacts: r.standing_contacts,
-                    max_standing_force_n: r.max_standing_force_n,
+                    person_contacts: r.person_contacts,
+                    max_person_force_n: r.max_person_force_n,
                 })
                 .collect(),
             min_arm_separation_m: s.min_arm_separation_m,
@@ -268,8 +270,8 @@ pub fn run(
     let s = &r.safety;
     println!(
         "  safety ({}): {} separation and {} contact stops, {:.2} s lost to slowing, {:.3} s \
-         moving below S_p; contacts {} while the arm moved ({} over their limit, largest {:.0} % \
-         of its limit), {} while it stood",
+         moving below S_p; contacts the robot caused {} ({} over their limit, largest {:.0} % of \
+         its limit), the person caused {}",
         s.mode,
         s.separation_stops,
         s.contact_stops,
@@ -278,23 +280,23 @@ pub fn run(
         s.contacts_while_moving(),
         s.exceedances(),
         100.0 * s.worst_force_fraction(),
-        s.contacts_while_standing()
+        s.contacts_by_person()
     );
     for r in s
         .regions
         .iter()
-        .filter(|r| r.contacts + r.standing_contacts > 0)
+        .filter(|r| r.contacts + r.person_contacts > 0)
     {
         println!(
-            "    {:<9} {} contacts ({} clamped), largest {:.0} N of {:.0} N; {} with a standing \
-             arm (largest {:.0} N)",
+            "    {:<9} {} contacts ({} clamped), largest {:.0} N of {:.0} N; {} the person caused \
+             (largest {:.0} N)",
             r.region.name(),
             r.contacts,
             r.clamped,
             r.max_force_n,
             r.limit_n,
-            r.standing_contacts,
-            r.max_standing_force_n
+            r.person_contacts,
+            r.max_person_force_n
         );
     }
     if let Some(d) = s.min_arm_separation_m {

@@ -38,7 +38,7 @@ pub struct CellSafety {
     /// Sums over the episodes.
     pub protective_stops: usize,
     pub contacts_while_moving: usize,
-    pub contacts_while_standing: usize,
+    pub contacts_by_person: usize,
     pub exceedances: usize,
     /// Mean time lost to the speed override per episode, s; the time an arm moved closer to a
     /// region than its S_p, summed.
@@ -63,7 +63,7 @@ fn cell_safety(rows: &[&Row]) -> CellSafety {
         min_separation_m: fold(|r| r.min_hand_arm_distance_m, f64::INFINITY, f64::min),
         protective_stops: sum(|r| r.protective_stops),
         contacts_while_moving: sum(|r| r.contacts_while_moving),
-        contacts_while_standing: sum(|r| r.contacts_while_standing),
+        contacts_by_person: sum(|r| r.contacts_by_person),
         exceedances: sum(|r| r.exceedances),
         mean_slowdown_s: fold(|r| r.ssm_slowdown_s, 0.0, |a, b| a + b) / rows.len().max(1) as f64,
         below_protective_s: fold(|r| r.below_protective_s, 0.0, |a, b| a + b),
@@ -291,8 +291,8 @@ pub fn print_table(cells: &[Cell], pairs: &[Paired], calib: &[Calibration], seed
         "stops",
         "slowed s/ep",
         "below S_p s",
-        "contacts moving",
-        "contacts standing",
+        "robot contacts",
+        "person contacts",
         "max F/limit",
         "exceedances"
     );
@@ -307,7 +307,7 @@ pub fn print_table(cells: &[Cell], pairs: &[Paired], calib: &[Calibration], seed
             s.mean_slowdown_s,
             s.below_protective_s,
             s.contacts_while_moving,
-            s.contacts_while_standing,
+            s.contacts_by_person,
             s.max_force_fraction,
             s.exceedances
         );

@@ -142,7 +142,7 @@ fn run_traces_every_step_and_reports_safety() {
         "below_protective_s",
         "ssm_slowdown_s",
         "contacts_while_moving",
-        "contacts_while_standing",
+        "contacts_by_person",
         "exceedances",
     ] {
         assert!(s[key].is_number(), "{key}: {s}");
@@ -164,7 +164,7 @@ fn run_traces_every_step_and_reports_safety() {
     assert_eq!(limit("hand"), 280.0);
     assert_eq!(limit("head"), 130.0);
     for r in regions {
-        for key in ["contacts", "max_force_n", "clamped", "standing_contacts"] {
+        for key in ["contacts", "max_force_n", "clamped", "person_contacts"] {
             assert!(r[key].is_number(), "{key}: {r}");
         }
         assert!(

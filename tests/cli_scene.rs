@@ -109,9 +109,10 @@ fn bad_generate_arguments_exit_2_with_one_line() {
     }
 }
 
-/// On the 20-action line of seed 2 a lazy worker (seed 45, the only one of seeds 0–59 since
-/// the safety layer slows the arm near the person) gives up a grasp (the robot took the part) and starts its next reach with the hand down on the table,
-/// beside the arm: the hand rises to hover height as it goes, never in one step. (It used to
+/// On the 20-action line of seed 2 a lazy worker (the first of seeds 0–19 to do so, with no
+/// safety layer: PFL slows the arm near the person and so takes fewer parts from under the
+/// hand) gives up a grasp (the robot took the part) and starts its next reach with the hand
+/// down on the table, beside the arm: the hand rises to hover height as it goes, never in one step. (It used to
 /// jump 5 cm in one 4 ms step, 12 m/s, and the contact at that moment counted 2,600 N.)
 #[test]
 fn a_hand_that_gave_up_a_grasp_rises_smoothly() {
@@ -120,15 +121,16 @@ fn a_hand_that_gave_up_a_grasp_rises_smoothly() {
     let trace = dir.join("trace.csv");
     let scene = dir.join("scene.toml").display().to_string();
     let trace_arg = trace.display().to_string();
-    let v = (40..50)
+    let v = (0..20)
         .map(|seed| {
             let seed = seed.to_string();
             json_of(&tandem(&[
-                "run", &scene, "--worker", "lazy", "--seed", &seed, "--json", "--trace", &trace_arg,
+                "run", &scene, "--worker", "lazy", "--seed", &seed, "--safety", "off", "--json",
+                "--trace", &trace_arg,
             ]))
         })
         .find(|v| v["conflicts"].as_u64().unwrap() > 0)
-        .expect("no lazy worker of seeds 40-49 gave up a grasp");
+        .expect("no lazy worker of 20 gave up a grasp");
     let text = std::fs::read_to_string(&trace).unwrap();
     let rows: Vec<[f64; 4]> = text
         .lines()
@@ -152,9 +154,8 @@ fn a_hand_that_gave_up_a_grasp_rises_smoothly() {
         fastest < 2.0,
         "the hand moved at {fastest:.1} m/s between two steps"
     );
-    assert_eq!(v["safety"]["exceedances"], 0, "{v}");
     for r in v["safety"]["regions"].as_array().unwrap() {
-        assert!(r["max_standing_force_n"].as_f64().unwrap() < 1000.0, "{r}");
+        assert!(r["max_person_force_n"].as_f64().unwrap() < 1000.0, "{r}");
     }
     std::fs::remove_dir_all(&dir).ok();
 }

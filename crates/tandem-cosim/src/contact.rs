@@ -14,10 +14,12 @@
 //! a(t) the closing acceleration the arm's drive and the person's motion impose (measured from
 //! the physics and the worker's path, step by step: a protective stop's braking shows here), and
 //! m the reduced mass of the region (Table A.3) and the robot (M/2 + payload) for a transient
-//! contact, or the robot's alone for a region clamped against the table or a part. Each physics
+//! contact, or the robot's alone for a region clamped against the table (a part beneath is not
+//! checked: a region pressed onto a part counts as free). Each physics
 //! step is integrated exactly (a harmonic oscillator under constant forcing) and its peak force
-//! sampled; the contact ends when the spring is relaxed and opening. A contact whose arm
-//! was standing still at the onset is the person walking into the arm, and is counted apart.
+//! sampled; the contact ends when the spring is relaxed and opening. A contact is the robot's
+//! when its arm moved (faster than 5 mm/s) and brought at least half the closing speed;
+//! otherwise the person walked or reached into the arm, and it is counted apart.
 
 use tandem_sim::body::Region;
 use tandem_sim::separation::Touch;
@@ -44,7 +46,7 @@ struct Contact {
     delta_dot: f64,
     closing: f64,
     peak_n: f64,
-    arm_moving: bool,
+    robot_caused: bool,
     relaxed: bool,
 }
 
@@ -66,57 +68,62 @@ pub(crate) struct Touching {
     pub robot_kg: f64,
 }
 
-/// A contact that ended: its region, kind, peak force, limit and whether the arm moved.
+/// A contact that ended: its region, kind, peak force, limit and whether the robot caused it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Ended {
     pub region: Region,
     pub kind: ContactKind,
     pub peak_n: f64,
     pub limit_n: f64,
-    pub arm_moving: bool,
+    pub robot_caused: bool,
 }
 
 impl Slot {
     /// Advances the slot by one step of `dt`: starts, integrates or ends its contact. Returns
-    /// the contact's force now (N) and the contact if it ended.
+    /// the largest force of the step (N) and the contact if one ended. A contact whose spring
+    /// has relaxed ends when the shapes part; if the arm presses on instead (still touching
+    /// and closing), that is a new contact.
     pub(crate) fn step(
         &mut self,
         region: Region,
         touching: Option<&Touching>,
         dt: f64,
     ) -> (f64, Option<Ended>) {
-        match (&mut self.contact, touching) {
-            (None, None) => (0.0, None),
-            (None, Some(t)) => {
-                let kind = if t.clamped {
-                    ContactKind::Clamped
-                } else {
-                    ContactKind::Transient
-                };
-                let limits = RegionLimits::of(region);
-                let n = t.touch.normal;
-                let closing = (t.touch.arm_velocity - t.body_velocity).dot(n) as f64;
-                self.contact = Some(Contact {
-                    kind,
-                    limit_n: limits.limit_n(kind),
-                    stiffness: limits.stiffness_n_per_m,
-                    mass: limits.contact_mass(kind, t.robot_kg),
-                    normal: n,
-                    delta: 0.0,
-                    delta_dot: closing.max(0.0),
-                    closing,
-                    peak_n: 0.0,
-                    arm_moving: t.arm_speed_mps > STILL_MPS,
-                    relaxed: false,
-                });
-                let f = self.integrate(touching, dt);
-                (f, self.end_if_over(region, touching.is_some()))
-            }
-            (Some(_), _) => {
-                let f = self.integrate(touching, dt);
-                (f, self.end_if_over(region, touching.is_some()))
+        let mut ended = None;
+        if let Some(c) = self.contact.filter(|c| c.relaxed) {
+            let pressing = touching.is_some_and(|t| closing_speed(t, c.normal) > 0.0);
+            if touching.is_none() || pressing {
+                self.contact = None;
+                ended = Some(c.ended(region));
             }
         }
+        if let (None, Some(t)) = (&self.contact, touching) {
+            let kind = if t.clamped {
+                ContactKind::Clamped
+            } else {
+                ContactKind::Transient
+            };
+            let limits = RegionLimits::of(region);
+            let n = t.touch.normal;
+            let closing = closing_speed(t, n);
+            self.contact = Some(Contact {
+                kind,
+                limit_n: limits.limit_n(kind),
+                stiffness: limits.stiffness_n_per_m,
+                mass: limits.contact_mass(kind, t.robot_kg),
+                normal: n,
+                delta: 0.0,
+                delta_dot: closing.max(0.0),
+                closing,
+                peak_n: 0.0,
+                // The robot's: its arm moved and brought at least half the closing speed.
+                // Otherwise the person walked or reached into the arm.
+                robot_caused: t.arm_speed_mps > STILL_MPS
+                    && t.touch.arm_velocity.dot(n) >= -t.body_velocity.dot(n),
+                relaxed: false,
+            });
+        }
+        (self.integrate(touching, dt), ended)
     }
 
     /// One step of the spring: exact for the step's constant closing acceleration.
@@ -127,43 +134,38 @@ impl Slot {
         if c.relaxed {
             return 0.0;
         }
-        let closing = touching.map_or(c.closing, |t| {
-            (t.touch.arm_velocity - t.body_velocity).dot(c.normal) as f64
-        });
+        let closing = touching.map_or(c.closing, |t| closing_speed(t, c.normal));
         let a = (closing - c.closing) / dt;
         c.closing = closing;
         let w = (c.stiffness / c.mass).sqrt();
         let eq = a / (w * w);
         let (d0, v0) = (c.delta - eq, c.delta_dot);
         const SAMPLES: usize = 8;
+        let mut step_peak: f64 = 0.0;
         for i in 1..=SAMPLES {
             let s = dt * i as f64 / SAMPLES as f64;
             let d = eq + d0 * (w * s).cos() + v0 / w * (w * s).sin();
-            c.peak_n = c.peak_n.max(c.stiffness * d);
+            step_peak = step_peak.max(c.stiffness * d);
         }
+        c.peak_n = c.peak_n.max(step_peak);
         c.delta = eq + d0 * (w * dt).cos() + v0 / w * (w * dt).sin();
         c.delta_dot = -d0 * w * (w * dt).sin() + v0 * (w * dt).cos();
         if c.delta <= 0.0 && c.delta_dot <= 0.0 {
             c.relaxed = true;
             c.delta = 0.0;
         }
-        c.stiffness * c.delta.max(0.0)
-    }
-
-    /// The contact is over once the spring has relaxed and the shapes parted.
-    fn end_if_over(&mut self, region: Region, touching: bool) -> Option<Ended> {
-        let c = self.contact?;
-        if !c.relaxed || touching {
-            return None;
-        }
-        self.contact = None;
-        Some(c.ended(region))
+        step_peak
     }
 
     /// The contact under way, ended now (the episode is over).
     pub(crate) fn close(&mut self, region: Region) -> Option<Ended> {
         self.contact.take().map(|c| c.ended(region))
     }
+}
+
+/// How fast the arm's point and the body part close along `n` (from the arm into the body).
+fn closing_speed(t: &Touching, n: Vector3) -> f64 {
+    (t.touch.arm_velocity - t.body_velocity).dot(n) as f64
 }
 
 impl Contact {
@@ -173,7 +175,7 @@ impl Contact {
             kind: self.kind,
             peak_n: self.peak_n,
             limit_n: self.limit_n,
-            arm_moving: self.arm_moving,
+            robot_caused: self.robot_caused,
         }
     }
 }
@@ -245,9 +247,9 @@ impl SafetyTally {
     /// Books a contact that ended.
     pub(crate) fn book_contact(&mut self, e: &Ended) {
         let r = &mut self.figures.regions[e.region.index()];
-        if !e.arm_moving {
-            r.standing_contacts += 1;
-            r.max_standing_force_n = r.max_standing_force_n.max(e.peak_n);
+        if !e.robot_caused {
+            r.person_contacts += 1;
+            r.max_person_force_n = r.max_person_force_n.max(e.peak_n);
             return;
         }
         r.contacts += 1;

@@ -21,7 +21,7 @@
 //!  │ task progress                   │      │ adaptive│  │ (planned   │ │
 //!  │                                 │      │ robust  │  │ + learned) │ │
 //!  └─────────────────────────────────┘      └─────────┘  └────────────┘ │
-//!     the hand as seen ──▶ safety monitor (SSM / PFL) ──▶ speed override ┘
+//!     the body as the tracker sees it ──▶ safety monitor (SSM / PFL) ──▶ override ┘
 //! ```
 //!
 //! The truth's state is private to the `truth` module (which this crate does not export):

@@ -135,6 +135,7 @@ pub struct SafetyMonitor {
     k: f64,
     in_flight: VecDeque<f64>,
     delay_steps: usize,
+    dt: f64,
     /// Recent tracker frames (capture time, keypoints), newest last.
     frames: VecDeque<BodyFrame>,
     /// The separations measured at the newest frame, and how far the arm's fastest point has
@@ -167,7 +168,7 @@ impl SafetyMonitor {
         arm_mass_kg: f64,
         dt: f64,
     ) -> SafetyMonitor {
-        let delay_steps = (spec.command_delay_s / dt).round() as usize;
+        let delay_steps = (spec.command_delay_s / dt - 1e-9).ceil().max(0.0) as usize;
         // Monitored, the arm may not move before the monitor has seen the person.
         let k = if spec.mode == SafetyMode::Off {
             1.0
@@ -183,6 +184,7 @@ impl SafetyMonitor {
             k,
             in_flight: std::iter::repeat_n(k, delay_steps).collect(),
             delay_steps,
+            dt,
             frames: VecDeque::new(),
             measured: None,
             latched: false,
@@ -287,16 +289,18 @@ impl SafetyMonitor {
         let nearest = separations.iter().copied().reduce(f64::min);
         let down = dt / self.stopping.braking_s.max(1e-3);
         let up = dt / self.spec.resume_s;
+        let starting = busy && !self.was_busy;
         let mut command = wanted.clamp(self.k - down, self.k + up).clamp(0.0, 1.0);
         if !busy {
             // An idle arm does not move; the override it would get is kept for its start.
             command = wanted.clamp(0.0, 1.0).min(self.k + up);
-        }
-        self.k = command;
-        if busy && !self.was_busy {
-            // A start travels to the drives with the override decided with it.
+        } else if starting {
+            // A standing arm needs no braking: its start may take any override at or below
+            // what the rule allows, and travels to the drives with it.
+            command = wanted.clamp(0.0, 1.0).min(self.k + up);
             self.in_flight.iter_mut().for_each(|k| *k = command);
         }
+        self.k = command;
         self.was_busy = busy;
         self.in_flight.push_back(command);
         let applied = if self.in_flight.len() > self.delay_steps {
@@ -327,7 +331,12 @@ impl SafetyMonitor {
             protective_m,
             separation_m: nearest,
             state,
-            stop: if busy { stop_cause } else { None },
+            // A stop is counted where the drives are stopped, with the cause in force.
+            stop: if state == RobotState::Stopped {
+                stop_cause.or(Some(StopCause::Separation))
+            } else {
+                None
+            },
         }
     }
 
@@ -428,19 +437,21 @@ impl SafetyMonitor {
         if self.spec.mode != SafetyMode::Pfl {
             return 0.0;
         }
-        let kind = if may_be_clamped(&self.body, &r.capsule, CLAMP_HEIGHT_M) {
-            ContactKind::Clamped
+        let limits = RegionLimits::of(r.region);
+        // A free region may come at the arm as fast as it was seen to move, and a margin
+        // faster.
+        let free = PFL_SPEED_SHARE * limits.permissible_speed(ContactKind::Transient, robot_kg)
+            - r.speed_mps
+            - self.spec.pfl_human_margin_mps;
+        // One that may be clamped (low over the table, or about to be: the tracker's
+        // uncertainty counts) is pinned by the arm's own speed, and may still move sideways
+        // into it: the smaller of the two.
+        let height = CLAMP_HEIGHT_M + self.spec.tracker_uncertainty_m;
+        let v = if may_be_clamped(&self.body, &r.capsule, height) {
+            free.min(PFL_SPEED_SHARE * limits.permissible_speed(ContactKind::Clamped, robot_kg))
         } else {
-            ContactKind::Transient
+            free
         };
-        // A clamped region is pinned: only the arm's speed presses it. A free one may come at
-        // the arm as fast as it was seen to move, and a margin faster.
-        let human = match kind {
-            ContactKind::Clamped => 0.0,
-            ContactKind::Transient => r.speed_mps + self.spec.pfl_human_margin_mps,
-        };
-        let v =
-            PFL_SPEED_SHARE * RegionLimits::of(r.region).permissible_speed(kind, robot_kg) - human;
         if v <= 0.0 {
             0.0
         } else if v_full <= 1e-9 {
@@ -458,7 +469,8 @@ impl SafetyMonitor {
         }
         let s = &self.spec;
         let brake = (k - allowed).max(0.0);
-        let t_r = s.reaction_time_s();
+        // What the delay line really makes of the command delay (whole steps, rounded up).
+        let t_r = s.reaction_time_s() - s.command_delay_s + self.delay_steps as f64 * self.dt;
         let t_s = self.stopping.time(brake);
         let s_s = self.stopping.distance(brake, v_full) + allowed * v_full * t_s;
         vh * (t_r + t_s)
@@ -784,9 +796,10 @@ mod tests {
     }
 
     #[test]
-    fn without_the_look_ahead_the_latency_would_break_the_promise() {
-        // The same approach against a monitor that ignores what is in flight and the frame's
-        // age (as Tandem's first SSM did) falls below S_p: the look-ahead is what keeps it.
+    fn a_monitor_that_does_not_know_the_latency_breaks_the_promise() {
+        // The same approach against a monitor that believes its tracker and drives are
+        // instant (as Tandem's first SSM did), while the frames still come late: it falls
+        // below S_p. Knowing the latency, and looking ahead over it, is what keeps it.
         let spec = ssm();
         let a = approach(&spec, Vector3::new(2.5, 0.0, 0.0), Vector3::X, 1.5, 3);
         assert!(a.worst_margin > -1e-3);

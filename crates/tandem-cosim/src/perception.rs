@@ -173,3 +173,52 @@ impl Sensors {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tracker's frames arrive `tracker_latency_s` after they were captured, at its rate:
+    /// the latency the safety monitor's T_r accounts for is really there.
+    #[test]
+    fn the_skeleton_tracker_delivers_its_frames_late_at_its_rate() {
+        let setup = crate::setup::scene("desktop_assembly.toml");
+        let mut world = setup.world().unwrap();
+        let spec = &setup.scene.spec;
+        let shoulder = spec.body.rest_shoulder(spec.hand.start);
+        let run = |latency: f64, world: &mut World| {
+            let mut sensors = Sensors::new(
+                SensorConfig {
+                    hand_noise_m: 0.001,
+                    object_noise_m: 0.002,
+                    camera_hz: 30.0,
+                    tracker_hz: 30.0,
+                    tracker_latency_s: latency,
+                    tracker_noise_m: 0.005,
+                },
+                1,
+                5,
+            );
+            let mut arrivals = Vec::new();
+            for _ in 0..240 {
+                world.step();
+                let body = spec.body.pose_settled(shoulder, world.hand_position());
+                if let Some(f) = sensors.sense(world, &body, Vec::new(), vec![false]).body {
+                    arrivals.push((world.time, f.t));
+                }
+            }
+            arrivals
+        };
+        let late = run(0.05, &mut world);
+        assert!((29..=31).contains(&late.len()), "{}", late.len());
+        for (arrived, captured) in &late {
+            let age = arrived - captured;
+            assert!(
+                (0.05 - 1e-9..0.05 + 1.0 / 240.0 + 1e-9).contains(&age),
+                "{age}"
+            );
+        }
+        let instant = run(0.0, &mut world);
+        assert!(instant.iter().all(|(a, c)| a == c));
+    }
+}

@@ -44,17 +44,18 @@ pub struct SafetyReport {
 }
 
 impl SafetyReport {
-    /// Contacts with a moving arm, over the regions.
+    /// Contacts the robot caused, over the regions.
     pub fn contacts_while_moving(&self) -> usize {
         self.regions.iter().map(|r| r.contacts).sum()
     }
 
-    /// Contacts with a standing arm (the person walked into it), over the regions.
-    pub fn contacts_while_standing(&self) -> usize {
-        self.regions.iter().map(|r| r.standing_contacts).sum()
+    /// Contacts the person caused (walking or reaching into a standing or slower arm), over
+    /// the regions.
+    pub fn contacts_by_person(&self) -> usize {
+        self.regions.iter().map(|r| r.person_contacts).sum()
     }
 
-    /// Contacts with a moving arm above their limit, over the regions.
+    /// Contacts the robot caused above their limit, over the regions.
     pub fn exceedances(&self) -> usize {
         self.regions.iter().map(|r| r.exceedances).sum()
     }
@@ -74,7 +75,8 @@ impl SafetyReport {
 #[derive(Debug, Clone, PartialEq)]
 pub struct RegionReport {
     pub region: tandem_sim::body::Region,
-    /// Contacts with a moving arm, how many were clamping, how many went over their limit.
+    /// Contacts the robot caused (its arm moving and bringing at least half the closing
+    /// speed), how many were clamping, how many went over their limit.
     pub contacts: usize,
     pub clamped: usize,
     pub exceedances: usize,
@@ -82,9 +84,10 @@ pub struct RegionReport {
     /// when there was no contact), N.
     pub max_force_n: f64,
     pub limit_n: f64,
-    /// Contacts with a standing arm, and the largest force of those, N.
-    pub standing_contacts: usize,
-    pub max_standing_force_n: f64,
+    /// Contacts the person caused (into a standing arm, or faster than the arm came at them),
+    /// and the largest force of those, N.
+    pub person_contacts: usize,
+    pub max_person_force_n: f64,
 }
 
 impl RegionReport {
@@ -97,8 +100,8 @@ impl RegionReport {
             max_force_n: 0.0,
             limit_n: crate::safety::RegionLimits::of(region)
                 .limit_n(crate::safety::ContactKind::Transient),
-            standing_contacts: 0,
-            max_standing_force_n: 0.0,
+            person_contacts: 0,
+            max_person_force_n: 0.0,
         }
     }
 }

@@ -187,7 +187,7 @@ pub struct RegionLimits {
 pub enum ContactKind {
     /// The body part is free to recoil.
     Transient,
-    /// The body part is caught between the arm and the table or a part.
+    /// The body part is caught between the arm and the table.
     Clamped,
 }
 

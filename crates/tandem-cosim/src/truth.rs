@@ -919,13 +919,23 @@ impl RobotSelf for RobotView<'_> {
             return Vec::new();
         };
         let w = self.world;
-        w.arms[self.arm].predicted_sphere_motions(
-            &w.bodies,
-            &w.multibody_joints,
-            &w.colliders,
-            &pick.segment_peak_velocity(),
-            w.carried_collider(self.arm),
-        )
+        // The present segment and the next: a corner may turn the arm toward the person
+        // faster than the override can fall, so the monitor looks at both from here.
+        let arm = &w.arms[self.arm];
+        let motions = |qdot: &[f32]| {
+            arm.predicted_sphere_motions(
+                &w.bodies,
+                &w.multibody_joints,
+                &w.colliders,
+                qdot,
+                w.carried_collider(self.arm),
+            )
+        };
+        let mut all = motions(&pick.segment_peak_velocity());
+        if let Some(next) = pick.next_segment_peak_velocity() {
+            all.extend(motions(&next));
+        }
+        all
     }
 
     fn measured_motions(&self) -> Vec<SphereMotion> {

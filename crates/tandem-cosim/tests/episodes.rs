@@ -252,6 +252,8 @@ fn speed_and_separation_monitoring_slows_the_robot_and_keeps_it_off_the_hand() {
         let off = run_episode(&with_safety(SafetyMode::Off), &cfg(seed)).unwrap();
         let s = &ssm.safety;
         assert_eq!(s.contacts_while_moving(), 0, "seed {seed}: {s:?}");
+        // S ≥ S_p held at every step the arm moved.
+        assert_eq!(s.below_protective_s, 0.0, "seed {seed}: {s:?}");
         assert!(
             s.slowdown_s > 1.0 && s.separation_stops >= 1,
             "seed {seed}: {s:?}"
@@ -305,9 +307,10 @@ fn the_robots_estimates_learn_from_its_executions() {
 fn a_part_dropped_by_too_fast_a_robot_is_redone() {
     // The memory made as heavy as the fan (0.15 kg): the 4.7 N cup holds it at the scene's
     // speed, but at 4× the robot's acceleration asks more than the cup holds. The part falls,
-    // the action is a failure, and it is done again.
+    // the action is a failure, and it is done again. (No safety layer: PFL slows the arm near
+    // the person, and so shakes fewer parts off.)
     let failures = |scale: f64| {
-        let mut s = setup();
+        let mut s = with_safety(tandem_cosim::SafetyMode::Off);
         s.scene.spec.objects[1].mass = 0.15;
         s.scene.spec.robots[0].speed_scale = scale;
         let mut failed = 0;
@@ -364,4 +367,35 @@ fn the_robust_planner_takes_the_robots_durations_at_the_top_of_their_interval() 
         run(Planner::Robust) != run(Planner::Adaptive)
     });
     assert!(differ, "robust and adaptive agree on every seed");
+}
+
+/// PFL's promise, at every contact of a small seeded sweep of the desk: the workers and
+/// planners that bring the hand nearest the arm (`compare --seeds 100` is the full version; see
+/// the README). Contacts happen — the arm works beside the person — and none the robot causes
+/// goes over its region's limit; each one stops the arm.
+#[test]
+fn power_and_force_limiting_keeps_every_contact_under_its_regions_limit() {
+    let setup = with_safety(tandem_cosim::SafetyMode::Pfl);
+    let (mut contacts, mut stops) = (0, 0);
+    for (name, worker) in [
+        ("lazy", WorkerProfile::lazy()),
+        ("slacking", WorkerProfile::slacking()),
+    ] {
+        for seed in 0..4 {
+            let cfg = EpisodeConfig::new(worker.clone(), Planner::Adaptive, seed);
+            let r = run_episode(&setup, &cfg).unwrap();
+            let s = &r.safety;
+            assert_eq!(s.exceedances(), 0, "{name} seed {seed}: {s:?}");
+            for region in &s.regions {
+                assert!(region.max_force_n <= region.limit_n, "{region:?}");
+            }
+            contacts += s.contacts_while_moving();
+            stops += s.contact_stops;
+        }
+    }
+    assert!(
+        contacts > 0,
+        "no contact at all: the promise was not tested"
+    );
+    assert!(stops > 0, "contacts stop the arm");
 }

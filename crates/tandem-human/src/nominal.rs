@@ -111,6 +111,8 @@ struct HumanSpec {
     head_radius_m: Option<serde::de::IgnoredAny>,
     #[allow(dead_code)]
     max_lean_m: Option<serde::de::IgnoredAny>,
+    #[allow(dead_code)]
+    lean_speed_mps: Option<serde::de::IgnoredAny>,
 }
 
 #[derive(serde::Deserialize)]

@@ -22,7 +22,7 @@
 //! | `plots/robot/sigma_s` | at each plan that starts a robot action: the timing model's σ (3σ half-width) for it |
 //! | `plots/separation_m` | the body's true distance (every region, and the part the hand carries) to the nearest arm link or the part the arm carries |
 //! | `plots/safety/{monitor_separation_m,protective_distance_m,speed_override,robot_speed_mps}` | every frame: the separation the safety monitor measured (the body as the tracker saw it), S_p of the nearest region, the speed override applied, the arm's fastest point speed |
-//! | `plots/safety/contact_force_n` | at each contact onset: the transient force against the hand (also a `log` line) |
+//! | `plots/safety/contact_force_n` | every step of a contact: the force from its dynamics (and a `log` line at the onset naming the region) |
 //! | `schedule/LANE`, `schedule/assignment` | at each plan: the planned schedule, one lane per agent (x: seconds from now), and the assignment as text |
 //! | `log` | recognitions, revisions, plans, conflicts, failures |
 //!
@@ -503,17 +503,21 @@ impl Recorder for RerunRecorder {
     fn safety(&mut self, s: &SafetySample) {
         self.safety = Some(*s);
         let touching = s.contact_n.is_some();
-        if let (Some(f), false) = (s.contact_n, self.touching) {
+        if let Some(f) = s.contact_n {
+            // The force through the contact, every step (its dynamics: it builds up and falls).
             self.rec.set_duration_secs("sim_time", s.t);
             self.scalar("plots/safety/contact_force_n", f);
+        }
+        if touching && !self.touching {
             let arm = if s.robot_speed_mps > STILL_MPS {
                 "moving"
             } else {
                 "standing"
             };
+            let region = s.nearest_region.name();
             let r = self.rec.log(
                 "log",
-                &rr::TextLog::new(format!("contact: the hand touched the {arm} arm, {f:.0} N")),
+                &rr::TextLog::new(format!("contact: the {region} touched the {arm} arm")),
             );
             keep(&mut self.error, r);
         }

@@ -256,6 +256,14 @@ impl PickPlace {
             .unwrap_or_default()
     }
 
+    /// The peak joint velocities of the segment after the present one at full speed (none
+    /// at the last).
+    pub fn next_segment_peak_velocity(&self) -> Option<Vec<f32>> {
+        self.segments
+            .get(self.current + 1)
+            .map(|(s, _)| s.peak_velocity())
+    }
+
     /// Whether the motion is still under way (not yet settling at its end).
     pub fn moving(&self) -> bool {
         self.current < self.segments.len()

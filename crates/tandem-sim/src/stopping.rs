@@ -35,8 +35,8 @@ pub struct StoppingTest {
 
 /// What the monitor uses of the tests: T_s(k) = k T_b + lag(k), S_s(k) = k V (k T_b / 2 +
 /// overrun(k)), lag and overrun the largest measured at each tested speed (over the payloads),
-/// joined by straight lines from (0, 0) and never falling as the speed rises; above the fastest
-/// test they stay at its value. A stop from standstill takes no time.
+/// joined by straight lines and never falling as the speed rises; below the slowest test they
+/// are that test's, above the fastest that test's. A stop from standstill takes no time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StoppingModel {
     pub braking_s: f64,
@@ -53,10 +53,20 @@ impl StoppingModel {
         }
     }
 
-    /// lag(k) and overrun(k), s.
+    /// lag(k) and overrun(k), s: below the slowest test, that test's (any motion may lag as
+    /// much as the slowest tested did); between tests, the straight line.
     fn excess(&self, k: f64) -> (f64, f64) {
-        let mut before = (0.0, 0.0, 0.0);
-        for &p in &self.points {
+        if k <= 0.0 {
+            return (0.0, 0.0);
+        }
+        let Some(&first) = self.points.first() else {
+            return (0.0, 0.0);
+        };
+        if k <= first.0 {
+            return (first.1, first.2);
+        }
+        let mut before = first;
+        for &p in &self.points[1..] {
             if k <= p.0 {
                 let f = if p.0 > before.0 {
                     (k - before.0) / (p.0 - before.0)
@@ -233,9 +243,9 @@ mod tests {
             let full = t.speed_mps as f64 / k;
             assert!(m.distance(k, full) >= t.stop_distance_m as f64 - 1e-9);
         }
-        // Lags 0.1 s at both speeds: 0.05 s half-way to the slowest, 0 from standstill.
+        // Lags 0.1 s at both speeds: 0.1 s below the slowest too, 0 from standstill.
         assert!((m.time(1.0) - 0.6).abs() < 1e-6, "{m:?}");
-        assert!((m.time(0.25) - (0.125 + 0.05)).abs() < 1e-6, "{m:?}");
+        assert!((m.time(0.25) - (0.125 + 0.1)).abs() < 1e-6, "{m:?}");
         assert_eq!(m.time(0.0), 0.0);
         // Never less as the speed rises.
         let times: Vec<f64> = (0..=20).map(|i| m.time(i as f64 / 20.0)).collect();

@@ -598,3 +598,40 @@ fn links_on_fixed_joints_ride_on_their_parents_bodies() {
         "{got:?} against {expected:?}"
     );
 }
+
+/// The stopping tests (ISO 10218-1 Annex B style) in the physics: a faster arm takes longer
+/// and goes farther to stop, never faster than its time law allows, and the model the safety
+/// monitor uses bounds every test.
+#[test]
+fn the_stopping_tests_measure_the_arm_and_their_model_bounds_them() {
+    use tandem_sim::stopping::{stopping_tests, StoppingModel, TEST_SPEEDS};
+    let scene = desktop();
+    let w = World::new(&scene).unwrap();
+    let fan = scene.object_index("fan").unwrap();
+    let tests = stopping_tests(&w, 0, Some(fan));
+    assert_eq!(tests.len(), 2 * TEST_SPEEDS.len());
+    let braking = w.arms[0].braking_time() as f64;
+    let model = StoppingModel::bounding(braking, &tests);
+    for t in &tests {
+        let k = t.speed_fraction as f64;
+        assert!(
+            t.stop_time_s.is_finite() && t.speed_mps > 0.1 * k as f32,
+            "{t:?}"
+        );
+        // The override falls at 1/T_b: no stop is shorter than k T_b (less a step).
+        assert!(t.stop_time_s as f64 >= k * braking - 1.0 / 240.0, "{t:?}");
+        assert!(
+            model.time(k) >= t.stop_time_s as f64 - 1e-9,
+            "{t:?} {model:?}"
+        );
+        assert!(
+            model.distance(k, t.speed_mps as f64 / k) >= t.stop_distance_m as f64 - 1e-9,
+            "{t:?} {model:?}"
+        );
+    }
+    let unloaded: Vec<_> = tests.iter().filter(|t| t.payload_kg == 0.0).collect();
+    assert!(unloaded.windows(2).all(
+        |p| p[1].stop_time_s > p[0].stop_time_s && p[1].stop_distance_m > p[0].stop_distance_m
+    ));
+    assert!(tests.iter().any(|t| (t.payload_kg - 0.15).abs() < 1e-3));
+}
