@@ -18,8 +18,9 @@
 //! checked: a region pressed onto a part counts as free). Each physics
 //! step is integrated exactly (a harmonic oscillator under constant forcing) and its peak force
 //! sampled; the contact ends when the spring is relaxed and opening. A contact is the robot's
-//! when its arm moved (faster than 5 mm/s) and brought at least half the closing speed;
-//! otherwise the person walked or reached into the arm, and it is counted apart.
+//! when its arm moved (faster than 5 mm/s) at the onset and closed on the body part at least as
+//! fast as the body part closed on it, over the contact; otherwise the person walked or reached
+//! into the arm, and it is counted apart.
 
 use tandem_sim::body::Region;
 use tandem_sim::separation::Touch;
@@ -46,7 +47,12 @@ struct Contact {
     delta_dot: f64,
     closing: f64,
     peak_n: f64,
-    robot_caused: bool,
+    /// Whether the arm moved at the onset, and the fastest the arm and the body part closed
+    /// along the normal during the contact: the robot caused it if its arm moved and closed
+    /// at least as fast as the person did (otherwise the person walked or reached into it).
+    arm_moving: bool,
+    arm_closing: f64,
+    body_closing: f64,
     relaxed: bool,
 }
 
@@ -81,8 +87,8 @@ pub(crate) struct Ended {
 impl Slot {
     /// Advances the slot by one step of `dt`: starts, integrates or ends its contact. Returns
     /// the largest force of the step (N) and the contact if one ended. A contact whose spring
-    /// has relaxed ends when the shapes part; if the arm presses on instead (still touching
-    /// and closing), that is a new contact.
+    /// has relaxed ends when the shapes part; if the arm drives on into the body part instead
+    /// (still touching, closing, the arm moving toward it), that is a new contact.
     pub(crate) fn step(
         &mut self,
         region: Region,
@@ -91,7 +97,12 @@ impl Slot {
     ) -> (f64, Option<Ended>) {
         let mut ended = None;
         if let Some(c) = self.contact.filter(|c| c.relaxed) {
-            let pressing = touching.is_some_and(|t| closing_speed(t, c.normal) > 0.0);
+            // The arm driving on into the body part: a new contact. (A body part that rests
+            // across a standing arm and shifts makes none.)
+            let pressing = touching.is_some_and(|t| {
+                closing_speed(t, c.normal) > 0.0
+                    && t.touch.arm_velocity.dot(c.normal) as f64 > STILL_MPS
+            });
             if touching.is_none() || pressing {
                 self.contact = None;
                 ended = Some(c.ended(region));
@@ -116,10 +127,9 @@ impl Slot {
                 delta_dot: closing.max(0.0),
                 closing,
                 peak_n: 0.0,
-                // The robot's: its arm moved and brought at least half the closing speed.
-                // Otherwise the person walked or reached into the arm.
-                robot_caused: t.arm_speed_mps > STILL_MPS
-                    && t.touch.arm_velocity.dot(n) >= -t.body_velocity.dot(n),
+                arm_moving: t.arm_speed_mps > STILL_MPS,
+                arm_closing: 0.0,
+                body_closing: 0.0,
                 relaxed: false,
             });
         }
@@ -135,6 +145,10 @@ impl Slot {
             return 0.0;
         }
         let closing = touching.map_or(c.closing, |t| closing_speed(t, c.normal));
+        if let Some(t) = touching {
+            c.arm_closing = c.arm_closing.max(t.touch.arm_velocity.dot(c.normal) as f64);
+            c.body_closing = c.body_closing.max(-t.body_velocity.dot(c.normal) as f64);
+        }
         let a = (closing - c.closing) / dt;
         c.closing = closing;
         let w = (c.stiffness / c.mass).sqrt();
@@ -175,7 +189,7 @@ impl Contact {
             kind: self.kind,
             peak_n: self.peak_n,
             limit_n: self.limit_n,
-            robot_caused: self.robot_caused,
+            robot_caused: self.arm_moving && self.arm_closing >= self.body_closing,
         }
     }
 }

@@ -241,13 +241,7 @@ impl BodySpec {
 
     /// The lean moved from `lean` toward `wanted` by at most `dt` of the lean speed.
     pub fn lean_toward(&self, lean: Vector, wanted: Vector, dt: f32) -> Vector {
-        let step = wanted - lean;
-        let most = self.lean_speed_mps as f32 * dt;
-        if step.length() <= most {
-            wanted
-        } else {
-            lean + step.normalize() * most
-        }
+        step_toward(lean, wanted, self.lean_speed_mps as f32 * dt)
     }
 
     /// The body posed for the hand at `hand` with its upper body leant by `lean` from the
@@ -289,18 +283,22 @@ impl BodySpec {
     /// (`wanted`), by at most [`ELBOW_SPEED_MPS`] × `dt`: an elbow does not jump where the
     /// swivel turns it out of the table or the hand passes below the shoulder.
     pub fn follow_elbow(&self, elbow: Vector, wanted: Vector, dt: f32) -> Vector {
-        let step = wanted - elbow;
-        let most = ELBOW_SPEED_MPS * dt;
-        if step.length() <= most {
-            wanted
-        } else {
-            elbow + step.normalize() * most
-        }
+        step_toward(elbow, wanted, ELBOW_SPEED_MPS * dt)
     }
 
     /// The body at rest with the hand at `hand`: leant as far as the hand needs.
     pub fn pose_settled(&self, shoulder: Vector, hand: Vector) -> Keypoints {
         self.pose(shoulder, self.wanted_lean(shoulder, hand), hand)
+    }
+}
+
+/// `from` moved toward `to` by at most `most`.
+fn step_toward(from: Vector, to: Vector, most: f32) -> Vector {
+    let step = to - from;
+    if step.length() <= most {
+        to
+    } else {
+        from + step.normalize() * most
     }
 }
 

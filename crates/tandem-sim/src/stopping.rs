@@ -124,7 +124,8 @@ impl StoppingModel {
 pub const TEST_SPEEDS: [f32; 4] = [0.1, 0.33, 0.66, 1.0];
 
 /// Runs the stopping tests of arm `arm` in a copy of `world`: at each speed of
-/// [`TEST_SPEEDS`], without a payload and with object `payload` (if given) in the gripper.
+/// [`TEST_SPEEDS`] without a payload, and at those of ISO 10218-1 (33, 66, 100 %) with object
+/// `payload` (if given) in the gripper.
 /// The motion turns the base, shoulder and elbow from the home pose at once.
 pub fn stopping_tests(world: &World, arm: usize, payload: Option<usize>) -> Vec<StoppingTest> {
     let mut tests = Vec::new();
@@ -133,6 +134,9 @@ pub fn stopping_tests(world: &World, arm: usize, payload: Option<usize>) -> Vec<
             continue;
         }
         for k in TEST_SPEEDS {
+            if with_payload && k < 0.3 {
+                continue;
+            }
             let mut w = world.clone();
             let mass = match payload.filter(|_| with_payload) {
                 Some(i) => attach(&mut w, arm, i),
@@ -175,7 +179,9 @@ fn one_test(w: &mut World, arm: usize, k: f32, payload_kg: f32) -> StoppingTest 
     // Bounded: the segment at speed k, then the stop (well under a minute of motion).
     let steps = ((segment.duration / k + 10.0) / dt) as usize;
     for _ in 0..steps {
-        if stop_at.is_none() && clock >= segment.duration / 2.0 {
+        // The stop comes once the time law cruises (its ramp is a quarter of the segment), with
+        // a little time for the servo to settle onto it.
+        if stop_at.is_none() && clock >= segment.duration * 0.3 {
             stop_at = Some(w.time);
             speed_at_stop = w.robot_speed(arm);
         }

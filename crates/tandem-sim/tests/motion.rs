@@ -609,7 +609,7 @@ fn the_stopping_tests_measure_the_arm_and_their_model_bounds_them() {
     let w = World::new(&scene).unwrap();
     let fan = scene.object_index("fan").unwrap();
     let tests = stopping_tests(&w, 0, Some(fan));
-    assert_eq!(tests.len(), 2 * TEST_SPEEDS.len());
+    assert_eq!(tests.len(), 2 * TEST_SPEEDS.len() - 1);
     let braking = w.arms[0].braking_time() as f64;
     let model = StoppingModel::bounding(braking, &tests);
     for t in &tests {
