@@ -35,7 +35,7 @@ pub enum BodyPart<'a> {
 impl World {
     /// The arm's colliders (and what it carries), each with its capsule in the world.
     /// Each with its index among the arm's colliders (`usize::MAX` for what it carries).
-    fn arm_parts(&self, arm: usize) -> Vec<(usize, ColliderHandle, Capsule)> {
+    pub(crate) fn arm_parts(&self, arm: usize) -> Vec<(usize, ColliderHandle, Capsule)> {
         let a = &self.arms[arm];
         let own = a
             .colliders

@@ -8,9 +8,9 @@
 //!   every joint's torque within its URDF effort limit ([`crate::drive`]);
 //! - the hand and the arm do not push each other: the hand is a kinematic proxy, whose contact
 //!   forces with the arm would be the solver's (a body of infinite mass), not a hand's. Their
-//!   clearance is measured each step (the held object counts) and a contact is the clearance
-//!   reaching zero ([`World::hand_touches_arm`]); its force is estimated from the hand's
-//!   stiffness by the co-simulation's safety tally;
+//!   clearance is measured by distance queries ([`crate::separation`]; the held object
+//!   counts) and a contact is the clearance reaching zero; its force comes from the
+//!   co-simulation's contact model;
 //! - they grasp by fixed joints (a suction gripper, a closed hand) made only when they touch
 //!   what they take;
 //! - objects are boxes that rest on, and collide with, the table and each other.
@@ -47,14 +47,6 @@ pub enum WorldError {
     Arm(#[from] ArmError),
     #[error("the scene places {scene} robot(s) but {given} robot description(s) were given")]
     RobotCount { scene: usize, given: usize },
-}
-
-/// The distance from a ball to a collider by parry's query (0 when they overlap).
-fn ball_distance(c: &Collider, center: Vector, radius: f32) -> f32 {
-    let ball = rapier3d::parry::shape::Ball::new(radius);
-    let at = Pose::from_translation(center);
-    rapier3d::parry::query::distance(&at, &ball, c.position(), c.shape())
-        .map_or(f32::INFINITY, |d| d.distance)
 }
 
 /// How close a hand or tool must come to an object's top to take it, metres.
@@ -118,12 +110,6 @@ pub struct World {
     /// Simulated time, seconds, and steps taken.
     pub time: f64,
     pub steps: u64,
-    /// The hand's clearance to the nearest arm after the last step, and the smallest since
-    /// the start (m).
-    pub hand_arm_distance: f32,
-    pub min_hand_arm_distance: f32,
-    /// The hand's clearance to each arm after the last step (m), by arm.
-    pub hand_arm_distances: Vec<f32>,
     /// The clearance between the two nearest arms after the last step, and the smallest since
     /// the start (m; infinite with one arm).
     pub arm_arm_distance: f32,
@@ -154,9 +140,6 @@ impl Clone for World {
             hand: self.hand.clone(),
             time: self.time,
             steps: self.steps,
-            hand_arm_distance: self.hand_arm_distance,
-            min_hand_arm_distance: self.min_hand_arm_distance,
-            hand_arm_distances: self.hand_arm_distances.clone(),
             arm_arm_distance: self.arm_arm_distance,
             min_arm_arm_distance: self.min_arm_arm_distance,
             held_by_robot: self.held_by_robot.clone(),
@@ -290,14 +273,11 @@ impl World {
             soft_bodies: SoftBodySet::new(),
             ccd: CCDSolver::new(),
             held_by_robot: vec![None; arms.len()],
-            hand_arm_distances: vec![f32::INFINITY; arms.len()],
             arms,
             objects,
             hand,
             time: 0.0,
             steps: 0,
-            hand_arm_distance: f32::INFINITY,
-            min_hand_arm_distance: f32::INFINITY,
             arm_arm_distance: f32::INFINITY,
             min_arm_arm_distance: f32::INFINITY,
         };
@@ -314,13 +294,12 @@ impl World {
         world.step();
         world.time = 0.0;
         world.steps = 0;
-        world.min_hand_arm_distance = world.hand_arm_distance;
         world.min_arm_arm_distance = world.arm_arm_distance;
         Ok(world)
     }
 
-    /// One fixed physics step: the arms' gravity feed-forward, the step, then the hand–arm
-    /// and arm–arm clearances are measured.
+    /// One fixed physics step: the arms' gravity feed-forward, the step, then the arm–arm
+    /// clearance is measured (the body's is the co-simulation's: every region, every arm).
     pub fn step(&mut self) {
         for arm in &mut self.arms {
             if arm.asleep(&self.bodies) {
@@ -345,16 +324,6 @@ impl World {
         );
         self.time += self.dt as f64;
         self.steps += 1;
-        let hand = self.hand_position();
-        for r in 0..self.arms.len() {
-            self.hand_arm_distances[r] = self.separation_from(r, hand, self.hand.radius);
-        }
-        self.hand_arm_distance = self
-            .hand_arm_distances
-            .iter()
-            .copied()
-            .fold(f32::INFINITY, f32::min);
-        self.min_hand_arm_distance = self.min_hand_arm_distance.min(self.hand_arm_distance);
         self.arm_arm_distance = self.closest_arms();
         self.min_arm_arm_distance = self.min_arm_arm_distance.min(self.arm_arm_distance);
     }
@@ -399,11 +368,14 @@ impl World {
     /// around the shapes bound each pair's distance from below: exact distances are computed
     /// nearest bound first, until the bound passes the best found.
     fn arm_separation(&self, a: usize, b: usize, stop: f32) -> f32 {
-        let sa = self.arm_capsules(a);
+        let sa = self.arm_parts(a);
         let mut pairs: Vec<(f32, ColliderHandle, ColliderHandle)> = self
-            .arm_capsules(b)
+            .arm_parts(b)
             .into_iter()
-            .flat_map(|(hb, cb)| sa.iter().map(move |(ha, ca)| (ca.distance(&cb), *ha, hb)))
+            .flat_map(|(_, hb, cb)| {
+                sa.iter()
+                    .map(move |(_, ha, ca)| (ca.distance(&cb), *ha, hb))
+            })
             .filter(|p| p.0 < stop)
             .collect();
         pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
@@ -425,32 +397,6 @@ impl World {
         best
     }
 
-    /// Arm `arm`'s colliders, and what it carries, each with its capsule in the world.
-    fn arm_capsules(&self, arm: usize) -> Vec<(ColliderHandle, crate::clearance::Capsule)> {
-        let a = &self.arms[arm];
-        let own = a
-            .colliders
-            .iter()
-            .zip(&a.local_capsules)
-            .filter_map(|(h, c)| {
-                let body = &self.bodies[self.colliders[*h].parent()?];
-                Some((*h, c.moved(body.position())))
-            });
-        let carried = self.carried_collider(arm).map(|h| {
-            let c = &self.colliders[h];
-            (
-                h,
-                crate::clearance::Capsule::around(c.shape()).moved(c.position()),
-            )
-        });
-        own.chain(carried).collect()
-    }
-
-    /// Whether the hand touched the arm (or what it carries) in the last step.
-    pub fn hand_touches_arm(&self) -> bool {
-        self.hand_arm_distance <= 0.0
-    }
-
     /// The hand's velocity over the last step, m/s.
     pub fn hand_velocity(&self) -> Vector {
         self.bodies[self.hand.body].linvel()
@@ -470,40 +416,12 @@ impl World {
     /// object it carries, metres (0 when they overlap): the separation of speed and separation
     /// monitoring, for the hand where it is, or where a sensor saw it.
     pub fn separation_from(&self, arm: usize, center: Vector, radius: f32) -> f32 {
-        // The capsule around a collider bounds its distance from below: the collider of the
-        // nearest capsule is measured first, then only those whose bound is below the best
-        // distance so far.
-        let a = &self.arms[arm];
-        let bound = |i: usize| {
-            let body = self.colliders[a.colliders[i]].parent()?;
-            let capsule = a.local_capsules[i].moved(self.bodies[body].position());
-            Some(capsule.distance_to_point(center) - radius)
+        let ball = crate::clearance::Capsule {
+            a: center,
+            b: center,
+            radius,
         };
-        let exact = |i: usize| {
-            let c = &self.colliders[a.colliders[i]];
-            match &a.hulls[i] {
-                Some(hull) => hull.ball_distance(c.position(), center, radius),
-                None => ball_distance(c, center, radius),
-            }
-        };
-        let bounds: Vec<Option<f32>> = (0..a.colliders.len()).map(bound).collect();
-        let nearest = (0..bounds.len())
-            .filter_map(|i| Some((bounds[i]?, i)))
-            .min_by(|x, y| x.0.total_cmp(&y.0));
-        let mut best = nearest.map_or(f32::INFINITY, |(_, i)| exact(i));
-        for (i, b) in bounds.iter().enumerate() {
-            if Some(i) != nearest.map(|n| n.1) && b.is_some_and(|b| b < best) {
-                best = best.min(exact(i));
-            }
-        }
-        if let Some(h) = self.carried_collider(arm) {
-            let c = &self.colliders[h];
-            let capsule = crate::clearance::Capsule::around(c.shape()).moved(c.position());
-            if capsule.distance_to_point(center) - radius < best {
-                best = best.min(ball_distance(c, center, radius));
-            }
-        }
-        best
+        self.body_clearance(arm, crate::separation::BodyPart::Region(&ball))
     }
 
     /// The largest speed of any point of arm `arm` or the object it carries, m/s.

@@ -138,7 +138,6 @@ fn a_path_through_the_other_arm_is_caught_and_one_clear_of_it_is_not() {
         "{}",
         w.arm_arm_distance
     );
-    assert_eq!(w.hand_arm_distances.len(), 2);
 }
 
 /// A UR5 and a Panda in one world: each arm is its own multibody, with its own joints, and

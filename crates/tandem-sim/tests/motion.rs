@@ -238,13 +238,10 @@ fn the_hand_takes_only_what_it_touches_and_sets_it_down_in_its_area() {
     assert!(!lifted.rests_in(memory, &area));
     // The clearance is a real distance: positive, and never above the hand's distance to the
     // arm's base link.
-    assert!(
-        w.min_hand_arm_distance > 0.0 && w.min_hand_arm_distance < 1.0,
-        "{}",
-        w.min_hand_arm_distance
-    );
+    let d = w.separation_from(0, w.hand_position(), w.hand.radius);
+    assert!(d > 0.0 && d < 1.0, "{d}");
     let base = w.bodies[w.arms[0].links[1]].translation();
-    assert!(w.hand_arm_distance <= (w.hand_position() - base).length());
+    assert!(d <= (w.hand_position() - base).length());
 }
 
 #[test]
