@@ -242,6 +242,7 @@ fn record_extremes(setup: &Setup, rows: &[Row], dir: &Path) -> Result<(), UsageE
                 &EpisodeConfig::new(profile, planner, seed),
                 Some(&path),
                 None,
+                None,
             )?;
             eprintln!("recorded {}", path.display());
             Ok(())

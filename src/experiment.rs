@@ -34,6 +34,7 @@ pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError
                 &EpisodeConfig::new(profile, planner, 0),
                 Some(&path),
                 None,
+                None,
             )?;
             let who: Vec<String> = r
                 .actions

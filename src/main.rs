@@ -15,6 +15,7 @@ mod generate_cmd;
 mod merge_cmd;
 mod plan_cmd;
 mod progress;
+mod replay_cmd;
 mod robot_cmd;
 mod run_cmd;
 mod shard;
@@ -97,6 +98,22 @@ enum Command {
         /// `ssm`, `pfl` or `off` instead of the scene's `[safety] mode`.
         #[arg(long)]
         safety: Option<String>,
+        /// Write the percept log (JSON Lines): what the episode's decisions were made from,
+        /// for `tandem replay`.
+        #[arg(long)]
+        percepts: Option<PathBuf>,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run the decision side (belief, timing, planner, dispatch) on a percept log with no
+    /// simulator behind it, and print its decisions
+    Replay {
+        /// The percept log (JSON Lines, as `run --percepts` writes it).
+        log: PathBuf,
+        /// The scene, instead of the one the log's header names.
+        #[arg(long)]
+        scene: Option<PathBuf>,
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
@@ -288,6 +305,7 @@ fn main() -> ExitCode {
             gantt,
             record,
             trace,
+            percepts,
             safety,
             json,
             timing,
@@ -305,6 +323,7 @@ fn main() -> ExitCode {
                         gantt: gantt.as_deref(),
                         record: record.as_deref(),
                         trace: trace.as_deref(),
+                        percepts: percepts.as_deref(),
                         safety,
                         json,
                         timing,
@@ -335,6 +354,7 @@ fn main() -> ExitCode {
                 },
             )
         }),
+        Some(Command::Replay { log, scene, json }) => replay_cmd::run(&log, scene.as_deref(), json),
         Some(Command::Merge { files, json, csv }) => merge_cmd::run(&files, json, csv.as_deref()),
         Some(Command::Scene {
             action:

@@ -3,9 +3,10 @@
 use std::path::Path;
 
 use serde::Serialize;
+use tandem_cosim::replay::PerceptLog;
 use tandem_cosim::{
-    run_recorded, EpisodeConfig, EpisodeResult, NoRecorder, Planner, Recorder, SafetyMode,
-    SafetyReport, Setup, Tee,
+    run_logged, run_recorded, Agent, Dispatched, EpisodeConfig, EpisodeResult, NoRecorder, Planner,
+    Recorder, SafetyMode, SafetyReport, Setup, Tee,
 };
 use tandem_human::worker::{workers_from_toml, WorkerProfile};
 use tandem_rerun::RerunRecorder;
@@ -104,6 +105,26 @@ impl From<&SafetyReport> for Safety {
     }
 }
 
+/// A robot sent to an action: a decision of the episode.
+#[derive(Serialize)]
+pub struct DecisionOut<'a> {
+    t: f64,
+    robot: String,
+    action: &'a str,
+}
+
+/// The decisions as `run --json` and `replay --json` print them.
+pub fn decisions<'a>(setup: &'a Setup, dispatched: &[Dispatched]) -> Vec<DecisionOut<'a>> {
+    dispatched
+        .iter()
+        .map(|d| DecisionOut {
+            t: d.t,
+            robot: Agent::Robot(d.robot).to_string(),
+            action: &setup.tree.action(d.action).name,
+        })
+        .collect()
+}
+
 #[derive(Serialize)]
 struct Output<'a> {
     completed: bool,
@@ -117,6 +138,9 @@ struct Output<'a> {
     recognized: usize,
     recognized_correctly: usize,
     safety: Safety,
+    /// Every robot the decision side sent to an action, in order (what `tandem replay`
+    /// makes again from the percept log).
+    decisions: Vec<DecisionOut<'a>>,
     /// Wall-clock: only with `--timing` (it differs between runs).
     #[serde(skip_serializing_if = "Option::is_none")]
     planner_time_s: Option<f64>,
@@ -164,12 +188,14 @@ pub fn safety_mode(name: &str) -> Result<SafetyMode, UsageError> {
         .ok_or_else(|| UsageError(format!("unknown safety mode `{name}` (ssm, pfl or off)")))
 }
 
-/// Runs one episode, recording it to `record` and tracing it to `trace` when given.
+/// Runs one episode, recording it to `record`, tracing it to `trace` and writing its percept
+/// log to `percepts` when given.
 pub fn episode(
     setup: &Setup,
     cfg: &EpisodeConfig,
     record: Option<&Path>,
     trace: Option<&Path>,
+    percepts: Option<(&Path, &Path)>,
 ) -> Result<EpisodeResult, UsageError> {
     let at = |p: &Path, e: &dyn std::fmt::Display| UsageError(format!("{}: {e}", p.display()));
     let mut recording = match record {
@@ -192,7 +218,15 @@ pub fn episode(
         Some(t) => t,
         None => &mut none_b,
     };
-    let r = run_recorded(setup, cfg, &mut Tee(a, b)).map_err(|e| UsageError(e.to_string()))?;
+    let mut tee = Tee(a, b);
+    let r = match percepts {
+        None => run_recorded(setup, cfg, &mut tee),
+        Some((path, scene)) => run_logged(setup, cfg, &mut tee).and_then(|(r, log)| {
+            write_log(log, path, scene).map_err(|e| tandem_cosim::CosimError::Scene(e.0))?;
+            Ok(r)
+        }),
+    }
+    .map_err(|e| UsageError(e.to_string()))?;
     if let (Some(rec), Some(path)) = (recording, record) {
         rec.finish().map_err(|e| at(path, &e))?;
     }
@@ -202,11 +236,20 @@ pub fn episode(
     Ok(r)
 }
 
+/// Writes a percept log, naming its scene by its absolute path.
+fn write_log(mut log: PerceptLog, path: &Path, scene: &Path) -> Result<(), UsageError> {
+    let scene = std::fs::canonicalize(scene).unwrap_or_else(|_| scene.to_path_buf());
+    log.header.scene = Some(scene.display().to_string());
+    std::fs::write(path, log.to_json_lines())
+        .map_err(|e| UsageError(format!("{}: {e}", path.display())))
+}
+
 /// What `tandem run` writes besides the summary.
 pub struct Outputs<'a> {
     pub gantt: Option<&'a Path>,
     pub record: Option<&'a Path>,
     pub trace: Option<&'a Path>,
+    pub percepts: Option<&'a Path>,
     /// The safety mode instead of the scene's.
     pub safety: Option<SafetyMode>,
     pub json: bool,
@@ -224,13 +267,14 @@ pub fn run(
         gantt,
         record,
         trace,
+        percepts,
         safety,
         json,
         timing,
     } = out;
     let cfg = EpisodeConfig::new(worker(scene, worker_name)?, planner(planner_name)?, seed);
     let setup = setup(scene, safety)?;
-    let r = episode(&setup, &cfg, record, trace)?;
+    let r = episode(&setup, &cfg, record, trace, percepts.map(|p| (p, scene)))?;
     if let Some(path) = gantt {
         let title = format!("{worker_name} worker, {planner_name} planner, seed {seed}");
         std::fs::write(path, crate::gantt::svg(&r, setup.robots.len(), &title))
@@ -239,7 +283,8 @@ pub fn run(
     if json {
         println!(
             "{}",
-            serde_json::to_string(&output(&r, timing)).map_err(|e| UsageError(e.to_string()))?
+            serde_json::to_string(&output(&r, &setup, timing))
+                .map_err(|e| UsageError(e.to_string()))?
         );
         return Ok(());
     }
@@ -311,7 +356,7 @@ pub fn run(
     Ok(())
 }
 
-fn output(r: &EpisodeResult, timing: bool) -> Output<'_> {
+fn output<'a>(r: &'a EpisodeResult, setup: &'a Setup, timing: bool) -> Output<'a> {
     Output {
         completed: r.completed,
         completion_s: r.completion_s,
@@ -336,6 +381,7 @@ fn output(r: &EpisodeResult, timing: bool) -> Output<'_> {
         recognized: r.recognized,
         recognized_correctly: r.recognized_correctly,
         safety: Safety::from(&r.safety),
+        decisions: decisions(setup, &r.dispatched),
         planner_time_s: timing.then_some(r.planner_time_s),
     }
 }

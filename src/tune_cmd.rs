@@ -80,9 +80,7 @@ fn describe(r: &Report) -> String {
             "not resting in its area (ended at x {:.3}, y {:.3}, z {:.3})",
             center[0], center[1], center[2]
         ),
-        Outcome::Conflict { moved_m } => {
-            format!("stopped: the object was seen {moved_m:.3} m from where it was planned")
-        }
+        Outcome::Conflict => "stopped: a hand holds the object".into(),
         Outcome::Unreachable { waypoint, error } => {
             format!(
                 "{waypoint} unreachable ({:.3} m off, tilted {:.2} rad)",

@@ -20,10 +20,11 @@ use tandem_human::observe::{Estimate, Observer};
 use tandem_human::recognize::{Recognizer, RecognizerConfig};
 use tandem_human::segment::{crossing_time, PhaseConfig, PhaseEvent, PhaseTracker, Targets};
 use tandem_human::uncertainty::{CurrentAction, DurationEstimate, Estimator, EstimatorConfig};
-use tandem_sim::pick::Outcome;
 use tandem_task::{ActionId, ActionState, Agent, Progress};
 
-use crate::perception::{HandSample, ObjectSighting, Percepts, RobotEvent};
+use crate::controller::{set_down_in_area, RobotEvent, RobotOutcome};
+use crate::perception::{HandSample, ObjectSighting, Percepts};
+use crate::seeds::DecisionSeed;
 use crate::setup::Setup;
 
 /// An object counts as moved once seen this far from where it last rested, metres.
@@ -146,7 +147,7 @@ pub struct Belief<'a> {
 }
 
 impl<'a> Belief<'a> {
-    pub fn new(setup: &'a Setup, seed: u64) -> Belief<'a> {
+    pub fn new(setup: &'a Setup, seed: DecisionSeed) -> Belief<'a> {
         let tracker = PhaseTracker::new(PhaseConfig::default());
         let n = setup.scene.spec.objects.len();
         let start: Vec<[f64; 3]> = setup
@@ -167,7 +168,7 @@ impl<'a> Belief<'a> {
             observer: Observer::filter(25),
             recognizer: None,
             adapter: Adapter::new(2, AdaptConfig::default()),
-            estimator: Estimator::new(EstimatorConfig::default(), seed.wrapping_add(2)),
+            estimator: Estimator::new(EstimatorConfig::default(), seed.belief()),
             current: None,
             objects: Objects {
                 seen: start.clone(),
@@ -295,9 +296,6 @@ impl<'a> Belief<'a> {
     /// Takes what the sensors saw after one step.
     pub fn observe(&mut self, p: &Percepts) -> Vec<Noticed> {
         let mut noticed = Vec::new();
-        for e in &p.robots {
-            noticed.push(self.robot_event(e));
-        }
         let carried = p
             .objects
             .as_ref()
@@ -319,18 +317,19 @@ impl<'a> Belief<'a> {
         noticed
     }
 
-    fn robot_event(&mut self, e: &RobotEvent) -> Noticed {
+    /// A robot's verdict on its action.
+    pub fn robot_event(&mut self, e: &RobotEvent) -> Noticed {
         self.unblock(e.robot);
         let tree = &self.setup.tree;
         let a = e.action;
         match e.outcome {
-            Outcome::Placed => {
+            RobotOutcome::Placed => {
                 let _ = self.progress.finish(tree, a);
                 let o = self.setup.layout.object[a.0];
                 self.objects.rest[o] = self.objects.seen[o];
                 Noticed::RobotFinished(e.robot, a)
             }
-            Outcome::Conflict { .. } => {
+            RobotOutcome::Conflict => {
                 // Someone took the part from under it: the hand has it, whatever the
                 // recognition says, until it is seen to finish or give up what it does.
                 let _ = self.progress.abandon(tree, a);
@@ -340,8 +339,7 @@ impl<'a> Belief<'a> {
             _ => {
                 let _ = self.progress.abandon(tree, a);
                 self.robot_failures[e.robot][a.0] += 1;
-                let unreachable = matches!(e.outcome, Outcome::Unreachable { .. });
-                if unreachable || self.robot_failures[e.robot][a.0] >= ROBOT_ATTEMPTS {
+                if self.robot_failures[e.robot][a.0] >= ROBOT_ATTEMPTS {
                     self.robot_cannot[e.robot][a.0] = true;
                 }
                 Noticed::RobotFailed(e.robot, a)
@@ -406,14 +404,8 @@ impl<'a> Belief<'a> {
     /// Whether the camera sees the object of `a`, moved during this action, set down (low,
     /// no higher than resting on the tallest object of the scene) inside the area of `a`.
     fn set_down(&self, a: ActionId) -> bool {
-        let (layout, spec) = (&self.setup.layout, &self.setup.scene.spec);
-        let o = layout.object[a.0];
-        let p = self.objects.seen[o];
-        let inside =
-            (0..2).all(|i| (p[i] - layout.area[a.0].center[i]).abs() <= layout.area_half(a)[i]);
-        let tallest = spec.objects.iter().map(|x| x.size[2]).fold(0.0, f64::max);
-        let low = p[2] <= tallest + spec.objects[o].size[2] / 2.0 + 0.01;
-        self.objects.moved[o] && inside && low
+        let o = self.setup.layout.object[a.0];
+        self.objects.moved[o] && set_down_in_area(self.setup, a, self.objects.seen[o])
     }
 
     fn targets(&self, a: ActionId) -> Targets {

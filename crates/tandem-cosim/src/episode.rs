@@ -1,21 +1,19 @@
 //! One episode of the closed loop: truth → sensors → belief → planner → robot, every step.
 
-use std::time::Instant;
-
 use tandem_human::worker::WorkerProfile;
 use tandem_sim::world::World;
 use tandem_task::ActionId;
 
-use tandem_human::uncertainty::{Estimator, EstimatorConfig};
-
-use crate::belief::{Belief, Noticed};
+use crate::controller::{RobotController, RobotEvent, Sight};
+use crate::decide::{Decider, Log, Refusal, RobotIo};
 use crate::monitor::SafetyMonitor;
-use crate::perception::RobotEvent;
-use crate::plan::{plan, Busy, Decision, PlanEvent, PlanView, Planner};
+use crate::perception::Percepts;
+use crate::plan::{PlanEvent, Planner};
+use crate::replay::{step_line, LogHeader, LogStep, PerceptLog, Recording};
 use crate::result::{truth_at, EpisodeResult, Failures, Prediction};
+use crate::seeds::Streams;
 use crate::setup::{CosimError, Setup};
-use crate::timing::RobotTiming;
-use crate::truth::{Refusal, SafetySample, Truth};
+use crate::truth::{SafetySample, Truth};
 
 /// One episode's settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -139,57 +137,106 @@ pub fn run_episode(setup: &Setup, cfg: &EpisodeConfig) -> Result<EpisodeResult, 
     run_recorded(setup, cfg, &mut NoRecorder)
 }
 
-/// How often the belief's prediction of the human is logged, seconds.
-const PREDICTION_PERIOD_S: f64 = 0.25;
-
-/// What the loop keeps besides the systems: the plan shown to the worker, counters.
-#[derive(Default)]
-struct Log {
-    view: PlanView,
-    replans: usize,
-    planner_time_s: f64,
-    failures: Failures,
-    /// (time, action) of each first recognition, scored against the truth afterwards.
-    recognitions: Vec<(f64, ActionId)>,
-    predictions: Vec<(f64, ActionId, f64, f64)>,
-    /// Per robot: the action under way, the duration the planner gave it, and when it
-    /// started; then the estimate of every robot action that was placed, by robot.
-    robot_estimate: Vec<Option<(ActionId, Option<f64>, f64)>>,
-    placed_estimates: Vec<(usize, ActionId, Option<f64>)>,
-    /// Robot starts held back because their paths would meet another arm's; and whether to
-    /// plan again at the next step (one was).
-    path_waits: usize,
-    replan_now: bool,
-}
-
-/// Samples of the belief for scoring and for recorders, each with its own generator.
-struct Monitors {
-    scoring: Estimator,
-    recorder: Estimator,
-    next_scoring: f64,
-    next_recorder: f64,
-}
-
 /// Runs one episode, showing it to `recorder`.
 pub fn run_recorded(
     setup: &Setup,
     cfg: &EpisodeConfig,
     recorder: &mut dyn Recorder,
 ) -> Result<EpisodeResult, CosimError> {
-    run_loop(setup, cfg, recorder, &mut |_, _| {})
+    run_loop(setup, cfg, recorder, None, &mut |_, _| {})
 }
 
-/// The loop; `meddle` is called before every step (the tests inject faults through it).
+/// Runs one episode, showing it to `recorder`, and returns its percept log too (what its
+/// decisions were made from: [`crate::replay`]).
+pub fn run_logged(
+    setup: &Setup,
+    cfg: &EpisodeConfig,
+    recorder: &mut dyn Recorder,
+) -> Result<(EpisodeResult, PerceptLog), CosimError> {
+    let mut steps = Vec::new();
+    let result = run_loop(setup, cfg, recorder, Some(&mut steps), &mut |_, _| {})?;
+    let header = LogHeader {
+        format: crate::replay::FORMAT.into(),
+        version: crate::replay::VERSION,
+        scene: None,
+        planner: cfg.planner.name().into(),
+        replan_period_s: cfg.replan_period_s,
+        decision_seed: Streams::new(cfg.seed).decision().value(),
+        robots: setup.robots.len(),
+        answers: true,
+    };
+    Ok((result, PerceptLog { header, steps }))
+}
+
+/// The robots as the decision side reaches them: each one's motion planner and executor (in
+/// the truth) under its own controller, which judges its actions from its sensors.
+struct Cell<'t, 'a> {
+    setup: &'a Setup,
+    truth: &'t mut Truth<'a>,
+    controllers: &'t mut [RobotController],
+}
+
+impl RobotIo for Cell<'_, '_> {
+    fn planned(&mut self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Option<f64> {
+        self.truth.robot_planned(r, a, seen)
+    }
+    fn dispatch(&mut self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Result<f64, Refusal> {
+        let planned_s = self.truth.dispatch_robot(r, a, seen)?;
+        let object = self.setup.layout.object[a.0];
+        let at = seen.get(object).copied().unwrap_or([f64::NAN; 3]);
+        self.controllers[r].start(self.setup, a, at, self.truth.time(), planned_s);
+        Ok(planned_s)
+    }
+}
+
+/// Each working robot's controller judges its step from its own readings and the camera's
+/// sightings (the newest of each object, in `seen`), and tells its executor what to do.
+fn judge_robots(
+    setup: &Setup,
+    controllers: &mut [RobotController],
+    seen: &mut [[f64; 3]],
+    percepts: &Percepts,
+    truth: &mut Truth,
+) -> Vec<RobotEvent> {
+    if let Some(frame) = &percepts.objects {
+        for s in frame {
+            if let Some(p) = seen.get_mut(s.object) {
+                *p = s.position;
+            }
+        }
+    }
+    let sight = Sight {
+        t: percepts.hand.t,
+        seen,
+        new_frame: percepts.objects.is_some(),
+        hand: &percepts.hand,
+    };
+    let mut events = Vec::new();
+    for reading in &percepts.robots {
+        let (command, event) = controllers[reading.robot].judge(setup, reading, &sight);
+        if let Some(c) = command {
+            truth.command_robot(reading.robot, c);
+        }
+        events.extend(event);
+    }
+    events
+}
+
+/// The loop; `meddle` is called before every step (the tests inject faults through it);
+/// `log` collects the percept log's steps.
 fn run_loop(
     setup: &Setup,
     cfg: &EpisodeConfig,
     recorder: &mut dyn Recorder,
-    meddle: &mut dyn FnMut(&mut Truth, &mut Belief),
+    mut log: Option<&mut Vec<LogStep>>,
+    meddle: &mut dyn FnMut(&mut Truth, &mut Decider),
 ) -> Result<EpisodeResult, CosimError> {
     let mut truth = Truth::new(setup, cfg)?;
-    let mut belief = Belief::new(setup, cfg.seed);
+    let streams = Streams::new(cfg.seed);
+    let mut decider = Decider::new(setup, cfg.planner, cfg.replan_period_s, streams.decision());
     let robots = setup.robots.len();
-    let mut timing = vec![RobotTiming::new(); robots];
+    let mut controllers = vec![RobotController::default(); robots];
+    let mut seen = decider.objects_seen().to_vec();
     let dt = truth.world().dt as f64;
     let mut safety: Vec<SafetyMonitor> = setup
         .arms
@@ -206,72 +253,74 @@ fn run_loop(
         })
         .collect();
     let mut sensed = vec![false; robots];
-    let mut log = Log {
-        robot_estimate: vec![None; robots],
-        ..Log::default()
-    };
-    let mut next_plan = 0.0;
-    let mut monitors = Monitors {
-        scoring: Estimator::new(EstimatorConfig::default(), cfg.seed.wrapping_add(3)),
-        recorder: Estimator::new(EstimatorConfig::default(), cfg.seed.wrapping_add(4)),
-        next_scoring: 0.0,
-        next_recorder: 0.0,
-    };
+    let mut truth_failures = Failures::default();
     recorder.start(setup, truth.world());
     let max_steps = (cfg.time_limit_s / truth.world().dt as f64).ceil() as u64;
     for _ in 0..max_steps {
         if truth.all_done() {
             break;
         }
-        meddle(&mut truth, &mut belief);
-        let parts = parts_seen(setup, belief.objects_seen());
+        meddle(&mut truth, &mut decider);
+        let parts = parts_seen(setup, decider.objects_seen());
         let decisions: Vec<_> = safety
             .iter_mut()
             .enumerate()
-            .map(|(r, s)| s.decide(truth.time(), &parts, &truth.robot_self(r), sensed[r], dt))
+            .map(|(r, s)| {
+                let payload = payload_kg(setup, &controllers[r]);
+                s.decide(
+                    truth.time(),
+                    &parts,
+                    &truth.robot_self(r, payload),
+                    sensed[r],
+                    dt,
+                )
+            })
             .collect();
-        let (robot_events, happened, sample) = truth.step(&decisions, belief.objects_seen());
+        let (happened, sample) = truth.step(&decisions);
         recorder.safety(&sample);
-        log.failures.conflicts += usize::from(happened.human_conflict);
-        log.failures.failed_actions += usize::from(happened.human_failed);
-        let percepts = truth.perceive(robot_events);
+        truth_failures.conflicts += usize::from(happened.human_conflict);
+        truth_failures.failed_actions += usize::from(happened.human_failed);
+        let percepts = truth.perceive();
         if let Some(frame) = &percepts.body {
             safety.iter_mut().for_each(|s| s.observe(frame));
         }
         sensed.clone_from(&percepts.contact_sensed);
-        for e in &percepts.robots {
-            robot_ended(e, &mut log, &mut timing[e.robot], setup, recorder);
-        }
-        let noticed = belief.observe(&percepts);
-        for n in &noticed {
-            note(n, truth.time(), &mut log, &mut timing, setup, recorder);
+        let events = judge_robots(setup, &mut controllers, &mut seen, &percepts, &mut truth);
+        let mut cell = Cell {
+            setup,
+            truth: &mut truth,
+            controllers: &mut controllers,
+        };
+        match log.as_deref_mut() {
+            Some(steps) => {
+                let mut io = Recording {
+                    inner: &mut cell,
+                    setup,
+                    answers: Vec::new(),
+                };
+                decider.step(&percepts, &events, &mut io, recorder);
+                steps.push(step_line(setup, &percepts, &events, io.answers));
+            }
+            None => decider.step(&percepts, &events, &mut cell, recorder),
         }
         recorder.step(truth.world());
-        let t = truth.time();
-        watch(&belief, &mut monitors, t, &mut log, setup, recorder);
-        let some_idle = (0..robots).any(|r| !truth.robot_busy(r));
-        let replan_now = std::mem::take(&mut log.replan_now);
-        if some_idle && (replan_now || !noticed.is_empty() || t >= next_plan) {
-            next_plan = t + cfg.replan_period_s;
-            let started = Instant::now();
-            let seen = belief.objects_seen().to_vec();
-            let busy = busy_robots(&log, t);
-            let mut duration =
-                |r: usize, a| timing[r].duration(a, || truth.robot_planned(r, a, &seen));
-            let decision = plan(cfg.planner, setup, &mut belief, &mut duration, &busy, t);
-            log.planner_time_s += started.elapsed().as_secs_f64();
-            match decision {
-                Some(d) => dispatch(d, &seen, &mut truth, &mut belief, &mut log, setup, recorder),
-                // Nothing the robot could do: the plan shown gives the robot nothing.
-                None => log.view = PlanView::default(),
-            }
-        }
         // The worker chooses after the plan is made, so that at the start it has one.
-        truth.worker_chooses(&log.view);
+        truth.worker_chooses(decider.view());
     }
+    let mut log = std::mem::take(&mut decider.log);
+    log.failures.conflicts += truth_failures.conflicts;
+    log.failures.failed_actions += truth_failures.failed_actions;
     let result = finish(truth, log, setup);
     recorder.end(&result);
     Ok(result)
+}
+
+/// The payload a robot's controller believes its cup holds, kg (the part it sealed on).
+fn payload_kg(setup: &Setup, controller: &RobotController) -> f64 {
+    controller
+        .carrying()
+        .and_then(|o| setup.scene.spec.objects.get(o))
+        .map_or(0.0, |o| o.mass)
 }
 
 /// The parts as the camera last saw them, with their half extents (the robot knows the parts'
@@ -282,188 +331,6 @@ fn parts_seen(setup: &Setup, seen: &[[f64; 3]]) -> Vec<([f64; 3], [f64; 3])> {
         .zip(&setup.scene.spec.objects)
         .map(|(c, o)| (*c, o.size.map(|s| s / 2.0)))
         .collect()
-}
-
-/// The robots at work, as the planner sees them: what remains of the duration each was given.
-fn busy_robots(log: &Log, t: f64) -> Vec<Option<Busy>> {
-    log.robot_estimate
-        .iter()
-        .map(|e| {
-            e.map(|(action, estimate, start)| Busy {
-                action,
-                remaining_s: (estimate.unwrap_or(0.0) - (t - start)).max(0.0),
-            })
-        })
-        .collect()
-}
-
-/// Samples the belief about the human's current action: four times a second for scoring, and
-/// as often as the recorder asks.
-fn watch(
-    belief: &Belief,
-    m: &mut Monitors,
-    t: f64,
-    log: &mut Log,
-    setup: &Setup,
-    recorder: &mut dyn Recorder,
-) {
-    let Some((a, _, _)) = belief.human_current(t) else {
-        return;
-    };
-    if t >= m.next_scoring {
-        m.next_scoring = t + PREDICTION_PERIOD_S;
-        let e = belief.estimate_with(&mut m.scoring, t);
-        log.predictions
-            .push((t, a, e.remaining_s, e.remaining_sigma_s));
-    }
-    let Some(period) = recorder.belief_period_s() else {
-        return;
-    };
-    if t >= m.next_recorder {
-        m.next_recorder = t + period;
-        let e = belief.estimate_with(&mut m.recorder, t);
-        let beta = belief.beta();
-        let mean = |f: fn(&tandem_human::model::Beta) -> f64| {
-            beta.iter().map(f).sum::<f64>() / beta.len().max(1) as f64
-        };
-        recorder.belief(&BeliefSample {
-            t,
-            action: setup.tree.action(a).name.clone(),
-            remaining_s: e.remaining_s,
-            sigma_s: e.remaining_sigma_s,
-            beta: [
-                mean(|b| b.time_scale),
-                mean(|b| b.time_shift),
-                mean(|b| b.amplitude_scale),
-            ],
-        });
-    }
-}
-
-/// The robot reported the end of an action: its estimate against its execution, which the
-/// timing model learns from when the action succeeded.
-fn robot_ended(
-    e: &RobotEvent,
-    log: &mut Log,
-    timing: &mut RobotTiming,
-    setup: &Setup,
-    recorder: &mut dyn Recorder,
-) {
-    let estimate = log.robot_estimate[e.robot]
-        .take()
-        .filter(|(a, _, _)| *a == e.action)
-        .and_then(|(_, d, _)| d);
-    if e.outcome == tandem_sim::pick::Outcome::Placed {
-        log.placed_estimates.push((e.robot, e.action, estimate));
-        timing.learn(e.planned_s, e.duration_s);
-    }
-    if matches!(e.outcome, tandem_sim::pick::Outcome::Dropped { .. }) {
-        log.failures.drops += 1;
-    }
-    let name = &setup.tree.action(e.action).name;
-    if e.outcome != tandem_sim::pick::Outcome::Placed {
-        recorder.log(e.t, &format!("robot {name}: {:?}", e.outcome));
-    }
-    recorder.robot_action(e.t, name, estimate, e.duration_s);
-}
-
-/// Books one thing the belief noticed.
-fn note(
-    n: &Noticed,
-    t: f64,
-    log: &mut Log,
-    timing: &mut [RobotTiming],
-    setup: &Setup,
-    recorder: &mut dyn Recorder,
-) {
-    let name = |a: &ActionId| setup.tree.action(*a).name.as_str();
-    // "robot" alone, or "robot0", "robot1" with several.
-    let robot = |r: usize| match setup.robots.len() {
-        1 => "robot".to_string(),
-        _ => tandem_task::Agent::Robot(r).to_string(),
-    };
-    let text = match n {
-        Noticed::Recognised(a) => {
-            log.recognitions.push((t, *a));
-            format!("recognised the human's action as {}", name(a))
-        }
-        Noticed::Revised { from, to } => {
-            log.failures.revisions += 1;
-            format!("revised the human's action: {} -> {}", name(from), name(to))
-        }
-        Noticed::HumanFinished(a) => {
-            recorder.done(t, setup.layout.object[a.0]);
-            format!("human finished {}", name(a))
-        }
-        Noticed::HumanGaveUp(a) => format!("human left {} unfinished", name(a)),
-        Noticed::RobotFinished(r, a) => {
-            timing[*r].arm_moved();
-            recorder.done(t, setup.layout.object[a.0]);
-            format!("{} placed {}", robot(*r), name(a))
-        }
-        Noticed::RobotConflict(r, a) => {
-            timing[*r].arm_moved();
-            log.failures.conflicts += 1;
-            format!("{} stopped: {} was taken", robot(*r), name(a))
-        }
-        Noticed::RobotFailed(r, a) => {
-            timing[*r].arm_moved();
-            log.failures.failed_actions += 1;
-            format!("{} failed {}", robot(*r), name(a))
-        }
-    };
-    recorder.log(t, &text);
-}
-
-/// Shows the plan to the worker and starts each idle robot's next action.
-fn dispatch(
-    d: Decision,
-    seen: &[[f64; 3]],
-    truth: &mut Truth,
-    belief: &mut Belief,
-    log: &mut Log,
-    setup: &Setup,
-    recorder: &mut dyn Recorder,
-) {
-    log.replans += 1;
-    recorder.plan(&d.event);
-    log.view = d.view;
-    for (r, a, estimate_s) in d.robot_next {
-        if !belief.progress.is_enabled(&setup.tree, a) {
-            continue;
-        }
-        match truth.dispatch_robot(r, a, seen) {
-            Ok(()) => {
-                belief.robot_started(r, a);
-                log.robot_estimate[r] = Some((a, estimate_s, truth.time()));
-            }
-            Err(refusal) => {
-                let name = &setup.tree.action(a).name;
-                let who = tandem_task::Agent::Robot(r);
-                if let Refusal::PathConflict {
-                    by,
-                    idle,
-                    clearance_m,
-                } = refusal
-                {
-                    // Not while `by` stays as it is: plan again at once without it.
-                    belief.robot_blocked_by(r, a, by);
-                    log.path_waits += 1;
-                    log.replan_now = true;
-                    let place = if idle { "where it stands" } else { "its path" };
-                    let text = format!(
-                        "{who} holds back from {name}: its path passes {:.0} mm from \
-                         robot{by}'s {place}",
-                        clearance_m * 1e3
-                    );
-                    recorder.log(truth.time(), &text);
-                }
-                if let Refusal::Unplannable(_) = refusal {
-                    belief.robot_cannot_do(r, a);
-                }
-            }
-        }
-    }
 }
 
 /// Scores the episode against what really happened.
@@ -533,6 +400,7 @@ fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
         placed,
         predictions,
         safety,
+        dispatched: log.dispatched.clone(),
     }
 }
 
@@ -542,24 +410,27 @@ mod tests {
     //! misrecognition has consequences.
 
     use super::*;
+    use crate::decide::Dispatched;
 
     fn setup() -> Setup {
         crate::setup::scene("desktop_assembly.toml")
     }
 
+    /// Every plan of an episode, as made.
+    struct Plans(Vec<PlanEvent>);
+    impl Recorder for Plans {
+        fn plan(&mut self, e: &PlanEvent) {
+            self.0.push(e.clone());
+        }
+    }
+
     fn decisions(
         setup: &Setup,
         cfg: &EpisodeConfig,
-        meddle: &mut dyn FnMut(&mut Truth, &mut Belief),
+        meddle: &mut dyn FnMut(&mut Truth, &mut Decider),
     ) -> (EpisodeResult, Vec<PlanEvent>) {
-        struct Plans(Vec<PlanEvent>);
-        impl Recorder for Plans {
-            fn plan(&mut self, e: &PlanEvent) {
-                self.0.push(e.clone());
-            }
-        }
         let mut plans = Plans(Vec::new());
-        let mut r = run_loop(setup, cfg, &mut plans, meddle).unwrap();
+        let mut r = run_loop(setup, cfg, &mut plans, None, meddle).unwrap();
         r.planner_time_s = 0.0;
         (r, plans.0)
     }
@@ -629,21 +500,69 @@ mod tests {
         }
     }
 
+    /// The run's robot starts, its plans and its percept log.
+    fn logged(
+        setup: &Setup,
+        cfg: &EpisodeConfig,
+        meddle: &mut dyn FnMut(&mut Truth, &mut Decider),
+    ) -> (Vec<Dispatched>, Vec<PlanEvent>, Vec<LogStep>) {
+        let mut steps = Vec::new();
+        let mut plans = Plans(Vec::new());
+        let r = run_loop(setup, cfg, &mut plans, Some(&mut steps), meddle).unwrap();
+        (r.dispatched, plans.0, steps)
+    }
+
+    /// Two truths whose percepts agree up to a time give the same decisions up to that time:
+    /// the hand, 5 mm off from a cut on in one of them (the sensors see it), and nothing else
+    /// (the cut between the second and third plans). The logs are the same line for line
+    /// before the cut and differ after; so do the plans — and a replay of the first log cut
+    /// there makes the same robot starts again.
     #[test]
-    fn hidden_truth_changes_no_decision_and_observed_truth_does() {
+    fn percepts_that_agree_up_to_a_time_give_the_same_decisions_up_to_it() {
         let setup = setup();
-        let cfg = EpisodeConfig::new(WorkerProfile::lazy(), Planner::Robust, 4);
-        let plain = decisions(&setup, &cfg, &mut |_, _| {});
-        // The worker's true tempo, rewritten every step: the sensors do not report it.
-        let hidden = decisions(&setup, &cfg, &mut |t, _| t.scramble_true_tempo());
-        assert_eq!(plain, hidden);
-        // The hand's position, 5 mm off for a while: the sensors report it, the plans change.
-        let mut k = 0;
-        let seen = decisions(&setup, &cfg, &mut |t, _| {
-            k += 1;
-            t.shift_hand(if (200..400).contains(&k) { 0.005 } else { 0.0 });
-        });
-        assert_ne!(plain.1, seen.1, "a change the belief can see must show");
+        for (worker, seed) in [(WorkerProfile::lazy(), 4), (WorkerProfile::lazy(), 2)] {
+            let cfg = EpisodeConfig::new(worker, Planner::Robust, seed);
+            let (plain, plain_plans, a) = logged(&setup, &cfg, &mut |_, _| {});
+            assert!(plain_plans.len() >= 4, "{}", plain_plans.len());
+            let cut = 0.5 * (plain_plans[1].t + plain_plans[2].t);
+            let (moved, moved_plans, b) = logged(&setup, &cfg, &mut |t, _| {
+                t.shift_hand(if t.time() >= cut { 0.005 } else { 0.0 });
+            });
+            let before = |s: &[LogStep]| s.iter().take_while(|x| x.t < cut).count();
+            assert!(before(&a) > 240);
+            assert_eq!(
+                a[..before(&a)],
+                b[..before(&b)],
+                "the percepts agree before the cut"
+            );
+            assert_ne!(a[before(&a)..], b[before(&b)..], "and differ after it");
+            let early =
+                |d: &[Dispatched]| d.iter().filter(|d| d.t < cut).cloned().collect::<Vec<_>>();
+            let early_plans =
+                |p: &[PlanEvent]| p.iter().filter(|e| e.t < cut).cloned().collect::<Vec<_>>();
+            assert!(!early(&plain).is_empty(), "a robot start before the cut");
+            assert_eq!(early(&plain), early(&moved));
+            assert_eq!(early_plans(&plain_plans).len(), 2);
+            assert_eq!(early_plans(&plain_plans), early_plans(&moved_plans));
+            assert_ne!(plain_plans, moved_plans, "the plans differ after it");
+            // The decision side alone, on the first log cut at the same time.
+            let log = crate::replay::PerceptLog {
+                header: LogHeader {
+                    format: crate::replay::FORMAT.into(),
+                    version: crate::replay::VERSION,
+                    scene: None,
+                    planner: "robust".into(),
+                    replan_period_s: cfg.replan_period_s,
+                    decision_seed: Streams::new(seed).decision().value(),
+                    robots: 1,
+                    answers: true,
+                },
+                steps: a[..before(&a)].to_vec(),
+            };
+            let text = log.to_json_lines();
+            let replayed = crate::replay::replay(&setup, text.as_bytes()).unwrap();
+            assert_eq!(replayed.dispatched, early(&plain));
+        }
     }
 
     /// Two UR5s at one desk: with their paths checked against each other they keep more than
@@ -700,7 +619,7 @@ mod tests {
         let mut once = true;
         let (wrong, _) = decisions(&setup, &cfg, &mut |_, b| {
             if std::mem::take(&mut once) {
-                b.mislabel_next = true;
+                b.belief.mislabel_next = true;
             }
         });
         assert_ne!(right, wrong, "a wrong name changes the episode");
@@ -754,7 +673,7 @@ mod tests {
         let (r, plans) = decisions(&setup, &cfg, &mut |t, _| {
             if std::mem::take(&mut first) {
                 t.force_choice = Some(id);
-                t.worker_chooses(&PlanView::default());
+                t.worker_chooses(&crate::plan::PlanView::default());
             }
         });
         assert_eq!(plans[0].robot_starts[0].action, target);

@@ -36,28 +36,37 @@ pub mod design {}
 
 mod belief;
 mod contact;
+mod controller;
+mod decide;
 mod episode;
 mod monitor;
 mod perception;
 mod plan;
+pub mod replay;
 mod result;
 mod safety;
+mod seeds;
 mod setup;
 mod timing;
 mod truth;
 
 pub use belief::{Belief, Noticed};
 pub use contact::{MOVING_MPS, STILL_MPS};
+pub use controller::{RobotEvent, RobotOutcome};
+pub use decide::{Decider, Dispatched, Refusal, RobotIo};
 pub use episode::{
-    run_episode, run_recorded, BeliefSample, EpisodeConfig, NoRecorder, Recorder, Tee,
+    run_episode, run_logged, run_recorded, BeliefSample, EpisodeConfig, NoRecorder, Recorder, Tee,
 };
 pub use monitor::{RobotState, SafetyDecision, StopCause, CLAMP_HEIGHT_M};
-pub use perception::{BodyFrame, HandSample, ObjectSighting, Percepts, RobotEvent, SensorConfig};
+pub use perception::{
+    BodyFrame, ExecutorStatus, HandSample, ObjectSighting, Percepts, RobotReading, SensorConfig,
+};
 pub use plan::{Busy, PlanEvent, PlanView, Planner, RobotStart};
 pub use result::{
     ActionRecord, EpisodeResult, Failures, HumanInterval, Prediction, RegionReport, SafetyReport,
 };
 pub use safety::{robot_effective_mass, ContactKind, RegionLimits, SafetyMode, SafetySpec};
+pub use seeds::DecisionSeed;
 pub use setup::{ArmFigures, CosimError, Layout, Setup};
 pub use tandem_task::Agent;
 pub use timing::{RobotDuration, RobotTiming};

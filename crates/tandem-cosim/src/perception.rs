@@ -1,17 +1,18 @@
-//! What the planner's side can know of the world: typed observations, made by sensors that
+//! What the decision side can know of the world: typed observations, made by sensors that
 //! sit on the truth side. A hand tracker gives a noisy position of the hand every physics
-//! step; a camera gives a noisy position of every object at its own, lower rate; the robot
-//! reports its own events (an action ended, and how).
+//! step; a camera gives a noisy position of every object at its own, lower rate; a skeleton
+//! tracker gives the body's keypoints, late; each working robot reports its vacuum sensor
+//! (noisy, lagging the cup's seal) and where its executor is.
 //!
-//! These are the only values that cross from the truth to the belief. They carry no label:
-//! nothing says which action the hand is doing, when it grasped, or how fast the worker is.
+//! These are the only values that cross from the truth to the decision side. They carry no
+//! label and no truth: nothing says which action the hand is doing, whether the part is where
+//! it should be, or who is on it.
 
 use rand::rngs::ChaCha8Rng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
-use tandem_sim::pick::Outcome;
+use tandem_sim::pick::Status;
 use tandem_sim::world::World;
-use tandem_task::ActionId;
 
 /// One noisy sample of the hand's position: in the table plane, and its height.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -37,18 +38,63 @@ pub struct BodyFrame {
     pub keypoints: [[f64; 3]; tandem_sim::body::Keypoints::COUNT],
 }
 
-/// What the robot reports when one of its actions ends.
+/// Where a robot's executor is (its own state, as its controller reads it).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ExecutorStatus {
+    /// On segment `segment` of its motion ([`tandem_sim::pick::Status::Moving`]).
+    Moving { segment: usize },
+    /// At the grasp pose, vacuum on, waiting for its controller.
+    AtGrasp,
+    /// Its motion is done.
+    Done,
+    /// Stopped on its controller's word.
+    Halted,
+    /// The motion ran out of time.
+    TimedOut,
+    /// A joint could not follow (its gravity torque above its effort limit).
+    EffortLimited { joint: String },
+}
+
+impl ExecutorStatus {
+    pub(crate) fn of(status: &Status) -> ExecutorStatus {
+        use tandem_sim::pick::Outcome;
+        match status {
+            Status::Moving { segment } => ExecutorStatus::Moving { segment: *segment },
+            Status::AtGrasp => ExecutorStatus::AtGrasp,
+            Status::Done => ExecutorStatus::Done,
+            Status::Halted => ExecutorStatus::Halted,
+            Status::Fault(Outcome::EffortLimited { joint, .. }) => ExecutorStatus::EffortLimited {
+                joint: joint.clone(),
+            },
+            Status::Fault(_) => ExecutorStatus::TimedOut,
+        }
+    }
+}
+
+/// What a working robot's own sensors report after a step.
 #[derive(Debug, Clone, PartialEq)]
-pub struct RobotEvent {
-    pub t: f64,
+pub struct RobotReading {
     /// Which robot (its index in the scene).
     pub robot: usize,
-    pub action: ActionId,
-    pub outcome: Outcome,
-    pub duration_s: f64,
-    /// The motion's planned length at full speed (the robot knows its own plan).
-    pub planned_s: f64,
+    /// The vacuum sensor: the pressure below ambient in the cup, kPa.
+    pub vacuum_kpa: f64,
+    pub status: ExecutorStatus,
 }
+
+/// What the robot's own truth gives its sensors: where its executor is, and whether its cup
+/// holds a seal.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct RobotTruth {
+    pub robot: usize,
+    pub status: Status,
+    pub sealed: bool,
+}
+
+/// The vacuum a sealed cup reaches, kPa below ambient; the sensor's time constant, s, and
+/// noise, kPa.
+pub const SEALED_KPA: f64 = 60.0;
+const VACUUM_TAU_S: f64 = 0.03;
+const VACUUM_NOISE_KPA: f64 = 0.5;
 
 /// Everything observed after one physics step.
 #[derive(Debug, Clone, PartialEq)]
@@ -56,8 +102,8 @@ pub struct Percepts {
     pub hand: HandSample,
     /// Every object, when the camera took a frame this step.
     pub objects: Option<Vec<ObjectSighting>>,
-    /// The robots whose actions ended this step, each reporting its own.
-    pub robots: Vec<RobotEvent>,
+    /// Every working robot's own sensors, by robot.
+    pub robots: Vec<RobotReading>,
     /// The tracker's frame that arrived this step, if one did.
     pub body: Option<BodyFrame>,
     /// The arms whose collision detection senses a contact (each arm's own joint torque
@@ -94,35 +140,53 @@ pub(crate) struct Sensors {
     next_body_s: f64,
     /// Frames captured and not yet delivered, oldest first.
     in_transit: std::collections::VecDeque<BodyFrame>,
+    /// Each robot's cup pressure, kPa (it follows the seal with a lag), and the vacuum
+    /// sensors' noise.
+    vacuum: Vec<f64>,
+    vacuum_noise: Normal<f64>,
+    vacuum_rng: ChaCha8Rng,
+}
+
+/// The seeds of the sensors' generators.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SensorSeeds {
+    pub hand_and_camera: u64,
+    pub tracker: u64,
+    pub vacuum: u64,
 }
 
 impl Sensors {
-    pub(crate) fn new(config: SensorConfig, seed: u64, tracker_seed: u64) -> Sensors {
+    pub(crate) fn new(config: SensorConfig, seeds: SensorSeeds, robots: usize) -> Sensors {
         let normal = |sd: f64| {
             Normal::new(0.0, sd.max(0.0)).unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("0"))
         };
         Sensors {
             hand: normal(config.hand_noise_m),
             object: normal(config.object_noise_m),
-            rng: ChaCha8Rng::seed_from_u64(seed),
+            rng: ChaCha8Rng::seed_from_u64(seeds.hand_and_camera),
             next_frame_s: 0.0,
             tracker: normal(config.tracker_noise_m),
-            tracker_rng: ChaCha8Rng::seed_from_u64(tracker_seed),
+            tracker_rng: ChaCha8Rng::seed_from_u64(seeds.tracker),
             next_body_s: 0.0,
             in_transit: std::collections::VecDeque::new(),
+            vacuum: vec![0.0; robots],
+            vacuum_noise: normal(VACUUM_NOISE_KPA),
+            vacuum_rng: ChaCha8Rng::seed_from_u64(seeds.vacuum),
             config,
         }
     }
 
-    /// Observes `world` and the body posed as `body` as they are after a step; `contacts`
-    /// is what each arm's collision detection senses.
+    /// Observes `world` and the body posed as `body` as they are after a step; `robots` is
+    /// each working robot's executor and cup, `contacts` what each arm's collision detection
+    /// senses.
     pub(crate) fn sense(
         &mut self,
         world: &World,
         body: &tandem_sim::body::Keypoints,
-        robots: Vec<RobotEvent>,
+        robots: &[RobotTruth],
         contact_sensed: Vec<bool>,
     ) -> Percepts {
+        let robots = self.read_robots(world.dt as f64, robots);
         let p = world.hand_position();
         let hand = HandSample {
             t: world.time,
@@ -172,6 +236,26 @@ impl Sensors {
             contact_sensed,
         }
     }
+
+    /// Every cup's pressure follows its seal (first order); the working robots' sensors read
+    /// it with noise.
+    fn read_robots(&mut self, dt: f64, robots: &[RobotTruth]) -> Vec<RobotReading> {
+        let settle = 1.0 - (-dt / VACUUM_TAU_S).exp();
+        for (r, p) in self.vacuum.iter_mut().enumerate() {
+            let sealed = robots.iter().any(|x| x.robot == r && x.sealed);
+            let target = if sealed { SEALED_KPA } else { 0.0 };
+            *p += (target - *p) * settle;
+        }
+        robots
+            .iter()
+            .map(|x| RobotReading {
+                robot: x.robot,
+                vacuum_kpa: self.vacuum.get(x.robot).copied().unwrap_or(0.0)
+                    + self.vacuum_noise.sample(&mut self.vacuum_rng),
+                status: ExecutorStatus::of(&x.status),
+            })
+            .collect()
+    }
 }
 
 #[cfg(test)]
@@ -196,14 +280,18 @@ mod tests {
                     tracker_latency_s: latency,
                     tracker_noise_m: 0.005,
                 },
+                SensorSeeds {
+                    hand_and_camera: 1,
+                    tracker: 5,
+                    vacuum: 6,
+                },
                 1,
-                5,
             );
             let mut arrivals = Vec::new();
             for _ in 0..240 {
                 world.step();
                 let body = spec.body.pose_settled(shoulder, world.hand_position());
-                if let Some(f) = sensors.sense(world, &body, Vec::new(), vec![false]).body {
+                if let Some(f) = sensors.sense(world, &body, &[], vec![false]).body {
                     arrivals.push((world.time, f.t));
                 }
             }

@@ -332,7 +332,7 @@ mod tests {
         let setup = two_arms();
         let hood = setup.tree.find("hood").unwrap();
         let plan_with = |remaining_s: f64| {
-            let mut belief = Belief::new(&setup, 0);
+            let mut belief = Belief::new(&setup, crate::seeds::DecisionSeed::from_log(0));
             let busy = [
                 Some(Busy {
                     action: hood,
@@ -375,7 +375,7 @@ mod tests {
             )
             .unwrap()
         };
-        let mut belief = Belief::new(&setup, 0);
+        let mut belief = Belief::new(&setup, crate::seeds::DecisionSeed::from_log(0));
         let free = plan_now(&mut belief);
         let (r, a, _) = free.robot_next[0];
         belief.robot_blocked_by(r, a, 1 - r);

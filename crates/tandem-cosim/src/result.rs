@@ -168,6 +168,8 @@ pub struct EpisodeResult {
     pub placed: Vec<(String, bool)>,
     pub predictions: Vec<Prediction>,
     pub safety: SafetyReport,
+    /// The decision side's decisions: every robot it sent to an action, in order.
+    pub dispatched: Vec<crate::decide::Dispatched>,
 }
 
 /// What the human really did at time t: the action and when it ended.

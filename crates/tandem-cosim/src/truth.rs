@@ -21,11 +21,14 @@ use tandem_sim::world::{Vector3, World};
 use tandem_task::{ActionId, ActionState, Agent, Progress};
 
 use crate::contact::{SafetyTally, Slot, Touching};
+use crate::controller::RobotCommand;
+use crate::decide::Refusal;
 use crate::monitor::{RobotSelf, SafetyDecision};
-use crate::perception::{Percepts, RobotEvent, SensorConfig, Sensors};
+use crate::perception::{Percepts, RobotTruth, SensorConfig, SensorSeeds, Sensors};
 use crate::plan::PlanView;
 use crate::result::{ActionRecord, HumanInterval};
 use crate::safety::robot_effective_mass;
+use crate::seeds::Streams;
 use crate::setup::{CosimError, Setup};
 use crate::EpisodeConfig;
 
@@ -108,20 +111,6 @@ struct RobotJob {
     started_in_truth: bool,
 }
 
-/// Why a robot was not started on an action.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) enum Refusal {
-    /// It cannot plan the motion (an unreachable waypoint): the report says why.
-    Unplannable(Report),
-    /// Its path would come closer than [`ARM_CLEARANCE_M`] to the path of arm `by` (what that
-    /// arm has still to do, or where it stands if `idle`).
-    PathConflict {
-        by: usize,
-        idle: bool,
-        clearance_m: f64,
-    },
-}
-
 /// What happened to the truth in one step that the tally needs (not the belief).
 #[derive(Debug, Default)]
 pub(crate) struct Happened {
@@ -179,7 +168,8 @@ pub(crate) struct Truth<'a> {
 impl<'a> Truth<'a> {
     pub(crate) fn new(setup: &'a Setup, cfg: &EpisodeConfig) -> Result<Truth<'a>, CosimError> {
         let world = setup.world()?;
-        let worker = Worker::new(cfg.worker.clone(), cfg.seed)
+        let streams = Streams::new(cfg.seed);
+        let worker = Worker::new(cfg.worker.clone(), streams.worker())
             .map_err(|e| CosimError::Scene(e.to_string()))?;
         let s = &setup.safety;
         let sensors = Sensors::new(
@@ -191,8 +181,12 @@ impl<'a> Truth<'a> {
                 tracker_latency_s: s.tracker_latency_s,
                 tracker_noise_m: s.tracker_noise_m,
             },
-            cfg.seed.wrapping_add(1),
-            cfg.seed.wrapping_add(5),
+            SensorSeeds {
+                hand_and_camera: streams.sensors(),
+                tracker: streams.tracker(),
+                vacuum: streams.vacuum(),
+            },
+            setup.robots.len(),
         );
         let spec = &setup.scene.spec;
         let shoulder = spec.body.rest_shoulder(spec.hand.start);
@@ -240,10 +234,6 @@ impl<'a> Truth<'a> {
 
     pub(crate) fn all_done(&self) -> bool {
         self.progress.all_done()
-    }
-
-    pub(crate) fn robot_busy(&self, r: usize) -> bool {
-        self.robots[r].is_some()
     }
 
     /// Robot `r`'s own plan of an action: the motion's length at full speed, planned from its
@@ -306,7 +296,7 @@ impl<'a> Truth<'a> {
         r: usize,
         a: ActionId,
         seen: &[[f64; 3]],
-    ) -> Result<(), Refusal> {
+    ) -> Result<f64, Refusal> {
         let l = &self.setup.layout;
         let pick = match self.take_planned_now(r, a, seen) {
             Some(pick) => pick,
@@ -317,7 +307,7 @@ impl<'a> Truth<'a> {
                 &l.area[a.0],
                 &as_vectors(seen),
             )
-            .map_err(Refusal::Unplannable)?,
+            .map_err(|_| Refusal::Unplannable)?,
         };
         let sweep = (self.robots.len() > 1).then(|| {
             let path = densify(&pick.remaining_path(&self.world));
@@ -330,13 +320,57 @@ impl<'a> Truth<'a> {
             .progress
             .start(&self.setup.tree, a, Agent::Robot(r))
             .is_ok();
+        let planned_s = pick.planned_s() as f64;
         self.robots[r] = Some(RobotJob {
             action: a,
             pick,
             sweep,
             started_in_truth,
         });
-        Ok(())
+        Ok(planned_s)
+    }
+
+    /// Robot `r`'s controller tells its executor to go on at the grasp, or to stop (the
+    /// action is over: the truth books what really became of the part).
+    pub(crate) fn command_robot(&mut self, r: usize, command: RobotCommand) {
+        let Some(job) = self.robots[r].as_mut() else {
+            return;
+        };
+        match command {
+            RobotCommand::Proceed => job.pick.proceed(),
+            RobotCommand::Stop => {
+                job.pick.halt(&mut self.world);
+                let Some(job) = self.robots[r].take() else {
+                    return;
+                };
+                let object = self.setup.layout.object[job.action.0];
+                let area = &self.setup.layout.area[job.action.0];
+                let outcome = if self.world.rests_in(object, area) {
+                    Outcome::Placed
+                } else {
+                    Outcome::Missed {
+                        center: self.world.object_position(object).to_array(),
+                    }
+                };
+                let report = job.pick.report(&self.world, outcome);
+                self.robot_ended(r, job.action, job.started_in_truth, &report);
+            }
+        }
+    }
+
+    /// What each working robot's sensors read of it: its executor, its cup.
+    fn robot_truths(&self) -> Vec<RobotTruth> {
+        self.robots
+            .iter()
+            .enumerate()
+            .filter_map(|(r, j)| {
+                j.as_ref().map(|j| RobotTruth {
+                    robot: r,
+                    status: j.pick.status(),
+                    sealed: j.pick.sealed(),
+                })
+            })
+            .collect()
     }
 
     /// Whether robot `r`'s planned motion would pass too close to another arm's: what that
@@ -377,13 +411,14 @@ impl<'a> Truth<'a> {
         }
     }
 
-    /// What robot `r` knows of itself, for its safety monitor.
-    pub(crate) fn robot_self(&self, r: usize) -> RobotView<'_> {
+    /// What robot `r` knows of itself, for its safety monitor: its geometry from its
+    /// encoders, its plan, and the payload its controller believes it carries.
+    pub(crate) fn robot_self(&self, r: usize, payload_kg: f64) -> RobotView<'_> {
         RobotView {
             world: &self.world,
-            setup: self.setup,
             arm: r,
             pick: self.robots[r].as_ref().map(|j| &j.pick),
+            payload_kg,
         }
     }
 
@@ -460,17 +495,11 @@ impl<'a> Truth<'a> {
     }
 
     /// One physics step: the hand moves, takes and lets go; each robot works at its safety
-    /// monitor's speed override (`safety`, by arm); the world steps once. Returns the events
-    /// of the robots whose actions ended, what the tally needs, and the step's safety sample.
-    /// `seen` is where the camera last saw each object: each robot watches its target by it.
-    pub(crate) fn step(
-        &mut self,
-        safety: &[SafetyDecision],
-        seen: &[[f64; 3]],
-    ) -> (Vec<RobotEvent>, Happened, SafetySample) {
+    /// monitor's speed override (`safety`, by arm); the world steps once. Returns what the
+    /// tally needs and the step's safety sample.
+    pub(crate) fn step(&mut self, safety: &[SafetyDecision]) -> (Happened, SafetySample) {
         let mut happened = Happened::default();
         self.move_hand(&mut happened);
-        let mut ended = Vec::new();
         for (r, slot) in self.robots.iter_mut().enumerate() {
             let Some(job) = slot else {
                 // Idle: once still, its links sleep (rapier skips them) until its next job.
@@ -483,43 +512,16 @@ impl<'a> Truth<'a> {
                 // idle arm does.
                 self.world.rest_arm(r);
             }
-            if let Some(p) = seen.get(self.setup.layout.object[job.action.0]) {
-                job.pick
-                    .watch(Vector3::new(p[0] as f32, p[1] as f32, p[2] as f32));
-            }
-            if let Some(report) = job.pick.before_step(&mut self.world) {
-                ended.push((r, report));
-            }
+            // A drive fault shows in the executor's status; its controller stops it.
+            let _ = job.pick.before_step(&mut self.world);
         }
         self.world.step();
-        for (r, slot) in self.robots.iter_mut().enumerate() {
-            let Some(job) = slot else { continue };
-            if ended.iter().any(|e| e.0 == r) {
-                continue;
-            }
-            if let Some(report) = job.pick.after_step(&mut self.world) {
-                ended.push((r, report));
-            }
+        for job in self.robots.iter_mut().flatten() {
+            let _ = job.pick.after_step(&mut self.world);
         }
-        ended.sort_by_key(|e| e.0);
         let sample = self.safety_sample(safety);
-        let mut events = Vec::with_capacity(ended.len());
-        for (r, report) in ended {
-            let Some(job) = self.robots[r].take() else {
-                continue;
-            };
-            self.robot_ended(r, job.action, job.started_in_truth, &report);
-            events.push(RobotEvent {
-                t: self.world.time,
-                robot: r,
-                action: job.action,
-                outcome: report.outcome,
-                duration_s: report.duration_s,
-                planned_s: report.planned_s,
-            });
-        }
         self.hand_finishes(&mut happened);
-        (events, happened, sample)
+        (happened, sample)
     }
 
     /// Measures the step for the safety tally (arm by arm) and the trace (the nearest
@@ -671,7 +673,9 @@ impl<'a> Truth<'a> {
             BodyPart::Collider(_) => false,
         };
         let clamped = low && touch.normal.z < -0.5;
-        let payload = self.robot_self(r).payload_kg();
+        let payload = self.world.held_by_robot[r]
+            .and_then(|i| self.setup.scene.spec.objects.get(i))
+            .map_or(0.0, |o| o.mass);
         Some(Touching {
             touch,
             body_velocity,
@@ -826,9 +830,10 @@ impl<'a> Truth<'a> {
     }
 
     /// The sensors' view of the world after the step.
-    pub(crate) fn perceive(&mut self, robots: Vec<RobotEvent>) -> Percepts {
+    pub(crate) fn perceive(&mut self) -> Percepts {
+        let robots = self.robot_truths();
         self.sensors
-            .sense(&self.world, &self.body, robots, self.sensed.clone())
+            .sense(&self.world, &self.body, &robots, self.sensed.clone())
     }
 
     /// Books the contacts still under way at the end of the episode.
@@ -857,18 +862,6 @@ impl Truth<'_> {
         self.body
     }
 
-    /// Overwrites the worker's true β of the action it is doing (a value the sensors never
-    /// report: the hand's path is already laid out).
-    pub(crate) fn scramble_true_tempo(&mut self) {
-        if let Some(job) = self.hand.as_mut() {
-            job.perf.beta = [tandem_human::model::Beta {
-                time_scale: 99.0,
-                time_shift: -7.0,
-                amplitude_scale: 0.01,
-            }; 2];
-        }
-    }
-
     /// Shifts the hand by `dx` along x from now on (the sensors do see this).
     pub(crate) fn shift_hand(&mut self, dx: f32) {
         self.hand_offset_x = dx;
@@ -895,9 +888,9 @@ fn as_vectors(seen: &[[f64; 3]]) -> Vec<Vector3> {
 /// A robot's knowledge of itself: its geometry, its plan, what it holds.
 pub(crate) struct RobotView<'a> {
     world: &'a World,
-    setup: &'a Setup,
     arm: usize,
     pick: Option<&'a PickPlace>,
+    payload_kg: f64,
 }
 
 impl RobotSelf for RobotView<'_> {
@@ -948,9 +941,7 @@ impl RobotSelf for RobotView<'_> {
     }
 
     fn payload_kg(&self) -> f64 {
-        self.world.held_by_robot[self.arm]
-            .and_then(|i| self.setup.scene.spec.objects.get(i))
-            .map_or(0.0, |o| o.mass)
+        self.payload_kg
     }
 }
 

@@ -8,10 +8,14 @@
 //! face; the action succeeds when the object comes to rest inside its area, on what is below
 //! it ([`World::rests_in`]).
 //!
-//! The robot watches its target until it has it, through whatever sighting its caller gives
-//! it ([`PickPlace::watch`]: the camera's, in the co-simulation): if the object is seen to leave
-//! the pose the motion was planned for, the robot stops where it is and reports a conflict
-//! (someone else is doing this action).
+//! **The executor does not judge.** It moves, makes the cup's seal when physics lets it (the
+//! cup on the top face, no hand gripping the part), loses it when the load exceeds what the
+//! cup holds, and lets go at the place: the outcome is for whoever watches its sensors. At the
+//! grasp it waits, vacuum on, until told to go on ([`PickPlace::proceed`]) or to stop
+//! ([`PickPlace::halt`]); its [`Status`] says where it is. In the co-simulation the robot's
+//! controller decides from its vacuum sensor and camera; [`PickPlace::step`] and
+//! [`PickPlace::run`] judge by the world's truth instead, for tools and tests
+//! ([`Outcome`]).
 //!
 //! The motion is planned from where the robot's camera saw the objects, not from the world's
 //! truth. A speed override in [0, 1] (safety monitoring sets it) scales the time law's clock:
@@ -45,17 +49,17 @@ const SLACK: f32 = 3.0;
 /// However the override holds it back, an action ends after this long, seconds.
 const HELD_BACK_LIMIT: f64 = 60.0;
 
-/// How a pick-and-place ended.
+/// How a pick-and-place ended, as the world's truth has it (tools and tests; the
+/// co-simulation's robot judges from its sensors).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Outcome {
     /// The object rests inside its area.
     Placed,
     /// The motion ran, but the object did not come to rest inside its area.
     Missed { center: [f32; 3] },
-    /// Someone else has the target: it was seen to leave the pose the motion was planned for
-    /// (`moved_m`), or at the grasp the cup met the hand on it and could not seal. The robot
-    /// stopped without taking it.
-    Conflict { moved_m: f32 },
+    /// Someone else has the target: at the grasp the cup met the hand on it and could not
+    /// seal. The robot stopped without taking it.
+    Conflict,
     /// A waypoint the arm cannot reach (which one, and how close IK got).
     Unreachable {
         waypoint: &'static str,
@@ -89,6 +93,27 @@ impl Report {
     }
 }
 
+/// Where the executor is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Status {
+    /// Moving along segment `segment`: 0 to above the part, 1 down onto it, 2 up with it,
+    /// 3 to above the place, 4 down to the place (the cup lets go at its end), 5 back up.
+    Moving { segment: usize },
+    /// At the grasp pose, vacuum on, waiting to go on or stop.
+    AtGrasp,
+    /// The motion is done: the arm holds still at its end.
+    Done,
+    /// Stopped where it was on its controller's word (the vacuum off).
+    Halted,
+    /// The drives gave up: [`Outcome::TimedOut`] or [`Outcome::EffortLimited`].
+    Fault(Outcome),
+}
+
+/// The segments of a pick-and-place: the one that ends on the part (the grasp), and the one
+/// that ends at the place (the release).
+pub const GRASP_SEGMENT: usize = 1;
+pub const RELEASE_SEGMENT: usize = 4;
+
 /// What happens at the end of a segment.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Then {
@@ -104,14 +129,10 @@ pub struct PickPlace {
     arm: usize,
     object: usize,
     area: AreaSpec,
-    /// Where the object was seen when the motion was planned, and where it was seen last.
-    pick_at: Vector,
-    target_seen: Option<Vector>,
     segments: Vec<(Segment, Then)>,
     current: usize,
     clock: f32,
     started: f64,
-    settling: Option<f32>,
     held: Option<ImpulseJointHandle>,
     /// Limits on the motion's own clock and on the time since the start.
     motion_limit: f32,
@@ -124,8 +145,14 @@ pub struct PickPlace {
     part_velocity: Option<Vector>,
     tracking_error: f32,
     effort_shortfall: Option<(usize, f32)>,
-    /// The action ends after the coming step, this way (the arm was told to hold).
-    ending: Option<Outcome>,
+    /// At the grasp, waiting for the word; told to stop; a drive fault.
+    at_grasp: bool,
+    halted: bool,
+    fault: Option<Outcome>,
+    /// The load at which the cup lost the part before the place, newtons.
+    lost_at_n: Option<f32>,
+    /// Tools' judge: how long the part has been settling after the motion.
+    settling: Option<f32>,
 }
 
 /// An action that cannot even be planned, as a report (nothing moved).
@@ -216,13 +243,10 @@ impl PickPlace {
             arm: arm_index,
             object,
             area: area.clone(),
-            pick_at: o,
-            target_seen: None,
             segments,
             current: 0,
             clock: 0.0,
             started: world.time,
-            settling: None,
             held: None,
             motion_limit: planned + SETTLE_LIMIT + SLACK,
             motion_clock: 0.0,
@@ -233,14 +257,58 @@ impl PickPlace {
             part_velocity: None,
             tracking_error: 0.0,
             effort_shortfall: None,
-            ending: None,
+            at_grasp: false,
+            halted: false,
+            fault: None,
+            lost_at_n: None,
+            settling: None,
         })
     }
 
-    /// Where the target was seen now (before the gripper holds it, a sighting away from the
-    /// planned pick pose stops the robot).
-    pub fn watch(&mut self, seen: Vector) {
-        self.target_seen = Some(seen);
+    /// Where the executor is.
+    pub fn status(&self) -> Status {
+        if let Some(f) = &self.fault {
+            Status::Fault(f.clone())
+        } else if self.halted {
+            Status::Halted
+        } else if self.at_grasp {
+            Status::AtGrasp
+        } else if self.current < self.segments.len() {
+            Status::Moving {
+                segment: self.current,
+            }
+        } else {
+            Status::Done
+        }
+    }
+
+    /// At the grasp: go on (lift what the cup holds, if anything).
+    pub fn proceed(&mut self) {
+        if self.at_grasp {
+            self.at_grasp = false;
+            self.current += 1;
+            self.clock = 0.0;
+        }
+    }
+
+    /// Stops where the arm is and turns the vacuum off: the action is over.
+    pub fn halt(&mut self, world: &mut World) {
+        if !self.halted {
+            self.halted = true;
+            self.at_grasp = false;
+            self.drop_object(world);
+            world.arms[self.arm].hold(&mut world.multibody_joints);
+        }
+    }
+
+    /// Whether the cup holds a seal (physics: the vacuum sensor reads it).
+    pub fn sealed(&self) -> bool {
+        self.held.is_some()
+    }
+
+    /// Seconds since the action started.
+    pub fn elapsed_s(&self, world: &World) -> f64 {
+        world.time - self.started
     }
 
     /// Sets the speed override in [0, 1] for the coming steps.
@@ -264,9 +332,12 @@ impl PickPlace {
             .map(|(s, _)| s.peak_velocity())
     }
 
-    /// Whether the motion is still under way (not yet settling at its end).
+    /// Whether the arm is moving along a segment (not waiting, stopped, faulted or done).
     pub fn moving(&self) -> bool {
-        self.current < self.segments.len()
+        self.status()
+            == Status::Moving {
+                segment: self.current,
+            }
     }
 
     /// The gripper lets go now, wherever the arm is (a release, or a grasp that did not
@@ -329,20 +400,26 @@ impl PickPlace {
         self.segments.iter().map(|s| s.0.duration).sum()
     }
 
-    /// Advances the action by one physics step, stepping the world: for a world with one arm
-    /// (with several, call [`PickPlace::before_step`] for each, step once, then
-    /// [`PickPlace::after_step`]). Returns the report when the action has ended.
+    /// Advances the action by one physics step, stepping the world, judged by the world's
+    /// truth (tools and tests): for a world with one arm. Returns the report when the action
+    /// has ended.
     pub fn step(&mut self, world: &mut World) -> Option<Report> {
         if let Some(r) = self.before_step(world) {
             return Some(r);
         }
         world.step();
-        self.after_step(world)
+        if let Some(r) = self.after_step(world) {
+            return Some(r);
+        }
+        self.truth_verdict(world)
     }
 
-    /// Sets the arm's motors for the coming step. Returns the report if the action ends
-    /// before it (it has run out of time).
+    /// Sets the arm's motors for the coming step. Returns the report if the drives give up
+    /// before it (the motion has run out of time).
     pub fn before_step(&mut self, world: &mut World) -> Option<Report> {
+        if self.halted || self.fault.is_some() {
+            return None;
+        }
         // Held at override 0 and put to rest (`World::rest_arm`), the arm stays asleep: its
         // motors would only hold it where it is.
         let resting = self.speed_override <= 0.0 && world.arms[self.arm].asleep(&world.bodies);
@@ -351,6 +428,7 @@ impl PickPlace {
         }
         if self.motion_clock > self.motion_limit || world.time > self.deadline {
             self.drop_object(world);
+            world.arms[self.arm].hold(&mut world.multibody_joints);
             let outcome = match self.effort_shortfall {
                 Some((k, ratio)) => Outcome::EffortLimited {
                     joint: world.arms[self.arm].joints[k].name.clone(),
@@ -358,48 +436,82 @@ impl PickPlace {
                 },
                 None => Outcome::TimedOut,
             };
+            self.fault = Some(outcome.clone());
             return Some(self.report(world, outcome));
         }
-        let moved_m = self
-            .target_seen
-            .map_or(0.0, |p| (p - self.pick_at).length());
-        if self.held.is_none() && self.current <= 1 && moved_m > TAKEN_DISTANCE {
-            world.arms[self.arm].hold(&mut world.multibody_joints);
-            self.ending = Some(Outcome::Conflict { moved_m });
-            return None;
-        }
-        if self.current < self.segments.len() && !resting {
+        if self.current < self.segments.len() && !resting && !self.at_grasp {
             self.drive(world);
         }
         None
     }
 
-    /// Takes the step's result. Returns the report when the action has ended.
+    /// Takes the step's result: the clock, the tracking, the cup's seal. Returns nothing
+    /// judged (see [`PickPlace::status`]); kept for the callers' symmetry with
+    /// [`PickPlace::before_step`], it never ends the action itself.
     pub fn after_step(&mut self, world: &mut World) -> Option<Report> {
-        if let Some(outcome) = self.ending.take() {
-            return Some(self.report(world, outcome));
-        }
-        if self.current < self.segments.len() {
-            return self.follow(world);
-        }
-        // Motion done: hold still until the object rests, then judge.
-        let waited = self.settling.get_or_insert(0.0);
-        *waited += world.dt;
-        if world.object_speed(self.object) > REST_SPEED && *waited < SETTLE_LIMIT {
+        if self.halted || self.fault.is_some() || self.at_grasp {
             return None;
         }
-        let c = world.object_position(self.object);
-        let outcome = if world.rests_in(self.object, &self.area) {
-            Outcome::Placed
-        } else {
-            Outcome::Missed {
-                center: [c.x, c.y, c.z],
-            }
-        };
-        Some(self.report(world, outcome))
+        if self.current < self.segments.len() {
+            self.follow(world);
+        }
+        None
     }
 
-    fn report(&self, world: &World, outcome: Outcome) -> Report {
+    /// The world's verdict on the action so far (tools and tests): at the grasp, go on if the
+    /// cup sealed, else a conflict (the hand has the part) or a failed grasp; a part lost
+    /// before the place, dropped; once done and settled, placed or missed.
+    fn truth_verdict(&mut self, world: &mut World) -> Option<Report> {
+        if let Some(load_n) = self.lost_at_n.take() {
+            self.halt(world);
+            return Some(self.report(world, Outcome::Dropped { load_n }));
+        }
+        match self.status() {
+            Status::AtGrasp if self.sealed() => {
+                self.proceed();
+                None
+            }
+            Status::AtGrasp => {
+                let outcome = if world.hand.holding.map(|h| h.0) == Some(self.object) {
+                    Outcome::Conflict
+                } else {
+                    Outcome::GraspFailed {
+                        distance: self.tool_to_top(world),
+                    }
+                };
+                self.halt(world);
+                Some(self.report(world, outcome))
+            }
+            Status::Done => {
+                let waited = self.settling.get_or_insert(0.0);
+                *waited += world.dt;
+                if world.object_speed(self.object) > REST_SPEED && *waited < SETTLE_LIMIT {
+                    return None;
+                }
+                let c = world.object_position(self.object);
+                let outcome = if world.rests_in(self.object, &self.area) {
+                    Outcome::Placed
+                } else {
+                    Outcome::Missed {
+                        center: [c.x, c.y, c.z],
+                    }
+                };
+                Some(self.report(world, outcome))
+            }
+            _ => None,
+        }
+    }
+
+    /// The distance from the tool to the object's top face, m.
+    fn tool_to_top(&self, world: &World) -> f32 {
+        let tool = world.arms[self.arm].tool_pose(&world.bodies).translation;
+        let o = &world.objects[self.object];
+        let top = world.object_position(self.object) + Vector::Z * o.half_extents.z;
+        (tool - top).length()
+    }
+
+    /// A report of the action so far, ending as `outcome`.
+    pub fn report(&self, world: &World, outcome: Outcome) -> Report {
         Report {
             outcome,
             duration_s: world.time - self.started,
@@ -428,7 +540,7 @@ impl PickPlace {
 
     /// After a step along the present segment: the clock advances, the tracking and the grasp
     /// are checked, and a segment whose end is reached does what comes next.
-    fn follow(&mut self, world: &mut World) -> Option<Report> {
+    fn follow(&mut self, world: &mut World) {
         let (duration, then) = (
             self.segments[self.current].0.duration,
             self.segments[self.current].1,
@@ -448,7 +560,7 @@ impl PickPlace {
         }
         if let Some(load_n) = self.grasp_lost(world) {
             // The part leaves the cup moving as the cup does (not with the solver's impulse
-            // from whatever it struck).
+            // from whatever it struck). The arm goes on: only the vacuum sensor can tell.
             let ee = &world.bodies[world.arms[self.arm].ee_body];
             let part = world.objects[self.object].body;
             let v = ee.velocity_at_point(world.bodies[part].center_of_mass());
@@ -456,12 +568,11 @@ impl PickPlace {
             self.drop_object(world);
             world.bodies[part].set_linvel(v, true);
             world.bodies[part].set_angvel(w, true);
-            world.arms[self.arm].hold(&mut world.multibody_joints);
-            return Some(self.report(world, Outcome::Dropped { load_n }));
+            self.lost_at_n = Some(load_n);
         }
         // A segment is over when its time is up and the arm has caught up with its end.
         if self.clock < duration {
-            return None;
+            return;
         }
         // Caught up: every joint within 2 mrad of the segment's end, or the tool within 1 mm
         // of where that end puts it (a redundant arm may still drift in its null space).
@@ -475,35 +586,28 @@ impl PickPlace {
             let arm = &world.arms[self.arm];
             let want = arm.tool_position_at(&world.bodies, &world.multibody_joints, end);
             if (arm.tool_pose(&world.bodies).translation - want).length() > 1e-3 {
-                return None;
+                return;
             }
         }
         match then {
             Then::Continue => {}
             Then::Grasp => {
-                let tool = world.arms[self.arm].tool_pose(&world.bodies).translation;
-                let o = &world.objects[self.object];
-                let top = world.object_position(self.object) + Vector::Z * o.half_extents.z;
-                let distance = (tool - top).length();
-                if world.hand.holding.map(|h| h.0) == Some(self.object) {
-                    world.arms[self.arm].hold(&mut world.multibody_joints);
-                    let moved_m = self
-                        .target_seen
-                        .map_or(0.0, |p| (p - self.pick_at).length());
-                    return Some(self.report(world, Outcome::Conflict { moved_m }));
+                // The cup seals on the top face, unless a hand grips the part (it moves under
+                // the cup, and fingers are in the way); then it waits for the word.
+                let gripped = world.hand.holding.map(|h| h.0) == Some(self.object);
+                if self.tool_to_top(world) <= GRASP_TOLERANCE && !gripped {
+                    let body = world.objects[self.object].body;
+                    self.held = Some(world.fix_together(world.arms[self.arm].ee_body, body));
+                    world.held_by_robot[self.arm] = Some(self.object);
+                    self.part_velocity = None;
                 }
-                if distance > GRASP_TOLERANCE {
-                    return Some(self.report(world, Outcome::GraspFailed { distance }));
-                }
-                self.held = Some(world.fix_together(world.arms[self.arm].ee_body, o.body));
-                world.held_by_robot[self.arm] = Some(self.object);
-                self.part_velocity = None;
+                self.at_grasp = true;
+                return;
             }
             Then::Release => self.drop_object(world),
         }
         self.current += 1;
         self.clock = 0.0;
-        None
     }
 
     /// The load on the cup if it exceeds what the cup holds. The part's acceleration is the

@@ -273,19 +273,12 @@ fn the_robot_stops_when_the_hand_takes_its_target() {
             w.hand_grasp(memory).unwrap();
         }
         match outcome {
-            None => {
-                // The robot sees its target where it is (a perfect camera, here).
-                pick.watch(w.object_position(memory));
-                outcome = pick.step(&mut w);
-            }
+            None => outcome = pick.step(&mut w),
             Some(_) => w.step(),
         }
     }
     let report = outcome.expect("the robot noticed");
-    assert!(
-        matches!(report.outcome, Outcome::Conflict { .. }),
-        "{report:?}"
-    );
+    assert!(matches!(report.outcome, Outcome::Conflict), "{report:?}");
     assert_eq!(w.held_by_robot[0], None);
 }
 

@@ -1,0 +1,363 @@
+//! The decision side: belief, the robots' timing, the planner and dispatch, stepped on what
+//! crosses from the cell — the sensors' percepts and the robots' verdicts on their own
+//! actions — and on the robots' answers about themselves ([`RobotIo`]). It holds no simulator:
+//! the same [`Decider`] runs in an episode and on a percept log ([`crate::replay`]).
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use tandem_human::uncertainty::{Estimator, EstimatorConfig};
+use tandem_task::ActionId;
+
+use crate::belief::{Belief, Noticed};
+use crate::controller::{RobotEvent, RobotOutcome};
+use crate::episode::{BeliefSample, Recorder};
+use crate::perception::Percepts;
+use crate::plan::{plan, Busy, Decision, PlanView, Planner};
+use crate::result::Failures;
+use crate::seeds::DecisionSeed;
+use crate::setup::Setup;
+use crate::timing::RobotTiming;
+
+/// Why a robot did not start an action.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Refusal {
+    /// It cannot plan the motion (a waypoint out of reach).
+    Unplannable,
+    /// Its path would come closer than the arms' clearance to the path of arm `by` (what
+    /// that arm has still to do, or where it stands if `idle`).
+    PathConflict {
+        by: usize,
+        idle: bool,
+        clearance_m: f64,
+    },
+}
+
+/// What the decision side asks of the robots: their own motion planner and executor.
+pub trait RobotIo {
+    /// The planned length at full speed of action `a` for robot `r` from where it stands (or
+    /// where its present motion ends), the objects where `seen` puts them; `None`: it cannot
+    /// plan it.
+    fn planned(&mut self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Option<f64>;
+    /// Starts robot `r` on `a`: its motion's planned length, or why it did not start.
+    fn dispatch(&mut self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Result<f64, Refusal>;
+}
+
+/// A robot sent to an action: a decision of the episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dispatched {
+    pub t: f64,
+    pub robot: usize,
+    pub action: ActionId,
+}
+
+/// How often the belief's prediction of the human is logged, seconds.
+const PREDICTION_PERIOD_S: f64 = 0.25;
+
+/// What the decision side keeps besides its systems: the plan shown to the worker, counters.
+#[derive(Default)]
+pub(crate) struct Log {
+    pub view: PlanView,
+    pub replans: usize,
+    pub planner_time_s: f64,
+    pub failures: Failures,
+    /// (time, action) of each first recognition, scored against the truth afterwards.
+    pub recognitions: Vec<(f64, ActionId)>,
+    pub predictions: Vec<(f64, ActionId, f64, f64)>,
+    /// Per robot: the action under way, the duration the planner gave it, and when it
+    /// started; then the estimate of every robot action that was placed, by robot.
+    pub robot_estimate: Vec<Option<(ActionId, Option<f64>, f64)>>,
+    pub placed_estimates: Vec<(usize, ActionId, Option<f64>)>,
+    /// Robot starts held back because their paths would meet another arm's; and whether to
+    /// plan again at the next step (one was).
+    pub path_waits: usize,
+    replan_now: bool,
+    pub dispatched: Vec<Dispatched>,
+}
+
+/// Samples of the belief for scoring and for recorders, each with its own generator.
+struct Watchers {
+    scoring: Estimator,
+    recorder: Estimator,
+    next_scoring: f64,
+    next_recorder: f64,
+}
+
+/// The decision side of one episode.
+pub struct Decider<'a> {
+    setup: &'a Setup,
+    planner: Planner,
+    replan_period_s: f64,
+    pub(crate) belief: Belief<'a>,
+    timing: Vec<RobotTiming>,
+    pub(crate) log: Log,
+    next_plan: f64,
+    watchers: Watchers,
+}
+
+impl<'a> Decider<'a> {
+    pub fn new(
+        setup: &'a Setup,
+        planner: Planner,
+        replan_period_s: f64,
+        seed: DecisionSeed,
+    ) -> Decider<'a> {
+        let robots = setup.robots.len();
+        Decider {
+            setup,
+            planner,
+            replan_period_s,
+            belief: Belief::new(setup, seed),
+            timing: vec![RobotTiming::new(); robots],
+            log: Log {
+                robot_estimate: vec![None; robots],
+                ..Log::default()
+            },
+            next_plan: 0.0,
+            watchers: Watchers {
+                scoring: Estimator::new(EstimatorConfig::default(), seed.scoring()),
+                recorder: Estimator::new(EstimatorConfig::default(), seed.recorder()),
+                next_scoring: 0.0,
+                next_recorder: 0.0,
+            },
+        }
+    }
+
+    /// The plan shown to the worker.
+    pub fn view(&self) -> &PlanView {
+        &self.log.view
+    }
+
+    /// Every object where the camera last saw it.
+    pub fn objects_seen(&self) -> &[[f64; 3]] {
+        self.belief.objects_seen()
+    }
+
+    /// The robots sent so far.
+    pub fn dispatched(&self) -> &[Dispatched] {
+        &self.log.dispatched
+    }
+
+    /// Whether robot `r` is at work, as the decision side knows (it sent it and has not had
+    /// its verdict).
+    pub fn robot_busy(&self, r: usize) -> bool {
+        self.log.robot_estimate.get(r).is_some_and(|e| e.is_some())
+    }
+
+    /// One step: the robots' verdicts and the percepts of time `t`, then a plan if one is
+    /// due, dispatched through `io`.
+    pub fn step(
+        &mut self,
+        percepts: &Percepts,
+        events: &[RobotEvent],
+        io: &mut dyn RobotIo,
+        recorder: &mut dyn Recorder,
+    ) {
+        let t = percepts.hand.t;
+        let mut noticed = Vec::new();
+        for e in events {
+            self.robot_ended(e, recorder);
+            noticed.push(self.belief.robot_event(e));
+        }
+        noticed.extend(self.belief.observe(percepts));
+        for n in &noticed {
+            self.note(n, t, recorder);
+        }
+        self.watch(t, recorder);
+        let robots = self.setup.robots.len();
+        let some_idle = (0..robots).any(|r| !self.robot_busy(r));
+        let replan_now = std::mem::take(&mut self.log.replan_now);
+        if some_idle && (replan_now || !noticed.is_empty() || t >= self.next_plan) {
+            self.next_plan = t + self.replan_period_s;
+            let started = Instant::now();
+            let seen = self.belief.objects_seen().to_vec();
+            let busy = self.busy_robots(t);
+            let timing = &mut self.timing;
+            let mut duration = |r: usize, a| timing[r].duration(a, || io.planned(r, a, &seen));
+            let decision = plan(
+                self.planner,
+                self.setup,
+                &mut self.belief,
+                &mut duration,
+                &busy,
+                t,
+            );
+            self.log.planner_time_s += started.elapsed().as_secs_f64();
+            match decision {
+                Some(d) => self.dispatch(d, &seen, t, io, recorder),
+                // Nothing the robot could do: the plan shown gives the robot nothing.
+                None => self.log.view = PlanView::default(),
+            }
+        }
+    }
+
+    /// The robots at work, as the planner sees them: what remains of the duration each was
+    /// given.
+    fn busy_robots(&self, t: f64) -> Vec<Option<Busy>> {
+        self.log
+            .robot_estimate
+            .iter()
+            .map(|e| {
+                e.map(|(action, estimate, start)| Busy {
+                    action,
+                    remaining_s: (estimate.unwrap_or(0.0) - (t - start)).max(0.0),
+                })
+            })
+            .collect()
+    }
+
+    /// Samples the belief about the human's current action: four times a second for
+    /// scoring, and as often as the recorder asks.
+    fn watch(&mut self, t: f64, recorder: &mut dyn Recorder) {
+        let Some((a, _, _)) = self.belief.human_current(t) else {
+            return;
+        };
+        let m = &mut self.watchers;
+        if t >= m.next_scoring {
+            m.next_scoring = t + PREDICTION_PERIOD_S;
+            let e = self.belief.estimate_with(&mut m.scoring, t);
+            self.log
+                .predictions
+                .push((t, a, e.remaining_s, e.remaining_sigma_s));
+        }
+        let Some(period) = recorder.belief_period_s() else {
+            return;
+        };
+        if t >= m.next_recorder {
+            m.next_recorder = t + period;
+            let e = self.belief.estimate_with(&mut m.recorder, t);
+            let beta = self.belief.beta();
+            let mean = |f: fn(&tandem_human::model::Beta) -> f64| {
+                beta.iter().map(f).sum::<f64>() / beta.len().max(1) as f64
+            };
+            recorder.belief(&BeliefSample {
+                t,
+                action: self.setup.tree.action(a).name.clone(),
+                remaining_s: e.remaining_s,
+                sigma_s: e.remaining_sigma_s,
+                beta: [
+                    mean(|b| b.time_scale),
+                    mean(|b| b.time_shift),
+                    mean(|b| b.amplitude_scale),
+                ],
+            });
+        }
+    }
+
+    /// A robot's verdict on its action: its estimate against its execution, which the
+    /// timing model learns from when the action succeeded.
+    fn robot_ended(&mut self, e: &RobotEvent, recorder: &mut dyn Recorder) {
+        let log = &mut self.log;
+        let estimate = log.robot_estimate[e.robot]
+            .take()
+            .filter(|(a, _, _)| *a == e.action)
+            .and_then(|(_, d, _)| d);
+        if e.outcome == RobotOutcome::Placed {
+            log.placed_estimates.push((e.robot, e.action, estimate));
+            self.timing[e.robot].learn(e.planned_s, e.duration_s);
+        }
+        if e.outcome == RobotOutcome::Dropped {
+            log.failures.drops += 1;
+        }
+        let name = &self.setup.tree.action(e.action).name;
+        if e.outcome != RobotOutcome::Placed {
+            recorder.log(e.t, &format!("robot {name}: {}", e.outcome.name()));
+        }
+        recorder.robot_action(e.t, name, estimate, e.duration_s);
+    }
+
+    /// Books one thing the belief noticed.
+    fn note(&mut self, n: &Noticed, t: f64, recorder: &mut dyn Recorder) {
+        let setup = self.setup;
+        let log = &mut self.log;
+        let name = |a: &ActionId| setup.tree.action(*a).name.as_str();
+        // "robot" alone, or "robot0", "robot1" with several.
+        let robot = |r: usize| match setup.robots.len() {
+            1 => "robot".to_string(),
+            _ => tandem_task::Agent::Robot(r).to_string(),
+        };
+        let text = match n {
+            Noticed::Recognised(a) => {
+                log.recognitions.push((t, *a));
+                format!("recognised the human's action as {}", name(a))
+            }
+            Noticed::Revised { from, to } => {
+                log.failures.revisions += 1;
+                format!("revised the human's action: {} -> {}", name(from), name(to))
+            }
+            Noticed::HumanFinished(a) => {
+                recorder.done(t, setup.layout.object[a.0]);
+                format!("human finished {}", name(a))
+            }
+            Noticed::HumanGaveUp(a) => format!("human left {} unfinished", name(a)),
+            Noticed::RobotFinished(r, a) => {
+                self.timing[*r].arm_moved();
+                recorder.done(t, setup.layout.object[a.0]);
+                format!("{} placed {}", robot(*r), name(a))
+            }
+            Noticed::RobotConflict(r, a) => {
+                self.timing[*r].arm_moved();
+                log.failures.conflicts += 1;
+                format!("{} stopped: {} was taken", robot(*r), name(a))
+            }
+            Noticed::RobotFailed(r, a) => {
+                self.timing[*r].arm_moved();
+                log.failures.failed_actions += 1;
+                format!("{} failed {}", robot(*r), name(a))
+            }
+        };
+        recorder.log(t, &text);
+    }
+
+    /// Shows the plan to the worker and starts each idle robot's next action.
+    fn dispatch(
+        &mut self,
+        d: Decision,
+        seen: &[[f64; 3]],
+        t: f64,
+        io: &mut dyn RobotIo,
+        recorder: &mut dyn Recorder,
+    ) {
+        let setup = self.setup;
+        self.log.replans += 1;
+        recorder.plan(&d.event);
+        self.log.view = d.view;
+        for (r, a, estimate_s) in d.robot_next {
+            if !self.belief.progress.is_enabled(&setup.tree, a) {
+                continue;
+            }
+            match io.dispatch(r, a, seen) {
+                Ok(_) => {
+                    self.belief.robot_started(r, a);
+                    self.log.robot_estimate[r] = Some((a, estimate_s, t));
+                    self.log.dispatched.push(Dispatched {
+                        t,
+                        robot: r,
+                        action: a,
+                    });
+                }
+                Err(Refusal::PathConflict {
+                    by,
+                    idle,
+                    clearance_m,
+                }) => {
+                    // Not while `by` stays as it is: plan again at once without it.
+                    self.belief.robot_blocked_by(r, a, by);
+                    self.log.path_waits += 1;
+                    self.log.replan_now = true;
+                    let name = &setup.tree.action(a).name;
+                    let who = tandem_task::Agent::Robot(r);
+                    let place = if idle { "where it stands" } else { "its path" };
+                    let text = format!(
+                        "{who} holds back from {name}: its path passes {:.0} mm from \
+                         robot{by}'s {place}",
+                        clearance_m * 1e3
+                    );
+                    recorder.log(t, &text);
+                }
+                Err(Refusal::Unplannable) => self.belief.robot_cannot_do(r, a),
+            }
+        }
+    }
+}
