@@ -15,6 +15,17 @@ struct Output<'a> {
     planner: &'a str,
     steps: usize,
     decisions: Vec<DecisionOut<'a>>,
+    predictions: Vec<PredictionOut<'a>>,
+}
+
+/// When the belief expected the human's current action to end, and when the log showed it.
+#[derive(Serialize)]
+struct PredictionOut<'a> {
+    t: f64,
+    action: &'a str,
+    predicted_end_s: f64,
+    sigma_s: f64,
+    seen_end_s: Option<f64>,
 }
 
 /// The scene a log is of: `scene` if given, else the header's (relative to the log's folder).
@@ -46,6 +57,17 @@ pub fn run(log: &Path, scene: Option<&Path>, json: bool) -> Result<(), UsageErro
         planner: &replayed.header.planner,
         steps: replayed.steps,
         decisions: decisions(&setup, &replayed.dispatched),
+        predictions: replayed
+            .predictions
+            .iter()
+            .map(|p| PredictionOut {
+                t: p.t,
+                action: &setup.tree.action(p.action).name,
+                predicted_end_s: p.end_s,
+                sigma_s: p.sigma_s,
+                seen_end_s: p.seen_end_s,
+            })
+            .collect(),
     };
     if json {
         let text = serde_json::to_string(&out).map_err(|e| UsageError(e.to_string()))?;
@@ -65,6 +87,21 @@ pub fn run(log: &Path, scene: Option<&Path>, json: bool) -> Result<(), UsageErro
             d.t,
             tandem_cosim::Agent::Robot(d.robot),
             setup.tree.action(d.action).name
+        );
+    }
+    let errors: Vec<f64> = out
+        .predictions
+        .iter()
+        .filter_map(|p| p.seen_end_s.map(|e| p.predicted_end_s - e))
+        .collect();
+    if !errors.is_empty() {
+        let n = errors.len() as f64;
+        println!(
+            "  the human's action ends: {} predictions, mean error {:+.2} s, mean |error| {:.2} s \
+             (against when the log showed them finished)",
+            errors.len(),
+            errors.iter().sum::<f64>() / n,
+            errors.iter().map(|e| e.abs()).sum::<f64>() / n
         );
     }
     Ok(())

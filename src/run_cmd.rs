@@ -126,6 +126,12 @@ pub fn decisions<'a>(setup: &'a Setup, dispatched: &[Dispatched]) -> Vec<Decisio
 }
 
 #[derive(Serialize)]
+struct UnfinishedOut<'a> {
+    action: &'a str,
+    why: &'static str,
+}
+
+#[derive(Serialize)]
 struct Output<'a> {
     completed: bool,
     completion_s: f64,
@@ -141,6 +147,9 @@ struct Output<'a> {
     /// Every robot the decision side sent to an action, in order (what `tandem replay`
     /// makes again from the percept log).
     decisions: Vec<DecisionOut<'a>>,
+    /// An incomplete episode: each action not done, and why.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    unfinished: Vec<UnfinishedOut<'a>>,
     /// Wall-clock: only with `--timing` (it differs between runs).
     #[serde(skip_serializing_if = "Option::is_none")]
     planner_time_s: Option<f64>,
@@ -289,9 +298,14 @@ pub fn run(
         return Ok(());
     }
     let state = if r.completed {
-        "completed"
+        "completed".to_string()
     } else {
-        "INCOMPLETE (time limit)"
+        let why: Vec<String> = r
+            .unfinished
+            .iter()
+            .map(|u| format!("{} {}", u.action, u.why.name().replace('_', " ")))
+            .collect();
+        format!("INCOMPLETE ({})", why.join(", "))
     };
     println!(
         "{worker_name} worker, {planner_name} planner, seed {seed}: {state} in {:.2} s, {} plans",
@@ -382,6 +396,14 @@ fn output<'a>(r: &'a EpisodeResult, setup: &'a Setup, timing: bool) -> Output<'a
         recognized_correctly: r.recognized_correctly,
         safety: Safety::from(&r.safety),
         decisions: decisions(setup, &r.dispatched),
+        unfinished: r
+            .unfinished
+            .iter()
+            .map(|u| UnfinishedOut {
+                action: &u.action,
+                why: u.why.name(),
+            })
+            .collect(),
         planner_time_s: timing.then_some(r.planner_time_s),
     }
 }

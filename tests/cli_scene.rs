@@ -67,7 +67,8 @@ fn a_two_arm_line_runs_with_both_arms_and_they_keep_apart() {
     assert_eq!(text.matches("[[robots]]").count(), 2, "{text}");
     let scene = dir.join("scene.toml").display().to_string();
     let mut used = std::collections::BTreeSet::new();
-    for seed in ["0", "1"] {
+    // Over four seeds (on some, the paths keep robot1 out of every action the plan gives it).
+    for seed in ["0", "1", "2", "3"] {
         let r = tandem(&["run", &scene, "--worker", "lazy", "--seed", seed, "--json"]);
         let v = json_of(&r);
         assert_eq!(v["completed"], true, "{v}");

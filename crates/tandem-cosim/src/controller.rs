@@ -13,6 +13,7 @@
 //!   ([`STILL_FRAMES`] frames within [`STILL_M`]), inside its area and low, it is placed;
 //!   still anywhere else, or not still within [`SETTLE_WAIT_S`], missed.
 
+use tandem_sim::pick::Phase;
 use tandem_task::ActionId;
 
 use crate::perception::{ExecutorStatus, HandSample, RobotReading, SEALED_KPA};
@@ -200,7 +201,7 @@ fn verdict(
             }),
         ),
         ExecutorStatus::Halted => (None, Some(RobotOutcome::NoSeal)),
-        ExecutorStatus::Moving { segment } if *segment <= 1 && !job.lifted && moved => {
+        ExecutorStatus::Moving(Phase::Approach) if !job.lifted && moved => {
             (None, Some(RobotOutcome::Conflict))
         }
         ExecutorStatus::AtGrasp => {
@@ -221,15 +222,13 @@ fn verdict(
             };
             (None, Some(outcome))
         }
-        ExecutorStatus::Moving { segment }
-            if job.lifted
-                && *segment <= tandem_sim::pick::RELEASE_SEGMENT
-                && reading.vacuum_kpa < SEAL_LOST_KPA =>
+        ExecutorStatus::Moving(Phase::Carry)
+            if job.lifted && reading.vacuum_kpa < SEAL_LOST_KPA =>
         {
             (None, Some(RobotOutcome::Dropped))
         }
         ExecutorStatus::Done => (None, placement(setup, job, sight)),
-        ExecutorStatus::Moving { .. } => (None, None),
+        ExecutorStatus::Moving(_) => (None, None),
     }
 }
 
@@ -267,4 +266,175 @@ pub(crate) fn set_down_in_area(setup: &Setup, a: ActionId, p: [f64; 3]) -> bool 
 
 fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    //! The controller judges from its readings and sightings alone: these tests hand it
+    //! readings, with no world anywhere.
+    use super::*;
+
+    fn setup() -> Setup {
+        crate::setup::scene("desktop_assembly.toml")
+    }
+
+    struct Bench {
+        setup: Setup,
+        controller: RobotController,
+        action: ActionId,
+        /// Where the target rests; every object where the camera sees it.
+        start: [f64; 3],
+        seen: Vec<[f64; 3]>,
+        hand: HandSample,
+        t: f64,
+    }
+
+    impl Bench {
+        fn new() -> Bench {
+            let setup = setup();
+            let action = setup.tree.find("fan").unwrap();
+            let seen: Vec<[f64; 3]> = setup
+                .scene
+                .spec
+                .objects
+                .iter()
+                .map(|o| [o.start[0], o.start[1], o.size[2] / 2.0])
+                .collect();
+            let start = seen[setup.layout.object[action.0]];
+            let mut controller = RobotController::default();
+            controller.start(&setup, action, start, 0.0, 2.0);
+            Bench {
+                setup,
+                controller,
+                action,
+                start,
+                seen,
+                hand: HandSample {
+                    t: 0.0,
+                    position: [-0.4, -0.4],
+                    height: 0.2,
+                },
+                t: 0.0,
+            }
+        }
+
+        fn object(&self) -> usize {
+            self.setup.layout.object[self.action.0]
+        }
+
+        /// One step of 1/240 s with this reading; a camera frame every 8th step.
+        fn step(
+            &mut self,
+            status: ExecutorStatus,
+            vacuum_kpa: f64,
+        ) -> (Option<RobotCommand>, Option<RobotEvent>) {
+            self.t += 1.0 / 240.0;
+            let frame = (self.t * 240.0).round() as u64 % 8 == 0;
+            let reading = RobotReading {
+                robot: 0,
+                vacuum_kpa,
+                status,
+            };
+            let sight = Sight {
+                t: self.t,
+                seen: &self.seen,
+                new_frame: frame,
+                hand: &self.hand,
+            };
+            self.controller.judge(&self.setup, &reading, &sight)
+        }
+
+        /// Steps until a verdict (at most 2 s).
+        fn verdict(&mut self, status: ExecutorStatus, vacuum_kpa: f64) -> Option<RobotOutcome> {
+            (0..480).find_map(|_| self.step(status.clone(), vacuum_kpa).1.map(|e| e.outcome))
+        }
+    }
+
+    #[test]
+    fn the_cup_must_seal_and_a_hand_at_the_part_makes_it_a_conflict() {
+        // Sealed: lift.
+        let mut b = Bench::new();
+        assert_eq!(
+            b.step(ExecutorStatus::AtGrasp, SEALED_KPA).0,
+            Some(RobotCommand::Proceed)
+        );
+        assert_eq!(b.controller.carrying(), Some(b.object()));
+        // No vacuum, nobody near: no seal, after the wait and not before.
+        let mut b = Bench::new();
+        let first = b.step(ExecutorStatus::AtGrasp, 0.5);
+        assert_eq!(first, (None, None));
+        assert_eq!(
+            b.verdict(ExecutorStatus::AtGrasp, 0.5),
+            Some(RobotOutcome::NoSeal)
+        );
+        assert!(b.t >= SEAL_WAIT_S);
+        // No vacuum and the camera shows the hand at the part: someone has it.
+        let mut b = Bench::new();
+        b.hand.position = [b.start[0] + 0.02, b.start[1]];
+        assert_eq!(
+            b.verdict(ExecutorStatus::AtGrasp, 0.5),
+            Some(RobotOutcome::Conflict)
+        );
+    }
+
+    #[test]
+    fn a_target_seen_moved_before_the_grasp_is_taken() {
+        let mut b = Bench::new();
+        let o = b.object();
+        assert_eq!(
+            b.step(ExecutorStatus::Moving(Phase::Approach), 0.0),
+            (None, None)
+        );
+        b.seen[o][0] += 2.0 * TAKEN_DISTANCE_M;
+        let (_, event) = b.step(ExecutorStatus::Moving(Phase::Approach), 0.0);
+        assert_eq!(event.map(|e| e.outcome), Some(RobotOutcome::Conflict));
+    }
+
+    #[test]
+    fn a_vacuum_lost_while_carrying_is_a_drop_and_after_the_release_is_not() {
+        let mut b = Bench::new();
+        b.step(ExecutorStatus::AtGrasp, SEALED_KPA);
+        assert_eq!(
+            b.step(ExecutorStatus::Moving(Phase::Carry), SEALED_KPA),
+            (None, None)
+        );
+        assert_eq!(
+            b.verdict(ExecutorStatus::Moving(Phase::Retreat), 0.0),
+            None,
+            "let go at the place: no drop"
+        );
+        assert_eq!(
+            b.verdict(ExecutorStatus::Moving(Phase::Carry), 0.2 * SEALED_KPA),
+            Some(RobotOutcome::Dropped)
+        );
+    }
+
+    #[test]
+    fn a_part_seen_still_in_its_area_is_placed_and_seen_elsewhere_missed() {
+        for (offset, expected) in [(0.0, RobotOutcome::Placed), (0.3, RobotOutcome::Missed)] {
+            let mut b = Bench::new();
+            let o = b.object();
+            let area = b.setup.layout.area_center(b.action);
+            b.seen[o] = [area[0] + offset, area[1], b.start[2]];
+            b.step(ExecutorStatus::AtGrasp, SEALED_KPA);
+            let outcome = b.verdict(ExecutorStatus::Done, 0.0);
+            assert_eq!(outcome, Some(expected), "offset {offset}");
+            // Judged once seen still for the frames it needs, not at the settle limit.
+            assert!(b.t < SETTLE_WAIT_S, "{}", b.t);
+        }
+        // A part that keeps moving is missed at the settle limit.
+        let mut b = Bench::new();
+        let o = b.object();
+        b.step(ExecutorStatus::AtGrasp, SEALED_KPA);
+        let mut outcome = None;
+        for _ in 0..480 {
+            b.seen[o][0] += 0.005; // 1.2 m/s: 4 cm between frames
+            if let (_, Some(e)) = b.step(ExecutorStatus::Done, 0.0) {
+                outcome = Some(e.outcome);
+                break;
+            }
+        }
+        assert_eq!(outcome, Some(RobotOutcome::Missed));
+        assert!(b.t >= SETTLE_WAIT_S);
+    }
 }

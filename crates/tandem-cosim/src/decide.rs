@@ -74,6 +74,8 @@ pub(crate) struct Log {
     pub path_waits: usize,
     replan_now: bool,
     pub dispatched: Vec<Dispatched>,
+    /// When the belief saw each human action finished.
+    pub human_finished: Vec<(f64, ActionId)>,
 }
 
 /// Samples of the belief for scoring and for recorders, each with its own generator.
@@ -137,6 +139,17 @@ impl<'a> Decider<'a> {
     /// The robots sent so far.
     pub fn dispatched(&self) -> &[Dispatched] {
         &self.log.dispatched
+    }
+
+    /// The belief's predictions of the human so far: (time, action, remaining s, σ s), four
+    /// a second.
+    pub fn predictions(&self) -> &[(f64, ActionId, f64, f64)] {
+        &self.log.predictions
+    }
+
+    /// When the belief saw each human action finished.
+    pub fn human_finished(&self) -> &[(f64, ActionId)] {
+        &self.log.human_finished
     }
 
     /// Whether robot `r` is at work, as the decision side knows (it sent it and has not had
@@ -287,6 +300,7 @@ impl<'a> Decider<'a> {
                 format!("revised the human's action: {} -> {}", name(from), name(to))
             }
             Noticed::HumanFinished(a) => {
+                log.human_finished.push((t, *a));
                 recorder.done(t, setup.layout.object[a.0]);
                 format!("human finished {}", name(a))
             }

@@ -257,7 +257,7 @@ fn run_loop(
     recorder.start(setup, truth.world());
     let max_steps = (cfg.time_limit_s / truth.world().dt as f64).ceil() as u64;
     for _ in 0..max_steps {
-        if truth.all_done() {
+        if truth.all_done() || truth.stuck() {
             break;
         }
         meddle(&mut truth, &mut decider);
@@ -336,6 +336,7 @@ fn parts_seen(setup: &Setup, seen: &[[f64; 3]]) -> Vec<([f64; 3], [f64; 3])> {
 /// Scores the episode against what really happened.
 fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
     let completed = truth.all_done();
+    let unfinished = truth.unfinished();
     truth.close_contacts();
     let mut safety = truth.safety_tally().figures.clone();
     let (world, mut actions, intervals) = truth.into_history();
@@ -401,6 +402,7 @@ fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
         predictions,
         safety,
         dispatched: log.dispatched.clone(),
+        unfinished,
     }
 }
 
@@ -591,6 +593,51 @@ mod tests {
         assert!(
             unchecked_min < 0.02,
             "unchecked, the arms still kept {unchecked_min} m apart"
+        );
+    }
+
+    /// The robot's verdict is its sensors', not the world's: with the camera seeing the fan
+    /// 30 cm off once the robot carries it, the robot reports it missed though it lies in its
+    /// area — and the truth books it placed. Nothing else differs.
+    #[test]
+    fn the_robots_verdict_comes_from_its_camera_not_from_the_world() {
+        struct Lines(Vec<String>);
+        impl Recorder for Lines {
+            fn log(&mut self, _t: f64, text: &str) {
+                self.0.push(text.to_string());
+            }
+        }
+        let setup = setup();
+        let cfg = EpisodeConfig::new(WorkerProfile::efficient(), Planner::Robust, 0);
+        let fan = setup.tree.find("fan").unwrap();
+        let object = setup.layout.object[fan.0];
+        let run = |bias: bool| {
+            let mut lines = Lines(Vec::new());
+            let r = run_loop(&setup, &cfg, &mut lines, None, &mut |t, _| {
+                // From the moment the cup holds the fan.
+                if bias && t.world().held_by_robot[0] == Some(object) {
+                    t.bias_camera(object, [0.3, 0.0, 0.0]);
+                }
+            })
+            .unwrap();
+            (r, lines.0)
+        };
+        let (plain, plain_lines) = run(false);
+        let (biased, lines) = run(true);
+        let by_robot = |r: &EpisodeResult| {
+            r.actions
+                .iter()
+                .any(|a| a.name == "fan" && matches!(a.agent, tandem_task::Agent::Robot(_)))
+        };
+        assert!(by_robot(&plain), "{plain:?}");
+        assert!(
+            plain_lines.iter().any(|l| l == "robot placed fan"),
+            "{plain_lines:?}"
+        );
+        assert!(lines.iter().any(|l| l == "robot fan: missed"), "{lines:?}");
+        assert!(
+            by_robot(&biased),
+            "the truth books the robot's placement: {biased:?}"
         );
     }
 

@@ -64,6 +64,7 @@ pub use perception::{
 pub use plan::{Busy, PlanEvent, PlanView, Planner, RobotStart};
 pub use result::{
     ActionRecord, EpisodeResult, Failures, HumanInterval, Prediction, RegionReport, SafetyReport,
+    Stall, Unfinished,
 };
 pub use safety::{robot_effective_mass, ContactKind, RegionLimits, SafetyMode, SafetySpec};
 pub use seeds::DecisionSeed;

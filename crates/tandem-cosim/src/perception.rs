@@ -11,7 +11,7 @@
 use rand::rngs::ChaCha8Rng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
-use tandem_sim::pick::Status;
+use tandem_sim::pick::{Phase, Status};
 use tandem_sim::world::World;
 
 /// One noisy sample of the hand's position: in the table plane, and its height.
@@ -41,8 +41,8 @@ pub struct BodyFrame {
 /// Where a robot's executor is (its own state, as its controller reads it).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ExecutorStatus {
-    /// On segment `segment` of its motion ([`tandem_sim::pick::Status::Moving`]).
-    Moving { segment: usize },
+    /// Moving, in this phase of its motion.
+    Moving(Phase),
     /// At the grasp pose, vacuum on, waiting for its controller.
     AtGrasp,
     /// Its motion is done.
@@ -59,7 +59,7 @@ impl ExecutorStatus {
     pub(crate) fn of(status: &Status) -> ExecutorStatus {
         use tandem_sim::pick::Outcome;
         match status {
-            Status::Moving { segment } => ExecutorStatus::Moving { segment: *segment },
+            Status::Moving(phase) => ExecutorStatus::Moving(*phase),
             Status::AtGrasp => ExecutorStatus::AtGrasp,
             Status::Done => ExecutorStatus::Done,
             Status::Halted => ExecutorStatus::Halted,
@@ -145,6 +145,9 @@ pub(crate) struct Sensors {
     vacuum: Vec<f64>,
     vacuum_noise: Normal<f64>,
     vacuum_rng: ChaCha8Rng,
+    /// Tests: the camera sees this object this far off.
+    #[cfg(test)]
+    pub(crate) camera_bias: Option<(usize, [f64; 3])>,
 }
 
 /// The seeds of the sensors' generators.
@@ -172,6 +175,8 @@ impl Sensors {
             vacuum: vec![0.0; robots],
             vacuum_noise: normal(VACUUM_NOISE_KPA),
             vacuum_rng: ChaCha8Rng::seed_from_u64(seeds.vacuum),
+            #[cfg(test)]
+            camera_bias: None,
             config,
         }
     }
@@ -201,10 +206,16 @@ impl Sensors {
             (0..world.objects.len())
                 .map(|i| {
                     let c = world.object_position(i);
+                    #[allow(unused_mut)]
+                    let mut position =
+                        [c.x, c.y, c.z].map(|v| v as f64 + self.object.sample(&mut self.rng));
+                    #[cfg(test)]
+                    if let Some((_, d)) = self.camera_bias.filter(|b| b.0 == i) {
+                        (0..3).for_each(|k| position[k] += d[k]);
+                    }
                     ObjectSighting {
                         object: i,
-                        position: [c.x, c.y, c.z]
-                            .map(|v| v as f64 + self.object.sample(&mut self.rng)),
+                        position,
                     }
                 })
                 .collect()

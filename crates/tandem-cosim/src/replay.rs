@@ -15,7 +15,7 @@
 //! {"t":0.004167,"hand":[0.41,-0.25,0.12],
 //!  "objects":[{"object":"fan","position":[0.52,0.1,0.016]},...],
 //!  "body":{"t":0.0,"keypoints":[[x,y,z],... six: hand, elbow, shoulder, neck, head, pelvis]},
-//!  "robots":[{"robot":0,"vacuum_kpa":0.3,"status":"moving","segment":0}],
+//!  "robots":[{"robot":0,"vacuum_kpa":0.3,"status":"moving","phase":"approach"}],
 //!  "events":[{"robot":0,"action":"fan","outcome":"placed","duration_s":2.1,"planned_s":1.9}],
 //!  "answers":[{"query":"planned","robot":0,"action":"fan","planned_s":1.9},
 //!             {"query":"dispatch","robot":0,"action":"fan","planned_s":1.9}]}
@@ -31,7 +31,7 @@
 use std::io::BufRead;
 
 use serde::{Deserialize, Serialize};
-use tandem_sim::pick::PickPlace;
+use tandem_sim::pick::{Phase, PickPlace};
 use tandem_sim::world::{Vector3, World};
 use tandem_task::ActionId;
 
@@ -89,11 +89,11 @@ pub struct BodyLine {
 pub struct ReadingLine {
     pub robot: usize,
     pub vacuum_kpa: f64,
-    /// `moving` (with `segment`), `at_grasp`, `done`, `halted`, `timed_out`,
-    /// `effort_limited` (with `joint`).
+    /// `moving` (with `phase`: `approach`, `carry` or `retreat`), `at_grasp`, `done`,
+    /// `halted`, `timed_out`, `effort_limited` (with `joint`).
     pub status: String,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub segment: Option<usize>,
+    pub phase: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub joint: Option<String>,
 }
@@ -278,8 +278,8 @@ pub(crate) fn step_line(
 }
 
 fn reading_line(r: &RobotReading) -> ReadingLine {
-    let (status, segment, joint) = match &r.status {
-        ExecutorStatus::Moving { segment } => ("moving", Some(*segment), None),
+    let (status, phase, joint) = match &r.status {
+        ExecutorStatus::Moving(p) => ("moving", Some(phase_name(*p).to_string()), None),
         ExecutorStatus::AtGrasp => ("at_grasp", None, None),
         ExecutorStatus::Done => ("done", None, None),
         ExecutorStatus::Halted => ("halted", None, None),
@@ -290,8 +290,16 @@ fn reading_line(r: &RobotReading) -> ReadingLine {
         robot: r.robot,
         vacuum_kpa: r.vacuum_kpa,
         status: status.into(),
-        segment,
+        phase,
         joint,
+    }
+}
+
+fn phase_name(p: Phase) -> &'static str {
+    match p {
+        Phase::Approach => "approach",
+        Phase::Carry => "carry",
+        Phase::Retreat => "retreat",
     }
 }
 
@@ -312,11 +320,17 @@ fn outcome(e: &EventLine, line: usize) -> Result<RobotOutcome, ReplayError> {
 
 fn status(r: &ReadingLine, line: usize) -> Result<ExecutorStatus, ReplayError> {
     Ok(match r.status.as_str() {
-        "moving" => ExecutorStatus::Moving {
-            segment: r
-                .segment
-                .ok_or_else(|| bad(line, "status 'moving' without 'segment'"))?,
-        },
+        "moving" => {
+            let name = r
+                .phase
+                .as_deref()
+                .ok_or_else(|| bad(line, "status 'moving' without 'phase'"))?;
+            let phase = [Phase::Approach, Phase::Carry, Phase::Retreat]
+                .into_iter()
+                .find(|p| phase_name(*p) == name)
+                .ok_or_else(|| bad(line, format!("unknown phase '{name}'")))?;
+            ExecutorStatus::Moving(phase)
+        }
         "at_grasp" => ExecutorStatus::AtGrasp,
         "done" => ExecutorStatus::Done,
         "halted" => ExecutorStatus::Halted,
@@ -497,12 +511,42 @@ impl RobotIo for Model<'_> {
     }
 }
 
-/// What a replay decided.
+/// What a replay decided, and what its belief predicted of the human against what the log
+/// then showed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Replayed {
     pub header: LogHeader,
     pub steps: usize,
     pub dispatched: Vec<Dispatched>,
+    pub predictions: Vec<Predicted>,
+}
+
+/// One prediction of when the human's current action ends, and when the log shows it ended
+/// (the belief saw it finished; `None`: it never did).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Predicted {
+    pub t: f64,
+    pub action: ActionId,
+    pub end_s: f64,
+    pub sigma_s: f64,
+    pub seen_end_s: Option<f64>,
+}
+
+fn scored(d: &Decider) -> Vec<Predicted> {
+    d.predictions()
+        .iter()
+        .map(|&(t, action, remaining_s, sigma_s)| Predicted {
+            t,
+            action,
+            end_s: t + remaining_s,
+            sigma_s,
+            seen_end_s: d
+                .human_finished()
+                .iter()
+                .find(|(e, a)| *a == action && *e >= t)
+                .map(|(e, _)| *e),
+        })
+        .collect()
 }
 
 /// The header of a percept log (its first line).
@@ -580,6 +624,7 @@ pub fn replay(setup: &Setup, log: impl BufRead) -> Result<Replayed, ReplayError>
         header,
         steps,
         dispatched: decider.dispatched().to_vec(),
+        predictions: scored(&decider),
     })
 }
 

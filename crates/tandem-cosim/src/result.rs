@@ -168,8 +168,44 @@ pub struct EpisodeResult {
     pub placed: Vec<(String, bool)>,
     pub predictions: Vec<Prediction>,
     pub safety: SafetyReport,
+    /// An incomplete episode: every action not done, and why.
+    pub unfinished: Vec<Unfinished>,
     /// The decision side's decisions: every robot it sent to an action, in order.
     pub dispatched: Vec<crate::decide::Dispatched>,
+}
+
+/// An action the episode did not get done.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unfinished {
+    pub action: String,
+    pub why: Stall,
+}
+
+/// Why an action was not done when the episode ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stall {
+    /// Its part fell off the table: nobody can reach it.
+    PartLost,
+    /// It waits for actions not done.
+    Waiting,
+    /// A robot was at it (held back by its safety stop, say).
+    RobotAtWork,
+    /// The human was at it.
+    HumanAtWork,
+    /// It could be done and nobody was at it (the time ran out first).
+    Open,
+}
+
+impl Stall {
+    pub fn name(self) -> &'static str {
+        match self {
+            Stall::PartLost => "part_fell_off_the_table",
+            Stall::Waiting => "waits_for_others",
+            Stall::RobotAtWork => "robot_at_it",
+            Stall::HumanAtWork => "human_at_it",
+            Stall::Open => "open",
+        }
+    }
 }
 
 /// What the human really did at time t: the action and when it ended.

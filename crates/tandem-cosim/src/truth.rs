@@ -26,7 +26,7 @@ use crate::decide::Refusal;
 use crate::monitor::{RobotSelf, SafetyDecision};
 use crate::perception::{Percepts, RobotTruth, SensorConfig, SensorSeeds, Sensors};
 use crate::plan::PlanView;
-use crate::result::{ActionRecord, HumanInterval};
+use crate::result::{ActionRecord, HumanInterval, Stall, Unfinished};
 use crate::safety::robot_effective_mass;
 use crate::seeds::Streams;
 use crate::setup::{CosimError, Setup};
@@ -59,6 +59,9 @@ const EXACT_WITHIN_M: f64 = 0.1;
 
 /// Contact slots per arm: the five regions, then the part the hand carries.
 const SLOTS: usize = 6;
+
+/// A part whose centre is this far below the table top has fallen off it, metres.
+const FELL_OFF_Z: f32 = -0.05;
 
 /// The carried object's bottom this high above the table, metres (clear of parts 3 cm tall).
 const CARRY_CLEARANCE_M: f32 = 0.06;
@@ -422,6 +425,53 @@ impl<'a> Truth<'a> {
         }
     }
 
+    /// Every action not done, and why.
+    pub(crate) fn unfinished(&self) -> Vec<Unfinished> {
+        let tree = &self.setup.tree;
+        self.undone()
+            .map(|a| Unfinished {
+                action: tree.action(a).name.clone(),
+                why: self.why_undone(a),
+            })
+            .collect()
+    }
+
+    fn undone(&self) -> impl Iterator<Item = ActionId> + '_ {
+        self.setup
+            .tree
+            .ids()
+            .filter(|a| !matches!(self.progress.state(*a), ActionState::Done(_)))
+    }
+
+    fn why_undone(&self, a: ActionId) -> Stall {
+        if self.fell_off(self.setup.layout.object[a.0]) {
+            Stall::PartLost
+        } else if self.robots.iter().flatten().any(|j| j.action == a) {
+            Stall::RobotAtWork
+        } else if self.hand.as_ref().is_some_and(|h| h.action == a) {
+            Stall::HumanAtWork
+        } else if !self.progress.is_enabled(&self.setup.tree, a) {
+            Stall::Waiting
+        } else {
+            Stall::Open
+        }
+    }
+
+    /// Whether nothing left can be done: a part fell off the table, and every action not
+    /// done has lost its part or waits (the episode ends now; the clock would only run out).
+    pub(crate) fn stuck(&self) -> bool {
+        let lost = |a: &ActionId| self.fell_off(self.setup.layout.object[a.0]);
+        self.undone().any(|a| lost(&a))
+            && self
+                .undone()
+                .all(|a| matches!(self.why_undone(a), Stall::PartLost | Stall::Waiting))
+    }
+
+    /// Whether object `i` fell off the table (out of everyone's reach).
+    fn fell_off(&self, i: usize) -> bool {
+        self.world.object_position(i).z < FELL_OFF_Z
+    }
+
     /// The safety tally so far.
     pub(crate) fn safety_tally(&self) -> &SafetyTally {
         &self.tally
@@ -439,6 +489,9 @@ impl<'a> Truth<'a> {
             .enabled(tree)
             .into_iter()
             .filter(|a| tree.action(*a).capability.human && !robot_targets.contains(a))
+            // A part that fell off the table is out of reach: the worker goes on with the
+            // others (choosing it again every step froze the hand where it was).
+            .filter(|a| !self.fell_off(self.setup.layout.object[a.0]))
             .collect();
         let choice = possible
             .iter()
@@ -452,20 +505,14 @@ impl<'a> Truth<'a> {
             self.go_to_rest();
             return;
         };
-        self.returning = None;
         if self.progress.start(tree, a, Agent::Human).is_err() {
             return;
         }
+        self.returning = None;
         let l = &self.setup.layout;
         let object = l.object[a.0];
         let hand = self.world.hand_position();
         let o = self.world.object_position(object);
-        // A part that fell off the table is out of the worker's reach: the action stays
-        // undone (the episode ends incomplete at its time limit).
-        if o.z < -0.05 {
-            let _ = self.progress.abandon(tree, a);
-            return;
-        }
         let half = self.world.objects[object].half_extents.z;
         let radius = self.world.hand.radius;
         let geometry = ActionGeometry {
@@ -860,6 +907,11 @@ impl Truth<'_> {
     /// The body as it is now (the tests check the speeds the safety layer assumes).
     pub(crate) fn body(&self) -> tandem_sim::body::Keypoints {
         self.body
+    }
+
+    /// The camera sees object `object` `offset` off from now on (the truth is unchanged).
+    pub(crate) fn bias_camera(&mut self, object: usize, offset: [f64; 3]) {
+        self.sensors.camera_bias = Some((object, offset));
     }
 
     /// Shifts the hand by `dx` along x from now on (the sensors do see this).

@@ -48,6 +48,65 @@ const SETTLE_LIMIT: f32 = 1.0;
 const SLACK: f32 = 3.0;
 /// However the override holds it back, an action ends after this long, seconds.
 const HELD_BACK_LIMIT: f64 = 60.0;
+/// An arm stopped (override 0) this long without a break gives its action up, seconds: one
+/// held beside a person who stays (a latched contact stop, SSM's distance) reports it, so
+/// that the plan can give the action to someone else.
+const STOPPED_LIMIT: f32 = 10.0;
+/// How far the tool may sag below the lower end of the transit, metres; the samples that
+/// check it, and the via-points of a Cartesian transit.
+const TRANSIT_SAG: f32 = 0.02;
+const TRANSIT_SAMPLES: usize = 32;
+const TRANSIT_VIAS: usize = 12;
+
+/// Whether the joint line `a` → `b` takes the tool below `floor` (z, metres).
+fn dips(world: &World, arm: usize, a: &[f32], b: &[f32], floor: f32) -> bool {
+    let arm = &world.arms[arm];
+    (1..TRANSIT_SAMPLES).any(|i| {
+        let s = i as f32 / TRANSIT_SAMPLES as f32;
+        let q: Vec<f32> = a.iter().zip(b).map(|(x, y)| x + (y - x) * s).collect();
+        arm.tool_position_at(&world.bodies, &world.multibody_joints, &q)
+            .z
+            < floor
+    })
+}
+
+/// Joints along the straight line `from` → `to` at the higher end's height, each solved
+/// from the last, none of the short moves between them below `floor`.
+fn cartesian_transit(
+    world: &World,
+    arm_index: usize,
+    from_q: &[f32],
+    from: Vector,
+    to: Vector,
+    floor: f32,
+) -> Result<Vec<Vec<f32>>, Report> {
+    let arm = &world.arms[arm_index];
+    let high = from.z.max(to.z);
+    let mut vias = Vec::with_capacity(TRANSIT_VIAS);
+    let mut seed = from_q.to_vec();
+    for i in 1..=TRANSIT_VIAS {
+        let mut p = from + (to - from) * (i as f32 / TRANSIT_VIAS as f32);
+        p.z = high;
+        let unreachable = |error| {
+            unplanned(Outcome::Unreachable {
+                waypoint: "transit",
+                error,
+            })
+        };
+        let q = arm
+            .solve_ik(&world.bodies, &world.multibody_joints, p, &seed)
+            .map_err(unreachable)?;
+        if dips(world, arm_index, &seed, &q, floor) {
+            return Err(unreachable(Unreachable {
+                position_error: 0.0,
+                tilt_error: 0.0,
+            }));
+        }
+        seed = q.clone();
+        vias.push(q);
+    }
+    Ok(vias)
+}
 
 /// How a pick-and-place ended, as the world's truth has it (tools and tests; the
 /// co-simulation's robot judges from its sensors).
@@ -93,12 +152,22 @@ impl Report {
     }
 }
 
+/// Which part of a pick-and-place a motion is in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// To the part and down onto it.
+    Approach,
+    /// From the grasp to the place (the cup lets go at its end).
+    Carry,
+    /// Back up from the place.
+    Retreat,
+}
+
 /// Where the executor is.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Status {
-    /// Moving along segment `segment`: 0 to above the part, 1 down onto it, 2 up with it,
-    /// 3 to above the place, 4 down to the place (the cup lets go at its end), 5 back up.
-    Moving { segment: usize },
+    /// Moving, in this phase.
+    Moving(Phase),
     /// At the grasp pose, vacuum on, waiting to go on or stop.
     AtGrasp,
     /// The motion is done: the arm holds still at its end.
@@ -108,11 +177,6 @@ pub enum Status {
     /// The drives gave up: [`Outcome::TimedOut`] or [`Outcome::EffortLimited`].
     Fault(Outcome),
 }
-
-/// The segments of a pick-and-place: the one that ends on the part (the grasp), and the one
-/// that ends at the place (the release).
-pub const GRASP_SEGMENT: usize = 1;
-pub const RELEASE_SEGMENT: usize = 4;
 
 /// What happens at the end of a segment.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -137,6 +201,8 @@ pub struct PickPlace {
     /// Limits on the motion's own clock and on the time since the start.
     motion_limit: f32,
     motion_clock: f32,
+    /// How long the override has held the arm at 0 without a break, s.
+    stopped_s: f32,
     deadline: f64,
     position: Vec<f32>,
     velocity: Vec<f32>,
@@ -227,16 +293,40 @@ impl PickPlace {
             seed = solution.clone();
             q.push(solution);
         }
+        // The transit from above the part to above the place is one line in joint space.
+        // Between IK branches it can sweep the tool, and the part it carries, through the
+        // table (on a generated line the part was dragged under it and fell for good) and
+        // across parts already placed: where it would dip, it follows the Cartesian line at
+        // the higher end's height instead, through IK via-points.
+        let mut transit = vec![q[2].clone()];
+        let floor = (top + up).z.min((place + up).z) - TRANSIT_SAG;
+        if dips(world, arm_index, &q[0], &q[2], floor) {
+            transit = cartesian_transit(world, arm_index, &q[0], top + up, place + up, floor)?;
+            let pre_place = transit.last().cloned().unwrap_or_else(|| q[2].clone());
+            q[3] = arm
+                .solve_ik(&world.bodies, &world.multibody_joints, place, &pre_place)
+                .map_err(|error| {
+                    unplanned(Outcome::Unreachable {
+                        waypoint: "place",
+                        error,
+                    })
+                })?;
+            q[2] = pre_place;
+        }
         let (v, a) = arm.limits();
         let seg = |from: &[f32], to: &[f32]| Segment::fastest(from, to, &v, &a);
-        let segments = vec![
+        let mut segments = vec![
             (seg(start, &q[0]), Then::Continue),
             (seg(&q[0], &q[1]), Then::Grasp),
             (seg(&q[1], &q[0]), Then::Continue),
-            (seg(&q[0], &q[2]), Then::Continue),
-            (seg(&q[2], &q[3]), Then::Release),
-            (seg(&q[3], &q[2]), Then::Continue),
         ];
+        let mut from = q[0].clone();
+        for via in &transit {
+            segments.push((seg(&from, via), Then::Continue));
+            from = via.clone();
+        }
+        segments.push((seg(&q[2], &q[3]), Then::Release));
+        segments.push((seg(&q[3], &q[2]), Then::Continue));
 
         let planned: f32 = segments.iter().map(|s| s.0.duration).sum();
         Ok(PickPlace {
@@ -250,6 +340,7 @@ impl PickPlace {
             held: None,
             motion_limit: planned + SETTLE_LIMIT + SLACK,
             motion_clock: 0.0,
+            stopped_s: 0.0,
             deadline: world.time + (planned + SETTLE_LIMIT + SLACK) as f64 + HELD_BACK_LIMIT,
             position: Vec::new(),
             velocity: Vec::new(),
@@ -274,9 +365,7 @@ impl PickPlace {
         } else if self.at_grasp {
             Status::AtGrasp
         } else if self.current < self.segments.len() {
-            Status::Moving {
-                segment: self.current,
-            }
+            Status::Moving(self.phase())
         } else {
             Status::Done
         }
@@ -334,10 +423,20 @@ impl PickPlace {
 
     /// Whether the arm is moving along a segment (not waiting, stopped, faulted or done).
     pub fn moving(&self) -> bool {
-        self.status()
-            == Status::Moving {
-                segment: self.current,
-            }
+        matches!(self.status(), Status::Moving(_))
+    }
+
+    /// The phase of the segment under way: past a release, retreating; past a grasp,
+    /// carrying; else approaching.
+    fn phase(&self) -> Phase {
+        let past = &self.segments[..self.current.min(self.segments.len())];
+        if past.iter().any(|s| s.1 == Then::Release) {
+            Phase::Retreat
+        } else if past.iter().any(|s| s.1 == Then::Grasp) {
+            Phase::Carry
+        } else {
+            Phase::Approach
+        }
     }
 
     /// The gripper lets go now, wherever the arm is (a release, or a grasp that did not
@@ -426,7 +525,13 @@ impl PickPlace {
         if !resting {
             world.wake_arm(self.arm);
         }
-        if self.motion_clock > self.motion_limit || world.time > self.deadline {
+        self.stopped_s = if self.speed_override <= 0.0 {
+            self.stopped_s + world.dt
+        } else {
+            0.0
+        };
+        let stopped_too_long = self.stopped_s > STOPPED_LIMIT;
+        if self.motion_clock > self.motion_limit || world.time > self.deadline || stopped_too_long {
             self.drop_object(world);
             world.arms[self.arm].hold(&mut world.multibody_joints);
             let outcome = match self.effort_shortfall {

@@ -1,0 +1,168 @@
+//! `tandem run --percepts` and `tandem replay`: the decision side made again from a percept
+//! log, with no simulator behind it; bad logs rejected on one line, naming the line.
+
+mod common;
+
+use common::{json_of, tandem};
+
+fn temp(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("tandem_replay_{}_{name}", std::process::id()))
+}
+
+/// The decisions `run --json` printed, and those `replay --json` makes from its log, as JSON
+/// text (byte for byte).
+fn run_and_replay(scene: &str, worker: &str, planner: &str, seed: &str) -> (String, String) {
+    let log = temp(&format!("{worker}_{planner}_{seed}.jsonl"));
+    let log_s = log.to_str().unwrap();
+    let run = json_of(&tandem(&[
+        "run",
+        scene,
+        "--worker",
+        worker,
+        "--planner",
+        planner,
+        "--seed",
+        seed,
+        "--json",
+        "--percepts",
+        log_s,
+    ]));
+    let replay = json_of(&tandem(&["replay", log_s, "--json"]));
+    std::fs::remove_file(&log).ok();
+    (
+        run["decisions"].to_string(),
+        replay["decisions"].to_string(),
+    )
+}
+
+#[test]
+fn replay_makes_every_decision_of_the_run_again() {
+    let desk = "scenes/desktop_assembly.toml";
+    for (worker, planner, seed) in [
+        ("lazy", "robust", "1"),
+        ("slacking", "adaptive", "2"),
+        ("natural", "baseline", "3"),
+    ] {
+        let (run, replay) = run_and_replay(desk, worker, planner, seed);
+        assert!(run.starts_with("[{\"t\":"), "{run}");
+        assert_eq!(run, replay, "{worker} {planner} {seed}");
+    }
+    // A generated line with two arms (their starts held back by each other's paths).
+    let dir = temp("two");
+    let out = tandem(&[
+        "scene",
+        "generate",
+        "--actions",
+        "7",
+        "--robots",
+        "2",
+        "--seed",
+        "4",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let scene = dir.join("scene.toml");
+    let (run, replay) = run_and_replay(scene.to_str().unwrap(), "lazy", "robust", "2");
+    assert!(run.contains("robot1"), "{run}");
+    assert_eq!(run, replay);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The log a run writes, as lines.
+fn a_log() -> Vec<String> {
+    let log = temp("source.jsonl");
+    let out = tandem(&[
+        "run",
+        "--worker",
+        "efficient",
+        "--seed",
+        "1",
+        "--percepts",
+        log.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let text = std::fs::read_to_string(&log).unwrap();
+    std::fs::remove_file(&log).ok();
+    text.lines().map(String::from).collect()
+}
+
+/// `replay` on these lines: exit 2 and one line on stderr naming `line`.
+fn rejects(lines: &[String], name: &str, line: usize, says: &str) {
+    let path = temp(name);
+    std::fs::write(&path, lines.join("\n")).unwrap();
+    let out = tandem(&["replay", path.to_str().unwrap()]);
+    std::fs::remove_file(&path).ok();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+    assert_eq!(err.trim().lines().count(), 1, "{name}: {err}");
+    let at = if line == 0 {
+        String::new()
+    } else {
+        format!("line {line}:")
+    };
+    assert!(err.contains(&at) && err.contains(says), "{name}: {err}");
+}
+
+#[test]
+fn bad_logs_exit_2_with_one_line_naming_the_line() {
+    let good = a_log();
+    assert!(good.len() > 1000);
+    // Unsorted times: lines 11 and 12 swapped.
+    let mut unsorted = good.clone();
+    unsorted.swap(10, 11);
+    rejects(&unsorted, "unsorted", 12, "time order");
+    // An object the scene does not have.
+    let mut unknown = good.clone();
+    let at = unknown
+        .iter()
+        .position(|l| l.contains("\"object\":\"fan\""))
+        .unwrap();
+    unknown[at] = unknown[at].replace("\"object\":\"fan\"", "\"object\":\"gearbox\"");
+    rejects(&unknown, "unknown", at + 1, "unknown object 'gearbox'");
+    // A step without its hand sample.
+    let mut missing = good.clone();
+    let v: serde_json::Value = serde_json::from_str(&missing[5]).unwrap();
+    let mut o = v.as_object().unwrap().clone();
+    o.remove("hand");
+    missing[5] = serde_json::Value::Object(o).to_string();
+    rejects(&missing, "missing", 6, "hand");
+    // A truncated last line.
+    let mut truncated = good.clone();
+    let last = truncated.len() - 1;
+    let half = truncated[last].len() / 2;
+    truncated[last].truncate(half);
+    rejects(&truncated, "truncated", last + 1, "EOF");
+    // A header of another format, and an empty file.
+    let mut header = good.clone();
+    header[0] = header[0].replace("tandem-percepts", "something-else");
+    rejects(&header, "header", 1, "format");
+    rejects(&[], "empty", 0, "empty");
+    // An answer the decisions never ask for: the log is not this decision side's.
+    let mut diverged = good.clone();
+    let at = diverged
+        .iter()
+        .position(|l| l.contains("\"query\":\"planned\""))
+        .unwrap();
+    diverged[at] = diverged[at].replace("\"query\":\"planned\"", "\"query\":\"dispatch\"");
+    rejects(&diverged, "diverged", at + 1, "diverge");
+}
+
+/// The example log of a real cell's kind (no robot answers: the replay plans with the
+/// scene's own robot model) replays, and says what it would have decided.
+#[test]
+fn the_example_log_replays() {
+    let v = json_of(&tandem(&[
+        "replay",
+        "scenes/percepts/desk_efficient.jsonl",
+        "--json",
+    ]));
+    let d = v["decisions"].as_array().unwrap();
+    assert!(!d.is_empty(), "{v}");
+    assert_eq!(d[0]["robot"], "robot0");
+    assert!(v["steps"].as_u64().unwrap() > 1000);
+}
