@@ -329,7 +329,7 @@ mod tests {
             vacuum_kpa: f64,
         ) -> (Option<RobotCommand>, Option<RobotEvent>) {
             self.t += 1.0 / 240.0;
-            let frame = (self.t * 240.0).round() as u64 % 8 == 0;
+            let frame = ((self.t * 240.0).round() as u64).is_multiple_of(8);
             let reading = RobotReading {
                 robot: 0,
                 vacuum_kpa,
