@@ -655,3 +655,38 @@ fn parse_header(line: &str, setup: &Setup) -> Result<LogHeader, ReplayError> {
     }
     Ok(header)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::rngs::ChaCha8Rng;
+    use rand::{Rng, SeedableRng};
+
+    /// A log's floats come back bit for bit (the replay's decisions depend on them): the
+    /// shortest representation serde_json writes, parsed with `float_roundtrip`.
+    #[test]
+    fn a_logs_floats_parse_back_to_the_same_bits() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..2000 {
+            // Uniform in [−10, 10) with every mantissa bit random.
+            let mut v = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 20.0 - 10.0;
+            let step = LogStep {
+                t: v(),
+                hand: [v(), -v(), v() * 1e-3],
+                objects: None,
+                body: None,
+                robots: Vec::new(),
+                events: Vec::new(),
+                answers: vec![AnswerLine::Planned {
+                    robot: 0,
+                    action: "fan".into(),
+                    planned_s: Some(v()),
+                }],
+            };
+            let back: LogStep = serde_json::from_str(&json(&step)).unwrap();
+            assert_eq!(back, step);
+            let bits = |s: &LogStep| s.hand.map(f64::to_bits);
+            assert_eq!(bits(&back), bits(&step));
+        }
+    }
+}
