@@ -51,6 +51,17 @@ pub fn run(log: &Path, scene: Option<&Path>, json: bool) -> Result<(), UsageErro
     let setup = crate::run_cmd::setup(&scene, None)?;
     let at = |e: &dyn std::fmt::Display| UsageError(format!("{}: {e}", log.display()));
     let file = std::fs::File::open(log).map_err(|e| at(&e))?;
+    let header = read_header(BufReader::new(file)).map_err(|e| at(&e))?;
+    if let Some(logged) = &header.scene_fnv64 {
+        let here = crate::shard::scene_digest(&scene)?;
+        if *logged != here {
+            return Err(at(&format!(
+                "the log is of another scene than {} (digest {logged}, the file's {here})",
+                scene.display()
+            )));
+        }
+    }
+    let file = std::fs::File::open(log).map_err(|e| at(&e))?;
     let replayed = replay(&setup, BufReader::new(file)).map_err(|e| at(&e))?;
     let out = Output {
         scene: scene.display().to_string(),

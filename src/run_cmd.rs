@@ -247,6 +247,7 @@ pub fn episode(
 
 /// Writes a percept log, naming its scene by its absolute path.
 fn write_log(mut log: PerceptLog, path: &Path, scene: &Path) -> Result<(), UsageError> {
+    log.header.scene_fnv64 = Some(crate::shard::scene_digest(scene)?);
     let scene = std::fs::canonicalize(scene).unwrap_or_else(|_| scene.to_path_buf());
     log.header.scene = Some(scene.display().to_string());
     std::fs::write(path, log.to_json_lines())

@@ -161,8 +161,19 @@ fn the_example_log_replays() {
         "scenes/percepts/desk_efficient.jsonl",
         "--json",
     ]));
-    let d = v["decisions"].as_array().unwrap();
-    assert!(!d.is_empty(), "{v}");
-    assert_eq!(d[0]["robot"], "robot0");
-    assert!(v["steps"].as_u64().unwrap() > 1000);
+    assert_eq!(
+        v["decisions"].to_string(),
+        r#"[{"t":0.004167,"robot":"robot0","action":"fan"}]"#
+    );
+    assert_eq!(v["steps"], 2921);
+    // The belief's predictions of the human, each against when the log shows the action
+    // done: within a quarter second on the efficient worker.
+    let p = v["predictions"].as_array().unwrap();
+    let errors: Vec<f64> = p
+        .iter()
+        .filter_map(|x| Some(x["predicted_end_s"].as_f64()? - x["seen_end_s"].as_f64()?))
+        .collect();
+    assert!(errors.len() > 20, "{}", errors.len());
+    let mean_abs = errors.iter().map(|e| e.abs()).sum::<f64>() / errors.len() as f64;
+    assert!(mean_abs < 0.25, "{mean_abs}");
 }

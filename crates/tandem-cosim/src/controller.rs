@@ -200,7 +200,8 @@ fn verdict(
                 joint: joint.clone(),
             }),
         ),
-        ExecutorStatus::Halted => (None, Some(RobotOutcome::NoSeal)),
+        // Never read: a stop ends the job before the executor reports it halted.
+        ExecutorStatus::Halted => (None, None),
         ExecutorStatus::Moving(Phase::Approach) if !job.lifted && moved => {
             (None, Some(RobotOutcome::Conflict))
         }

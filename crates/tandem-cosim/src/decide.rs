@@ -262,10 +262,16 @@ impl<'a> Decider<'a> {
     /// timing model learns from when the action succeeded.
     fn robot_ended(&mut self, e: &RobotEvent, recorder: &mut dyn Recorder) {
         let log = &mut self.log;
-        let estimate = log.robot_estimate[e.robot]
-            .take()
-            .filter(|(a, _, _)| *a == e.action)
-            .and_then(|(_, d, _)| d);
+        // The verdict ends the robot's job only if it is on the action it was sent to.
+        let job = &mut log.robot_estimate[e.robot];
+        let estimate = match job {
+            Some((a, d, _)) if *a == e.action => {
+                let d = *d;
+                *job = None;
+                d
+            }
+            _ => None,
+        };
         if e.outcome == RobotOutcome::Placed {
             log.placed_estimates.push((e.robot, e.action, estimate));
             self.timing[e.robot].learn(e.planned_s, e.duration_s);

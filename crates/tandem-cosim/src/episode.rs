@@ -159,6 +159,7 @@ pub fn run_logged(
         format: crate::replay::FORMAT.into(),
         version: crate::replay::VERSION,
         scene: None,
+        scene_fnv64: None,
         planner: cfg.planner.name().into(),
         replan_period_s: cfg.replan_period_s,
         decision_seed: Streams::new(cfg.seed).decision().value(),
@@ -266,14 +267,8 @@ fn run_loop(
             .iter_mut()
             .enumerate()
             .map(|(r, s)| {
-                let payload = payload_kg(setup, &controllers[r]);
-                s.decide(
-                    truth.time(),
-                    &parts,
-                    &truth.robot_self(r, payload),
-                    sensed[r],
-                    dt,
-                )
+                let robot = truth.robot_self(r, controllers[r].carrying());
+                s.decide(truth.time(), &parts, &robot, sensed[r], dt)
             })
             .collect();
         let (happened, sample) = truth.step(&decisions);
@@ -313,14 +308,6 @@ fn run_loop(
     let result = finish(truth, log, setup);
     recorder.end(&result);
     Ok(result)
-}
-
-/// The payload a robot's controller believes its cup holds, kg (the part it sealed on).
-fn payload_kg(setup: &Setup, controller: &RobotController) -> f64 {
-    controller
-        .carrying()
-        .and_then(|o| setup.scene.spec.objects.get(o))
-        .map_or(0.0, |o| o.mass)
 }
 
 /// The parts as the camera last saw them, with their half extents (the robot knows the parts'
@@ -515,10 +502,10 @@ mod tests {
     }
 
     /// Two truths whose percepts agree up to a time give the same decisions up to that time:
-    /// the hand, 5 mm off from a cut on in one of them (the sensors see it), and nothing else
-    /// (the cut between the second and third plans). The logs are the same line for line
-    /// before the cut and differ after; so do the plans — and a replay of the first log cut
-    /// there makes the same robot starts again.
+    /// in one of them the hood is three times as heavy once it rests (no sensor sees it before
+    /// someone lifts it) and the hand 5 mm off from a cut on (the cut between the second and
+    /// third plans). The logs are the same line for line before the cut and differ after; so do
+    /// the plans — and a replay of the first log cut there makes the same robot starts.
     #[test]
     fn percepts_that_agree_up_to_a_time_give_the_same_decisions_up_to_it() {
         let setup = setup();
@@ -527,9 +514,17 @@ mod tests {
             let (plain, plain_plans, a) = logged(&setup, &cfg, &mut |_, _| {});
             assert!(plain_plans.len() >= 4, "{}", plain_plans.len());
             let cut = 0.5 * (plain_plans[1].t + plain_plans[2].t);
+            // The other truth: the hood three times as heavy once it rests (nobody touches it
+            // before the cut), and the hand 5 mm off from the cut on.
+            let hood = setup.scene.object_index("hood").unwrap();
+            let mut heavier_at = None;
             let (moved, moved_plans, b) = logged(&setup, &cfg, &mut |t, _| {
+                if heavier_at.is_none() && t.scale_mass_if_asleep(hood, 3.0) {
+                    heavier_at = Some(t.time());
+                }
                 t.shift_hand(if t.time() >= cut { 0.005 } else { 0.0 });
             });
+            assert!(heavier_at.is_some_and(|h| h < cut - 1.0), "{heavier_at:?}");
             let before = |s: &[LogStep]| s.iter().take_while(|x| x.t < cut).count();
             assert!(before(&a) > 240);
             assert_eq!(
@@ -553,6 +548,7 @@ mod tests {
                     format: crate::replay::FORMAT.into(),
                     version: crate::replay::VERSION,
                     scene: None,
+                    scene_fnv64: None,
                     planner: "robust".into(),
                     replan_period_s: cfg.replan_period_s,
                     decision_seed: Streams::new(seed).decision().value(),
@@ -639,6 +635,54 @@ mod tests {
             by_robot(&biased),
             "the truth books the robot's placement: {biased:?}"
         );
+    }
+
+    /// On every desk worker and planner, the decision side alone on an episode's percept log
+    /// makes every plan of the episode again (the plans hold the planner's floats: durations,
+    /// σ, makespan) and every robot start.
+    #[test]
+    fn replay_makes_every_plan_of_every_desk_cell_again() {
+        let setup = setup();
+        for worker in WorkerProfile::PRESETS {
+            for planner in Planner::ALL {
+                let profile = WorkerProfile::named(worker).unwrap();
+                let cfg = EpisodeConfig::new(profile, planner, 1);
+                let mut plans = Plans(Vec::new());
+                let (r, log) = run_logged(&setup, &cfg, &mut plans).unwrap();
+                let text = log.to_json_lines();
+                let mut again = Plans(Vec::new());
+                let replayed =
+                    crate::replay::replay_recorded(&setup, text.as_bytes(), &mut again).unwrap();
+                assert!(!plans.0.is_empty());
+                assert_eq!(plans.0, again.0, "{worker} {planner}");
+                assert_eq!(r.dispatched, replayed.dispatched, "{worker} {planner}");
+            }
+        }
+    }
+
+    /// A part that falls off the table ends the episode once nothing else can be done, and
+    /// the result says why each action is not done (it does not run out the clock).
+    #[test]
+    fn an_episode_that_cannot_go_on_ends_and_says_why() {
+        use crate::result::Stall;
+        let setup = setup();
+        let cfg = EpisodeConfig::new(WorkerProfile::efficient(), Planner::Robust, 1);
+        let hood = setup.scene.object_index("hood").unwrap();
+        let (r, _) = decisions(&setup, &cfg, &mut |t, _| {
+            if t.time() == 0.0 {
+                t.drop_off_the_table(hood);
+            }
+        });
+        assert!(!r.completed);
+        assert!(r.completion_s < 60.0, "ended at {}", r.completion_s);
+        let why: Vec<(&str, Stall)> = r
+            .unfinished
+            .iter()
+            .map(|u| (u.action.as_str(), u.why))
+            .collect();
+        assert_eq!(why, [("hood", Stall::PartLost)], "{:?}", r.unfinished);
+        // Everything else got done.
+        assert_eq!(r.actions.len(), 4, "{:?}", r.actions);
     }
 
     #[test]

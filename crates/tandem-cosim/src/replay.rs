@@ -54,9 +54,12 @@ pub const VERSION: u32 = 1;
 pub struct LogHeader {
     pub format: String,
     pub version: u32,
-    /// The scene file the log is of (relative paths: to the log's folder).
+    /// The scene file the log is of (relative paths: to the log's folder), and a digest of
+    /// its bytes and of the human-model data it names (`tandem compare`'s `scene_fnv64`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scene: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scene_fnv64: Option<String>,
     /// `robust`, `baseline` or `adaptive`.
     pub planner: String,
     pub replan_period_s: f64,
@@ -303,7 +306,24 @@ fn phase_name(p: Phase) -> &'static str {
     }
 }
 
+/// The joint an `effort_limited` names.
+fn joint(joint: &Option<String>, line: usize) -> Result<String, ReplayError> {
+    joint
+        .clone()
+        .ok_or_else(|| bad(line, "'effort_limited' without 'joint'"))
+}
+
 fn outcome(e: &EventLine, line: usize) -> Result<RobotOutcome, ReplayError> {
+    if !(e.duration_s.is_finite() && e.duration_s >= 0.0 && e.planned_s.is_finite()) {
+        return Err(bad(
+            line,
+            format!(
+                "event of '{}': duration_s {} and planned_s {} must be finite, the duration \
+                 not negative",
+                e.action, e.duration_s, e.planned_s
+            ),
+        ));
+    }
     Ok(match e.outcome.as_str() {
         "placed" => RobotOutcome::Placed,
         "missed" => RobotOutcome::Missed,
@@ -312,7 +332,7 @@ fn outcome(e: &EventLine, line: usize) -> Result<RobotOutcome, ReplayError> {
         "dropped" => RobotOutcome::Dropped,
         "timed_out" => RobotOutcome::TimedOut,
         "effort_limited" => RobotOutcome::EffortLimited {
-            joint: e.joint.clone().unwrap_or_default(),
+            joint: joint(&e.joint, line)?,
         },
         other => return Err(bad(line, format!("unknown outcome '{other}'"))),
     })
@@ -336,7 +356,7 @@ fn status(r: &ReadingLine, line: usize) -> Result<ExecutorStatus, ReplayError> {
         "halted" => ExecutorStatus::Halted,
         "timed_out" => ExecutorStatus::TimedOut,
         "effort_limited" => ExecutorStatus::EffortLimited {
-            joint: r.joint.clone().unwrap_or_default(),
+            joint: joint(&r.joint, line)?,
         },
         other => return Err(bad(line, format!("unknown status '{other}'"))),
     })
@@ -350,17 +370,54 @@ fn percepts_of(
 ) -> Result<(Percepts, Vec<RobotEvent>), ReplayError> {
     let objects = match &s.objects {
         None => None,
-        Some(list) => Some(
-            list.iter()
+        Some(list) => {
+            let frame = list
+                .iter()
                 .map(|x| {
                     Ok(ObjectSighting {
                         object: names.object(&x.object, line)?,
                         position: x.position,
                     })
                 })
-                .collect::<Result<Vec<_>, ReplayError>>()?,
-        ),
+                .collect::<Result<Vec<_>, ReplayError>>()?;
+            if let Some(twice) = frame
+                .iter()
+                .enumerate()
+                .find(|(i, x)| frame[..*i].iter().any(|y| y.object == x.object))
+            {
+                let name = &list[twice.0].object;
+                return Err(bad(
+                    line,
+                    format!("object '{name}' seen twice in one frame"),
+                ));
+            }
+            Some(frame)
+        }
     };
+    if let Some(b) = &s.body {
+        if b.t > s.t {
+            return Err(bad(
+                line,
+                format!(
+                    "body frame captured at {} after the step's time {}",
+                    b.t, s.t
+                ),
+            ));
+        }
+    }
+    for a in &s.answers {
+        if let AnswerLine::Dispatch {
+            planned_s, refused, ..
+        } = a
+        {
+            if planned_s.is_some() == refused.is_some() {
+                return Err(bad(
+                    line,
+                    "a dispatch answer needs exactly one of 'planned_s' and 'refused'",
+                ));
+            }
+        }
+    }
     let robots = s
         .robots
         .iter()
@@ -559,6 +616,15 @@ pub fn read_header(log: impl BufRead) -> Result<LogHeader, ReplayError> {
 
 /// Runs the decision side on a percept log of a scene.
 pub fn replay(setup: &Setup, log: impl BufRead) -> Result<Replayed, ReplayError> {
+    replay_recorded(setup, log, &mut NoRecorder)
+}
+
+/// [`replay`], showing the decision side's plans and log lines to `recorder`.
+pub fn replay_recorded(
+    setup: &Setup,
+    log: impl BufRead,
+    recorder: &mut dyn crate::episode::Recorder,
+) -> Result<Replayed, ReplayError> {
     let names = Names { setup };
     let mut lines = log.lines().enumerate();
     let header = match lines.next() {
@@ -586,6 +652,9 @@ pub fn replay(setup: &Setup, log: impl BufRead) -> Result<Replayed, ReplayError>
             continue;
         }
         let step: LogStep = serde_json::from_str(&line).map_err(|e| bad(n, e.to_string()))?;
+        if step.t.is_nan() || step.t < 0.0 {
+            return Err(bad(n, format!("time {} is negative", step.t)));
+        }
         if !step.t.is_finite() || step.t <= last_t {
             return Err(bad(
                 n,
@@ -598,7 +667,10 @@ pub fn replay(setup: &Setup, log: impl BufRead) -> Result<Replayed, ReplayError>
         last_t = step.t;
         let (percepts, events) = percepts_of(&step, &names, n)?;
         match model.as_mut() {
-            Some(m) => decider.step(&percepts, &events, m, &mut NoRecorder),
+            Some(_) if !step.answers.is_empty() => {
+                return Err(bad(n, "answers in a log whose header says it has none"));
+            }
+            Some(m) => decider.step(&percepts, &events, m, recorder),
             None => {
                 let mut io = Logged {
                     names: &names,
@@ -606,7 +678,7 @@ pub fn replay(setup: &Setup, log: impl BufRead) -> Result<Replayed, ReplayError>
                     line: n,
                     diverged: None,
                 };
-                decider.step(&percepts, &events, &mut io, &mut NoRecorder);
+                decider.step(&percepts, &events, &mut io, recorder);
                 if let Some(e) = io.diverged {
                     return Err(e);
                 }

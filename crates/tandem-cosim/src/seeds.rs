@@ -67,8 +67,9 @@ impl DecisionSeed {
     pub fn value(self) -> u64 {
         self.0
     }
-    /// A seed read from a percept log.
-    pub fn from_log(value: u64) -> DecisionSeed {
+    /// A seed read from a percept log's header (crate-private: nothing outside builds one
+    /// from a number of its choosing, the worker's seed say).
+    pub(crate) fn from_log(value: u64) -> DecisionSeed {
         DecisionSeed(value)
     }
     pub(crate) fn belief(self) -> u64 {

@@ -415,12 +415,17 @@ impl<'a> Truth<'a> {
     }
 
     /// What robot `r` knows of itself, for its safety monitor: its geometry from its
-    /// encoders, its plan, and the payload its controller believes it carries.
-    pub(crate) fn robot_self(&self, r: usize, payload_kg: f64) -> RobotView<'_> {
+    /// encoders, its plan, and the part its controller believes the cup holds (`carrying`,
+    /// an object index: its shape rides on the cup; its mass is the scene's).
+    pub(crate) fn robot_self(&self, r: usize, carrying: Option<usize>) -> RobotView<'_> {
+        let payload_kg = carrying
+            .and_then(|o| self.setup.scene.spec.objects.get(o))
+            .map_or(0.0, |o| o.mass);
         RobotView {
             world: &self.world,
             arm: r,
             pick: self.robots[r].as_ref().map(|j| &j.pick),
+            carried: carrying.filter(|o| *o < self.world.objects.len()),
             payload_kg,
         }
     }
@@ -909,6 +914,26 @@ impl Truth<'_> {
         self.body
     }
 
+    /// If object `object` is asleep (at rest, the physics leaves it be), it weighs `factor`
+    /// times what it did from now on, and stays asleep: no sensor sees the mass until
+    /// something moves it. Whether it was.
+    pub(crate) fn scale_mass_if_asleep(&mut self, object: usize, factor: f32) -> bool {
+        let body = &mut self.world.bodies[self.world.objects[object].body];
+        if !body.is_sleeping() {
+            return false;
+        }
+        body.set_additional_mass(body.mass() * (factor - 1.0), false);
+        true
+    }
+
+    /// Object `object` falls off the table: it is put 1 m below it.
+    pub(crate) fn drop_off_the_table(&mut self, object: usize) {
+        let body = &mut self.world.bodies[self.world.objects[object].body];
+        let mut p = *body.position();
+        p.translation.z = -1.0;
+        body.set_position(p, true);
+    }
+
     /// The camera sees object `object` `offset` off from now on (the truth is unchanged).
     pub(crate) fn bias_camera(&mut self, object: usize, offset: [f64; 3]) {
         self.sensors.camera_bias = Some((object, offset));
@@ -942,7 +967,16 @@ pub(crate) struct RobotView<'a> {
     world: &'a World,
     arm: usize,
     pick: Option<&'a PickPlace>,
+    /// The object its controller believes the cup holds (while it does, the part moves with
+    /// the cup).
+    carried: Option<usize>,
     payload_kg: f64,
+}
+
+impl RobotView<'_> {
+    fn carried_collider(&self) -> Option<tandem_sim::world::ColliderHandle> {
+        self.carried.map(|o| self.world.objects[o].collider)
+    }
 }
 
 impl RobotSelf for RobotView<'_> {
@@ -952,8 +986,9 @@ impl RobotSelf for RobotView<'_> {
 
     fn clearances(&self, regions: &[Capsule], enough: f64) -> Vec<f64> {
         let parts: Vec<BodyPart> = regions.iter().map(BodyPart::Region).collect();
+        let enough = vec![enough as f32; parts.len()];
         self.world
-            .body_clearances_within(self.arm, &parts, &vec![enough as f32; parts.len()])
+            .body_clearances_carrying(self.arm, self.carried_collider(), &parts, &enough)
             .into_iter()
             .map(f64::from)
             .collect()
@@ -973,7 +1008,7 @@ impl RobotSelf for RobotView<'_> {
                 &w.multibody_joints,
                 &w.colliders,
                 qdot,
-                w.carried_collider(self.arm),
+                self.carried_collider(),
             )
         };
         let mut all = motions(&pick.segment_peak_velocity());
@@ -985,11 +1020,7 @@ impl RobotSelf for RobotView<'_> {
 
     fn measured_motions(&self) -> Vec<SphereMotion> {
         let w = self.world;
-        w.arms[self.arm].measured_sphere_motions(
-            &w.bodies,
-            &w.colliders,
-            w.carried_collider(self.arm),
-        )
+        w.arms[self.arm].measured_sphere_motions(&w.bodies, &w.colliders, self.carried_collider())
     }
 
     fn payload_kg(&self) -> f64 {

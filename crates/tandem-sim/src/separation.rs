@@ -36,6 +36,15 @@ impl World {
     /// The arm's colliders (and what it carries), each with its capsule in the world.
     /// Each with its index among the arm's colliders (`usize::MAX` for what it carries).
     pub(crate) fn arm_parts(&self, arm: usize) -> Vec<(usize, ColliderHandle, Capsule)> {
+        self.arm_parts_carrying(arm, self.carried_collider(arm))
+    }
+
+    /// As [`World::arm_parts`], with `carried` as what the arm carries.
+    fn arm_parts_carrying(
+        &self,
+        arm: usize,
+        carried: Option<ColliderHandle>,
+    ) -> Vec<(usize, ColliderHandle, Capsule)> {
         let a = &self.arms[arm];
         let own = a
             .colliders
@@ -46,7 +55,7 @@ impl World {
                 let body = &self.bodies[self.colliders[*h].parent()?];
                 Some((i, *h, c.moved(body.position())))
             });
-        let carried = self.carried_collider(arm).map(|h| {
+        let carried = carried.map(|h| {
             let c = &self.colliders[h];
             (
                 usize::MAX,
@@ -97,7 +106,19 @@ impl World {
         parts: &[BodyPart],
         enough: &[f32],
     ) -> Vec<f32> {
-        let arm_parts = self.arm_parts(arm);
+        self.body_clearances_carrying(arm, self.carried_collider(arm), parts, enough)
+    }
+
+    /// As [`World::body_clearances_within`], with `carried` (a collider) as what the arm
+    /// carries: what its controller believes, for the robot's own view of itself.
+    pub fn body_clearances_carrying(
+        &self,
+        arm: usize,
+        carried: Option<ColliderHandle>,
+        parts: &[BodyPart],
+        enough: &[f32],
+    ) -> Vec<f32> {
+        let arm_parts = self.arm_parts_carrying(arm, carried);
         let mut order: Vec<(f32, usize, ColliderHandle)> = Vec::with_capacity(arm_parts.len());
         parts
             .iter()

@@ -19,6 +19,8 @@ use rapier3d::prelude::*;
 
 /// A point in the world, metres (rapier's vector type, re-exported for callers).
 pub type Vector3 = Vector;
+/// A collider of the world (what the co-simulation names a part or a link by).
+pub use rapier3d::prelude::ColliderHandle;
 
 use crate::arm::{Arm, ArmError};
 use crate::robot::{RobotError, RobotModel};

@@ -625,3 +625,28 @@ fn the_stopping_tests_measure_the_arm_and_their_model_bounds_them() {
     ));
     assert!(tests.iter().any(|t| (t.payload_kg - 0.15).abs() < 1e-3));
 }
+
+/// An arm held at override 0 gives its action up after 10 s without a break (its controller
+/// reports it; the plan can give the action to someone else); one slowed to 5 % goes on.
+#[test]
+fn an_arm_stopped_ten_seconds_gives_its_action_up_and_a_slowed_one_does_not() {
+    let scene = desktop();
+    let fan = scene.object_index("fan").unwrap();
+    let area = scene.area_of("fan").unwrap().clone();
+    let run = |k: f32| {
+        let mut w = World::new(&scene).unwrap();
+        let mut pick = PickPlace::plan(&w, 0, fan, &area, &true_positions(&w)).unwrap();
+        pick.set_speed_override(k);
+        for _ in 0..(30.0 / w.dt) as usize {
+            if let Some(r) = pick.step(&mut w) {
+                return (r.outcome, w.time);
+            }
+        }
+        (Outcome::TimedOut, f64::INFINITY)
+    };
+    let (stopped, at) = run(0.0);
+    assert_eq!(stopped, Outcome::TimedOut);
+    assert!((10.0..10.1).contains(&at), "gave up at {at} s");
+    let (slowed, at) = run(0.05);
+    assert!(at > 10.1, "{slowed:?} at {at} s");
+}
