@@ -2,10 +2,10 @@
 """A percept log as a real cell would record it, from one `tandem run --percepts` wrote.
 
 Keeps what a cell's own sensors and robot controller give (the hand tracker's samples, the
-camera's frames, the robots' verdicts), rounded to what they resolve (0.1 mm, 1 ms); drops the
+camera's frames, the robots' verdicts), positions rounded to what they resolve (0.1 mm); drops the
 robots' answers to the planner (a real log has none: `tandem replay` then plans with the
 scene's own robot model), their raw readings and the skeleton frames (safety's, not the
-planner's). Regenerate the shipped example with
+planner's). Times keep 1 µs (the steps are 4.2 ms apart). Regenerate the shipped example with
 
     tandem run --worker efficient --seed 0 --percepts /tmp/full.jsonl
     python3 scripts/user_percepts.py /tmp/full.jsonl scenes/desktop_assembly.toml \

@@ -5,29 +5,31 @@
 //! §2):
 //!
 //! ```text
-//!            plan shown to the worker            robot's next action
-//!        ┌───────────────────────────────┐   ┌──────────────────────────┐
-//!        ▼                               │   ▼                          │
-//!  ┌─────────────── truth ───────────┐   │  ┌──────────┐                │
-//!  │ worker (true hand path, β, its  │   │  │ dispatch │                │
-//!  │ choices) · physics world · arm  │   │  └──────────┘                │
-//!  └──────────────┬──────────────────┘   │       ▲                      │
-//!                 │ perception: noisy hand samples, object sightings,   │
-//!                 │ the robot's own events                              │
-//!                 ▼                      │       │                      │
-//!  ┌─────────────── belief ──────────┐   │  ┌─────────┐  ┌────────────┐ │
-//!  │ filter · recognise · segment    │───┴─▶│ planner │◀─│ robot      │ │
-//!  │ phases · adapt β · estimate σ · │      │ baseline│  │ timing     │ │
-//!  │ task progress                   │      │ adaptive│  │ (planned   │ │
-//!  │                                 │      │ robust  │  │ + learned) │ │
-//!  └─────────────────────────────────┘      └─────────┘  └────────────┘ │
-//!     the body as the tracker sees it ──▶ safety monitor (SSM / PFL) ──▶ override ┘
+//!            plan shown to the worker                commands: go on, stop
+//!        ┌───────────────────────────────┐   ┌──────────────────────────────────┐
+//!        ▼                               │   ▼                                  │
+//!  ┌─────────────── truth ───────────┐   │  each arm's executor (in the truth)  │
+//!  │ worker (true hand path, β, its  │   │                                      │
+//!  │ choices) · physics world · arms │   │                                      │
+//!  └──────────────┬──────────────────┘   │                                      │
+//!                 │ sensors: noisy hand samples, object sightings, skeleton      │
+//!                 │ frames, each robot's vacuum sensor and executor status      │
+//!                 ▼                      │                                      │
+//!        robot controllers (verdicts from their sensors) ───────────────────────┘
+//!                 │ RobotEvent
+//!                 ▼                      │
+//!  ┌──────────── decision side (Decider) ─────────────────────────────┐
+//!  │ belief: filter · recognise · segment phases · adapt β ·         │
+//!  │ estimate σ · task progress │ robot timing │ planner │ dispatch  │──▶ RobotIo
+//!  └──────────────────────────────────────────────────────────────────┘
+//!     the body as the tracker sees it ──▶ safety monitor (SSM / PFL) ──▶ override
 //! ```
 //!
 //! The truth's state is private to the `truth` module (which this crate does not export):
-//! the belief is built only from [`Percepts`], which carry no label — nothing in them says
-//! which action the hand is doing, when it grasped, or how fast this worker is. Recorders see
-//! the world to draw it, and decide nothing.
+//! the decision side is built only from [`Percepts`], the robots' [`RobotEvent`]s and their
+//! answers through [`RobotIo`] — nothing in them says which action the hand is doing, when it
+//! grasped, how fast this worker is, or where a part really is — and runs the same on a
+//! percept log ([`replay`]). Recorders see the world to draw it, and decide nothing.
 
 /// The design document of Tandem (`docs/DESIGN.md` in the repository), rendered here so that
 /// every crate's documentation can link to it.

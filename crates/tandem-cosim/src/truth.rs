@@ -1,7 +1,8 @@
-//! The truth side: the physics world and the simulated worker. Its state is private to this
-//! module; the rest of the loop sees it only through the sensors ([`Truth::perceive`]), the
-//! robot's own events, and — for drawing and for the final tally, never for a decision — a
-//! read-only view of the world.
+//! The truth side: the physics world, the simulated worker and each arm's executor. Its state
+//! is private to this module; the rest of the loop sees it only through the sensors
+//! ([`Truth::perceive`]), the robots' own planners and executors (their planned durations,
+//! starts and commands, and their view of themselves for safety) and — for drawing and for the
+//! final tally, never for a decision — a read-only view of the world.
 //!
 //! The worker chooses its next action as a person at the bench would: among the actions that
 //! are really possible now (their predecessors really done, nobody on their object), the one the
