@@ -594,7 +594,8 @@ mod tests {
 
     /// The robot's verdict is its sensors', not the world's: with the camera seeing the fan
     /// 30 cm off once the robot carries it, the robot reports it missed though it lies in its
-    /// area — and the truth books it placed. Nothing else differs.
+    /// area — and the truth books it placed; with its vacuum sensor stuck at 0, it stops at the
+    /// grasp with no seal though the cup sealed.
     #[test]
     fn the_robots_verdict_comes_from_its_camera_not_from_the_world() {
         struct Lines(Vec<String>);
@@ -620,6 +621,20 @@ mod tests {
         };
         let (plain, plain_lines) = run(false);
         let (biased, lines) = run(true);
+        // A vacuum sensor stuck at 0: the cup seals (the truth), the robot never learns it, and
+        // stops at the grasp with no seal.
+        let mut stuck = Lines(Vec::new());
+        run_loop(&setup, &cfg, &mut stuck, None, &mut |t, _| {
+            t.break_vacuum_sensor(0.0)
+        })
+        .unwrap();
+        let verdict = stuck.0.iter().find(|l| l.starts_with("robot fan:"));
+        assert_eq!(
+            verdict.map(String::as_str),
+            Some("robot fan: no_seal"),
+            "{:?}",
+            stuck.0
+        );
         let by_robot = |r: &EpisodeResult| {
             r.actions
                 .iter()

@@ -145,9 +145,11 @@ pub(crate) struct Sensors {
     vacuum: Vec<f64>,
     vacuum_noise: Normal<f64>,
     vacuum_rng: ChaCha8Rng,
-    /// Tests: the camera sees this object this far off.
+    /// Tests: the camera sees this object this far off; the vacuum sensors read this.
     #[cfg(test)]
     pub(crate) camera_bias: Option<(usize, [f64; 3])>,
+    #[cfg(test)]
+    pub(crate) vacuum_stuck_kpa: Option<f64>,
 }
 
 /// The seeds of the sensors' generators.
@@ -177,6 +179,8 @@ impl Sensors {
             vacuum_rng: ChaCha8Rng::seed_from_u64(seeds.vacuum),
             #[cfg(test)]
             camera_bias: None,
+            #[cfg(test)]
+            vacuum_stuck_kpa: None,
             config,
         }
     }
@@ -259,11 +263,19 @@ impl Sensors {
         }
         robots
             .iter()
-            .map(|x| RobotReading {
-                robot: x.robot,
-                vacuum_kpa: self.vacuum.get(x.robot).copied().unwrap_or(0.0)
-                    + self.vacuum_noise.sample(&mut self.vacuum_rng),
-                status: ExecutorStatus::of(&x.status),
+            .map(|x| {
+                #[allow(unused_mut)]
+                let mut vacuum_kpa = self.vacuum.get(x.robot).copied().unwrap_or(0.0)
+                    + self.vacuum_noise.sample(&mut self.vacuum_rng);
+                #[cfg(test)]
+                if let Some(stuck) = self.vacuum_stuck_kpa {
+                    vacuum_kpa = stuck;
+                }
+                RobotReading {
+                    robot: x.robot,
+                    vacuum_kpa,
+                    status: ExecutorStatus::of(&x.status),
+                }
             })
             .collect()
     }

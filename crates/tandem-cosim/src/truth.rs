@@ -935,6 +935,11 @@ impl Truth<'_> {
         body.set_position(p, true);
     }
 
+    /// The vacuum sensors read `kpa` from now on, whatever the cups hold.
+    pub(crate) fn break_vacuum_sensor(&mut self, kpa: f64) {
+        self.sensors.vacuum_stuck_kpa = Some(kpa);
+    }
+
     /// The camera sees object `object` `offset` off from now on (the truth is unchanged).
     pub(crate) fn bias_camera(&mut self, object: usize, offset: [f64; 3]) {
         self.sensors.camera_bias = Some((object, offset));
