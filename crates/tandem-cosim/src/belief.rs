@@ -150,13 +150,7 @@ impl<'a> Belief<'a> {
     pub fn new(setup: &'a Setup, seed: DecisionSeed) -> Belief<'a> {
         let tracker = PhaseTracker::new(PhaseConfig::default());
         let n = setup.scene.spec.objects.len();
-        let start: Vec<[f64; 3]> = setup
-            .scene
-            .spec
-            .objects
-            .iter()
-            .map(|o| [o.start[0], o.start[1], o.size[2] / 2.0])
-            .collect();
+        let start = setup.objects_at_start();
         // A representative stroke of the scene (30 cm) dates the onset crossing.
         let probe = tandem_human::model::Stroke::toward(&setup.nominal.timing, &[0.3, 0.0]);
         let onset_lead_s = crossing_time(&probe, tracker.config().onset_speed);

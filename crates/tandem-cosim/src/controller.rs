@@ -294,13 +294,7 @@ mod tests {
         fn new() -> Bench {
             let setup = setup();
             let action = setup.tree.find("fan").unwrap();
-            let seen: Vec<[f64; 3]> = setup
-                .scene
-                .spec
-                .objects
-                .iter()
-                .map(|o| [o.start[0], o.start[1], o.size[2] / 2.0])
-                .collect();
+            let seen = setup.objects_at_start();
             let start = seen[setup.layout.object[action.0]];
             let mut controller = RobotController::default();
             controller.start(&setup, action, start, 0.0, 2.0);

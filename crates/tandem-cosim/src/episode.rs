@@ -155,7 +155,13 @@ pub fn run_logged(
 ) -> Result<(EpisodeResult, PerceptLog), CosimError> {
     let mut steps = Vec::new();
     let result = run_loop(setup, cfg, recorder, Some(&mut steps), &mut |_, _| {})?;
-    let header = LogHeader {
+    let header = log_header(setup, cfg);
+    Ok((result, PerceptLog { header, steps }))
+}
+
+/// The header of an episode's percept log (the scene's path and digest are the caller's).
+fn log_header(setup: &Setup, cfg: &EpisodeConfig) -> LogHeader {
+    LogHeader {
         format: crate::replay::FORMAT.into(),
         version: crate::replay::VERSION,
         scene: None,
@@ -165,8 +171,7 @@ pub fn run_logged(
         decision_seed: Streams::new(cfg.seed).decision().value(),
         robots: setup.robots.len(),
         answers: true,
-    };
-    Ok((result, PerceptLog { header, steps }))
+    }
 }
 
 /// The robots as the decision side reaches them: each one's motion planner and executor (in
@@ -237,7 +242,9 @@ fn run_loop(
     let mut decider = Decider::new(setup, cfg.planner, cfg.replan_period_s, streams.decision());
     let robots = setup.robots.len();
     let mut controllers = vec![RobotController::default(); robots];
-    let mut seen = decider.objects_seen().to_vec();
+    // The robots' controllers keep their own memory of the camera's frames (as the planner's
+    // belief does: two subscribers to one camera), updated before the decision side steps.
+    let mut seen = setup.objects_at_start();
     let dt = truth.world().dt as f64;
     let mut safety: Vec<SafetyMonitor> = setup
         .arms
@@ -544,17 +551,7 @@ mod tests {
             assert_ne!(plain_plans, moved_plans, "the plans differ after it");
             // The decision side alone, on the first log cut at the same time.
             let log = crate::replay::PerceptLog {
-                header: LogHeader {
-                    format: crate::replay::FORMAT.into(),
-                    version: crate::replay::VERSION,
-                    scene: None,
-                    scene_fnv64: None,
-                    planner: "robust".into(),
-                    replan_period_s: cfg.replan_period_s,
-                    decision_seed: Streams::new(seed).decision().value(),
-                    robots: 1,
-                    answers: true,
-                },
+                header: log_header(&setup, &cfg),
                 steps: a[..before(&a)].to_vec(),
             };
             let text = log.to_json_lines();

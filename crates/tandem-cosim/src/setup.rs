@@ -66,6 +66,17 @@ pub struct Setup {
 }
 
 impl Setup {
+    /// Every object's centre where the scene puts it at the start (resting on the table), by
+    /// object index: what the camera is expected to see before its first frame.
+    pub fn objects_at_start(&self) -> Vec<[f64; 3]> {
+        self.scene
+            .spec
+            .objects
+            .iter()
+            .map(|o| [o.start[0], o.start[1], o.size[2] / 2.0])
+            .collect()
+    }
+
     /// Reads the scene file at `path`: its task, its physical scene, its robot, its human.
     pub fn load(path: &Path) -> Result<Setup, CosimError> {
         let at = |e: &dyn std::fmt::Display| CosimError::Scene(format!("{}: {e}", path.display()));
