@@ -30,13 +30,17 @@ fn describes_the_ur5_as_json() {
             .any(|c| c == "tool0"),
         "{v}"
     );
-    let rules: Vec<&str> = v["meshes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter_map(|m| m["rule"].as_str())
-        .collect();
-    assert_eq!(rules.len(), 7);
+    // Every mesh found: seven collision STLs and seven visual COLLADA files.
+    let meshes = v["meshes"].as_array().unwrap();
+    for role in ["collision", "visual"] {
+        let found = meshes
+            .iter()
+            .filter(|m| m["role"] == role && m["rule"].as_str().is_some())
+            .count();
+        assert_eq!(found, 7, "{role}: {v}");
+    }
+    assert_eq!(meshes.len(), 14);
+    assert_eq!(v["warnings"].as_array().map(Vec::len), Some(0), "{v}");
 }
 
 #[test]

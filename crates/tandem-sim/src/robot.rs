@@ -108,6 +108,27 @@ pub struct LinkShape {
     pub shape: SharedShape,
 }
 
+/// What a link looks like: one `<visual>` element of the URDF, in the link's frame.
+#[derive(Clone)]
+pub struct LinkVisual {
+    pub geometry: VisualGeometry,
+    /// The element's material colour, RGBA in 0–1 (a material named without a colour takes
+    /// the robot's material of that name); `None`: the URDF gives none.
+    pub rgba: Option<[f32; 4]>,
+}
+
+/// A visual's geometry: a mesh file (found; read by whoever draws it, the simulation never
+/// needs it) or a primitive.
+#[derive(Clone)]
+pub enum VisualGeometry {
+    Mesh {
+        file: PathBuf,
+        pose: Pose,
+        scale: [f32; 3],
+    },
+    Shape(LinkShape),
+}
+
 /// Triangles for drawing: vertices, and faces as indices into them.
 pub struct Triangles {
     pub vertices: Vec<[f32; 3]>,
@@ -152,6 +173,9 @@ pub struct RobotModel {
     pub joints: Vec<JointInfo>,
     /// Collision shapes per link, in `urdf.links` order.
     pub shapes: Vec<Vec<LinkShape>>,
+    /// Visuals per link, in `urdf.links` order. Empty for a link with no `<visual>` or with a
+    /// visual mesh that was not found: such a link is drawn from its collision shapes.
+    pub visuals: Vec<Vec<LinkVisual>>,
     pub meshes: Vec<MeshReport>,
     /// Links with no `<inertial>` (or a zero mass): their mass comes from their collision
     /// geometry (see `crate::arm::LINK_DENSITY`).
@@ -262,6 +286,7 @@ impl RobotModel {
         // Links whose visual meshes are missing: one warning names them all.
         let mut missing_visual: Vec<String> = Vec::new();
         let mut shapes = Vec::with_capacity(urdf.links.len());
+        let mut visuals = Vec::with_capacity(urdf.links.len());
         for link in &urdf.links {
             let mut link_shapes = Vec::new();
             for c in &link.collision {
@@ -304,21 +329,48 @@ impl RobotModel {
                     })),
                 }
             }
+            let mut link_visuals = Vec::new();
             for v in &link.visual {
-                if let Geometry::Mesh { filename, .. } = &v.geometry {
-                    let resolved = resolve(filename, &path, search);
-                    if resolved.is_none() && !missing_visual.contains(&link.name) {
-                        missing_visual.push(link.name.clone());
+                let origin = urdf_pose(&v.origin);
+                let geometry = match &v.geometry {
+                    Geometry::Mesh { filename, scale } => {
+                        let resolved = resolve(filename, &path, search);
+                        meshes.push(MeshReport {
+                            link: link.name.clone(),
+                            role: Role::Visual,
+                            uri: filename.clone(),
+                            resolved: resolved.clone(),
+                        });
+                        let Some(found) = resolved else {
+                            if !missing_visual.contains(&link.name) {
+                                missing_visual.push(link.name.clone());
+                            }
+                            continue;
+                        };
+                        VisualGeometry::Mesh {
+                            file: found.path,
+                            pose: origin,
+                            scale: scale.map_or([1.0; 3], |s| s.0.map(|v| v as f32)),
+                        }
                     }
-                    meshes.push(MeshReport {
-                        link: link.name.clone(),
-                        role: Role::Visual,
-                        uri: filename.clone(),
-                        resolved,
-                    });
-                }
+                    g => match primitive(g) {
+                        Some((shape, pose)) => VisualGeometry::Shape(LinkShape {
+                            pose: origin * pose,
+                            shape,
+                        }),
+                        None => continue,
+                    },
+                };
+                link_visuals.push(LinkVisual {
+                    geometry,
+                    rgba: material_rgba(v.material.as_ref(), &urdf.materials),
+                });
+            }
+            if missing_visual.contains(&link.name) {
+                link_visuals.clear();
             }
             shapes.push(link_shapes);
+            visuals.push(link_visuals);
         }
         if !missing_visual.is_empty() {
             warnings.push(format!(
@@ -340,6 +392,7 @@ impl RobotModel {
             urdf,
             joints,
             shapes,
+            visuals,
             meshes,
             without_inertial,
             warnings,
@@ -430,6 +483,21 @@ impl RobotModel {
             .filter(|m| m.role == Role::Collision && m.resolved.is_some())
             .count()
     }
+}
+
+/// A visual's colour: its material's, or the robot's material of the same name.
+fn material_rgba(
+    material: Option<&urdf_rs::Material>,
+    robot_materials: &[urdf_rs::Material],
+) -> Option<[f32; 4]> {
+    let m = material?;
+    let color = m.color.as_ref().or_else(|| {
+        robot_materials
+            .iter()
+            .find(|r| r.name == m.name)
+            .and_then(|r| r.color.as_ref())
+    })?;
+    Some(color.rgba.0.map(|v| v as f32))
 }
 
 /// A mesh file's convex hull, scaled. STL and OBJ, whatever the case of the extension.

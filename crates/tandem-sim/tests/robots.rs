@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use tandem_sim::resolve::{Rule, SearchPath};
-use tandem_sim::robot::{RobotError, RobotModel, Role};
+use tandem_sim::robot::{RobotError, RobotModel, Role, VisualGeometry};
 
 fn workspace() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -48,13 +48,22 @@ fn the_ur5_loads_with_every_collision_mesh() {
         .iter()
         .filter(|m| m.role == Role::Collision)
         .all(|m| m.resolved.as_ref().unwrap().rule == Rule::Package));
-    // The visual meshes are absent: a warning, not an error, and one line naming the links.
-    assert_eq!(r.warnings.len(), 1, "{:?}", r.warnings);
-    assert!(
-        r.warnings[0].starts_with("visual meshes not found for 7 links (base_link, shoulder_link,"),
-        "{}",
-        r.warnings[0]
-    );
+    // Every link with a body has its visual mesh (COLLADA), in the file's light grey.
+    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+    let drawn: Vec<&str> = r
+        .visuals
+        .iter()
+        .zip(&r.urdf.links)
+        .filter(|(v, _)| !v.is_empty())
+        .map(|(_, l)| l.name.as_str())
+        .collect();
+    assert_eq!(drawn.len(), 7, "{drawn:?}");
+    for v in r.visuals.iter().flatten() {
+        assert!(
+            matches!(&v.geometry, VisualGeometry::Mesh { file, .. } if file.extension().unwrap() == "dae")
+        );
+        assert_eq!(v.rgba, Some([0.7, 0.7, 0.7, 1.0]));
+    }
     // Seven hulls and the box the file gives `ee_link`.
     assert_eq!(r.shapes.iter().map(Vec::len).sum::<usize>(), 8);
 }
@@ -202,6 +211,40 @@ fn sloppy_mesh_references_are_resolved_and_the_rule_reported() {
         matches!(&e, RobotError::BadMesh { link, .. } if link == "l0"),
         "{e}"
     );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A visual mesh that is not there is a warning, and its link is drawn from its collision
+/// shapes; a visual naming the robot's material takes that material's colour.
+#[test]
+fn a_missing_visual_mesh_is_a_warning_and_materials_resolve_by_name() {
+    let dir = std::env::temp_dir().join(format!("tandem-visuals-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("a.stl"), STL).unwrap();
+    let urdf = dir.join("arm.urdf");
+    std::fs::write(
+        &urdf,
+        r#"<robot name="looks">
+  <material name="blue"><color rgba="0 0 0.8 1"/></material>
+  <link name="base"><visual><geometry><box size="0.1 0.1 0.1"/></geometry><material name="blue"/></visual></link>
+  <link name="l0">
+    <visual><geometry><mesh filename="gone.dae"/></geometry></visual>
+    <collision><geometry><mesh filename="a.stl"/></geometry></collision>
+  </link>
+  <joint name="j0" type="revolute"><parent link="base"/><child link="l0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>"#,
+    )
+    .unwrap();
+    let r = RobotModel::load(&urdf, &SearchPath::default()).unwrap();
+    assert_eq!(
+        r.warnings,
+        ["visual meshes not found for 1 link (l0); showing their collision geometry instead"]
+    );
+    assert!(r.visuals[1].is_empty(), "l0 falls back to its collision");
+    assert_eq!(r.visuals[0].len(), 1);
+    assert!(matches!(r.visuals[0][0].geometry, VisualGeometry::Shape(_)));
+    assert_eq!(r.visuals[0][0].rgba, Some([0.0, 0.0, 0.8, 1.0]));
     std::fs::remove_dir_all(&dir).ok();
 }
 
