@@ -51,6 +51,8 @@ pub struct SafetySample {
     pub decision: SafetyDecision,
     /// The largest contact force of the step, N (from the contacts' dynamics).
     pub contact_n: Option<f64>,
+    /// The body's true pose (for drawing).
+    pub body: Keypoints,
 }
 
 /// The truth measures separations exactly up to this far beyond a region's S_p, m; beyond,
@@ -602,6 +604,7 @@ impl<'a> Truth<'a> {
             protective_distance_m: 0.0,
             decision: decisions[0],
             contact_n: None,
+            body: self.body,
         };
         let dt = self.world.dt as f64;
         for (r, decision) in decisions.iter().enumerate() {

@@ -5,32 +5,41 @@
 //! | entity | what |
 //! |---|---|
 //! | `world` | right-handed, Z up (static view coordinates) |
-//! | `world/table`, `world/areas/NAME` | the table and the designated areas (static) |
-//! | `world/objects/NAME` | each object's box, moving (a held one rides with the hand or the gripper) |
+//! | `world/table`, `world/areas/NAME` | the table and the designated areas (static; names on hover) |
+//! | `world/objects/NAME` | each object's box in a colour of its own, moving (a held one rides with the hand or the gripper) |
 //! | `world/robot` | the robot's root link in the world: the transform to the frame named after it (with several robots `world/robot0`, `world/robot1`, …, and their frames named `robot0/LINK`, …) |
 //! | `world/robot/joints/JOINT` | each URDF joint: the transform from its parent link's frame to its child link's, updated every frame |
-//! | `world/robot/links/LINK` | each link's geometry, in the frame named after the link (the collision shapes: the visual meshes are not shipped) |
-//! | `world/hand`, `world/hand/trail` | the hand proxy and the path it has taken |
-//! | `world/plan` | the latest plan's "h" / "r" marks above the objects not yet done |
+//! | `world/robot/links/LINK` | each link as it looks, in the frame named after the link: its visual meshes in their colours (simplified, see `looks`), or its collision shapes where it has no visuals |
+//! | `world/robot/collision/LINK` | each link's collision shapes (what the physics uses); hidden in the default layout |
+//! | `world/worker` | the worker's body (lower arm, upper arm, chest, head) as the safety layer's capsules |
+//! | `world/hand`, `world/hand/trail` | the hand and the path it has taken |
+//! | `world/plan` | the latest plan's marks above the objects not yet done: blue the human's, orange a robot's |
 //! | `plots/joints/JOINT` | every movable joint's position (rad or m; `plots/joints/robotN/JOINT` with several robots) |
 //! | `plots/arm_separation_m` | with several robots: the clearance between the two nearest arms |
-//! | `plots/belief/t0`, `plots/belief/sigma0` | the belief, every frame while the human is busy: t̄₀ and one σ₀ of what remains of the human's current action |
-//! | `plots/belief/true_t0` | logged after the episode: what really remained at those instants |
+//! | `plots/belief/t0`, `plots/belief/t0_interval/{upper,lower}` | the belief, every frame while the human is busy: t̄₀ and t̄₀ ± 3σ₀ of what remains of the human's current action (the lines break between actions) |
+//! | `plots/belief/true_t0` | logged after the episode: what really remained at the instants the belief was scored |
 //! | `plots/belief/beta/{time_scale,time_shift,amplitude_scale}` | the adapted β (mean of the axes) |
-//! | `plots/plan/{t0,sigma0,sigma_h,makespan}` | at each plan: the planner's t̄₀ and σ₀ (3σ for robust, 0 otherwise), mean σ_h, makespan |
-//! | `plots/robot/{estimate_s,executed_s}` | at the end of each robot action: the duration the planner was given, the executed one |
+//! | `plots/plan/{t0,sigma0,sigma_h,makespan}` | at each plan: the planner's t̄₀ and σ₀ (3σ for robust, 0 otherwise) as points, mean σ_h and makespan as steps |
+//! | `plots/robot/{estimate_s,executed_s}` | at the end of each robot action (points): the duration the planner was given, the executed one |
 //! | `plots/robot/sigma_s` | at each plan that starts a robot action: the timing model's σ (3σ half-width) for it |
 //! | `plots/separation_m` | the body's true distance (every region, and the part the hand carries) to the nearest arm link or the part the arm carries |
 //! | `plots/safety/{monitor_separation_m,protective_distance_m,speed_override,robot_speed_mps}` | every frame: the separation the safety monitor measured (the body as the tracker saw it), S_p of the nearest region, the speed override applied, the arm's fastest point speed |
-//! | `plots/safety/contact_force_n` | every step of a contact: the force from its dynamics (and a `log` line at the onset naming the region) |
+//! | `plots/safety/contact_force_n` | every step of a contact (points): the force from its dynamics (and a `log` line at the onset naming the region) |
 //! | `schedule/LANE`, `schedule/assignment` | at each plan: the planned schedule, one lane per agent (x: seconds from now), and the assignment as text |
 //! | `log` | recognitions, revisions, plans, conflicts, failures |
+//!
+//! Every recording carries a blueprint (see `blueprint`): the layout the viewer opens it
+//! with. Series are styled as what they are (see `series`).
 //!
 //! The arm is logged from the model Tandem loads (not with rerun's URDF importer, which would
 //! cost the build its importer feature and knows neither the scene's base pose nor the joint
 //! states): one named frame per URDF link, joined by the joints' transforms.
 //!
 //! rerun's math types are not rapier's (different glam versions): poses go through arrays.
+
+mod blueprint;
+mod looks;
+mod series;
 
 use std::collections::VecDeque;
 use std::path::Path;
@@ -40,8 +49,8 @@ use rerun::{RecordingStream, RecordingStreamBuilder};
 /// The archetypes and datatypes we log, by the names the `rerun` crate gives them.
 mod rr {
     pub use re_sdk_types::archetypes::{
-        Boxes2D, Boxes3D, CoordinateFrame, LineStrips3D, Mesh3D, Points3D, Scalars, TextDocument,
-        TextLog, Transform3D, ViewCoordinates,
+        Boxes2D, Boxes3D, Capsules3D, Clear, CoordinateFrame, LineStrips3D, Mesh3D, Points2D,
+        Points3D, Scalars, TextDocument, TextLog, Transform3D, ViewCoordinates,
     };
     pub use re_sdk_types::components::Color;
     pub use re_sdk_types::datatypes::{Quaternion, Rgba32};
@@ -49,6 +58,7 @@ mod rr {
 use tandem_cosim::{
     Agent, BeliefSample, EpisodeResult, PlanEvent, Recorder, SafetySample, Setup, STILL_MPS,
 };
+use tandem_sim::body::{Keypoints, Region};
 use tandem_sim::world::World;
 
 #[derive(Debug, thiserror::Error)]
@@ -59,6 +69,20 @@ pub struct RecordError(String);
 pub const FRAME_RATE_HZ: f64 = 30.0;
 /// Points kept in the hand's trail.
 const TRAIL: usize = 240;
+/// The worker's skin, and the hand a shade darker so that it stands out.
+const SKIN: [u8; 3] = [224, 172, 138];
+const HAND: [u8; 3] = [196, 128, 92];
+/// The objects' colours, in the scene's order (Tableau 10, without the agents' blue and orange).
+const PALETTE: [[u8; 3]; 8] = [
+    [89, 161, 79],
+    [225, 87, 89],
+    [176, 122, 161],
+    [237, 201, 72],
+    [118, 183, 178],
+    [255, 157, 167],
+    [156, 117, 95],
+    [186, 176, 172],
+];
 
 /// A URDF joint as the recorder draws it: its entity, and the arm's link bodies it joins.
 struct JointFrame {
@@ -96,10 +120,15 @@ pub struct RerunRecorder {
     marks: Vec<(usize, &'static str)>,
     done: Vec<usize>,
     next_frame: f64,
-    /// The safety monitor's latest decision (logged with each frame), and whether the hand
-    /// touched the arm in the last step.
+    /// The safety monitor's latest decision and the body's pose (logged with each frame), and
+    /// whether the body touched an arm in the last step.
     safety: Option<SafetySample>,
     touching: bool,
+    /// The body's dimensions and its shoulder at rest, from the scene.
+    body: tandem_sim::body::BodySpec,
+    shoulder: rapier3d::math::Vector,
+    /// The latest belief sample's time and action (a new action, or a pause, breaks the line).
+    last_belief: Option<(f64, String)>,
     /// The first logging error, kept to report at the end (a recorder cannot fail a step).
     error: Option<String>,
 }
@@ -133,6 +162,9 @@ impl RerunRecorder {
             next_frame: 0.0,
             safety: None,
             touching: false,
+            body: Default::default(),
+            shoulder: rapier3d::math::Vector::ZERO,
+            last_belief: None,
             error: None,
         }
     }
@@ -168,9 +200,17 @@ impl RerunRecorder {
         let hand = world.hand_position().to_array();
         let r = self.rec.log(
             "world/hand",
-            &rr::Points3D::new([hand]).with_radii([world.hand.radius]),
+            &rr::Points3D::new([hand])
+                .with_radii([world.hand.radius])
+                .with_colors([rgb(HAND)]),
         );
         keep(&mut self.error, r);
+        // Before the first step the body is where the truth starts it: settled at rest.
+        let body = match self.safety {
+            Some(s) => s.body,
+            None => self.body.pose_settled(self.shoulder, world.hand_position()),
+        };
+        self.worker_frame(&body, world.hand.radius);
         self.trail.push_back(hand);
         if self.trail.len() > TRAIL {
             self.trail.pop_front();
@@ -199,6 +239,38 @@ impl RerunRecorder {
             self.scalar("plots/safety/robot_speed_mps", s.robot_speed_mps);
         }
         self.marks_frame(world);
+    }
+
+    /// The body's regions but the hand (drawn as `world/hand`) as capsules.
+    fn worker_frame(&mut self, body: &Keypoints, hand_radius: f32) {
+        let capsules: Vec<_> = body
+            .capsules(&self.body, hand_radius)
+            .into_iter()
+            .filter(|(region, _)| *region != Region::Hand)
+            .map(|(_, c)| c)
+            .collect();
+        let z = rapier3d::math::Vector::Z;
+        let lengths = capsules.iter().map(|c| (c.b - c.a).length());
+        let radii = capsules.iter().map(|c| c.radius);
+        let at = capsules.iter().map(|c| c.a.to_array());
+        let turned = capsules.iter().map(|c| {
+            let axis = (c.b - c.a).normalize_or_zero();
+            let q = if axis == rapier3d::math::Vector::ZERO {
+                rapier3d::math::Rotation::IDENTITY
+            } else {
+                rapier3d::math::Rotation::from_rotation_arc(z, axis)
+            };
+            rr::Quaternion::from_xyzw(q.to_array())
+        });
+        let r = self.rec.log(
+            "world/worker",
+            &rr::Capsules3D::from_lengths_and_radii(lengths, radii)
+                .with_translations(at)
+                .with_quaternions(turned)
+                .with_colors([rgb(SKIN)])
+                .with_fill_mode(re_sdk_types::components::FillMode::Solid),
+        );
+        keep(&mut self.error, r);
     }
 
     /// The joints' transforms (parent link frame → child link frame) and their positions.
@@ -239,6 +311,7 @@ impl RerunRecorder {
             "world/plan",
             &rr::Points3D::new(at)
                 .with_labels(labels)
+                .with_show_labels(false)
                 .with_colors(colors)
                 .with_radii([0.012]),
         );
@@ -246,9 +319,11 @@ impl RerunRecorder {
     }
 
     /// Every arm, as in [`RerunRecorder::arm_start`].
-    fn robots_start(&mut self, setup: &Setup, world: &World) {
+    /// Returns the arms' entities.
+    fn robots_start(&mut self, setup: &Setup, world: &World) -> Vec<String> {
         self.joints.clear();
         self.joint_plots.clear();
+        let mut entities = Vec::new();
         let several = setup.robots.len() > 1;
         for (i, robot) in setup.robots.iter().enumerate() {
             let (entity, frames, plots) = if several {
@@ -264,7 +339,9 @@ impl RerunRecorder {
             let names = world.arms[i].joints.iter();
             self.joint_plots
                 .push(names.map(|j| format!("{plots}{}", j.name)).collect());
+            entities.push(entity);
         }
+        entities
     }
 
     /// Arm `arm` as its URDF: the root link placed in the world, a transform per joint between
@@ -317,43 +394,101 @@ impl RerunRecorder {
             let r = self.rec.log_static(j.entity.as_str(), &j.transform(world));
             keep(&mut self.error, r);
         }
+        let looks = match looks::robot_looks(robot) {
+            Ok(l) => l,
+            Err(e) => {
+                keep(&mut self.error, Err::<(), _>(e));
+                return;
+            }
+        };
         let mut undrawn = Vec::new();
-        for (i, shapes) in robot.shapes.iter().enumerate() {
+        let mut plain = Vec::new();
+        for (i, link) in looks.iter().enumerate() {
+            if !link.from_visuals && !link.visual.is_empty() {
+                plain.push(robot.urdf.links[i].name.as_str());
+            }
             let name = link_name(i);
-            let link_entity = format!("{entity}/links/{}", robot.urdf.links[i].name);
+            let link_name_urdf = &robot.urdf.links[i].name;
+            let link_entity = format!("{entity}/links/{link_name_urdf}");
             let r = self.rec.log_static(
                 link_entity.as_str(),
                 &rr::CoordinateFrame::new(name.as_str()),
             );
             keep(&mut self.error, r);
-            for (k, s) in shapes.iter().enumerate() {
-                let Some(tandem_sim::robot::Triangles { vertices, faces }) = s.triangles() else {
-                    undrawn.push(name.clone());
-                    continue;
-                };
-                let r = self.rec.log_static(
-                    format!("{link_entity}/{k}"),
-                    &[
-                        &rr::Mesh3D::new(vertices)
-                            .with_triangle_indices(faces)
-                            .with_albedo_factor(rr::Rgba32::from_rgb(160, 170, 185))
-                            as &dyn rerun::AsComponents,
-                        &rr::CoordinateFrame::new(name.as_str()),
-                    ],
-                );
-                keep(&mut self.error, r);
+            for (k, piece) in link.visual.iter().enumerate() {
+                self.mesh(&format!("{link_entity}/{k}"), piece, &name);
+            }
+            if link.collision.iter().any(Option::is_none) {
+                undrawn.push(name.clone());
+            }
+            for (k, piece) in link.collision.iter().flatten().enumerate() {
+                let at = format!("{entity}/collision/{link_name_urdf}/{k}");
+                self.mesh(&at, piece, &name);
             }
         }
+        let mut notes = Vec::new();
+        if !plain.is_empty() {
+            notes.push(format!(
+                "drawn from their collision shapes (no visual meshes): {}",
+                plain.join(", ")
+            ));
+        }
         if !undrawn.is_empty() {
-            let r = self.rec.log_static(
-                "log",
-                &rr::TextLog::new(format!(
-                    "not drawn (no triangle form): shapes of {}",
-                    undrawn.join(", ")
-                )),
-            );
+            notes.push(format!(
+                "not drawn (no triangle form): shapes of {}",
+                undrawn.join(", ")
+            ));
+        }
+        // (At the start, not static: a static line would be replaced by the next.)
+        for note in notes {
+            let r = self.rec.log("log", &rr::TextLog::new(note));
             keep(&mut self.error, r);
         }
+    }
+
+    /// A mesh, static, in the named frame.
+    fn mesh(&mut self, entity: &str, piece: &looks::Piece, frame: &str) {
+        let c = piece
+            .rgba
+            .map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8);
+        let mut mesh = rr::Mesh3D::new(piece.vertices.iter().copied())
+            .with_triangle_indices(piece.faces.iter().copied())
+            .with_albedo_factor(rr::Rgba32::from_unmultiplied_rgba(c[0], c[1], c[2], c[3]));
+        if !piece.normals.is_empty() {
+            mesh = mesh.with_vertex_normals(piece.normals.iter().copied());
+        }
+        let r = self.rec.log_static(
+            entity,
+            &[
+                &mesh as &dyn rerun::AsComponents,
+                &rr::CoordinateFrame::new(frame),
+            ],
+        );
+        keep(&mut self.error, r);
+    }
+
+    /// The schedule's lane names, left of the lanes, and room below the last lane for its
+    /// boxes' labels (a transparent point: the view fits what is drawn, not the labels).
+    fn lanes(&mut self, robots: usize) {
+        let mut at = vec![[-0.6, 0.0]];
+        let mut names = vec![Agent::Human.to_string()];
+        let mut colors = vec![agent_color(true)];
+        for r in 0..robots {
+            at.push([-0.6, 1.0 + r as f32]);
+            names.push(Agent::Robot(r).to_string());
+            colors.push(agent_color(false));
+        }
+        at.push([0.0, robots as f32 + 0.9]);
+        names.push(String::new());
+        colors.push(rr::Color::from_unmultiplied_rgba(0, 0, 0, 0));
+        let r = self.rec.log_static(
+            "schedule/lanes",
+            &rr::Points2D::new(at)
+                .with_labels(names)
+                .with_colors(colors)
+                .with_radii([0.02]),
+        );
+        keep(&mut self.error, r);
     }
 
     /// The planned schedule: one lane per agent, boxes from the planned start to the end
@@ -422,10 +557,49 @@ impl RerunRecorder {
     }
 }
 
+/// The belief's lines, broken between actions.
+const BELIEF_LINES: [&str; 3] = [
+    "plots/belief/t0",
+    "plots/belief/t0_interval/upper",
+    "plots/belief/t0_interval/lower",
+];
+
 /// Keeps the first logging error (a recorder cannot fail a step; `finish` reports it).
 fn keep<T, E: std::fmt::Display>(error: &mut Option<String>, r: Result<T, E>) {
     if let (Err(e), None) = (r, &error) {
         *error = Some(e.to_string());
+    }
+}
+
+fn rgb(c: [u8; 3]) -> rr::Color {
+    rr::Color::from_rgb(c[0], c[1], c[2])
+}
+
+/// The 3D view's camera: behind and above the worker's shoulder, a little to its working
+/// side, looking at the middle of what there is to do (the objects and the areas).
+fn camera(setup: &Setup) -> blueprint::Camera {
+    use rapier3d::math::Vector;
+    let spec = &setup.scene.spec;
+    let points: Vec<[f64; 2]> = spec
+        .objects
+        .iter()
+        .map(|o| o.start)
+        .chain(spec.areas.iter().map(|a| a.center))
+        .collect();
+    let n = points.len().max(1) as f64;
+    let (x, y) = points
+        .iter()
+        .fold((0.0, 0.0), |(x, y), p| (x + p[0] / n, y + p[1] / n));
+    let target = Vector::new(x as f32, y as f32, 0.05);
+    let shoulder = spec.body.rest_shoulder(spec.hand.start);
+    let mut back = shoulder - target;
+    back.z = 0.0;
+    let back = back.normalize_or(Vector::NEG_Y);
+    let side = Vector::Z.cross(back);
+    let eye = target + back * 1.0 - side * 0.95 + Vector::Z * 1.25;
+    blueprint::Camera {
+        eye: eye.to_array(),
+        target: target.to_array(),
     }
 }
 
@@ -456,7 +630,8 @@ impl Recorder for RerunRecorder {
                 [[0.0, 0.0, -tz / 2.0]],
                 [[tx / 2.0, ty / 2.0, tz / 2.0]],
             )
-            .with_colors([rr::Color::from_rgb(190, 170, 140)]),
+            .with_colors([rr::Color::from_rgb(190, 170, 140)])
+            .with_fill_mode(re_sdk_types::components::FillMode::Solid),
         );
         keep(&mut self.error, r);
         for a in &spec.areas {
@@ -475,20 +650,38 @@ impl Recorder for RerunRecorder {
             ];
             let r = self.rec.log_static(
                 format!("world/areas/{}", a.name),
-                &rr::LineStrips3D::new([outline]).with_labels([a.name.as_str()]),
+                &rr::LineStrips3D::new([outline])
+                    .with_labels([a.name.as_str()])
+                    .with_show_labels(false)
+                    .with_colors([rr::Color::from_rgb(90, 90, 90)]),
             );
             keep(&mut self.error, r);
         }
         self.objects = world.objects.iter().map(|o| o.name.clone()).collect();
-        for o in &world.objects {
+        for (i, o) in world.objects.iter().enumerate() {
             let h = o.half_extents.to_array();
             let r = self.rec.log_static(
                 format!("world/objects/{}", o.name),
-                &rr::Boxes3D::from_half_sizes([h]).with_labels([o.name.as_str()]),
+                &rr::Boxes3D::from_half_sizes([h])
+                    .with_labels([o.name.as_str()])
+                    .with_show_labels(false)
+                    .with_colors([rgb(PALETTE[i % PALETTE.len()])])
+                    .with_fill_mode(re_sdk_types::components::FillMode::Solid),
             );
             keep(&mut self.error, r);
         }
-        self.robots_start(setup, world);
+        self.body = spec.body;
+        self.shoulder = spec.body.rest_shoulder(spec.hand.start);
+        for s in series::SERIES {
+            let r = self.rec.log_static(s.path, s.style().as_ref());
+            keep(&mut self.error, r);
+        }
+        self.lanes(setup.robots.len());
+        let arms = self.robots_start(setup, world);
+        let layout = blueprint::layout(&arms, camera(setup));
+        if let Err(e) = blueprint::send(&self.rec, &layout) {
+            keep(&mut self.error, Err::<(), _>(e));
+        }
         self.frame(world);
         self.next_frame = world.time + 1.0 / FRAME_RATE_HZ;
     }
@@ -577,9 +770,30 @@ impl Recorder for RerunRecorder {
     }
 
     fn belief(&mut self, s: &BeliefSample) {
+        // A new action, or a pause in the samples (the human idle), breaks the lines: what
+        // remains of one action is not joined to what remains of the next.
+        if let Some((t, action)) = &self.last_belief {
+            let period = 1.0 / FRAME_RATE_HZ;
+            if *action != s.action || s.t - t > 1.5 * period {
+                self.rec
+                    .set_duration_secs("sim_time", (t + period).min(s.t - 1e-3));
+                for path in BELIEF_LINES {
+                    let r = self.rec.log(path, &rr::Clear::flat());
+                    keep(&mut self.error, r);
+                }
+            }
+        }
+        self.last_belief = Some((s.t, s.action.clone()));
         self.rec.set_duration_secs("sim_time", s.t);
         self.scalar("plots/belief/t0", s.remaining_s);
-        self.scalar("plots/belief/sigma0", s.sigma_s);
+        self.scalar(
+            "plots/belief/t0_interval/upper",
+            s.remaining_s + 3.0 * s.sigma_s,
+        );
+        self.scalar(
+            "plots/belief/t0_interval/lower",
+            (s.remaining_s - 3.0 * s.sigma_s).max(0.0),
+        );
         for (name, v) in ["time_scale", "time_shift", "amplitude_scale"]
             .iter()
             .zip(s.beta)

@@ -4,7 +4,15 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use re_sdk_types::blueprint::archetypes::{
+    ContainerBlueprint, EyeControls3D, ViewBlueprint, ViewContents, ViewportBlueprint,
+};
+use re_sdk_types::blueprint::components::{
+    IncludedContent, QueryExpression, RootContainer, ViewClass, ViewOrigin,
+};
+use re_sdk_types::components::Position3D;
 use rerun::log::{Chunk, LogMsg};
+use rerun::StoreKind;
 use tandem_cosim::{run_recorded, EpisodeConfig, EpisodeResult, Planner, Setup};
 use tandem_human::worker::WorkerProfile;
 use tandem_rerun::{RerunRecorder, FRAME_RATE_HZ};
@@ -14,6 +22,43 @@ type Entities = BTreeMap<String, Option<(f64, f64)>>;
 
 /// Records one episode of `scene` and reads the recording back.
 fn record(scene: &str) -> (Setup, EpisodeResult, Entities) {
+    let (setup, r, msgs) = record_messages(scene);
+    (setup, r, entities(&msgs, StoreKind::Recording))
+}
+
+/// The entities of one store of a recording.
+fn entities(msgs: &[LogMsg], kind: StoreKind) -> Entities {
+    let timeline = rerun::TimelineName::from("sim_time");
+    let mut entities = Entities::new();
+    for (_, chunk) in chunks(msgs, kind) {
+        let path = chunk.entity_path().to_string();
+        let path = path.trim_start_matches('/').to_string();
+        let range = chunk.timelines().get(&timeline).map(|c| {
+            let r = c.time_range();
+            (r.min().as_i64() as f64 / 1e9, r.max().as_i64() as f64 / 1e9)
+        });
+        let e = entities.entry(path).or_insert(None);
+        if let Some((lo, hi)) = range {
+            *e = Some(e.map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))));
+        }
+    }
+    entities
+}
+
+/// The chunks of the stores of `kind`, with their store.
+fn chunks(msgs: &[LogMsg], kind: StoreKind) -> Vec<(rerun::StoreId, Chunk)> {
+    msgs.iter()
+        .filter_map(|msg| match msg {
+            LogMsg::ArrowMsg(store, arrow) if store.kind() == kind => {
+                Some((store.clone(), Chunk::from_arrow_msg(arrow).unwrap()))
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+/// Records one episode of `scene`: the setup, the result, the recording's messages.
+fn record_messages(scene: &str) -> (Setup, EpisodeResult, Vec<LogMsg>) {
     let setup = Setup::load(
         &Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../scenes")
@@ -29,25 +74,7 @@ fn record(scene: &str) -> (Setup, EpisodeResult, Entities) {
     let mut plain = tandem_cosim::run_episode(&setup, &cfg).unwrap();
     (plain.planner_time_s, r.planner_time_s) = (0.0, 0.0);
     assert_eq!(plain, r);
-    let timeline = rerun::TimelineName::from("sim_time");
-    let mut entities = Entities::new();
-    for msg in storage.take() {
-        let LogMsg::ArrowMsg(_, arrow) = msg else {
-            continue;
-        };
-        let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
-        let path = chunk.entity_path().to_string();
-        let path = path.trim_start_matches('/').to_string();
-        let range = chunk.timelines().get(&timeline).map(|c| {
-            let r = c.time_range();
-            (r.min().as_i64() as f64 / 1e9, r.max().as_i64() as f64 / 1e9)
-        });
-        let e = entities.entry(path).or_insert(None);
-        if let Some((lo, hi)) = range {
-            *e = Some(e.map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))));
-        }
-    }
-    (setup, r, entities)
+    (setup, r, storage.take())
 }
 
 fn check_robot(scene: &str) {
@@ -106,9 +133,12 @@ fn a_recording_holds_the_scene_the_planners_mind_and_the_schedule() {
         "world/objects/hood",
         "world/hand",
         "world/hand/trail",
+        "world/worker",
+        "world/robot/collision/upper_arm_link/0",
         "world/plan",
         "plots/belief/t0",
-        "plots/belief/sigma0",
+        "plots/belief/t0_interval/upper",
+        "plots/belief/t0_interval/lower",
         "plots/belief/true_t0",
         "plots/belief/beta/time_scale",
         "plots/belief/beta/time_shift",
@@ -131,8 +161,13 @@ fn a_recording_holds_the_scene_the_planners_mind_and_the_schedule() {
     // The belief is a series, not a handful of points: it spans the human's actions.
     let (lo, hi) = entities["plots/belief/t0"].unwrap();
     assert!(lo < 1.0 && hi > r.completion_s - 2.0, "[{lo}, {hi}]");
-    let (lo, hi) = entities["world/hand"].unwrap();
-    assert!(lo == 0.0 && hi >= r.completion_s - 1.0 / FRAME_RATE_HZ);
+    for e in ["world/hand", "world/worker"] {
+        let (lo, hi) = entities[e].unwrap();
+        assert!(
+            lo == 0.0 && hi >= r.completion_s - 1.0 / FRAME_RATE_HZ,
+            "{e}"
+        );
+    }
     // The safety monitor's override is a series over the whole episode too.
     let (lo, hi) = entities["plots/safety/speed_override"].unwrap();
     assert!(
@@ -172,4 +207,238 @@ fn two_arms_are_recorded_each_under_its_own_name() {
     }
     assert!(!entities.contains_key("world/robot"), "no unnamed arm");
     assert!(entities.contains_key("plots/arm_separation_m"));
+}
+
+/// The blueprint a recording carries, read back: its views (class, origin, contents), its
+/// containers, the root, the 3D view's eye.
+#[derive(Default, Debug)]
+struct Layout {
+    views: BTreeMap<String, (String, String, Vec<String>)>,
+    containers: BTreeMap<String, Vec<String>>,
+    root: Option<String>,
+    eyes: BTreeMap<String, [f32; 3]>,
+}
+
+impl Layout {
+    fn read(msgs: &[LogMsg]) -> Layout {
+        let mut l = Layout::default();
+        for (_, chunk) in chunks(msgs, StoreKind::Blueprint) {
+            let path = chunk.entity_path().to_string();
+            let path = path.trim_start_matches('/').to_string();
+            let strings = |c: rerun::ComponentDescriptor| -> Vec<String> {
+                let mut out = Vec::new();
+                for item in chunk.iter_component::<QueryExpression>(c.component) {
+                    out.extend(item.as_slice().iter().map(|q| q.0.as_str().to_string()));
+                }
+                out
+            };
+            if let Some(view) = path.strip_suffix("/ViewContents") {
+                let queries = strings(ViewContents::descriptor_query());
+                l.views.entry(view.to_string()).or_default().2 = queries;
+            } else if let Some(view) = path.strip_suffix("/EyeControls3D") {
+                let c = EyeControls3D::descriptor_position().component;
+                if let Some(p) = chunk.iter_component::<Position3D>(c).next() {
+                    l.eyes.insert(view.to_string(), p.as_slice()[0].0.into());
+                }
+            } else if path.starts_with("view/") {
+                let class = ViewBlueprint::descriptor_class_identifier().component;
+                let origin = ViewBlueprint::descriptor_space_origin().component;
+                let v = l.views.entry(path.clone()).or_default();
+                for item in chunk.iter_component::<ViewClass>(class) {
+                    v.0 = item.as_slice()[0].0.as_str().to_string();
+                }
+                for item in chunk.iter_component::<ViewOrigin>(origin) {
+                    v.1 = item.as_slice()[0].0.as_str().to_string();
+                }
+            } else if path.starts_with("container/") {
+                let c = ContainerBlueprint::descriptor_contents().component;
+                let mut contents = Vec::new();
+                for item in chunk.iter_component::<IncludedContent>(c) {
+                    contents.extend(item.as_slice().iter().map(|i| i.0.as_str().to_string()));
+                }
+                l.containers.insert(path.clone(), contents);
+            } else if path == "viewport" {
+                let c = ViewportBlueprint::descriptor_root_container().component;
+                for item in chunk.iter_component::<RootContainer>(c) {
+                    let id: uuid::Uuid = item.as_slice()[0].0.into();
+                    l.root = Some(format!("container/{id}"));
+                }
+            }
+        }
+        l
+    }
+
+    /// The views the root reaches, through its containers.
+    fn reachable(&self) -> Vec<&str> {
+        let mut stack: Vec<&str> = self.root.iter().map(|r| r.as_str()).collect();
+        let mut views = Vec::new();
+        while let Some(at) = stack.pop() {
+            match self.containers.get(at) {
+                Some(children) => stack.extend(children.iter().map(|c| c.as_str())),
+                None => views.push(at),
+            }
+        }
+        views
+    }
+
+    /// The view of `class` whose contents hold every one of `queries`.
+    fn view_with(&self, class: &str, queries: &[&str]) -> Option<&str> {
+        self.reachable().into_iter().find(|v| {
+            self.views.get(*v).is_some_and(|(c, _, contents)| {
+                c == class
+                    && queries
+                        .iter()
+                        .all(|q| contents.iter().any(|have| have == q))
+            })
+        })
+    }
+}
+
+/// Every recording opens with its layout: the blueprint store is in the file, made active,
+/// and holds a 3D view of the cell (the collision geometry hidden, the eye on the worker's
+/// side), the schedule, the series grouped by question, and the log, all reachable from the
+/// root; and every entity a view asks for is one the recording has.
+#[test]
+fn a_recording_opens_with_its_layout() {
+    let (setup, _, msgs) = record_messages("desktop_assembly.toml");
+    let recorded = entities(&msgs, StoreKind::Recording);
+    let activation = msgs.iter().find_map(|m| match m {
+        LogMsg::BlueprintActivationCommand(c) => Some(c),
+        _ => None,
+    });
+    let activation = activation.expect("a blueprint activation");
+    assert!(activation.make_active && activation.make_default);
+    assert_eq!(activation.blueprint_id.kind(), StoreKind::Blueprint);
+
+    let layout = Layout::read(&msgs);
+    let cell = layout
+        .view_with("3D", &["+ /world/**", "- /world/robot/collision/**"])
+        .expect("a 3D view of the cell without the collision geometry");
+    assert_eq!(layout.views[cell].1, "/world");
+    // The eye: above the table, on the worker's side of it (the worker sits at -y).
+    let eye = layout.eyes.get(cell).expect("the 3D view's eye");
+    let shoulder = setup
+        .scene
+        .spec
+        .body
+        .rest_shoulder(setup.scene.spec.hand.start);
+    assert!(eye[2] > 0.5 && eye[1] < shoulder.y, "{eye:?}");
+    let schedule = layout
+        .view_with("2D", &["$origin/**"])
+        .expect("the schedule");
+    assert_eq!(layout.views[schedule].1, "/schedule");
+    for (question, series) in [
+        (
+            "belief",
+            &[
+                "/plots/belief/t0",
+                "/plots/belief/true_t0",
+                "/plots/belief/t0_interval/**",
+            ][..],
+        ),
+        (
+            "safety",
+            &[
+                "/plots/separation_m",
+                "/plots/safety/protective_distance_m",
+                "/plots/safety/speed_override",
+            ],
+        ),
+        ("contacts", &["/plots/safety/contact_force_n"]),
+        ("joints", &["/plots/joints/**"]),
+        ("robot", &["/plots/robot/**"]),
+    ] {
+        assert!(
+            layout.view_with("TimeSeries", series).is_some(),
+            "no view for the {question}"
+        );
+    }
+    assert!(layout.view_with("TextLog", &["$origin"]).is_some());
+    // What the views name is there (a renamed entity would leave a view empty).
+    for (_, _, contents) in layout.views.values() {
+        for q in contents {
+            let path = q
+                .trim_start_matches(['+', '-', ' '])
+                .trim_start_matches('/');
+            let path = path.trim_end_matches("/**");
+            if path.starts_with('$') || path.contains("contact_force") {
+                continue; // $origin; contacts happen only in some episodes
+            }
+            assert!(
+                recorded
+                    .keys()
+                    .any(|e| e == path || e.starts_with(&format!("{path}/"))),
+                "a view asks for `{q}`, which the recording does not have"
+            );
+        }
+    }
+}
+
+/// Series are drawn as what they are: values that hold until the next plan as steps, events
+/// as points, the belief as a line that breaks between the human's actions.
+#[test]
+fn series_are_drawn_as_what_they_are() {
+    use re_sdk_types::archetypes::{SeriesLines, SeriesPoints};
+    use re_sdk_types::components::{ClearIsRecursive, InterpolationMode, MarkerShape};
+    let (_, r, msgs) = record_messages("desktop_assembly.toml");
+    let recorded = chunks(&msgs, StoreKind::Recording);
+    let at = |path: &str| -> Vec<&Chunk> {
+        recorded
+            .iter()
+            .filter(|(_, c)| c.entity_path().to_string().trim_start_matches('/') == path)
+            .map(|(_, c)| c)
+            .collect()
+    };
+    let interpolation = |path: &str| -> Vec<InterpolationMode> {
+        let c = SeriesLines::descriptor_interpolation_mode().component;
+        at(path)
+            .into_iter()
+            .filter(|c| c.is_static())
+            .flat_map(|ch| {
+                ch.iter_component::<InterpolationMode>(c)
+                    .map(|i| i.as_slice().to_vec())
+            })
+            .flatten()
+            .collect()
+    };
+    assert_eq!(
+        interpolation("plots/plan/makespan"),
+        [InterpolationMode::StepAfter]
+    );
+    assert_eq!(
+        interpolation("plots/plan/sigma_h"),
+        [InterpolationMode::StepAfter]
+    );
+    for path in [
+        "plots/robot/executed_s",
+        "plots/robot/estimate_s",
+        "plots/safety/contact_force_n",
+    ] {
+        let c = SeriesPoints::descriptor_markers().component;
+        let markers: Vec<MarkerShape> = at(path)
+            .into_iter()
+            .filter(|c| c.is_static())
+            .flat_map(|ch| {
+                ch.iter_component::<MarkerShape>(c)
+                    .map(|i| i.as_slice().to_vec())
+            })
+            .flatten()
+            .collect();
+        assert_eq!(markers.len(), 1, "{path} is drawn as points");
+    }
+    // The belief's line breaks at least once between each two of the human's actions.
+    let c = re_sdk_types::archetypes::Clear::descriptor_is_recursive().component;
+    let breaks: usize = at("plots/belief/t0")
+        .into_iter()
+        .map(|ch| ch.iter_component::<ClearIsRecursive>(c).count())
+        .sum();
+    let human = r
+        .actions
+        .iter()
+        .filter(|a| a.agent == tandem_cosim::Agent::Human)
+        .count();
+    assert!(
+        human >= 2 && breaks + 1 >= human,
+        "{breaks} breaks, {human} actions"
+    );
 }
