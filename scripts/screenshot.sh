@@ -10,12 +10,15 @@ cd "$(dirname "$0")/.."
 out="${1:-docs/desk.png}"
 scene="${2:-scenes/desktop_assembly.toml}"
 work="$(mktemp -d)"
-trap 'kill "${xvfb:-0}" 2>/dev/null || true; rm -rf "$work"' EXIT
+trap '[ -n "${xvfb:-}" ] && kill "$xvfb" 2>/dev/null; rm -rf "$work"' EXIT
 
 cargo run --release --quiet -- run "$scene" \
     --worker lazy --planner robust --seed 1 --record "$work/desk.rrd" > /dev/null
 
-display=":$((90 + RANDOM % 9))"
+# A display nobody uses.
+n=90
+while [ -e "/tmp/.X11-unix/X$n" ] || [ -e "/tmp/.X$n-lock" ]; do n=$((n + 1)); done
+display=":$n"
 Xvfb "$display" -screen 0 1600x1000x24 > /dev/null 2>&1 &
 xvfb=$!
 sleep 1

@@ -157,7 +157,7 @@ pub(crate) fn layout(arms: &[String], camera: Camera) -> Node {
             container(ContainerKind::Horizontal, vec![cell, side], &[0.56, 0.44]),
             below,
         ],
-        &[0.8, 0.2],
+        &[0.86, 0.14],
     )
 }
 

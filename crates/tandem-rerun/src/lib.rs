@@ -129,6 +129,8 @@ pub struct RerunRecorder {
     shoulder: rapier3d::math::Vector,
     /// The latest belief sample's time and action (a new action, or a pause, breaks the line).
     last_belief: Option<(f64, String)>,
+    /// The schedule's lanes in the latest plan.
+    lanes: Vec<Agent>,
     /// The first logging error, kept to report at the end (a recorder cannot fail a step).
     error: Option<String>,
 }
@@ -165,6 +167,7 @@ impl RerunRecorder {
             body: Default::default(),
             shoulder: rapier3d::math::Vector::ZERO,
             last_belief: None,
+            lanes: Vec::new(),
             error: None,
         }
     }
@@ -394,39 +397,43 @@ impl RerunRecorder {
             let r = self.rec.log_static(j.entity.as_str(), &j.transform(world));
             keep(&mut self.error, r);
         }
-        let looks = match looks::robot_looks(robot) {
-            Ok(l) => l,
-            Err(e) => {
-                keep(&mut self.error, Err::<(), _>(e));
-                return;
-            }
-        };
+        self.arm_meshes(robot, entity, frames);
+    }
+
+    /// Each link as it looks, and its collision shapes (hidden by the layout), in the link's
+    /// frame; a log line names the links drawn from their collision shapes and why.
+    fn arm_meshes(&mut self, robot: &tandem_sim::robot::RobotModel, entity: &str, frames: &str) {
+        let looks = looks::robot_looks(robot);
         let mut undrawn = Vec::new();
         let mut plain = Vec::new();
-        for (i, link) in looks.iter().enumerate() {
+        for (i, link) in looks.links.iter().enumerate() {
+            let urdf_name = &robot.urdf.links[i].name;
+            let frame = format!("{frames}{urdf_name}");
             if !link.from_visuals && !link.visual.is_empty() {
-                plain.push(robot.urdf.links[i].name.as_str());
+                plain.push(urdf_name.as_str());
             }
-            let name = link_name(i);
-            let link_name_urdf = &robot.urdf.links[i].name;
-            let link_entity = format!("{entity}/links/{link_name_urdf}");
+            let link_entity = format!("{entity}/links/{urdf_name}");
             let r = self.rec.log_static(
                 link_entity.as_str(),
-                &rr::CoordinateFrame::new(name.as_str()),
+                &rr::CoordinateFrame::new(frame.as_str()),
             );
             keep(&mut self.error, r);
             for (k, piece) in link.visual.iter().enumerate() {
-                self.mesh(&format!("{link_entity}/{k}"), piece, &name);
+                self.mesh(&format!("{link_entity}/{k}"), piece, &frame);
             }
             if link.collision.iter().any(Option::is_none) {
-                undrawn.push(name.clone());
+                undrawn.push(frame.clone());
             }
             for (k, piece) in link.collision.iter().flatten().enumerate() {
-                let at = format!("{entity}/collision/{link_name_urdf}/{k}");
-                self.mesh(&at, piece, &name);
+                let at = format!("{entity}/collision/{urdf_name}/{k}");
+                self.mesh(&at, piece, &frame);
             }
         }
-        let mut notes = Vec::new();
+        let mut notes: Vec<String> = looks
+            .unread
+            .iter()
+            .map(|e| format!("visual mesh not drawn, its link shows its collision shapes: {e}"))
+            .collect();
         if !plain.is_empty() {
             notes.push(format!(
                 "drawn from their collision shapes (no visual meshes): {}",
@@ -531,6 +538,18 @@ impl RerunRecorder {
             lane.labels.push(name.clone());
             lane.next_s += d + sigma;
         }
+        // A lane the plan leaves empty is cleared (its old boxes are not the plan any more).
+        for stale in self
+            .lanes
+            .iter()
+            .filter(|a| !lanes.iter().any(|l| l.agent == **a))
+        {
+            let r = self
+                .rec
+                .log(format!("schedule/{stale}"), &rr::Clear::flat());
+            keep(&mut self.error, r);
+        }
+        self.lanes = lanes.iter().map(|l| l.agent).collect();
         for l in lanes {
             let r = self.rec.log(
                 format!("schedule/{}", l.agent),

@@ -5,7 +5,7 @@
 
 use std::sync::{Arc, Mutex};
 
-use tandem_sim::robot::{LinkShape, RobotModel, Triangles, VisualGeometry};
+use tandem_sim::robot::{LinkShape, LinkVisual, RobotModel, Triangles, VisualGeometry};
 
 use crate::RecordError;
 
@@ -35,25 +35,28 @@ pub(crate) struct LinkLooks {
     pub collision: Vec<Option<Piece>>,
 }
 
+/// An arm's looks, and what could not be read (one line per mesh file; its link is drawn
+/// from its collision shapes).
+pub(crate) struct RobotLooks {
+    pub links: Vec<LinkLooks>,
+    pub unread: Vec<String>,
+}
+
 /// Every link of `robot`, in `urdf.links` order. Reading and simplifying the meshes takes
 /// 0.15 s for the UR5 (0.35 s for the Panda); a process that records many episodes of one
 /// robot (`tandem`'s default run, `compare --record-dir`) does it once: the looks are kept by
-/// the files they come from.
-pub(crate) fn robot_looks(robot: &RobotModel) -> Result<Arc<Vec<LinkLooks>>, RecordError> {
-    static SEEN: Mutex<Vec<(String, Arc<Vec<LinkLooks>>)>> = Mutex::new(Vec::new());
+/// the files they come from (the lock is held while loading, so threads recording at once
+/// wait for one load).
+pub(crate) fn robot_looks(robot: &RobotModel) -> Arc<RobotLooks> {
+    static SEEN: Mutex<Vec<(String, Arc<RobotLooks>)>> = Mutex::new(Vec::new());
     let key = looks_key(robot);
-    let seen = |key: &str| {
-        let seen = SEEN.lock().unwrap_or_else(|e| e.into_inner());
-        seen.iter().find(|(k, _)| k == key).map(|(_, l)| l.clone())
-    };
-    if let Some(looks) = seen(&key) {
-        return Ok(looks);
+    let mut seen = SEEN.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, looks)) = seen.iter().find(|(k, _)| *k == key) {
+        return looks.clone();
     }
-    let looks = Arc::new(load_looks(robot)?);
-    SEEN.lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .push((key, looks.clone()));
-    Ok(looks)
+    let looks = Arc::new(load_looks(robot));
+    seen.push((key, looks.clone()));
+    looks
 }
 
 /// What the looks are made from: the description, and the file every mesh it names was
@@ -67,30 +70,20 @@ fn looks_key(robot: &RobotModel) -> String {
     key
 }
 
-fn load_looks(robot: &RobotModel) -> Result<Vec<LinkLooks>, RecordError> {
-    robot
+fn load_looks(robot: &RobotModel) -> RobotLooks {
+    let mut unread = Vec::new();
+    let links = robot
         .visuals
         .iter()
         .zip(&robot.shapes)
         .map(|(visuals, shapes)| {
-            let mut visual = Vec::new();
-            for v in visuals {
-                let pieces: Vec<Piece> = match &v.geometry {
-                    VisualGeometry::Mesh { file, pose, scale } => {
-                        mesh_pieces(file, *scale, v.rgba)?
-                            .into_iter()
-                            .map(|p| placed(p, |x| pose.transform_point(x.into()).into()))
-                            .map(|p| placed_normals(p, |n| pose.rotation * n))
-                            .collect()
-                    }
-                    VisualGeometry::Shape(s) => {
-                        shape_piece(s, v.rgba.unwrap_or(DEFAULT_RGBA), true)
-                            .into_iter()
-                            .collect()
-                    }
-                };
-                visual.extend(pieces);
-            }
+            let mut visual = match link_visuals(visuals) {
+                Ok(pieces) => pieces,
+                Err(e) => {
+                    unread.push(e.0);
+                    Vec::new()
+                }
+            };
             simplify_link(&mut visual);
             // Without visuals the collision shapes are what the link looks like.
             let shown = visual.is_empty();
@@ -104,13 +97,39 @@ fn load_looks(robot: &RobotModel) -> Result<Vec<LinkLooks>, RecordError> {
                 .iter()
                 .map(|s| shape_piece(s, DEFAULT_RGBA, false))
                 .collect();
-            Ok(LinkLooks {
+            LinkLooks {
                 visual,
                 from_visuals: !shown,
                 collision,
-            })
+            }
         })
-        .collect()
+        .collect();
+    RobotLooks { links, unread }
+}
+
+/// A link's visuals as pieces in the link's frame, with normals from their placed faces.
+fn link_visuals(visuals: &[LinkVisual]) -> Result<Vec<Piece>, RecordError> {
+    let mut pieces = Vec::new();
+    for v in visuals {
+        match &v.geometry {
+            VisualGeometry::Mesh { file, pose, scale } => {
+                for p in mesh_pieces(file, *scale, v.rgba)? {
+                    // Every face its own corners, so that a corner's normal is its face's side
+                    // of a crease (welding joins the corners that agree again).
+                    let mut p = unindexed(&p);
+                    p.vertices
+                        .iter_mut()
+                        .for_each(|x| *x = pose.transform_point((*x).into()).into());
+                    p.normals = creased_normals(&p.vertices, &p.faces);
+                    pieces.push(p);
+                }
+            }
+            VisualGeometry::Shape(s) => {
+                pieces.extend(shape_piece(s, v.rgba.unwrap_or(DEFAULT_RGBA), true));
+            }
+        }
+    }
+    Ok(pieces)
 }
 
 /// A mesh file's pieces, one per material, scaled, in the mesh's own frame. A piece's colour
@@ -139,6 +158,8 @@ fn mesh_pieces(
         }
     }
     .map_err(|e| bad(&e))?;
+    // A mirroring scale turns the faces inside out: their winding is flipped back.
+    let mirrored = scale.iter().filter(|s| **s < 0.0).count() % 2 == 1;
     let mut pieces = Vec::new();
     for (i, mesh) in scene.meshes.iter().enumerate() {
         if mesh.faces.is_empty() {
@@ -150,23 +171,34 @@ fn mesh_pieces(
             .iter()
             .map(|v| [v[0] * scale[0], v[1] * scale[1], v[2] * scale[2]])
             .collect();
-        let normals = if mesh.normals.len() == vertices.len() {
-            mesh.normals.clone()
-        } else {
-            Vec::new()
-        };
-        let mut piece = Piece {
+        let faces = mesh
+            .faces
+            .iter()
+            .map(|f| if mirrored { [f[0], f[2], f[1]] } else { *f })
+            .collect();
+        pieces.push(Piece {
             vertices,
-            normals,
-            faces: mesh.faces.clone(),
+            normals: Vec::new(),
+            faces,
             rgba: diffuse.or(urdf_rgba).unwrap_or(DEFAULT_RGBA),
-        };
-        if piece.normals.is_empty() || scale.iter().any(|s| *s < 0.0) {
-            piece.normals = face_normals_at_vertices(&piece.vertices, &piece.faces);
-        }
-        pieces.push(piece);
+        });
     }
     Ok(pieces)
+}
+
+fn unindexed(p: &Piece) -> Piece {
+    let mut flat = Piece {
+        vertices: Vec::with_capacity(p.faces.len() * 3),
+        normals: Vec::new(),
+        faces: Vec::with_capacity(p.faces.len()),
+        rgba: p.rgba,
+    };
+    for f in &p.faces {
+        let base = flat.vertices.len() as u32;
+        flat.vertices.extend(f.map(|i| p.vertices[i as usize]));
+        flat.faces.push([base, base + 1, base + 2]);
+    }
+    flat
 }
 
 /// A primitive or a hull as a piece (its pose applied). `flat`: every triangle its own
@@ -182,34 +214,14 @@ fn shape_piece(shape: &LinkShape, rgba: [f32; 4], flat: bool) -> Option<Piece> {
             rgba,
         });
     }
-    let mut piece = Piece {
-        vertices: Vec::with_capacity(faces.len() * 3),
+    let mut piece = unindexed(&Piece {
+        vertices,
         normals: Vec::new(),
-        faces: Vec::with_capacity(faces.len()),
+        faces,
         rgba,
-    };
-    for f in &faces {
-        let base = piece.vertices.len() as u32;
-        piece.vertices.extend(f.map(|i| vertices[i as usize]));
-        piece.faces.push([base, base + 1, base + 2]);
-    }
+    });
     piece.normals = face_normals_at_vertices(&piece.vertices, &piece.faces);
     Some(piece)
-}
-
-fn placed(mut p: Piece, f: impl Fn([f32; 3]) -> [f32; 3]) -> Piece {
-    p.vertices.iter_mut().for_each(|v| *v = f(*v));
-    p
-}
-
-fn placed_normals(
-    mut p: Piece,
-    f: impl Fn(rapier3d::math::Vector) -> rapier3d::math::Vector,
-) -> Piece {
-    p.normals
-        .iter_mut()
-        .for_each(|n| *n = f((*n).into()).normalize_or_zero().into());
-    p
 }
 
 /// Area-weighted normals of the faces around each vertex.
@@ -226,6 +238,47 @@ fn face_normals_at_vertices(vertices: &[[f32; 3]], faces: &[[u32; 3]]) -> Vec<[f
     n.into_iter()
         .map(|v| v.normalize_or_zero().into())
         .collect()
+}
+
+/// Normals from the faces, smoothed between faces that meet at less than 45° (a cylinder's
+/// side) and kept sharp where they meet at more (its edge with its cap). The file's own
+/// normals are not used: mesh-loader moves COLLADA vertices by their nodes' transforms but not
+/// the normals, and a scale would bend them.
+fn creased_normals(vertices: &[[f32; 3]], faces: &[[u32; 3]]) -> Vec<[f32; 3]> {
+    use rapier3d::math::Vector;
+    use std::collections::HashMap;
+    let face_n: Vec<Vector> = faces
+        .iter()
+        .map(|f| {
+            let [a, b, c] = f.map(|i| Vector::from(vertices[i as usize]));
+            (b - a).cross(c - a)
+        })
+        .collect();
+    // The faces around each position (corners that coincide share them).
+    let mut around: HashMap<[u32; 3], Vec<usize>> = HashMap::new();
+    for (k, f) in faces.iter().enumerate() {
+        for i in f {
+            around
+                .entry(vertices[*i as usize].map(f32::to_bits))
+                .or_default()
+                .push(k);
+        }
+    }
+    let cos_crease = std::f32::consts::FRAC_PI_4.cos();
+    let mut normals = vec![[0.0; 3]; vertices.len()];
+    for (k, f) in faces.iter().enumerate() {
+        let own = face_n[k].normalize_or_zero();
+        for i in f {
+            let key = vertices[*i as usize].map(f32::to_bits);
+            let n: Vector = around[&key]
+                .iter()
+                .map(|j| face_n[*j])
+                .filter(|n| n.normalize_or_zero().dot(own) >= cos_crease)
+                .sum();
+            normals[*i as usize] = n.normalize_or(own).into();
+        }
+    }
+    normals
 }
 
 /// Simplifies a link's pieces to [`LINK_TRIANGLES`] in all, each in proportion to its share,
@@ -312,9 +365,25 @@ mod tests {
     #[test]
     fn the_ur5_is_drawn_from_its_visual_meshes_within_the_budget() {
         let robot = ur5();
-        let looks = robot_looks(&robot).unwrap();
+        let looks = robot_looks(&robot);
+        assert!(looks.unread.is_empty(), "{:?}", looks.unread);
+        let looks = &looks.links;
         let drawn: Vec<&LinkLooks> = looks.iter().filter(|l| l.from_visuals).collect();
         assert_eq!(drawn.len(), 7);
+        // The wrist's blue cap, as its COLLADA material has it (not the URDF's light grey).
+        let wrist_1 = robot.link_index("wrist_1_link").unwrap();
+        assert!(
+            looks[wrist_1]
+                .visual
+                .iter()
+                .any(|p| p.rgba == [0.25088, 0.34752, 0.4096, 1.0]),
+            "{:?}",
+            looks[wrist_1]
+                .visual
+                .iter()
+                .map(|p| p.rgba)
+                .collect::<Vec<_>>()
+        );
         let mut colours: Vec<[u8; 4]> = Vec::new();
         for (link, l) in looks.iter().enumerate() {
             let triangles: usize = l.visual.iter().map(|p| p.faces.len()).sum();
@@ -362,5 +431,56 @@ mod tests {
             }
         }
         assert!(colours.len() >= 3, "{colours:?}");
+    }
+
+    /// A tetrahedron as ASCII STL (faces wound outward).
+    const TETRA: &str = "solid t\nfacet normal 0 0 -1\nouter loop\nvertex 0 0 0\nvertex 0 0.1 0\nvertex 0.1 0 0\nendloop\nendfacet\nfacet normal 0 -1 0\nouter loop\nvertex 0 0 0\nvertex 0.1 0 0\nvertex 0 0 0.1\nendloop\nendfacet\nfacet normal -1 0 0\nouter loop\nvertex 0 0 0\nvertex 0 0 0.1\nvertex 0 0.1 0\nendloop\nendfacet\nfacet normal 1 1 1\nouter loop\nvertex 0.1 0 0\nvertex 0 0.1 0\nvertex 0 0 0.1\nendloop\nendfacet\nendsolid t\n";
+
+    /// Normals point out of the solid whatever the visual's scale (a mirroring one
+    /// included) and origin; a visual mesh that cannot be read leaves its link to its
+    /// collision shapes and says so, and the other links are drawn.
+    #[test]
+    fn normals_point_outward_and_an_unreadable_mesh_falls_back() {
+        let dir = std::env::temp_dir().join(format!("tandem-looks-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("t.stl"), TETRA).unwrap();
+        std::fs::write(dir.join("t.ply"), "ply\n").unwrap();
+        let link = |name: &str, visual: &str| {
+            format!(
+                r#"<link name="{name}"><visual><origin xyz="0.2 0 0" rpy="0 0.7 0"/><geometry>{visual}</geometry></visual>
+                <collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>"#
+            )
+        };
+        let urdf = format!(
+            r#"<robot name="t">{}{}{}
+            <joint name="j1" type="fixed"><parent link="a"/><child link="b"/></joint>
+            <joint name="j2" type="fixed"><parent link="a"/><child link="c"/></joint></robot>"#,
+            link("a", r#"<mesh filename="t.stl" scale="-1 2 1"/>"#),
+            link("b", r#"<mesh filename="t.ply"/>"#),
+            link("c", r#"<mesh filename="t.stl"/>"#),
+        );
+        std::fs::write(dir.join("t.urdf"), urdf).unwrap();
+        let robot = RobotModel::load(&dir.join("t.urdf"), &Default::default()).unwrap();
+        let looks = load_looks(&robot);
+        assert_eq!(looks.unread.len(), 1, "{:?}", looks.unread);
+        assert!(looks.unread[0].contains("t.ply"), "{:?}", looks.unread);
+        let [a, b, c] = [0, 1, 2].map(|i| &looks.links[i]);
+        assert!(a.from_visuals && c.from_visuals && !b.from_visuals);
+        assert!(!b.visual.is_empty(), "b shows its collision box");
+        for l in [a, c] {
+            let p = &l.visual[0];
+            let n = p.vertices.len() as f32;
+            let centre = p.vertices.iter().fold([0.0; 3], |s, v| {
+                [s[0] + v[0] / n, s[1] + v[1] / n, s[2] + v[2] / n]
+            });
+            for f in &p.faces {
+                for i in f {
+                    let (v, nrm) = (p.vertices[*i as usize], p.normals[*i as usize]);
+                    let out: f32 = (0..3).map(|k| (v[k] - centre[k]) * nrm[k]).sum();
+                    assert!(out > 0.0, "a normal points into the solid: {v:?} {nrm:?}");
+                }
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -354,21 +354,23 @@ fn a_recording_opens_with_its_layout() {
         );
     }
     assert!(layout.view_with("TextLog", &["$origin"]).is_some());
-    // What the views name is there (a renamed entity would leave a view empty).
+    // What the views show has data over time (a series' style is static: it does not count;
+    // a renamed entity would leave a view empty).
     for (_, _, contents) in layout.views.values() {
         for q in contents {
-            let path = q
-                .trim_start_matches(['+', '-', ' '])
-                .trim_start_matches('/');
+            if q.starts_with('-') || q.starts_with('$') {
+                continue; // exclusions; the view's origin
+            }
+            let path = q.trim_start_matches(['+', ' ']).trim_start_matches('/');
             let path = path.trim_end_matches("/**");
-            if path.starts_with('$') || path.contains("contact_force") {
-                continue; // $origin; contacts happen only in some episodes
+            // Only with several arms; only in an episode with a contact.
+            if path.ends_with("arm_separation_m") || path.ends_with("contact_force_n") {
+                continue;
             }
             assert!(
-                recorded
-                    .keys()
-                    .any(|e| e == path || e.starts_with(&format!("{path}/"))),
-                "a view asks for `{q}`, which the recording does not have"
+                recorded.iter().any(|(e, range)| range.is_some()
+                    && (e == path || e.starts_with(&format!("{path}/")))),
+                "a view asks for `{q}`, which the recording has no data for"
             );
         }
     }
@@ -437,8 +439,9 @@ fn series_are_drawn_as_what_they_are() {
         .iter()
         .filter(|a| a.agent == tandem_cosim::Agent::Human)
         .count();
+    // ... and only about there (a pause or two within an action besides).
     assert!(
-        human >= 2 && breaks + 1 >= human,
+        human >= 2 && breaks + 1 >= human && breaks <= 3 * human,
         "{breaks} breaks, {human} actions"
     );
 }
