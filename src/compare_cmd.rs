@@ -16,7 +16,7 @@ use crate::progress::Progress;
 use crate::shard::{self, Shard};
 use crate::UsageError;
 
-pub const WORKERS: [&str; 4] = WorkerProfile::PRESETS;
+pub const WORKERS: [&str; 5] = WorkerProfile::PRESETS;
 pub const PLANNERS: [Planner; 3] = Planner::ALL;
 
 /// One job of the sweep, in the sweep's fixed order.
@@ -73,11 +73,13 @@ pub struct Row {
     pub exceedances: usize,
     pub max_force_fraction: f64,
     /// The episode's predictions of the human's remaining time: how many, Σ|error|, Σ error,
-    /// how many within 3σ, how many made while the action was named right.
+    /// how many within 3σ, Σ of the interval's half-width 3σ, how many made while the action
+    /// was named right.
     pub predictions: usize,
     pub abs_error_sum_s: f64,
     pub error_sum_s: f64,
     pub within_3_sigma: usize,
+    pub half_width_sum_s: f64,
     pub recognised: usize,
     /// With several robots: the closest two arms came (m; empty with one), and the starts
     /// held back because two arms' paths would meet.
@@ -111,6 +113,7 @@ impl Row {
             abs_error_sum_s: p.iter().map(|q| (q.predicted_s - q.true_s).abs()).sum(),
             error_sum_s: p.iter().map(|q| q.predicted_s - q.true_s).sum(),
             within_3_sigma: p.iter().filter(|q| q.within_3_sigma()).count(),
+            half_width_sum_s: p.iter().map(|q| 3.0 * q.sigma_s).sum(),
             recognised: p.iter().filter(|q| q.recognised_correctly).count(),
             min_arm_separation_m: r.safety.min_arm_separation_m,
             arm_path_waits: r.safety.arm_path_waits,

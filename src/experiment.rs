@@ -65,9 +65,9 @@ pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError
         Shard::ALL,
         &Progress::new("episodes", Shard::ALL),
     )?;
-    let (cells, pairs, calibration) = crate::stats::summarise(&rows);
+    let summary = crate::stats::summarise(&rows);
     println!();
-    crate::stats::print_table(&cells, &pairs, &calibration, seeds);
+    crate::stats::print_table(&summary, seeds);
     println!("(More seeds: `tandem compare --seeds 100`. One episode: `tandem run --worker lazy --planner robust --seed 3`.)");
     Ok(())
 }

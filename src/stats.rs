@@ -2,8 +2,11 @@
 //! differences, calibration. The same rows give the same bytes, whether they were computed in
 //! this process or read back from shard files.
 
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
 use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, StudentsT};
+use statrs::statistics::{Data, OrderStatistics};
 use tandem_cosim::Planner;
 
 use crate::compare_cmd::{Row, PLANNERS, WORKERS};
@@ -11,6 +14,8 @@ use crate::UsageError;
 
 /// A paired difference smaller than this is a tie, seconds.
 const TIE_S: f64 = 1e-3;
+/// Resamples of the seeds for a bootstrap interval.
+const BOOTSTRAP: usize = 2_000;
 
 /// One worker × planner cell.
 #[derive(Debug, Clone, Serialize)]
@@ -24,6 +29,11 @@ pub struct Cell {
     pub std_s: f64,
     /// 95% confidence interval of the mean (Student's t).
     pub ci95_s: [f64; 2],
+    /// The tail: the 90th and 95th percentiles (Hyndman and Fan's type 8, median-unbiased)
+    /// and the worst episode.
+    pub p90_s: f64,
+    pub p95_s: f64,
+    pub max_s: f64,
     pub incomplete: usize,
     pub failed_actions: usize,
     pub conflicts: usize,
@@ -96,6 +106,19 @@ pub struct Paired {
     pub losses: usize,
 }
 
+/// The tail of planner a against planner b on the same seeds: P95(a) − P95(b), with a 95%
+/// percentile interval from resampling the seeds (pairs kept together).
+#[derive(Debug, Clone, Serialize)]
+pub struct PairedTail {
+    pub worker: String,
+    pub a: String,
+    pub b: String,
+    pub n: usize,
+    pub p95_diff_s: f64,
+    pub ci95_s: [f64; 2],
+    pub resamples: usize,
+}
+
 /// How well the belief predicted what remained of the human's current action (over every
 /// plan made while the human was busy, in the robust planner's episodes).
 #[derive(Debug, Clone, Serialize)]
@@ -106,8 +129,10 @@ pub struct Calibration {
     pub mean_abs_error_s: f64,
     /// Mean predicted − true (negative: the belief expects the human to finish too soon).
     pub mean_error_s: f64,
-    /// Fraction of predictions whose truth lies within t̄ ± 3σ.
+    /// Fraction of predictions whose truth lies within t̄ ± 3σ, the robust planner's interval,
+    /// and that interval's mean half-width 3σ, seconds.
     pub within_3_sigma: f64,
+    pub mean_half_width_s: f64,
     /// Fraction made while the belief named the human's action correctly.
     pub recognised: f64,
 }
@@ -116,6 +141,7 @@ pub struct Calibration {
 struct Output<'a> {
     cells: &'a [Cell],
     paired: &'a [Paired],
+    paired_p95: &'a [PairedTail],
     calibration: &'a [Calibration],
     #[serde(skip_serializing_if = "Option::is_none")]
     wall_s: Option<f64>,
@@ -140,6 +166,11 @@ pub fn mean_ci(x: &[f64]) -> (f64, f64, [f64; 2]) {
     (mean, sd, [mean - half, mean + half])
 }
 
+/// The `tau` quantile of `x` (type 8; NaN for no data).
+pub fn quantile(x: &[f64], tau: f64) -> f64 {
+    Data::new(x.to_vec()).quantile(tau)
+}
+
 pub fn cell(worker: &str, planner: Planner, rows: &[&Row]) -> Cell {
     let times: Vec<f64> = rows.iter().map(|r| r.completion_s).collect();
     let (mean, sd, ci) = mean_ci(&times);
@@ -150,6 +181,9 @@ pub fn cell(worker: &str, planner: Planner, rows: &[&Row]) -> Cell {
         mean_s: mean,
         std_s: sd,
         ci95_s: ci,
+        p90_s: quantile(&times, 0.90),
+        p95_s: quantile(&times, 0.95),
+        max_s: times.iter().copied().fold(f64::NAN, f64::max),
         incomplete: rows.iter().filter(|r| !r.completed).count(),
         failed_actions: rows.iter().map(|r| r.failed_actions).sum(),
         conflicts: rows.iter().map(|r| r.conflicts).sum(),
@@ -157,15 +191,56 @@ pub fn cell(worker: &str, planner: Planner, rows: &[&Row]) -> Cell {
     }
 }
 
-fn paired(rows: &[Row], worker: &str, a: Planner, b: Planner) -> Paired {
+/// The completion times of planners a and b on the seeds both ran, in a's row order.
+fn pairs(rows: &[Row], worker: &str, a: Planner, b: Planner) -> Vec<(f64, f64)> {
     let of = |p: Planner| {
         rows.iter()
             .filter(move |r| r.worker == worker && r.planner == p.name())
     };
     let b_time: std::collections::HashMap<u64, f64> =
         of(b).map(|r| (r.seed, r.completion_s)).collect();
-    let diffs: Vec<f64> = of(a)
-        .filter_map(|r| Some(r.completion_s - b_time.get(&r.seed)?))
+    of(a)
+        .filter_map(|r| Some((r.completion_s, *b_time.get(&r.seed)?)))
+        .collect()
+}
+
+fn paired_tail(rows: &[Row], worker: &str, a: Planner, b: Planner) -> PairedTail {
+    let pairs = pairs(rows, worker, a, b);
+    let p95 = |picked: &[usize]| {
+        let (x, y): (Vec<f64>, Vec<f64>) = picked.iter().map(|i| pairs[*i]).unzip();
+        quantile(&x, 0.95) - quantile(&y, 0.95)
+    };
+    // The resamples' generator is fixed by the worker and the planners: the same rows give
+    // the same interval, in one process or merged from shards.
+    let stream = format!("{worker}/{a}/{b}")
+        .bytes()
+        .fold(0xcbf2_9ce4_8422_2325_u64, |h, c| {
+            (h ^ c as u64).wrapping_mul(0x100_0000_01b3)
+        });
+    let mut rng = ChaCha8Rng::seed_from_u64(stream);
+    let n = pairs.len();
+    let mut boot: Vec<f64> = (0..if n > 1 { BOOTSTRAP } else { 0 })
+        .map(|_| {
+            let picked: Vec<usize> = (0..n).map(|_| rng.random_range(0..n)).collect();
+            p95(&picked)
+        })
+        .collect();
+    boot.sort_by(f64::total_cmp);
+    PairedTail {
+        worker: worker.into(),
+        a: a.to_string(),
+        b: b.to_string(),
+        n,
+        p95_diff_s: p95(&(0..n).collect::<Vec<_>>()),
+        ci95_s: [quantile(&boot, 0.025), quantile(&boot, 0.975)],
+        resamples: boot.len(),
+    }
+}
+
+fn paired(rows: &[Row], worker: &str, a: Planner, b: Planner) -> Paired {
+    let diffs: Vec<f64> = pairs(rows, worker, a, b)
+        .iter()
+        .map(|(x, y)| x - y)
         .collect();
     let (mean, _, ci) = mean_ci(&diffs);
     Paired {
@@ -195,15 +270,25 @@ fn calibration(rows: &[Row], worker: &str) -> Calibration {
         mean_abs_error_s: mean(|r| r.abs_error_sum_s),
         mean_error_s: mean(|r| r.error_sum_s),
         within_3_sigma: mean(|r| r.within_3_sigma as f64),
+        mean_half_width_s: mean(|r| r.half_width_sum_s),
         recognised: mean(|r| r.recognised as f64),
     }
 }
 
-/// The cells, the paired comparisons (robust vs baseline, robust vs adaptive) and the
-/// calibration, per worker.
-pub fn summarise(rows: &[Row]) -> (Vec<Cell>, Vec<Paired>, Vec<Calibration>) {
+/// A sweep's statistics.
+pub struct Summary {
+    pub cells: Vec<Cell>,
+    pub paired: Vec<Paired>,
+    pub paired_p95: Vec<PairedTail>,
+    pub calibration: Vec<Calibration>,
+}
+
+/// The cells, the paired comparisons of means and of P95 (robust vs baseline, robust vs
+/// adaptive) and the calibration, per worker.
+pub fn summarise(rows: &[Row]) -> Summary {
     let mut cells = Vec::new();
     let mut pairs = Vec::new();
+    let mut tails = Vec::new();
     let mut calib = Vec::new();
     for w in WORKERS {
         for p in PLANNERS {
@@ -213,29 +298,37 @@ pub fn summarise(rows: &[Row]) -> (Vec<Cell>, Vec<Paired>, Vec<Calibration>) {
                 .collect();
             cells.push(cell(w, p, &rs));
         }
-        pairs.push(paired(rows, w, Planner::Robust, Planner::Baseline));
-        pairs.push(paired(rows, w, Planner::Robust, Planner::Adaptive));
+        for b in [Planner::Baseline, Planner::Adaptive] {
+            pairs.push(paired(rows, w, Planner::Robust, b));
+            tails.push(paired_tail(rows, w, Planner::Robust, b));
+        }
         calib.push(calibration(rows, w));
     }
-    (cells, pairs, calib)
+    Summary {
+        cells,
+        paired: pairs,
+        paired_p95: tails,
+        calibration: calib,
+    }
 }
 
 /// Prints the summary of a whole sweep's rows: the table, or the JSON (`wall_s` only when
 /// given).
 pub fn report(rows: &[Row], seeds: u64, json: bool, wall_s: Option<f64>) -> Result<(), UsageError> {
-    let (cells, pairs, calib) = summarise(rows);
+    let summary = summarise(rows);
     if json {
         let out = Output {
-            cells: &cells,
-            paired: &pairs,
-            calibration: &calib,
+            cells: &summary.cells,
+            paired: &summary.paired,
+            paired_p95: &summary.paired_p95,
+            calibration: &summary.calibration,
             wall_s,
         };
         let text = serde_json::to_string(&out).map_err(|e| UsageError(e.to_string()))?;
         println!("{text}");
         return Ok(());
     }
-    print_table(&cells, &pairs, &calib, seeds);
+    print_table(&summary, seeds);
     if let Some(wall) = wall_s {
         println!("({wall:.1} s wall)");
     }
@@ -249,11 +342,23 @@ pub const PAPER: [(&str, f64, f64); 3] = [
     ("slacking", 17.06, 19.52),
 ];
 
-pub fn print_table(cells: &[Cell], pairs: &[Paired], calib: &[Calibration], seeds: u64) {
+pub fn print_table(summary: &Summary, seeds: u64) {
+    let (cells, pairs, calib) = (&summary.cells, &summary.paired, &summary.calibration);
     println!("Completion time, {seeds} seeds per cell (the same seeds in every cell):");
     println!(
-        "  {:<10} {:<9} {:>8} {:>7} {:>19} {:>5} {:>7} {:>9}  {:>6}",
-        "worker", "planner", "mean s", "std s", "95% CI s", "incl.", "failed", "conflicts", "paper"
+        "  {:<10} {:<9} {:>8} {:>7} {:>19} {:>7} {:>7} {:>7} {:>5} {:>7} {:>9}  {:>6}",
+        "worker",
+        "planner",
+        "mean s",
+        "std s",
+        "95% CI s",
+        "P90 s",
+        "P95 s",
+        "max s",
+        "compl",
+        "failed",
+        "conflicts",
+        "paper"
     );
     for c in cells {
         let paper = PAPER
@@ -266,13 +371,16 @@ pub fn print_table(cells: &[Cell], pairs: &[Paired], calib: &[Calibration], seed
             })
             .map_or("—".to_string(), |x| format!("{x:.2}"));
         println!(
-            "  {:<10} {:<9} {:>8.2} {:>7.2}     [{:>6.2}, {:>6.2}] {:>5} {:>7} {:>9}  {:>6}",
+            "  {:<10} {:<9} {:>8.2} {:>7.2}     [{:>6.2}, {:>6.2}] {:>7.2} {:>7.2} {:>7.2} {:>5} {:>7} {:>9}  {:>6}",
             c.worker,
             c.planner,
             c.mean_s,
             c.std_s,
             c.ci95_s[0],
             c.ci95_s[1],
+            c.p90_s,
+            c.p95_s,
+            c.max_s,
             c.n - c.incomplete,
             c.failed_actions,
             c.conflicts,
@@ -339,15 +447,23 @@ pub fn print_table(cells: &[Cell], pairs: &[Paired], calib: &[Calibration], seed
             p.worker, p.a, p.b, p.mean_diff_s, p.ci95_s[0], p.ci95_s[1], p.wins, p.ties, p.losses
         );
     }
+    println!("Paired tails (P95 of a − P95 of b, same seeds; 95% interval from {BOOTSTRAP} resamples of the seeds):");
+    for p in &summary.paired_p95 {
+        println!(
+            "  {:<10} {} − {:<9} {:>+7.2} s  95% CI [{:>+6.2}, {:>+6.2}]",
+            p.worker, p.a, p.b, p.p95_diff_s, p.ci95_s[0], p.ci95_s[1]
+        );
+    }
     println!("Prediction of the human's remaining time (robust planner's episodes):");
     for c in calib {
         println!(
-            "  {:<10} {:>5} predictions  mean |error| {:.2} s  mean error {:+.2} s  truth within 3σ {:>5.1}%  action named right {:>5.1}%",
+            "  {:<10} {:>5} predictions  mean |error| {:.2} s  mean error {:+.2} s  truth within 3σ {:>5.1}% (mean 3σ {:.2} s)  action named right {:>5.1}%",
             c.worker,
             c.predictions,
             c.mean_abs_error_s,
             c.mean_error_s,
             100.0 * c.within_3_sigma,
+            c.mean_half_width_s,
             100.0 * c.recognised
         );
     }

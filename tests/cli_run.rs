@@ -74,7 +74,7 @@ fn bad_run_options_are_refused() {
     let out = tandem(&["run", "--worker", "sleepy"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr)
-        .contains("unknown worker `sleepy` (known: efficient, lazy, slacking, natural)"));
+        .contains("unknown worker `sleepy` (known: efficient, lazy, slacking, natural, tiring)"));
     let out = tandem(&["run", "--planner", "greedy"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown planner `greedy`"));
@@ -93,25 +93,31 @@ fn compare_gives_every_cell_with_an_interval() {
     ]);
     let v = json_of(&out);
     let cells = v["cells"].as_array().unwrap();
-    assert_eq!(cells.len(), 12, "four workers x three planners");
+    assert_eq!(cells.len(), 15, "five workers x three planners");
     for c in cells {
         assert_eq!(c["n"], 2);
+        let f = |k: &str| c[k].as_f64().unwrap();
         let (lo, mean, hi) = (
             c["ci95_s"][0].as_f64().unwrap(),
-            c["mean_s"].as_f64().unwrap(),
+            f("mean_s"),
             c["ci95_s"][1].as_f64().unwrap(),
         );
         assert!(lo <= mean && mean <= hi, "{c}");
+        // The tail: between the mean and the worst of two episodes, in order.
+        assert!(
+            mean <= f("p90_s") && f("p90_s") <= f("p95_s") && f("p95_s") <= f("max_s"),
+            "{c}"
+        );
     }
     // One row per episode (after the header), between the file's `#` lines.
     let text = std::fs::read_to_string(&csv).unwrap();
     let rows: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
-    assert_eq!(rows.len(), 1 + 24);
+    assert_eq!(rows.len(), 1 + 30);
     assert!(rows[0].starts_with("job,worker,planner,seed,completed,completion_s"));
     // Paired comparisons: robust against baseline and against adaptive, per worker, counting
     // every seed once.
     let paired = v["paired"].as_array().unwrap();
-    assert_eq!(paired.len(), 8);
+    assert_eq!(paired.len(), 10);
     for p in paired {
         let n = p["wins"].as_u64().unwrap()
             + p["ties"].as_u64().unwrap()
@@ -119,7 +125,19 @@ fn compare_gives_every_cell_with_an_interval() {
         assert_eq!(n, p["n"].as_u64().unwrap(), "{p}");
         assert_eq!(p["a"], "robust");
     }
-    assert_eq!(v["calibration"].as_array().unwrap().len(), 4);
+    // The tails' paired differences, each with its bootstrap interval around it.
+    let tails = v["paired_p95"].as_array().unwrap();
+    assert_eq!(tails.len(), 10);
+    for p in tails {
+        let d = p["p95_diff_s"].as_f64().unwrap();
+        let (lo, hi) = (
+            p["ci95_s"][0].as_f64().unwrap(),
+            p["ci95_s"][1].as_f64().unwrap(),
+        );
+        assert!(lo <= hi && p["resamples"] == 2000, "{p}");
+        assert!(d.is_finite(), "{p}");
+    }
+    assert_eq!(v["calibration"].as_array().unwrap().len(), 5);
     // Same arguments, same bytes (wall-clock figures only with --timing).
     assert!(v.get("wall_s").is_none());
     let again = tandem(&["compare", "--seeds", "2", "--json"]);

@@ -4,7 +4,8 @@
 //! Every worker moves like the *reference person* ([`reference_motor`]), rescaled by its own β
 //! for each action: `efficient` stays near the reference tempo, `lazy` is 2–3× slower on every
 //! action, `slacking` is efficient but stops for several seconds in the middle of one stroke
-//! early in the task. `natural` is not a sigma-lognormal mover at all: minimum-jerk reaches
+//! early in the task, `tiring` is efficient for two actions and then, without warning, 2–2.6×
+//! slower for the rest. `natural` is not a sigma-lognormal mover at all: minimum-jerk reaches
 //! that undershoot and end with a corrective sub-movement, with physiological tremor. The
 //! planner's nominal model is fitted to demonstrations, never read from here. A custom worker
 //! is the same description with other numbers (see [`WorkerProfile`]). Every draw comes from
@@ -73,6 +74,15 @@ pub struct IdleSpec {
     pub duration_s: [f64; 2],
 }
 
+/// A change of pace without warning: from the `after`-th action on (0-based, in the order the
+/// worker does them), S_t is drawn from `tempo` instead.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaceChange {
+    pub after: usize,
+    pub tempo: [f64; 2],
+}
+
 /// How a worker deviates from the nominal model. Ranges are `[low, high]`, drawn uniformly
 /// per action.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -88,6 +98,8 @@ pub struct WorkerProfile {
     pub delay_s: [f64; 2],
     #[serde(default)]
     pub idle: Option<IdleSpec>,
+    #[serde(default)]
+    pub pace_change: Option<PaceChange>,
     /// Standard deviation of the observation noise on the hand position, metres.
     #[serde(default = "default_noise")]
     pub noise_m: f64,
@@ -111,6 +123,7 @@ impl WorkerProfile {
             jitter: 0.02,
             delay_s: [0.0, 0.05],
             idle: None,
+            pace_change: None,
             noise_m: 0.001,
             motion: Motion::Lognormal,
         }
@@ -146,16 +159,29 @@ impl WorkerProfile {
         }
     }
 
-    /// The presets' names.
-    pub const PRESETS: [&'static str; 4] = ["efficient", "lazy", "slacking", "natural"];
+    /// Efficient for two actions, then 2–2.6× slower for the rest, without warning: the
+    /// model cannot foresee it, the adapter has to notice it.
+    pub fn tiring() -> WorkerProfile {
+        WorkerProfile {
+            pace_change: Some(PaceChange {
+                after: 2,
+                tempo: [2.0, 2.6],
+            }),
+            ..WorkerProfile::efficient()
+        }
+    }
 
-    /// A preset by name: `efficient`, `lazy`, `slacking` or `natural`.
+    /// The presets' names.
+    pub const PRESETS: [&'static str; 5] = ["efficient", "lazy", "slacking", "natural", "tiring"];
+
+    /// A preset by name: `efficient`, `lazy`, `slacking`, `natural` or `tiring`.
     pub fn named(name: &str) -> Option<WorkerProfile> {
         match name {
             "efficient" => Some(WorkerProfile::efficient()),
             "lazy" => Some(WorkerProfile::lazy()),
             "slacking" => Some(WorkerProfile::slacking()),
             "natural" => Some(WorkerProfile::natural()),
+            "tiring" => Some(WorkerProfile::tiring()),
             _ => None,
         }
     }
@@ -172,6 +198,9 @@ impl WorkerProfile {
             }
         };
         range("tempo", self.tempo, 0.1)?;
+        if let Some(p) = &self.pace_change {
+            range("pace_change.tempo", p.tempo, 0.1)?;
+        }
         range("delay_s", self.delay_s, 0.0)?;
         for (name, v) in [("jitter", self.jitter), ("noise_m", self.noise_m)] {
             if !(v.is_finite() && v >= 0.0) {
@@ -220,6 +249,7 @@ impl WorkerProfile {
 /// jitter = 0.03               # S_t spread between the axes
 /// delay_s = [0.1, 0.3]        # s_t before each stroke
 /// idle = { action = [2, 3], duration_s = [3.0, 6.0] }
+/// pace_change = { after = 2, tempo = [2.0, 2.6] }   # from the third action on
 /// noise_m = 0.002             # observation noise
 /// ```
 pub fn workers_from_toml(
@@ -325,7 +355,11 @@ impl Worker {
 
     /// Performs the next action, starting at `start_s`.
     pub fn perform(&mut self, at: &ActionGeometry, start_s: f64) -> Performance {
-        let tempo = uniform(&mut self.rng, self.profile.tempo);
+        let tempo = match self.profile.pace_change {
+            Some(p) if self.done >= p.after => p.tempo,
+            _ => self.profile.tempo,
+        };
+        let tempo = uniform(&mut self.rng, tempo);
         let jitter = Normal::new(0.0, self.profile.jitter.max(1e-12)).expect("validated jitter");
         let beta: [Beta; 2] = std::array::from_fn(|_| Beta {
             time_scale: (tempo + jitter.sample(&mut self.rng)).max(0.05),

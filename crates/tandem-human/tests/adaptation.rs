@@ -13,6 +13,7 @@ fn fixed_tempo(s: f64) -> WorkerProfile {
         jitter: 0.0,
         delay_s: [0.0, 0.0],
         idle: None,
+        pace_change: None,
         noise_m: 0.001,
         motion: Motion::Lognormal,
     }

@@ -59,6 +59,16 @@ fn tempo_follows_the_profile() {
         for r in ratios(&shift(WorkerProfile::lazy(), seed)) {
             assert!((1.95..3.1).contains(&r), "lazy seed {seed}: {r}");
         }
+        // Efficient for two actions, then slower without warning.
+        let tiring = ratios(&shift(WorkerProfile::tiring(), seed));
+        assert!(
+            tiring[..2].iter().all(|r| (0.9..1.15).contains(r)),
+            "tiring seed {seed}: {tiring:?}"
+        );
+        assert!(
+            tiring[2..].iter().all(|r| (1.95..2.7).contains(r)),
+            "tiring seed {seed}: {tiring:?}"
+        );
     }
 }
 
