@@ -125,6 +125,8 @@ pub struct Belief<'a> {
     recognizer: Option<Recognizer>,
     adapter: Adapter,
     estimator: Estimator,
+    /// The robust planner's intervals, calibrated from the belief's own predictions.
+    pub(crate) calibration: crate::calibrate::Calibrator,
     current: Option<Current>,
     objects: Objects,
     last_estimate: Option<Estimate>,
@@ -163,6 +165,7 @@ impl<'a> Belief<'a> {
             recognizer: None,
             adapter: Adapter::new(2, AdaptConfig::default()),
             estimator: Estimator::new(EstimatorConfig::default(), seed.belief()),
+            calibration: Default::default(),
             current: None,
             objects: Objects {
                 seen: start.clone(),
@@ -576,6 +579,7 @@ impl<'a> Belief<'a> {
             self.releasing = None;
             self.current = None;
             let _ = self.progress.abandon(tree, c);
+            self.calibration.forget(c);
             return Some(Noticed::HumanGaveUp(c));
         };
         self.releasing = None;
@@ -583,8 +587,10 @@ impl<'a> Belief<'a> {
         if a != c {
             let _ = self.progress.abandon(tree, c);
             let _ = self.progress.start(tree, a, Agent::Human);
+            self.calibration.forget(c);
         }
         let _ = self.progress.finish(tree, a);
+        self.calibration.finished(a, t);
         let o = layout.object[a.0];
         self.objects.rest[o] = self.objects.seen[o];
         Some(Noticed::HumanFinished(a))

@@ -64,7 +64,8 @@ pub(crate) struct Log {
     pub failures: Failures,
     /// (time, action) of each first recognition, scored against the truth afterwards.
     pub recognitions: Vec<(f64, ActionId)>,
-    pub predictions: Vec<(f64, ActionId, f64, f64)>,
+    /// (time, action, remaining s, σ s, the robust planner's half-width then, s).
+    pub predictions: Vec<(f64, ActionId, f64, f64, f64)>,
     /// Per robot: the action under way, the duration the planner gave it, and when it
     /// started; then the estimate of every robot action that was placed, by robot.
     pub robot_estimate: Vec<Option<(ActionId, Option<f64>, f64)>>,
@@ -143,7 +144,7 @@ impl<'a> Decider<'a> {
 
     /// The belief's predictions of the human so far: (time, action, remaining s, σ s), four
     /// a second.
-    pub fn predictions(&self) -> &[(f64, ActionId, f64, f64)] {
+    pub fn predictions(&self) -> &[(f64, ActionId, f64, f64, f64)] {
         &self.log.predictions
     }
 
@@ -230,9 +231,14 @@ impl<'a> Decider<'a> {
         if t >= m.next_scoring {
             m.next_scoring = t + PREDICTION_PERIOD_S;
             let e = self.belief.estimate_with(&mut m.scoring, t);
+            // Scored against the truth afterwards, with the interval the robust planner
+            // would guard against now; and by the belief itself, once it sees the action end.
+            let half_width = self.belief.calibration.half_width(e.remaining_sigma_s);
             self.log
                 .predictions
-                .push((t, a, e.remaining_s, e.remaining_sigma_s));
+                .push((t, a, e.remaining_s, e.remaining_sigma_s, half_width));
+            let c = &mut self.belief.calibration;
+            c.predicted(a, t, e.remaining_s, e.remaining_sigma_s);
         }
         let Some(period) = recorder.belief_period_s() else {
             return;

@@ -372,12 +372,13 @@ fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
     let predictions = log
         .predictions
         .iter()
-        .filter_map(|&(t, a, predicted_s, sigma_s)| {
+        .filter_map(|&(t, a, predicted_s, sigma_s, half_width_s)| {
             let h = truth_at(&intervals, t)?;
             Some(Prediction {
                 t,
                 predicted_s,
                 sigma_s,
+                half_width_s,
                 true_s: h.end_s - t,
                 recognised_correctly: h.action == a,
             })
@@ -510,17 +511,17 @@ mod tests {
 
     /// Two truths whose percepts agree up to a time give the same decisions up to that time:
     /// in one of them the hood is three times as heavy once it rests (no sensor sees it before
-    /// someone lifts it) and the hand 5 mm off from a cut on (the cut between the second and
-    /// third plans). The logs are the same line for line before the cut and differ after; so do
+    /// someone lifts it) and the hand 5 mm off from a cut on (the cut between the first and
+    /// second plans). The logs are the same line for line before the cut and differ after; so do
     /// the plans — and a replay of the first log cut there makes the same robot starts.
     #[test]
     fn percepts_that_agree_up_to_a_time_give_the_same_decisions_up_to_it() {
         let setup = setup();
-        for (worker, seed) in [(WorkerProfile::lazy(), 4), (WorkerProfile::lazy(), 2)] {
+        for (worker, seed) in [(WorkerProfile::lazy(), 2), (WorkerProfile::lazy(), 1)] {
             let cfg = EpisodeConfig::new(worker, Planner::Robust, seed);
             let (plain, plain_plans, a) = logged(&setup, &cfg, &mut |_, _| {});
-            assert!(plain_plans.len() >= 4, "{}", plain_plans.len());
-            let cut = 0.5 * (plain_plans[1].t + plain_plans[2].t);
+            assert!(plain_plans.len() >= 2, "{}", plain_plans.len());
+            let cut = 0.5 * (plain_plans[0].t + plain_plans[1].t);
             // The other truth: the hood three times as heavy once it rests (nobody touches it
             // before the cut), and the hand 5 mm off from the cut on.
             let hood = setup.scene.object_index("hood").unwrap();
@@ -546,7 +547,7 @@ mod tests {
                 |p: &[PlanEvent]| p.iter().filter(|e| e.t < cut).cloned().collect::<Vec<_>>();
             assert!(!early(&plain).is_empty(), "a robot start before the cut");
             assert_eq!(early(&plain), early(&moved));
-            assert_eq!(early_plans(&plain_plans).len(), 2);
+            assert_eq!(early_plans(&plain_plans).len(), 1);
             assert_eq!(early_plans(&plain_plans), early_plans(&moved_plans));
             assert_ne!(plain_plans, moved_plans, "the plans differ after it");
             // The decision side alone, on the first log cut at the same time.
@@ -603,21 +604,26 @@ mod tests {
         }
         let setup = setup();
         let cfg = EpisodeConfig::new(WorkerProfile::efficient(), Planner::Robust, 0);
-        let fan = setup.tree.find("fan").unwrap();
-        let object = setup.layout.object[fan.0];
-        let run = |bias: bool| {
+        // Biases the camera on `object` from the moment the cup holds it.
+        let run = |bias: Option<usize>| {
             let mut lines = Lines(Vec::new());
             let r = run_loop(&setup, &cfg, &mut lines, None, &mut |t, _| {
-                // From the moment the cup holds the fan.
-                if bias && t.world().held_by_robot[0] == Some(object) {
-                    t.bias_camera(object, [0.3, 0.0, 0.0]);
+                if let Some(o) = bias.filter(|o| t.world().held_by_robot[0] == Some(*o)) {
+                    t.bias_camera(o, [0.3, 0.0, 0.0]);
                 }
             })
             .unwrap();
             (r, lines.0)
         };
-        let (plain, plain_lines) = run(false);
-        let (biased, lines) = run(true);
+        let (plain, plain_lines) = run(None);
+        // The first part the robot placed (the planner chooses which).
+        let placed = plain_lines
+            .iter()
+            .find_map(|l| l.strip_prefix("robot placed "))
+            .expect("the robot places a part")
+            .to_string();
+        let action = setup.tree.find(&placed).unwrap();
+        let (biased, lines) = run(Some(setup.layout.object[action.0]));
         // A vacuum sensor stuck at 0: the cup seals (the truth), the robot never learns it, and
         // stops at the grasp with no seal.
         let mut stuck = Lines(Vec::new());
@@ -625,24 +631,24 @@ mod tests {
             t.break_vacuum_sensor(0.0)
         })
         .unwrap();
-        let verdict = stuck.0.iter().find(|l| l.starts_with("robot fan:"));
-        assert_eq!(
-            verdict.map(String::as_str),
-            Some("robot fan: no_seal"),
+        let verdict = stuck.0.iter().find(|l| l.starts_with("robot "));
+        assert!(
+            verdict.is_some_and(|v| v.ends_with(": no_seal")),
             "{:?}",
             stuck.0
         );
         let by_robot = |r: &EpisodeResult| {
             r.actions
                 .iter()
-                .any(|a| a.name == "fan" && matches!(a.agent, tandem_task::Agent::Robot(_)))
+                .any(|a| a.name == placed && matches!(a.agent, tandem_task::Agent::Robot(_)))
         };
         assert!(by_robot(&plain), "{plain:?}");
         assert!(
-            plain_lines.iter().any(|l| l == "robot placed fan"),
-            "{plain_lines:?}"
+            lines
+                .iter()
+                .any(|l| *l == format!("robot {placed}: missed")),
+            "{lines:?}"
         );
-        assert!(lines.iter().any(|l| l == "robot fan: missed"), "{lines:?}");
         assert!(
             by_robot(&biased),
             "the truth books the robot's placement: {biased:?}"

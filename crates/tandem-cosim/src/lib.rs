@@ -37,6 +37,7 @@
 pub mod design {}
 
 mod belief;
+mod calibrate;
 mod contact;
 mod controller;
 mod decide;

@@ -4,7 +4,9 @@
 //! The three planners differ only in the human durations they give the allocation:
 //! - **baseline**: the nominal model (β = nominal), trusted (σ = 0) — eq. 2 of the paper;
 //! - **adaptive**: the adapted β's durations, trusted (σ = 0) — eq. 2 on the adapted model;
-//! - **robust**: the adapted β's durations with the estimator's 3σ — eq. 7.
+//! - **robust**: the adapted β's durations with an interval calibrated from the belief's own
+//!   past errors ([`crate::calibrate`]; the paper's 3σ until the first action is seen end) —
+//!   eq. 7.
 //!
 //! Comparing adaptive with baseline isolates what adapting the means buys; robust with
 //! adaptive, what σ buys on top. All three take the robot's durations from its timing model
@@ -82,7 +84,7 @@ pub struct PlanEvent {
     /// Each horizon action's duration for that agent and its σ (the planner's), seconds.
     pub planned: Vec<(f64, f64)>,
     pub makespan_s: f64,
-    /// t̄_0 and the planner's σ_0 (3σ for the robust planner, 0 otherwise) of the human's
+    /// t̄_0 and the planner's σ_0 (the calibrated half-width for the robust planner, 0 otherwise) of the human's
     /// current action.
     pub current: Option<(f64, f64)>,
     /// The mean σ_h over the horizon's human actions.
@@ -149,10 +151,15 @@ pub fn plan(
     let (current_u, future) = match planner {
         Planner::Robust | Planner::Adaptive => {
             let est = belief.estimate(t, &models);
-            let k = if planner == Planner::Robust { 3.0 } else { 0.0 };
+            // Robust: the calibrated interval; adaptive trusts the means.
+            let c = &belief.calibration;
+            let half = |sigma: f64| match planner {
+                Planner::Robust => c.half_width(sigma),
+                _ => 0.0,
+            };
             (
-                current.map(|_| (est.remaining_s, k * est.remaining_sigma_s)),
-                est.future.iter().map(|(m, s)| (*m, k * s)).collect(),
+                current.map(|_| (est.remaining_s, half(est.remaining_sigma_s))),
+                est.future.iter().map(|(m, s)| (*m, half(*s))).collect(),
             )
         }
         Planner::Baseline => {

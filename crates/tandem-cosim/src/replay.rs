@@ -592,7 +592,7 @@ pub struct Predicted {
 fn scored(d: &Decider) -> Vec<Predicted> {
     d.predictions()
         .iter()
-        .map(|&(t, action, remaining_s, sigma_s)| Predicted {
+        .map(|&(t, action, remaining_s, sigma_s, _)| Predicted {
             t,
             action,
             end_s: t + remaining_s,

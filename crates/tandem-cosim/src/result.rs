@@ -121,6 +121,8 @@ pub struct Prediction {
     /// t̄_0 and one σ_0 from the adapted model and the estimator (whatever the planner).
     pub predicted_s: f64,
     pub sigma_s: f64,
+    /// The half-width of the interval the robust planner guarded against at t (calibrated).
+    pub half_width_s: f64,
     /// What really remained of the action the human was doing at t.
     pub true_s: f64,
     /// Whether the belief named that action correctly at t.
@@ -128,9 +130,9 @@ pub struct Prediction {
 }
 
 impl Prediction {
-    /// Whether the truth lies within t̄ ± 3σ.
-    pub fn within_3_sigma(&self) -> bool {
-        (self.true_s - self.predicted_s).abs() <= 3.0 * self.sigma_s
+    /// Whether the truth lies within the robust planner's interval, t̄ ± the half-width.
+    pub fn within_interval(&self) -> bool {
+        (self.true_s - self.predicted_s).abs() <= self.half_width_s
     }
 }
 

@@ -29,7 +29,8 @@ impl fmt::Display for Agent {
 }
 
 /// A human duration: its nominal value and the half-width σ of its uncertainty interval
-/// `[mean − σ, mean + σ]` (the estimator's 3σ), both in seconds.
+/// `[mean − σ, mean + σ]` (the calibrated interval the robust planner guards against), both in
+/// seconds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UncertainDuration {
     pub mean_s: f64,

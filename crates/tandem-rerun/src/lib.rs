@@ -19,7 +19,7 @@
 //! | `plots/belief/t0`, `plots/belief/t0_interval/{upper,lower}` | the belief, every frame while the human is busy: t̄₀ and t̄₀ ± 3σ₀ of what remains of the human's current action (the lines break between actions) |
 //! | `plots/belief/true_t0` | logged after the episode: what really remained at the instants the belief was scored |
 //! | `plots/belief/beta/{time_scale,time_shift,amplitude_scale}` | the adapted β (mean of the axes) |
-//! | `plots/plan/{t0,sigma0,sigma_h,makespan}` | at each plan: the planner's t̄₀ and σ₀ (3σ for robust, 0 otherwise) as points, mean σ_h and makespan as steps |
+//! | `plots/plan/{t0,sigma0,sigma_h,makespan}` | at each plan: the planner's t̄₀ and σ₀ (its half-width for robust: calibrated, see DESIGN; 0 otherwise) as points, mean σ_h and makespan as steps |
 //! | `plots/robot/{estimate_s,executed_s}` | at the end of each robot action (points): the duration the planner was given, the executed one |
 //! | `plots/robot/sigma_s` | at each plan that starts a robot action: the timing model's σ (3σ half-width) for it |
 //! | `plots/separation_m` | the body's true distance (every region, and the part the hand carries) to the nearest arm link or the part the arm carries |
