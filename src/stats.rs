@@ -457,7 +457,7 @@ pub fn print_table(summary: &Summary, seeds: u64) {
     println!("Prediction of the human's remaining time (robust planner's episodes):");
     for c in calib {
         println!(
-            "  {:<10} {:>5} predictions  mean |error| {:.2} s  mean error {:+.2} s  truth within 3σ {:>5.1}% (mean 3σ {:.2} s)  action named right {:>5.1}%",
+            "  {:<10} {:>5} predictions  mean |error| {:.2} s  mean error {:+.2} s  truth within the planner's interval {:>5.1}% (mean half-width {:.2} s)  action named right {:>5.1}%",
             c.worker,
             c.predictions,
             c.mean_abs_error_s,
