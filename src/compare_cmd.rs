@@ -73,8 +73,8 @@ pub struct Row {
     pub exceedances: usize,
     pub max_force_fraction: f64,
     /// The episode's predictions of the human's remaining time: how many, Σ|error|, Σ error,
-    /// how many within 3σ, Σ of the interval's half-width 3σ, how many made while the action
-    /// was named right.
+    /// how many within the robust planner's interval then (the column keeps its old name),
+    /// Σ of that interval's half-width, how many made while the action was named right.
     pub predictions: usize,
     pub abs_error_sum_s: f64,
     pub error_sum_s: f64,

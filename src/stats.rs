@@ -129,8 +129,9 @@ pub struct Calibration {
     pub mean_abs_error_s: f64,
     /// Mean predicted − true (negative: the belief expects the human to finish too soon).
     pub mean_error_s: f64,
-    /// Fraction of predictions whose truth lies within t̄ ± 3σ, the robust planner's interval,
-    /// and that interval's mean half-width 3σ, seconds.
+    /// Fraction of predictions whose truth lies within the robust planner's interval then
+    /// (calibrated; the name is kept from when it was t̄ ± 3σ), and that interval's mean
+    /// half-width, seconds.
     pub within_3_sigma: f64,
     pub mean_half_width_s: f64,
     /// Fraction made while the belief named the human's action correctly.

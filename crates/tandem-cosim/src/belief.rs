@@ -237,8 +237,9 @@ impl<'a> Belief<'a> {
         self.estimator.estimate(&self.adapter, current, future)
     }
 
-    /// The same with another estimator (monitors sample with their own generators, so that
-    /// watching an episode never changes its decisions).
+    /// The same with another estimator: the scoring samples with a generator of its own (its
+    /// predictions feed the calibration, so they are part of the decisions, on their own
+    /// stream), and a recorder with another (watching an episode never changes it).
     pub fn estimate_with(&self, estimator: &mut Estimator, t: f64) -> DurationEstimate {
         let (model, phase, clock) = self.current_for(t, &[]);
         let current = CurrentAction {
@@ -298,7 +299,7 @@ impl<'a> Belief<'a> {
             .as_ref()
             .and_then(|s| self.objects.update(s, p.hand.position));
         if p.objects.is_some() {
-            if let Some(n) = self.confirm_release(p.hand.t) {
+            if let Some(n) = self.confirm_release(p.hand.t, false) {
                 noticed.push(n);
             }
         }
@@ -420,11 +421,12 @@ impl<'a> Belief<'a> {
         let mut noticed = self
             .releasing
             .is_some()
-            .then(|| self.confirm_release(f64::INFINITY))
+            .then(|| self.confirm_release(t, true))
             .flatten();
         if let Some(c) = self.current.take() {
             // A new reach while an action was still open: that one was given up.
             let _ = self.progress.abandon(tree, c.action);
+            self.calibration.forget(c.action);
             noticed = Some(Noticed::HumanGaveUp(c.action));
         }
         for m in &mut self.objects.moved {
@@ -480,6 +482,8 @@ impl<'a> Belief<'a> {
                 }
                 let _ = self.progress.abandon(tree, old);
                 let _ = self.progress.start(tree, new, Agent::Human);
+                // The predictions made of the wrong action cannot be scored.
+                self.calibration.forget(old);
                 self.retarget(new);
                 if let Some(c) = self.current.as_mut() {
                     c.lifted = by_camera;
@@ -556,8 +560,9 @@ impl<'a> Belief<'a> {
 
     /// After the hand stopped in an area, on each camera frame: the action is done once an
     /// object that moved during it is seen set down (low, inside the area) in the area of an
-    /// open human action — usually the current one. Nothing within half a second: given up.
-    fn confirm_release(&mut self, t: f64) -> Option<Noticed> {
+    /// open human action — usually the current one. Nothing within half a second (or now, when
+    /// `now_or_never`: the hand has moved on): given up.
+    fn confirm_release(&mut self, t: f64, now_or_never: bool) -> Option<Noticed> {
         let since = self.releasing?;
         let tree = &self.setup.tree;
         let c = self.current.as_ref()?.action;
@@ -573,7 +578,7 @@ impl<'a> Belief<'a> {
             .chain(tree.ids())
             .find(|a| open(a) && self.set_down(*a));
         let Some(a) = done else {
-            if t - since < 0.5 {
+            if t - since < 0.5 && !now_or_never {
                 return None;
             }
             self.releasing = None;

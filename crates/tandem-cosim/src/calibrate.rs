@@ -34,6 +34,10 @@ impl Calibrator {
 
     /// The belief saw `action` finished at `t`: its predictions are scored.
     pub fn finished(&mut self, action: ActionId, t: f64) {
+        if !t.is_finite() {
+            self.forget(action);
+            return;
+        }
         for (a, at, remaining, sigma) in &self.open {
             if *a == action {
                 let error = (t - at - remaining).abs();

@@ -368,6 +368,42 @@ mod tests {
         assert!(long.robot_next.iter().any(|(r, _, _)| *r == 1));
     }
 
+    /// The robust planner guards against the calibrated interval: once the belief has seen
+    /// an error twenty times the spread (plus its floor), every human duration of the horizon
+    /// carries an interval that wide; the adaptive planner carries none.
+    #[test]
+    fn the_robust_planner_reads_the_calibration() {
+        let setup = two_arms();
+        let sigma_h = |planner: Planner, belief: &mut Belief| {
+            plan(
+                planner,
+                &setup,
+                belief,
+                &mut three_seconds,
+                &[None, None],
+                0.0,
+            )
+            .unwrap()
+            .event
+            .sigma_h_mean_s
+        };
+        let mut belief = Belief::new(&setup, crate::seeds::DecisionSeed::from_log(0));
+        let prior = sigma_h(Planner::Robust, &mut belief);
+        assert!(prior > 0.0 && prior < 2.0, "{prior}");
+        // A prediction of 1 s for an action the belief then saw end after 3 s, at no spread:
+        // a score of 2 s / 0.1 s = 20.
+        let a = setup.tree.find("fan").unwrap();
+        belief.calibration.predicted(a, 0.0, 1.0, 0.0);
+        belief.calibration.finished(a, 3.0);
+        let calibrated = sigma_h(Planner::Robust, &mut belief);
+        assert!(
+            calibrated >= 20.0 * crate::calibrate::FLOOR_S,
+            "{calibrated}"
+        );
+        assert!(calibrated > 3.0 * prior, "{calibrated} vs {prior}");
+        assert_eq!(sigma_h(Planner::Adaptive, &mut belief), 0.0);
+    }
+
     #[test]
     fn an_action_blocked_for_an_arm_goes_elsewhere() {
         let setup = two_arms();
