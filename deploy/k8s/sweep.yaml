@@ -8,8 +8,15 @@
 #
 # The image must hold the tandem binary at /usr/local/bin/tandem and the scenes under
 # /tandem/scenes (for example: build with `cargo build --release` and copy target/release/tandem
-# and scenes/ and robots/ into any small Linux image). Shards: completions (8) and the N of
-# --shard auto/8 must agree; seeds: --seeds.
+# and scenes/ and robots/ into any small Linux image). Shards: completions (8) and SHARDS must
+# agree; seeds: --seeds.
+#
+# Each sweep writes under its own folder of the volume, /out/$SWEEP (SWEEP in both Jobs: give
+# every sweep a new name, or delete the folder), so a re-used volume cannot mix sweeps. A shard
+# that fails leaves shard-I.failed (its exit status and the end of its output); the merge then
+# stops at once, naming it, instead of waiting. The results are written beside and moved into
+# place only when the merge succeeded. Not run here on a cluster (the Slurm recipe is, see
+# deploy/slurm/test.sh).
 apiVersion: v1
 kind: PersistentVolumeClaim
 metadata:
@@ -28,7 +35,8 @@ spec:
   completionMode: Indexed
   completions: 8
   parallelism: 8
-  backoffLimitPerIndex: 1
+  # A failed index stays failed (no retry), so that its marker means what it says.
+  backoffLimitPerIndex: 0
   template:
     spec:
       restartPolicy: Never
@@ -36,13 +44,23 @@ spec:
         - name: shard
           image: tandem:latest
           workingDir: /tandem
+          env:
+            - { name: SWEEP, value: "sweep-1" }
+            - { name: SHARDS, value: "8" }
+            # The shard's thread pool on the CPUs it asked for.
+            - { name: RAYON_NUM_THREADS, value: "2" }
           command: ["/bin/sh", "-c"]
           args:
             - >-
-              tandem compare scenes/desktop_assembly.toml --seeds 100 --shard auto/8
-              --csv /out/shard-$JOB_COMPLETION_INDEX.csv
+              d="/out/$SWEEP"; mkdir -p "$d";
+              i="$JOB_COMPLETION_INDEX";
+              tandem compare scenes/desktop_assembly.toml --seeds 100 --shard "auto/$SHARDS"
+              --csv "$d/shard-$i.csv" 2> "$d/shard-$i.log" ||
+              { s=$?; { echo "exit status $s"; tail -n 5 "$d/shard-$i.log"; } > "$d/shard-$i.failed"; exit "$s"; }
           resources:
             requests:
+              cpu: "2"
+            limits:
               cpu: "2"
           volumeMounts:
             - name: out
@@ -62,26 +80,39 @@ spec:
     spec:
       restartPolicy: Never
       initContainers:
-        # Waits (at most two hours) until all eight shard files end with their `# end` line.
+        # Waits (at most two hours) until all shards end with their `# end` line; stops at once
+        # when one failed, naming it.
         - name: wait-for-shards
           image: tandem:latest
+          env:
+            - { name: SWEEP, value: "sweep-1" }
+            - { name: SHARDS, value: "8" }
           command: ["/bin/sh", "-c"]
           args:
             - >-
-              for i in $(seq 1 720); do
-              n=0; for f in /out/shard-*.csv; do tail -n 1 "$f" 2>/dev/null | grep -qx '# end' && n=$((n+1)); done;
-              [ "$n" -ge 8 ] && exit 0; sleep 10; done; echo 'shards not complete after 2 h'; exit 1
+              d="/out/$SWEEP";
+              for t in $(seq 1 720); do
+              for f in "$d"/shard-*.failed; do [ -e "$f" ] && { echo "failed: $f"; cat "$f"; exit 1; }; done;
+              n=0; i=0; while [ "$i" -lt "$SHARDS" ]; do
+              tail -n 1 "$d/shard-$i.csv" 2>/dev/null | grep -qx '# end' && n=$((n+1)); i=$((i+1)); done;
+              [ "$n" -ge "$SHARDS" ] && exit 0; sleep 10; done;
+              echo "shards of $SWEEP not complete after 2 h"; exit 1
           volumeMounts:
             - name: out
               mountPath: /out
       containers:
         - name: merge
           image: tandem:latest
+          env:
+            - { name: SWEEP, value: "sweep-1" }
           command: ["/bin/sh", "-c"]
           args:
             - >-
-              tandem merge /out/shard-*.csv --json > /out/result.json &&
-              tandem merge /out/shard-*.csv
+              d="/out/$SWEEP";
+              tandem merge "$d"/shard-*.csv --json > "$d/result.json.tmp" &&
+              tandem merge "$d"/shard-*.csv > "$d/result.txt.tmp" &&
+              mv "$d/result.json.tmp" "$d/result.json" && mv "$d/result.txt.tmp" "$d/result.txt" &&
+              cat "$d/result.txt"
           volumeMounts:
             - name: out
               mountPath: /out
