@@ -13,8 +13,9 @@ struct Joint<'a> {
     name: &'a str,
     #[serde(rename = "type")]
     kind: &'a str,
-    lower: f64,
-    upper: f64,
+    /// The range; null for a joint without one (continuous).
+    lower: Option<f64>,
+    upper: Option<f64>,
     velocity: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     mimic: Option<&'a str>,
@@ -57,8 +58,8 @@ pub fn run(path: &Path, json: bool) -> Result<(), UsageError> {
             .map(|j| Joint {
                 name: &j.name,
                 kind: j.kind,
-                lower: j.lower,
-                upper: j.upper,
+                lower: j.bounds().map(|b| b.0),
+                upper: j.bounds().map(|b| b.1),
                 velocity: j.velocity,
                 mimic: j.mimic.as_deref(),
             })
@@ -105,9 +106,13 @@ pub fn run(path: &Path, json: bool) -> Result<(), UsageError> {
     );
     for j in &summary.joints {
         let mimic = j.mimic.map_or(String::new(), |m| format!(", mimics {m}"));
+        let range = match (j.lower, j.upper) {
+            (Some(l), Some(u)) => format!("[{l:+.3}, {u:+.3}]"),
+            _ => "unbounded".to_string(),
+        };
         println!(
-            "  {:<24} {:<10} [{:+.3}, {:+.3}]  max {:.2}/s{mimic}",
-            j.name, j.kind, j.lower, j.upper, j.velocity
+            "  {:<24} {:<10} {range:<16}  max {:.2}/s{mimic}",
+            j.name, j.kind, j.velocity
         );
     }
     println!(

@@ -59,3 +59,44 @@ fn broken_robots_exit_2_with_the_defect() {
         assert!(stderr.contains(message), "{file}: {stderr}");
     }
 }
+
+/// A continuous joint with a `<limit>` that gives only effort and velocity (Kinova's Gen3 has
+/// four) has no range: `null` in JSON, "unbounded" in the text, not `[0, 0]`.
+#[test]
+fn a_continuous_joint_is_unbounded() {
+    let dir = std::env::temp_dir().join(format!("tandem-continuous-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("arm.urdf");
+    std::fs::write(
+        &urdf,
+        r#"<robot name="turner">
+  <link name="base"/><link name="l1"/><link name="l2"/>
+  <joint name="spin" type="continuous"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/><limit effort="39" velocity="1.39"/></joint>
+  <joint name="bend" type="revolute"><parent link="l1"/><child link="l2"/><axis xyz="0 1 0"/><limit lower="-2.2" upper="2.2" effort="39" velocity="1.39"/></joint>
+</robot>"#,
+    )
+    .unwrap();
+    let path = urdf.to_str().unwrap();
+    let v = json_of(&tandem(&["robot", path, "--json"]));
+    let joint = |name: &str| {
+        v["joints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|j| j["name"] == name)
+            .unwrap()
+            .clone()
+    };
+    assert!(
+        joint("spin")["lower"].is_null() && joint("spin")["upper"].is_null(),
+        "{v}"
+    );
+    assert_eq!(joint("bend")["lower"], -2.2);
+    let text = String::from_utf8_lossy(&tandem(&["robot", path]).stdout).to_string();
+    let spin = text
+        .lines()
+        .find(|l| l.contains("spin "))
+        .unwrap_or_default();
+    assert!(spin.contains("unbounded"), "{text}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -271,21 +271,17 @@ impl Arm {
             let link_id = multibody_link(child)
                 .map(|l| l.id)
                 .ok_or_else(|| ArmError::EndEffector(j.child.clone()))?;
-            let continuous = j.kind == "continuous";
+            let (lower, upper) = j
+                .bounds()
+                .map_or((f32::NEG_INFINITY, f32::INFINITY), |(l, u)| {
+                    (l as f32, u as f32)
+                });
             joints.push(ArmJoint {
                 name: j.name.clone(),
                 link_id,
                 prismatic: j.kind == "prismatic",
-                lower: if continuous {
-                    f32::NEG_INFINITY
-                } else {
-                    j.lower as f32
-                },
-                upper: if continuous {
-                    f32::INFINITY
-                } else {
-                    j.upper as f32
-                },
+                lower,
+                upper,
                 max_velocity: if j.velocity > 0.0 {
                     j.velocity as f32
                 } else {

@@ -99,6 +99,12 @@ impl JointInfo {
     pub fn is_movable(&self) -> bool {
         matches!(self.kind, "revolute" | "continuous" | "prismatic")
     }
+
+    /// The joint's range, `None` when it has none: a continuous joint turns without bound,
+    /// whatever its `<limit>` says (a `<limit>` with only effort and velocity reads as 0 to 0).
+    pub fn bounds(&self) -> Option<(f64, f64)> {
+        (self.kind != "continuous").then_some((self.lower, self.upper))
+    }
 }
 
 /// A shape attached to a link, in the link's frame.
