@@ -469,3 +469,54 @@ pub fn print_table(summary: &Summary, seeds: u64) {
         );
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(planner: Planner, seed: u64, completion_s: f64) -> Row {
+        Row {
+            worker: "lazy".into(),
+            planner: planner.to_string(),
+            seed,
+            completed: true,
+            completion_s,
+            ..Row::default()
+        }
+    }
+
+    /// The tail's paired difference: robust one second slower on every seed makes P95 one
+    /// second higher, and every resample says so; with only its worst seed slower (by 5 s),
+    /// P95 of 40 does not move, but the resamples that draw that seed often reach it.
+    #[test]
+    fn the_p95_difference_and_its_interval_follow_the_pairs() {
+        let seeds = 0..40u64;
+        let mut rows: Vec<Row> = seeds
+            .clone()
+            .flat_map(|s| {
+                let base = 10.0 + s as f64 * 0.1;
+                [
+                    row(Planner::Robust, s, base + 1.0),
+                    row(Planner::Baseline, s, base),
+                ]
+            })
+            .collect();
+        let t = paired_tail(&rows, "lazy", Planner::Robust, Planner::Baseline);
+        assert_eq!(t.n, 40);
+        assert!((t.p95_diff_s - 1.0).abs() < 1e-9, "{t:?}");
+        assert!(
+            (t.ci95_s[0] - 1.0).abs() < 1e-9 && (t.ci95_s[1] - 1.0).abs() < 1e-9,
+            "{t:?}"
+        );
+        // Only the slowest seed differs, by 5 s.
+        for r in rows.iter_mut().filter(|r| r.planner == "robust") {
+            r.completion_s -= if r.seed == 39 { -4.0 } else { 1.0 };
+        }
+        let t = paired_tail(&rows, "lazy", Planner::Robust, Planner::Baseline);
+        assert!(t.p95_diff_s.abs() < 1e-9, "{t:?}");
+        assert!(t.ci95_s[0].abs() < 1e-9 && t.ci95_s[1] > 1.0, "{t:?}");
+        // The same rows, the same interval.
+        let again = paired_tail(&rows, "lazy", Planner::Robust, Planner::Baseline);
+        assert_eq!(again.ci95_s, t.ci95_s);
+    }
+}

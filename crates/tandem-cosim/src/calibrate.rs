@@ -22,7 +22,8 @@ pub const FLOOR_S: f64 = 0.1;
 pub struct Calibrator {
     /// Predictions of actions not yet seen finished: action, time, t̄, σ.
     open: Vec<(ActionId, f64, f64, f64)>,
-    /// The scores of the predictions whose action the belief saw finished.
+    /// The scores of the predictions whose action the belief saw finished, kept sorted (the
+    /// planner asks for their quantile at every plan).
     scores: Vec<f64>,
 }
 
@@ -44,6 +45,7 @@ impl Calibrator {
                 self.scores.push(error / (sigma + FLOOR_S));
             }
         }
+        self.scores.sort_by(f64::total_cmp);
         self.forget(action);
     }
 
@@ -59,10 +61,8 @@ impl Calibrator {
         if n == 0 {
             return PRIOR;
         }
-        let mut sorted = self.scores.clone();
-        sorted.sort_by(f64::total_cmp);
         let rank = ((n + 1) as f64 * (1.0 - ALPHA)).ceil() as usize;
-        sorted[rank.clamp(1, n) - 1]
+        self.scores[rank.clamp(1, n) - 1]
     }
 
     /// The half-width of the interval around a prediction of spread `sigma_s`, seconds.

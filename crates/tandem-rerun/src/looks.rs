@@ -299,13 +299,7 @@ fn simplify_link(pieces: &mut [Piece]) {
 
 /// One vertex per distinct (position, normal).
 fn weld(p: &mut Piece) {
-    let corners: Vec<[f32; 6]> = p
-        .vertices
-        .iter()
-        .zip(&p.normals)
-        .map(|(v, n)| [v[0], v[1], v[2], n[0], n[1], n[2]])
-        .collect();
-    let indices: Vec<u32> = p.faces.iter().flatten().copied().collect();
+    let (corners, indices) = corners(p);
     let (count, remap) = meshopt::generate_vertex_remap(&corners, Some(&indices));
     let corners = meshopt::remap_vertex_buffer(&corners, count, &remap);
     let indices = meshopt::remap_index_buffer(Some(&indices), count, &remap);
@@ -313,13 +307,7 @@ fn weld(p: &mut Piece) {
 }
 
 fn simplify(p: &mut Piece, triangles: usize) {
-    let corners: Vec<[f32; 6]> = p
-        .vertices
-        .iter()
-        .zip(&p.normals)
-        .map(|(v, n)| [v[0], v[1], v[2], n[0], n[1], n[2]])
-        .collect();
-    let indices: Vec<u32> = p.faces.iter().flatten().copied().collect();
+    let (corners, indices) = corners(p);
     let bytes = meshopt::typed_to_bytes(&corners);
     let Ok(adapter) = meshopt::VertexDataAdapter::new(bytes, std::mem::size_of::<[f32; 6]>(), 0)
     else {
@@ -339,6 +327,18 @@ fn simplify(p: &mut Piece, triangles: usize) {
     );
     let corners = meshopt::optimize_vertex_fetch(&mut kept, &corners);
     set(p, &corners, &kept);
+}
+
+/// The piece's corners as meshoptimizer takes them (position and normal side by side) and its
+/// faces as a flat index list; [`set`] is the way back.
+fn corners(p: &Piece) -> (Vec<[f32; 6]>, Vec<u32>) {
+    let corners = p
+        .vertices
+        .iter()
+        .zip(&p.normals)
+        .map(|(v, n)| [v[0], v[1], v[2], n[0], n[1], n[2]])
+        .collect();
+    (corners, p.faces.iter().flatten().copied().collect())
 }
 
 fn set(p: &mut Piece, corners: &[[f32; 6]], indices: &[u32]) {
