@@ -17,7 +17,7 @@ use crate::shard::{self, Shard};
 use crate::UsageError;
 
 pub const WORKERS: [&str; 5] = WorkerProfile::PRESETS;
-pub const PLANNERS: [Planner; 3] = Planner::ALL;
+pub const PLANNERS: [Planner; 4] = Planner::ALL;
 
 /// One job of the sweep, in the sweep's fixed order.
 #[derive(Debug, Clone, Copy)]

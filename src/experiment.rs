@@ -15,7 +15,7 @@ pub const RECORDINGS: &str = "recordings";
 
 pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError> {
     println!(
-        "The experiment of Leu et al. (ISFA 2022) on {}: four workers x three planners.",
+        "The experiment of Leu et al. (ISFA 2022) on {}: every worker x every planner (three allocators and the human alone).",
         scene.display()
     );
     std::fs::create_dir_all(recordings)

@@ -77,7 +77,7 @@ enum Command {
         /// `efficient`, `lazy`, `slacking`, `natural`, or a worker described under [workers.NAME] in the scene.
         #[arg(long, default_value = "efficient")]
         worker: String,
-        /// `robust`, `baseline` or `adaptive`.
+        /// `robust`, `baseline`, `adaptive` or `human` (every action the person can do is theirs).
         #[arg(long, default_value = "robust")]
         planner: String,
         #[arg(long, default_value_t = 0)]

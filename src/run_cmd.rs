@@ -177,7 +177,7 @@ pub fn worker(scene: &Path, name: &str) -> Result<WorkerProfile, UsageError> {
 pub fn planner(name: &str) -> Result<Planner, UsageError> {
     Planner::named(name).ok_or_else(|| {
         UsageError(format!(
-            "unknown planner `{name}` (robust, baseline or adaptive)"
+            "unknown planner `{name}` (robust, baseline, adaptive or human)"
         ))
     })
 }
@@ -186,7 +186,9 @@ pub fn planner(name: &str) -> Result<Planner, UsageError> {
 pub fn setup(scene: &Path, safety: Option<SafetyMode>) -> Result<Setup, UsageError> {
     let mut setup = Setup::load(scene).map_err(|e| UsageError(e.to_string()))?;
     if let Some(mode) = safety {
-        setup.safety.mode = mode;
+        setup
+            .set_safety_mode(mode)
+            .map_err(|e| UsageError(e.to_string()))?;
     }
     Ok(setup)
 }

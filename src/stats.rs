@@ -284,8 +284,8 @@ pub struct Summary {
     pub calibration: Vec<Calibration>,
 }
 
-/// The cells, the paired comparisons of means and of P95 (robust vs baseline, robust vs
-/// adaptive) and the calibration, per worker.
+/// The cells, the paired comparisons of means and of P95 (robust vs baseline, vs adaptive and
+/// vs the human alone) and the calibration, per worker.
 pub fn summarise(rows: &[Row]) -> Summary {
     let mut cells = Vec::new();
     let mut pairs = Vec::new();
@@ -299,7 +299,7 @@ pub fn summarise(rows: &[Row]) -> Summary {
                 .collect();
             cells.push(cell(w, p, &rs));
         }
-        for b in [Planner::Baseline, Planner::Adaptive] {
+        for b in [Planner::Baseline, Planner::Adaptive, Planner::Human] {
             pairs.push(paired(rows, w, Planner::Robust, b));
             tails.push(paired_tail(rows, w, Planner::Robust, b));
         }

@@ -41,7 +41,7 @@ fn replay_makes_every_decision_of_the_run_again() {
     for (worker, planner, seed) in [
         ("lazy", "robust", "1"),
         ("slacking", "adaptive", "2"),
-        ("natural", "baseline", "3"),
+        ("natural", "robust", "3"),
     ] {
         let (run, replay) = run_and_replay(desk, worker, planner, seed);
         assert!(run.starts_with("[{\"t\":"), "{run}");
@@ -67,7 +67,7 @@ fn replay_makes_every_decision_of_the_run_again() {
         String::from_utf8_lossy(&out.stderr)
     );
     let scene = dir.join("scene.toml");
-    let (run, replay) = run_and_replay(scene.to_str().unwrap(), "lazy", "robust", "1");
+    let (run, replay) = run_and_replay(scene.to_str().unwrap(), "slacking", "robust", "1");
     assert!(run.contains("robot1"), "{run}");
     assert_eq!(run, replay);
     std::fs::remove_dir_all(&dir).ok();
@@ -161,11 +161,10 @@ fn the_example_log_replays() {
         "scenes/percepts/desk_efficient.jsonl",
         "--json",
     ]));
-    assert_eq!(
-        v["decisions"].to_string(),
-        r#"[{"t":0.004167,"robot":"robot0","action":"label"}]"#
-    );
-    assert_eq!(v["steps"], 2921);
+    // Beside this person's pace the safety layer's forecast makes every action slower for the
+    // robot than for the person: it is sent nowhere.
+    assert_eq!(v["decisions"].to_string(), "[]");
+    assert_eq!(v["steps"], 2433);
     // The belief's predictions of the human, each against when the log shows the action
     // done: within a quarter second on the efficient worker.
     let p = v["predictions"].as_array().unwrap();

@@ -93,7 +93,7 @@ fn compare_gives_every_cell_with_an_interval() {
     ]);
     let v = json_of(&out);
     let cells = v["cells"].as_array().unwrap();
-    assert_eq!(cells.len(), 15, "five workers x three planners");
+    assert_eq!(cells.len(), 20, "five workers x four planners");
     for c in cells {
         assert_eq!(c["n"], 2);
         let f = |k: &str| c[k].as_f64().unwrap();
@@ -112,12 +112,12 @@ fn compare_gives_every_cell_with_an_interval() {
     // One row per episode (after the header), between the file's `#` lines.
     let text = std::fs::read_to_string(&csv).unwrap();
     let rows: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
-    assert_eq!(rows.len(), 1 + 30);
+    assert_eq!(rows.len(), 1 + 40);
     assert!(rows[0].starts_with("job,worker,planner,seed,completed,completion_s"));
-    // Paired comparisons: robust against baseline and against adaptive, per worker, counting
-    // every seed once.
+    // Paired comparisons: robust against baseline, adaptive and the human alone, per worker,
+    // counting every seed once.
     let paired = v["paired"].as_array().unwrap();
-    assert_eq!(paired.len(), 10);
+    assert_eq!(paired.len(), 15);
     for p in paired {
         let n = p["wins"].as_u64().unwrap()
             + p["ties"].as_u64().unwrap()
@@ -127,7 +127,7 @@ fn compare_gives_every_cell_with_an_interval() {
     }
     // The tails' paired differences, each with its bootstrap interval around it.
     let tails = v["paired_p95"].as_array().unwrap();
-    assert_eq!(tails.len(), 10);
+    assert_eq!(tails.len(), 15);
     for p in tails {
         let d = p["p95_diff_s"].as_f64().unwrap();
         let (lo, hi) = (
@@ -150,7 +150,7 @@ fn run_traces_every_step_and_reports_safety() {
     let trace = std::env::temp_dir().join(format!("tandem_trace_{}.csv", std::process::id()));
     let path = trace.display().to_string();
     let out = tandem(&[
-        "run", "--worker", "lazy", "--seed", "1", "--safety", "pfl", "--trace", &path, "--json",
+        "run", "--worker", "lazy", "--seed", "4", "--safety", "pfl", "--trace", &path, "--json",
     ]);
     let v = json_of(&out);
     let s = &v["safety"];

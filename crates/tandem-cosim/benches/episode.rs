@@ -31,7 +31,7 @@ fn bench(c: &mut Criterion) {
     });
     for mode in SafetyMode::ALL {
         let mut s = setup.clone();
-        s.safety.mode = mode;
+        s.set_safety_mode(mode).unwrap();
         let t = run_episode(&s, &cfg).expect("episode").completion_s;
         eprintln!("  with safety {}: {t:.2} simulated seconds", mode.name());
         group.bench_function(format!("episode_safety_{}", mode.name()), |b| {

@@ -94,6 +94,8 @@ pub struct Decider<'a> {
     replan_period_s: f64,
     pub(crate) belief: Belief<'a>,
     timing: Vec<RobotTiming>,
+    /// Per robot: the safety forecast's factor on the action it was last started on.
+    safety_factor: Vec<f64>,
     pub(crate) log: Log,
     next_plan: f64,
     watchers: Watchers,
@@ -113,6 +115,7 @@ impl<'a> Decider<'a> {
             replan_period_s,
             belief: Belief::new(setup, seed),
             timing: vec![RobotTiming::new(); robots],
+            safety_factor: vec![1.0; robots],
             log: Log {
                 robot_estimate: vec![None; robots],
                 ..Log::default()
@@ -280,7 +283,9 @@ impl<'a> Decider<'a> {
         };
         if e.outcome == RobotOutcome::Placed {
             log.placed_estimates.push((e.robot, e.action, estimate));
-            self.timing[e.robot].learn(e.planned_s, e.duration_s);
+            // What the forecast of the safety layer did not foresee is the correction's.
+            let forecast = e.planned_s * self.safety_factor[e.robot];
+            self.timing[e.robot].learn(forecast, e.duration_s);
         }
         if e.outcome == RobotOutcome::Dropped {
             log.failures.drops += 1;
@@ -349,7 +354,8 @@ impl<'a> Decider<'a> {
         self.log.replans += 1;
         recorder.plan(&d.event);
         self.log.view = d.view;
-        for (r, a, estimate_s) in d.robot_next {
+        for next in d.robot_next {
+            let (r, a, estimate_s) = (next.robot, next.action, next.duration_s);
             if !self.belief.progress.is_enabled(&setup.tree, a) {
                 continue;
             }
@@ -357,6 +363,7 @@ impl<'a> Decider<'a> {
                 Ok(_) => {
                     self.belief.robot_started(r, a);
                     self.log.robot_estimate[r] = Some((a, estimate_s, t));
+                    self.safety_factor[r] = next.safety_factor;
                     self.log.dispatched.push(Dispatched {
                         t,
                         robot: r,

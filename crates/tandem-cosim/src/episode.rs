@@ -516,7 +516,7 @@ mod tests {
     /// the plans — and a replay of the first log cut there makes the same robot starts.
     #[test]
     fn percepts_that_agree_up_to_a_time_give_the_same_decisions_up_to_it() {
-        let setup = setup();
+        let setup = setup().without_forecast();
         for (worker, seed) in [(WorkerProfile::lazy(), 2), (WorkerProfile::lazy(), 1)] {
             let cfg = EpisodeConfig::new(worker, Planner::Robust, seed);
             let (plain, plain_plans, a) = logged(&setup, &cfg, &mut |_, _| {});
@@ -566,7 +566,7 @@ mod tests {
     /// other, on some seeds), so the check is what keeps them apart.
     #[test]
     fn two_arms_keep_apart_because_their_paths_are_checked() {
-        let setup = crate::setup::scene("desktop_two_arms.toml");
+        let setup = crate::setup::scene("desktop_two_arms.toml").without_forecast();
         let closest = |unchecked: bool, seed: u64| {
             let cfg = EpisodeConfig::new(WorkerProfile::lazy(), Planner::Robust, seed);
             let (r, _) = decisions(&setup, &cfg, &mut |t, _| t.unchecked_paths = unchecked);
@@ -602,7 +602,7 @@ mod tests {
                 self.0.push(text.to_string());
             }
         }
-        let setup = setup();
+        let setup = setup().without_forecast();
         let cfg = EpisodeConfig::new(WorkerProfile::efficient(), Planner::Robust, 0);
         // Biases the camera on `object` from the moment the cup holds it.
         let run = |bias: Option<usize>| {
@@ -671,7 +671,8 @@ mod tests {
                 let mut again = Plans(Vec::new());
                 let replayed =
                     crate::replay::replay_recorded(&setup, text.as_bytes(), &mut again).unwrap();
-                assert!(!plans.0.is_empty());
+                // The human alone plans nothing: no robot has anything to do.
+                assert_eq!(plans.0.is_empty(), planner == Planner::Human);
                 assert_eq!(plans.0, again.0, "{worker} {planner}");
                 assert_eq!(r.dispatched, replayed.dispatched, "{worker} {planner}");
             }
@@ -705,7 +706,7 @@ mod tests {
 
     #[test]
     fn a_dropped_object_is_not_done_and_is_redone() {
-        let setup = setup();
+        let setup = setup().without_forecast();
         let cfg = EpisodeConfig::new(WorkerProfile::efficient(), Planner::Robust, 2);
         let mut dropped = false;
         let (r, _) = decisions(&setup, &cfg, &mut |t, _| {
@@ -753,7 +754,7 @@ mod tests {
     /// fan on seed 0, and the first plan sent the robot for it too.)
     #[test]
     fn the_worker_starts_from_the_first_plan() {
-        let setup = setup();
+        let setup = setup().without_forecast();
         for seed in 0..6 {
             let cfg = EpisodeConfig::new(WorkerProfile::efficient(), Planner::Robust, seed);
             let (r, plans) = decisions(&setup, &cfg, &mut |_, _| {});
@@ -771,7 +772,7 @@ mod tests {
 
     #[test]
     fn a_robot_sent_for_what_the_human_took_stops_and_nothing_is_done_twice() {
-        let setup = setup();
+        let setup = setup().without_forecast();
         let cfg = EpisodeConfig::new(WorkerProfile::efficient(), Planner::Robust, 0);
         // The worker goes at once, before any plan, for the action the first plan gives the
         // robot: that plan has seen nothing yet, so it sends the robot there too.

@@ -42,6 +42,7 @@ mod contact;
 mod controller;
 mod decide;
 mod episode;
+pub mod forecast;
 mod monitor;
 mod perception;
 mod plan;
@@ -64,7 +65,7 @@ pub use monitor::{RobotState, SafetyDecision, StopCause, CLAMP_HEIGHT_M};
 pub use perception::{
     BodyFrame, ExecutorStatus, HandSample, ObjectSighting, Percepts, RobotReading, SensorConfig,
 };
-pub use plan::{Busy, PlanEvent, PlanView, Planner, RobotStart};
+pub use plan::{Busy, PlanEvent, PlanView, Planner, RobotNext, RobotStart};
 pub use result::{
     ActionRecord, EpisodeResult, Failures, HumanInterval, Prediction, RegionReport, SafetyReport,
     Stall, Unfinished,

@@ -495,23 +495,97 @@ impl SafetyMonitor {
         vh: f64,
         dt: f64,
     ) -> bool {
+        let flight = Flight {
+            lands_s: (self.in_flight.len() + 1) as f64 * dt,
+            robot_m: self
+                .in_flight
+                .iter()
+                .map(|kj| (kj * v_full).max(v_now) * dt)
+                .sum(),
+        };
+        self.holds_after(k, separation, age, v_full, allowed, vh, dt, flight)
+    }
+
+    /// [`Self::holds`] with what happens while the command travels given.
+    #[allow(clippy::too_many_arguments)]
+    fn holds_after(
+        &self,
+        k: f64,
+        separation: f64,
+        age: f64,
+        v_full: f64,
+        allowed: f64,
+        vh: f64,
+        dt: f64,
+        flight: Flight,
+    ) -> bool {
         if k <= allowed && allowed > 0.0 {
             return true; // PFL: the region may be reached at this speed.
         }
-        let lands = (self.in_flight.len() + 1) as f64 * dt;
-        let robot_in_flight: f64 = self
-            .in_flight
-            .iter()
-            .map(|kj| (kj * v_full).max(v_now) * dt)
-            .sum();
         // The tracker may have seen the person up to Z_d farther than they were.
         let worst = separation
             - self.spec.tracker_uncertainty_m
-            - vh * (age + lands)
-            - robot_in_flight
+            - vh * (age + flight.lands_s)
+            - flight.robot_m
             - k * v_full * dt;
         worst >= self.protective(k, v_full, allowed, vh)
     }
+
+    /// The override the rule settles at for a region (its capsule, moving at
+    /// `region_speed_mps`) at `separation` from the arm, which moves toward it at `v_full` at
+    /// full speed carrying `payload_kg`: the frame as old as it gets (1/f + latency) and the
+    /// commands in flight at that same override. For forecasts of the arm's progress beside
+    /// a predicted person ([`crate::forecast`]); the monitor itself decides from its frames
+    /// and its own commands.
+    pub fn steady_override(
+        &self,
+        region: Region,
+        capsule: &Capsule,
+        region_speed_mps: f64,
+        separation: f64,
+        v_full: f64,
+        payload_kg: f64,
+    ) -> f64 {
+        if self.spec.mode == SafetyMode::Off {
+            return 1.0;
+        }
+        let seen = SeenRegion {
+            region,
+            capsule: *capsule,
+            speed_mps: region_speed_mps,
+        };
+        let robot_kg = robot_effective_mass(self.arm_mass_kg, payload_kg);
+        let allowed = self.allowed_contact_override(&seen, v_full, robot_kg);
+        let vh = self.spec.approach_speed(region);
+        let age = 1.0 / self.spec.tracker_hz + self.spec.tracker_latency_s;
+        let n = self.delay_steps as f64;
+        largest(|k| {
+            let flight = Flight {
+                lands_s: (n + 1.0) * self.dt,
+                robot_m: n * k * v_full * self.dt,
+            };
+            self.holds_after(k, separation, age, v_full, allowed, vh, self.dt, flight)
+        })
+    }
+
+    /// What the monitor's settings say of the arm: how fast the override may fall and rise
+    /// per second, and the release distance of a contact stop.
+    pub fn rates(&self) -> (f64, f64, f64) {
+        (
+            1.0 / self.stopping.braking_s.max(1e-3),
+            1.0 / self.spec.resume_s,
+            self.spec.release_m,
+        )
+    }
+}
+
+/// What happens between deciding an override and its landing at the drives.
+#[derive(Debug, Clone, Copy)]
+struct Flight {
+    /// How long until it lands, s.
+    lands_s: f64,
+    /// How far the arm moves toward the region meanwhile, m.
+    robot_m: f64,
 }
 
 /// PFL aims at this share of a region's permissible speed: the rest covers the errors of the

@@ -1,12 +1,16 @@
 //! Planning: from the belief and the robot's timing to an allocation of the horizon, and the
 //! robot's next action (the paper's dispatch rule).
 //!
-//! The three planners differ only in the human durations they give the allocation:
+//! The three allocating planners differ only in the human durations they give the allocation:
 //! - **baseline**: the nominal model (β = nominal), trusted (σ = 0) — eq. 2 of the paper;
 //! - **adaptive**: the adapted β's durations, trusted (σ = 0) — eq. 2 on the adapted model;
 //! - **robust**: the adapted β's durations with an interval calibrated from the belief's own
 //!   past errors ([`crate::calibrate`]; the paper's 3σ until the first action is seen end) —
 //!   eq. 7.
+//!
+//! A fourth, **human**, is the reference a line engineer asks for first: every action the
+//! person can do goes to the person (the robot only does what only it can), so that a
+//! comparison says whether the robot is worth having at all.
 //!
 //! Comparing adaptive with baseline isolates what adapting the means buys; robust with
 //! adaptive, what σ buys on top. All three take the robot's durations from its timing model
@@ -21,6 +25,7 @@ use tandem_plan::{
 use tandem_task::{ActionId, Agent};
 
 use crate::belief::Belief;
+use crate::forecast::Stretch;
 use crate::setup::Setup;
 use crate::timing::RobotDuration;
 
@@ -33,16 +38,24 @@ pub enum Planner {
     Adaptive,
     /// Eq. 7 with the adapted durations and the estimated uncertainty.
     Robust,
+    /// No allocation: every action the person can do is the person's.
+    Human,
 }
 
 impl Planner {
-    pub const ALL: [Planner; 3] = [Planner::Robust, Planner::Baseline, Planner::Adaptive];
+    pub const ALL: [Planner; 4] = [
+        Planner::Robust,
+        Planner::Baseline,
+        Planner::Adaptive,
+        Planner::Human,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             Planner::Baseline => "baseline",
             Planner::Adaptive => "adaptive",
             Planner::Robust => "robust",
+            Planner::Human => "human",
         }
     }
 
@@ -100,15 +113,27 @@ pub struct RobotStart {
     pub action: String,
     /// The robot timing model's σ (3σ half-width) for it, seconds.
     pub sigma_s: f64,
+    /// What the safety layer was forecast to make of its motion (a factor on it).
+    pub safety_factor: f64,
 }
 
 /// What a plan decided.
 pub struct Decision {
     pub view: PlanView,
     pub event: PlanEvent,
-    /// Each idle robot the plan gives an action now (by the dispatch rule): the robot, the
-    /// action, and the duration the plan gave it.
-    pub robot_next: Vec<(usize, ActionId, Option<f64>)>,
+    /// Each idle robot the plan gives an action now (by the dispatch rule).
+    pub robot_next: Vec<RobotNext>,
+}
+
+/// An idle robot's next action, as the plan gave it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotNext {
+    pub robot: usize,
+    pub action: ActionId,
+    /// The duration the plan gave it, s.
+    pub duration_s: Option<f64>,
+    /// The safety layer's forecast factor on its motion ([`crate::forecast`]).
+    pub safety_factor: f64,
 }
 
 /// A robot's action under way, as the plan sees it: a load it cannot shed.
@@ -136,12 +161,15 @@ pub fn plan(
     let cannot = belief.robot_cannot.clone();
     let blocked = belief.robot_blocked.clone();
     let robot_can = |r: usize, a: &ActionId| {
-        tree.action(*a).capability.robot && !cannot[r][a.0] && blocked[r][a.0].is_none()
+        let capability = tree.action(*a).capability;
+        let allowed = planner != Planner::Human || !capability.human;
+        allowed && capability.robot && !cannot[r][a.0] && blocked[r][a.0].is_none()
     };
     let idle_can = |a: &ActionId| (0..robots).any(|r| busy[r].is_none() && robot_can(r, a));
     if !horizon.iter().any(idle_can) {
         return None;
     }
+    let tempo = person_tempo(planner, belief);
     let from = belief.human_next_start();
     let models: Vec<_> = horizon
         .iter()
@@ -162,7 +190,7 @@ pub fn plan(
                 est.future.iter().map(|(m, s)| (*m, half(*s))).collect(),
             )
         }
-        Planner::Baseline => {
+        Planner::Baseline | Planner::Human => {
             let nominal = [Beta::NOMINAL; 2];
             let r = DEFAULT_TOLERANCE_M;
             let remaining = current.and_then(|(_, phase, clock)| {
@@ -180,10 +208,19 @@ pub fn plan(
     let mut ids = Vec::with_capacity(horizon.len());
     let mut actions = Vec::with_capacity(horizon.len());
     let mut robot_sigmas = Vec::with_capacity(horizon.len());
+    let mut factors = Vec::with_capacity(horizon.len());
+    let human_s: Vec<Option<f64>> = horizon
+        .iter()
+        .zip(&future)
+        .map(|(a, d)| tree.action(*a).capability.human.then_some(d.0))
+        .collect();
+    let now = current.zip(current_u).map(|(c, u)| (c.0, u.0));
     for (k, a) in horizon.iter().enumerate() {
+        let beside = timeline_beside(k, now, &horizon, &human_s, tempo);
         let spec = tree.action(*a);
         let mut robot_s = Vec::with_capacity(robots);
         let mut sigma = Vec::with_capacity(robots);
+        let mut factor = Vec::with_capacity(robots);
         for r in 0..robots {
             let d = if robot_can(r, a) {
                 robot_duration(r, *a)
@@ -193,10 +230,18 @@ pub fn plan(
             if robot_can(r, a) && d.is_none() {
                 belief.robot_cannot_do(r, *a);
             }
+            // What the safety layer will make of it beside the person now; an arm it would
+            // hold until it gives up is not given the action (in this plan only).
+            let f = setup.forecast.factor(r, *a, &beside);
+            factor.push(f.unwrap_or(1.0));
+            let d = d.zip(f).map(|(d, f)| RobotDuration {
+                mean_s: d.mean_s * f,
+                sigma_s: d.sigma_s * f,
+            });
             sigma.push(d.map_or(0.0, |d| d.sigma_s));
             robot_s.push(d.map(|d| match planner {
                 Planner::Robust => d.mean_s + d.sigma_s,
-                Planner::Baseline | Planner::Adaptive => d.mean_s,
+                Planner::Baseline | Planner::Adaptive | Planner::Human => d.mean_s,
             }));
         }
         let human = spec.capability.human.then(|| UncertainDuration {
@@ -208,6 +253,7 @@ pub fn plan(
         }
         ids.push(*a);
         robot_sigmas.push(sigma);
+        factors.push(factor);
         actions.push(PlanAction {
             name: spec.name.clone(),
             human,
@@ -241,11 +287,16 @@ pub fn plan(
             .map(|(a, who)| (*a, task_agent(*who)))
             .collect(),
     };
-    let robot_next: Vec<(usize, ActionId, Option<f64>)> = (0..robots)
+    let robot_next: Vec<RobotNext> = (0..robots)
         .filter(|r| busy[*r].is_none())
         .filter_map(|r| {
             let i = robot_next_action(&problem, &allocation, r).filter(|i| *i < horizon_len)?;
-            Some((r, ids[i], problem.actions()[i].robot_s[r]))
+            Some(RobotNext {
+                robot: r,
+                action: ids[i],
+                duration_s: problem.actions()[i].robot_s[r],
+                safety_factor: factors[i][r],
+            })
         })
         .collect();
     // Each horizon action's duration (and σ) for the agent it is given to.
@@ -286,10 +337,11 @@ pub fn plan(
         },
         robot_starts: robot_next
             .iter()
-            .map(|(r, a, _)| RobotStart {
-                robot: *r,
-                action: tree.action(*a).name.clone(),
-                sigma_s: robot_sigmas[index(*a)][*r],
+            .map(|n| RobotStart {
+                robot: n.robot,
+                action: tree.action(n.action).name.clone(),
+                sigma_s: robot_sigmas[index(n.action)][n.robot],
+                safety_factor: n.safety_factor,
             })
             .collect(),
     };
@@ -298,6 +350,46 @@ pub fn plan(
         event,
         robot_next,
     })
+}
+
+/// The person's tempo (β's time scale) as the planner sees it: the adapted β's for the
+/// adaptive and robust planners, nominal for the baseline.
+fn person_tempo(planner: Planner, belief: &Belief) -> f64 {
+    match planner {
+        Planner::Robust | Planner::Adaptive => {
+            let beta = belief.beta();
+            beta.iter().map(|b| b.time_scale).sum::<f64>() / beta.len().max(1) as f64
+        }
+        Planner::Baseline | Planner::Human => 1.0,
+    }
+}
+
+/// The person's timeline beside robot action `k` of the horizon as the planner sees it: the
+/// rest of the current action, then every other action of the horizon the person can do, in
+/// order (see [`crate::forecast`]).
+fn timeline_beside(
+    k: usize,
+    current: Option<(ActionId, f64)>,
+    horizon: &[ActionId],
+    human_s: &[Option<f64>],
+    tempo: f64,
+) -> Vec<Stretch> {
+    let stretch = |action: ActionId, seconds: f64| Stretch {
+        action: Some(action),
+        tempo,
+        seconds,
+    };
+    let others = horizon
+        .iter()
+        .zip(human_s)
+        .enumerate()
+        .filter(|(i, _)| *i != k)
+        .filter_map(|(_, (a, d))| d.map(|d| stretch(*a, d)));
+    current
+        .map(|(a, remaining_s)| stretch(a, remaining_s))
+        .into_iter()
+        .chain(others)
+        .collect()
 }
 
 fn task_agent(a: PlanAgent) -> Agent {
@@ -314,8 +406,9 @@ mod tests {
 
     use super::*;
 
+    /// Two arms, their durations as given (no forecast of the safety layer on top).
     fn two_arms() -> Setup {
-        crate::setup::scene("desktop_two_arms.toml")
+        crate::setup::scene("desktop_two_arms.toml").without_forecast()
     }
 
     /// Every robot takes 3 s for every action it can do.
@@ -360,12 +453,12 @@ mod tests {
         // Almost done: it gets horizon actions for afterwards, though it starts none now.
         let soon = plan_with(0.1);
         assert!(robot_share(&soon, 0) > 0, "{:?}", soon.view);
-        assert!(soon.robot_next.iter().all(|(r, _, _)| *r == 1));
+        assert!(soon.robot_next.iter().all(|n| n.robot == 1));
         // Busy for a minute: the plan gives it nothing and the makespan counts its load.
         let long = plan_with(60.0);
         assert_eq!(robot_share(&long, 0), 0, "{:?}", long.view);
         assert!(long.event.makespan_s >= 60.0);
-        assert!(long.robot_next.iter().any(|(r, _, _)| *r == 1));
+        assert!(long.robot_next.iter().any(|n| n.robot == 1));
     }
 
     /// The robust planner guards against the calibrated interval: once the belief has seen
@@ -420,7 +513,7 @@ mod tests {
         };
         let mut belief = Belief::new(&setup, crate::seeds::DecisionSeed::from_log(0));
         let free = plan_now(&mut belief);
-        let (r, a, _) = free.robot_next[0];
+        let (r, a) = (free.robot_next[0].robot, free.robot_next[0].action);
         belief.robot_blocked_by(r, a, 1 - r);
         let blocked = plan_now(&mut belief);
         assert!(
@@ -428,6 +521,9 @@ mod tests {
             "{:?}",
             blocked.view
         );
-        assert!(!blocked.robot_next.iter().any(|n| n.0 == r && n.1 == a));
+        assert!(!blocked
+            .robot_next
+            .iter()
+            .any(|n| n.robot == r && n.action == a));
     }
 }

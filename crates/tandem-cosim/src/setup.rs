@@ -3,6 +3,7 @@
 //! of the arm.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use tandem_human::nominal::NominalModel;
 use tandem_sim::resolve::SearchPath;
@@ -12,7 +13,8 @@ use tandem_sim::stopping::{stopping_tests, StoppingModel, StoppingTest};
 use tandem_sim::world::World;
 use tandem_task::{ActionId, TaskTree};
 
-use crate::safety::SafetySpec;
+use crate::forecast::Forecast;
+use crate::safety::{SafetyMode, SafetySpec};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CosimError {
@@ -63,6 +65,9 @@ pub struct Setup {
     pub safety: SafetySpec,
     /// What safety needs of each arm, in scene order.
     pub arms: Vec<ArmFigures>,
+    /// What the safety layer will cost each robot action beside the person, under
+    /// `safety.mode` (kept in step by [`Setup::set_safety_mode`]).
+    pub forecast: Arc<Forecast>,
 }
 
 impl Setup {
@@ -137,7 +142,7 @@ impl Setup {
                 }
             })
             .collect();
-        Ok(Setup {
+        let mut setup = Setup {
             tree,
             scene,
             robots,
@@ -145,7 +150,27 @@ impl Setup {
             nominal,
             safety,
             arms,
-        })
+            forecast: Arc::new(Forecast::none()),
+        };
+        setup.forecast = Arc::new(Forecast::new(&setup)?);
+        Ok(setup)
+    }
+
+    /// The same scene with a planner blind to what the safety layer will cost (every
+    /// forecast factor 1, as before the forecasts): for ablations, and for tests of what
+    /// happens once a robot is sent where the forecast would not send it.
+    pub fn without_forecast(mut self) -> Setup {
+        self.forecast = Arc::new(Forecast::none());
+        self
+    }
+
+    /// Runs the scene under another safety mode, its forecasts made again.
+    pub fn set_safety_mode(&mut self, mode: SafetyMode) -> Result<(), CosimError> {
+        if mode != self.safety.mode {
+            self.safety.mode = mode;
+            self.forecast = Arc::new(Forecast::new(self)?);
+        }
+        Ok(())
     }
 
     /// The world at the start of every episode.

@@ -46,10 +46,15 @@ fn an_episode_of_each_worker_completes_with_every_action_done() {
                     hood.start_s
                 );
             }
+            if planner == Planner::Human {
+                // Every action here is one the person can do: the person does them all.
+                assert!(r.actions.iter().all(|a| a.agent == Agent::Human), "{r:?}");
+            }
             robot_worked += usize::from(r.actions.iter().any(|a| a.agent == Agent::Robot(0)));
             // The clearance is measured (zero when the hand and the arm touched).
+            // The human alone plans nothing: no robot has anything to do.
             assert!(
-                r.replans > 0
+                (r.replans > 0) != (planner == Planner::Human)
                     && r.safety.min_separation_m >= 0.0
                     && r.safety.min_separation_m < 1.0,
                 "{r:?}"
@@ -235,42 +240,51 @@ fn the_belief_predicts_an_efficient_workers_remaining_time_closely() {
 /// The desktop scene with another safety mode.
 fn with_safety(mode: tandem_cosim::SafetyMode) -> Setup {
     let mut s = setup();
-    s.safety.mode = mode;
+    s.set_safety_mode(mode).unwrap();
     s
 }
 
+/// Under SSM the UR5 cannot start beside the seated person (its home pose is 0.27 m from the
+/// resting forearm, inside S_p and the look-ahead). A planner blind to that sends it anyway: it
+/// is held at override 0 until it gives up (10 s) and the person does the action, SSM's promise
+/// kept throughout. The forecast sees it coming: the robot is sent nowhere, and the cell runs
+/// as fast as the person alone.
 #[test]
-fn speed_and_separation_monitoring_slows_the_robot_and_keeps_it_off_the_hand() {
+fn under_ssm_the_planner_foresees_that_the_arm_cannot_work_beside_the_person() {
     use tandem_cosim::SafetyMode;
-    let cfg = |seed| {
-        let mut c = EpisodeConfig::new(WorkerProfile::lazy(), Planner::Adaptive, seed);
+    let ssm = with_safety(SafetyMode::Ssm);
+    let blind = ssm.clone().without_forecast();
+    let cfg = |planner, seed| {
+        let mut c = EpisodeConfig::new(WorkerProfile::lazy(), planner, seed);
         c.time_limit_s = 60.0;
         c
     };
     for seed in 0..3 {
-        let ssm = run_episode(&with_safety(SafetyMode::Ssm), &cfg(seed)).unwrap();
-        let off = run_episode(&with_safety(SafetyMode::Off), &cfg(seed)).unwrap();
-        let s = &ssm.safety;
+        let sent = run_episode(&blind, &cfg(Planner::Adaptive, seed)).unwrap();
+        let s = &sent.safety;
         assert_eq!(s.contacts_while_moving(), 0, "seed {seed}: {s:?}");
         // S ≥ S_p held at every step the arm moved.
         assert_eq!(s.below_protective_s, 0.0, "seed {seed}: {s:?}");
         assert!(
-            s.slowdown_s > 1.0 && s.separation_stops >= 1,
-            "seed {seed}: {s:?}"
+            s.slowdown_s > 5.0 && s.separation_stops >= 1 && sent.failures.failed_actions >= 1,
+            "seed {seed}: the blind planner's robot was held and gave up: {s:?}"
         );
-        assert_eq!(off.safety.slowdown_s, 0.0);
-        assert!(ssm.completion_s > off.completion_s, "seed {seed}");
-        // The hand held the robot back: its first action took far longer than planned.
-        let first = ssm.actions.iter().find(|r| r.agent != Agent::Human);
-        if let Some(r) = first {
-            let planned = r.planned_s.unwrap();
-            assert!(r.end_s - r.start_s > planned + 1.0, "seed {seed}: {r:?}");
-            assert_eq!(
-                r.estimated_s,
-                Some(planned),
-                "the prior: nothing learned yet"
-            );
-        }
+        let foreseen = run_episode(&ssm, &cfg(Planner::Adaptive, seed)).unwrap();
+        let alone = run_episode(&ssm, &cfg(Planner::Human, seed)).unwrap();
+        assert!(
+            foreseen.dispatched.is_empty(),
+            "seed {seed}: {:?}",
+            foreseen.dispatched
+        );
+        assert_eq!(foreseen.failures.failed_actions, 0);
+        assert!(
+            (foreseen.completion_s - alone.completion_s).abs() < 0.2
+                && foreseen.completion_s + 3.0 < sent.completion_s,
+            "seed {seed}: foreseen {} s, alone {} s, blind {} s",
+            foreseen.completion_s,
+            alone.completion_s,
+            sent.completion_s
+        );
     }
 }
 
@@ -278,8 +292,9 @@ fn speed_and_separation_monitoring_slows_the_robot_and_keeps_it_off_the_hand() {
 fn the_robots_estimates_learn_from_its_executions() {
     // The adaptive planner takes the robot's duration as planned × the mean ratio executed /
     // planned (prior 1, worth two actions): the second action's estimate carries the first's.
+    // (Without the safety forecast, whose factor multiplies both: see the next test's note.)
     let cfg = EpisodeConfig::new(WorkerProfile::lazy(), Planner::Adaptive, 0);
-    let r = run_episode(&setup(), &cfg).unwrap();
+    let r = run_episode(&setup().without_forecast(), &cfg).unwrap();
     let robot: Vec<_> = r
         .actions
         .iter()
@@ -334,8 +349,9 @@ fn a_part_dropped_by_too_fast_a_robot_is_redone() {
 fn the_robust_planner_takes_the_robots_durations_at_the_top_of_their_interval() {
     // Before the robot has executed anything, its correction is the prior (ratio 1, spread 0.1
     // worth two actions): σ = 3 × 0.1 × √1.5 of the planned motion. The robust planner plans with
-    // mean + σ, the adaptive one with the mean.
-    let setup = setup();
+    // mean + σ, the adaptive one with the mean. (The safety forecast's factor would multiply
+    // both; the forecast's own tests are in `tandem_cosim::forecast`.)
+    let setup = setup().without_forecast();
     let first_robot = |planner| {
         let r = run_episode(
             &setup,

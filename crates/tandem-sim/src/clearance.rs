@@ -147,6 +147,15 @@ impl Sweep {
         self.samples.is_empty()
     }
 
+    /// The capsules of sample `i` (the arm's shapes, then the part it carries), none past
+    /// the end.
+    pub fn capsules(&self, i: usize) -> Vec<Capsule> {
+        self.samples
+            .get(i)
+            .map(|s| s.1.iter().map(|p| p.capsule).collect())
+            .unwrap_or_default()
+    }
+
     /// The part of the sweep from piece `k` of its path on; past the last piece, the last
     /// (an arm done moving still stands at its path's end).
     pub fn from_piece(&self, k: usize) -> Sweep {

@@ -51,7 +51,7 @@ const HELD_BACK_LIMIT: f64 = 60.0;
 /// An arm stopped (override 0) this long without a break gives its action up, seconds: one
 /// held beside a person who stays (a latched contact stop, SSM's distance) reports it, so
 /// that the plan can give the action to someone else.
-const STOPPED_LIMIT: f32 = 10.0;
+pub const STOPPED_LIMIT: f32 = 10.0;
 /// How far the tool may sag below the lower end of the transit, metres; the samples that
 /// check it, and the via-points of a Cartesian transit.
 const TRANSIT_SAG: f32 = 0.02;
@@ -492,6 +492,46 @@ impl PickPlace {
     /// Whether the gripper holds the object.
     pub fn holding(&self) -> bool {
         self.held.is_some()
+    }
+
+    /// The planned motion at full speed, sampled every `step_s` of its clock from its start:
+    /// (time, configuration and what the cup carries there), its end last. The waits at the
+    /// grasp and after the place are not in it. For forecasts: nothing is stepped.
+    pub fn timed_path(&self, step_s: f32) -> Vec<(f32, PathPoint)> {
+        let step = step_s.max(1e-3);
+        let (mut position, mut velocity) = (Vec::new(), Vec::new());
+        let mut out = Vec::new();
+        let (mut start, mut holding) = (0.0f32, false);
+        for (segment, then) in &self.segments {
+            let n = (segment.duration / step).ceil().max(1.0) as usize;
+            for k in 0..n {
+                let t = segment.duration * k as f32 / n as f32;
+                segment.sample(t, &mut position, &mut velocity);
+                out.push((
+                    start + t,
+                    PathPoint {
+                        q: position.clone(),
+                        carrying: holding.then_some(self.object),
+                    },
+                ));
+            }
+            start += segment.duration;
+            match then {
+                Then::Grasp => holding = true,
+                Then::Release => holding = false,
+                Then::Continue => {}
+            }
+        }
+        if let Some(q) = self.final_joints() {
+            out.push((
+                start,
+                PathPoint {
+                    q: q.to_vec(),
+                    carrying: None,
+                },
+            ));
+        }
+        out
     }
 
     /// The planned motion's length (without the settling at the end), seconds.

@@ -1,0 +1,581 @@
+//! What the safety layer will cost: each robot action's duration beside the person, forecast
+//! before it starts.
+//!
+//! The robot's planner knows its own motion (IK and the time law from its home pose, the parts
+//! where the scene puts them), the rule its safety monitor follows, and the person's nominal
+//! motion: the model fitted to the demonstrations (β nominal), with the body model of the
+//! scene around the hand. A forecast plays the two side by side with no physics, every
+//! [`STEP_S`]: the arm advances along its path at the override the monitor's rule settles at
+//! for the predicted separations ([`SafetyMonitor::steady_override`]), no faster than the
+//! override may fall (the arm's braking) or rise (the resume); capsules that touch are a
+//! contact, which stops the arm until every region is `release_m` away, as the monitor's latch
+//! does; an arm held at override 0 longer than the executor's limit gives the action up, and
+//! the forecast says so (`None`).
+//!
+//! What is forecast, per robot action: how long it takes beside the person at rest, and how
+//! fast it progresses (path seconds per second) while the person does action i at a tempo of
+//! [`TEMPOS`] (β's time scale: 2 is twice as slow), both starting together. An action the arm
+//! would give up beside i progresses at 0.
+//!
+//! At a plan, a robot action's duration is composed from those along the person's timeline as
+//! the planner sees it ([`Forecast::duration`]): the rest of the current action, then every
+//! other action of the horizon the person can do, in order (the person keeps working while the
+//! robot works: the interference is counted whoever the plan gives those actions to, which is
+//! conservative when the robots take several), then rest. The composition takes each rate as
+//! the same wherever the arm is on its path.
+//!
+//! The forecast is a factor on the planned motion (forecast / planned), so that the robot's
+//! learned correction ([`crate::timing`]) applies to what the forecast leaves out.
+
+use tandem_human::lognormal::Lognormal;
+use tandem_human::model::{dwell_under, Beta, Stroke, DEFAULT_TOLERANCE_M};
+use tandem_sim::body::{Keypoints, Region};
+use tandem_sim::clearance::{sweep, Capsule};
+use tandem_sim::drive::SphereMotion;
+use tandem_sim::pick::{true_positions, PickPlace, STOPPED_LIMIT};
+use tandem_sim::world::{Vector3, World};
+use tandem_task::ActionId;
+
+use crate::monitor::SafetyMonitor;
+use crate::safety::SafetyMode;
+use crate::setup::{CosimError, Setup};
+
+/// The forecast's time step, s.
+pub const STEP_S: f64 = 1.0 / 60.0;
+/// The person's tempos forecast (β's time scale).
+pub const TEMPOS: [f64; 3] = [1.0, 2.0, 3.0];
+/// How high the hand carries a part over where it took it, m, and how long it takes to set
+/// it down, s.
+const CARRY_CLEARANCE_M: f32 = 0.06;
+const SET_DOWN_S: f64 = 0.25;
+/// No forecast plays longer than this, s (an action that would take longer is given up).
+const LONGEST_S: f64 = 60.0;
+/// The arm's speed toward the person at a sample is the fastest over this much of its path
+/// ahead, s: the monitor takes the peak of the present segment and the next.
+const LOOK_AHEAD_S: f64 = 0.3;
+
+/// A stretch of the person's timeline beside a robot action: `action` (at `tempo`) or rest
+/// (`None`), for `seconds`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stretch {
+    pub action: Option<ActionId>,
+    pub tempo: f64,
+    pub seconds: f64,
+}
+
+/// What is forecast of one robot action.
+#[derive(Debug, Clone)]
+struct ActionForecast {
+    planned_s: f64,
+    /// Its duration beside the person at rest, s (`None`: it would give up).
+    at_rest_s: Option<f64>,
+    /// Per person's action, per tempo: path seconds per second.
+    rates: Vec<[f64; TEMPOS.len()]>,
+}
+
+/// The forecasts of a scene under its safety mode.
+#[derive(Debug, Clone, Default)]
+pub struct Forecast {
+    /// Per robot, per action (none where the robot cannot do it, or the mode is off).
+    actions: Vec<Vec<Option<ActionForecast>>>,
+}
+
+impl Forecast {
+    /// No safety layer: every factor is 1.
+    pub fn none() -> Forecast {
+        Forecast::default()
+    }
+
+    /// Forecasts every robot action of `setup` at rest and beside each action at each tempo,
+    /// under its safety mode.
+    pub fn new(setup: &Setup) -> Result<Forecast, CosimError> {
+        if setup.safety.mode == SafetyMode::Off {
+            return Ok(Forecast::none());
+        }
+        let world = setup.world()?;
+        let resting = PersonPath::resting(setup);
+        let doing: Vec<Vec<PersonPath>> = setup
+            .tree
+            .ids()
+            .map(|a| Vec::from(TEMPOS.map(|tempo| PersonPath::doing(setup, a, tempo))))
+            .collect();
+        let actions = (0..setup.robots.len())
+            .map(|r| {
+                let monitor = monitor_of(setup, r);
+                setup
+                    .tree
+                    .ids()
+                    .map(|a| {
+                        let arm = ArmPath::planned(setup, &world, r, a)?;
+                        let rate = |p: &PersonPath| {
+                            let (tau, t) = arm.beside(p, &monitor, setup);
+                            if t > 0.0 {
+                                tau / t
+                            } else {
+                                0.0
+                            }
+                        };
+                        let rates = doing
+                            .iter()
+                            .map(|paths| {
+                                let mut out = [0.0; TEMPOS.len()];
+                                for (o, p) in out.iter_mut().zip(paths) {
+                                    *o = rate(p);
+                                }
+                                out
+                            })
+                            .collect();
+                        let (tau, t) = arm.beside(&resting, &monitor, setup);
+                        Some(ActionForecast {
+                            planned_s: arm.planned_s,
+                            at_rest_s: (tau >= arm.planned_s).then_some(t),
+                            rates,
+                        })
+                    })
+                    .collect()
+            })
+            .collect();
+        Ok(Forecast { actions })
+    }
+
+    /// The factor on robot `r`'s planned motion for action `a` started now beside the
+    /// person's `timeline` (then rest): 1 where nothing is forecast, `None` where the arm
+    /// would give the action up.
+    pub fn factor(&self, r: usize, a: ActionId, timeline: &[Stretch]) -> Option<f64> {
+        let Some(f) = self
+            .actions
+            .get(r)
+            .and_then(|f| f.get(a.0))
+            .and_then(Option::as_ref)
+        else {
+            return Some(1.0);
+        };
+        let (mut t, mut done) = (0.0, 0.0);
+        for s in timeline {
+            let rate = match s.action {
+                Some(i) => f.rates.get(i.0).map_or(1.0, |r| rate_at(r, s.tempo)),
+                None => f.at_rest_s.map_or(0.0, |d| f.planned_s / d),
+            };
+            if rate <= 0.0 && s.seconds > STOPPED_LIMIT as f64 {
+                return None;
+            }
+            if done + rate * s.seconds >= f.planned_s {
+                return Some((t + (f.planned_s - done) / rate) / f.planned_s);
+            }
+            done += rate * s.seconds;
+            t += s.seconds;
+        }
+        let rest_s = f.at_rest_s?;
+        Some((t + (f.planned_s - done) * rest_s / f.planned_s) / f.planned_s)
+    }
+}
+
+/// A rate at `tempo`, linear between the grid's tempos, the edge's beyond.
+fn rate_at(rates: &[f64; TEMPOS.len()], tempo: f64) -> f64 {
+    let last = TEMPOS.len() - 1;
+    if tempo <= TEMPOS[0] {
+        return rates[0];
+    }
+    if tempo >= TEMPOS[last] {
+        return rates[last];
+    }
+    let i = TEMPOS.iter().rposition(|t| *t <= tempo).unwrap_or(0);
+    let u = (tempo - TEMPOS[i]) / (TEMPOS[i + 1] - TEMPOS[i]);
+    rates[i] * (1.0 - u) + rates[i + 1] * u
+}
+
+/// Robot `r`'s safety monitor, as every episode makes it.
+fn monitor_of(setup: &Setup, r: usize) -> SafetyMonitor {
+    let arm = &setup.arms[r];
+    SafetyMonitor::new(
+        setup.safety.clone(),
+        setup.scene.spec.body,
+        setup.scene.spec.hand.radius,
+        arm.stopping.clone(),
+        arm.moving_mass_kg,
+        1.0 / setup.scene.spec.physics.rate_hz,
+    )
+}
+
+/// A planned robot motion at full speed, sampled every [`STEP_S`] of its clock.
+struct ArmPath {
+    planned_s: f64,
+    /// Per sample: the capsules (the arm's, then the part it carries), and for each capsule
+    /// end the fastest velocity over the next [`LOOK_AHEAD_S`].
+    capsules: Vec<Vec<Capsule>>,
+    motions: Vec<Vec<SphereMotion>>,
+    payload_kg: Vec<f64>,
+}
+
+impl ArmPath {
+    /// Robot `r`'s motion for `a` from its home pose with every part where the scene puts it;
+    /// `None` where it cannot do `a` or cannot plan it.
+    fn planned(setup: &Setup, world: &World, r: usize, a: ActionId) -> Option<ArmPath> {
+        if !setup.tree.action(a).capability.robot {
+            return None;
+        }
+        let l = &setup.layout;
+        let seen = true_positions(world);
+        let pick = PickPlace::plan(world, r, l.object[a.0], &l.area[a.0], &seen).ok()?;
+        let timed = pick.timed_path(STEP_S as f32);
+        let points: Vec<_> = timed.iter().map(|(_, p)| (0, p.clone())).collect();
+        let swept = sweep(world, r, &points);
+        let capsules: Vec<Vec<Capsule>> = (0..swept.len()).map(|i| swept.capsules(i)).collect();
+        let mass = setup.scene.spec.objects[l.object[a.0]].mass;
+        let payload_kg = timed
+            .iter()
+            .map(|(_, p)| if p.carrying.is_some() { mass } else { 0.0 })
+            .collect();
+        let motions = look_ahead_motions(&capsules, timed.iter().map(|t| t.0 as f64).collect());
+        Some(ArmPath {
+            planned_s: pick.planned_s() as f64,
+            capsules,
+            motions,
+            payload_kg,
+        })
+    }
+
+    /// Plays the motion beside `person` under the monitor's rule until it ends, the person's
+    /// action ends (never, at rest), or the arm gives up (held at 0 past the executor's limit,
+    /// or [`LONGEST_S`]): how far along its path it got and when, s.
+    fn beside(&self, person: &PersonPath, monitor: &SafetyMonitor, setup: &Setup) -> (f64, f64) {
+        let (fall, rise, release) = monitor.rates();
+        let (mut t, mut tau, mut k) = (0.0, 0.0, 0.0);
+        let (mut latched, mut held_s, mut started) = (false, 0.0, false);
+        let last = self.capsules.len().saturating_sub(1);
+        let until = person.end_s().min(LONGEST_S);
+        while tau < self.planned_s && t < until {
+            let i = ((tau / STEP_S) as usize).min(last);
+            let mut want: f64 = 1.0;
+            let (mut touching, mut all_clear) = (false, true);
+            for (region, capsule, speed) in person.at(t, setup) {
+                let separation = self.capsules[i]
+                    .iter()
+                    .map(|c| c.distance(&capsule) as f64)
+                    .fold(f64::INFINITY, f64::min);
+                touching |= separation <= 0.0;
+                all_clear &= separation >= release;
+                let v_full = self.motions[i]
+                    .iter()
+                    .map(|m| m.speed_toward(&capsule) as f64)
+                    .fold(0.0, f64::max);
+                let payload = self.payload_kg[i];
+                let k_i =
+                    monitor.steady_override(region, &capsule, speed, separation, v_full, payload);
+                want = want.min(k_i);
+            }
+            // A contact stops the arm until the person is clear, as the monitor's latch does.
+            latched = touching || (latched && !all_clear);
+            if latched {
+                want = 0.0;
+            }
+            // A standing arm needs no braking to start at what the rule allows.
+            k = if started {
+                want.clamp(k - fall * STEP_S, k + rise * STEP_S)
+            } else {
+                want.min(k + rise * STEP_S)
+            }
+            .clamp(0.0, 1.0);
+            started |= k > 0.0;
+            held_s = if k <= 0.0 { held_s + STEP_S } else { 0.0 };
+            if held_s > STOPPED_LIMIT as f64 {
+                return (0.0, t);
+            }
+            tau += k * STEP_S;
+            t += STEP_S;
+        }
+        (tau.min(self.planned_s), t)
+    }
+}
+
+/// For every sample and capsule end, a sphere moving at the fastest velocity that end reaches
+/// over the next [`LOOK_AHEAD_S`] of the path (finite differences of the samples).
+fn look_ahead_motions(capsules: &[Vec<Capsule>], times: Vec<f64>) -> Vec<Vec<SphereMotion>> {
+    let n = capsules.len();
+    let velocity = |i: usize, c: usize, end: fn(&Capsule) -> Vector3| -> Vector3 {
+        let j = (i + 1).min(n - 1);
+        let dt = (times[j] - times[i]).max(1e-6) as f32;
+        match (capsules[i].get(c), capsules[j].get(c)) {
+            (Some(a), Some(b)) => (end(b) - end(a)) / dt,
+            _ => Vector3::ZERO,
+        }
+    };
+    let ends: [fn(&Capsule) -> Vector3; 2] = [|c| c.a, |c| c.b];
+    let ahead = (LOOK_AHEAD_S / STEP_S).ceil() as usize;
+    (0..n)
+        .map(|i| {
+            let mut out = Vec::new();
+            for (c, capsule) in capsules[i].iter().enumerate() {
+                for end in ends {
+                    let fastest = (i..(i + ahead).min(n)).map(|j| velocity(j, c, end)).fold(
+                        Vector3::ZERO,
+                        |best, v| {
+                            if v.length() > best.length() {
+                                v
+                            } else {
+                                best
+                            }
+                        },
+                    );
+                    out.push(SphereMotion {
+                        center: end(capsule),
+                        velocity: fastest,
+                        angular_speed: 0.0,
+                        radius: capsule.radius,
+                    });
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// The person's hand as the nominal model predicts it, from the moment the robot starts.
+struct PersonPath {
+    /// The hand's way: strokes (with their start times), the dwell at the object, the part
+    /// carried (its index and half extents) between the grasp and the place.
+    plan: Option<HandPlan>,
+    rest: Vector3,
+}
+
+struct HandPlan {
+    beta: Beta,
+    from: [f64; 2],
+    object: [f64; 2],
+    reach: Stroke,
+    grasp_s: f64,
+    carry: Stroke,
+    carry_s: f64,
+    end_s: f64,
+    part_half: Vector3,
+    /// The hand's height on the part's top, and its radius, m.
+    on_top_z: f32,
+    radius: f32,
+}
+
+impl PersonPath {
+    fn resting(setup: &Setup) -> PersonPath {
+        PersonPath {
+            plan: None,
+            rest: rest_of(setup),
+        }
+    }
+
+    /// Action `a` from rest at `tempo`.
+    fn doing(setup: &Setup, a: ActionId, tempo: f64) -> PersonPath {
+        let rest = rest_of(setup);
+        let from = [rest.x as f64, rest.y as f64];
+        let o = setup.layout.object[a.0];
+        let spec = &setup.scene.spec.objects[o];
+        let object = [spec.start[0], spec.start[1]];
+        let model = setup
+            .nominal
+            .action(from, object, setup.layout.area_center(a));
+        let beta = [Beta {
+            time_scale: tempo,
+            ..Beta::NOMINAL
+        }; 2];
+        let r = DEFAULT_TOLERANCE_M;
+        let grasp_s = model.reach.completion_time(&beta, r);
+        let carry_s = grasp_s + dwell_under(model.dwell_s, &beta);
+        let end_s = carry_s + model.carry.completion_time(&beta, r);
+        let half = spec.size.map(|s| s as f32 / 2.0);
+        let radius = setup.scene.spec.hand.radius as f32;
+        PersonPath {
+            plan: Some(HandPlan {
+                from,
+                object,
+                beta: beta[0],
+                reach: model.reach,
+                grasp_s,
+                carry: model.carry,
+                carry_s,
+                end_s,
+                part_half: Vector3::new(half[0], half[1], half[2]),
+                on_top_z: 2.0 * half[2] + radius,
+                radius,
+            }),
+            rest,
+        }
+    }
+
+    /// When the person's action ends, s (never, at rest).
+    fn end_s(&self) -> f64 {
+        self.plan.as_ref().map_or(f64::INFINITY, |p| p.end_s)
+    }
+
+    /// The body's regions at time `t` after the robot's start, each with its speed, m/s (a
+    /// carried part counts as the hand).
+    fn at(&self, t: f64, setup: &Setup) -> Vec<(Region, Capsule, f64)> {
+        let body = &setup.scene.spec.body;
+        let radius = setup.scene.spec.hand.radius as f32;
+        let shoulder = body.rest_shoulder(setup.scene.spec.hand.start);
+        let regions = |hand: Vector3| -> [(Region, Capsule); 5] {
+            let k: Keypoints = body.pose_settled(shoulder, hand);
+            k.capsules(body, radius)
+        };
+        let (hand, part) = self.hand(t);
+        let (before, _) = self.hand(t - STEP_S);
+        let now = regions(hand);
+        let then = regions(before);
+        let mut out: Vec<(Region, Capsule, f64)> = now
+            .iter()
+            .zip(&then)
+            .map(|((region, c), (_, b))| {
+                let moved = (c.a - b.a).length().max((c.b - b.b).length());
+                (*region, *c, moved as f64 / STEP_S)
+            })
+            .collect();
+        if let Some(part) = part {
+            let speed = (hand - before).length() as f64 / STEP_S;
+            out.push((Region::Hand, part, speed));
+        }
+        out
+    }
+
+    /// The hand at time `t` into the action, and the part it carries then. It reaches at the
+    /// height it rests at, comes down onto the part's top over the grasp, lifts it
+    /// [`CARRY_CLEARANCE_M`] over the table and sets it down at the end of the carry.
+    fn hand(&self, t: f64) -> (Vector3, Option<Capsule>) {
+        let Some(p) = &self.plan else {
+            return (self.rest, None);
+        };
+        let along = |from: [f64; 2], s: &Stroke, t: f64| {
+            let d = |a: &Lognormal| p.beta.apply(a).travel(t);
+            [from[0] + d(&s.axes[0]), from[1] + d(&s.axes[1])]
+        };
+        let ramp = |x: f64, from: f64, to: f64| {
+            let s = ((x - from) / (to - from).max(1e-9)).clamp(0.0, 1.0);
+            (s * s * (3.0 - 2.0 * s)) as f32
+        };
+        let at = |xy: [f64; 2], z: f32| Vector3::new(xy[0] as f32, xy[1] as f32, z);
+        let hover = self.rest.z;
+        let t = t.max(0.0);
+        if t < p.grasp_s {
+            return (at(along(p.from, &p.reach, t), hover), None);
+        }
+        if t < p.carry_s {
+            let down = p.grasp_s + 0.8 * (p.carry_s - p.grasp_s);
+            let z = hover + (p.on_top_z - hover) * ramp(t, p.grasp_s, down);
+            return (at(p.object, z), None);
+        }
+        let t = t.min(p.end_s);
+        let carry_z = p.on_top_z + CARRY_CLEARANCE_M;
+        let lifted = p.carry_s + 0.3 * (p.end_s - p.carry_s);
+        let set_down = p.end_s - SET_DOWN_S.min(0.5 * (p.end_s - p.carry_s));
+        let z = p.on_top_z
+            + (carry_z - p.on_top_z) * ramp(t, p.carry_s, lifted)
+            + (p.on_top_z - carry_z) * ramp(t, set_down, p.end_s);
+        let hand = at(along(p.object, &p.carry, t - p.carry_s), z);
+        let centre = hand - Vector3::Z * (p.part_half.z + p.radius);
+        let part = Capsule {
+            a: centre,
+            b: centre,
+            radius: p.part_half.length(),
+        };
+        (hand, Some(part))
+    }
+}
+
+fn rest_of(setup: &Setup) -> Vector3 {
+    let r = setup.scene.spec.hand.start;
+    Vector3::new(r[0] as f32, r[1] as f32, r[2] as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn desk(mode: SafetyMode) -> Setup {
+        let mut s = crate::setup::scene("desktop_assembly.toml");
+        s.set_safety_mode(mode).unwrap();
+        s
+    }
+
+    fn robot_actions(s: &Setup) -> Vec<ActionId> {
+        s.tree
+            .ids()
+            .filter(|a| s.tree.action(*a).capability.robot)
+            .collect()
+    }
+
+    fn working(s: &Setup, tempo: f64, seconds: f64) -> Vec<Stretch> {
+        s.tree
+            .ids()
+            .filter(|a| s.tree.action(*a).capability.human)
+            .map(|a| Stretch {
+                action: Some(a),
+                tempo,
+                seconds,
+            })
+            .collect()
+    }
+
+    /// Under SSM the UR5's home pose lies inside the protective distance of the seated person
+    /// (docs/DESIGN.md §12.2): no robot action can start beside them, at rest or working. Off,
+    /// nothing is forecast.
+    #[test]
+    fn under_ssm_the_arm_gives_up_beside_the_seated_person_and_off_nothing_is_forecast() {
+        let ssm = desk(SafetyMode::Ssm);
+        let off = desk(SafetyMode::Off);
+        for a in robot_actions(&ssm) {
+            assert_eq!(ssm.forecast.factor(0, a, &[]), None, "{a:?}");
+            assert_eq!(ssm.forecast.factor(0, a, &working(&ssm, 1.0, 2.0)), None);
+            assert_eq!(
+                off.forecast.factor(0, a, &working(&off, 1.0, 2.0)),
+                Some(1.0)
+            );
+        }
+    }
+
+    /// Under PFL the arm works beside the person, slower than planned, and slower beside a
+    /// person working than beside one at rest. (Not necessarily slower beside a slower person:
+    /// PFL's permissible speed counts the person's own speed against the arm's.)
+    #[test]
+    fn under_pfl_a_working_person_costs_the_arm_more_than_a_resting_one() {
+        let s = desk(SafetyMode::Pfl);
+        let mut most: f64 = 0.0;
+        for a in robot_actions(&s) {
+            let rest = s.forecast.factor(0, a, &[]).unwrap();
+            let working = s.forecast.factor(0, a, &working(&s, 1.0, 2.0)).unwrap();
+            assert!(rest >= 1.0, "{a:?}: {rest}");
+            assert!(working >= rest - 1e-9, "{a:?}: {working} vs {rest}");
+            most = most.max(working - rest);
+        }
+        assert!(most > 0.3, "{most}");
+    }
+
+    /// The composition: rates along the timeline, rest after it; an arm held at 0 longer than
+    /// the executor's limit gives up.
+    #[test]
+    fn a_duration_is_composed_from_the_rates_along_the_timeline() {
+        let a = ActionId(0);
+        let f = Forecast {
+            actions: vec![vec![Some(ActionForecast {
+                planned_s: 4.0,
+                at_rest_s: Some(5.0),
+                rates: vec![[0.5, 0.25, 0.0]],
+            })]],
+        };
+        let doing = |tempo: f64, seconds: f64| Stretch {
+            action: Some(a),
+            tempo,
+            seconds,
+        };
+        // At rest: 5 s for 4 s of path.
+        assert!((f.factor(0, a, &[]).unwrap() - 1.25).abs() < 1e-12);
+        // 2 s at half speed (1 s of path), then 3 s of path at rest's 0.8: 2 + 3.75.
+        let d = f.factor(0, a, &[doing(1.0, 2.0)]).unwrap() * 4.0;
+        assert!((d - 5.75).abs() < 1e-12, "{d}");
+        // Long enough at half speed to finish: 8 s.
+        assert!((f.factor(0, a, &[doing(1.0, 20.0)]).unwrap() * 4.0 - 8.0).abs() < 1e-12);
+        // Tempo 1.5: a rate between the grid's, 0.375.
+        let d = f.factor(0, a, &[doing(1.5, 4.0)]).unwrap() * 4.0;
+        assert!((d - (4.0 + (4.0 - 1.5) / 0.8)).abs() < 1e-12, "{d}");
+        // Held at 0 (tempo 3) for 9 s waits, for 11 s gives up.
+        assert!(f.factor(0, a, &[doing(3.0, 9.0)]).is_some());
+        assert_eq!(f.factor(0, a, &[doing(3.0, 11.0)]), None);
+        // An action with no forecast costs nothing more.
+        assert_eq!(f.factor(0, ActionId(1), &[doing(3.0, 11.0)]), Some(1.0));
+    }
+}
