@@ -48,10 +48,15 @@ fn scene_of(log: &Path, scene: Option<&Path>) -> Result<PathBuf, UsageError> {
 
 pub fn run(log: &Path, scene: Option<&Path>, json: bool) -> Result<(), UsageError> {
     let scene = scene_of(log, scene)?;
-    let setup = crate::run_cmd::setup(&scene, None)?;
     let at = |e: &dyn std::fmt::Display| UsageError(format!("{}: {e}", log.display()));
     let file = std::fs::File::open(log).map_err(|e| at(&e))?;
     let header = read_header(BufReader::new(file)).map_err(|e| at(&e))?;
+    // The decisions were made under the log's safety mode (the planner forecasts it).
+    let mode = match &header.safety {
+        Some(name) => Some(crate::run_cmd::safety_mode(name).map_err(|e| at(&e.0))?),
+        None => None,
+    };
+    let setup = crate::run_cmd::setup(&scene, mode)?;
     if let Some(logged) = &header.scene_fnv64 {
         let here = crate::shard::scene_digest(&scene)?;
         if *logged != here {

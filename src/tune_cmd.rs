@@ -164,6 +164,10 @@ fn episodes(
     for r in &mut setup.scene.spec.robots {
         r.speed_scale = scale;
     }
+    // A faster arm is slowed differently beside the person: forecast it at this speed.
+    setup
+        .refresh_forecast()
+        .map_err(|e| UsageError(e.to_string()))?;
     let results: Vec<EpisodeResult> = (0..e.n)
         .into_par_iter()
         .map(|seed| {

@@ -12,11 +12,25 @@ fn temp(name: &str) -> std::path::PathBuf {
 /// The decisions `run --json` printed, and those `replay --json` makes from its log, as JSON
 /// text (byte for byte).
 fn run_and_replay(scene: &str, worker: &str, planner: &str, seed: &str) -> (String, String) {
-    let log = temp(&format!("{worker}_{planner}_{seed}.jsonl"));
+    run_and_replay_under(scene, worker, planner, seed, "pfl")
+}
+
+/// [`run_and_replay`] with the run under safety mode `safety` (the log says which; the
+/// replay plans under it).
+fn run_and_replay_under(
+    scene: &str,
+    worker: &str,
+    planner: &str,
+    seed: &str,
+    safety: &str,
+) -> (String, String) {
+    let log = temp(&format!("{worker}_{planner}_{seed}_{safety}.jsonl"));
     let log_s = log.to_str().unwrap();
     let run = json_of(&tandem(&[
         "run",
         scene,
+        "--safety",
+        safety,
         "--worker",
         worker,
         "--planner",
@@ -47,6 +61,16 @@ fn replay_makes_every_decision_of_the_run_again() {
         assert!(run.starts_with("[{\"t\":"), "{run}");
         assert_eq!(run, replay, "{worker} {planner} {seed}");
     }
+    // Under another mode than the scene's the forecasts differ, and the log says which: the
+    // baseline without safety sends the robot where under PFL it would not.
+    let (off, replay) = run_and_replay_under(desk, "natural", "baseline", "3", "off");
+    assert!(off.starts_with("[{\"t\":"), "{off}");
+    assert_eq!(off, replay);
+    let (pfl, _) = run_and_replay(desk, "natural", "baseline", "3");
+    assert_ne!(off, pfl);
+    // The human alone: no robot start, made again as such.
+    let (alone, replay) = run_and_replay(desk, "lazy", "human", "1");
+    assert_eq!((alone.as_str(), replay.as_str()), ("[]", "[]"));
     // A generated line with two arms (their starts held back by each other's paths).
     let dir = temp("two");
     let out = tandem(&[

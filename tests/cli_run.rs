@@ -118,6 +118,8 @@ fn compare_gives_every_cell_with_an_interval() {
     // counting every seed once.
     let paired = v["paired"].as_array().unwrap();
     assert_eq!(paired.len(), 15);
+    assert!(cells.iter().any(|c| c["planner"] == "human"));
+    assert_eq!(paired.iter().filter(|p| p["b"] == "human").count(), 5);
     for p in paired {
         let n = p["wins"].as_u64().unwrap()
             + p["ties"].as_u64().unwrap()

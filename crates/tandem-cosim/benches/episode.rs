@@ -1,7 +1,10 @@
 //! One whole `tandem run` of the desktop scene: setup (the robot loaded, the nominal model fitted
 //! to the demonstrations, safety settings) and one episode, lazy worker, robust planner, seed 0,
 //! safety as the scene says (PFL). Real-time factor = the episode's simulated seconds (printed
-//! once) / the time measured. Also the episode alone under each safety mode, to price safety.
+//! once) / the time measured. Also the episode alone under each safety mode, to price safety;
+//! the safety forecast of the scene; and each plan's time (the robot's durations with their
+//! forecasts, the human's estimate, the solve) over the robust planner's episodes of every
+//! worker, printed as median and P95.
 
 use std::path::Path;
 
@@ -38,7 +41,38 @@ fn bench(c: &mut Criterion) {
             b.iter(|| run_episode(&s, &cfg).expect("episode"))
         });
     }
+    group.bench_function("safety_forecast", |b| {
+        b.iter(|| tandem_cosim::forecast::Forecast::new(&setup).expect("forecast"))
+    });
     group.finish();
+    plan_times(&setup);
+}
+
+/// Every plan's wall time over 20 seeds of each worker with the robust planner, under PFL and
+/// SSM: the median and P95 (criterion times closures; a plan is a step inside an episode).
+fn plan_times(setup: &Setup) {
+    for mode in [SafetyMode::Pfl, SafetyMode::Ssm] {
+        let mut s = setup.clone();
+        s.set_safety_mode(mode).unwrap();
+        let mut times: Vec<f64> = Vec::new();
+        for worker in WorkerProfile::PRESETS {
+            for seed in 0..20 {
+                let profile = WorkerProfile::named(worker).expect("preset");
+                let cfg = EpisodeConfig::new(profile, Planner::Robust, seed);
+                times.extend(run_episode(&s, &cfg).expect("episode").plan_times_s);
+            }
+        }
+        times.sort_by(f64::total_cmp);
+        let at = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize] * 1e3;
+        eprintln!(
+            "plan time under {}: {} plans, median {:.3} ms, P95 {:.3} ms, max {:.3} ms",
+            mode.name(),
+            times.len(),
+            at(0.5),
+            at(0.95),
+            at(1.0)
+        );
+    }
 }
 
 criterion_group!(benches, bench);

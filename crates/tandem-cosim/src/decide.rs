@@ -61,6 +61,8 @@ pub(crate) struct Log {
     pub view: PlanView,
     pub replans: usize,
     pub planner_time_s: f64,
+    /// The wall time of each plan (its durations, forecasts and solve), seconds.
+    pub plan_times_s: Vec<f64>,
     pub failures: Failures,
     /// (time, action) of each first recognition, scored against the truth afterwards.
     pub recognitions: Vec<(f64, ActionId)>,
@@ -200,7 +202,9 @@ impl<'a> Decider<'a> {
                 &busy,
                 t,
             );
-            self.log.planner_time_s += started.elapsed().as_secs_f64();
+            let took = started.elapsed().as_secs_f64();
+            self.log.planner_time_s += took;
+            self.log.plan_times_s.push(took);
             match decision {
                 Some(d) => self.dispatch(d, &seen, t, io, recorder),
                 // Nothing the robot could do: the plan shown gives the robot nothing.

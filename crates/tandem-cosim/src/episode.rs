@@ -167,6 +167,7 @@ fn log_header(setup: &Setup, cfg: &EpisodeConfig) -> LogHeader {
         scene: None,
         scene_fnv64: None,
         planner: cfg.planner.name().into(),
+        safety: Some(setup.safety.mode.name().into()),
         replan_period_s: cfg.replan_period_s,
         decision_seed: Streams::new(cfg.seed).decision().value(),
         robots: setup.robots.len(),
@@ -390,6 +391,7 @@ fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
         actions,
         replans: log.replans,
         planner_time_s: log.planner_time_s,
+        plan_times_s: log.plan_times_s.clone(),
         recognized: log.recognitions.len(),
         recognized_correctly,
         failures: log.failures,
@@ -429,6 +431,7 @@ mod tests {
         let mut plans = Plans(Vec::new());
         let mut r = run_loop(setup, cfg, &mut plans, None, meddle).unwrap();
         r.planner_time_s = 0.0;
+        r.plan_times_s.clear();
         (r, plans.0)
     }
 
@@ -671,8 +674,7 @@ mod tests {
                 let mut again = Plans(Vec::new());
                 let replayed =
                     crate::replay::replay_recorded(&setup, text.as_bytes(), &mut again).unwrap();
-                // The human alone plans nothing: no robot has anything to do.
-                assert_eq!(plans.0.is_empty(), planner == Planner::Human);
+                assert!(!plans.0.is_empty());
                 assert_eq!(plans.0, again.0, "{worker} {planner}");
                 assert_eq!(r.dispatched, replayed.dispatched, "{worker} {planner}");
             }

@@ -30,9 +30,10 @@
 use tandem_human::lognormal::Lognormal;
 use tandem_human::model::{dwell_under, Beta, Stroke, DEFAULT_TOLERANCE_M};
 use tandem_sim::body::{Keypoints, Region};
+use tandem_sim::clearance::PathPoint;
 use tandem_sim::clearance::{sweep, Capsule};
 use tandem_sim::drive::SphereMotion;
-use tandem_sim::pick::{true_positions, PickPlace, STOPPED_LIMIT};
+use tandem_sim::pick::{PickPlace, TimedPoint, STOPPED_LIMIT};
 use tandem_sim::world::{Vector3, World};
 use tandem_task::ActionId;
 
@@ -50,9 +51,9 @@ const CARRY_CLEARANCE_M: f32 = 0.06;
 const SET_DOWN_S: f64 = 0.25;
 /// No forecast plays longer than this, s (an action that would take longer is given up).
 const LONGEST_S: f64 = 60.0;
-/// The arm's speed toward the person at a sample is the fastest over this much of its path
-/// ahead, s: the monitor takes the peak of the present segment and the next.
-const LOOK_AHEAD_S: f64 = 0.3;
+/// The arm's velocity at full speed: its capsules' motion over this long at the peak joint
+/// velocities of the present segment and of the next (the monitor's V_i), s.
+const NUDGE_S: f32 = 0.01;
 
 /// A stretch of the person's timeline beside a robot action: `action` (at `tempo`) or rest
 /// (`None`), for `seconds`.
@@ -150,13 +151,15 @@ impl Forecast {
         else {
             return Some(1.0);
         };
-        let (mut t, mut done) = (0.0, 0.0);
+        let (mut t, mut done, mut held_s) = (0.0, 0.0, 0.0);
         for s in timeline {
             let rate = match s.action {
                 Some(i) => f.rates.get(i.0).map_or(1.0, |r| rate_at(r, s.tempo)),
                 None => f.at_rest_s.map_or(0.0, |d| f.planned_s / d),
             };
-            if rate <= 0.0 && s.seconds > STOPPED_LIMIT as f64 {
+            // Held at 0 across stretches one after another, the arm gives up as one held so long.
+            held_s = if rate <= 0.0 { held_s + s.seconds } else { 0.0 };
+            if held_s > STOPPED_LIMIT as f64 {
                 return None;
             }
             if done + rate * s.seconds >= f.planned_s {
@@ -200,8 +203,10 @@ fn monitor_of(setup: &Setup, r: usize) -> SafetyMonitor {
 /// A planned robot motion at full speed, sampled every [`STEP_S`] of its clock.
 struct ArmPath {
     planned_s: f64,
-    /// Per sample: the capsules (the arm's, then the part it carries), and for each capsule
-    /// end the fastest velocity over the next [`LOOK_AHEAD_S`].
+    /// Each sample's time on the motion's clock, s.
+    times: Vec<f64>,
+    /// Per sample: the capsules (the arm's, then the part it carries), and spheres at each
+    /// capsule end moving as the present segment's peak and the next's would move them.
     capsules: Vec<Vec<Capsule>>,
     motions: Vec<Vec<SphereMotion>>,
     payload_kg: Vec<f64>,
@@ -215,20 +220,74 @@ impl ArmPath {
             return None;
         }
         let l = &setup.layout;
-        let seen = true_positions(world);
+        // The parts where the scene puts them: the planner's model, not a world's state.
+        let seen: Vec<Vector3> = setup
+            .objects_at_start()
+            .iter()
+            .map(|p| Vector3::new(p[0] as f32, p[1] as f32, p[2] as f32))
+            .collect();
         let pick = PickPlace::plan(world, r, l.object[a.0], &l.area[a.0], &seen).ok()?;
         let timed = pick.timed_path(STEP_S as f32);
-        let points: Vec<_> = timed.iter().map(|(_, p)| (0, p.clone())).collect();
+        let at = |q: Vec<f32>, p: &PathPoint| {
+            (
+                0,
+                PathPoint {
+                    q,
+                    carrying: p.carrying,
+                },
+            )
+        };
+        let points: Vec<_> = timed
+            .iter()
+            .map(|p| at(p.point.q.clone(), &p.point))
+            .collect();
         let swept = sweep(world, r, &points);
         let capsules: Vec<Vec<Capsule>> = (0..swept.len()).map(|i| swept.capsules(i)).collect();
+        // The capsules moved a little along the segment's peak joint velocities, and the next
+        // segment's: each capsule end's velocity at full speed, as the monitor takes it.
+        let nudged = |peak: &dyn Fn(&TimedPoint) -> Option<Vec<f32>>| -> Vec<Vec<Capsule>> {
+            let moved: Vec<_> = timed
+                .iter()
+                .map(|p| {
+                    let v = peak(p).unwrap_or_else(|| vec![0.0; p.point.q.len()]);
+                    let q = p
+                        .point
+                        .q
+                        .iter()
+                        .zip(&v)
+                        .map(|(q, v)| q + v * NUDGE_S)
+                        .collect();
+                    at(q, &p.point)
+                })
+                .collect();
+            let s = sweep(world, r, &moved);
+            (0..s.len()).map(|i| s.capsules(i)).collect()
+        };
+        let this = nudged(&|p| Some(p.peak_velocity.clone()));
+        let next = nudged(&|p| p.next_peak_velocity.clone());
+        let motions = capsules
+            .iter()
+            .zip(this.iter().zip(&next))
+            .map(|(now, (a, b))| {
+                sphere_motions(now, a)
+                    .chain(sphere_motions(now, b))
+                    .collect()
+            })
+            .collect();
         let mass = setup.scene.spec.objects[l.object[a.0]].mass;
         let payload_kg = timed
             .iter()
-            .map(|(_, p)| if p.carrying.is_some() { mass } else { 0.0 })
+            .map(|p| {
+                if p.point.carrying.is_some() {
+                    mass
+                } else {
+                    0.0
+                }
+            })
             .collect();
-        let motions = look_ahead_motions(&capsules, timed.iter().map(|t| t.0 as f64).collect());
         Some(ArmPath {
             planned_s: pick.planned_s() as f64,
+            times: timed.iter().map(|p| p.t as f64).collect(),
             capsules,
             motions,
             payload_kg,
@@ -245,7 +304,11 @@ impl ArmPath {
         let last = self.capsules.len().saturating_sub(1);
         let until = person.end_s().min(LONGEST_S);
         while tau < self.planned_s && t < until {
-            let i = ((tau / STEP_S) as usize).min(last);
+            let i = self
+                .times
+                .partition_point(|t| *t <= tau)
+                .saturating_sub(1)
+                .min(last);
             let mut want: f64 = 1.0;
             let (mut touching, mut all_clear) = (false, true);
             for (region, capsule, speed) in person.at(t, setup) {
@@ -269,11 +332,12 @@ impl ArmPath {
             if latched {
                 want = 0.0;
             }
-            // A standing arm needs no braking to start at what the rule allows.
+            // A standing arm needs no braking to start at what the rule allows, and its
+            // override has risen to it while it waited.
             k = if started {
                 want.clamp(k - fall * STEP_S, k + rise * STEP_S)
             } else {
-                want.min(k + rise * STEP_S)
+                want
             }
             .clamp(0.0, 1.0);
             started |= k > 0.0;
@@ -288,46 +352,19 @@ impl ArmPath {
     }
 }
 
-/// For every sample and capsule end, a sphere moving at the fastest velocity that end reaches
-/// over the next [`LOOK_AHEAD_S`] of the path (finite differences of the samples).
-fn look_ahead_motions(capsules: &[Vec<Capsule>], times: Vec<f64>) -> Vec<Vec<SphereMotion>> {
-    let n = capsules.len();
-    let velocity = |i: usize, c: usize, end: fn(&Capsule) -> Vector3| -> Vector3 {
-        let j = (i + 1).min(n - 1);
-        let dt = (times[j] - times[i]).max(1e-6) as f32;
-        match (capsules[i].get(c), capsules[j].get(c)) {
-            (Some(a), Some(b)) => (end(b) - end(a)) / dt,
-            _ => Vector3::ZERO,
-        }
-    };
-    let ends: [fn(&Capsule) -> Vector3; 2] = [|c| c.a, |c| c.b];
-    let ahead = (LOOK_AHEAD_S / STEP_S).ceil() as usize;
-    (0..n)
-        .map(|i| {
-            let mut out = Vec::new();
-            for (c, capsule) in capsules[i].iter().enumerate() {
-                for end in ends {
-                    let fastest = (i..(i + ahead).min(n)).map(|j| velocity(j, c, end)).fold(
-                        Vector3::ZERO,
-                        |best, v| {
-                            if v.length() > best.length() {
-                                v
-                            } else {
-                                best
-                            }
-                        },
-                    );
-                    out.push(SphereMotion {
-                        center: end(capsule),
-                        velocity: fastest,
-                        angular_speed: 0.0,
-                        radius: capsule.radius,
-                    });
-                }
-            }
-            out
+/// Spheres at each end of the capsules `now`, moving as far as to `moved` in [`NUDGE_S`].
+fn sphere_motions<'a>(
+    now: &'a [Capsule],
+    moved: &'a [Capsule],
+) -> impl Iterator<Item = SphereMotion> + 'a {
+    now.iter().zip(moved).flat_map(|(c, m)| {
+        [(c.a, m.a), (c.b, m.b)].map(|(p, q)| SphereMotion {
+            center: p,
+            velocity: (q - p) / NUDGE_S,
+            angular_speed: 0.0,
+            radius: c.radius,
         })
-        .collect()
+    })
 }
 
 /// The person's hand as the nominal model predicts it, from the moment the robot starts.
@@ -572,9 +609,13 @@ mod tests {
         // Tempo 1.5: a rate between the grid's, 0.375.
         let d = f.factor(0, a, &[doing(1.5, 4.0)]).unwrap() * 4.0;
         assert!((d - (4.0 + (4.0 - 1.5) / 0.8)).abs() < 1e-12, "{d}");
-        // Held at 0 (tempo 3) for 9 s waits, for 11 s gives up.
+        // Held at 0 (tempo 3) for 9 s waits, for 11 s gives up, and so for 6 s and 6 s.
         assert!(f.factor(0, a, &[doing(3.0, 9.0)]).is_some());
         assert_eq!(f.factor(0, a, &[doing(3.0, 11.0)]), None);
+        assert_eq!(f.factor(0, a, &[doing(3.0, 6.0), doing(3.0, 6.0)]), None);
+        assert!(f
+            .factor(0, a, &[doing(3.0, 6.0), doing(1.0, 1.0), doing(3.0, 6.0)])
+            .is_some());
         // An action with no forecast costs nothing more.
         assert_eq!(f.factor(0, ActionId(1), &[doing(3.0, 11.0)]), Some(1.0));
     }

@@ -166,7 +166,9 @@ pub fn plan(
         allowed && capability.robot && !cannot[r][a.0] && blocked[r][a.0].is_none()
     };
     let idle_can = |a: &ActionId| (0..robots).any(|r| busy[r].is_none() && robot_can(r, a));
-    if !horizon.iter().any(idle_can) {
+    // The human alone still shows the person a plan (theirs is every action), so that it
+    // differs from the others only in what it gives the robot.
+    if planner != Planner::Human && !horizon.iter().any(idle_can) {
         return None;
     }
     let tempo = person_tempo(planner, belief);

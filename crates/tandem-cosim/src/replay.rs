@@ -41,6 +41,7 @@ use crate::episode::NoRecorder;
 use crate::perception::RobotReading;
 use crate::perception::{BodyFrame, ExecutorStatus, HandSample, ObjectSighting, Percepts};
 use crate::plan::Planner;
+use crate::safety::SafetyMode;
 use crate::seeds::DecisionSeed;
 use crate::setup::Setup;
 
@@ -60,8 +61,12 @@ pub struct LogHeader {
     pub scene: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scene_fnv64: Option<String>,
-    /// `robust`, `baseline` or `adaptive`.
+    /// `robust`, `baseline`, `adaptive` or `human`.
     pub planner: String,
+    /// The safety mode the decisions were made under (`ssm`, `pfl`, `off`): the planner's
+    /// forecasts depend on it. Absent in logs of a real cell and of older versions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub safety: Option<String>,
     pub replan_period_s: f64,
     /// The decision side's seed (its own stream: see `seeds`).
     pub decision_seed: u64,
@@ -724,6 +729,21 @@ fn parse_header(line: &str, setup: &Setup) -> Result<LogHeader, ReplayError> {
     }
     if header.replan_period_s.is_nan() || header.replan_period_s <= 0.0 {
         return Err(bad(1, "header: replan_period_s must be positive"));
+    }
+    if let Some(mode) = &header.safety {
+        let Some(m) = SafetyMode::named(mode) else {
+            return Err(bad(1, format!("header: unknown safety mode '{mode}'")));
+        };
+        if m != setup.safety.mode {
+            return Err(bad(
+                1,
+                format!(
+                    "header: the log was made under safety '{mode}', the scene runs '{}' \
+                     (replay it under '{mode}')",
+                    setup.safety.mode.name()
+                ),
+            ));
+        }
     }
     Ok(header)
 }

@@ -162,6 +162,9 @@ pub struct EpisodeResult {
     /// Wall time spent in the planner's solves, seconds (not reproducible; reported only on
     /// request).
     pub planner_time_s: f64,
+    /// The wall time of each plan, seconds (the robot's durations with their safety forecasts,
+    /// the human's estimate, the solve; not reproducible, for benches).
+    pub plan_times_s: Vec<f64>,
     /// Human actions the belief named, and how many of them were right when first named.
     pub recognized: usize,
     pub recognized_correctly: usize,

@@ -66,7 +66,8 @@ pub struct Setup {
     /// What safety needs of each arm, in scene order.
     pub arms: Vec<ArmFigures>,
     /// What the safety layer will cost each robot action beside the person, under
-    /// `safety.mode` (kept in step by [`Setup::set_safety_mode`]).
+    /// `safety.mode`: made from the fields above, so after changing one of them (the mode
+    /// through [`Setup::set_safety_mode`], which does it), call [`Setup::refresh_forecast`].
     pub forecast: Arc<Forecast>,
 }
 
@@ -168,8 +169,15 @@ impl Setup {
     pub fn set_safety_mode(&mut self, mode: SafetyMode) -> Result<(), CosimError> {
         if mode != self.safety.mode {
             self.safety.mode = mode;
-            self.forecast = Arc::new(Forecast::new(self)?);
+            self.refresh_forecast()?;
         }
+        Ok(())
+    }
+
+    /// Makes the safety forecasts again from the scene as it now is (after a change to the
+    /// robots' speed, say).
+    pub fn refresh_forecast(&mut self) -> Result<(), CosimError> {
+        self.forecast = Arc::new(Forecast::new(self)?);
         Ok(())
     }
 

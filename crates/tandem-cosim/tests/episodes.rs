@@ -13,7 +13,7 @@ fn setup() -> Setup {
 #[test]
 fn an_episode_of_each_worker_completes_with_every_action_done() {
     let setup = setup();
-    let mut robot_worked = 0;
+    let mut robot_worked = Vec::new();
     for worker in WorkerProfile::PRESETS {
         for planner in Planner::ALL {
             let r = run_episode(
@@ -50,11 +50,12 @@ fn an_episode_of_each_worker_completes_with_every_action_done() {
                 // Every action here is one the person can do: the person does them all.
                 assert!(r.actions.iter().all(|a| a.agent == Agent::Human), "{r:?}");
             }
-            robot_worked += usize::from(r.actions.iter().any(|a| a.agent == Agent::Robot(0)));
+            if r.actions.iter().any(|a| a.agent == Agent::Robot(0)) {
+                robot_worked.push((worker, planner));
+            }
             // The clearance is measured (zero when the hand and the arm touched).
-            // The human alone plans nothing: no robot has anything to do.
             assert!(
-                (r.replans > 0) != (planner == Planner::Human)
+                r.replans > 0
                     && r.safety.min_separation_m >= 0.0
                     && r.safety.min_separation_m < 1.0,
                 "{r:?}"
@@ -65,11 +66,16 @@ fn an_episode_of_each_worker_completes_with_every_action_done() {
             );
         }
     }
-    // The robot places something in most episodes (a part it drops is redone by the human).
-    assert!(
-        robot_worked >= 8,
-        "the robot worked in {robot_worked} of 12 episodes"
-    );
+    // The robot works where it gains: beside the slow worker, for the planners that see the
+    // worker is slow (the baseline takes everyone for the nominal person, whom the forecast
+    // leaves to work alone at this desk); never for the human alone.
+    for planner in [Planner::Robust, Planner::Adaptive] {
+        assert!(
+            robot_worked.contains(&("lazy", planner)),
+            "{planner}: {robot_worked:?}"
+        );
+    }
+    assert!(robot_worked.iter().all(|(_, p)| *p != Planner::Human));
 }
 
 #[test]
@@ -83,6 +89,8 @@ fn the_same_seed_gives_the_same_episode() {
     // Everything but the planner's wall time is simulated, hence identical.
     a.planner_time_s = 0.0;
     b.planner_time_s = 0.0;
+    a.plan_times_s.clear();
+    b.plan_times_s.clear();
     assert_eq!(a, b);
 }
 
@@ -403,4 +411,39 @@ fn power_and_force_limiting_keeps_every_contact_under_its_regions_limit() {
         "no contact at all: the promise was not tested"
     );
     assert!(stops > 0, "contacts stop the arm");
+}
+
+/// Under PFL the forecast is what keeps the robot from costing the efficient worker time: a
+/// planner blind to the safety layer gives the robot the label, which the person's work beside
+/// it slows to twice its plan, and the hood waits for it; with the forecast the person works
+/// alone, as fast as the human-alone reference. Beside the lazy worker the robot still gains.
+#[test]
+fn under_pfl_the_forecast_keeps_the_robot_from_costing_time_and_lets_it_gain() {
+    let setup = setup();
+    let blind = setup.clone().without_forecast();
+    let run = |s: &Setup, worker: WorkerProfile, planner, seed| {
+        run_episode(s, &EpisodeConfig::new(worker, planner, seed))
+            .unwrap()
+            .completion_s
+    };
+    for seed in 0..3 {
+        let aware = run(&setup, WorkerProfile::efficient(), Planner::Robust, seed);
+        let sent = run(&blind, WorkerProfile::efficient(), Planner::Robust, seed);
+        let alone = run(&setup, WorkerProfile::efficient(), Planner::Human, seed);
+        assert!(
+            aware + 0.5 < sent && (aware - alone).abs() < 0.2,
+            "seed {seed}: aware {aware} s, blind {sent} s, alone {alone} s"
+        );
+    }
+    let mean = |planner| {
+        (0..4)
+            .map(|seed| run(&setup, WorkerProfile::lazy(), planner, seed))
+            .sum::<f64>()
+            / 4.0
+    };
+    let (robust, alone) = (mean(Planner::Robust), mean(Planner::Human));
+    assert!(
+        robust + 1.0 < alone,
+        "lazy: robust {robust} s, alone {alone} s"
+    );
 }

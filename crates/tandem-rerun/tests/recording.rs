@@ -73,6 +73,7 @@ fn record_messages(scene: &str) -> (Setup, EpisodeResult, Vec<LogMsg>) {
     // Watching an episode does not change it.
     let mut plain = tandem_cosim::run_episode(&setup, &cfg).unwrap();
     (plain.planner_time_s, r.planner_time_s) = (0.0, 0.0);
+    (plain.plan_times_s, r.plan_times_s) = (Vec::new(), Vec::new());
     assert_eq!(plain, r);
     (setup, r, storage.take())
 }

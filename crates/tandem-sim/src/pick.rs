@@ -186,6 +186,16 @@ enum Then {
     Release,
 }
 
+/// A configuration of a planned motion at a time of its clock, with the peak joint
+/// velocities of its segment and of the next (what a safety monitor looks at).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimedPoint {
+    pub t: f32,
+    pub point: PathPoint,
+    pub peak_velocity: Vec<f32>,
+    pub next_peak_velocity: Option<Vec<f32>>,
+}
+
 /// A pick-and-place in progress.
 #[derive(Debug, Clone)]
 pub struct PickPlace {
@@ -494,26 +504,29 @@ impl PickPlace {
         self.held.is_some()
     }
 
-    /// The planned motion at full speed, sampled every `step_s` of its clock from its start:
-    /// (time, configuration and what the cup carries there), its end last. The waits at the
-    /// grasp and after the place are not in it. For forecasts: nothing is stepped.
-    pub fn timed_path(&self, step_s: f32) -> Vec<(f32, PathPoint)> {
+    /// The planned motion at full speed, sampled every `step_s` of its clock or closer (each
+    /// segment in equal steps), its end last. The waits at the grasp and after the place are
+    /// not in it. For forecasts: nothing is stepped.
+    pub fn timed_path(&self, step_s: f32) -> Vec<TimedPoint> {
         let step = step_s.max(1e-3);
         let (mut position, mut velocity) = (Vec::new(), Vec::new());
         let mut out = Vec::new();
         let (mut start, mut holding) = (0.0f32, false);
-        for (segment, then) in &self.segments {
+        let peaks: Vec<Vec<f32>> = self.segments.iter().map(|s| s.0.peak_velocity()).collect();
+        for (i, (segment, then)) in self.segments.iter().enumerate() {
             let n = (segment.duration / step).ceil().max(1.0) as usize;
             for k in 0..n {
                 let t = segment.duration * k as f32 / n as f32;
                 segment.sample(t, &mut position, &mut velocity);
-                out.push((
-                    start + t,
-                    PathPoint {
+                out.push(TimedPoint {
+                    t: start + t,
+                    point: PathPoint {
                         q: position.clone(),
                         carrying: holding.then_some(self.object),
                     },
-                ));
+                    peak_velocity: peaks[i].clone(),
+                    next_peak_velocity: peaks.get(i + 1).cloned(),
+                });
             }
             start += segment.duration;
             match then {
@@ -523,13 +536,15 @@ impl PickPlace {
             }
         }
         if let Some(q) = self.final_joints() {
-            out.push((
-                start,
-                PathPoint {
+            out.push(TimedPoint {
+                t: start,
+                point: PathPoint {
                     q: q.to_vec(),
                     carrying: None,
                 },
-            ));
+                peak_velocity: vec![0.0; q.len()],
+                next_peak_velocity: None,
+            });
         }
         out
     }
