@@ -340,7 +340,9 @@ impl ArmPath {
                 want
             }
             .clamp(0.0, 1.0);
-            started |= k > 0.0;
+            // From its first step on the arm is under way: held at the start, it resumes at
+            // the monitor's rate.
+            started = true;
             held_s = if k <= 0.0 { held_s + STEP_S } else { 0.0 };
             if held_s > STOPPED_LIMIT as f64 {
                 return (0.0, t);

@@ -111,7 +111,8 @@ pub struct PlanEvent {
 pub struct RobotStart {
     pub robot: usize,
     pub action: String,
-    /// The robot timing model's σ (3σ half-width) for it, seconds.
+    /// The σ (3σ half-width) of the duration the plan gave it: the robot timing model's, times
+    /// the safety forecast's factor, seconds.
     pub sigma_s: f64,
     /// What the safety layer was forecast to make of its motion (a factor on it).
     pub safety_factor: f64,
@@ -233,8 +234,12 @@ pub fn plan(
                 belief.robot_cannot_do(r, *a);
             }
             // What the safety layer will make of it beside the person now; an arm it would
-            // hold until it gives up is not given the action (in this plan only).
-            let f = setup.forecast.factor(r, *a, &beside);
+            // hold until it gives up is not given the action (in this plan only) — unless
+            // nobody else can do it, and then it is offered at its motion as planned.
+            let f = match setup.forecast.factor(r, *a, &beside) {
+                None if !spec.capability.human => Some(1.0),
+                f => f,
+            };
             factor.push(f.unwrap_or(1.0));
             let d = d.zip(f).map(|(d, f)| RobotDuration {
                 mean_s: d.mean_s * f,

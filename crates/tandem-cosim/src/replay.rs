@@ -10,7 +10,7 @@
 //! The format is JSON Lines: a header, then one line per step in time order.
 //!
 //! ```text
-//! {"format":"tandem-percepts","version":1,"scene":"/path/scene.toml","planner":"robust","replan_period_s":0.5,
+//! {"format":"tandem-percepts","version":2,"scene":"/path/scene.toml","planner":"robust","safety":"pfl","replan_period_s":0.5,
 //!  "decision_seed":123,"robots":1,"answers":true}
 //! {"t":0.004167,"hand":[0.41,-0.25,0.12],
 //!  "objects":[{"object":"fan","position":[0.52,0.1,0.016]},...],
@@ -47,7 +47,8 @@ use crate::setup::Setup;
 
 /// The format's name and version, in every header.
 pub const FORMAT: &str = "tandem-percepts";
-pub const VERSION: u32 = 1;
+/// Version 2 added the safety mode to the header; version 1 logs (without it) still replay.
+pub const VERSION: u32 = 2;
 
 /// The first line of a percept log.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -708,11 +709,11 @@ pub fn replay_recorded(
 fn parse_header(line: &str, setup: &Setup) -> Result<LogHeader, ReplayError> {
     let header: LogHeader =
         serde_json::from_str(line).map_err(|e| bad(1, format!("header: {e}")))?;
-    if header.format != FORMAT || header.version != VERSION {
+    if header.format != FORMAT || !(1..=VERSION).contains(&header.version) {
         return Err(bad(
             1,
             format!(
-                "header: format '{}' version {}, expected '{FORMAT}' version {VERSION}",
+                "header: format '{}' version {}, expected '{FORMAT}' version 1 to {VERSION}",
                 header.format, header.version
             ),
         ));
