@@ -111,6 +111,8 @@ pub struct DecisionOut<'a> {
     t: f64,
     robot: String,
     action: &'a str,
+    /// What the safety layer was forecast to make of the motion: a factor on it.
+    safety_factor: f64,
 }
 
 /// The decisions as `run --json` and `replay --json` print them.
@@ -121,6 +123,7 @@ pub fn decisions<'a>(setup: &'a Setup, dispatched: &[Dispatched]) -> Vec<Decisio
             t: d.t,
             robot: Agent::Robot(d.robot).to_string(),
             action: &setup.tree.action(d.action).name,
+            safety_factor: d.safety_factor,
         })
         .collect()
 }

@@ -211,13 +211,12 @@ fn paired_tail(rows: &[Row], worker: &str, a: Planner, b: Planner) -> PairedTail
         let (x, y): (Vec<f64>, Vec<f64>) = picked.iter().map(|i| pairs[*i]).unzip();
         quantile(&x, 0.95) - quantile(&y, 0.95)
     };
-    // The resamples' generator is fixed by the worker and the planners: the same rows give
-    // the same interval, in one process or merged from shards.
-    let stream = format!("{worker}/{a}/{b}")
-        .bytes()
-        .fold(0xcbf2_9ce4_8422_2325_u64, |h, c| {
-            (h ^ c as u64).wrapping_mul(0x100_0000_01b3)
-        });
+    // The resamples' generator is fixed by the worker: every comparison of a worker resamples
+    // the same seeds (common resamples), so the same rows give the same interval, in one
+    // process or merged from shards, whichever planners they are of.
+    let stream = worker.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, c| {
+        (h ^ c as u64).wrapping_mul(0x100_0000_01b3)
+    });
     let mut rng = ChaCha8Rng::seed_from_u64(stream);
     let n = pairs.len();
     let mut boot: Vec<f64> = (0..if n > 1 { BOOTSTRAP } else { 0 })

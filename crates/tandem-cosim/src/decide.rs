@@ -50,6 +50,8 @@ pub struct Dispatched {
     pub t: f64,
     pub robot: usize,
     pub action: ActionId,
+    /// The safety forecast's factor on its planned motion ([`crate::forecast`]).
+    pub safety_factor: f64,
 }
 
 /// How often the belief's prediction of the human is logged, seconds.
@@ -372,6 +374,7 @@ impl<'a> Decider<'a> {
                         t,
                         robot: r,
                         action: a,
+                        safety_factor: next.safety_factor,
                     });
                 }
                 Err(Refusal::PathConflict {

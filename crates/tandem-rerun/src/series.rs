@@ -97,6 +97,12 @@ pub(crate) const SERIES: &[Series] = &[
         draw: Draw::Points(MarkerShape::Plus, 4.0),
     },
     Series {
+        path: "plots/robot/safety_factor",
+        name: "safety forecast × planned",
+        rgb: [150, 110, 200],
+        draw: Draw::Points(MarkerShape::Diamond, 4.0),
+    },
+    Series {
         path: "plots/separation_m",
         name: "true separation",
         rgb: TRUTH,
