@@ -166,7 +166,9 @@ pub struct ShardFile {
 
 const MAGIC: &str = "# tandem shard 1";
 
-/// Writes a shard file. `rows` are (job index, CSV fields after the index).
+/// Writes a shard file. `rows` are (job index, CSV fields after the index). The whole sweep
+/// (`Shard::ALL`: an unsharded run, or a merge) is a plain CSV, its header first, that any
+/// CSV reader takes as it is; a shard carries its `#` lines for `tandem merge`.
 pub fn write(
     path: &Path,
     kind: &str,
@@ -175,14 +177,21 @@ pub fn write(
     header: &str,
     rows: &[(usize, String)],
 ) -> Result<(), UsageError> {
-    let mut text = format!(
-        "{MAGIC}\n# kind {kind}\n# run {run}\n# shard {shard}\n# jobs {}\njob,{header}\n",
-        rows.len()
-    );
+    let whole = shard == Shard::ALL;
+    let mut text = if whole {
+        format!("job,{header}\n")
+    } else {
+        format!(
+            "{MAGIC}\n# kind {kind}\n# run {run}\n# shard {shard}\n# jobs {}\njob,{header}\n",
+            rows.len()
+        )
+    };
     for (job, row) in rows {
         text += &format!("{job},{row}\n");
     }
-    text += "# end\n";
+    if !whole {
+        text += "# end\n";
+    }
     std::fs::write(path, text).map_err(|e| UsageError(format!("{}: {e}", path.display())))
 }
 

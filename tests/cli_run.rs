@@ -109,9 +109,10 @@ fn compare_gives_every_cell_with_an_interval() {
             "{c}"
         );
     }
-    // One row per episode (after the header), between the file's `#` lines.
+    // A plain CSV: the header, then one row per episode (no `#` lines: those are a shard's).
     let text = std::fs::read_to_string(&csv).unwrap();
-    let rows: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
+    let rows: Vec<&str> = text.lines().collect();
+    assert!(rows.iter().all(|l| !l.starts_with('#')), "{text}");
     assert_eq!(rows.len(), 1 + 40);
     assert!(rows[0].starts_with("job,worker,planner,seed,completed,completion_s"));
     // Paired comparisons: robust against baseline, adaptive and the human alone, per worker,
