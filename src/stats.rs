@@ -514,8 +514,17 @@ mod tests {
         let t = paired_tail(&rows, "lazy", Planner::Robust, Planner::Baseline);
         assert!(t.p95_diff_s.abs() < 1e-9, "{t:?}");
         assert!(t.ci95_s[0].abs() < 1e-9 && t.ci95_s[1] > 1.0, "{t:?}");
-        // The same rows, the same interval.
+        // The same rows, the same interval; and so for another planner with the same times
+        // (the human alone tying the baseline): every comparison resamples the same seeds.
         let again = paired_tail(&rows, "lazy", Planner::Robust, Planner::Baseline);
         assert_eq!(again.ci95_s, t.ci95_s);
+        let twins: Vec<Row> = rows
+            .iter()
+            .filter(|r| r.planner == "baseline")
+            .map(|r| row(Planner::Human, r.seed, r.completion_s))
+            .collect();
+        rows.extend(twins);
+        let human = paired_tail(&rows, "lazy", Planner::Robust, Planner::Human);
+        assert_eq!(human.ci95_s, t.ci95_s);
     }
 }

@@ -247,20 +247,7 @@ fn run_loop(
     // belief does: two subscribers to one camera), updated before the decision side steps.
     let mut seen = setup.objects_at_start();
     let dt = truth.world().dt as f64;
-    let mut safety: Vec<SafetyMonitor> = setup
-        .arms
-        .iter()
-        .map(|arm| {
-            SafetyMonitor::new(
-                setup.safety.clone(),
-                setup.scene.spec.body,
-                setup.scene.spec.hand.radius,
-                arm.stopping.clone(),
-                arm.moving_mass_kg,
-                dt,
-            )
-        })
-        .collect();
+    let mut safety: Vec<SafetyMonitor> = (0..robots).map(|r| setup.monitor(r, dt)).collect();
     let mut sensed = vec![false; robots];
     let mut truth_failures = Failures::default();
     recorder.start(setup, truth.world());

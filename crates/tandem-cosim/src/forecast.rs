@@ -29,7 +29,7 @@
 
 use tandem_human::lognormal::Lognormal;
 use tandem_human::model::{dwell_under, Beta, Stroke, DEFAULT_TOLERANCE_M};
-use tandem_sim::body::{Keypoints, Region};
+use tandem_sim::body::Region;
 use tandem_sim::clearance::PathPoint;
 use tandem_sim::clearance::{sweep, Capsule};
 use tandem_sim::drive::SphereMotion;
@@ -94,22 +94,24 @@ impl Forecast {
             return Ok(Forecast::none());
         }
         let world = setup.world()?;
-        let resting = PersonPath::resting(setup);
-        let doing: Vec<Vec<PersonPath>> = setup
+        let resting = PersonPath::resting(setup).sampled(setup);
+        let doing: Vec<Vec<PersonSamples>> = setup
             .tree
             .ids()
-            .map(|a| Vec::from(TEMPOS.map(|tempo| PersonPath::doing(setup, a, tempo))))
+            .map(|a| {
+                Vec::from(TEMPOS.map(|tempo| PersonPath::doing(setup, a, tempo).sampled(setup)))
+            })
             .collect();
         let actions = (0..setup.robots.len())
             .map(|r| {
-                let monitor = monitor_of(setup, r);
+                let monitor = setup.monitor(r, 1.0 / setup.scene.spec.physics.rate_hz);
                 setup
                     .tree
                     .ids()
                     .map(|a| {
                         let arm = ArmPath::planned(setup, &world, r, a)?;
-                        let rate = |p: &PersonPath| {
-                            let (tau, t) = arm.beside(p, &monitor, setup);
+                        let rate = |p: &PersonSamples| {
+                            let (tau, t) = arm.beside(p, &monitor);
                             if t > 0.0 {
                                 tau / t
                             } else {
@@ -126,7 +128,7 @@ impl Forecast {
                                 out
                             })
                             .collect();
-                        let (tau, t) = arm.beside(&resting, &monitor, setup);
+                        let (tau, t) = arm.beside(&resting, &monitor);
                         Some(ActionForecast {
                             planned_s: arm.planned_s,
                             at_rest_s: (tau >= arm.planned_s).then_some(t),
@@ -185,19 +187,6 @@ fn rate_at(rates: &[f64; TEMPOS.len()], tempo: f64) -> f64 {
     let i = TEMPOS.iter().rposition(|t| *t <= tempo).unwrap_or(0);
     let u = (tempo - TEMPOS[i]) / (TEMPOS[i + 1] - TEMPOS[i]);
     rates[i] * (1.0 - u) + rates[i + 1] * u
-}
-
-/// Robot `r`'s safety monitor, as every episode makes it.
-fn monitor_of(setup: &Setup, r: usize) -> SafetyMonitor {
-    let arm = &setup.arms[r];
-    SafetyMonitor::new(
-        setup.safety.clone(),
-        setup.scene.spec.body,
-        setup.scene.spec.hand.radius,
-        arm.stopping.clone(),
-        arm.moving_mass_kg,
-        1.0 / setup.scene.spec.physics.rate_hz,
-    )
 }
 
 /// A planned robot motion at full speed, sampled every [`STEP_S`] of its clock.
@@ -297,12 +286,13 @@ impl ArmPath {
     /// Plays the motion beside `person` under the monitor's rule until it ends, the person's
     /// action ends (never, at rest), or the arm gives up (held at 0 past the executor's limit,
     /// or [`LONGEST_S`]): how far along its path it got and when, s.
-    fn beside(&self, person: &PersonPath, monitor: &SafetyMonitor, setup: &Setup) -> (f64, f64) {
+    fn beside(&self, person: &PersonSamples, monitor: &SafetyMonitor) -> (f64, f64) {
         let (fall, rise, release) = monitor.rates();
-        let (mut t, mut tau, mut k) = (0.0, 0.0, 0.0);
-        let (mut latched, mut held_s, mut started) = (false, 0.0, false);
+        let (mut tau, mut k, mut latched, mut held_s) = (0.0, 0.0, false, 0.0);
         let last = self.capsules.len().saturating_sub(1);
-        let until = person.end_s().min(LONGEST_S);
+        let until = person.end_s.min(LONGEST_S);
+        let mut step = 0;
+        let mut t = 0.0;
         while tau < self.planned_s && t < until {
             let i = self
                 .times
@@ -311,7 +301,7 @@ impl ArmPath {
                 .min(last);
             let mut want: f64 = 1.0;
             let (mut touching, mut all_clear) = (false, true);
-            for (region, capsule, speed) in person.at(t, setup) {
+            for &(region, capsule, speed) in person.at(step) {
                 let separation = self.capsules[i]
                     .iter()
                     .map(|c| c.distance(&capsule) as f64)
@@ -333,22 +323,21 @@ impl ArmPath {
                 want = 0.0;
             }
             // A standing arm needs no braking to start at what the rule allows, and its
-            // override has risen to it while it waited.
-            k = if started {
-                want.clamp(k - fall * STEP_S, k + rise * STEP_S)
-            } else {
+            // override has risen to it while it waited; from then on (held at its start too)
+            // it follows the rule at the monitor's rates.
+            k = if step == 0 {
                 want
+            } else {
+                want.clamp(k - fall * STEP_S, k + rise * STEP_S)
             }
             .clamp(0.0, 1.0);
-            // From its first step on the arm is under way: held at the start, it resumes at
-            // the monitor's rate.
-            started = true;
             held_s = if k <= 0.0 { held_s + STEP_S } else { 0.0 };
             if held_s > STOPPED_LIMIT as f64 {
                 return (0.0, t);
             }
             tau += k * STEP_S;
-            t += STEP_S;
+            step += 1;
+            t = step as f64 * STEP_S;
         }
         (tau.min(self.planned_s), t)
     }
@@ -367,6 +356,20 @@ fn sphere_motions<'a>(
             radius: c.radius,
         })
     })
+}
+
+/// The person's body regions as forecast, every [`STEP_S`] from the robot's start.
+struct PersonSamples {
+    samples: Vec<Vec<(Region, Capsule, f64)>>,
+    /// When the person's action ends, s (never, at rest).
+    end_s: f64,
+}
+
+impl PersonSamples {
+    /// The regions at step `i` (the last ones past the end).
+    fn at(&self, i: usize) -> &[(Region, Capsule, f64)] {
+        &self.samples[i.min(self.samples.len() - 1)]
+    }
 }
 
 /// The person's hand as the nominal model predicts it, from the moment the robot starts.
@@ -438,38 +441,41 @@ impl PersonPath {
         }
     }
 
-    /// When the person's action ends, s (never, at rest).
-    fn end_s(&self) -> f64 {
-        self.plan.as_ref().map_or(f64::INFINITY, |p| p.end_s)
-    }
-
-    /// The body's regions at time `t` after the robot's start, each with its speed, m/s (a
-    /// carried part counts as the hand).
-    fn at(&self, t: f64, setup: &Setup) -> Vec<(Region, Capsule, f64)> {
+    /// The body's regions every [`STEP_S`] from the robot's start to the action's end (at rest,
+    /// once), each with its speed, m/s (a carried part counts as the hand): posed once, for
+    /// every robot action played beside it.
+    fn sampled(&self, setup: &Setup) -> PersonSamples {
         let body = &setup.scene.spec.body;
         let radius = setup.scene.spec.hand.radius as f32;
         let shoulder = body.rest_shoulder(setup.scene.spec.hand.start);
-        let regions = |hand: Vector3| -> [(Region, Capsule); 5] {
-            let k: Keypoints = body.pose_settled(shoulder, hand);
-            k.capsules(body, radius)
+        let end_s = self.plan.as_ref().map_or(f64::INFINITY, |p| p.end_s);
+        let n = if end_s.is_finite() {
+            (end_s / STEP_S).ceil() as usize + 1
+        } else {
+            1
         };
-        let (hand, part) = self.hand(t);
-        let (before, _) = self.hand(t - STEP_S);
-        let now = regions(hand);
-        let then = regions(before);
-        let mut out: Vec<(Region, Capsule, f64)> = now
-            .iter()
-            .zip(&then)
-            .map(|((region, c), (_, b))| {
-                let moved = (c.a - b.a).length().max((c.b - b.b).length());
-                (*region, *c, moved as f64 / STEP_S)
-            })
-            .collect();
-        if let Some(part) = part {
-            let speed = (hand - before).length() as f64 / STEP_S;
-            out.push((Region::Hand, part, speed));
+        let mut before: Option<(Vector3, [(Region, Capsule); 5])> = None;
+        let mut samples = Vec::with_capacity(n);
+        for i in 0..n {
+            let (hand, part) = self.hand(i as f64 * STEP_S);
+            let now = body.pose_settled(shoulder, hand).capsules(body, radius);
+            let (then_hand, then) = before.unwrap_or((hand, now));
+            let mut regions: Vec<(Region, Capsule, f64)> = now
+                .iter()
+                .zip(&then)
+                .map(|((region, c), (_, b))| {
+                    let moved = (c.a - b.a).length().max((c.b - b.b).length());
+                    (*region, *c, moved as f64 / STEP_S)
+                })
+                .collect();
+            if let Some(part) = part {
+                let speed = (hand - then_hand).length() as f64 / STEP_S;
+                regions.push((Region::Hand, part, speed));
+            }
+            samples.push(regions);
+            before = Some((hand, now));
         }
-        out
+        PersonSamples { samples, end_s }
     }
 
     /// The hand at time `t` into the action, and the part it carries then. It reaches at the
@@ -582,6 +588,34 @@ mod tests {
             most = most.max(working - rest);
         }
         assert!(most > 0.3, "{most}");
+    }
+
+    /// A faster arm is forecast again, and is held back differently (`tandem tune`).
+    #[test]
+    fn the_forecast_follows_the_arms_speed() {
+        let slow = desk(SafetyMode::Pfl);
+        let mut fast = slow.clone();
+        for r in &mut fast.scene.spec.robots {
+            r.speed_scale = 2.0;
+        }
+        let factors = |s: &Setup| -> Vec<Option<f64>> {
+            robot_actions(s)
+                .iter()
+                .map(|a| s.forecast.factor(0, *a, &working(s, 1.0, 2.0)))
+                .collect()
+        };
+        let stale = factors(&fast);
+        fast.refresh_forecast().unwrap();
+        let fresh = factors(&fast);
+        assert_ne!(stale, fresh);
+        // At twice the speed the arm spends more of its motion held back: a larger factor.
+        assert!(
+            fresh
+                .iter()
+                .zip(&stale)
+                .any(|(f, s)| f.unwrap() > s.unwrap() + 0.05),
+            "{fresh:?} vs {stale:?}"
+        );
     }
 
     /// The composition: rates along the timeline, rest after it; an arm held at 0 longer than

@@ -426,6 +426,16 @@ mod tests {
         })
     }
 
+    /// A plan at t = 0 with every robot taking 3 s.
+    fn plan_at_start(
+        planner: Planner,
+        setup: &Setup,
+        belief: &mut Belief,
+        busy: &[Option<Busy>],
+    ) -> Decision {
+        plan(planner, setup, belief, &mut three_seconds, busy, 0.0).unwrap()
+    }
+
     fn robot_share(d: &Decision, r: usize) -> usize {
         d.view
             .assignment
@@ -447,15 +457,7 @@ mod tests {
                 }),
                 None,
             ];
-            plan(
-                Planner::Baseline,
-                &setup,
-                &mut belief,
-                &mut three_seconds,
-                &busy,
-                0.0,
-            )
-            .unwrap()
+            plan_at_start(Planner::Baseline, &setup, &mut belief, &busy)
         };
         // Almost done: it gets horizon actions for afterwards, though it starts none now.
         let soon = plan_with(0.1);
@@ -475,17 +477,9 @@ mod tests {
     fn the_robust_planner_reads_the_calibration() {
         let setup = two_arms();
         let sigma_h = |planner: Planner, belief: &mut Belief| {
-            plan(
-                planner,
-                &setup,
-                belief,
-                &mut three_seconds,
-                &[None, None],
-                0.0,
-            )
-            .unwrap()
-            .event
-            .sigma_h_mean_s
+            plan_at_start(planner, &setup, belief, &[None, None])
+                .event
+                .sigma_h_mean_s
         };
         let mut belief = Belief::new(&setup, crate::seeds::DecisionSeed::from_log(0));
         let prior = sigma_h(Planner::Robust, &mut belief);
@@ -507,17 +501,8 @@ mod tests {
     #[test]
     fn an_action_blocked_for_an_arm_goes_elsewhere() {
         let setup = two_arms();
-        let plan_now = |belief: &mut Belief| {
-            plan(
-                Planner::Baseline,
-                &setup,
-                belief,
-                &mut three_seconds,
-                &[None, None],
-                0.0,
-            )
-            .unwrap()
-        };
+        let plan_now =
+            |belief: &mut Belief| plan_at_start(Planner::Baseline, &setup, belief, &[None, None]);
         let mut belief = Belief::new(&setup, crate::seeds::DecisionSeed::from_log(0));
         let free = plan_now(&mut belief);
         let (r, a) = (free.robot_next[0].robot, free.robot_next[0].action);

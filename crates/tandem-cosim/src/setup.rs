@@ -14,6 +14,7 @@ use tandem_sim::world::World;
 use tandem_task::{ActionId, TaskTree};
 
 use crate::forecast::Forecast;
+use crate::monitor::SafetyMonitor;
 use crate::safety::{SafetyMode, SafetySpec};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -163,6 +164,20 @@ impl Setup {
     pub fn without_forecast(mut self) -> Setup {
         self.forecast = Arc::new(Forecast::none());
         self
+    }
+
+    /// Robot `r`'s safety monitor, stepped every `dt` seconds: the scene's settings, body and
+    /// hand, the arm's stopping model and moving mass.
+    pub(crate) fn monitor(&self, r: usize, dt: f64) -> SafetyMonitor {
+        let arm = &self.arms[r];
+        SafetyMonitor::new(
+            self.safety.clone(),
+            self.scene.spec.body,
+            self.scene.spec.hand.radius,
+            arm.stopping.clone(),
+            arm.moving_mass_kg,
+            dt,
+        )
     }
 
     /// Runs the scene under another safety mode, its forecasts made again.

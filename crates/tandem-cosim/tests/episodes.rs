@@ -446,4 +446,17 @@ fn under_pfl_the_forecast_keeps_the_robot_from_costing_time_and_lets_it_gain() {
         robust + 1.0 < alone,
         "lazy: robust {robust} s, alone {alone} s"
     );
+    // Each start carries the forecast it was planned with: beside the person, slower than
+    // the motion as planned.
+    let r = run_episode(
+        &setup,
+        &EpisodeConfig::new(WorkerProfile::lazy(), Planner::Robust, 0),
+    )
+    .unwrap();
+    assert!(!r.dispatched.is_empty());
+    assert!(
+        r.dispatched.iter().all(|d| d.safety_factor > 1.05),
+        "{:?}",
+        r.dispatched
+    );
 }
