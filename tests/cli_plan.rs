@@ -117,6 +117,30 @@ fn bad_problems_fail_with_one_line_and_exit_2() {
             r#"{"mode":"robust","actions":[{"name":"x","human_s":1,"robot_s":[1],"speed":2}]}"#,
             "unknown field `speed`",
         ),
+        (
+            r#"{"mode":"robust","actions":[{"name":"x","human_s":1,"robot_s":[1],"after":["y"]}]}"#,
+            "`after` and `under_way` belong to \"model\": \"schedule\"",
+        ),
+        (
+            r#"{"mode":"robust","model":"schedule","actions":[{"name":"x","human_s":1,"robot_s":[1],"after":["y"]}]}"#,
+            "action `x`: after names `y`, which is not an action",
+        ),
+        (
+            r#"{"mode":"robust","model":"schedule","actions":[{"name":"x","human_s":1,"robot_s":[1],"after":["x"]}]}"#,
+            "run in a cycle through `x`",
+        ),
+        (
+            r#"{"mode":"robust","model":"schedule","actions":[{"name":"x","human_s":null,"robot_s":[1],"under_way":"human"}]}"#,
+            "action `x` is under way by human, but that agent cannot do it",
+        ),
+        (
+            r#"{"mode":"robust","model":"schedule","actions":[{"name":"x","human_s":1,"robot_s":[1],"under_way":"arm"}]}"#,
+            "under_way must be `human` or `robotN`, got `arm`",
+        ),
+        (
+            r#"{"mode":"robust","model":"schedule","human_current":{"remaining_s":1},"actions":[]}"#,
+            "an action with \"under_way\": \"human\"",
+        ),
     ];
     for (input, message) in cases {
         let out = tandem(&["plan", "-"], input);
@@ -222,4 +246,35 @@ fn a_time_limit_returns_the_best_plan_with_an_honest_gap() {
     let bad = tandem(&["plan", "-", "--gap", "2"], "");
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--gap must be a fraction"));
+}
+
+/// The schedule model: the person tapes (2 s left), the screws follow the tape and the robot
+/// drives them five times as fast, the hood follows both and may not overlap the label. Past
+/// the horizon the person labels and the robot drives the screws (6.5 s); the horizon's
+/// loads alone would have the robot label (3.8 s < 2 + 2 s).
+#[test]
+fn a_schedule_sees_past_the_horizon() {
+    let problem = r#"{"mode":"baseline","model":"schedule","actions":[
+        {"name":"tape","human_s":2.0,"robot_s":[null],"under_way":"human"},
+        {"name":"label","human_s":2.0,"robot_s":[3.8]},
+        {"name":"screws","human_s":5.0,"robot_s":[1.0],"after":["tape"]},
+        {"name":"hood","human_s":2.5,"robot_s":[null],"after":["tape","screws"]}],
+        "conflicts":[["label","hood"]]}"#;
+    let out = tandem(&["plan", "-"], problem);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["assignment"]["label"], "human", "{v}");
+    assert_eq!(v["assignment"]["screws"], "robot0", "{v}");
+    assert!(
+        (v["makespan_s"].as_f64().unwrap() - 6.5).abs() < 1e-9,
+        "{v}"
+    );
+    assert_eq!(v["optimal"], true);
+    let start = |a: &str| v["start_s"][a].as_f64().unwrap();
+    assert_eq!(start("tape"), 0.0);
+    assert!((start("hood") - 4.0).abs() < 1e-9, "{v}");
 }

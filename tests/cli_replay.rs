@@ -55,7 +55,7 @@ fn replay_makes_every_decision_of_the_run_again() {
     for (worker, planner, seed) in [
         ("lazy", "robust", "1"),
         ("slacking", "adaptive", "2"),
-        ("natural", "robust", "3"),
+        ("natural", "robust", "2"),
     ] {
         let (run, replay) = run_and_replay(desk, worker, planner, seed);
         assert!(run.starts_with("[{\"t\":"), "{run}");

@@ -19,10 +19,10 @@
 
 use tandem_human::model::{Beta, DEFAULT_TOLERANCE_M};
 use tandem_plan::{
-    robot_next_action, solve, Agent as PlanAgent, Mode, PlanAction, Problem, UncertainDuration,
-    DEFAULT_EPSILON,
+    robot_next_action, schedule, solve, Agent as PlanAgent, Job, Mode, PlanAction, Problem,
+    ScheduleProblem, UncertainDuration, DEFAULT_EPSILON,
 };
-use tandem_task::{ActionId, Agent};
+use tandem_task::{ActionId, ActionState, Agent, TaskTree};
 
 use crate::belief::Belief;
 use crate::forecast::Stretch;
@@ -59,6 +59,13 @@ impl Planner {
         }
     }
 
+    /// Whether the planner schedules every action still to do (the task's order and conflicts
+    /// included), not only the horizon: adaptive and robust do; the baseline is the paper's
+    /// eq. 2, and the human alone needs no schedule.
+    pub fn looks_past_the_horizon(self) -> bool {
+        matches!(self, Planner::Adaptive | Planner::Robust)
+    }
+
     pub fn named(name: &str) -> Option<Planner> {
         Planner::ALL.into_iter().find(|p| p.name() == name)
     }
@@ -73,6 +80,7 @@ impl std::fmt::Display for Planner {
 /// The plan as shown to the worker (and to recorders).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PlanView {
+    /// Who the plan gives each action, in the order the plan would have them done.
     pub assignment: Vec<(ActionId, Agent)>,
 }
 
@@ -92,10 +100,14 @@ impl PlanView {
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanEvent {
     pub t: f64,
-    /// Each horizon action, its object's index in the scene, and who the plan gives it to.
+    /// Each planned action, its object's index in the scene, and who the plan gives it to.
     pub assignment: Vec<(String, usize, Agent)>,
-    /// Each horizon action's duration for that agent and its σ (the planner's), seconds.
+    /// Each planned action's duration for that agent and its σ (the planner's), seconds.
     pub planned: Vec<(f64, f64)>,
+    /// Each action's planned start, seconds from `t`, when the plan is a schedule of every
+    /// action still to do (`None`: an allocation of the horizon, each agent's actions back to
+    /// back after what it is doing).
+    pub start_s: Option<Vec<f64>>,
     pub makespan_s: f64,
     /// t̄_0 and the planner's σ_0 (the calibrated half-width for the robust planner, 0 otherwise) of the human's
     /// current action.
@@ -173,8 +185,18 @@ pub fn plan(
         return None;
     }
     let tempo = person_tempo(planner, belief);
+    // What is planned: the horizon, or every action still to do.
+    let farsighted = planner.looks_past_the_horizon();
+    let planned_ids: Vec<ActionId> = if farsighted {
+        let current_id = current.map(|c| c.0);
+        tree.ids()
+            .filter(|a| belief.progress.state(*a) == ActionState::Pending && Some(*a) != current_id)
+            .collect()
+    } else {
+        horizon.clone()
+    };
     let from = belief.human_next_start();
-    let models: Vec<_> = horizon
+    let models: Vec<_> = planned_ids
         .iter()
         .map(|a| belief.model_from(from, *a))
         .collect();
@@ -208,18 +230,15 @@ pub fn plan(
         }
     };
 
-    let mut ids = Vec::with_capacity(horizon.len());
-    let mut actions = Vec::with_capacity(horizon.len());
-    let mut robot_sigmas = Vec::with_capacity(horizon.len());
-    let mut factors = Vec::with_capacity(horizon.len());
-    let human_s: Vec<Option<f64>> = horizon
+    let mut offer = Offer::default();
+    let human_s: Vec<Option<f64>> = planned_ids
         .iter()
         .zip(&future)
         .map(|(a, d)| tree.action(*a).capability.human.then_some(d.0))
         .collect();
     let now = current.zip(current_u).map(|(c, u)| (c.0, u.0));
-    for (k, a) in horizon.iter().enumerate() {
-        let beside = timeline_beside(k, now, &horizon, &human_s, tempo);
+    for (k, a) in planned_ids.iter().enumerate() {
+        let beside = timeline_beside(k, now, &planned_ids, &human_s, tempo);
         let spec = tree.action(*a);
         let mut robot_s = Vec::with_capacity(robots);
         let mut sigma = Vec::with_capacity(robots);
@@ -258,24 +277,12 @@ pub fn plan(
         if human.is_none() && robot_s.iter().all(Option::is_none) {
             continue;
         }
-        ids.push(*a);
-        robot_sigmas.push(sigma);
-        factors.push(factor);
-        actions.push(PlanAction {
+        offer.ids.push(*a);
+        offer.robot_sigmas.push(sigma);
+        offer.factors.push(factor);
+        offer.actions.push(PlanAction {
             name: spec.name.clone(),
             human,
-            robot_s,
-        });
-    }
-    let horizon_len = actions.len();
-    // Each busy robot's action under way: its remaining time, which only that robot can do.
-    for (r, b) in busy.iter().enumerate() {
-        let Some(b) = b else { continue };
-        let mut robot_s = vec![None; robots];
-        robot_s[r] = Some(b.remaining_s);
-        actions.push(PlanAction {
-            name: format!("{} (under way)", tree.action(b.action).name),
-            human: None,
             robot_s,
         });
     }
@@ -285,48 +292,63 @@ pub fn plan(
         Mode::Baseline
     };
     let current_u = current_u.map(|(mean_s, sigma_s)| UncertainDuration { mean_s, sigma_s });
-    let problem = Problem::new(mode, DEFAULT_EPSILON, current_u, actions).ok()?;
-    let allocation = solve(&problem);
-    let view = PlanView {
-        assignment: ids
-            .iter()
-            .zip(&allocation.assignment)
-            .map(|(a, who)| (*a, task_agent(*who)))
-            .collect(),
+    let idle: Vec<bool> = busy.iter().map(Option::is_none).collect();
+    let chosen = if farsighted {
+        let current_id = current.map(|c| c.0);
+        schedule_all(
+            tree,
+            mode,
+            &offer,
+            current_id.zip(current_u),
+            busy,
+            &horizon,
+        )?
+    } else {
+        allocate_horizon(tree, mode, &offer, current_u, busy)?
     };
-    let robot_next: Vec<RobotNext> = (0..robots)
-        .filter(|r| busy[*r].is_none())
-        .filter_map(|r| {
-            let i = robot_next_action(&problem, &allocation, r).filter(|i| *i < horizon_len)?;
+    let robot_next: Vec<RobotNext> = chosen
+        .robot_next
+        .iter()
+        .enumerate()
+        .filter(|(r, _)| idle[*r])
+        .filter_map(|(r, i)| {
+            let i = (*i)?;
             Some(RobotNext {
                 robot: r,
-                action: ids[i],
-                duration_s: problem.actions()[i].robot_s[r],
-                safety_factor: factors[i][r],
+                action: offer.ids[i],
+                duration_s: offer.actions[i].robot_s[r],
+                safety_factor: offer.factors[i][r],
             })
         })
         .collect();
-    // Each horizon action's duration (and σ) for the agent it is given to.
-    let planned: Vec<(f64, f64)> = problem
-        .actions()
+    let view = PlanView {
+        assignment: chosen
+            .shown
+            .iter()
+            .map(|&(i, who)| (offer.ids[i], task_agent(who)))
+            .collect(),
+    };
+    // Each planned action's duration (and σ) for the agent it is given to.
+    let planned: Vec<(f64, f64)> = chosen
+        .shown
         .iter()
-        .take(horizon_len)
-        .zip(&allocation.assignment)
-        .zip(&robot_sigmas)
-        .map(|((a, who), robot_sigma)| match who {
-            PlanAgent::Human => a.human.map_or((0.0, 0.0), |h| (h.mean_s, h.sigma_s)),
-            PlanAgent::Robot(r) => (
-                a.robot_s.get(*r).copied().flatten().unwrap_or(0.0),
-                robot_sigma.get(*r).copied().unwrap_or(0.0),
-            ),
+        .map(|&(i, who)| {
+            let a = &offer.actions[i];
+            match who {
+                PlanAgent::Human => a.human.map_or((0.0, 0.0), |h| (h.mean_s, h.sigma_s)),
+                PlanAgent::Robot(r) => (
+                    a.robot_s.get(r).copied().flatten().unwrap_or(0.0),
+                    offer.robot_sigmas[i].get(r).copied().unwrap_or(0.0),
+                ),
+            }
         })
         .collect();
-    let sigmas: Vec<f64> = problem
-        .actions()
+    let sigmas: Vec<f64> = offer
+        .actions
         .iter()
         .filter_map(|a| a.human.map(|h| h.sigma_s))
         .collect();
-    let index = |a: ActionId| ids.iter().position(|b| *b == a).unwrap_or(0);
+    let index = |a: ActionId| offer.ids.iter().position(|b| *b == a).unwrap_or(0);
     let event = PlanEvent {
         t,
         assignment: view
@@ -335,7 +357,8 @@ pub fn plan(
             .map(|(a, who)| (tree.action(*a).name.clone(), setup.layout.object[a.0], *who))
             .collect(),
         planned,
-        makespan_s: allocation.makespan_s,
+        start_s: chosen.start_s,
+        makespan_s: chosen.makespan_s,
         current: current_u.map(|c| (c.mean_s, c.sigma_s)),
         sigma_h_mean_s: if sigmas.is_empty() {
             0.0
@@ -347,7 +370,7 @@ pub fn plan(
             .map(|n| RobotStart {
                 robot: n.robot,
                 action: tree.action(n.action).name.clone(),
-                sigma_s: robot_sigmas[index(n.action)][n.robot],
+                sigma_s: offer.robot_sigmas[index(n.action)][n.robot],
                 safety_factor: n.safety_factor,
             })
             .collect(),
@@ -356,6 +379,157 @@ pub fn plan(
         view,
         event,
         robot_next,
+    })
+}
+
+/// The actions a plan offers its agents: each with the human's duration and σ and every
+/// robot's (with its σ and the safety forecast's factor).
+#[derive(Default)]
+struct Offer {
+    ids: Vec<ActionId>,
+    actions: Vec<PlanAction>,
+    robot_sigmas: Vec<Vec<f64>>,
+    factors: Vec<Vec<f64>>,
+}
+
+/// What a solve chose, by index into the offer.
+struct Chosen {
+    /// The offered actions and who gets each, in the order shown to the person.
+    shown: Vec<(usize, PlanAgent)>,
+    /// Each shown action's planned start (schedules only), seconds from now.
+    start_s: Option<Vec<f64>>,
+    /// For each robot, the offered action it starts now, if any (busy robots included).
+    robot_next: Vec<Option<usize>>,
+    makespan_s: f64,
+}
+
+/// The paper's allocation of the horizon (eq. 2 or 7), and its dispatch rule.
+fn allocate_horizon(
+    tree: &TaskTree,
+    mode: Mode,
+    offer: &Offer,
+    current: Option<UncertainDuration>,
+    busy: &[Option<Busy>],
+) -> Option<Chosen> {
+    let robots = busy.len();
+    let mut actions = offer.actions.clone();
+    // Each busy robot's action under way: its remaining time, which only that robot can do.
+    for (r, b) in busy.iter().enumerate() {
+        let Some(b) = b else { continue };
+        let mut robot_s = vec![None; robots];
+        robot_s[r] = Some(b.remaining_s);
+        actions.push(PlanAction {
+            name: format!("{} (under way)", tree.action(b.action).name),
+            human: None,
+            robot_s,
+        });
+    }
+    let problem = Problem::new(mode, DEFAULT_EPSILON, current, actions).ok()?;
+    let allocation = solve(&problem);
+    let offered = offer.actions.len();
+    Some(Chosen {
+        shown: allocation
+            .assignment
+            .iter()
+            .take(offered)
+            .copied()
+            .enumerate()
+            .collect(),
+        start_s: None,
+        robot_next: (0..robots)
+            .map(|r| robot_next_action(&problem, &allocation, r).filter(|i| *i < offered))
+            .collect(),
+        makespan_s: allocation.makespan_s,
+    })
+}
+
+/// Every action still to do, scheduled with the task's order and conflicts (see
+/// [`tandem_plan::schedule`]): what the person and each busy robot are doing comes first on
+/// them. An idle robot starts its first job when that job may start now.
+fn schedule_all(
+    tree: &TaskTree,
+    mode: Mode,
+    offer: &Offer,
+    current: Option<(ActionId, UncertainDuration)>,
+    busy: &[Option<Busy>],
+    horizon: &[ActionId],
+) -> Option<Chosen> {
+    let robots = busy.len();
+    let offered = offer.actions.len();
+    let mut ids = offer.ids.clone();
+    let mut jobs: Vec<Job> = offer
+        .actions
+        .iter()
+        .map(|a| Job {
+            action: a.clone(),
+            after: Vec::new(),
+            under_way: None,
+        })
+        .collect();
+    let under_way = |name: &str, human, robot_s| Job {
+        action: PlanAction {
+            name: format!("{name} (under way)"),
+            human,
+            robot_s,
+        },
+        after: Vec::new(),
+        under_way: None,
+    };
+    if let Some((a, d)) = current {
+        let mut job = under_way(&tree.action(a).name, Some(d), vec![None; robots]);
+        job.under_way = Some(PlanAgent::Human);
+        jobs.push(job);
+        ids.push(a);
+    }
+    for (r, b) in busy.iter().enumerate() {
+        let Some(b) = b else { continue };
+        let mut robot_s = vec![None; robots];
+        robot_s[r] = Some(b.remaining_s);
+        let mut job = under_way(&tree.action(b.action).name, None, robot_s);
+        job.under_way = Some(PlanAgent::Robot(r));
+        jobs.push(job);
+        ids.push(b.action);
+    }
+    for (job, a) in jobs.iter_mut().zip(&ids).take(offered) {
+        job.after = tree
+            .predecessors(*a)
+            .iter()
+            .filter_map(|p| ids.iter().position(|b| b == p))
+            .collect();
+    }
+    let mut conflicts = Vec::new();
+    for i in 0..ids.len() {
+        for j in i + 1..ids.len() {
+            if tree.conflict(ids[i], ids[j]) {
+                conflicts.push((i, j));
+            }
+        }
+    }
+    let problem = ScheduleProblem::new(mode, DEFAULT_EPSILON, jobs, &conflicts).ok()?;
+    let s = schedule(&problem);
+    let mut shown: Vec<usize> = (0..offered).collect();
+    let position = |i: usize| s.order.iter().position(|&k| k == i).unwrap_or(usize::MAX);
+    shown.sort_by(|&i, &j| {
+        s.start_s[i]
+            .total_cmp(&s.start_s[j])
+            .then(position(i).cmp(&position(j)))
+    });
+    let robot_next = (0..robots)
+        .map(|r| {
+            let first = s
+                .order
+                .iter()
+                .copied()
+                .find(|&i| s.assignment[i] == PlanAgent::Robot(r))?;
+            let now = first < offered && horizon.contains(&ids[first]) && s.start_s[first] <= 1e-9;
+            now.then_some(first)
+        })
+        .collect();
+    Some(Chosen {
+        start_s: Some(shown.iter().map(|&i| s.start_s[i]).collect()),
+        shown: shown.iter().map(|&i| (i, s.assignment[i])).collect(),
+        robot_next,
+        makespan_s: s.makespan_s,
     })
 }
 
@@ -496,6 +670,45 @@ mod tests {
         );
         assert!(calibrated > 3.0 * prior, "{calibrated} vs {prior}");
         assert_eq!(sigma_h(Planner::Adaptive, &mut belief), 0.0);
+    }
+
+    /// Adaptive and robust schedule every action still to do: the hood, not enabled before
+    /// the motherboard is done, is in their plan, after the motherboard's actions and never
+    /// beside the label; the baseline plans the horizon alone.
+    #[test]
+    fn the_farsighted_planners_schedule_what_is_not_enabled_yet() {
+        let setup = two_arms();
+        let tree = &setup.tree;
+        let id = |name: &str| tree.find(name).unwrap();
+        let hood = id("hood");
+        for planner in [Planner::Adaptive, Planner::Robust] {
+            let mut belief = Belief::new(&setup, crate::seeds::DecisionSeed::from_log(0));
+            let d = plan_at_start(planner, &setup, &mut belief, &[None, None]);
+            assert_eq!(d.view.assignment.len(), tree.len(), "{:?}", d.view);
+            assert!(d.view.gives(hood, Agent::Human));
+            let start = d.event.start_s.clone().unwrap();
+            let at = |a: ActionId| d.view.assignment.iter().position(|x| x.0 == a).unwrap();
+            let end = |a: ActionId| start[at(a)] + d.event.planned[at(a)].0;
+            for a in ["fan", "memory", "tape"] {
+                assert!(
+                    start[at(hood)] >= end(id(a)) - 1e-9,
+                    "{planner}: {a} {:?}",
+                    d.event
+                );
+            }
+            let label = id("label");
+            let apart =
+                start[at(hood)] >= end(label) - 1e-9 || start[at(label)] >= end(hood) - 1e-9;
+            assert!(apart, "{planner}: {:?}", d.event);
+            // What the robots start now may start now.
+            for n in &d.robot_next {
+                assert!(belief.progress.is_enabled(tree, n.action));
+            }
+        }
+        let mut belief = Belief::new(&setup, crate::seeds::DecisionSeed::from_log(0));
+        let d = plan_at_start(Planner::Baseline, &setup, &mut belief, &[None, None]);
+        assert!(!d.view.assignment.iter().any(|(a, _)| *a == hood));
+        assert!(d.event.start_s.is_none());
     }
 
     #[test]

@@ -501,9 +501,13 @@ impl<'a> Truth<'a> {
             // others (choosing it again every step froze the hand where it was).
             .filter(|a| !self.fell_off(self.setup.layout.object[a.0]))
             .collect();
-        let choice = possible
+        // The first action the plan gives the person, in the plan's order, that is possible.
+        let choice = plan
+            .assignment
             .iter()
-            .find(|a| plan.gives(**a, Agent::Human))
+            .filter(|(_, who)| *who == Agent::Human)
+            .map(|(a, _)| a)
+            .find(|a| possible.contains(a))
             .or_else(|| possible.iter().find(|a| !tree.action(**a).capability.robot))
             .or_else(|| possible.iter().find(|a| !plan.gives_robot(**a)))
             .copied();

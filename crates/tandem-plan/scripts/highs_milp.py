@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """An independent check of tandem's planner: every `tandem plan` JSON problem in a folder,
-solved as the paper's robust MILP (eq. 7, the z/w dual of the budget set) by HiGHS.
+solved as the paper's robust MILP (eq. 7, the z/w dual of the budget set) by HiGHS; a problem
+with "model": "schedule" as the scheduling MILP below.
 
     pip install highspy==1.16.0
     cargo run --release -p tandem-plan --example sweep -- --json /tmp/instances
@@ -16,6 +17,25 @@ with gamma = sqrt(2 ln(1/eps) L), L = 1 + #actions the human can do. Prints, per
 HiGHS optimum, its solve time, and the makespan tandem found (`tandem.csv`, which the sweep
 writes beside the problems), and fails if they differ by more than the relative gap (default 1e-6,
 the planner's; HiGHS is given the same gap).
+
+Schedules (`cargo bench -p tandem-plan --bench schedule -- --json /tmp/schedules` writes them):
+x[j][a] in {0,1}; for every pair that may share an agent or conflicts, y[i][j] in {0,1}
+(1: i ends before j starts); for every job and state k, start and end potentials S[j][k],
+E[j][k] >= 0; the makespan C. A state counts the human's deviations used so far: c full ones
+(0..floor(gamma)) and, when gamma has a fraction f, whether the fractional one is used; inside
+the box (gamma >= L) and in baseline mode there is one state and sigma is folded into the
+human's durations (robust) or dropped (baseline). Minimise C subject to
+    sum_a x[j][a] = 1,
+    E[j][k] >= S[j][k] + sum_a d[j][a] x[j][a]                       (no deviation at j),
+    E[j][c,f] >= S[j][c-1,f] + sum_a d[j][a] x[j][a] + sigma_j x[j][h]  (a full one, c >= 1),
+    E[j][c,1] >= S[j][c,0] + sum_a d[j][a] x[j][a] + f sigma_j x[j][h]  (the fractional one),
+    S[j][k] >= E[p][k] for p that j must follow,
+    S[j][k] >= E[i][k] - M (1 - y[i][j]) (and the other way round with y[i][j] = 0) for
+    conflicting pairs, and the same minus M (2 - x[i][a] - x[j][a]) for pairs on one agent a,
+    C >= E[j][top];
+jobs under way start at 0 on their agent, before every other job of it. For a fixed order the
+smallest potentials are the longest paths with the deviations placed where they hurt most:
+the budget set's worst case, path by path.
 """
 import json
 import math
@@ -95,6 +115,126 @@ def solve(problem):
     return h.getInfo().objective_function_value, took, status
 
 
+def solve_schedule(problem):
+    actions = problem["actions"]
+    n = len(actions)
+    robots = len(actions[0]["robot_s"]) if actions else 0
+    robust = problem["mode"] == "robust"
+    names = [a["name"] for a in actions]
+    terms = sum(a["human_s"] is not None for a in actions)
+    gamma = math.sqrt(2.0 * math.log(1.0 / problem["epsilon"]) * terms)
+    folded = not robust or gamma >= terms
+    full, frac = (0, 0.0) if folded else (int(math.floor(gamma)), gamma - math.floor(gamma))
+    flags = 2 if frac > 0 else 1
+    states = (full + 1) * flags
+    agents = ["h"] + list(range(robots))
+
+    def durations(a):
+        d = {}
+        if a["human_s"] is not None:
+            sigma = a.get("human_sigma_s", 0.0) if robust else 0.0
+            d["h"] = (a["human_s"] + (sigma if folded else 0.0), 0.0 if folded else sigma)
+        for r, v in enumerate(a["robot_s"]):
+            if v is not None:
+                d[r] = (v, 0.0)
+        return d
+
+    dur = [durations(a) for a in actions]
+    under = [a.get("under_way") for a in actions]
+    under = [None if u is None else ("h" if u == "human" else int(u[5:])) for u in under]
+    after = [[names.index(p) for p in a.get("after", [])] for a in actions]
+    conflict = set()
+    for a, b in problem.get("conflicts", []):
+        i, j = names.index(a), names.index(b)
+        if i != j:
+            conflict.add((min(i, j), max(i, j)))
+    big = sum(max(m + s for m, s in d.values()) for d in dur) + 1.0
+
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("threads", 1)
+    h.setOptionValue("mip_rel_gap", GAP)
+    h.setOptionValue("time_limit", TIME_LIMIT)
+    inf = highspy.kHighsInf
+    col = 0
+
+    def add(cost, lo, hi, integer=False):
+        nonlocal col
+        h.addVar(lo, hi)
+        h.changeColCost(col, cost)
+        if integer:
+            h.changeColIntegrality(col, highspy.HighsVarType.kInteger)
+        col += 1
+        return col - 1
+
+    def row(lo, hi, coefs):
+        merged = {}  # a column named twice (x[j][h] for the duration and for sigma) adds up
+        for c, v in coefs:
+            merged[c] = merged.get(c, 0.0) + v
+        idx = np.array(list(merged), dtype=np.int32)
+        val = np.array(list(merged.values()), dtype=np.float64)
+        h.addRow(lo, hi, len(idx), idx, val)
+
+    c_max = add(1.0, 0.0, inf)
+    x = []
+    for j in range(n):
+        options = {}
+        for a in dur[j]:
+            if under[j] is not None and a != under[j]:
+                continue
+            options[a] = add(0.0, 0.0, 1.0, True)
+        x.append(options)
+        row(1.0, 1.0, [(v, 1.0) for v in options.values()])
+    start = [[add(0.0, 0.0, 0.0 if under[j] is not None else inf) for _ in range(states)] for j in range(n)]
+    end = [[add(0.0, 0.0, inf) for _ in range(states)] for j in range(n)]
+    for j in range(n):
+        work = [(x[j][a], dur[j][a][0]) for a in x[j]]
+        sigma = dur[j]["h"][1] if "h" in x[j] else 0.0
+        for c in range(full + 1):
+            for f in range(flags):
+                k = c * flags + f
+                row(0.0, inf, [(end[j][k], 1.0), (start[j][k], -1.0)] + [(v, -d) for v, d in work])
+                if sigma > 0 and c >= 1:
+                    row(0.0, inf, [(end[j][k], 1.0), (start[j][k - flags], -1.0)]
+                        + [(v, -d) for v, d in work] + [(x[j]["h"], -sigma)])
+                if sigma > 0 and f == 1:
+                    row(0.0, inf, [(end[j][k], 1.0), (start[j][k - 1], -1.0)]
+                        + [(v, -d) for v, d in work] + [(x[j]["h"], -frac * sigma)])
+        row(0.0, inf, [(c_max, 1.0), (end[j][states - 1], -1.0)])
+        for p in after[j]:
+            for k in range(states):
+                row(0.0, inf, [(start[j][k], 1.0), (end[p][k], -1.0)])
+    for i in range(n):
+        for j in range(i + 1, n):
+            shared = [a for a in x[i] if a in x[j]]
+            conflicting = (i, j) in conflict
+            if not shared and not conflicting:
+                continue
+            if under[i] is not None and under[j] is not None:
+                continue  # both started already
+            if under[i] is not None:
+                y = add(0.0, 1.0, 1.0, True)
+            elif under[j] is not None:
+                y = add(0.0, 0.0, 0.0, True)
+            else:
+                y = add(0.0, 0.0, 1.0, True)
+            # i before j when y = 1, j before i when y = 0.
+            for k in range(states):
+                if conflicting:
+                    row(-big, inf, [(start[j][k], 1.0), (end[i][k], -1.0), (y, -big)])
+                    row(0.0, inf, [(start[i][k], 1.0), (end[j][k], -1.0), (y, big)])
+                for a in shared:
+                    row(-3.0 * big, inf, [(start[j][k], 1.0), (end[i][k], -1.0), (y, -big),
+                                          (x[i][a], -big), (x[j][a], -big)])
+                    row(-2.0 * big, inf, [(start[i][k], 1.0), (end[j][k], -1.0), (y, big),
+                                          (x[i][a], -big), (x[j][a], -big)])
+    began = time.perf_counter()
+    h.run()
+    took = time.perf_counter() - began
+    status = h.modelStatusToString(h.getModelStatus())
+    return h.getInfo().objective_function_value, took, status
+
+
 def main():
     global GAP
     folder = pathlib.Path(sys.argv[1])
@@ -108,7 +248,10 @@ def main():
     print("instance,highs_makespan_s,highs_s,tandem_makespan_s,agree")
     for path in sorted(folder.glob("*.json")):
         problem = json.loads(path.read_text())
-        value, took, status = solve(problem)
+        if problem.get("model") == "schedule":
+            value, took, status = solve_schedule(problem)
+        else:
+            value, took, status = solve(problem)
         total += took
         worst = max(worst, took)
         ours = ours_of.get(path.stem)

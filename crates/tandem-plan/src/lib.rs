@@ -23,6 +23,7 @@ mod lagrange;
 #[cfg(test)]
 mod lp;
 mod problem;
+mod schedule;
 
 pub use bnb::{solve, solve_with, SolveOptions, DEFAULT_GAP};
 pub use evaluate::{budget, makespan, robust_margin};
@@ -30,6 +31,7 @@ pub use exhaustive::solve_exhaustive;
 pub use problem::{
     Agent, Allocation, Mode, PlanAction, PlanError, Problem, UncertainDuration, DEFAULT_EPSILON,
 };
+pub use schedule::{schedule, schedule_with, Job, Schedule, ScheduleOptions, ScheduleProblem};
 
 /// A seeded stream of uniform numbers in [0, 1) for the unit tests (an LCG: reproducible,
 /// no dependency).

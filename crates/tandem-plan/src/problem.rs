@@ -64,6 +64,22 @@ pub enum PlanError {
     },
     #[error("infeasible: no agent can do action `{0}`")]
     NoAgent(String),
+    #[error("action `{action}` must follow job {index}, but there are {jobs} jobs")]
+    UnknownPredecessor {
+        action: String,
+        index: usize,
+        jobs: usize,
+    },
+    #[error("a conflict names job {index}, but there are {jobs} jobs")]
+    UnknownConflict { index: usize, jobs: usize },
+    #[error("the actions that must follow one another run in a cycle through `{0}`")]
+    Cycle(String),
+    #[error("action `{action}` is under way by {agent}, but {reason}")]
+    UnderWay {
+        action: String,
+        agent: Agent,
+        reason: &'static str,
+    },
 }
 
 /// A validated allocation problem.
@@ -91,42 +107,11 @@ impl Problem {
         if !(epsilon > 0.0 && epsilon < 1.0) {
             return Err(PlanError::BadEpsilon(epsilon));
         }
-        let check = |what: String, value: f64| {
-            if value.is_finite() && value >= 0.0 {
-                Ok(())
-            } else {
-                Err(PlanError::BadNumber { what, value })
-            }
-        };
         if let Some(c) = human_current {
-            check("human_current.remaining_s".into(), c.mean_s)?;
-            check("human_current.sigma_s".into(), c.sigma_s)?;
+            check_number("human_current.remaining_s".into(), c.mean_s)?;
+            check_number("human_current.sigma_s".into(), c.sigma_s)?;
         }
-        let robots = actions.first().map_or(0, |a| a.robot_s.len());
-        for (i, a) in actions.iter().enumerate() {
-            if actions[..i].iter().any(|b| b.name == a.name) {
-                return Err(PlanError::DuplicateName(a.name.clone()));
-            }
-            if a.robot_s.len() != robots {
-                return Err(PlanError::RobotCount {
-                    action: a.name.clone(),
-                    expected: robots,
-                    got: a.robot_s.len(),
-                });
-            }
-            if let Some(h) = a.human {
-                check(format!("action `{}`: human_s", a.name), h.mean_s)?;
-                check(format!("action `{}`: human_sigma_s", a.name), h.sigma_s)?;
-            }
-            for (r, d) in a.robot_s.iter().enumerate() {
-                if let Some(d) = d {
-                    check(format!("action `{}`: robot_s[{r}]", a.name), *d)?;
-                }
-            }
-            if a.human.is_none() && a.robot_s.iter().all(Option::is_none) {
-                return Err(PlanError::NoAgent(a.name.clone()));
-            }
-        }
+        let robots = check_actions(&actions)?;
         Ok(Problem {
             mode,
             epsilon,
@@ -174,6 +159,46 @@ impl Problem {
         usize::from(self.human_current.is_some())
             + self.actions.iter().filter(|a| a.human.is_some()).count()
     }
+}
+
+/// A duration the planner can work with: finite and not negative.
+pub(crate) fn check_number(what: String, value: f64) -> Result<(), PlanError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(PlanError::BadNumber { what, value })
+    }
+}
+
+/// Checks the actions (names unique, durations valid, as many robots each, someone able to
+/// do each) and returns the number of robots: the length of the first action's `robot_s`.
+pub(crate) fn check_actions(actions: &[PlanAction]) -> Result<usize, PlanError> {
+    let robots = actions.first().map_or(0, |a| a.robot_s.len());
+    for (i, a) in actions.iter().enumerate() {
+        if actions[..i].iter().any(|b| b.name == a.name) {
+            return Err(PlanError::DuplicateName(a.name.clone()));
+        }
+        if a.robot_s.len() != robots {
+            return Err(PlanError::RobotCount {
+                action: a.name.clone(),
+                expected: robots,
+                got: a.robot_s.len(),
+            });
+        }
+        if let Some(h) = a.human {
+            check_number(format!("action `{}`: human_s", a.name), h.mean_s)?;
+            check_number(format!("action `{}`: human_sigma_s", a.name), h.sigma_s)?;
+        }
+        for (r, d) in a.robot_s.iter().enumerate() {
+            if let Some(d) = d {
+                check_number(format!("action `{}`: robot_s[{r}]", a.name), *d)?;
+            }
+        }
+        if a.human.is_none() && a.robot_s.iter().all(Option::is_none) {
+            return Err(PlanError::NoAgent(a.name.clone()));
+        }
+    }
+    Ok(robots)
 }
 
 /// The result of a solve.

@@ -511,7 +511,9 @@ impl RerunRecorder {
             labels: Vec<String>,
         }
         let mut lanes: Vec<Lane> = Vec::new();
-        for ((name, _, who), (d, sigma)) in event.assignment.iter().zip(&event.planned) {
+        for (k, ((name, _, who), (d, sigma))) in
+            event.assignment.iter().zip(&event.planned).enumerate()
+        {
             let lane = match lanes.iter().position(|l| l.agent == *who) {
                 Some(i) => &mut lanes[i],
                 None => {
@@ -534,10 +536,16 @@ impl RerunRecorder {
                 Agent::Human => 0.0,
                 Agent::Robot(r) => 1.0 + *r as f32,
             };
-            lane.mins.push([lane.next_s as f32, y - 0.35]);
+            // A schedule says when each action starts; an allocation puts them back to back.
+            let start = event
+                .start_s
+                .as_ref()
+                .and_then(|s| s.get(k).copied())
+                .unwrap_or(lane.next_s);
+            lane.mins.push([start as f32, y - 0.35]);
             lane.sizes.push([(d + sigma) as f32, 0.7]);
             lane.labels.push(name.clone());
-            lane.next_s += d + sigma;
+            lane.next_s = start + d + sigma;
         }
         // A lane the plan leaves empty is cleared (its old boxes are not the plan any more).
         for stale in self
