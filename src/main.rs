@@ -74,7 +74,7 @@ enum Command {
         /// The scene file.
         #[arg(default_value = DEFAULT_SCENE)]
         scene: PathBuf,
-        /// `efficient`, `lazy`, `slacking`, `natural`, or a worker described under [workers.NAME] in the scene.
+        /// `efficient`, `lazy`, `slacking`, `natural`, `tiring`, or a worker described under [workers.NAME] in the scene.
         #[arg(long, default_value = "efficient")]
         worker: String,
         /// `robust`, `baseline`, `adaptive` or `human` (every action the person can do is theirs).

@@ -55,6 +55,8 @@ fn replay_makes_every_decision_of_the_run_again() {
     for (worker, planner, seed) in [
         ("lazy", "robust", "1"),
         ("slacking", "adaptive", "2"),
+        // Seeds on which the robot is sent (the schedule keeps it home beside the natural
+        // worker on seeds 1 and 3, and then there is no decision to compare).
         ("natural", "robust", "2"),
     ] {
         let (run, replay) = run_and_replay(desk, worker, planner, seed);

@@ -67,21 +67,10 @@ fn a_two_arm_line_runs_with_both_arms_and_they_keep_apart() {
     assert_eq!(text.matches("[[robots]]").count(), 2, "{text}");
     let scene = dir.join("scene.toml").display().to_string();
     let mut used = std::collections::BTreeSet::new();
-    // Over four seeds (on some, the paths keep one arm out of every action the plan gives
-    // it). The adaptive planner: the robust one, wary of robot0's slow motions beside the
-    // person, leaves it at home on most seeds.
-    for seed in ["0", "1", "2", "3"] {
-        let r = tandem(&[
-            "run",
-            &scene,
-            "--worker",
-            "lazy",
-            "--planner",
-            "adaptive",
-            "--seed",
-            seed,
-            "--json",
-        ]);
+    // Over four seeds: on some the paths keep one arm out of every action the plan gives it,
+    // on others the plan keeps robot0, slow beside the person, at home.
+    for seed in ["2", "3", "4", "5"] {
+        let r = tandem(&["run", &scene, "--worker", "lazy", "--seed", seed, "--json"]);
         let v = json_of(&r);
         assert_eq!(v["completed"], true, "{v}");
         let apart = v["safety"]["min_arm_separation_m"].as_f64().unwrap();

@@ -12,8 +12,10 @@
 //! person can do goes to the person (the robot only does what only it can), so that a
 //! comparison says whether the robot is worth having at all.
 //!
-//! Comparing adaptive with baseline isolates what adapting the means buys; robust with
-//! adaptive, what σ buys on top. All three take the robot's durations from its timing model
+//! Adaptive and robust schedule every action still to do (the task's order and conflicts
+//! included, [`tandem_plan::schedule`]); the baseline allocates the horizon, as in the paper.
+//! Comparing adaptive with baseline shows what adapting the means and looking past the
+//! horizon buy together; robust with adaptive, what σ buys on top. All three take the robot's durations from its timing model
 //! (planned motion × learned correction); robust takes them at the top of their interval
 //! (mean + σ: the correction is one factor shared by every action, see [`crate::timing`]).
 
@@ -22,7 +24,7 @@ use tandem_plan::{
     robot_next_action, schedule, solve, Agent as PlanAgent, Job, Mode, PlanAction, Problem,
     ScheduleProblem, UncertainDuration, DEFAULT_EPSILON,
 };
-use tandem_task::{ActionId, ActionState, Agent, TaskTree};
+use tandem_task::{ActionId, ActionState, Agent, Progress, TaskTree};
 
 use crate::belief::Belief;
 use crate::forecast::Stretch;
@@ -297,6 +299,7 @@ pub fn plan(
         let current_id = current.map(|c| c.0);
         schedule_all(
             tree,
+            &belief.progress,
             mode,
             &offer,
             current_id.zip(current_u),
@@ -448,6 +451,7 @@ fn allocate_horizon(
 /// them. An idle robot starts its first job when that job may start now.
 fn schedule_all(
     tree: &TaskTree,
+    progress: &Progress,
     mode: Mode,
     offer: &Offer,
     current: Option<(ActionId, UncertainDuration)>,
@@ -455,41 +459,51 @@ fn schedule_all(
     horizon: &[ActionId],
 ) -> Option<Chosen> {
     let robots = busy.len();
-    let offered = offer.actions.len();
-    let mut ids = offer.ids.clone();
-    let mut jobs: Vec<Job> = offer
-        .actions
+    let under_way_ids = current
+        .map(|c| c.0)
+        .into_iter()
+        .chain(busy.iter().flatten().map(|b| b.action));
+    let planned: Vec<ActionId> = offer.ids.iter().copied().chain(under_way_ids).collect();
+    // An action that must follow one this plan cannot place (nobody can do it now, or it is
+    // in progress without being the person's current action or an arm's) waits beyond this
+    // plan, and so does everything after it.
+    let kept: Vec<usize> = (0..offer.ids.len())
+        .filter(|&i| {
+            tree.predecessors(offer.ids[i])
+                .iter()
+                .all(|p| progress.is_done(*p) || planned.contains(p))
+        })
+        .collect();
+    let mut ids: Vec<ActionId> = kept.iter().map(|&i| offer.ids[i]).collect();
+    let mut jobs: Vec<Job> = kept
         .iter()
-        .map(|a| Job {
-            action: a.clone(),
+        .map(|&i| Job {
+            action: offer.actions[i].clone(),
             after: Vec::new(),
             under_way: None,
         })
         .collect();
-    let under_way = |name: &str, human, robot_s| Job {
+    let under_way = |a: ActionId, human, robot_s, agent| Job {
         action: PlanAction {
-            name: format!("{name} (under way)"),
+            name: format!("{} (under way)", tree.action(a).name),
             human,
             robot_s,
         },
         after: Vec::new(),
-        under_way: None,
+        under_way: Some(agent),
     };
     if let Some((a, d)) = current {
-        let mut job = under_way(&tree.action(a).name, Some(d), vec![None; robots]);
-        job.under_way = Some(PlanAgent::Human);
-        jobs.push(job);
+        jobs.push(under_way(a, Some(d), vec![None; robots], PlanAgent::Human));
         ids.push(a);
     }
     for (r, b) in busy.iter().enumerate() {
         let Some(b) = b else { continue };
         let mut robot_s = vec![None; robots];
         robot_s[r] = Some(b.remaining_s);
-        let mut job = under_way(&tree.action(b.action).name, None, robot_s);
-        job.under_way = Some(PlanAgent::Robot(r));
-        jobs.push(job);
+        jobs.push(under_way(b.action, None, robot_s, PlanAgent::Robot(r)));
         ids.push(b.action);
     }
+    let offered = kept.len();
     for (job, a) in jobs.iter_mut().zip(&ids).take(offered) {
         job.after = tree
             .predecessors(*a)
@@ -522,12 +536,12 @@ fn schedule_all(
                 .copied()
                 .find(|&i| s.assignment[i] == PlanAgent::Robot(r))?;
             let now = first < offered && horizon.contains(&ids[first]) && s.start_s[first] <= 1e-9;
-            now.then_some(first)
+            now.then(|| kept[first])
         })
         .collect();
     Some(Chosen {
         start_s: Some(shown.iter().map(|&i| s.start_s[i]).collect()),
-        shown: shown.iter().map(|&i| (i, s.assignment[i])).collect(),
+        shown: shown.iter().map(|&i| (kept[i], s.assignment[i])).collect(),
         robot_next,
         makespan_s: s.makespan_s,
     })
@@ -618,8 +632,15 @@ mod tests {
             .count()
     }
 
+    /// For the horizon's allocation (baseline) and the schedule (adaptive) alike.
     #[test]
     fn a_busy_arm_is_planned_with_what_it_still_has_to_do() {
+        for planner in [Planner::Baseline, Planner::Adaptive] {
+            a_busy_arm_is_planned_under(planner);
+        }
+    }
+
+    fn a_busy_arm_is_planned_under(planner: Planner) {
         let setup = two_arms();
         let hood = setup.tree.find("hood").unwrap();
         let plan_with = |remaining_s: f64| {
@@ -631,15 +652,15 @@ mod tests {
                 }),
                 None,
             ];
-            plan_at_start(Planner::Baseline, &setup, &mut belief, &busy)
+            plan_at_start(planner, &setup, &mut belief, &busy)
         };
         // Almost done: it gets horizon actions for afterwards, though it starts none now.
         let soon = plan_with(0.1);
-        assert!(robot_share(&soon, 0) > 0, "{:?}", soon.view);
+        assert!(robot_share(&soon, 0) > 0, "{planner}: {:?}", soon.view);
         assert!(soon.robot_next.iter().all(|n| n.robot == 1));
         // Busy for a minute: the plan gives it nothing and the makespan counts its load.
         let long = plan_with(60.0);
-        assert_eq!(robot_share(&long, 0), 0, "{:?}", long.view);
+        assert_eq!(robot_share(&long, 0), 0, "{planner}: {:?}", long.view);
         assert!(long.event.makespan_s >= 60.0);
         assert!(long.robot_next.iter().any(|n| n.robot == 1));
     }

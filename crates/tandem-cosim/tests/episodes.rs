@@ -328,13 +328,16 @@ fn the_robots_estimates_learn_from_its_executions() {
 
 #[test]
 fn a_part_dropped_by_too_fast_a_robot_is_redone() {
-    // The memory made as heavy as the fan (0.15 kg): the 4.7 N cup holds it at the scene's
-    // speed, but at 4× the robot's acceleration asks more than the cup holds. The part falls,
-    // the action is a failure, and it is done again. (No safety layer: PFL slows the arm near
-    // the person, and so shakes fewer parts off.)
+    // The memory, the tape and the label made as heavy as the fan (0.15 kg), whichever of them
+    // the plan gives the robot: the 4.7 N cup holds them at the scene's speed, but at 4× the
+    // robot's acceleration asks more than the cup holds. The part falls, the action is a
+    // failure, and it is done again. (No safety layer: PFL slows the arm near the person, and
+    // so shakes fewer parts off.)
     let failures = |scale: f64| {
         let mut s = with_safety(tandem_cosim::SafetyMode::Off);
-        s.scene.spec.objects[1].mass = 0.15;
+        for part in 1..=3 {
+            s.scene.spec.objects[part].mass = 0.15;
+        }
         s.scene.spec.robots[0].speed_scale = scale;
         let mut failed = 0;
         for seed in 0..3 {

@@ -99,6 +99,7 @@ fn main() {
     }
     let mut found = String::from("instance,makespan_s\n");
     let mut summary = Vec::new();
+    let mut unproven = 0;
     println!("shape,seed,search_ms,nodes,optimal,makespan_s,gap");
     for (jobs, robots) in [(5, 1), (5, 2), (8, 1), (8, 2), (12, 1), (12, 2), (20, 2)] {
         let label = format!("n={jobs} R={robots}");
@@ -111,6 +112,7 @@ fn main() {
             let s = schedule(&problem);
             let took = start.elapsed().as_secs_f64() * 1e3;
             times.push(took);
+            unproven += usize::from(!s.optimal);
             let gap = (s.makespan_s - s.bound_s) / s.makespan_s.max(1e-12);
             println!(
                 "{label},{seed},{took:.3},{},{},{:.9},{gap:.2e}",
@@ -133,6 +135,7 @@ fn main() {
     if let Some(dir) = &json_dir {
         std::fs::write(format!("{dir}/tandem.csv"), found).expect("writing the makespans");
     }
+    eprintln!("{unproven} not proven optimal within the node limit");
 }
 
 /// The problem as `tandem plan` reads it.

@@ -29,7 +29,7 @@
 //! other commute (the schedule is the same either way), so only the order with the smaller
 //! job first is searched: the lexicographically least list of every schedule survives.
 
-use crate::evaluate::{agent_of, budget, index_of};
+use crate::evaluate::{agent_of, budget, index_of, HUMAN};
 use crate::problem::{check_actions, Agent, Mode, PlanAction, PlanError};
 
 /// One action still to do.
@@ -89,11 +89,7 @@ impl ScheduleProblem {
             }
         }
         if topological_order(&jobs).is_none() {
-            let stuck = jobs
-                .iter()
-                .find(|j| !j.after.is_empty())
-                .map_or(String::new(), |j| j.action.name.clone());
-            return Err(PlanError::Cycle(stuck));
+            return Err(PlanError::Cycle(on_a_cycle(&jobs)));
         }
         for (i, j) in jobs.iter().enumerate() {
             let Some(agent) = j.under_way else { continue };
@@ -173,6 +169,31 @@ fn topological_order(jobs: &[Job]) -> Option<Vec<usize>> {
     Some(order)
 }
 
+/// The name of a job on a cycle of `after` (there is one): from a job no topological order
+/// reaches, predecessors that are not reached either are followed until one repeats.
+fn on_a_cycle(jobs: &[Job]) -> String {
+    let n = jobs.len();
+    let mut reached = vec![false; n];
+    while let Some(next) =
+        (0..n).find(|&j| !reached[j] && jobs[j].after.iter().all(|&p| reached[p]))
+    {
+        reached[next] = true;
+    }
+    let mut seen = vec![false; n];
+    let mut j = (0..n).find(|&j| !reached[j]).unwrap_or(0);
+    while !seen[j] {
+        seen[j] = true;
+        j = jobs[j]
+            .after
+            .iter()
+            .copied()
+            .find(|&p| !reached[p])
+            .unwrap_or(j);
+    }
+    jobs.get(j)
+        .map_or(String::new(), |job| job.action.name.clone())
+}
+
 /// How the search runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScheduleOptions {
@@ -228,6 +249,7 @@ pub fn schedule_with(problem: &ScheduleProblem, options: ScheduleOptions) -> Sch
     search.dfs();
     let (value, list) = search.best.take().unwrap_or_default();
     let list = search.in_index_order(list, value);
+    let value = search.value_of(&list).min(value);
     let optimal = !search.stopped;
     tables.result(list, value, optimal, root_bound.min(value), search.nodes)
 }
@@ -380,26 +402,17 @@ impl Tables {
         }
     }
 
-    /// The assignment, nominal times and order of a list.
-    fn result(
-        &self,
-        list: Vec<(usize, usize)>,
-        value: f64,
-        optimal: bool,
-        bound: f64,
-        nodes: usize,
-    ) -> Schedule {
+    /// Each job's start in a list with every duration at its mean (the search's placement
+    /// in the no-deviation state; what is under way starts at 0).
+    fn nominal_starts(&self, list: &[(usize, usize)]) -> Vec<f64> {
         let mut position = vec![usize::MAX; self.n];
         for (k, &(j, _)) in list.iter().enumerate() {
             position[j] = k;
         }
-        let mut assignment = vec![Agent::Human; self.n];
         let mut start = vec![0.0; self.n];
         let mut end = vec![0.0; self.n];
         let mut free = vec![0.0; self.agents];
-        for &(j, a) in &list {
-            assignment[j] = agent_of(a);
-            // What is under way started at 0; the rest as the search placed it.
+        for &(j, a) in list {
             if self.under_way[j].is_none() {
                 let before = (0..self.n).filter(|&k| {
                     self.after[j].contains(&k)
@@ -410,6 +423,29 @@ impl Tables {
             end[j] = start[j] + self.mean[j][a].unwrap_or(0.0);
             free[a] = end[j];
         }
+        start
+    }
+
+    /// The assignment, nominal times and order of a list.
+    fn result(
+        &self,
+        list: Vec<(usize, usize)>,
+        value: f64,
+        optimal: bool,
+        bound: f64,
+        nodes: usize,
+    ) -> Schedule {
+        let mut assignment = vec![Agent::Human; self.n];
+        for &(j, a) in &list {
+            assignment[j] = agent_of(a);
+        }
+        let start = self.nominal_starts(&list);
+        let end: Vec<f64> = (0..self.n)
+            .map(|j| {
+                let a = list.iter().find(|x| x.0 == j).map_or(HUMAN, |x| x.1);
+                start[j] + self.mean[j][a].unwrap_or(0.0)
+            })
+            .collect();
         Schedule {
             assignment,
             start_s: start,
@@ -608,10 +644,10 @@ impl<'a> Search<'a> {
         value
     }
 
-    /// The same schedule's value with its entries as near to index order as it allows:
-    /// adjacent entries that may swap are swapped while the value does not grow. Optimal
-    /// schedules tie often (the person's actions in any order, say); this picks the one in the
-    /// task's order, which is how a person reads a plan.
+    /// The list with its entries as near to index order as the schedule allows: adjacent
+    /// entries are swapped while the value does not grow and no robot's job starts later.
+    /// Optimal schedules tie often (the person's actions in any order, say); this picks the one
+    /// in the task's order, which is how a person reads a plan, without holding back an arm.
     fn in_index_order(&mut self, mut list: Vec<(usize, usize)>, value: f64) -> Vec<(usize, usize)> {
         let tolerance = 1e-9 * value.abs().max(1.0);
         for _pass in 0..list.len() {
@@ -621,8 +657,14 @@ impl<'a> Search<'a> {
                 if j > i || self.t.after[j].contains(&i) {
                     continue;
                 }
+                let before = self.t.nominal_starts(&list);
                 list.swap(k - 1, k);
-                if self.value_of(&list) <= value + tolerance {
+                let after = self.t.nominal_starts(&list);
+                let no_later = list
+                    .iter()
+                    .filter(|&&(_, a)| a != HUMAN)
+                    .all(|&(r, _)| after[r] <= before[r] + tolerance);
+                if no_later && self.value_of(&list) <= value + tolerance {
                     swapped = true;
                 } else {
                     list.swap(k - 1, k);

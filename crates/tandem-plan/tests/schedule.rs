@@ -127,7 +127,10 @@ fn raw_job(robots: usize) -> impl Strategy<Value = RawJob> {
     )
 }
 
-fn build(mode: Mode, epsilon: f64, raw: Vec<RawJob>, human_under_way: bool) -> ScheduleProblem {
+/// A problem of generated jobs; `under_way`: whether the person is into job 0 and robot 0 into
+/// job 1 (when they can do them).
+fn build(mode: Mode, epsilon: f64, raw: Vec<RawJob>, under_way: (bool, bool)) -> ScheduleProblem {
+    let (human_under_way, robot_under_way) = under_way;
     let mut conflicts = Vec::new();
     let jobs: Vec<Job> = raw
         .into_iter()
@@ -141,9 +144,17 @@ fn build(mode: Mode, epsilon: f64, raw: Vec<RawJob>, human_under_way: bool) -> S
             for k in (0..i).filter(|k| conflicts_with >> k & 1 == 1) {
                 conflicts.push((k, i));
             }
-            let under_way = (i == 0 && human_under_way && human.is_some()).then_some(Agent::Human);
-            // A job under way follows nothing still to do; the others follow a third of the
-            // lower jobs their bits name.
+            // The person into job 0, and robot 0 into job 1 when it can do it (whatever else
+            // is under way).
+            let under_way = if i == 0 && human_under_way && human.is_some() {
+                Some(Agent::Human)
+            } else if i == 1 && robot_under_way && robot_s[0].is_some() {
+                Some(Agent::Robot(0))
+            } else {
+                None
+            };
+            // A job under way follows nothing still to do; the others follow the lower jobs
+            // their bits name, but for every third.
             let after = if under_way.is_some() {
                 Vec::new()
             } else {
@@ -223,20 +234,20 @@ proptest! {
 
     /// ε = 0.005: every σ counts in full (the box).
     #[test]
-    fn box_regime(mode in mode(), current in any::<bool>(),
+    fn box_regime(mode in mode(), current in any::<(bool, bool)>(),
                   raw in prop::collection::vec(raw_job(1), 0..=5)) {
         check(&build(mode, 0.005, raw, current))?;
     }
 
     /// A large ε makes γ < L: the budget set's worst case, path by path.
     #[test]
-    fn budget_regime(epsilon in prop_oneof![Just(0.3), Just(0.6), Just(0.9)], current in any::<bool>(),
+    fn budget_regime(epsilon in prop_oneof![Just(0.3), Just(0.6), Just(0.9)], current in any::<(bool, bool)>(),
                      raw in prop::collection::vec(raw_job(1), 2..=5)) {
         check(&build(Mode::Robust, epsilon, raw, current))?;
     }
 
     #[test]
-    fn two_robots(mode in mode(), epsilon in prop_oneof![Just(0.005), Just(0.6)], current in any::<bool>(),
+    fn two_robots(mode in mode(), epsilon in prop_oneof![Just(0.005), Just(0.6)], current in any::<(bool, bool)>(),
                   raw in prop::collection::vec(raw_job(2), 0..=4)) {
         check(&build(mode, epsilon, raw, current))?;
     }
@@ -248,7 +259,7 @@ proptest! {
                                           current in prop::option::of((0.0f64..5.0, 0.0f64..2.0)),
                                           raw in prop::collection::vec(raw_job(2), 1..=6)) {
         let raw: Vec<RawJob> = raw.into_iter().map(|(h, r, _, _)| (h, r, 0, 0)).collect();
-        let free = build(mode, epsilon, raw, false);
+        let free = build(mode, epsilon, raw, (false, false));
         let actions: Vec<PlanAction> = free.jobs().iter().map(|j| j.action.clone()).collect();
         let current_u = current.map(|(mean_s, sigma_s)| UncertainDuration { mean_s, sigma_s });
         let allocation = solve(&Problem::new(mode, epsilon, current_u, actions).unwrap());

@@ -536,16 +536,17 @@ impl RerunRecorder {
                 Agent::Human => 0.0,
                 Agent::Robot(r) => 1.0 + *r as f32,
             };
-            // A schedule says when each action starts; an allocation puts them back to back.
-            let start = event
-                .start_s
-                .as_ref()
-                .and_then(|s| s.get(k).copied())
-                .unwrap_or(lane.next_s);
+            // A schedule says when each action starts (its mean durations); an allocation
+            // puts them back to back, each at the top of its interval.
+            let scheduled = event.start_s.as_ref().and_then(|s| s.get(k).copied());
+            let (start, width) = match scheduled {
+                Some(start) => (start, *d),
+                None => (lane.next_s, d + sigma),
+            };
             lane.mins.push([start as f32, y - 0.35]);
-            lane.sizes.push([(d + sigma) as f32, 0.7]);
+            lane.sizes.push([width as f32, 0.7]);
             lane.labels.push(name.clone());
-            lane.next_s = start + d + sigma;
+            lane.next_s = start + width;
         }
         // A lane the plan leaves empty is cleared (its old boxes are not the plan any more).
         for stale in self
