@@ -1,6 +1,7 @@
 //! The scheduling search (`tandem_plan::schedule`) over seeded random lines shaped like the
 //! task trees Tandem plans: stages in sequence, each a few actions in parallel, some pairs in
-//! conflict (a shared object), the person 0.5–2 s into an action of the first stage. Human
+//! conflict (a shared object), the person 0.5–2 s into an action of the first stage (and on odd
+//! seeds robot 0 into another, when it can be). Human
 //! durations 1.5–3 s with σ 0.1–0.8 s, robots 2–8 s (each able with probability 0.8), robust
 //! mode at the paper's ε = 0.005 (the box up to 10 human terms, the budget set beyond).
 //!
@@ -74,11 +75,20 @@ fn line(jobs: usize, robots: usize, seed: u64) -> (Vec<Job>, Vec<(usize, usize)>
         });
         stage.push(j);
     }
-    // The person is into the first action.
+    // The person is into the first action; on odd seeds robot 0 into the second, when it
+    // follows nothing and the robot can do it.
     if let Some(first) = out.first_mut() {
         if let Some(h) = first.action.human.as_mut() {
             h.mean_s = rng.range(0.5, 2.0);
             first.under_way = Some(Agent::Human);
+        }
+    }
+    if let Some(second) = out.get_mut(1).filter(|_| seed % 2 == 1) {
+        if second.after.is_empty() {
+            if let Some(d) = second.action.robot_s[0].as_mut() {
+                *d = rng.range(0.5, 3.0);
+                second.under_way = Some(Agent::Robot(0));
+            }
         }
     }
     (out, conflicts)
