@@ -27,6 +27,9 @@ use crate::perception::{HandSample, ObjectSighting, Percepts};
 use crate::seeds::DecisionSeed;
 use crate::setup::Setup;
 
+/// The share of the rise back to travel height after a set-down at which the hand counts as
+/// withdrawn.
+const WITHDRAWN: f64 = 0.8;
 /// An object counts as moved once seen this far from where it last rested, metres.
 const MOVED_M: f64 = 0.02;
 /// ... and as carried by the hand when it moved and is this close to it (x, y), metres.
@@ -143,6 +146,12 @@ pub struct Belief<'a> {
     /// The hand stopped in an area at this time: waiting for the camera to see what it set
     /// down (the current action stays open until then).
     releasing: Option<f64>,
+    /// An action seen set down, and the hand's height then: its end, for the calibration, is
+    /// when the hand is seen back up at travel height (or moves on), as the person is free
+    /// only then.
+    withdrawing: Option<(ActionId, f64)>,
+    /// The hand's height in the last sample, m.
+    hand_height: f64,
     /// Tests: the next recognition names another candidate than the recogniser did.
     #[cfg(test)]
     pub(crate) mislabel_next: bool,
@@ -180,6 +189,8 @@ impl<'a> Belief<'a> {
             onset_lead_s,
             onset_at: None,
             releasing: None,
+            withdrawing: None,
+            hand_height: 0.0,
             #[cfg(test)]
             mislabel_next: false,
         }
@@ -294,6 +305,8 @@ impl<'a> Belief<'a> {
     /// Takes what the sensors saw after one step.
     pub fn observe(&mut self, p: &Percepts) -> Vec<Noticed> {
         let mut noticed = Vec::new();
+        self.hand_height = p.hand.height;
+        self.withdrawn(p.hand.t, false);
         let carried = p
             .objects
             .as_ref()
@@ -414,8 +427,22 @@ impl<'a> Belief<'a> {
         }
     }
 
+    /// The hand is back up from the action it set down (most of the way to travel height), or
+    /// moves on (`anyway`): that action's end, for the calibration.
+    fn withdrawn(&mut self, t: f64, anyway: bool) {
+        let Some((a, from)) = self.withdrawing else {
+            return;
+        };
+        let travel = self.setup.scene.spec.hand.start[2];
+        if anyway || self.hand_height >= from + WITHDRAWN * (travel - from) {
+            self.calibration.finished(a, t);
+            self.withdrawing = None;
+        }
+    }
+
     /// The hand starts to move: a new action begins; which one is for the recogniser.
     fn onset(&mut self, t: f64, at: [f64; 2]) -> Option<Noticed> {
+        self.withdrawn(t, true);
         let tree = &self.setup.tree;
         // The hand moves on: what it set down must be seen now, or the action was given up.
         let mut noticed = self
@@ -595,7 +622,8 @@ impl<'a> Belief<'a> {
             self.calibration.forget(c);
         }
         let _ = self.progress.finish(tree, a);
-        self.calibration.finished(a, t);
+        self.withdrawn(t, true);
+        self.withdrawing = Some((a, self.hand_height));
         let o = layout.object[a.0];
         self.objects.rest[o] = self.objects.seen[o];
         Some(Noticed::HumanFinished(a))

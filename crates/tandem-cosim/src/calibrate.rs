@@ -4,7 +4,7 @@
 //! score, its error in units of its spread, `|seen end − t − t̄| / (σ + FLOOR_S)`. The interval
 //! the planner guards against is `t̄ ± q·(σ + FLOOR_S)` with `q` the scores' conformal
 //! `1 − ALPHA` quantile. Everything here is observed: the predictions are the belief's, the
-//! ends are when the belief saw the actions finished.
+//! ends are when the belief saw the person free again (the part set down, the hand back up).
 
 use tandem_task::ActionId;
 

@@ -463,3 +463,22 @@ fn under_pfl_the_forecast_keeps_the_robot_from_costing_time_and_lets_it_gain() {
         r.dispatched
     );
 }
+
+/// The robust planner's interval is calibrated against when the person is free again: the
+/// set-down seen and the hand back up (the person withdraws ~0.1 s after letting go). Scored
+/// against the truth's ends, it covers most predictions for the efficient worker (against the
+/// set-down alone it covered 69 % over 100 seeds, the set-down being seen 0.09–0.13 s early).
+#[test]
+fn the_interval_is_calibrated_against_when_the_person_is_free() {
+    let setup = setup();
+    let (mut inside, mut all) = (0, 0);
+    for seed in 0..6 {
+        let cfg = EpisodeConfig::new(WorkerProfile::efficient(), Planner::Robust, seed);
+        let r = run_episode(&setup, &cfg).unwrap();
+        inside += r.predictions.iter().filter(|p| p.within_interval()).count();
+        all += r.predictions.len();
+    }
+    let coverage = inside as f64 / all as f64;
+    assert!(all > 100, "{all} predictions");
+    assert!(coverage >= 0.8, "{inside} of {all} inside ({coverage:.3})");
+}
