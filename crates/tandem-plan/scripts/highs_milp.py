@@ -51,6 +51,44 @@ GAP = 1e-6
 TIME_LIMIT = 600.0
 
 
+class Model:
+    """One HiGHS MILP on one thread at the planner's gap: columns, rows, a timed solve."""
+
+    def __init__(self):
+        self.h = highspy.Highs()
+        self.h.setOptionValue("output_flag", False)
+        self.h.setOptionValue("threads", 1)
+        self.h.setOptionValue("mip_rel_gap", GAP)
+        self.h.setOptionValue("time_limit", TIME_LIMIT)
+        self.cols = 0
+
+    def add(self, cost, lo, hi, integer=False):
+        """A new column; its index."""
+        self.h.addVar(lo, hi)
+        self.h.changeColCost(self.cols, cost)
+        if integer:
+            self.h.changeColIntegrality(self.cols, highspy.HighsVarType.kInteger)
+        self.cols += 1
+        return self.cols - 1
+
+    def row(self, lo, hi, coefs):
+        """lo <= sum of coefficient * column <= hi; a column named twice adds up."""
+        merged = {}
+        for c, v in coefs:
+            merged[c] = merged.get(c, 0.0) + v
+        idx = np.array(list(merged), dtype=np.int32)
+        val = np.array(list(merged.values()), dtype=np.float64)
+        self.h.addRow(lo, hi, len(idx), idx, val)
+
+    def run(self):
+        """The optimum, the solve's wall time and HiGHS's status."""
+        began = time.perf_counter()
+        self.h.run()
+        took = time.perf_counter() - began
+        status = self.h.modelStatusToString(self.h.getModelStatus())
+        return self.h.getInfo().objective_function_value, took, status
+
+
 def solve(problem):
     actions = problem["actions"]
     robots = len(actions[0]["robot_s"]) if actions else 0
@@ -59,41 +97,22 @@ def solve(problem):
     terms = (1 if problem.get("human_current") else 0) + sum(human_ok)
     gamma = math.sqrt(2.0 * math.log(1.0 / problem["epsilon"]) * terms)
 
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
-    h.setOptionValue("threads", 1)
-    h.setOptionValue("mip_rel_gap", GAP)
-    h.setOptionValue("time_limit", TIME_LIMIT)
-    inf = highspy.kHighsInf
-    col = 0
-
-    def add(cost, lo, hi, integer=False):
-        nonlocal col
-        h.addVar(lo, hi)
-        h.changeColCost(col, cost)
-        if integer:
-            h.changeColIntegrality(col, highspy.HighsVarType.kInteger)
-        col += 1
-        return col - 1
+    model = Model()
+    add, row, inf = model.add, model.row, highspy.kHighsInf
 
     t = add(1.0, 0.0, inf)
     z = add(0.0, 0.0, inf)
     w0 = add(0.0, 0.0, inf)
     x = []
     for a in actions:
-        row = {}
+        options = {}
         if a["human_s"] is not None:
-            row["h"] = add(0.0, 0.0, 1.0, True)
+            options["h"] = add(0.0, 0.0, 1.0, True)
         for r, d in enumerate(a["robot_s"]):
             if d is not None:
-                row[r] = add(0.0, 0.0, 1.0, True)
-        x.append(row)
+                options[r] = add(0.0, 0.0, 1.0, True)
+        x.append(options)
     w = [add(0.0, 0.0, inf) if ok else None for ok in human_ok]
-
-    def row(lo, hi, coefs):
-        idx = np.array([c for c, _ in coefs], dtype=np.int32)
-        val = np.array([v for _, v in coefs], dtype=np.float64)
-        h.addRow(lo, hi, len(idx), idx, val)
 
     for row_vars in x:
         row(1.0, 1.0, [(c, 1.0) for c in row_vars.values()])
@@ -108,11 +127,7 @@ def solve(problem):
         if w[i] is not None:
             row(0.0, inf, [(w[i], 1.0), (z, 1.0), (x[i]["h"], -a["human_sigma_s"])])
 
-    start = time.perf_counter()
-    h.run()
-    took = time.perf_counter() - start
-    status = h.modelStatusToString(h.getModelStatus())
-    return h.getInfo().objective_function_value, took, status
+    return model.run()
 
 
 def solve_schedule(problem):
@@ -150,30 +165,8 @@ def solve_schedule(problem):
             conflict.add((min(i, j), max(i, j)))
     big = sum(max(m + s for m, s in d.values()) for d in dur) + 1.0
 
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
-    h.setOptionValue("threads", 1)
-    h.setOptionValue("mip_rel_gap", GAP)
-    h.setOptionValue("time_limit", TIME_LIMIT)
-    inf = highspy.kHighsInf
-    col = 0
-
-    def add(cost, lo, hi, integer=False):
-        nonlocal col
-        h.addVar(lo, hi)
-        h.changeColCost(col, cost)
-        if integer:
-            h.changeColIntegrality(col, highspy.HighsVarType.kInteger)
-        col += 1
-        return col - 1
-
-    def row(lo, hi, coefs):
-        merged = {}  # a column named twice (x[j][h] for the duration and for sigma) adds up
-        for c, v in coefs:
-            merged[c] = merged.get(c, 0.0) + v
-        idx = np.array(list(merged), dtype=np.int32)
-        val = np.array(list(merged.values()), dtype=np.float64)
-        h.addRow(lo, hi, len(idx), idx, val)
+    model = Model()
+    add, row, inf = model.add, model.row, highspy.kHighsInf
 
     c_max = add(1.0, 0.0, inf)
     x = []
@@ -228,11 +221,7 @@ def solve_schedule(problem):
                                           (x[i][a], -big), (x[j][a], -big)])
                     row(-2.0 * big, inf, [(start[i][k], 1.0), (end[j][k], -1.0), (y, big),
                                           (x[i][a], -big), (x[j][a], -big)])
-    began = time.perf_counter()
-    h.run()
-    took = time.perf_counter() - began
-    status = h.modelStatusToString(h.getModelStatus())
-    return h.getInfo().objective_function_value, took, status
+    return model.run()
 
 
 def main():

@@ -440,12 +440,10 @@ impl Tables {
             assignment[j] = agent_of(a);
         }
         let start = self.nominal_starts(&list);
-        let end: Vec<f64> = (0..self.n)
-            .map(|j| {
-                let a = list.iter().find(|x| x.0 == j).map_or(HUMAN, |x| x.1);
-                start[j] + self.mean[j][a].unwrap_or(0.0)
-            })
-            .collect();
+        let end: Vec<f64> = list.iter().fold(start.clone(), |mut end, &(j, a)| {
+            end[j] += self.mean[j][a].unwrap_or(0.0);
+            end
+        });
         Schedule {
             assignment,
             start_s: start,
@@ -471,6 +469,8 @@ struct Search<'a> {
     prefix: usize,
     /// The partial schedule's value at each depth.
     value: Vec<f64>,
+    /// Each listed job's agent's free times before it was listed (what `pop` restores).
+    freed: Vec<Ends>,
     best: Option<(f64, Vec<(usize, usize)>)>,
     nodes: usize,
     stopped: bool,
@@ -487,6 +487,7 @@ impl<'a> Search<'a> {
             list: Vec::new(),
             prefix: 0,
             value: vec![0.0],
+            freed: Vec::new(),
             best: None,
             nodes: 0,
             stopped: false,
@@ -534,17 +535,26 @@ impl<'a> Search<'a> {
             .copied()
             .unwrap_or(0.0)
             .max(Self::top(&end));
-        self.free[a] = end.clone();
+        let freed = std::mem::replace(&mut self.free[a], end.clone());
+        self.freed.push(freed);
         self.ends[j] = end;
         self.list.push((j, a));
         self.value.push(v);
     }
 
-    fn pop(&mut self, free: Ends) {
-        if let Some((j, a)) = self.list.pop() {
+    /// Takes the last job off the list.
+    fn pop(&mut self) {
+        if let (Some((j, a)), Some(freed)) = (self.list.pop(), self.freed.pop()) {
             self.ends[j].clear();
-            self.free[a] = free;
+            self.free[a] = freed;
             self.value.pop();
+        }
+    }
+
+    /// Takes jobs off the list until `depth` are left.
+    fn unwind(&mut self, depth: usize) {
+        while self.list.len() > depth {
+            self.pop();
         }
     }
 
@@ -611,36 +621,26 @@ impl<'a> Search<'a> {
     /// The earliest-end list: the first leaf of the search.
     fn greedy(&mut self) -> (f64, Vec<(usize, usize)>) {
         let depth = self.list.len();
-        let mut saved = Vec::new();
         while self.list.len() < self.t.n {
             let Some((j, a, end)) = self.candidates(false).into_iter().next() else {
                 break;
             };
-            saved.push(self.free[a].clone());
             self.push(j, a, end);
         }
         let result = (self.value.last().copied().unwrap_or(0.0), self.list.clone());
-        while self.list.len() > depth {
-            let free = saved.pop().unwrap_or_default();
-            self.pop(free);
-        }
+        self.unwind(depth);
         result
     }
 
     /// The value of a whole list (the prefix under way included).
     fn value_of(&mut self, list: &[(usize, usize)]) -> f64 {
         let depth = self.list.len();
-        let mut saved = Vec::new();
         for &(j, a) in &list[depth..] {
             let end = self.place(j, a).unwrap_or_default();
-            saved.push(self.free[a].clone());
             self.push(j, a, end);
         }
         let value = self.value.last().copied().unwrap_or(0.0);
-        while self.list.len() > depth {
-            let free = saved.pop().unwrap_or_default();
-            self.pop(free);
-        }
+        self.unwind(depth);
         value
     }
 
@@ -694,14 +694,13 @@ impl<'a> Search<'a> {
             return;
         }
         for (j, a, end) in self.candidates(self.options.pruning) {
-            let free = self.free[a].clone();
             self.push(j, a, end);
             let cutoff = self.best.as_ref().map_or(f64::INFINITY, |b| b.0);
             let cutoff = cutoff - self.options.relative_gap * cutoff.abs();
             if !self.options.pruning || self.bound() < cutoff {
                 self.dfs();
             }
-            self.pop(free);
+            self.pop();
             if self.stopped {
                 return;
             }

@@ -330,6 +330,38 @@ fn the_robot_is_kept_for_what_follows() {
     assert!((s.makespan_s - 5.5).abs() < 1e-9, "{s:?}");
 }
 
+/// Of tied optima the schedule keeps the task's order: the person's three actions, which any
+/// order finishes at 6 s, in index order (the search, earliest end first, found 1, 2, 0).
+#[test]
+fn ties_keep_the_task_order() {
+    let jobs = vec![
+        job("a", Some(3.0), None, &[]),
+        job("b", Some(1.0), None, &[]),
+        job("c", Some(2.0), None, &[]),
+    ];
+    let s = schedule(&ScheduleProblem::new(Mode::Baseline, 0.005, jobs, &[]).unwrap());
+    assert!((s.makespan_s - 6.0).abs() < 1e-9);
+    assert_eq!(s.start_s, vec![0.0, 3.0, 4.0], "{s:?}");
+}
+
+/// ...but never by holding an arm back: the person is 3 s into C, which A conflicts with; the
+/// arm does B now and A after C (a tie at 9 s either way, and A first would leave it idle).
+#[test]
+fn the_task_order_never_holds_an_arm_back() {
+    let mut c = job("c", Some(3.0), None, &[]);
+    c.under_way = Some(Agent::Human);
+    let jobs = vec![
+        job("a", None, Some(2.0), &[]),
+        job("b", None, Some(2.0), &[]),
+        c,
+        job("d", Some(6.0), None, &[2]),
+    ];
+    let s = schedule(&ScheduleProblem::new(Mode::Baseline, 0.005, jobs, &[(0, 2)]).unwrap());
+    assert!((s.makespan_s - 9.0).abs() < 1e-9);
+    assert_eq!(s.start_s[1], 0.0, "{s:?}");
+    assert_eq!(s.start_s[0], 3.0, "{s:?}");
+}
+
 #[test]
 fn bad_problems_are_named() {
     let err = |jobs: Vec<Job>, conflicts: &[(usize, usize)]| {
