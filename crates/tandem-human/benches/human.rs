@@ -1,11 +1,18 @@
 //! One adaptation update, and one uncertainty estimate with n = 500 samples over the current
 //! action and five future ones. Target: under 100 µs together.
+//!
+//! Setup: the desktop scene's 24 demonstrations, fitted as the nominal model does today (one
+//! lognormal per axis, pooled) and with their planar strokes extracted trial by trial.
+//! Target for the extraction: 50 ms for all 24.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use tandem_human::adapt::{AdaptConfig, Adapter, Observation};
+use tandem_human::extract::{extract, StrokeCount};
 use tandem_human::lognormal::Lognormal;
 use tandem_human::model::{ActionModel, Phase, Stroke};
+use tandem_human::nominal::fit_demonstrations;
+use tandem_human::trajectory::read_csv;
 use tandem_human::uncertainty::{CurrentAction, Estimator, EstimatorConfig};
 
 fn stroke(dx: f64, dy: f64) -> Stroke {
@@ -72,5 +79,32 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+fn setup(c: &mut Criterion) {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenes/desktop_demonstrations.csv"
+    );
+    let Ok(text) = std::fs::read_to_string(path) else {
+        eprintln!("{path}: not found; the setup benches need the repository's scenes");
+        return;
+    };
+    let trials = read_csv(&text)
+        .expect("the scene's demonstrations read")
+        .trials;
+    let mut group = c.benchmark_group("setup");
+    group.sample_size(10);
+    group.bench_function("nominal_per_axis_24_demonstrations", |b| {
+        b.iter(|| fit_demonstrations(black_box(&trials)).expect("fits"))
+    });
+    group.bench_function("extract_strokes_24_demonstrations", |b| {
+        b.iter(|| {
+            for t in &trials {
+                black_box(extract(&t.t, &t.x, &t.y, StrokeCount::Auto).expect("extracts"));
+            }
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, setup);
 criterion_main!(benches);

@@ -4,6 +4,8 @@
 //! * [`lognormal`]: one lognormal velocity profile and its closed forms;
 //! * [`model`]: strokes (one profile per axis), actions (reach, dwell, carry), the worker
 //!   parameters β;
+//! * [`planar`] and [`extract`]: the kinematic theory's planar strokes (several per
+//!   movement, each turning from θs to θe) and their extraction from a recorded trajectory;
 //! * [`fit`]: Levenberg–Marquardt fitting of a stroke to recorded trajectories (eq. 2);
 //! * [`nominal`]: the nominal model, fitted to a scene's demonstrations;
 //! * [`segment`]: the phases of an action (onset, grasp, carry, release) from the observed
@@ -17,12 +19,14 @@
 //! Pure computation: no physics, no printing; every random draw comes from a seeded generator.
 
 pub mod adapt;
+pub mod extract;
 pub mod fit;
 pub mod lognormal;
 pub mod model;
 pub mod nominal;
 pub mod observe;
 pub mod path;
+pub mod planar;
 pub mod recognize;
 pub mod segment;
 pub mod trajectory;
