@@ -1,12 +1,43 @@
-//! `tandem fit`: sigma-lognormal strokes fitted to recorded trajectories.
+//! `tandem fit`: sigma-lognormal strokes fitted to recorded trajectories — the planar
+//! strokes of the kinematic theory (several per movement) or one lognormal per axis.
 
 use std::path::Path;
 
+use rayon::prelude::*;
 use serde::Serialize;
+use tandem_human::extract::{extract, Extraction, StrokeCount};
 use tandem_human::fit::{fit_stroke, position_r2, Fit, POOR_SNR_DB};
 use tandem_human::trajectory::{read_csv, Trial};
 
 use crate::UsageError;
+
+/// What `--strokes` asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Strokes {
+    Planar(StrokeCount),
+    PerAxis,
+}
+
+impl std::str::FromStr for Strokes {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Strokes, String> {
+        match s {
+            "auto" => Ok(Strokes::Planar(StrokeCount::Auto)),
+            "per-axis" => Ok(Strokes::PerAxis),
+            n => match n.parse::<usize>() {
+                Ok(n) if n >= 1 => Ok(Strokes::Planar(StrokeCount::Exactly(n))),
+                _ => Err(format!(
+                    "`{s}`: expected `auto`, `per-axis` or a number of strokes ≥ 1"
+                )),
+            },
+        }
+    }
+}
+
+/// Below this trajectory SNR extracted strokes explain a trial poorly. (Not an axis's R²: on an
+/// axis that hardly moves, the tracker's noise alone holds R² below any fixed bar.)
+const POOR_TRAJECTORY_DB: f64 = 20.0;
 
 #[derive(Serialize)]
 struct Axis {
@@ -66,21 +97,230 @@ fn axes(fit: &Fit, time_origin: f64, trials: &[&Trial]) -> Vec<Axis> {
         .collect()
 }
 
-pub fn run(path: &Path, json: bool, per_trial: bool) -> Result<(), UsageError> {
+pub fn run(path: &Path, json: bool, per_trial: bool, strokes: Strokes) -> Result<(), UsageError> {
     let shown = path.display();
     let text = std::fs::read_to_string(path).map_err(|e| UsageError(format!("{shown}: {e}")))?;
     let recording = read_csv(&text).map_err(|e| UsageError(format!("{shown}: {e}")))?;
     for d in &recording.dropped {
         eprintln!("warning: {shown}: {d}");
     }
-    let trials = recording.trials;
+    match strokes {
+        Strokes::Planar(count) => planar(path, &recording.trials, count, json, per_trial),
+        Strokes::PerAxis => per_axis(path, &recording.trials, json, per_trial),
+    }
+}
+
+#[derive(Serialize)]
+struct PlanarStrokeJson {
+    #[serde(rename = "D")]
+    d: f64,
+    t0: f64,
+    mu: f64,
+    sigma: f64,
+    theta_s: f64,
+    theta_e: f64,
+}
+
+#[derive(Serialize)]
+struct PlanarTrial {
+    trial: String,
+    strokes: Vec<PlanarStrokeJson>,
+    snr_velocity_db: f64,
+    snr_trajectory_db: f64,
+    r2: [Option<f64>; 2],
+}
+
+impl PlanarTrial {
+    fn new(trial: &Trial, e: &Extraction) -> PlanarTrial {
+        PlanarTrial {
+            trial: trial.name.clone(),
+            strokes: e
+                .movement
+                .strokes
+                .iter()
+                .map(|s| PlanarStrokeJson {
+                    d: s.d,
+                    t0: s.t0,
+                    mu: s.mu,
+                    sigma: s.sigma,
+                    theta_s: s.theta_s,
+                    theta_e: s.theta_e,
+                })
+                .collect(),
+            snr_velocity_db: e.snr_velocity_db,
+            snr_trajectory_db: e.snr_trajectory_db,
+            r2: e.r2,
+        }
+    }
+
+    fn poor(&self) -> bool {
+        self.snr_trajectory_db < POOR_TRAJECTORY_DB
+    }
+}
+
+/// The summary over trials that `tandem fit` prints without `--per-trial`.
+#[derive(Serialize)]
+struct PlanarSummary {
+    trials: usize,
+    strokes_per_trial: Range,
+    snr_velocity_db: Range,
+    snr_trajectory_db: Range,
+    /// The worst R² over the trials, per axis.
+    r2_min: [Option<f64>; 2],
+    poor_trials: Vec<String>,
+}
+
+#[derive(Serialize)]
+struct Range {
+    median: f64,
+    min: f64,
+    max: f64,
+}
+
+impl Range {
+    fn of(values: impl Iterator<Item = f64>) -> Range {
+        let mut v: Vec<f64> = values.collect();
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        let median = if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        };
+        Range {
+            median,
+            min: v[0],
+            max: v[n - 1],
+        }
+    }
+}
+
+/// Planar strokes extracted from every trial (side by side: each trial is its own problem).
+fn planar(
+    path: &Path,
+    trials: &[Trial],
+    count: StrokeCount,
+    json: bool,
+    per_trial: bool,
+) -> Result<(), UsageError> {
+    let extracted: Vec<PlanarTrial> = trials
+        .par_iter()
+        .map(|trial| {
+            extract(&trial.t, &trial.x, &trial.y, count)
+                .map(|e| PlanarTrial::new(trial, &e))
+                .map_err(|e| {
+                    UsageError(format!(
+                        "{}: trial `{}` (from line {}): {e}",
+                        path.display(),
+                        trial.name,
+                        trial.first_line
+                    ))
+                })
+        })
+        .collect::<Result<_, _>>()?;
+    let output = if per_trial {
+        if !json {
+            extracted.iter().for_each(print_trial);
+            return Ok(());
+        }
+        serde_json::to_string(&serde_json::json!({ "trials": extracted }))
+    } else {
+        let worst = |axis: usize| extracted.iter().filter_map(|t| t.r2[axis]).reduce(f64::min);
+        let summary = PlanarSummary {
+            trials: extracted.len(),
+            strokes_per_trial: Range::of(extracted.iter().map(|t| t.strokes.len() as f64)),
+            snr_velocity_db: Range::of(extracted.iter().map(|t| t.snr_velocity_db)),
+            snr_trajectory_db: Range::of(extracted.iter().map(|t| t.snr_trajectory_db)),
+            r2_min: [worst(0), worst(1)],
+            poor_trials: extracted
+                .iter()
+                .filter(|t| t.poor())
+                .map(|t| t.trial.clone())
+                .collect(),
+        };
+        if !json {
+            print_summary(&summary);
+            return Ok(());
+        }
+        serde_json::to_string(&summary)
+    };
+    println!(
+        "{}",
+        output.map_err(|e| UsageError(format!("writing the fit: {e}")))?
+    );
+    Ok(())
+}
+
+fn r2_text(r2: Option<f64>) -> String {
+    r2.map_or("—".to_string(), |r| format!("{r:.5}"))
+}
+
+fn print_trial(t: &PlanarTrial) {
+    let poor = if t.poor() {
+        "  POOR FIT: the strokes do not explain this trial well"
+    } else {
+        ""
+    };
+    println!(
+        "trial {}: {} strokes  SNR velocity {:.1} dB, trajectory {:.1} dB  R² x {} y {}{poor}",
+        t.trial,
+        t.strokes.len(),
+        t.snr_velocity_db,
+        t.snr_trajectory_db,
+        r2_text(t.r2[0]),
+        r2_text(t.r2[1])
+    );
+    for (i, s) in t.strokes.iter().enumerate() {
+        println!(
+            "  {:>2}: D {:.4} m  t0 {:+.3} s  mu {:+.3}  sigma {:.3}  theta {:+.1}° → {:+.1}°",
+            i + 1,
+            s.d,
+            s.t0,
+            s.mu,
+            s.sigma,
+            s.theta_s.to_degrees(),
+            s.theta_e.to_degrees()
+        );
+    }
+}
+
+fn print_summary(s: &PlanarSummary) {
+    println!(
+        "{} trials: {:.0} strokes a trial (median; {:.0}–{:.0})",
+        s.trials, s.strokes_per_trial.median, s.strokes_per_trial.min, s.strokes_per_trial.max
+    );
+    for (name, r) in [
+        ("velocity", &s.snr_velocity_db),
+        ("trajectory", &s.snr_trajectory_db),
+    ] {
+        println!(
+            "  {name} SNR: median {:.1} dB ({:.1}–{:.1})",
+            r.median, r.min, r.max
+        );
+    }
+    println!(
+        "  worst R²: x {} y {}",
+        r2_text(s.r2_min[0]),
+        r2_text(s.r2_min[1])
+    );
+    if !s.poor_trials.is_empty() {
+        println!(
+            "  POOR FIT in trials {}: see --per-trial",
+            s.poor_trials.join(", ")
+        );
+    }
+}
+
+/// One lognormal per axis (the paper's eq. 2), pooled over trials or per trial.
+fn per_axis(path: &Path, trials: &[Trial], json: bool, per_trial: bool) -> Result<(), UsageError> {
+    let shown = path.display();
     let fit = |trials: &[&Trial]| {
         let data: Vec<_> = trials.iter().map(|t| t.velocity_trial()).collect();
         fit_stroke(&data).map_err(|e| UsageError(format!("{shown}: {e}")))
     };
     let output = if per_trial {
         let mut out = Vec::with_capacity(trials.len());
-        for trial in &trials {
+        for trial in trials {
             let f = fit(&[trial])?;
             out.push(PerTrial {
                 trial: trial.name.clone(),

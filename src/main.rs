@@ -58,16 +58,21 @@ enum Command {
         #[arg(long)]
         gap: Option<f64>,
     },
-    /// Fit a sigma-lognormal stroke to recorded hand trajectories (CSV columns trial,t,x,y).
+    /// Extract sigma-lognormal strokes from recorded hand trajectories (CSV columns trial,t,x,y).
     Fit {
         /// The trajectory file: one row a sample, seconds and metres.
         trajectories: PathBuf,
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
-        /// Fit each trial on its own instead of one model over all of them.
+        /// Report each trial (with `--strokes per-axis`: fit each trial on its own instead of
+        /// one model over all of them).
         #[arg(long)]
         per_trial: bool,
+        /// `auto` (add planar strokes while each gains 1 dB), a number of planar strokes, or
+        /// `per-axis` (one lognormal per axis: the stroke a scene's `[human] strokes` reads).
+        #[arg(long, default_value = "auto")]
+        strokes: fit_cmd::Strokes,
     },
     /// Run one episode of the co-simulation.
     Run {
@@ -428,7 +433,8 @@ fn main() -> ExitCode {
             trajectories,
             json,
             per_trial,
-        }) => fit_cmd::run(&trajectories, json, per_trial),
+            strokes,
+        }) => fit_cmd::run(&trajectories, json, per_trial, strokes),
         Some(Command::Task {
             scene,
             sigma_factor,

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use common::{json_of, tandem};
 use tandem_human::lognormal::Lognormal;
+use tandem_human::trajectory::read_csv;
 
 fn temp(name: &str, text: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("tandem-fit-{}", std::process::id()));
@@ -63,7 +64,13 @@ fn three_trials() -> String {
 #[test]
 fn fits_one_model_over_all_trials() {
     let file = temp("three.csv", &three_trials());
-    let out = tandem(&["fit", file.to_str().unwrap(), "--json"]);
+    let out = tandem(&[
+        "fit",
+        file.to_str().unwrap(),
+        "--strokes",
+        "per-axis",
+        "--json",
+    ]);
     let v = json_of(&out);
     let axes = v["axes"].as_array().unwrap();
     assert_eq!(axes.len(), 2);
@@ -91,7 +98,12 @@ fn fits_one_model_over_all_trials() {
 #[test]
 fn fits_each_trial_in_the_files_time_base() {
     let file = temp("per.csv", &three_trials());
-    let out = tandem(&["fit", file.to_str().unwrap(), "--json", "--per-trial"]);
+    let per_axis = |extra: &[&str]| {
+        let mut args = vec!["fit", file.to_str().unwrap(), "--strokes", "per-axis"];
+        args.extend(extra);
+        tandem(&args)
+    };
+    let out = per_axis(&["--json", "--per-trial"]);
     let v = json_of(&out);
     let trials = v["trials"].as_array().unwrap();
     assert_eq!(
@@ -104,8 +116,93 @@ fn fits_each_trial_in_the_files_time_base() {
     // Trial 8 starts at t = 20 s: its t0 is reported on the file's clock.
     let t0 = trials[1]["axes"][0]["t0"].as_f64().unwrap();
     assert!((t0 - (20.0 + X.t0)).abs() < 0.02, "{t0}");
-    let text = tandem(&["fit", file.to_str().unwrap(), "--per-trial"]);
+    let text = per_axis(&["--per-trial"]);
     assert!(String::from_utf8_lossy(&text.stdout).contains("trial 9: SNR"));
+}
+
+/// The planar strokes of every trial, on the file's clock, in the JSON the issue asks for.
+#[test]
+fn extracts_the_strokes_of_each_trial() {
+    let file = temp("planar.csv", &three_trials());
+    let out = tandem(&["fit", file.to_str().unwrap(), "--per-trial", "--json"]);
+    let v = json_of(&out);
+    let trials = v["trials"].as_array().unwrap();
+    assert_eq!(trials.len(), 3);
+    for (trial, start) in trials.iter().zip([10.0, 20.0, 30.0]) {
+        let strokes = trial["strokes"].as_array().unwrap();
+        // The two axes' lognormals start 10 ms apart, with different timing: not one planar
+        // stroke exactly, but close to one.
+        assert!((1..=3).contains(&strokes.len()), "{trial}");
+        let first = &strokes[0];
+        for key in ["D", "t0", "mu", "sigma", "theta_s", "theta_e"] {
+            assert!(first[key].is_f64(), "{key} in {first}");
+        }
+        assert!(
+            (first["t0"].as_f64().unwrap() - start).abs() < 0.2,
+            "{first}"
+        );
+        assert!(
+            trial["snr_trajectory_db"].as_f64().unwrap() > 35.0,
+            "{trial}"
+        );
+        assert!(trial["snr_velocity_db"].as_f64().unwrap() > 20.0, "{trial}");
+        for r2 in trial["r2"].as_array().unwrap() {
+            assert!(r2.as_f64().unwrap() > 0.999, "{trial}");
+        }
+    }
+}
+
+/// What `tandem demonstrate` records, for every worker — a reach, a grasp, a carry, and the
+/// natural worker's corrections — the strokes explain without a poor-fit flag, per trial and
+/// in the summary.
+#[test]
+fn demonstrations_of_every_worker_fit_without_a_poor_flag() {
+    let dir = std::env::temp_dir().join(format!("tandem-fit-demo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for worker in ["efficient", "lazy", "slacking", "natural", "tiring"] {
+        let file = dir.join(format!("{worker}.csv"));
+        let path = file.to_str().unwrap();
+        let made = tandem(&[
+            "demonstrate",
+            "--worker",
+            worker,
+            "--trials",
+            "3",
+            "--seed",
+            "4",
+            "--out",
+            path,
+        ]);
+        assert!(made.status.success(), "{worker}");
+        let v = json_of(&tandem(&["fit", path, "--per-trial", "--json"]));
+        let recorded = read_csv(&std::fs::read_to_string(&file).unwrap()).unwrap();
+        for (trial, data) in v["trials"].as_array().unwrap().iter().zip(&recorded.trials) {
+            assert!(
+                trial["snr_trajectory_db"].as_f64().unwrap() > 30.0,
+                "{worker}: {trial}"
+            );
+            // R² 0.99 on every axis that travels 5 cm: on an axis that moves a centimetre or
+            // two (a reach nearly along y), the 1 mm of tracker noise alone caps R² near 0.95.
+            for (r2, axis) in trial["r2"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .zip([&data.x, &data.y])
+            {
+                let range = axis.iter().fold(f64::MIN, |a, b| a.max(*b))
+                    - axis.iter().fold(f64::MAX, |a, b| a.min(*b));
+                let bar = if range > 0.05 { 0.99 } else { 0.9 };
+                assert!(r2.as_f64().unwrap() > bar, "{worker}: {trial}");
+            }
+        }
+        for args in [vec!["fit", path], vec!["fit", path, "--per-trial"]] {
+            let text = String::from_utf8_lossy(&tandem(&args).stdout).into_owned();
+            assert!(
+                text.contains("trajectory") && !text.contains("POOR"),
+                "{worker}: {text}"
+            );
+        }
+    }
 }
 
 #[test]

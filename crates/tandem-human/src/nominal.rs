@@ -18,7 +18,7 @@
 //! demonstrations = "desktop_demonstrations.csv"   # relative to the scene file
 //! ```
 //!
-//! or a stroke already fitted (`tandem fit --json`) with its dwell:
+//! or a stroke already fitted (`tandem fit --strokes per-axis --json`) with its dwell:
 //!
 //! ```toml
 //! [human]
@@ -64,7 +64,7 @@ pub enum Source {
         snr_db: f64,
         dropped_rows: usize,
     },
-    /// A stroke fitted elsewhere (`tandem fit --json`), with the dwell the scene gives.
+    /// A stroke fitted elsewhere (`tandem fit --strokes per-axis --json`), with the dwell the scene gives.
     Strokes { path: PathBuf },
 }
 
