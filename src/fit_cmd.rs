@@ -203,7 +203,8 @@ fn planar(
     json: bool,
     per_trial: bool,
 ) -> Result<(), UsageError> {
-    let extracted: Vec<PlanarTrial> = trials
+    // Side by side, collected in file order: the error reported is the first trial's.
+    let results: Vec<Result<PlanarTrial, UsageError>> = trials
         .par_iter()
         .map(|trial| {
             extract(&trial.t, &trial.x, &trial.y, count)
@@ -217,7 +218,8 @@ fn planar(
                     ))
                 })
         })
-        .collect::<Result<_, _>>()?;
+        .collect();
+    let extracted: Vec<PlanarTrial> = results.into_iter().collect::<Result<_, _>>()?;
     let output = if per_trial {
         if !json {
             extracted.iter().for_each(print_trial);

@@ -176,6 +176,7 @@ fn demonstrations_of_every_worker_fit_without_a_poor_flag() {
         assert!(made.status.success(), "{worker}");
         let v = json_of(&tandem(&["fit", path, "--per-trial", "--json"]));
         let recorded = read_csv(&std::fs::read_to_string(&file).unwrap()).unwrap();
+        assert_eq!(v["trials"].as_array().unwrap().len(), recorded.trials.len());
         for (trial, data) in v["trials"].as_array().unwrap().iter().zip(&recorded.trials) {
             assert!(
                 trial["snr_trajectory_db"].as_f64().unwrap() > 30.0,

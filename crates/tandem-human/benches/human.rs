@@ -3,7 +3,8 @@
 //!
 //! Setup: the desktop scene's 24 demonstrations, fitted as the nominal model does today (one
 //! lognormal per axis, pooled) and with their planar strokes extracted trial by trial.
-//! Target for the extraction: 50 ms for all 24.
+//! Target for the extraction: 50 ms for all 24 (measured 1.93 s on a 2-core machine: not met,
+//! see the design document §4.8).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;

@@ -8,7 +8,8 @@
 38 trials (two participants of Dale et al. 2007's categorisation task, 19 trials each) logged
 at about 100 Hz. Times go from milliseconds to seconds and positions from pixels to pixels/1000
 (used as metres: the fit does not depend on the unit), y flipped to point up; a timestamp that
-repeats the previous one is dropped (the first is kept), as `tandem fit` would.
+repeats the previous one (or goes back before it) is dropped, the first kept: `tandem fit` would
+drop the repeats itself and refuse time going backwards.
 """
 
 import sys

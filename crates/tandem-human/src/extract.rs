@@ -33,7 +33,7 @@ use crate::planar::{Movement, PlanarStroke};
 pub enum StrokeCount {
     /// Add strokes while each buys at least [`MIN_GAIN_DB`].
     Auto,
-    /// Exactly this many (at least one).
+    /// This many (at least one; fewer only if the speed left unexplained is zero everywhere).
     Exactly(usize),
 }
 
@@ -50,7 +50,8 @@ pub const MAX_STROKES: usize = 24;
 /// The refinement stops when an iteration lowers the cost by less than this fraction: the
 /// stroke-adding loop asks for whole decibels; 1e-5 is 0.00004 dB.
 const FTOL: f64 = 1e-5;
-/// About this many evaluations at most in one refinement: on recorded motion the last of a
+/// About this many evaluations at most in one refinement (the crate counts in units of the
+/// parameters plus one, at least two of them): on recorded motion the last of a
 /// longer search crawl along directions the data hardly pin down (a stroke's t0 and σ trading
 /// off), at a QR factorisation each.
 const MAX_EVALUATIONS: usize = 120;
@@ -83,7 +84,7 @@ pub enum ExtractError {
     NotFinite { index: usize },
     #[error("sample {index}: time does not increase ({t} after {previous})")]
     TimeNotIncreasing { index: usize, t: f64, previous: f64 },
-    #[error("the positions never change: there is no movement to extract")]
+    #[error("the positions never change (or vary too little to measure): there is no movement to extract")]
     Flat,
     #[error("{asked} strokes asked for: between 1 and {max} for {samples} samples")]
     StrokeCount {
@@ -144,8 +145,15 @@ fn check(t: &[f64], x: &[f64], y: &[f64]) -> Result<(), ExtractError> {
             previous: t[k - 1],
         });
     }
+    // Spread about the mean, as the trajectory SNR measures it: zero (or so small or large
+    // that it is not a finite number) leaves nothing to measure a fit against.
+    let spread = |p: &[f64]| {
+        let mean = p.iter().sum::<f64>() / p.len() as f64;
+        p.iter().map(|v| (v - mean).powi(2)).sum::<f64>()
+    };
     let moves = |p: &[f64]| p.iter().any(|v| *v != p[0]);
-    if !(moves(x) || moves(y)) {
+    let total = spread(x) + spread(y);
+    if !((moves(x) || moves(y)) && total > 0.0 && total.is_finite()) {
         return Err(ExtractError::Flat);
     }
     Ok(())
@@ -187,11 +195,11 @@ impl Data {
 
     /// Strokes added one at a time until `target`, or in [`StrokeCount::Auto`] until none of
     /// [`TRIES`] candidates gains [`MIN_GAIN_DB`]. Each candidate comes from one of the
-    /// largest unexplained speed peaks and is refined with the strokes it overlaps; after each
-    /// addition all strokes are refined together too. The search goes on from the first kind
-    /// (a joint refinement can settle one stroke across two peaks, and leave no clean peak for
-    /// the next), and the answer is the best of the second kind — in `Auto`, whichever number
-    /// of strokes explains the data best; otherwise the last.
+    /// largest unexplained speed peaks and is refined locally, with the strokes it overlaps;
+    /// after each addition all strokes are also refined jointly. The search goes on from the
+    /// local refinement (a joint one can settle one stroke across two peaks, and leave no
+    /// clean peak for the next), and the answer is the best joint refinement — in `Auto`,
+    /// whichever number of strokes explains the data best; otherwise the last.
     fn search(&self, count: StrokeCount, target: usize) -> Movement {
         let mut movement = Movement {
             start: [self.p[0][0], self.p[1][0]],
@@ -356,7 +364,10 @@ impl Data {
     }
 
     /// Stroke `new` of `m` refined with the strokes it overlaps, on the samples they span,
-    /// the others held: each addition costs about the same however many strokes there are.
+    /// the others held: judging a candidate costs about the same however many strokes there
+    /// are. The window ends where the free strokes do, though their displacement carries on to
+    /// the later samples: the full cost that judges the candidate, and the joint refinement
+    /// after it, see those.
     fn refine_around(&self, mut m: Movement, new: usize) -> Movement {
         let span = |s: &PlanarStroke| {
             let (a, b) = (s.mu - 3.0 * s.sigma, s.mu + 3.0 * s.sigma);
@@ -377,7 +388,8 @@ impl Data {
             self.t.partition_point(|t| *t < lo),
             self.t.partition_point(|t| *t <= hi),
         );
-        if kb <= ka || free.len() == m.strokes.len() && ka == 0 && kb == self.t.len() {
+        let everything = free.len() == m.strokes.len() && ka == 0 && kb == self.t.len();
+        if kb <= ka || everything {
             return self.refine(m);
         }
         let held = Movement {
@@ -433,7 +445,7 @@ impl Data {
             (s > 0.0).then(|| 1.0 - axis_error(a) / s)
         });
         for s in &mut m.strokes {
-            *s = s.with_positive_length();
+            *s = s.with_positive_length().with_start_angle_in_half_turn();
             s.t0 += self.origin;
         }
         m.strokes.sort_by(|a, b| a.t0.total_cmp(&b.t0));
@@ -501,16 +513,7 @@ fn turn(points: &[(f64, f64)]) -> (f64, f64) {
     let middle = points[points.len() / 2].1;
     let unwrapped: Vec<(f64, f64)> = points
         .iter()
-        .map(|(p, a)| {
-            let mut a = *a;
-            while a - middle > pi {
-                a -= 2.0 * pi;
-            }
-            while a - middle < -pi {
-                a += 2.0 * pi;
-            }
-            (*p, a)
-        })
+        .map(|(p, a)| (*p, middle + (a - middle + pi).rem_euclid(2.0 * pi) - pi))
         .collect();
     let n = unwrapped.len() as f64;
     let mp = unwrapped.iter().map(|q| q.0).sum::<f64>() / n;
@@ -638,5 +641,75 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
             }
         }
         j.iter().all(|x| x.is_finite()).then_some(j)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The refinement's Jacobian — stroke columns, σ's sigmoid, the start's columns or their
+    /// absence — against central differences of its residuals.
+    #[test]
+    fn the_jacobian_is_the_residuals_derivative() {
+        let m = Movement {
+            start: [0.1, -0.2],
+            strokes: vec![
+                PlanarStroke {
+                    d: 0.3,
+                    t0: -0.1,
+                    mu: -0.9,
+                    sigma: 0.3,
+                    theta_s: 0.4,
+                    theta_e: 1.2,
+                },
+                PlanarStroke {
+                    d: 0.1,
+                    t0: 0.3,
+                    mu: -1.3,
+                    sigma: 0.2,
+                    theta_s: 2.0,
+                    theta_e: 1.9,
+                },
+            ],
+        };
+        let t: Vec<f64> = (0..60).map(|k| k as f64 / 50.0).collect();
+        // Data off the model, so the residuals are not zero.
+        let x: Vec<f64> = t
+            .iter()
+            .map(|t| m.position(*t)[0] + 0.01 * (7.0 * t).sin())
+            .collect();
+        let y: Vec<f64> = t.iter().map(|t| m.position(*t)[1] - 0.02 * t).collect();
+        let data = Data::new(&t, &x, &y);
+        for fixed_start in [false, true] {
+            let fixed = fixed_start.then_some(m.start);
+            let mut problem = Problem {
+                data: &data,
+                params: encode(&m, fixed_start),
+                fixed_start: fixed,
+            };
+            let j = problem.jacobian().unwrap();
+            let p0 = problem.params();
+            assert_eq!(j.ncols(), p0.len());
+            for col in 0..p0.len() {
+                let h = 1e-6;
+                let mut p = p0.clone();
+                p[col] += h;
+                problem.set_params(&p);
+                let up = problem.residuals().unwrap();
+                p[col] -= 2.0 * h;
+                problem.set_params(&p);
+                let down = problem.residuals().unwrap();
+                problem.set_params(&p0);
+                for row in 0..up.len() {
+                    let numeric = (up[row] - down[row]) / (2.0 * h);
+                    let analytic = j[(row, col)];
+                    assert!(
+                        (numeric - analytic).abs() < 1e-5 * (1.0 + analytic.abs()),
+                        "fixed start {fixed_start}: row {row} column {col}: {analytic} vs {numeric}"
+                    );
+                }
+            }
+        }
     }
 }

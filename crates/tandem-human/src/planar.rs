@@ -152,6 +152,17 @@ impl PlanarStroke {
             ..self
         }
     }
+
+    /// The same stroke with θs in (−π, π] (θe moved by the same whole turns).
+    pub fn with_start_angle_in_half_turn(self) -> PlanarStroke {
+        let tau = 2.0 * std::f64::consts::PI;
+        let turns = ((self.theta_s + std::f64::consts::PI) / tau).ceil() - 1.0;
+        PlanarStroke {
+            theta_s: self.theta_s - turns * tau,
+            theta_e: self.theta_e - turns * tau,
+            ..self
+        }
+    }
 }
 
 /// A movement: where it starts and its strokes.
@@ -276,6 +287,30 @@ mod tests {
                 assert!((state.displacement[0] - d[0]).abs() < 1e-15);
             }
             assert_eq!(stroke.state(stroke.t0 - 0.01), None);
+        }
+    }
+
+    #[test]
+    fn the_start_angle_is_brought_within_a_half_turn_without_changing_the_path() {
+        for theta_s in [
+            -7.0,
+            -3.2,
+            -std::f64::consts::PI,
+            0.3,
+            std::f64::consts::PI,
+            4.0,
+            12.0,
+        ] {
+            let s = PlanarStroke {
+                theta_s,
+                theta_e: theta_s + 0.8,
+                ..CURVED
+            };
+            let n = s.with_start_angle_in_half_turn();
+            assert!(n.theta_s > -std::f64::consts::PI && n.theta_s <= std::f64::consts::PI);
+            assert!((n.theta_e - n.theta_s - 0.8).abs() < 1e-12);
+            let (a, b) = (s.displacement(0.5), n.displacement(0.5));
+            assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
         }
     }
 

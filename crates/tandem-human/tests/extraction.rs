@@ -71,6 +71,7 @@ fn known_strokes_come_back() {
     let truth = three_strokes();
     let data = record(&truth, 100.0, 1.6, 1e-4, 1);
     let e = run(&data, StrokeCount::Exactly(3));
+    assert_eq!(e.movement.strokes.len(), 3);
     assert!(e.snr_trajectory_db > 40.0, "{e:?}");
     // Each stroke where it was, on the recording's clock (it starts at 10 s).
     for (want, got) in truth.strokes.iter().zip(&e.movement.strokes) {
