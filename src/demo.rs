@@ -39,19 +39,31 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
     let tree = &setup.tree;
     let hand = setup.scene.spec.hand.start;
     let human_s = human_durations(&setup, [hand[0], hand[1]]);
-    // Each robot's planned motion from its home pose, by robot then action; `None`: it cannot
+    // Each robot's planned motion from its home pose, by robot then action, or why it cannot
     // do the action from there (the co-simulation leaves such actions to the others).
-    let robot_s = (0..setup.robots.len())
+    let robot_plans = (0..setup.robots.len())
         .map(|r| {
             let home = setup
                 .planned_from_home(r)
                 .map_err(|e| UsageError(e.to_string()))?;
             Ok(tree
                 .ids()
-                .map(|id| home.iter().find(|(a, _)| *a == id).and_then(|(_, d)| *d))
+                .map(|id| {
+                    home.iter()
+                        .find(|(a, _)| *a == id)
+                        .map(|(_, d)| d.clone().map_err(|why| why.to_string()))
+                })
                 .collect())
         })
-        .collect::<Result<Vec<Vec<Option<f64>>>, UsageError>>()?;
+        .collect::<Result<Vec<Vec<Option<Result<f64, String>>>>, UsageError>>()?;
+    let robot_s: Vec<Vec<Option<f64>>> = robot_plans
+        .iter()
+        .map(|r| {
+            r.iter()
+                .map(|d| d.as_ref()?.as_ref().ok().copied())
+                .collect()
+        })
+        .collect();
     let several = robot_s.len() > 1;
     let robot_name = |r: usize| match several {
         true => Agent::Robot(r).to_string(),
@@ -113,13 +125,14 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
         } else {
             String::new()
         };
-        let robot: String = robot_s
+        let robot: String = robot_plans
             .iter()
             .enumerate()
             .filter(|_| a.capability.robot)
-            .map(|(r, d)| match d[id.0] {
-                Some(d) => format!(", {} {d:.2} s", robot_name(r)),
-                None => format!(", {} cannot from its home pose", robot_name(r)),
+            .map(|(r, d)| match &d[id.0] {
+                Some(Ok(d)) => format!(", {} {d:.2} s", robot_name(r)),
+                Some(Err(why)) => format!(", {} cannot from its home pose: {why}", robot_name(r)),
+                None => String::new(),
             })
             .collect();
         println!(

@@ -13,7 +13,7 @@ use tandem_cosim::{
     run_episode, ActionRecord, Agent, EpisodeConfig, EpisodeResult, Planner, SafetyMode, Setup,
 };
 use tandem_human::worker::WorkerProfile;
-use tandem_sim::pick::{estimate_and_execute, Outcome, Report};
+use tandem_sim::pick::{estimate_and_execute, Report};
 use tandem_sim::scene::{AreaSpec, Scene};
 use tandem_sim::world::World;
 use tandem_task::TaskTree;
@@ -74,28 +74,7 @@ struct Runs<'a> {
 }
 
 fn describe(r: &Report) -> String {
-    match &r.outcome {
-        Outcome::Placed => "placed".into(),
-        Outcome::Missed { center } => format!(
-            "not resting in its area (ended at x {:.3}, y {:.3}, z {:.3})",
-            center[0], center[1], center[2]
-        ),
-        Outcome::Conflict => "stopped: a hand holds the object".into(),
-        Outcome::Unreachable { waypoint, error } => {
-            format!(
-                "{waypoint} unreachable ({:.3} m off, tilted {:.2} rad)",
-                error.position_error, error.tilt_error
-            )
-        }
-        Outcome::GraspFailed { distance } => {
-            format!("grasp failed (tool {distance:.3} m from the object)")
-        }
-        Outcome::Dropped { load_n } => format!("dropped: a {load_n:.1} N load on the cup"),
-        Outcome::EffortLimited { joint, ratio } => {
-            format!("{joint} cannot carry its gravity torque ({ratio:.2} x its effort limit)")
-        }
-        Outcome::TimedOut => "timed out".into(),
-    }
+    r.outcome.to_string()
 }
 
 /// The robot's actions of the scene, in the task's order, with their objects and areas.

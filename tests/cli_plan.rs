@@ -278,3 +278,40 @@ fn a_schedule_sees_past_the_horizon() {
     assert_eq!(start("tape"), 0.0);
     assert!((start("hood") - 4.0).abs() < 1e-9, "{v}");
 }
+
+/// An arm set down two metres from the desk cannot reach any object: `tandem task` says so,
+/// as out of reach rather than as a search that failed.
+#[test]
+fn the_task_command_says_why_a_robot_cannot_do_an_action() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("scenes/desktop_assembly.toml")).unwrap();
+    let far = text
+        .replacen("base = [0.0, 0.42, 0.0]", "base = [0.0, 2.42, 0.0]", 1)
+        .replacen("\"../robots/", &format!("\"{}/robots/", root.display()), 1)
+        .replacen(
+            "\"desktop_demonstrations.csv\"",
+            &format!("\"{}/scenes/desktop_demonstrations.csv\"", root.display()),
+            1,
+        );
+    assert_ne!(far, text);
+    let dir = std::env::temp_dir().join(format!("tandem-far-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("far.toml");
+    std::fs::write(&scene, far).unwrap();
+    let out = tandem(&["task", scene.to_str().unwrap()], "");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let fan = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("fan "))
+        .unwrap();
+    assert!(
+        fan.contains("robot cannot from its home pose:") && fan.contains("out of reach ("),
+        "{fan}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

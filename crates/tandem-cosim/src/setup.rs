@@ -52,6 +52,9 @@ pub struct ArmFigures {
     pub stopping: StoppingModel,
 }
 
+/// A robot's planned motion for an action from its home pose, seconds, or why it cannot plan it.
+pub type HomePlan = Result<f64, tandem_sim::pick::Outcome>;
+
 /// What an episode needs that does not change between episodes.
 #[derive(Clone)]
 pub struct Setup {
@@ -202,12 +205,12 @@ impl Setup {
     }
 
     /// Robot `arm`'s planned motion for each action a robot can do, from its home pose with
-    /// every object where the scene puts it (IK and the time law; nothing is stepped). `None`:
-    /// it cannot plan it from there.
+    /// every object where the scene puts it (IK and the time law; nothing is stepped), or why
+    /// it cannot plan it from there (a waypoint out of reach, or not found within reach).
     pub fn planned_from_home(
         &self,
         arm: usize,
-    ) -> Result<Vec<(ActionId, Option<f64>)>, CosimError> {
+    ) -> Result<Vec<(ActionId, HomePlan)>, CosimError> {
         let world = self.world()?;
         let seen = tandem_sim::pick::true_positions(&world);
         let l = &self.layout;
@@ -223,7 +226,7 @@ impl Setup {
                     &l.area[a.0],
                     &seen,
                 );
-                (a, plan.ok().map(|p| p.planned_s() as f64))
+                (a, plan.map(|p| p.planned_s() as f64).map_err(|r| r.outcome))
             })
             .collect())
     }

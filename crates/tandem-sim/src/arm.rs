@@ -71,10 +71,41 @@ impl ArmJoint {
 /// Why a tool pose cannot be reached.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Unreachable {
-    /// How far the best solution leaves the tool from the target, metres.
+    /// How far the best solution leaves the tool from the target, metres (for a target out
+    /// of reach: at least this far, by the reach bound).
     pub position_error: f32,
     /// And its tilt from pointing straight down, radians.
     pub tilt_error: f32,
+    /// Set when no joint positions at all could put the tool there: the target lies beyond
+    /// the arm's reach. Unset, the search failed within reach.
+    pub out_of_reach: Option<OutOfReach>,
+}
+
+/// A target farther from the arm's first joint than the arm can ever reach.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutOfReach {
+    /// From the first joint's origin to the target, metres.
+    pub distance: f32,
+    /// The most the tool can be from there: the sum of the distances between successive joint
+    /// origins and on to the tool, plus every prismatic joint's travel.
+    pub reach: f32,
+}
+
+impl std::fmt::Display for Unreachable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.out_of_reach {
+            Some(o) => write!(
+                f,
+                "out of reach ({:.3} m from the first joint; the arm reaches {:.3} m at most)",
+                o.distance, o.reach
+            ),
+            None => write!(
+                f,
+                "not found within reach (best {:.3} m off, tilted {:.2} rad)",
+                self.position_error, self.tilt_error
+            ),
+        }
+    }
 }
 
 /// An IK solution within this of its seed in every joint (rad or m) is taken without looking
@@ -563,6 +594,15 @@ impl Arm {
         target: Vector,
         seed: &[f32],
     ) -> Result<Vec<f32>, Unreachable> {
+        let (shoulder, reach) = self.reach(bodies, mb);
+        let distance = (target - shoulder).length();
+        if distance > reach {
+            return Err(Unreachable {
+                position_error: distance - reach,
+                tilt_error: 0.0,
+                out_of_reach: Some(OutOfReach { distance, reach }),
+            });
+        }
         let mut seeds = vec![seed.to_vec()];
         if self.home.len() == seed.len() {
             // The headings nearest the target first.
@@ -580,6 +620,7 @@ impl Arm {
         let mut best = Unreachable {
             position_error: f32::INFINITY,
             tilt_error: f32::INFINITY,
+            out_of_reach: None,
         };
         let mut nearest: Option<(f32, Vec<f32>)> = None;
         for (i, s) in seeds.iter().enumerate() {
@@ -602,6 +643,34 @@ impl Arm {
             }
         }
         nearest.map(|n| n.1).ok_or(best)
+    }
+
+    /// The first moving joint's origin on the tool's chain, and a bound on how far the tool can
+    /// ever be from it. Each joint origin is fixed in the link before it, so the distance
+    /// between successive origins does not depend on the joints (a prismatic joint changes its
+    /// own origin's distance from the one before by at most its travel), nor does the distance
+    /// from the last one to the tool: their sum bounds the reach, by the triangle inequality.
+    pub fn reach(&self, bodies: &RigidBodySet, mb: &MultibodyJointSet) -> (Vector, f32) {
+        let multibody = &mb[self.multibody];
+        let joint_of = |link: usize| self.joints.iter().find(|j| j.link_id == link);
+        let mut origins = Vec::new();
+        let mut travel = 0.0;
+        for link in multibody.kinematic_branch(self.ee_link) {
+            let Some(j) = joint_of(link) else { continue };
+            if j.prismatic {
+                travel += j.upper - j.lower;
+            }
+            if let Some(l) = multibody.link(link) {
+                origins.push(bodies[l.rigid_body_handle()].position().translation);
+            }
+        }
+        let tool = self.tool_pose(bodies).translation;
+        let Some(&first) = origins.first() else {
+            return (tool, 0.0);
+        };
+        origins.push(tool);
+        let chain: f32 = origins.windows(2).map(|w| (w[1] - w[0]).length()).sum();
+        (first, chain + travel)
     }
 
     /// The home pose with the first joint that moves the tool turned to each of eight
@@ -712,6 +781,7 @@ impl Arm {
             return Err(Unreachable {
                 position_error,
                 tilt_error,
+                out_of_reach: None,
             });
         }
         Ok(self

@@ -100,6 +100,7 @@ fn cartesian_transit(
             return Err(unreachable(Unreachable {
                 position_error: 0.0,
                 tilt_error: 0.0,
+                out_of_reach: None,
             }));
         }
         seed = q.clone();
@@ -133,6 +134,30 @@ pub enum Outcome {
     EffortLimited { joint: String, ratio: f32 },
     /// The motion did not finish in the time it was planned for plus slack.
     TimedOut,
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Outcome::Placed => write!(f, "placed"),
+            Outcome::Missed { center } => write!(
+                f,
+                "not resting in its area (ended at x {:.3}, y {:.3}, z {:.3})",
+                center[0], center[1], center[2]
+            ),
+            Outcome::Conflict => write!(f, "stopped: a hand holds the object"),
+            Outcome::Unreachable { waypoint, error } => write!(f, "{waypoint} {error}"),
+            Outcome::GraspFailed { distance } => {
+                write!(f, "grasp failed (tool {distance:.3} m from the object)")
+            }
+            Outcome::Dropped { load_n } => write!(f, "dropped: a {load_n:.1} N load on the cup"),
+            Outcome::EffortLimited { joint, ratio } => write!(
+                f,
+                "{joint} cannot carry its gravity torque ({ratio:.2} x its effort limit)"
+            ),
+            Outcome::TimedOut => write!(f, "timed out"),
+        }
+    }
 }
 
 /// The result of one action: what happened and how long it took in simulated time.
@@ -272,6 +297,7 @@ impl PickPlace {
                 error: Unreachable {
                     position_error: f32::INFINITY,
                     tilt_error: f32::INFINITY,
+                    out_of_reach: None,
                 },
             }));
         };

@@ -650,3 +650,62 @@ fn an_arm_stopped_ten_seconds_gives_its_action_up_and_a_slowed_one_does_not() {
     let (slowed, at) = run(0.05);
     assert!(at > 10.1, "{slowed:?} at {at} s");
 }
+
+/// The reach bound is a guarantee: no joint positions within the limits put the tool farther
+/// from the first joint, on any arm of the repository's scenes; it is not vacuous (measured:
+/// the farthest tool seen is 76 % of the bound on the UR5, whose shoulder and elbow offsets
+/// the sum counts in full); and a target beyond it is reported out of reach, not as a search
+/// that failed.
+#[test]
+fn the_reach_bound_holds_and_names_targets_beyond_it() {
+    let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+    for file in [
+        "desktop_assembly.toml",
+        "desktop_panda.toml",
+        "desktop_two_arms.toml",
+    ] {
+        let w = World::new(&Scene::load(&scenes.join(file)).unwrap()).unwrap();
+        for arm in &w.arms {
+            let (shoulder, reach) = arm.reach(&w.bodies, &w.multibody_joints);
+            let mut farthest: f32 = 0.0;
+            // A low-discrepancy sweep of the joint space (frac(n √p) per joint).
+            let roots = [2.0f32, 3.0, 5.0, 7.0, 11.0, 13.0, 17.0, 19.0, 23.0];
+            for n in 1..=3000 {
+                let q: Vec<f32> = arm
+                    .joints
+                    .iter()
+                    .zip(roots.iter().cycle())
+                    .map(|(j, p)| {
+                        let (lo, hi) = (
+                            j.lower.max(-std::f32::consts::PI),
+                            j.upper.min(std::f32::consts::PI),
+                        );
+                        lo + (n as f32 * p.sqrt()).fract() * (hi - lo)
+                    })
+                    .collect();
+                let tool = arm.tool_position_at(&w.bodies, &w.multibody_joints, &q);
+                let d = (tool - shoulder).length();
+                assert!(
+                    d <= reach + 1e-4,
+                    "{file}: tool {d} m from the first joint, bound {reach}"
+                );
+                farthest = farthest.max(d);
+            }
+            assert!(
+                farthest > 0.7 * reach,
+                "{file}: farthest {farthest}, bound {reach}"
+            );
+            let beyond = shoulder + Vector::new(reach + 0.05, 0.0, 0.0);
+            let seed = arm.joint_positions(&w.multibody_joints);
+            let e = arm
+                .solve_ik(&w.bodies, &w.multibody_joints, beyond, &seed)
+                .unwrap_err();
+            let o = e.out_of_reach.expect("beyond the bound: out of reach");
+            assert!(
+                (o.distance - reach - 0.05).abs() < 1e-4 && o.reach == reach,
+                "{e:?}"
+            );
+            assert!(e.to_string().starts_with("out of reach"), "{e}");
+        }
+    }
+}
