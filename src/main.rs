@@ -12,6 +12,7 @@ mod experiment;
 mod fit_cmd;
 mod gantt;
 mod generate_cmd;
+mod ik_bench;
 mod merge_cmd;
 mod plan_cmd;
 mod progress;
@@ -194,6 +195,12 @@ enum Command {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
+        /// Benchmark IK instead: solve N reachable tool-down targets from the home pose.
+        #[arg(long, value_name = "N")]
+        ik: Option<usize>,
+        /// The seed of the benchmark's targets.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
     },
     /// Run every robot action of a scene in the physics world at several speed scales: estimated
     /// and executed durations, and whether each object ended in its area.
@@ -301,7 +308,12 @@ fn main() -> ExitCode {
             time_limit,
             gap,
         }) => plan_cmd::run(&problem, time_limit, gap),
-        Some(Command::Robot { urdf, json }) => robot_cmd::run(&urdf, json),
+        Some(Command::Robot {
+            urdf,
+            json,
+            ik,
+            seed,
+        }) => robot_cmd::run(&urdf, json, ik.map(|n| (n, seed))),
         Some(Command::Run {
             scene,
             worker,

@@ -45,9 +45,13 @@ struct Summary<'a> {
     warnings: &'a [String],
 }
 
-pub fn run(path: &Path, json: bool) -> Result<(), UsageError> {
+/// `ik`: benchmark the IK on N targets with this seed instead of describing the robot.
+pub fn run(path: &Path, json: bool, ik: Option<(usize, u64)>) -> Result<(), UsageError> {
     let robot =
         RobotModel::load(path, &SearchPath::from_env()).map_err(|e| UsageError(e.to_string()))?;
+    if let Some((n, seed)) = ik {
+        return crate::ik_bench::run(path, &robot, n, seed, json);
+    }
     let summary = Summary {
         name: &robot.name,
         dof: robot.dof(),

@@ -100,3 +100,39 @@ fn a_continuous_joint_is_unbounded() {
     assert!(spin.contains("unbounded"), "{text}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The IK benchmark: every target is reachable (none is reported out of reach), the count
+/// solved is a property of the seed (the same on a second run), and the report has the
+/// documented fields. What fraction today's IK solves is measured, not asserted: the README
+/// gives it.
+#[test]
+fn the_ik_benchmark_is_reproducible_and_its_targets_reachable() {
+    for urdf in [
+        "robots/ur5/ur_description/urdf/ur5_robot.urdf",
+        "robots/panda/moveit_resources_panda_description/urdf/panda.urdf",
+    ] {
+        let run = || {
+            json_of(&tandem(&[
+                "robot", urdf, "--ik", "12", "--seed", "3", "--json",
+            ]))
+        };
+        let (a, b) = (run(), run());
+        let ik = &a["ik"];
+        assert_eq!(ik["targets"], 12, "{a}");
+        assert_eq!(ik["out_of_reach"], 0, "{a}");
+        assert_eq!(ik["solved"], b["ik"]["solved"], "{a} vs {b}");
+        let solved = ik["solved"].as_f64().unwrap();
+        assert_eq!(ik["success"].as_f64().unwrap(), solved / 12.0);
+        for key in ["median_ms", "p95_ms", "max_ms"] {
+            assert!(ik[key].as_f64().unwrap() >= 0.0, "{key} in {a}");
+        }
+    }
+    let out = tandem(&[
+        "robot",
+        "robots/ur5/ur_description/urdf/ur5_robot.urdf",
+        "--ik",
+        "0",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--ik needs at least one target"));
+}

@@ -207,10 +207,7 @@ impl Setup {
     /// Robot `arm`'s planned motion for each action a robot can do, from its home pose with
     /// every object where the scene puts it (IK and the time law; nothing is stepped), or why
     /// it cannot plan it from there (a waypoint out of reach, or not found within reach).
-    pub fn planned_from_home(
-        &self,
-        arm: usize,
-    ) -> Result<Vec<(ActionId, HomePlan)>, CosimError> {
+    pub fn planned_from_home(&self, arm: usize) -> Result<Vec<(ActionId, HomePlan)>, CosimError> {
         let world = self.world()?;
         let seen = tandem_sim::pick::true_positions(&world);
         let l = &self.layout;

@@ -108,6 +108,14 @@ impl std::fmt::Display for Unreachable {
     }
 }
 
+/// How far a tool pose's z axis is from pointing straight down, radians.
+pub fn tilt(tool: &Pose) -> f32 {
+    (tool.rotation * Vector::Z)
+        .dot(-Vector::Z)
+        .clamp(-1.0, 1.0)
+        .acos()
+}
+
 /// An IK solution within this of its seed in every joint (rad or m) is taken without looking
 /// for a nearer one.
 pub const NEAR_SEED: f32 = 0.5;
@@ -476,11 +484,17 @@ impl Arm {
         mb: &MultibodyJointSet,
         q: &[f32],
     ) -> Vector {
+        self.tool_pose_at(bodies, mb, q).translation
+    }
+
+    /// The tool centre point's pose with the joints at `q` (forward kinematics, the arm itself
+    /// unmoved).
+    pub fn tool_pose_at(&self, bodies: &RigidBodySet, mb: &MultibodyJointSet, q: &[f32]) -> Pose {
         let multibody = &mb[self.multibody];
         let disp = self.displacement_to(mb, q);
         let branch = multibody.kinematic_branch(self.ee_link);
-        let ee = multibody.forward_kinematics_single_branch(bodies, &branch, Some(&disp), None);
-        (ee * self.tool_offset).translation
+        multibody.forward_kinematics_single_branch(bodies, &branch, Some(&disp), None)
+            * self.tool_offset
     }
 
     /// Every link's pose (in `links` order) with the joints at `q`, the arm itself unmoved:
@@ -775,8 +789,7 @@ impl Arm {
         );
         let tool = ee * self.tool_offset;
         let position_error = (tool.translation - target).length();
-        let tool_z = tool.rotation * Vector::Z;
-        let tilt_error = tool_z.dot(-Vector::Z).clamp(-1.0, 1.0).acos();
+        let tilt_error = tilt(&tool);
         if position_error > IK_POSITION_TOLERANCE || tilt_error > IK_TILT_TOLERANCE {
             return Err(Unreachable {
                 position_error,
