@@ -112,7 +112,8 @@ pub fn run(
         if tilt(&pose) > MAX_SAMPLED_TILT {
             continue;
         }
-        if let Ok(projected) = arm.solve_ik(bodies, mb, pose.translation, &q) {
+        // A local search only, so the targets do not depend on the global strategy measured.
+        if let Ok(projected) = arm.solve_ik_from(bodies, mb, pose.translation, &q) {
             targets.push(arm.tool_position_at(bodies, mb, &projected));
         }
     }

@@ -1,6 +1,10 @@
 //! The arm in the world: its joints, motors, forward and inverse kinematics.
 
+use std::f32::consts::PI;
 use std::path::Path;
+
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
 
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
@@ -107,6 +111,10 @@ impl std::fmt::Display for Unreachable {
         }
     }
 }
+
+/// Random starts IK tries when its structured ones (the seed, the home pose and its headings)
+/// all fail.
+pub const RANDOM_RESTARTS: usize = 24;
 
 /// How far a tool pose's z axis is from pointing straight down, radians.
 pub fn tilt(tool: &Pose) -> f32 {
@@ -600,7 +608,9 @@ impl Arm {
     /// pose's branch); each solution has its joints of more than a turn's range brought within
     /// half a turn of the seed (the same pose), and the nearer to the seed wins. A first
     /// solution within [`NEAR_SEED`] of the seed in every joint is taken at once. If neither
-    /// search succeeds, the home pose and the other headings are tried in turn.
+    /// search succeeds, the home pose and the other headings are tried in turn, then
+    /// [`RANDOM_RESTARTS`] random starts within the limits (drawn from the target, so the same
+    /// target gets the same starts). A target beyond the arm's reach bound is not searched.
     pub fn solve_ik(
         &self,
         bodies: &RigidBodySet,
@@ -656,7 +666,39 @@ impl Arm {
                 Err(_) => {}
             }
         }
-        nearest.map(|n| n.1).ok_or(best)
+        if let Some(n) = nearest {
+            return Ok(n.1);
+        }
+        // Every structured start settled short of the target: random starts within the limits,
+        // drawn from the target itself (the same target, the same starts), the first that
+        // succeeds kept.
+        let mut rng = ChaCha8Rng::seed_from_u64(
+            (u64::from(target.x.to_bits()) << 32 | u64::from(target.y.to_bits()))
+                ^ u64::from(target.z.to_bits()).rotate_left(17),
+        );
+        for _ in 0..RANDOM_RESTARTS {
+            let start: Vec<f32> = self
+                .joints
+                .iter()
+                .map(|j| {
+                    let (lo, hi) = (j.lower.max(-PI), j.upper.min(PI));
+                    if hi > lo {
+                        rng.random_range(lo..=hi)
+                    } else {
+                        lo
+                    }
+                })
+                .collect();
+            match self.solve_ik_from(bodies, mb, target, &start) {
+                Ok(mut q) => {
+                    self.wrap_toward(&mut q, seed);
+                    return Ok(q);
+                }
+                Err(e) if e.position_error < best.position_error => best = e,
+                Err(_) => {}
+            }
+        }
+        Err(best)
     }
 
     /// The first moving joint's origin on the tool's chain, and a bound on how far the tool can
@@ -721,14 +763,20 @@ impl Arm {
     }
 
     /// One damped-least-squares search from `seed`: joints that would pass a limit are held at
-    /// it and the rest solve again; the answer is checked by forward kinematics.
-    fn solve_ik_from(
+    /// it and the rest solve again; the answer is checked by forward kinematics. A local
+    /// search: [`Arm::solve_ik`] runs it from several starts.
+    pub fn solve_ik_from(
         &self,
         bodies: &RigidBodySet,
         mb: &MultibodyJointSet,
         target: Vector,
         seed: &[f32],
     ) -> Result<Vec<f32>, Unreachable> {
+        // A seed that already reaches the target is the answer: the damped iterations can
+        // wander off a solution they start on.
+        if self.miss(bodies, mb, target, seed).is_none() {
+            return Ok(seed.to_vec());
+        }
         let multibody = &mb[self.multibody];
         let current = self.joint_positions(mb);
         let dof = |j: &ArmJoint| multibody.link(j.link_id).map(|l| l.assembly_id());
@@ -780,28 +828,36 @@ impl Arm {
                 break;
             }
         }
-        let branch = multibody.kinematic_branch(self.ee_link);
-        let ee = multibody.forward_kinematics_single_branch(
-            bodies,
-            &branch,
-            Some(disp.as_slice()),
-            None,
-        );
-        let tool = ee * self.tool_offset;
-        let position_error = (tool.translation - target).length();
-        let tilt_error = tilt(&tool);
-        if position_error > IK_POSITION_TOLERANCE || tilt_error > IK_TILT_TOLERANCE {
-            return Err(Unreachable {
-                position_error,
-                tilt_error,
-                out_of_reach: None,
-            });
-        }
-        Ok(self
+        let q: Vec<f32> = self
             .joints
             .iter()
             .enumerate()
             .map(|(k, j)| dof(j).map_or(current[k], |d| current[k] + disp[d]))
-            .collect())
+            .collect();
+        match self.miss(bodies, mb, target, &q) {
+            Some(miss) => Err(miss),
+            None => Ok(q),
+        }
+    }
+
+    /// How joints `q` miss the tool-down target, by forward kinematics; `None` within the
+    /// tolerances.
+    fn miss(
+        &self,
+        bodies: &RigidBodySet,
+        mb: &MultibodyJointSet,
+        target: Vector,
+        q: &[f32],
+    ) -> Option<Unreachable> {
+        let tool = self.tool_pose_at(bodies, mb, q);
+        let position_error = (tool.translation - target).length();
+        let tilt_error = tilt(&tool);
+        (position_error > IK_POSITION_TOLERANCE || tilt_error > IK_TILT_TOLERANCE).then_some(
+            Unreachable {
+                position_error,
+                tilt_error,
+                out_of_reach: None,
+            },
+        )
     }
 }
