@@ -13,7 +13,7 @@ use std::time::Instant;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use serde::Serialize;
-use tandem_sim::arm::tilt;
+use tandem_sim::arm::{tilt, Why};
 use tandem_sim::robot::RobotModel;
 use tandem_sim::scene::Scene;
 use tandem_sim::world::World;
@@ -22,6 +22,8 @@ use crate::UsageError;
 
 /// A configuration whose tool points farther than this from straight down is not projected.
 const MAX_SAMPLED_TILT: f32 = 0.5;
+/// The most targets one run takes.
+const MAX_TARGETS: usize = 100_000;
 /// Random configurations drawn per target wanted, at most.
 const DRAWS_PER_TARGET: usize = 1000;
 
@@ -65,8 +67,10 @@ pub fn run(
     json: bool,
 ) -> Result<(), UsageError> {
     let shown = urdf.display();
-    if n == 0 {
-        return Err(UsageError("--ik needs at least one target".into()));
+    if !(1..=MAX_TARGETS).contains(&n) {
+        return Err(UsageError(format!(
+            "--ik takes 1 to {MAX_TARGETS} targets, got {n}"
+        )));
     }
     let end_effector = model
         .end_effector_candidates()
@@ -81,7 +85,10 @@ pub fn run(
         .joints
         .iter()
         .filter(|j| j.is_movable() && j.mimic.is_none())
-        .map(|j| j.bounds().map_or(0.0, |(lo, hi)| 0.0f64.clamp(lo, hi)))
+        .map(|j| match j.bounds() {
+            Some((lo, hi)) if lo <= hi => 0.0f64.clamp(lo, hi),
+            _ => 0.0,
+        })
         .collect();
     let urdf = std::fs::canonicalize(urdf).map_err(|e| UsageError(format!("{shown}: {e}")))?;
     let world = world_for(model, &urdf, &end_effector, &home)?;
@@ -132,7 +139,7 @@ pub fn run(
         times.push(start.elapsed().as_secs_f64() * 1e3);
         match result {
             Ok(_) => solved += 1,
-            Err(e) if e.out_of_reach.is_some() => out_of_reach += 1,
+            Err(e) if matches!(e.why, Why::OutOfReach(_)) => out_of_reach += 1,
             Err(_) => {}
         }
     }

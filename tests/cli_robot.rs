@@ -134,5 +134,5 @@ fn the_ik_benchmark_is_reproducible_and_its_targets_reachable() {
         "0",
     ]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--ik needs at least one target"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--ik takes 1 to 100000 targets, got 0"));
 }

@@ -80,9 +80,21 @@ pub struct Unreachable {
     pub position_error: f32,
     /// And its tilt from pointing straight down, radians.
     pub tilt_error: f32,
-    /// Set when no joint positions at all could put the tool there: the target lies beyond
-    /// the arm's reach. Unset, the search failed within reach.
-    pub out_of_reach: Option<OutOfReach>,
+    /// Why: beyond the arm's reach, not found within it, or the waypoint's own reason.
+    pub why: Why,
+}
+
+/// What kind of miss an [`Unreachable`] is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Why {
+    /// No joint positions at all could put the tool there.
+    OutOfReach(OutOfReach),
+    /// Within reach, the search found no joint positions.
+    NotFound,
+    /// Joint positions exist, but the move there takes the tool below the surface.
+    DipsBelowSurface,
+    /// There is nothing to aim at: the robot has not seen the object.
+    NotSeen,
 }
 
 /// A target farther from the arm's first joint than the arm can ever reach.
@@ -97,17 +109,21 @@ pub struct OutOfReach {
 
 impl std::fmt::Display for Unreachable {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self.out_of_reach {
-            Some(o) => write!(
+        match self.why {
+            Why::OutOfReach(o) => write!(
                 f,
                 "out of reach ({:.3} m from the first joint; the arm reaches {:.3} m at most)",
                 o.distance, o.reach
             ),
-            None => write!(
+            Why::NotFound => write!(
                 f,
                 "not found within reach (best {:.3} m off, tilted {:.2} rad)",
                 self.position_error, self.tilt_error
             ),
+            Why::DipsBelowSurface => {
+                write!(f, "unreachable: the move there dips below the surface")
+            }
+            Why::NotSeen => write!(f, "unreachable: the object has not been seen"),
         }
     }
 }
@@ -620,11 +636,12 @@ impl Arm {
     ) -> Result<Vec<f32>, Unreachable> {
         let (shoulder, reach) = self.reach(bodies, mb);
         let distance = (target - shoulder).length();
-        if distance > reach {
+        // The IK's own tolerance beyond the bound still counts as reached.
+        if distance > reach + IK_POSITION_TOLERANCE {
             return Err(Unreachable {
                 position_error: distance - reach,
                 tilt_error: 0.0,
-                out_of_reach: Some(OutOfReach { distance, reach }),
+                why: Why::OutOfReach(OutOfReach { distance, reach }),
             });
         }
         let mut seeds = vec![seed.to_vec()];
@@ -644,7 +661,7 @@ impl Arm {
         let mut best = Unreachable {
             position_error: f32::INFINITY,
             tilt_error: f32::INFINITY,
-            out_of_reach: None,
+            why: Why::NotFound,
         };
         let mut nearest: Option<(f32, Vec<f32>)> = None;
         for (i, s) in seeds.iter().enumerate() {
@@ -677,18 +694,20 @@ impl Arm {
                 ^ u64::from(target.z.to_bits()).rotate_left(17),
         );
         for _ in 0..RANDOM_RESTARTS {
-            let start: Vec<f32> = self
-                .joints
-                .iter()
-                .map(|j| {
-                    let (lo, hi) = (j.lower.max(-PI), j.upper.min(PI));
-                    if hi > lo {
-                        rng.random_range(lo..=hi)
-                    } else {
-                        lo
-                    }
-                })
-                .collect();
+            // Only the joints that move the tool start at random (a gripper keeps the seed's);
+            // a mimic joint follows the joint it copies.
+            let mut start = seed.to_vec();
+            for (k, j) in self.joints.iter().enumerate() {
+                let (lo, hi) = (j.lower.max(-PI), j.upper.min(PI));
+                if j.moves_tool && j.mimic.is_none() && hi > lo {
+                    start[k] = rng.random_range(lo..=hi);
+                }
+            }
+            for (k, j) in self.joints.iter().enumerate() {
+                if let Some((source, multiplier, offset)) = j.mimic {
+                    start[k] = start[source] * multiplier + offset;
+                }
+            }
             match self.solve_ik_from(bodies, mb, target, &start) {
                 Ok(mut q) => {
                     self.wrap_toward(&mut q, seed);
@@ -856,7 +875,7 @@ impl Arm {
             Unreachable {
                 position_error,
                 tilt_error,
-                out_of_reach: None,
+                why: Why::NotFound,
             },
         )
     }

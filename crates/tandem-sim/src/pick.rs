@@ -26,7 +26,7 @@
 
 use rapier3d::prelude::*;
 
-use crate::arm::Unreachable;
+use crate::arm::{Unreachable, Why};
 use crate::clearance::PathPoint;
 use crate::scene::AreaSpec;
 use crate::trajectory::Segment;
@@ -100,7 +100,7 @@ fn cartesian_transit(
             return Err(unreachable(Unreachable {
                 position_error: 0.0,
                 tilt_error: 0.0,
-                out_of_reach: None,
+                why: Why::DipsBelowSurface,
             }));
         }
         seed = q.clone();
@@ -297,7 +297,7 @@ impl PickPlace {
                 error: Unreachable {
                     position_error: f32::INFINITY,
                     tilt_error: f32::INFINITY,
-                    out_of_reach: None,
+                    why: Why::NotSeen,
                 },
             }));
         };

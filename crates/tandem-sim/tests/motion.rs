@@ -695,12 +695,15 @@ fn the_reach_bound_holds_and_names_targets_beyond_it() {
                 farthest > 0.7 * reach,
                 "{file}: farthest {farthest}, bound {reach}"
             );
+            // Within the IK's tolerance of the bound it still counts as reached; 5 cm beyond, not.
             let beyond = shoulder + Vector::new(reach + 0.05, 0.0, 0.0);
             let seed = arm.joint_positions(&w.multibody_joints);
             let e = arm
                 .solve_ik(&w.bodies, &w.multibody_joints, beyond, &seed)
                 .unwrap_err();
-            let o = e.out_of_reach.expect("beyond the bound: out of reach");
+            let tandem_sim::arm::Why::OutOfReach(o) = e.why else {
+                panic!("beyond the bound: out of reach, got {e:?}");
+            };
             assert!(
                 (o.distance - reach - 0.05).abs() < 1e-4 && o.reach == reach,
                 "{e:?}"
