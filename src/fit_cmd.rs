@@ -246,11 +246,7 @@ fn planar(
         }
         serde_json::to_string(&summary)
     };
-    println!(
-        "{}",
-        output.map_err(|e| UsageError(format!("writing the fit: {e}")))?
-    );
-    Ok(())
+    print_json(output)
 }
 
 fn r2_text(r2: Option<f64>) -> String {
@@ -357,11 +353,7 @@ fn per_axis(path: &Path, trials: &[Trial], json: bool, per_trial: bool) -> Resul
         }
         serde_json::to_string(&pooled)
     };
-    println!(
-        "{}",
-        output.map_err(|e| UsageError(format!("writing the fit: {e}")))?
-    );
-    Ok(())
+    print_json(output)
 }
 
 fn print_axes(title: &str, axes: &[Axis], snr_db: f64) {
@@ -378,4 +370,12 @@ fn print_axes(title: &str, axes: &[Axis], snr_db: f64) {
             a.d, a.t0, a.mu, a.sigma, a.snr_db
         );
     }
+}
+
+fn print_json(output: serde_json::Result<String>) -> Result<(), UsageError> {
+    println!(
+        "{}",
+        output.map_err(|e| UsageError(format!("writing the fit: {e}")))?
+    );
+    Ok(())
 }

@@ -1,7 +1,8 @@
 //! `tandem robot URDF --ik N`: how reliably and how fast the arm's IK reaches targets it can
 //! certainly reach with the tool pointing down.
 //!
-//! Targets: the tool's position at random joint configurations within the limits (seeded),
+//! Targets: the tool's position at random joint configurations within the limits (seeded;
+//! [`tandem_sim::arm::Arm::random_configuration`], the draw IK's restarts use),
 //! kept when the tool points within 0.5 rad of straight down and a local IK solve from that
 //! very configuration brings it to pointing down (the target is where the tool then is, so a
 //! configuration reaching it is known). Each target is then solved from the home pose (zeros,
@@ -11,7 +12,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use rand::rngs::ChaCha8Rng;
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use serde::Serialize;
 use tandem_sim::arm::{tilt, Why};
 use tandem_sim::robot::RobotModel;
@@ -100,21 +101,7 @@ pub fn run(
         if targets.len() == n {
             break;
         }
-        let q: Vec<f32> = arm
-            .joints
-            .iter()
-            .map(|j| {
-                let (lo, hi) = (
-                    j.lower.max(-std::f32::consts::PI),
-                    j.upper.min(std::f32::consts::PI),
-                );
-                if hi > lo {
-                    rng.random_range(lo..=hi)
-                } else {
-                    lo
-                }
-            })
-            .collect();
+        let q = arm.random_configuration(&mut rng, &arm.home);
         let pose = arm.tool_pose_at(bodies, mb, &q);
         if tilt(&pose) > MAX_SAMPLED_TILT {
             continue;

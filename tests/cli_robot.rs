@@ -126,6 +126,11 @@ fn the_ik_benchmark_is_reproducible_and_its_targets_reachable() {
         for key in ["median_ms", "p95_ms", "max_ms"] {
             assert!(ik[key].as_f64().unwrap() >= 0.0, "{key} in {a}");
         }
+        // The random restarts at work: the Panda solves all twelve (without them, about a
+        // fifth of such targets).
+        if urdf.contains("panda") {
+            assert!(solved >= 11.0, "{a}");
+        }
     }
     let out = tandem(&[
         "robot",

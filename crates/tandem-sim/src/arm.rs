@@ -694,20 +694,7 @@ impl Arm {
                 ^ u64::from(target.z.to_bits()).rotate_left(17),
         );
         for _ in 0..RANDOM_RESTARTS {
-            // Only the joints that move the tool start at random (a gripper keeps the seed's);
-            // a mimic joint follows the joint it copies.
-            let mut start = seed.to_vec();
-            for (k, j) in self.joints.iter().enumerate() {
-                let (lo, hi) = (j.lower.max(-PI), j.upper.min(PI));
-                if j.moves_tool && j.mimic.is_none() && hi > lo {
-                    start[k] = rng.random_range(lo..=hi);
-                }
-            }
-            for (k, j) in self.joints.iter().enumerate() {
-                if let Some((source, multiplier, offset)) = j.mimic {
-                    start[k] = start[source] * multiplier + offset;
-                }
-            }
+            let start = self.random_configuration(&mut rng, seed);
             match self.solve_ik_from(bodies, mb, target, &start) {
                 Ok(mut q) => {
                     self.wrap_toward(&mut q, seed);
@@ -718,6 +705,25 @@ impl Arm {
             }
         }
         Err(best)
+    }
+
+    /// `base` with every joint that moves the tool drawn uniformly within its limits (clipped
+    /// to a turn either way): a gripper keeps `base`'s values, a mimic joint follows the joint
+    /// it copies.
+    pub fn random_configuration(&self, rng: &mut ChaCha8Rng, base: &[f32]) -> Vec<f32> {
+        let mut q = base.to_vec();
+        for (k, j) in self.joints.iter().enumerate() {
+            let (lo, hi) = (j.lower.max(-PI), j.upper.min(PI));
+            if j.moves_tool && j.mimic.is_none() && hi > lo {
+                q[k] = rng.random_range(lo..=hi);
+            }
+        }
+        for (k, j) in self.joints.iter().enumerate() {
+            if let Some((source, multiplier, offset)) = j.mimic {
+                q[k] = q[source] * multiplier + offset;
+            }
+        }
+        q
     }
 
     /// The first moving joint's origin on the tool's chain, and a bound on how far the tool can
