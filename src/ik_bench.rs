@@ -1,12 +1,10 @@
 //! `tandem robot URDF --ik N`: how reliably and how fast the arm's IK reaches targets it can
 //! certainly reach with the tool pointing down.
 //!
-//! Targets: the tool's position at random joint configurations within the limits (seeded;
-//! [`tandem_sim::arm::Arm::random_configuration`], the draw IK's restarts use),
-//! kept when the tool points within 0.5 rad of straight down and a local IK solve from that
-//! very configuration brings it to pointing down (the target is where the tool then is, so a
-//! configuration reaching it is known). Each target is then solved from the home pose (zeros,
-//! brought within the limits), as a scene's arm would, and timed.
+//! Targets: [`tandem_sim::ik::tool_down_targets`] (random joint configurations within the
+//! limits, seeded, projected to tool-down by one local search from themselves). Each target is
+//! then solved from the home pose (zeros, brought within the limits), as a scene's arm would,
+//! and timed.
 
 use std::path::Path;
 use std::time::Instant;
@@ -14,15 +12,14 @@ use std::time::Instant;
 use rand::rngs::ChaCha8Rng;
 use rand::SeedableRng;
 use serde::Serialize;
-use tandem_sim::arm::{tilt, Why};
+use tandem_sim::arm::Why;
+use tandem_sim::ik::tool_down_targets;
 use tandem_sim::robot::RobotModel;
 use tandem_sim::scene::Scene;
 use tandem_sim::world::World;
 
 use crate::UsageError;
 
-/// A configuration whose tool points farther than this from straight down is not projected.
-const MAX_SAMPLED_TILT: f32 = 0.5;
 /// The most targets one run takes.
 const MAX_TARGETS: usize = 100_000;
 /// Random configurations drawn per target wanted, at most.
@@ -58,6 +55,11 @@ fn world_for(
         .map_err(|e| UsageError(format!("{}: {e}", urdf.display())))?;
     World::with_robots(&scene, std::slice::from_ref(model))
         .map_err(|e| UsageError(format!("{}: {e}", urdf.display())))
+}
+
+/// Milliseconds rounded to the microsecond (the clock says no more).
+fn to_microsecond(ms: f64) -> f64 {
+    (ms * 1e3).round() / 1e3
 }
 
 pub fn run(
@@ -96,26 +98,13 @@ pub fn run(
     let arm = &world.arms[0];
     let (bodies, mb) = (&world.bodies, &world.multibody_joints);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut targets = Vec::with_capacity(n);
-    for _ in 0..n.saturating_mul(DRAWS_PER_TARGET) {
-        if targets.len() == n {
-            break;
-        }
-        let q = arm.random_configuration(&mut rng, &arm.home);
-        let pose = arm.tool_pose_at(bodies, mb, &q);
-        if tilt(&pose) > MAX_SAMPLED_TILT {
-            continue;
-        }
-        // A local search only, so the targets do not depend on the global strategy measured.
-        if let Ok(projected) = arm.solve_ik_from(bodies, mb, pose.translation, &q) {
-            targets.push(arm.tool_position_at(bodies, mb, &projected));
-        }
-    }
+    let draws = n.saturating_mul(DRAWS_PER_TARGET);
+    let targets = tool_down_targets(arm, bodies, mb, &mut rng, n, draws);
     if targets.len() < n {
         return Err(UsageError(format!(
             "{shown}: only {} tool-down targets found in {} random configurations",
             targets.len(),
-            n * DRAWS_PER_TARGET
+            draws
         )));
     }
     let home = arm.home.clone();
@@ -137,9 +126,9 @@ pub fn run(
         solved,
         success: solved as f64 / n.max(1) as f64,
         out_of_reach,
-        median_ms: at(0.5),
-        p95_ms: at(0.95),
-        max_ms: at(1.0),
+        median_ms: to_microsecond(at(0.5)),
+        p95_ms: to_microsecond(at(0.95)),
+        max_ms: to_microsecond(at(1.0)),
     };
     if json {
         let text = serde_json::to_string(&serde_json::json!({ "ik": report }))
@@ -148,7 +137,7 @@ pub fn run(
     } else {
         println!(
             "{shown}: IK from the home pose to {} reachable tool-down targets (seed {seed}, tool on {end_effector}): \
-             {} solved ({:.1} %), {} reported out of reach; median {:.2} ms, P95 {:.2} ms, worst {:.2} ms",
+             {} solved ({:.1} %), {} reported out of reach; median {:.3} ms, P95 {:.3} ms, worst {:.3} ms",
             report.targets, report.solved, 100.0 * report.success, report.out_of_reach,
             report.median_ms, report.p95_ms, report.max_ms
         );

@@ -101,36 +101,34 @@ fn a_continuous_joint_is_unbounded() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// The IK benchmark: every target is reachable (none is reported out of reach), the count
-/// solved is a property of the seed (the same on a second run), and the report has the
-/// documented fields. What fraction today's IK solves is measured, not asserted: the README
-/// gives it.
+/// The IK benchmark on the four arms shipped: every target is reachable (none is reported
+/// out of reach), the count solved is a property of the seed (the same on a second run), the
+/// report has the documented fields, and the IK solves at least 99.5 % (the design's promise;
+/// rapier's damped least squares with 24 random restarts solved 47.8 % of the UR5's).
 #[test]
-fn the_ik_benchmark_is_reproducible_and_its_targets_reachable() {
+fn the_ik_benchmark_is_reproducible_and_solves_what_is_reachable() {
     for urdf in [
         "robots/ur5/ur_description/urdf/ur5_robot.urdf",
         "robots/panda/moveit_resources_panda_description/urdf/panda.urdf",
+        "robots/iiwa/kuka_lbr_iiwa_support/urdf/lbr_iiwa_14_r820.urdf",
+        "robots/gen3/kortex_description/urdf/gen3_7dof.urdf",
     ] {
         let run = || {
             json_of(&tandem(&[
-                "robot", urdf, "--ik", "12", "--seed", "3", "--json",
+                "robot", urdf, "--ik", "200", "--seed", "3", "--json",
             ]))
         };
         let (a, b) = (run(), run());
         let ik = &a["ik"];
-        assert_eq!(ik["targets"], 12, "{a}");
+        assert_eq!(ik["targets"], 200, "{a}");
         assert_eq!(ik["out_of_reach"], 0, "{a}");
         assert_eq!(ik["solved"], b["ik"]["solved"], "{a} vs {b}");
         let solved = ik["solved"].as_f64().unwrap();
-        assert_eq!(ik["success"].as_f64().unwrap(), solved / 12.0);
+        assert_eq!(ik["success"].as_f64().unwrap(), solved / 200.0);
         for key in ["median_ms", "p95_ms", "max_ms"] {
             assert!(ik[key].as_f64().unwrap() >= 0.0, "{key} in {a}");
         }
-        // The random restarts at work: the Panda solves all twelve (without them, about a
-        // fifth of such targets).
-        if urdf.contains("panda") {
-            assert!(solved >= 11.0, "{a}");
-        }
+        assert!(solved >= 199.0, "{urdf}: {a}");
     }
     let out = tandem(&[
         "robot",

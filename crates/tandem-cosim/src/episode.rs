@@ -500,8 +500,8 @@ mod tests {
     }
 
     /// Two truths whose percepts agree up to a time give the same decisions up to that time:
-    /// in one of them the hood is three times as heavy once it rests (no sensor sees it before
-    /// someone lifts it) and the hand 5 mm off from a cut on (the cut between the first and
+    /// in one of them the tape is three times as heavy once it rests (no sensor sees it before
+    /// someone lifts it or a body touching it moves; nobody comes near the tape before the cut) and the hand 5 mm off from a cut on (the cut between the first and
     /// second plans). The logs are the same line for line before the cut and differ after; so do
     /// the plans — and a replay of the first log cut there makes the same robot starts.
     #[test]
@@ -512,12 +512,12 @@ mod tests {
             let (plain, plain_plans, a) = logged(&setup, &cfg, &mut |_, _| {});
             assert!(plain_plans.len() >= 2, "{}", plain_plans.len());
             let cut = 0.5 * (plain_plans[0].t + plain_plans[1].t);
-            // The other truth: the hood three times as heavy once it rests (nobody touches it
+            // The other truth: the tape three times as heavy once it rests (nobody touches it
             // before the cut), and the hand 5 mm off from the cut on.
-            let hood = setup.scene.object_index("hood").unwrap();
+            let tape = setup.scene.object_index("tape").unwrap();
             let mut heavier_at = None;
             let (moved, moved_plans, b) = logged(&setup, &cfg, &mut |t, _| {
-                if heavier_at.is_none() && t.scale_mass_if_asleep(hood, 3.0) {
+                if heavier_at.is_none() && t.scale_mass_if_asleep(tape, 3.0) {
                     heavier_at = Some(t.time());
                 }
                 t.shift_hand(if t.time() >= cut { 0.005 } else { 0.0 });

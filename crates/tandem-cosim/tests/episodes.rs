@@ -416,31 +416,37 @@ fn power_and_force_limiting_keeps_every_contact_under_its_regions_limit() {
     assert!(stops > 0, "contacts stop the arm");
 }
 
-/// Under PFL the forecast is what keeps the robot from costing the efficient worker time: a
-/// planner blind to the safety layer gives the robot the label, which the person's work beside
-/// it slows to twice its plan, and the hood waits for it; with the forecast the person works
-/// alone, as fast as the human-alone reference. Beside the lazy worker the robot still gains.
+/// Under PFL the forecast predicts what working beside the person costs the robot: beside the
+/// efficient worker the label's carry passes near the person's reaches and is slowed to about
+/// twice its planned motion, and the planner's estimate (the forecast, before anything has been
+/// learned) is within 10 % of what it took. Beside the lazy worker the robot gains.
 #[test]
-fn under_pfl_the_forecast_keeps_the_robot_from_costing_time_and_lets_it_gain() {
+fn under_pfl_the_forecast_predicts_the_slowing_and_the_robot_gains() {
     let setup = setup();
-    let blind = setup.clone().without_forecast();
     let run = |s: &Setup, worker: WorkerProfile, planner, seed| {
-        run_episode(s, &EpisodeConfig::new(worker, planner, seed))
-            .unwrap()
-            .completion_s
+        run_episode(s, &EpisodeConfig::new(worker, planner, seed)).unwrap()
     };
-    for seed in 0..3 {
-        let aware = run(&setup, WorkerProfile::efficient(), Planner::Robust, seed);
-        let sent = run(&blind, WorkerProfile::efficient(), Planner::Robust, seed);
-        let alone = run(&setup, WorkerProfile::efficient(), Planner::Human, seed);
-        assert!(
-            aware + 0.5 < sent && (aware - alone).abs() < 0.2,
-            "seed {seed}: aware {aware} s, blind {sent} s, alone {alone} s"
-        );
+    let mut checked = 0;
+    for seed in 0..4 {
+        let r = run(&setup, WorkerProfile::efficient(), Planner::Adaptive, seed);
+        for a in r.actions.iter().filter(|a| a.agent != Agent::Human) {
+            let took = a.end_s - a.start_s;
+            let (estimated, planned) = (a.estimated_s.unwrap(), a.planned_s.unwrap());
+            assert!(
+                planned < 0.6 * took && (estimated - took).abs() <= 0.1 * took,
+                "seed {seed}, {}: planned {planned} s, estimated {estimated} s, took {took} s",
+                a.name
+            );
+            checked += 1;
+        }
     }
+    assert!(checked >= 2, "the robot worked in {checked} of 4 episodes");
+    let completion = |s: &Setup, worker: WorkerProfile, planner, seed| {
+        run(s, worker, planner, seed).completion_s
+    };
     let mean = |planner| {
         (0..4)
-            .map(|seed| run(&setup, WorkerProfile::lazy(), planner, seed))
+            .map(|seed| completion(&setup, WorkerProfile::lazy(), planner, seed))
             .sum::<f64>()
             / 4.0
     };

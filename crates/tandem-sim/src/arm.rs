@@ -787,9 +787,9 @@ impl Arm {
         }
     }
 
-    /// One damped-least-squares search from `seed`: joints that would pass a limit are held at
-    /// it and the rest solve again; the answer is checked by forward kinematics. A local
-    /// search: [`Arm::solve_ik`] runs it from several starts.
+    /// One local search from `seed` ([`crate::ik::Chain::search`], bounded Levenberg–Marquardt),
+    /// its answer checked by rapier's forward kinematics. [`Arm::solve_ik`] runs it from
+    /// several starts.
     pub fn solve_ik_from(
         &self,
         bodies: &RigidBodySet,
@@ -797,68 +797,14 @@ impl Arm {
         target: Vector,
         seed: &[f32],
     ) -> Result<Vec<f32>, Unreachable> {
-        // A seed that already reaches the target is the answer: the damped iterations can
-        // wander off a solution they start on.
-        if self.miss(bodies, mb, target, seed).is_none() {
+        // A seed that already reaches the target is the answer as it is.
+        let Some(miss) = self.miss(bodies, mb, target, seed) else {
             return Ok(seed.to_vec());
-        }
-        let multibody = &mb[self.multibody];
-        let current = self.joint_positions(mb);
-        let dof = |j: &ArmJoint| multibody.link(j.link_id).map(|l| l.assembly_id());
-        let mut disp = DVector::zeros(multibody.ndofs());
-        for (k, j) in self.joints.iter().enumerate() {
-            if let Some(d) = dof(j) {
-                disp[d] = seed[k] - current[k];
-            }
-        }
-        // Tool straight down: its z axis along −Z.
-        let down = Rotation::from_rotation_x(std::f32::consts::PI);
-        let target_ee = Pose::from_parts(target, down) * self.tool_offset.inverse();
-        let options = InverseKinematicsOption {
-            damping: 0.05,
-            max_iters: 150,
-            constrained_axes: JointAxesMask::LIN_AXES | JointAxesMask::ANG_X | JointAxesMask::ANG_Y,
-            epsilon_linear: 1e-4,
-            epsilon_angular: 1e-3,
         };
-        let mut frozen: Vec<usize> = Vec::new();
-        for _ in 0..4 {
-            let movable: Vec<usize> = self
-                .joints
-                .iter()
-                .filter(|j| j.moves_tool && !frozen.contains(&j.link_id))
-                .map(|j| j.link_id)
-                .collect();
-            multibody.inverse_kinematics(
-                bodies,
-                self.ee_link,
-                &options,
-                &target_ee,
-                |l| movable.contains(&l.link_id()),
-                &mut disp,
-            );
-            let mut clamped = false;
-            for (k, j) in self.joints.iter().enumerate() {
-                let Some(d) = dof(j) else { continue };
-                let q = current[k] + disp[d];
-                if q < j.lower || q > j.upper {
-                    disp[d] = q.clamp(j.lower, j.upper) - current[k];
-                    if !frozen.contains(&j.link_id) {
-                        frozen.push(j.link_id);
-                    }
-                    clamped = true;
-                }
-            }
-            if !clamped {
-                break;
-            }
-        }
-        let q: Vec<f32> = self
-            .joints
-            .iter()
-            .enumerate()
-            .map(|(k, j)| dof(j).map_or(current[k], |d| current[k] + disp[d]))
-            .collect();
+        let Some(chain) = crate::ik::Chain::of(self, mb) else {
+            return Err(miss);
+        };
+        let q = chain.search(target, seed).q;
         match self.miss(bodies, mb, target, &q) {
             Some(miss) => Err(miss),
             None => Ok(q),

@@ -7,6 +7,7 @@ pub mod body;
 pub mod clearance;
 pub mod drive;
 pub mod hull;
+pub mod ik;
 mod lump;
 pub mod pick;
 pub mod resolve;

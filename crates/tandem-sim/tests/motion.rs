@@ -89,37 +89,50 @@ fn the_arm_reaches_reachable_targets_and_reports_unreachable_ones() {
     }
 }
 
+/// The UR5, the Panda and the KUKA iiwa each pick and place every part of the desk from their
+/// home pose (the hood too heavy for the cup).
 #[test]
 fn the_robot_picks_and_places_every_object_of_the_desktop_scene() {
-    let scene = desktop();
-    let mut w = World::new(&scene).unwrap();
-    for (i, o) in scene.spec.objects.iter().enumerate() {
-        let area = scene.area_of(&o.name).unwrap().clone();
-        let r = estimate_and_execute(&mut w, 0, i, &area);
-        if o.name == "hood" {
-            // 0.5 kg weighs 4.9 N, more than the 4.7 N the suction cup holds: it falls as the
-            // lift begins (only the human can close the hood).
+    let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+    for file in [
+        "desktop_assembly.toml",
+        "desktop_panda.toml",
+        "desktop_iiwa.toml",
+    ] {
+        let scene = Scene::load(&scenes.join(file)).unwrap();
+        let mut w = World::new(&scene).unwrap();
+        for (i, o) in scene.spec.objects.iter().enumerate() {
+            let area = scene.area_of(&o.name).unwrap().clone();
+            let r = estimate_and_execute(&mut w, 0, i, &area);
+            if o.name == "hood" {
+                // 0.5 kg weighs 4.9 N, more than the 4.7 N the suction cup holds: it falls as
+                // the lift begins (only the human can close the hood), if the arm reaches it
+                // at all (the Panda, 0.82 m from it, does not).
+                assert!(
+                    matches!(
+                        r.executed.outcome,
+                        Outcome::Dropped { .. } | Outcome::Unreachable { .. }
+                    ),
+                    "{file}: {r:?}"
+                );
+                continue;
+            }
+            let what = format!("{file}, {}: {r:?}", o.name);
+            assert_eq!(r.executed.outcome, Outcome::Placed, "{what}");
+            // Measured in a copy of the world before the real run: the same physics, the same
+            // time.
             assert!(
-                matches!(r.executed.outcome, Outcome::Dropped { .. }),
-                "{r:?}"
+                (r.estimate.duration_s - r.executed.duration_s).abs() < 0.05,
+                "{what}"
             );
-            continue;
+            assert!(
+                r.executed.duration_s > 1.0 && r.executed.duration_s < 10.0,
+                "{what}"
+            );
+            let c = w.object_position(i);
+            assert!((c.x - area.center[0] as f32).abs() <= area.size[0] as f32 / 2.0);
+            assert!((c.y - area.center[1] as f32).abs() <= area.size[1] as f32 / 2.0);
         }
-        assert_eq!(r.executed.outcome, Outcome::Placed, "{}: {r:?}", o.name);
-        // Measured in a copy of the world before the real run: the same physics, the same time.
-        assert!(
-            (r.estimate.duration_s - r.executed.duration_s).abs() < 0.05,
-            "{}: {r:?}",
-            o.name
-        );
-        assert!(
-            r.executed.duration_s > 1.0 && r.executed.duration_s < 10.0,
-            "{}: {r:?}",
-            o.name
-        );
-        let c = w.object_position(i);
-        assert!((c.x - area.center[0] as f32).abs() <= area.size[0] as f32 / 2.0);
-        assert!((c.y - area.center[1] as f32).abs() <= area.size[1] as f32 / 2.0);
     }
 }
 
@@ -287,10 +300,8 @@ fn joint_speeds_stay_within_the_urdf_limits() {
     for scale in [1.0, 2.0] {
         let scene = with_speed(scale);
         let mut w = World::new(&scene).unwrap();
-        // The label: a carry long enough to bring a joint well into its velocity range.
-        let label = scene.object_index("label").unwrap();
-        let area = scene.area_of("label").unwrap();
-        let mut action = PickPlace::plan(&w, 0, label, area, &true_positions(&w)).unwrap();
+        // The four parts the robot may take, one after the other: carries long enough to bring
+        // a joint well into its velocity range.
         let limits: Vec<f32> = w.arms[0]
             .joints
             .iter()
@@ -298,15 +309,20 @@ fn joint_speeds_stay_within_the_urdf_limits() {
             .collect();
         let mut last = w.arms[0].joint_positions(&w.multibody_joints);
         let mut peak = vec![0.0f32; last.len()];
-        for _ in 0..10_000 {
-            let done = action.step(&mut w).is_some();
-            let q = w.arms[0].joint_positions(&w.multibody_joints);
-            for j in 0..q.len() {
-                peak[j] = peak[j].max((q[j] - last[j]).abs() / w.dt);
-            }
-            last = q;
-            if done {
-                break;
+        for part in ["fan", "memory", "tape", "label"] {
+            let object = scene.object_index(part).unwrap();
+            let area = scene.area_of(part).unwrap();
+            let mut action = PickPlace::plan(&w, 0, object, area, &true_positions(&w)).unwrap();
+            for _ in 0..10_000 {
+                let done = action.step(&mut w).is_some();
+                let q = w.arms[0].joint_positions(&w.multibody_joints);
+                for j in 0..q.len() {
+                    peak[j] = peak[j].max((q[j] - last[j]).abs() / w.dt);
+                }
+                last = q;
+                if done {
+                    break;
+                }
             }
         }
         for (j, (p, l)) in peak.iter().zip(&limits).enumerate() {
@@ -316,14 +332,29 @@ fn joint_speeds_stay_within_the_urdf_limits() {
                 "scale {scale}, joint {j}: {p} rad/s against a limit of {l}"
             );
         }
-        if scale == 1.0 {
-            // The moves are short and mostly acceleration-limited (6 rad/s²); still, one joint
-            // gets well into its velocity range. At twice the speed acceleration binds alone.
-            assert!(
-                peak.iter().zip(&limits).any(|(p, l)| *p > 0.5 * l),
-                "some joint runs near its limit: {peak:?} against {limits:?}"
-            );
+        // The desk's moves are short and acceleration-limited (6 rad/s², no joint past half
+        // its speed); a swing of the base by 5.5 rad runs into the velocity limit at full speed
+        // (at twice the speed acceleration binds alone), and the motors keep to it there too.
+        let from = w.arms[0].joint_positions(&w.multibody_joints);
+        let mut to = from.clone();
+        to[0] += 5.5;
+        let (v, a) = w.arms[0].limits();
+        let swing = Segment::fastest(&from, &to, &v, &a);
+        let (mut p, mut vel) = (Vec::new(), Vec::new());
+        let mut fastest: f32 = 0.0;
+        for k in 0..((swing.duration / w.dt) as usize + 240) {
+            swing.sample(k as f32 * w.dt, &mut p, &mut vel);
+            w.arms[0].set_targets(&mut w.multibody_joints, &p, &vel);
+            w.step();
+            let q = w.arms[0].joint_positions(&w.multibody_joints);
+            fastest = fastest.max((q[0] - last[0]).abs() / w.dt);
+            last = q;
         }
+        assert!(
+            fastest <= 1.05 * limits[0] && (scale != 1.0 || fastest > 0.95 * limits[0]),
+            "scale {scale}: the base swung at {fastest} rad/s against {}",
+            limits[0]
+        );
     }
 }
 
