@@ -44,14 +44,7 @@ fn world_for(
     end_effector: &str,
     home: &[f64],
 ) -> Result<World, UsageError> {
-    let home: Vec<String> = home.iter().map(|q| format!("{q}")).collect();
-    let text = format!(
-        "objects = []\nareas = []\n[table]\nsize = [2.0, 2.0, 0.05]\n[hand]\nradius = 0.04\nstart = [0.0, -0.9, 0.1]\n\
-         [robot]\nurdf = {:?}\nbase = [0.0, 0.0, 0.0]\nend_effector = {end_effector:?}\nhome = [{}]\n",
-        urdf.display().to_string(),
-        home.join(", ")
-    );
-    let scene = Scene::from_toml(&text, Path::new("."))
+    let scene = Scene::arm_alone(urdf, end_effector, [0.0; 3], home)
         .map_err(|e| UsageError(format!("{}: {e}", urdf.display())))?;
     World::with_robots(&scene, std::slice::from_ref(model))
         .map_err(|e| UsageError(format!("{}: {e}", urdf.display())))

@@ -315,3 +315,59 @@ fn the_task_command_says_why_a_robot_cannot_do_an_action() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The two 7-joint arms on the desk plan every action the robot may take from their home pose
+/// (the Panda the fan too, which rapier's damped least squares did not find), and the iiwa
+/// standing where the UR5 stands cannot: its elbow would have to fold past ±120° with the tool
+/// down, and `tandem task` says the search found nothing within reach (not "out of reach").
+#[test]
+fn the_seven_joint_arms_plan_every_robot_action_of_the_desk() {
+    for scene in ["scenes/desktop_panda.toml", "scenes/desktop_iiwa.toml"] {
+        let out = tandem(&["task", scene], "");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        for action in ["fan ", "memory ", "tape ", "label "] {
+            let line = stdout
+                .lines()
+                .find(|l| l.trim_start().starts_with(action))
+                .unwrap();
+            assert!(
+                line.contains(", robot ") && !line.contains("cannot"),
+                "{scene}: {line}"
+            );
+        }
+    }
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("scenes/desktop_iiwa.toml")).unwrap();
+    let near = text
+        .replacen("base = [0.0, 0.58, 0.0]", "base = [0.0, 0.42, 0.0]", 1)
+        .replacen("\"../robots/", &format!("\"{}/robots/", root.display()), 1)
+        .replacen(
+            "\"desktop_demonstrations.csv\"",
+            &format!("\"{}/scenes/desktop_demonstrations.csv\"", root.display()),
+            1,
+        );
+    assert_ne!(near, text);
+    let dir = std::env::temp_dir().join(format!("tandem-iiwa-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("near.toml");
+    std::fs::write(&scene, near).unwrap();
+    let out = tandem(&["task", scene.to_str().unwrap()], "");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    for action in ["fan ", "memory ", "tape ", "label "] {
+        let line = stdout
+            .lines()
+            .find(|l| l.trim_start().starts_with(action))
+            .unwrap();
+        assert!(
+            line.contains("robot cannot from its home pose:")
+                && line.contains("not found within reach"),
+            "{line}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -101,6 +101,38 @@ fn a_continuous_joint_is_unbounded() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Limits that cannot hold a joint (lower above upper, or not a number) are a clear error, not a
+/// panic somewhere in the IK.
+#[test]
+fn inverted_limits_are_an_error_naming_the_joint() {
+    let dir = std::env::temp_dir().join(format!("tandem-inverted-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, limits) in [
+        ("inverted", r#"lower="1.0" upper="-1.0""#),
+        ("nan", r#"lower="nan" upper="1.0""#),
+    ] {
+        let urdf = dir.join(format!("{name}.urdf"));
+        std::fs::write(
+            &urdf,
+            format!(
+                r#"<robot name="bent">
+  <link name="base"/><link name="l1"/>
+  <joint name="bend" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 1 0"/><limit {limits} effort="39" velocity="1.39"/></joint>
+</robot>"#
+            ),
+        )
+        .unwrap();
+        let out = tandem(&["robot", urdf.to_str().unwrap(), "--ik", "10"]);
+        assert_eq!(out.status.code(), Some(2), "{name}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("joint `bend` has limits") && err.lines().count() == 1,
+            "{name}: {err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// The IK benchmark on the four arms shipped: every target is reachable (none is reported
 /// out of reach), the count solved is a property of the seed (the same on a second run), the
 /// report has the documented fields, and the IK solves at least 99.5 % (the design's promise;

@@ -429,7 +429,13 @@ fn under_pfl_the_forecast_predicts_the_slowing_and_the_robot_gains() {
     let mut checked = 0;
     for seed in 0..4 {
         let r = run(&setup, WorkerProfile::efficient(), Planner::Adaptive, seed);
-        for a in r.actions.iter().filter(|a| a.agent != Agent::Human) {
+        // The robot's first action: nothing learned yet, the forecast alone.
+        let first = r
+            .actions
+            .iter()
+            .filter(|a| a.agent != Agent::Human)
+            .min_by(|a, b| a.start_s.total_cmp(&b.start_s));
+        if let Some(a) = first {
             let took = a.end_s - a.start_s;
             let (estimated, planned) = (a.estimated_s.unwrap(), a.planned_s.unwrap());
             assert!(

@@ -39,12 +39,7 @@ fn bench(c: &mut Criterion) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let mut group = c.benchmark_group("ik");
     for (name, urdf, end_effector) in ARMS {
-        let text = format!(
-            "objects = []\nareas = []\n[table]\nsize = [2.0, 2.0, 0.05]\n[hand]\nradius = 0.04\nstart = [0.0, -0.9, 0.1]\n\
-             [robot]\nurdf = {:?}\nbase = [0.0, 0.0, 0.0]\nend_effector = {end_effector:?}\n",
-            root.join(urdf).display().to_string()
-        );
-        let scene = Scene::from_toml(&text, &root).expect("scene");
+        let scene = Scene::arm_alone(&root.join(urdf), end_effector, [0.0; 3], &[]).expect("scene");
         let w = World::new(&scene).expect("world");
         let arm = &w.arms[0];
         let mut rng = ChaCha8Rng::seed_from_u64(0);

@@ -615,11 +615,11 @@ impl Arm {
         (v, a)
     }
 
-    /// Joint positions that put the tool at `target` pointing straight down (any rotation
-    /// about the vertical), as near `seed` as can be found. Damped least squares converges
-    /// locally, and from a seed far from the target it can settle in another branch (the elbow
-    /// flipped, a wrist a turn away): a joint move between branches sweeps the tool far from
-    /// both ends. So two searches run: from `seed`, and from the home pose with the first
+    /// Joint positions within the limits that put the tool at `target` pointing straight down
+    /// (any rotation about the vertical), as near `seed` as can be found. The search
+    /// ([`crate::ik`]) converges locally, and from a seed far from the target it can settle in
+    /// another branch (the elbow flipped, a wrist a turn away): a joint move between branches
+    /// sweeps the tool far from both ends. So two searches run: from `seed`, and from the home pose with the first
     /// joint turned to whichever of eight headings puts the tool nearest the target (the home
     /// pose's branch); each solution has its joints of more than a turn's range brought within
     /// half a turn of the seed (the same pose), and the nearer to the seed wins. A first
@@ -797,9 +797,15 @@ impl Arm {
         target: Vector,
         seed: &[f32],
     ) -> Result<Vec<f32>, Unreachable> {
-        // A seed that already reaches the target is the answer as it is.
-        let Some(miss) = self.miss(bodies, mb, target, seed) else {
-            return Ok(seed.to_vec());
+        // A seed within the limits that already reaches the target is the answer as it is.
+        let miss = match self.miss(bodies, mb, target, seed) {
+            None if self.within_limits(seed) => return Ok(seed.to_vec()),
+            None => Unreachable {
+                position_error: 0.0,
+                tilt_error: 0.0,
+                why: Why::NotFound,
+            },
+            Some(miss) => miss,
         };
         let Some(chain) = crate::ik::Chain::of(self, mb) else {
             return Err(miss);
@@ -809,6 +815,14 @@ impl Arm {
             Some(miss) => Err(miss),
             None => Ok(q),
         }
+    }
+
+    /// Whether every joint that moves the tool is within its limits at `q`.
+    fn within_limits(&self, q: &[f32]) -> bool {
+        self.joints
+            .iter()
+            .zip(q)
+            .all(|(j, v)| !j.moves_tool || (j.lower..=j.upper).contains(v))
     }
 
     /// How joints `q` miss the tool-down target, by forward kinematics; `None` within the

@@ -88,6 +88,11 @@ pub struct Search {
     pub iterations: usize,
 }
 
+/// How far a z axis is from pointing straight down, radians.
+fn tilt(z_axis: &Vector3<f64>) -> f64 {
+    z_axis.dot(&-Vector3::z()).clamp(-1.0, 1.0).acos()
+}
+
 pub(crate) fn isometry(pose: &Pose) -> Isometry3<f64> {
     let t = pose.translation.to_array().map(f64::from);
     let [x, y, z, w] = pose.rotation.to_array().map(f64::from);
@@ -132,6 +137,25 @@ impl Chain {
         let variables = (0..arm.joints.len())
             .filter(|&k| arm.joints[k].moves_tool && arm.joints[k].mimic.is_none())
             .collect();
+        let mut lower: Vec<f64> = arm.joints.iter().map(|j| f64::from(j.lower)).collect();
+        let mut upper: Vec<f64> = arm.joints.iter().map(|j| f64::from(j.upper)).collect();
+        // A mimic joint's limits bound its leader: q_m = m q_l + o within [lo, hi].
+        for j in &arm.joints {
+            let Some((leader, m, o)) = j.mimic else {
+                continue;
+            };
+            let (m, o) = (f64::from(m), f64::from(o));
+            if m == 0.0 {
+                continue;
+            }
+            let a = (f64::from(j.lower) - o) / m;
+            let b = (f64::from(j.upper) - o) / m;
+            lower[leader] = lower[leader].max(a.min(b));
+            upper[leader] = upper[leader].min(a.max(b));
+        }
+        if (0..lower.len()).any(|k| lower[k].partial_cmp(&upper[k]).is_none_or(|o| o.is_gt())) {
+            return None;
+        }
         Some(Chain {
             root,
             links,
@@ -142,8 +166,8 @@ impl Chain {
                 .iter()
                 .map(|j| j.mimic.map(|(l, m, o)| (l, f64::from(m), f64::from(o))))
                 .collect(),
-            lower: arm.joints.iter().map(|j| f64::from(j.lower)).collect(),
-            upper: arm.joints.iter().map(|j| f64::from(j.upper)).collect(),
+            lower,
+            upper,
         })
     }
 
@@ -155,25 +179,26 @@ impl Chain {
         }
     }
 
+    /// How `link` moves at `q` (identity for a fixed one).
+    fn motion(&self, link: &ChainLink, q: &[f64]) -> Isometry3<f64> {
+        match link.motion {
+            Motion::Fixed => Isometry3::identity(),
+            Motion::Revolute { axis, joint } => Isometry3::from_parts(
+                Translation3::identity(),
+                UnitQuaternion::from_axis_angle(&Unit::new_unchecked(axis), self.value(q, joint)),
+            ),
+            Motion::Prismatic { axis, joint } => Isometry3::from_parts(
+                Translation3::from(axis * self.value(q, joint)),
+                UnitQuaternion::identity(),
+            ),
+        }
+    }
+
     /// The tool centre point's pose with the arm's joints at `q`.
     pub fn tool_pose(&self, q: &[f64]) -> Isometry3<f64> {
         let mut pose = self.root;
         for link in &self.links {
-            let motion = match link.motion {
-                Motion::Fixed => Isometry3::identity(),
-                Motion::Revolute { axis, joint } => Isometry3::from_parts(
-                    Translation3::identity(),
-                    UnitQuaternion::from_axis_angle(
-                        &Unit::new_unchecked(axis),
-                        self.value(q, joint),
-                    ),
-                ),
-                Motion::Prismatic { axis, joint } => Isometry3::from_parts(
-                    Translation3::from(axis * self.value(q, joint)),
-                    UnitQuaternion::identity(),
-                ),
-            };
-            pose = pose * link.frame1 * motion * link.frame2_inverse;
+            pose = pose * link.frame1 * self.motion(link, q) * link.frame2_inverse;
         }
         pose * self.tool
     }
@@ -186,35 +211,14 @@ impl Chain {
             Vec::with_capacity(self.links.len());
         for link in &self.links {
             let joint_frame = pose * link.frame1;
-            let motion = match link.motion {
-                Motion::Fixed => Isometry3::identity(),
-                Motion::Revolute { axis, joint } => {
-                    axes.push((
-                        joint_frame.translation.vector,
-                        joint_frame.rotation * axis,
-                        link.motion,
-                    ));
-                    Isometry3::from_parts(
-                        Translation3::identity(),
-                        UnitQuaternion::from_axis_angle(
-                            &Unit::new_unchecked(axis),
-                            self.value(q, joint),
-                        ),
-                    )
-                }
-                Motion::Prismatic { axis, joint } => {
-                    axes.push((
-                        joint_frame.translation.vector,
-                        joint_frame.rotation * axis,
-                        link.motion,
-                    ));
-                    Isometry3::from_parts(
-                        Translation3::from(axis * self.value(q, joint)),
-                        UnitQuaternion::identity(),
-                    )
-                }
-            };
-            pose = joint_frame * motion * link.frame2_inverse;
+            if let Motion::Revolute { axis, .. } | Motion::Prismatic { axis, .. } = link.motion {
+                axes.push((
+                    joint_frame.translation.vector,
+                    joint_frame.rotation * axis,
+                    link.motion,
+                ));
+            }
+            pose = joint_frame * self.motion(link, q) * link.frame2_inverse;
         }
         let tool = pose * self.tool;
         let position = tool.translation.vector;
@@ -248,9 +252,14 @@ impl Chain {
         }
     }
 
-    fn residual(l: &Linearised, target: &Vector3<f64>) -> DVector<f64> {
-        let dp = l.position - target;
-        let dz = (l.z_axis + Vector3::z()) * ORIENTATION_WEIGHT;
+    /// `r`: the position error over the weighted distance of the z axis from straight down.
+    fn residual(
+        position: &Vector3<f64>,
+        z_axis: &Vector3<f64>,
+        target: &Vector3<f64>,
+    ) -> DVector<f64> {
+        let dp = position - target;
+        let dz = (z_axis + Vector3::z()) * ORIENTATION_WEIGHT;
         DVector::from_column_slice(&[dp.x, dp.y, dp.z, dz.x, dz.y, dz.z])
     }
 
@@ -268,7 +277,7 @@ impl Chain {
             q[v] = q[v].clamp(self.lower[v], self.upper[v]);
         }
         let mut at = self.linearise(&q);
-        let mut r = Self::residual(&at, &target);
+        let mut r = Self::residual(&at.position, &at.z_axis, &target);
         let mut cost = r.norm_squared();
         let mut damping = 1e-3;
         let mut iterations = 0;
@@ -306,12 +315,12 @@ impl Chain {
                 }
                 // The pose alone decides; the Jacobian only where the step is taken.
                 let pose = self.tool_pose(&trial);
-                let trial_cost = (pose.translation.vector - target).norm_squared()
-                    + ((pose.rotation * Vector3::z() + Vector3::z()) * ORIENTATION_WEIGHT)
-                        .norm_squared();
+                let z_axis = pose.rotation * Vector3::z();
+                let trial_cost =
+                    Self::residual(&pose.translation.vector, &z_axis, &target).norm_squared();
                 if trial_cost < cost {
                     at = self.linearise(&trial);
-                    r = Self::residual(&at, &target);
+                    r = Self::residual(&at.position, &at.z_axis, &target);
                     (q, cost) = (trial, r.norm_squared());
                     damping = (damping / 3.0).max(1e-9);
                     accepted = true;
@@ -329,18 +338,23 @@ impl Chain {
                 stalled_since = (iterations, cost);
             }
         }
+        // Mimic joints follow their leaders in the answer too (rapier checks every joint).
+        for k in 0..q.len() {
+            if self.mimic[k].is_some() {
+                q[k] = self.value(&q, k);
+            }
+        }
         Search {
             q: q.iter().map(|&v| v as f32).collect(),
             position_error: (at.position - target).norm(),
-            tilt_error: at.z_axis.dot(&-Vector3::z()).clamp(-1.0, 1.0).acos(),
+            tilt_error: tilt(&at.z_axis),
             converged: Self::converged(&at, &target),
             iterations,
         }
     }
 
     fn converged(at: &Linearised, target: &Vector3<f64>) -> bool {
-        (at.position - target).norm() < CONVERGED_POSITION
-            && at.z_axis.dot(&-Vector3::z()).clamp(-1.0, 1.0).acos() < CONVERGED_TILT
+        (at.position - target).norm() < CONVERGED_POSITION && tilt(&at.z_axis) < CONVERGED_TILT
     }
 }
 
@@ -384,17 +398,24 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
 
-    /// The analytic Jacobian against central differences of the chain's own pose, on a
-    /// 7-joint arm and a 6-joint one.
+    /// The analytic Jacobian against central differences of the chain's own pose, on the
+    /// Panda, the UR5 and the iiwa (a chain with a prismatic and a mimic joint: `tests/ik.rs`).
     #[test]
     fn the_jacobian_is_the_derivative_of_the_pose() {
-        let scenes = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+        let here = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let scenes = here.join("../../scenes");
         for file in [
             "desktop_panda.toml",
             "desktop_assembly.toml",
             "desktop_iiwa.toml",
+            "slider",
         ] {
-            let scene = crate::scene::Scene::load(&scenes.join(file)).unwrap();
+            let scene = if file == "slider" {
+                let urdf = here.join("tests/data/slider_arm.urdf");
+                crate::scene::Scene::arm_alone(&urdf, "flange", [0.0; 3], &[]).unwrap()
+            } else {
+                crate::scene::Scene::load(&scenes.join(file)).unwrap()
+            };
             let w = crate::world::World::new(&scene).unwrap();
             let arm = &w.arms[0];
             let chain = Chain::of(arm, &w.multibody_joints).unwrap();

@@ -52,6 +52,13 @@ pub enum RobotError {
         file: PathBuf,
         message: String,
     },
+    #[error("{path}: joint `{joint}` has limits [{lower}, {upper}]: the lower limit must be a number no greater than the upper")]
+    BadLimits {
+        path: PathBuf,
+        joint: String,
+        lower: f64,
+        upper: f64,
+    },
     #[error("{path}: link `{link}` not found (links: {known})")]
     UnknownLink {
         path: PathBuf,
@@ -285,7 +292,20 @@ impl RobotModel {
                 effort: j.limit.effort,
                 mimic: j.mimic.as_ref().map(|m| m.joint.clone()),
             })
-            .collect();
+            .collect::<Vec<JointInfo>>();
+        // Inverted or NaN bounds would make every clamp to them meaningless (or panic).
+        if let Some(j) = joints.iter().find(|j| {
+            j.is_movable()
+                && j.bounds()
+                    .is_some_and(|(lo, hi)| lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()))
+        }) {
+            return Err(RobotError::BadLimits {
+                path: path.clone(),
+                joint: j.name.clone(),
+                lower: j.lower,
+                upper: j.upper,
+            });
+        }
 
         let mut meshes = Vec::new();
         let mut warnings = Vec::new();

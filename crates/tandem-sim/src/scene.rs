@@ -251,6 +251,30 @@ impl Scene {
         })
     }
 
+    /// A bare scene with one arm at the origin and nothing else to do: for measuring the arm
+    /// itself (`tandem robot --ik`, the IK tests and benchmark). `home` as in a scene file
+    /// (empty: every joint at 0, or its nearest limit).
+    pub fn arm_alone(
+        urdf: &Path,
+        end_effector: &str,
+        tool_offset: [f64; 3],
+        home: &[f64],
+    ) -> Result<Scene, SceneError> {
+        let home: Vec<String> = home.iter().map(|q| format!("{q:?}")).collect();
+        let text = format!(
+            "objects = []\nareas = []\n[table]\nsize = [2.0, 2.0, 0.05]\n\
+             [hand]\nradius = 0.04\nstart = [0.0, -0.9, 0.1]\n\
+             [robot]\nurdf = {:?}\nbase = [0.0, 0.0, 0.0]\nend_effector = {end_effector:?}\n\
+             tool_offset = [{:?}, {:?}, {:?}]\nhome = [{}]\n",
+            urdf.display().to_string(),
+            tool_offset[0],
+            tool_offset[1],
+            tool_offset[2],
+            home.join(", ")
+        );
+        Scene::from_toml(&text, urdf.parent().unwrap_or(Path::new(".")))
+    }
+
     /// Reads a scene from text; relative paths count from `dir`.
     pub fn from_toml(text: &str, dir: &Path) -> Result<Scene, SceneError> {
         let file: SceneFile = toml::from_str(text).map_err(|e| {

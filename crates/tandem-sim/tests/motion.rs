@@ -107,12 +107,11 @@ fn the_robot_picks_and_places_every_object_of_the_desktop_scene() {
             if o.name == "hood" {
                 // 0.5 kg weighs 4.9 N, more than the 4.7 N the suction cup holds: it falls as
                 // the lift begins (only the human can close the hood), if the arm reaches it
-                // at all (the Panda, 0.82 m from it, does not).
+                // at all (the Panda, 0.82 m from it, and the iiwa, 0.93 m, do not).
+                let unreachable = matches!(r.executed.outcome, Outcome::Unreachable { .. });
                 assert!(
-                    matches!(
-                        r.executed.outcome,
-                        Outcome::Dropped { .. } | Outcome::Unreachable { .. }
-                    ),
+                    matches!(r.executed.outcome, Outcome::Dropped { .. })
+                        || unreachable && file != "desktop_assembly.toml",
                     "{file}: {r:?}"
                 );
                 continue;
@@ -337,7 +336,7 @@ fn joint_speeds_stay_within_the_urdf_limits() {
         // (at twice the speed acceleration binds alone), and the motors keep to it there too.
         let from = w.arms[0].joint_positions(&w.multibody_joints);
         let mut to = from.clone();
-        to[0] += 5.5;
+        to[0] += if from[0] > 0.0 { -5.5 } else { 5.5 };
         let (v, a) = w.arms[0].limits();
         let swing = Segment::fastest(&from, &to, &v, &a);
         let (mut p, mut vel) = (Vec::new(), Vec::new());
