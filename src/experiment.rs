@@ -5,9 +5,10 @@ use std::path::Path;
 use tandem_cosim::EpisodeConfig;
 use tandem_human::worker::WorkerProfile;
 
-use crate::compare_cmd::{run_cells, PLANNERS, WORKERS};
+use crate::compare_cmd::run_cells;
 use crate::progress::Progress;
 use crate::shard::Shard;
+use crate::sweep::{PLANNERS, WORKERS};
 use crate::UsageError;
 
 /// Where the default job writes its recordings (relative to the working directory).

@@ -1,7 +1,7 @@
 //! `tandem robot URDF --ik N`: how reliably and how fast the arm's IK reaches targets it can
 //! certainly reach with the tool pointing down.
 //!
-//! Targets: [`tandem_sim::ik::tool_down_targets`] (random joint configurations within the
+//! Targets: [`tandem_sim::arm::Arm::tool_down_targets`] (random joint configurations within the
 //! limits, seeded, projected to tool-down by one local search from themselves). Each target is
 //! then solved from the home pose (zeros, brought within the limits), as a scene's arm would,
 //! and timed.
@@ -13,7 +13,6 @@ use rand::rngs::ChaCha8Rng;
 use rand::SeedableRng;
 use serde::Serialize;
 use tandem_sim::arm::Why;
-use tandem_sim::ik::tool_down_targets;
 use tandem_sim::robot::RobotModel;
 use tandem_sim::scene::Scene;
 use tandem_sim::world::World;
@@ -92,7 +91,7 @@ pub fn run(
     let (bodies, mb) = (&world.bodies, &world.multibody_joints);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let draws = n.saturating_mul(DRAWS_PER_TARGET);
-    let targets = tool_down_targets(arm, bodies, mb, &mut rng, n, draws);
+    let targets = arm.tool_down_targets(bodies, mb, &mut rng, n, draws);
     if targets.len() < n {
         return Err(UsageError(format!(
             "{shown}: only {} tool-down targets found in {} random configurations",

@@ -21,9 +21,11 @@ mod robot_cmd;
 mod run_cmd;
 mod shard;
 mod stats;
+mod sweep;
 mod trace;
 mod tune_cmd;
 mod tune_plot;
+mod tune_runs;
 
 /// The default scene, relative to the workspace root.
 const DEFAULT_SCENE: &str = "scenes/desktop_assembly.toml";

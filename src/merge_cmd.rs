@@ -3,8 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::compare_cmd::Row;
 use crate::shard::{self, Shard};
+use crate::sweep::Row;
 use crate::UsageError;
 
 pub fn run(files: &[PathBuf], json: bool, csv: Option<&Path>) -> Result<(), UsageError> {

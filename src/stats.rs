@@ -9,7 +9,7 @@ use statrs::distribution::{ContinuousCDF, StudentsT};
 use statrs::statistics::{Data, OrderStatistics};
 use tandem_cosim::Planner;
 
-use crate::compare_cmd::{Row, PLANNERS, WORKERS};
+use crate::sweep::{Row, PLANNERS, WORKERS};
 use crate::UsageError;
 
 /// A paired difference smaller than this is a tie, seconds.

@@ -5,7 +5,7 @@ use std::path::Path;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
-use crate::tune_cmd::{Episodes, Run};
+use crate::tune_runs::{Episodes, Run};
 use crate::UsageError;
 
 /// A count over a speed's episodes.

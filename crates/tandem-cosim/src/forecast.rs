@@ -30,8 +30,9 @@
 use tandem_human::lognormal::Lognormal;
 use tandem_human::model::{dwell_under, Beta, Stroke, DEFAULT_TOLERANCE_M};
 use tandem_sim::body::Region;
+use tandem_sim::capsule::Capsule;
+use tandem_sim::clearance::sweep;
 use tandem_sim::clearance::PathPoint;
-use tandem_sim::clearance::{sweep, Capsule};
 use tandem_sim::drive::SphereMotion;
 use tandem_sim::pick::{PickPlace, TimedPoint, STOPPED_LIMIT};
 use tandem_sim::world::{Vector3, World};

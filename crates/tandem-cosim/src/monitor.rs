@@ -33,7 +33,7 @@
 use std::collections::VecDeque;
 
 use tandem_sim::body::{BodySpec, Keypoints, Region};
-use tandem_sim::clearance::Capsule;
+use tandem_sim::capsule::Capsule;
 use tandem_sim::drive::SphereMotion;
 use tandem_sim::stopping::StoppingModel;
 

@@ -14,7 +14,8 @@
 
 use tandem_human::worker::{ActionGeometry, Performance, Worker};
 use tandem_sim::body::{Keypoints, Region};
-use tandem_sim::clearance::{densify, keeps_clear, sweep, Capsule, Sweep, ARM_CLEARANCE_M};
+use tandem_sim::capsule::Capsule;
+use tandem_sim::clearance::{densify, keeps_clear, sweep, Sweep, ARM_CLEARANCE_M};
 use tandem_sim::drive::SphereMotion;
 use tandem_sim::pick::{Outcome, PickPlace, Report};
 use tandem_sim::separation::BodyPart;

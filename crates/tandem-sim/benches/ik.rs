@@ -1,5 +1,5 @@
 //! Inverse kinematics from the home pose (every joint at zero, within its limits) to 200
-//! tool-down targets each arm certainly reaches ([`tandem_sim::ik::tool_down_targets`], seed
+//! tool-down targets each arm certainly reaches ([`tandem_sim::arm::Arm::tool_down_targets`], seed
 //! 0), one target per iteration in turn: the time of one `Arm::solve_ik`, starts and checks
 //! included, for the UR5, the Panda, the KUKA iiwa 14 and the Kinova Gen3.
 
@@ -8,7 +8,6 @@ use std::path::Path;
 use criterion::{criterion_group, criterion_main, Criterion};
 use rand::rngs::ChaCha8Rng;
 use rand::SeedableRng;
-use tandem_sim::ik::tool_down_targets;
 use tandem_sim::scene::Scene;
 use tandem_sim::world::World;
 
@@ -43,8 +42,7 @@ fn bench(c: &mut Criterion) {
         let w = World::new(&scene).expect("world");
         let arm = &w.arms[0];
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let targets =
-            tool_down_targets(arm, &w.bodies, &w.multibody_joints, &mut rng, 200, 200_000);
+        let targets = arm.tool_down_targets(&w.bodies, &w.multibody_joints, &mut rng, 200, 200_000);
         let mut next = targets.iter().cycle();
         group.bench_function(format!("{name}_from_home"), |b| {
             b.iter(|| {

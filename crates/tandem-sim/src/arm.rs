@@ -9,6 +9,7 @@ use rand::{RngExt, SeedableRng};
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
+pub use crate::joint::ArmJoint;
 use crate::robot::{RobotError, RobotModel};
 use crate::scene::RobotSpec;
 
@@ -43,34 +44,6 @@ pub const DEFAULT_VELOCITY: f32 = 1.0;
 pub const EMPTY_LINK_MASS: f32 = 0.01;
 /// Density that gives mass to links without `<inertial>` from their collision geometry, kg/m³.
 pub const LINK_DENSITY: f32 = 1000.0;
-
-/// A movable joint of the arm.
-#[derive(Debug, Clone)]
-pub struct ArmJoint {
-    pub name: String,
-    /// The multibody link this joint moves.
-    pub link_id: usize,
-    pub prismatic: bool,
-    pub lower: f32,
-    pub upper: f32,
-    pub max_velocity: f32,
-    /// The URDF effort limit, N·m or N (unbounded when the URDF gives none).
-    pub max_effort: f32,
-    /// For a `<mimic>` joint: the joint it copies (index into `Arm::joints`), multiplier, offset.
-    pub mimic: Option<(usize, f32, f32)>,
-    /// Whether it moves the end effector (and so takes part in IK).
-    pub moves_tool: bool,
-}
-
-impl ArmJoint {
-    pub(crate) fn axis(&self) -> JointAxis {
-        if self.prismatic {
-            JointAxis::LinX
-        } else {
-            JointAxis::AngX
-        }
-    }
-}
 
 /// Why a tool pose cannot be reached.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -128,6 +101,12 @@ impl std::fmt::Display for Unreachable {
     }
 }
 
+/// The collision groups of the arm's and the hand's colliders: they touch nothing (their
+/// clearance is measured by distance queries, not by the narrow phase).
+pub(crate) fn no_contact() -> InteractionGroups {
+    InteractionGroups::new(Group::NONE, Group::NONE, InteractionTestMode::And)
+}
+
 /// Random starts IK tries when its structured ones (the seed, the home pose and its headings)
 /// all fail.
 pub const RANDOM_RESTARTS: usize = 24;
@@ -139,6 +118,10 @@ pub fn tilt(tool: &Pose) -> f32 {
         .clamp(-1.0, 1.0)
         .acos()
 }
+
+/// A configuration whose tool points farther than this from straight down is not projected
+/// into a benchmark target ([`Arm::tool_down_targets`]).
+pub const MAX_SAMPLED_TILT: f32 = 0.5;
 
 /// An IK solution within this of its seed in every joint (rad or m) is taken without looking
 /// for a nearer one.
@@ -169,7 +152,7 @@ pub struct Arm {
     /// Each collider's bounding sphere in its own frame (for speeds and distance culling).
     pub local_spheres: Vec<rapier3d::parry::bounding_volume::BoundingSphere>,
     /// The capsule around each collider, in its link's frame (for cheap distance bounds).
-    pub local_capsules: Vec<crate::clearance::Capsule>,
+    pub local_capsules: Vec<crate::capsule::Capsule>,
     /// Each collider's hull with its vertex graph, where it is a convex hull (for the exact
     /// distance from the hand, [`crate::hull`]).
     pub hulls: Vec<Option<std::sync::Arc<crate::hull::ClimbingHull>>>,
@@ -293,7 +276,7 @@ impl Arm {
                     .position(frame * s.pose)
                     .density(0.0)
                     .enabled(false)
-                    .collision_groups(crate::world::no_contact());
+                    .collision_groups(no_contact());
                 arm_colliders.push(colliders.insert_with_parent(c, links[i], bodies));
             }
             // The link's mass from its <inertial>, or else from its collision geometry.
@@ -392,7 +375,7 @@ impl Arm {
             .map(|c| {
                 let c = &colliders[*c];
                 let local = c.position_wrt_parent().copied().unwrap_or_default();
-                crate::clearance::Capsule::around(c.shape()).moved(&local)
+                crate::capsule::Capsule::around(c.shape()).moved(&local)
             })
             .collect();
         let hulls = arm_colliders
@@ -726,6 +709,45 @@ impl Arm {
         q
     }
 
+    /// The tool's chain as the multibody holds it, for the IK's local search ([`crate::ik`]);
+    /// `None` if it holds a joint an arm's URDF cannot give, or limits that leave no room.
+    pub fn chain(&self, mb: &MultibodyJointSet) -> Option<crate::ik::Chain> {
+        let multibody = mb.get_multibody(self.multibody)?;
+        crate::ik::Chain::of(&self.joints, multibody, self.ee_link, &self.tool_offset)
+    }
+
+    /// Up to `n` tool-down targets the arm certainly reaches, for benchmarks: the tool's
+    /// position at random joint configurations within the limits
+    /// ([`Arm::random_configuration`]), kept when the tool points within [`MAX_SAMPLED_TILT`]
+    /// of straight down and one local search from that very configuration brings it to
+    /// pointing down (the target is where the tool then is, so joints reaching it are known,
+    /// and the set does not depend on the global strategy measured). At most `draws`
+    /// configurations are tried.
+    pub fn tool_down_targets(
+        &self,
+        bodies: &RigidBodySet,
+        mb: &MultibodyJointSet,
+        rng: &mut ChaCha8Rng,
+        n: usize,
+        draws: usize,
+    ) -> Vec<Vector> {
+        let mut targets = Vec::with_capacity(n);
+        for _ in 0..draws {
+            if targets.len() == n {
+                break;
+            }
+            let q = self.random_configuration(rng, &self.home);
+            let pose = self.tool_pose_at(bodies, mb, &q);
+            if tilt(&pose) > MAX_SAMPLED_TILT {
+                continue;
+            }
+            if let Ok(projected) = self.solve_ik_from(bodies, mb, pose.translation, &q) {
+                targets.push(self.tool_position_at(bodies, mb, &projected));
+            }
+        }
+        targets
+    }
+
     /// The first moving joint's origin on the tool's chain, and a bound on how far the tool can
     /// ever be from it. Each joint origin is fixed in the link before it, so the distance
     /// between successive origins does not depend on the joints (a prismatic joint changes its
@@ -807,7 +829,7 @@ impl Arm {
             },
             Some(miss) => miss,
         };
-        let Some(chain) = crate::ik::Chain::of(self, mb) else {
+        let Some(chain) = self.chain(mb) else {
             return Err(miss);
         };
         let q = chain.search(target, seed).q;

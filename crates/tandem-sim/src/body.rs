@@ -15,7 +15,7 @@
 use rapier3d::prelude::Vector;
 use serde::Deserialize;
 
-use crate::clearance::Capsule;
+use crate::capsule::Capsule;
 
 /// A body region of ISO/TS 15066 Table A.2.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]

@@ -13,7 +13,7 @@
 use rapier3d::prelude::*;
 
 use crate::arm::Arm;
-use crate::clearance::Capsule;
+use crate::capsule::Capsule;
 
 /// How a bounding sphere of an arm collider moves: its centre's velocity and the link's
 /// angular speed (a point of the sphere moves at most |v| + |ω| r).

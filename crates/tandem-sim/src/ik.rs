@@ -16,7 +16,7 @@ use rapier3d::na::{
 };
 use rapier3d::prelude::*;
 
-use crate::arm::Arm;
+use crate::joint::ArmJoint;
 
 /// Metres of position error one radian of tilt weighs as.
 pub const ORIENTATION_WEIGHT: f64 = 0.1;
@@ -103,11 +103,16 @@ pub(crate) fn isometry(pose: &Pose) -> Isometry3<f64> {
 }
 
 impl Chain {
-    /// The tool chain of `arm` as the multibody holds it; `None` if a joint on it moves in a
-    /// way an arm's URDF cannot give (more than one degree of freedom).
-    pub fn of(arm: &Arm, mb: &MultibodyJointSet) -> Option<Chain> {
-        let multibody = mb.get_multibody(arm.multibody)?;
-        let branch = multibody.kinematic_branch(arm.ee_link);
+    /// The chain from `multibody`'s root to link `ee_link` and on to `tool` (in that link's
+    /// body), moved by `joints`; `None` if a joint on it moves in a way an arm's URDF cannot
+    /// give (more than one degree of freedom) or its limits leave no room.
+    pub fn of(
+        joints: &[ArmJoint],
+        multibody: &Multibody,
+        ee_link: usize,
+        tool: &Pose,
+    ) -> Option<Chain> {
+        let branch = multibody.kinematic_branch(ee_link);
         let (&root_id, rest) = branch.split_first()?;
         let root = isometry(&multibody.link(root_id)?.joint.body_to_parent());
         let mut links = Vec::with_capacity(rest.len());
@@ -119,7 +124,7 @@ impl Chain {
                 1 => {
                     let i = free.trailing_zeros() as usize;
                     let axis = Vector3::ith(i % 3, 1.0);
-                    let joint = arm.joints.iter().position(|j| j.link_id == id)?;
+                    let joint = joints.iter().position(|j| j.link_id == id)?;
                     if i < 3 {
                         Motion::Prismatic { axis, joint }
                     } else {
@@ -134,13 +139,13 @@ impl Chain {
                 motion,
             });
         }
-        let variables = (0..arm.joints.len())
-            .filter(|&k| arm.joints[k].moves_tool && arm.joints[k].mimic.is_none())
+        let variables = (0..joints.len())
+            .filter(|&k| joints[k].moves_tool && joints[k].mimic.is_none())
             .collect();
-        let mut lower: Vec<f64> = arm.joints.iter().map(|j| f64::from(j.lower)).collect();
-        let mut upper: Vec<f64> = arm.joints.iter().map(|j| f64::from(j.upper)).collect();
+        let mut lower: Vec<f64> = joints.iter().map(|j| f64::from(j.lower)).collect();
+        let mut upper: Vec<f64> = joints.iter().map(|j| f64::from(j.upper)).collect();
         // A mimic joint's limits bound its leader: q_m = m q_l + o within [lo, hi].
-        for j in &arm.joints {
+        for j in joints {
             let Some((leader, m, o)) = j.mimic else {
                 continue;
             };
@@ -159,10 +164,9 @@ impl Chain {
         Some(Chain {
             root,
             links,
-            tool: isometry(&arm.tool_offset),
+            tool: isometry(tool),
             variables,
-            mimic: arm
-                .joints
+            mimic: joints
                 .iter()
                 .map(|j| j.mimic.map(|(l, m, o)| (l, f64::from(m), f64::from(o))))
                 .collect(),
@@ -201,6 +205,16 @@ impl Chain {
             pose = pose * link.frame1 * self.motion(link, q) * link.frame2_inverse;
         }
         pose * self.tool
+    }
+
+    /// The arm joints the search moves (the columns of [`Chain::jacobian`]).
+    pub fn variables(&self) -> &[usize] {
+        &self.variables
+    }
+
+    /// The 6 × variables Jacobian at `q`: d position / dq over w · d z axis / dq.
+    pub fn jacobian(&self, q: &[f64]) -> DMatrix<f64> {
+        self.linearise(q).jacobian
     }
 
     /// The tool's position and z axis at `q` with their derivatives in the variables.
@@ -355,99 +369,5 @@ impl Chain {
 
     fn converged(at: &Linearised, target: &Vector3<f64>) -> bool {
         (at.position - target).norm() < CONVERGED_POSITION && tilt(&at.z_axis) < CONVERGED_TILT
-    }
-}
-
-/// A configuration whose tool points farther than this from straight down is not projected
-/// into a target ([`tool_down_targets`]).
-pub const MAX_SAMPLED_TILT: f32 = 0.5;
-
-/// Up to `n` tool-down targets `arm` certainly reaches, for benchmarks: the tool's position at
-/// random joint configurations within the limits ([`Arm::random_configuration`]), kept when the
-/// tool points within [`MAX_SAMPLED_TILT`] of straight down and one local search from that very
-/// configuration brings it to pointing down (the target is where the tool then is, so joints
-/// reaching it are known, and the set does not depend on the global strategy measured). At
-/// most `draws` configurations are tried.
-pub fn tool_down_targets(
-    arm: &Arm,
-    bodies: &RigidBodySet,
-    mb: &MultibodyJointSet,
-    rng: &mut rand::rngs::ChaCha8Rng,
-    n: usize,
-    draws: usize,
-) -> Vec<Vector> {
-    let mut targets = Vec::with_capacity(n);
-    for _ in 0..draws {
-        if targets.len() == n {
-            break;
-        }
-        let q = arm.random_configuration(rng, &arm.home);
-        let pose = arm.tool_pose_at(bodies, mb, &q);
-        if crate::arm::tilt(&pose) > MAX_SAMPLED_TILT {
-            continue;
-        }
-        if let Ok(projected) = arm.solve_ik_from(bodies, mb, pose.translation, &q) {
-            targets.push(arm.tool_position_at(bodies, mb, &projected));
-        }
-    }
-    targets
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use rand::SeedableRng;
-
-    /// The analytic Jacobian against central differences of the chain's own pose, on the
-    /// Panda, the UR5 and the iiwa (a chain with a prismatic and a mimic joint: `tests/ik.rs`).
-    #[test]
-    fn the_jacobian_is_the_derivative_of_the_pose() {
-        let here = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-        let scenes = here.join("../../scenes");
-        for file in [
-            "desktop_panda.toml",
-            "desktop_assembly.toml",
-            "desktop_iiwa.toml",
-            "slider",
-        ] {
-            let scene = if file == "slider" {
-                let urdf = here.join("tests/data/slider_arm.urdf");
-                crate::scene::Scene::arm_alone(&urdf, "flange", [0.0; 3], &[]).unwrap()
-            } else {
-                crate::scene::Scene::load(&scenes.join(file)).unwrap()
-            };
-            let w = crate::world::World::new(&scene).unwrap();
-            let arm = &w.arms[0];
-            let chain = Chain::of(arm, &w.multibody_joints).unwrap();
-            let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(3);
-            for _ in 0..20 {
-                let q: Vec<f64> = arm
-                    .random_configuration(&mut rng, &arm.home)
-                    .iter()
-                    .map(|&v| f64::from(v))
-                    .collect();
-                let at = chain.linearise(&q);
-                let h = 1e-6;
-                for (c, &v) in chain.variables.iter().enumerate() {
-                    let moved = |d: f64| {
-                        let mut p = q.clone();
-                        p[v] += d;
-                        let pose = chain.tool_pose(&p);
-                        let z = pose.rotation * Vector3::z();
-                        (pose.translation.vector, z)
-                    };
-                    let ((p1, z1), (p0, z0)) = (moved(h), moved(-h));
-                    let dp = (p1 - p0) / (2.0 * h);
-                    let dz = (z1 - z0) / (2.0 * h) * ORIENTATION_WEIGHT;
-                    for r in 0..3 {
-                        assert!((at.jacobian[(r, c)] - dp[r]).abs() < 1e-6, "{file} {c} {r}");
-                        assert!(
-                            (at.jacobian[(r + 3, c)] - dz[r]).abs() < 1e-6,
-                            "{file} {c} {r}"
-                        );
-                    }
-                }
-            }
-        }
     }
 }

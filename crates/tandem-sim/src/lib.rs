@@ -4,10 +4,12 @@
 
 pub mod arm;
 pub mod body;
+pub mod capsule;
 pub mod clearance;
 pub mod drive;
 pub mod hull;
 pub mod ik;
+pub mod joint;
 mod lump;
 pub mod pick;
 pub mod resolve;

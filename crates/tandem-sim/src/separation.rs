@@ -8,7 +8,7 @@ use rapier3d::parry::query;
 use rapier3d::parry::shape::{Capsule as CapsuleShape, Shape};
 use rapier3d::prelude::*;
 
-use crate::clearance::Capsule;
+use crate::capsule::Capsule;
 use crate::world::World;
 
 /// Where a body region touches an arm.
@@ -33,6 +33,18 @@ pub enum BodyPart<'a> {
 }
 
 impl World {
+    /// The distance from a ball (centre, radius) to the nearest collider of arm `arm` or the
+    /// object it carries, metres (0 when they overlap): the separation of speed and separation
+    /// monitoring, for the hand where it is, or where a sensor saw it.
+    pub fn separation_from(&self, arm: usize, center: Vector, radius: f32) -> f32 {
+        let ball = Capsule {
+            a: center,
+            b: center,
+            radius,
+        };
+        self.body_clearance(arm, BodyPart::Region(&ball))
+    }
+
     /// The arm's colliders (and what it carries), each with its capsule in the world.
     /// Each with its index among the arm's colliders (`usize::MAX` for what it carries).
     pub(crate) fn arm_parts(&self, arm: usize) -> Vec<(usize, ColliderHandle, Capsule)> {

@@ -34,12 +34,6 @@ fn object_groups() -> InteractionGroups {
     InteractionGroups::new(OBJECTS, TABLE | OBJECTS, InteractionTestMode::And)
 }
 
-/// The collision groups of the arm's and the hand's colliders: they touch nothing (their
-/// clearance is measured by distance queries, not by the narrow phase).
-pub(crate) fn no_contact() -> InteractionGroups {
-    InteractionGroups::new(Group::NONE, Group::NONE, InteractionTestMode::And)
-}
-
 /// A failure to build the world.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum WorldError {
@@ -228,7 +222,7 @@ impl World {
         let hand_collider = colliders.insert_with_parent(
             ColliderBuilder::ball(spec.hand.radius as f32)
                 .sensor(true)
-                .collision_groups(no_contact()),
+                .collision_groups(crate::arm::no_contact()),
             hand_body,
             &mut bodies,
         );
@@ -412,18 +406,6 @@ impl World {
     /// Whether some arm holds object i.
     pub fn held_by_an_arm(&self, i: usize) -> bool {
         self.held_by_robot.contains(&Some(i))
-    }
-
-    /// The distance from a ball (centre, radius) to the nearest collider of arm `arm` or the
-    /// object it carries, metres (0 when they overlap): the separation of speed and separation
-    /// monitoring, for the hand where it is, or where a sensor saw it.
-    pub fn separation_from(&self, arm: usize, center: Vector, radius: f32) -> f32 {
-        let ball = crate::clearance::Capsule {
-            a: center,
-            b: center,
-            radius,
-        };
-        self.body_clearance(arm, crate::separation::BodyPart::Region(&ball))
     }
 
     /// The largest speed of any point of arm `arm` or the object it carries, m/s.

@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 
 use rapier3d::prelude::*;
 use tandem_sim::arm::largest_change;
-use tandem_sim::clearance::{densify, keeps_clear, sweep, Capsule, PathPoint, ARM_CLEARANCE_M};
+use tandem_sim::capsule::Capsule;
+use tandem_sim::clearance::{densify, keeps_clear, sweep, PathPoint, ARM_CLEARANCE_M};
 use tandem_sim::pick::{true_positions, PickPlace};
 use tandem_sim::scene::Scene;
 use tandem_sim::world::World;

@@ -8,8 +8,7 @@ use std::path::{Path, PathBuf};
 use rand::rngs::ChaCha8Rng;
 use rand::SeedableRng;
 use rapier3d::prelude::*;
-use tandem_sim::arm::{tilt, IK_POSITION_TOLERANCE, IK_TILT_TOLERANCE};
-use tandem_sim::ik::{tool_down_targets, Chain, MAX_SAMPLED_TILT};
+use tandem_sim::arm::{tilt, IK_POSITION_TOLERANCE, IK_TILT_TOLERANCE, MAX_SAMPLED_TILT};
 use tandem_sim::scene::Scene;
 use tandem_sim::world::World;
 
@@ -67,7 +66,7 @@ fn the_chain_places_the_tool_where_rapier_does() {
     for (name, urdf, ee, tool) in ARMS {
         let w = arm_alone(urdf, ee, tool);
         let arm = &w.arms[0];
-        let chain = Chain::of(arm, &w.multibody_joints).unwrap();
+        let chain = arm.chain(&w.multibody_joints).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         for _ in 0..300 {
             let q = arm.random_configuration(&mut rng, &arm.home);
@@ -99,7 +98,7 @@ fn every_arm_reaches_what_it_can_reach_within_its_limits() {
         let arm = &w.arms[0];
         let (bodies, mb) = (&w.bodies, &w.multibody_joints);
         let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let targets = tool_down_targets(arm, bodies, mb, &mut rng, 300, 300_000);
+        let targets = arm.tool_down_targets(bodies, mb, &mut rng, 300, 300_000);
         assert_eq!(targets.len(), 300, "{name}");
         let mut solved = 0;
         for target in &targets {
@@ -153,7 +152,7 @@ fn one_search_converges_from_near_a_solution() {
         let w = arm_alone(urdf, ee, tool);
         let arm = &w.arms[0];
         let (bodies, mb) = (&w.bodies, &w.multibody_joints);
-        let chain = Chain::of(arm, mb).unwrap();
+        let chain = arm.chain(mb).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(8);
         let (mut tried, mut converged) = (0, 0);
         for _ in 0..200_000 {
@@ -181,5 +180,47 @@ fn one_search_converges_from_near_a_solution() {
             converged * 10 >= tried * 9,
             "{name}: {converged} of {tried}"
         );
+    }
+}
+
+/// The analytic Jacobian against central differences of the chain's own pose, on the Panda,
+/// the UR5, the iiwa and the made-up arm (a prismatic and a mimic joint on its chain).
+#[test]
+fn the_jacobian_is_the_derivative_of_the_pose() {
+    use rapier3d::na::Vector3;
+    use tandem_sim::ik::ORIENTATION_WEIGHT;
+    for (name, urdf, ee, tool) in ARMS.into_iter().filter(|a| a.0 != "gen3") {
+        let w = arm_alone(urdf, ee, tool);
+        let arm = &w.arms[0];
+        let chain = arm.chain(&w.multibody_joints).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..20 {
+            let q: Vec<f64> = arm
+                .random_configuration(&mut rng, &arm.home)
+                .iter()
+                .map(|&v| f64::from(v))
+                .collect();
+            let jacobian = chain.jacobian(&q);
+            let h = 1e-6;
+            for (c, &v) in chain.variables().iter().enumerate() {
+                // (a mimic of `v` follows it through the chain)
+                let moved = |d: f64| {
+                    let mut p = q.clone();
+                    p[v] += d;
+                    let pose = chain.tool_pose(&p);
+                    (pose.translation.vector, pose.rotation * Vector3::z())
+                };
+                let ((p1, z1), (p0, z0)) = (moved(h), moved(-h));
+                let dp = (p1 - p0) / (2.0 * h);
+                let dz = (z1 - z0) / (2.0 * h) * ORIENTATION_WEIGHT;
+                for r in 0..3 {
+                    assert!((jacobian[(r, c)] - dp[r]).abs() < 1e-6, "{name} {c} {r}");
+                    assert!(
+                        (jacobian[(r + 3, c)] - dz[r]).abs() < 1e-6,
+                        "{name} {c} {r}"
+                    );
+                }
+            }
+        }
     }
 }
