@@ -80,7 +80,8 @@ struct Linearised {
 /// What one search ended with.
 #[derive(Debug, Clone)]
 pub struct Search {
-    /// Every arm joint (the ones the search does not move as given).
+    /// Every arm joint: the variables as found, mimic joints following their leaders, the
+    /// others as given.
     pub q: Vec<f32>,
     pub position_error: f64,
     pub tilt_error: f64,
@@ -278,8 +279,8 @@ impl Chain {
     }
 
     /// One bounded Levenberg–Marquardt search for the tool at `target` pointing down, from
-    /// `start` (every arm joint; those the search does not move are kept, and the variables
-    /// brought within their limits first).
+    /// `start` (every arm joint: the variables are brought within their limits first, mimic
+    /// joints follow their leaders, the others are kept).
     pub fn search(&self, target: Vector, start: &[f32]) -> Search {
         let target = Vector3::new(
             f64::from(target.x),
