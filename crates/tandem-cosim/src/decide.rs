@@ -5,54 +5,20 @@
 
 use std::time::Instant;
 
-use serde::{Deserialize, Serialize};
 use tandem_human::uncertainty::{Estimator, EstimatorConfig};
 use tandem_task::ActionId;
 
 use crate::belief::{Belief, Noticed};
 use crate::controller::{RobotEvent, RobotOutcome};
-use crate::episode::{BeliefSample, Recorder};
 use crate::perception::Percepts;
 use crate::plan::{plan, Busy, Decision, PlanView, Planner};
-use crate::result::Failures;
+use crate::record::{BeliefSample, Recorder};
+use crate::result::{Dispatched, Failures};
 use crate::seeds::DecisionSeed;
 use crate::setup::Setup;
 use crate::timing::RobotTiming;
 
-/// Why a robot did not start an action.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Refusal {
-    /// It cannot plan the motion (a waypoint out of reach).
-    Unplannable,
-    /// Its path would come closer than the arms' clearance to the path of arm `by` (what
-    /// that arm has still to do, or where it stands if `idle`).
-    PathConflict {
-        by: usize,
-        idle: bool,
-        clearance_m: f64,
-    },
-}
-
-/// What the decision side asks of the robots: their own motion planner and executor.
-pub trait RobotIo {
-    /// The planned length at full speed of action `a` for robot `r` from where it stands (or
-    /// where its present motion ends), the objects where `seen` puts them; `None`: it cannot
-    /// plan it.
-    fn planned(&mut self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Option<f64>;
-    /// Starts robot `r` on `a`: its motion's planned length, or why it did not start.
-    fn dispatch(&mut self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Result<f64, Refusal>;
-}
-
-/// A robot sent to an action: a decision of the episode.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Dispatched {
-    pub t: f64,
-    pub robot: usize,
-    pub action: ActionId,
-    /// The safety forecast's factor on its planned motion ([`crate::forecast`]).
-    pub safety_factor: f64,
-}
+use crate::robot_io::{Refusal, RobotIo};
 
 /// How often the belief's prediction of the human is logged, seconds.
 const PREDICTION_PERIOD_S: f64 = 0.25;

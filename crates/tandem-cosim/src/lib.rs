@@ -46,8 +46,10 @@ pub mod forecast;
 mod monitor;
 mod perception;
 mod plan;
+mod record;
 pub mod replay;
 mod result;
+mod robot_io;
 mod safety;
 mod seeds;
 mod setup;
@@ -57,19 +59,19 @@ mod truth;
 pub use belief::{Belief, Noticed};
 pub use contact::{MOVING_MPS, STILL_MPS};
 pub use controller::{RobotEvent, RobotOutcome};
-pub use decide::{Decider, Dispatched, Refusal, RobotIo};
-pub use episode::{
-    run_episode, run_logged, run_recorded, BeliefSample, EpisodeConfig, NoRecorder, Recorder, Tee,
-};
+pub use decide::Decider;
+pub use episode::{run_episode, run_logged, run_recorded, EpisodeConfig};
 pub use monitor::{RobotState, SafetyDecision, StopCause, CLAMP_HEIGHT_M};
 pub use perception::{
     BodyFrame, ExecutorStatus, HandSample, ObjectSighting, Percepts, RobotReading, SensorConfig,
 };
 pub use plan::{Busy, PlanEvent, PlanView, Planner, RobotNext, RobotStart};
+pub use record::{BeliefSample, NoRecorder, Recorder, Tee};
 pub use result::{
-    ActionRecord, EpisodeResult, Failures, HumanInterval, Prediction, RegionReport, SafetyReport,
-    Stall, Unfinished,
+    ActionRecord, Dispatched, EpisodeResult, Failures, HumanInterval, Prediction, RegionReport,
+    SafetyReport, Stall, Unfinished,
 };
+pub use robot_io::{Refusal, RobotIo};
 pub use safety::{robot_effective_mass, ContactKind, RegionLimits, SafetyMode, SafetySpec};
 pub use seeds::DecisionSeed;
 pub use setup::{ArmFigures, CosimError, Layout, Setup};

@@ -36,11 +36,13 @@ use tandem_sim::world::{Vector3, World};
 use tandem_task::ActionId;
 
 use crate::controller::{RobotEvent, RobotOutcome};
-use crate::decide::{Decider, Dispatched, Refusal, RobotIo};
-use crate::episode::NoRecorder;
+use crate::decide::Decider;
 use crate::perception::RobotReading;
 use crate::perception::{BodyFrame, ExecutorStatus, HandSample, ObjectSighting, Percepts};
 use crate::plan::Planner;
+use crate::record::NoRecorder;
+use crate::result::Dispatched;
+use crate::robot_io::{Refusal, RobotIo};
 use crate::safety::SafetyMode;
 use crate::seeds::DecisionSeed;
 use crate::setup::Setup;
@@ -629,7 +631,7 @@ pub fn replay(setup: &Setup, log: impl BufRead) -> Result<Replayed, ReplayError>
 pub fn replay_recorded(
     setup: &Setup,
     log: impl BufRead,
-    recorder: &mut dyn crate::episode::Recorder,
+    recorder: &mut dyn crate::record::Recorder,
 ) -> Result<Replayed, ReplayError> {
     let names = Names { setup };
     let mut lines = log.lines().enumerate();

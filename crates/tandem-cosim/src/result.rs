@@ -114,6 +114,16 @@ pub struct HumanInterval {
     pub end_s: f64,
 }
 
+/// A robot sent to an action: a decision of the episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dispatched {
+    pub t: f64,
+    pub robot: usize,
+    pub action: ActionId,
+    /// The safety forecast's factor on its planned motion ([`crate::forecast`]).
+    pub safety_factor: f64,
+}
+
 /// One prediction of what remains of the human's current action, scored after the fact.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Prediction {
@@ -176,7 +186,7 @@ pub struct EpisodeResult {
     /// An incomplete episode: every action not done, and why.
     pub unfinished: Vec<Unfinished>,
     /// The decision side's decisions: every robot it sent to an action, in order.
-    pub dispatched: Vec<crate::decide::Dispatched>,
+    pub dispatched: Vec<Dispatched>,
 }
 
 /// An action the episode did not get done.

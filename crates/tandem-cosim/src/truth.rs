@@ -24,11 +24,11 @@ use tandem_task::{ActionId, ActionState, Agent, Progress};
 
 use crate::contact::{SafetyTally, Slot, Touching};
 use crate::controller::RobotCommand;
-use crate::decide::Refusal;
 use crate::monitor::{RobotSelf, SafetyDecision};
 use crate::perception::{Percepts, RobotTruth, SensorConfig, SensorSeeds, Sensors};
 use crate::plan::PlanView;
 use crate::result::{ActionRecord, HumanInterval, Stall, Unfinished};
+use crate::robot_io::Refusal;
 use crate::safety::robot_effective_mass;
 use crate::seeds::Streams;
 use crate::setup::{CosimError, Setup};
