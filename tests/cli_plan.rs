@@ -3,6 +3,7 @@
 mod common;
 
 use std::io::Write;
+use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 
 use common::json_of;
@@ -279,25 +280,45 @@ fn a_schedule_sees_past_the_horizon() {
     assert!((start("hood") - 4.0).abs() < 1e-9, "{v}");
 }
 
-/// An arm set down two metres from the desk cannot reach any object: `tandem task` says so,
-/// as out of reach rather than as a search that failed.
-#[test]
-fn the_task_command_says_why_a_robot_cannot_do_an_action() {
+/// A copy of scene `file` with `from` replaced by `to`, its paths made absolute, in a fresh
+/// folder named after `tag` (the caller removes it); the folder and the scene.
+fn altered_scene(file: &str, from: &str, to: &str, tag: &str) -> (PathBuf, PathBuf) {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(root.join("scenes/desktop_assembly.toml")).unwrap();
-    let far = text
-        .replacen("base = [0.0, 0.42, 0.0]", "base = [0.0, 2.42, 0.0]", 1)
+    let text = std::fs::read_to_string(root.join(file)).unwrap();
+    let altered = text
+        .replacen(from, to, 1)
         .replacen("\"../robots/", &format!("\"{}/robots/", root.display()), 1)
         .replacen(
             "\"desktop_demonstrations.csv\"",
             &format!("\"{}/scenes/desktop_demonstrations.csv\"", root.display()),
             1,
         );
-    assert_ne!(far, text);
-    let dir = std::env::temp_dir().join(format!("tandem-far-{}", std::process::id()));
+    assert_ne!(altered, text, "{from} not in {file}");
+    let dir = std::env::temp_dir().join(format!("tandem-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let scene = dir.join("far.toml");
-    std::fs::write(&scene, far).unwrap();
+    let scene = dir.join(format!("{tag}.toml"));
+    std::fs::write(&scene, altered).unwrap();
+    (dir, scene)
+}
+
+/// The line of `tandem task`'s output that describes `action`.
+fn task_line<'a>(stdout: &'a str, action: &str) -> &'a str {
+    stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with(&format!("{action} ")))
+        .unwrap()
+}
+
+/// An arm set down two metres from the desk cannot reach any object: `tandem task` says so,
+/// as out of reach rather than as a search that failed.
+#[test]
+fn the_task_command_says_why_a_robot_cannot_do_an_action() {
+    let (dir, scene) = altered_scene(
+        "scenes/desktop_assembly.toml",
+        "base = [0.0, 0.42, 0.0]",
+        "base = [0.0, 2.42, 0.0]",
+        "far",
+    );
     let out = tandem(&["task", scene.to_str().unwrap()], "");
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
@@ -305,10 +326,7 @@ fn the_task_command_says_why_a_robot_cannot_do_an_action() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let fan = stdout
-        .lines()
-        .find(|l| l.trim_start().starts_with("fan "))
-        .unwrap();
+    let fan = task_line(&stdout, "fan");
     assert!(
         fan.contains("robot cannot from its home pose:") && fan.contains("out of reach ("),
         "{fan}"
@@ -322,6 +340,7 @@ fn the_task_command_says_why_a_robot_cannot_do_an_action() {
 /// down, and `tandem task` says the search found nothing within reach (not "out of reach").
 #[test]
 fn the_seven_joint_arms_plan_every_robot_action_of_the_desk() {
+    const ROBOT_ACTIONS: [&str; 4] = ["fan", "memory", "tape", "label"];
     for scene in ["scenes/desktop_panda.toml", "scenes/desktop_iiwa.toml"] {
         let out = tandem(&["task", scene], "");
         assert!(
@@ -330,39 +349,24 @@ fn the_seven_joint_arms_plan_every_robot_action_of_the_desk() {
             String::from_utf8_lossy(&out.stderr)
         );
         let stdout = String::from_utf8_lossy(&out.stdout);
-        for action in ["fan ", "memory ", "tape ", "label "] {
-            let line = stdout
-                .lines()
-                .find(|l| l.trim_start().starts_with(action))
-                .unwrap();
+        for action in ROBOT_ACTIONS {
+            let line = task_line(&stdout, action);
             assert!(
                 line.contains(", robot ") && !line.contains("cannot"),
                 "{scene}: {line}"
             );
         }
     }
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(root.join("scenes/desktop_iiwa.toml")).unwrap();
-    let near = text
-        .replacen("base = [0.0, 0.58, 0.0]", "base = [0.0, 0.42, 0.0]", 1)
-        .replacen("\"../robots/", &format!("\"{}/robots/", root.display()), 1)
-        .replacen(
-            "\"desktop_demonstrations.csv\"",
-            &format!("\"{}/scenes/desktop_demonstrations.csv\"", root.display()),
-            1,
-        );
-    assert_ne!(near, text);
-    let dir = std::env::temp_dir().join(format!("tandem-iiwa-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let scene = dir.join("near.toml");
-    std::fs::write(&scene, near).unwrap();
+    let (dir, scene) = altered_scene(
+        "scenes/desktop_iiwa.toml",
+        "base = [0.0, 0.58, 0.0]",
+        "base = [0.0, 0.42, 0.0]",
+        "iiwa-near",
+    );
     let out = tandem(&["task", scene.to_str().unwrap()], "");
     let stdout = String::from_utf8_lossy(&out.stdout);
-    for action in ["fan ", "memory ", "tape ", "label "] {
-        let line = stdout
-            .lines()
-            .find(|l| l.trim_start().starts_with(action))
-            .unwrap();
+    for action in ROBOT_ACTIONS {
+        let line = task_line(&stdout, action);
         assert!(
             line.contains("robot cannot from its home pose:")
                 && line.contains("not found within reach"),

@@ -627,6 +627,8 @@ impl Arm {
                 why: Why::OutOfReach(OutOfReach { distance, reach }),
             });
         }
+        // The chain is the same for every start.
+        let chain = self.chain(mb);
         let mut seeds = vec![seed.to_vec()];
         if self.home.len() == seed.len() {
             // The headings nearest the target first.
@@ -651,7 +653,7 @@ impl Arm {
             if i >= 2 && nearest.is_some() {
                 break;
             }
-            match self.solve_ik_from(bodies, mb, target, s) {
+            match self.search_from(bodies, mb, chain.as_ref(), target, s) {
                 Ok(mut q) => {
                     self.wrap_toward(&mut q, seed);
                     if i == 0 && largest_change(&q, seed) <= NEAR_SEED {
@@ -678,7 +680,7 @@ impl Arm {
         );
         for _ in 0..RANDOM_RESTARTS {
             let start = self.random_configuration(&mut rng, seed);
-            match self.solve_ik_from(bodies, mb, target, &start) {
+            match self.search_from(bodies, mb, chain.as_ref(), target, &start) {
                 Ok(mut q) => {
                     self.wrap_toward(&mut q, seed);
                     return Ok(q);
@@ -819,6 +821,18 @@ impl Arm {
         target: Vector,
         seed: &[f32],
     ) -> Result<Vec<f32>, Unreachable> {
+        self.search_from(bodies, mb, self.chain(mb).as_ref(), target, seed)
+    }
+
+    /// [`Arm::solve_ik_from`] on a chain already built (one per [`Arm::solve_ik`]).
+    fn search_from(
+        &self,
+        bodies: &RigidBodySet,
+        mb: &MultibodyJointSet,
+        chain: Option<&crate::ik::Chain>,
+        target: Vector,
+        seed: &[f32],
+    ) -> Result<Vec<f32>, Unreachable> {
         // A seed within the limits that already reaches the target is the answer as it is.
         let miss = match self.miss(bodies, mb, target, seed) {
             None if self.within_limits(seed) => return Ok(seed.to_vec()),
@@ -829,7 +843,7 @@ impl Arm {
             },
             Some(miss) => miss,
         };
-        let Some(chain) = self.chain(mb) else {
+        let Some(chain) = chain else {
             return Err(miss);
         };
         let q = chain.search(target, seed).q;

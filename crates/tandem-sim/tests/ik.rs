@@ -115,9 +115,8 @@ fn every_arm_reaches_what_it_can_reach_within_its_limits() {
                     j.upper
                 );
             }
-            for j in &arm.joints {
+            for (k, j) in arm.joints.iter().enumerate() {
                 if let Some((leader, m, o)) = j.mimic {
-                    let k = arm.joints.iter().position(|x| x.name == j.name).unwrap();
                     assert!(
                         (q[k] - (q[leader] * m + o)).abs() < 1e-5,
                         "{name}: {}",
