@@ -19,8 +19,12 @@ struct Action<'a> {
     agent: String,
     start_s: f64,
     end_s: f64,
-    /// The duration the planner was given (robot actions; null for the human's).
+    /// The duration the planner was given (robot actions; null for the human's), and the
+    /// half-width of the interval the robust planner guarded against (its top is
+    /// `estimated_s`; 0 for the other planners).
     estimated_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    half_width_s: Option<f64>,
     /// The robot's planned motion at full speed and its largest joint tracking error.
     #[serde(skip_serializing_if = "Option::is_none")]
     planned_s: Option<f64>,
@@ -389,6 +393,7 @@ fn output<'a>(r: &'a EpisodeResult, setup: &'a Setup, timing: bool) -> Output<'a
                 start_s: a.start_s,
                 end_s: a.end_s,
                 estimated_s: a.estimated_s,
+                half_width_s: a.half_width_s,
                 planned_s: a.planned_s,
                 tracking_error_rad: a.tracking_error_rad,
             })

@@ -134,6 +134,11 @@ pub struct Calibration {
     /// half-width, seconds.
     pub within_3_sigma: f64,
     pub mean_half_width_s: f64,
+    /// The same of the robots' placed actions: how many, the fraction whose execution fell
+    /// within the interval the planner guarded against, and its mean half-width, seconds.
+    pub robot_actions: usize,
+    pub robot_within: f64,
+    pub robot_mean_half_width_s: f64,
     /// Fraction made while the belief named the human's action correctly.
     pub recognised: f64,
 }
@@ -264,6 +269,9 @@ fn calibration(rows: &[Row], worker: &str) -> Calibration {
     let count: usize = robust.iter().map(|r| r.predictions).sum();
     let n = count.max(1) as f64;
     let mean = |f: fn(&Row) -> f64| robust.iter().map(|r| f(r)).sum::<f64>() / n;
+    let robot_actions: usize = robust.iter().map(|r| r.robot_estimates).sum();
+    let robot_n = robot_actions.max(1) as f64;
+    let robot_mean = |f: fn(&Row) -> f64| robust.iter().map(|r| f(r)).sum::<f64>() / robot_n;
     Calibration {
         worker: worker.into(),
         predictions: count,
@@ -271,6 +279,9 @@ fn calibration(rows: &[Row], worker: &str) -> Calibration {
         mean_error_s: mean(|r| r.error_sum_s),
         within_3_sigma: mean(|r| r.within_3_sigma as f64),
         mean_half_width_s: mean(|r| r.half_width_sum_s),
+        robot_actions,
+        robot_within: robot_mean(|r| r.robot_within as f64),
+        robot_mean_half_width_s: robot_mean(|r| r.robot_half_width_sum_s),
         recognised: mean(|r| r.recognised as f64),
     }
 }
@@ -465,6 +476,16 @@ pub fn print_table(summary: &Summary, seeds: u64) {
             100.0 * c.within_3_sigma,
             c.mean_half_width_s,
             100.0 * c.recognised
+        );
+    }
+    println!("Prediction of the robots' durations (robust planner's episodes):");
+    for c in calib {
+        println!(
+            "  {:<10} {:>5} actions  duration within the planner's interval {:>5.1}% (mean half-width {:.2} s)",
+            c.worker,
+            c.robot_actions,
+            100.0 * c.robot_within,
+            c.robot_mean_half_width_s
         );
     }
 }

@@ -1,10 +1,15 @@
-//! Calibrating the robust planner's intervals from the belief's own record (split conformal
-//! prediction, online): four times a second the belief predicts what remains of the human's
-//! current action; when it then sees the action finished, each of those predictions gets a
-//! score, its error in units of its spread, `|seen end − t − t̄| / (σ + FLOOR_S)`. The interval
-//! the planner guards against is `t̄ ± q·(σ + FLOOR_S)` with `q` the scores' conformal
-//! `1 − ALPHA` quantile. Everything here is observed: the predictions are the belief's, the
-//! ends are when the belief saw the person free again (the part set down, the hand back up).
+//! Calibrating the robust planner's intervals from the decision side's own record (split
+//! conformal prediction, online), for the person and for each robot.
+//!
+//! The person: four times a second the belief predicts what remains of the human's current
+//! action; when it then sees the action finished, each of those predictions gets a score, its
+//! error in units of its spread, `|seen end − t − t̄| / (σ + FLOOR_S)`. A robot: when its own
+//! controller reports an action placed, the duration the plan gave it is scored the same way
+//! against the duration the robot measured ([`crate::timing`]). The interval the planner guards
+//! against is `t̄ ± q·(σ + FLOOR_S)` with `q` the scores' conformal `1 − ALPHA` quantile.
+//! Everything here is observed: the predictions are the decision side's, the ends are when the
+//! belief saw the person free again (the part set down, the hand back up) or the robot's own
+//! report.
 
 use tandem_task::ActionId;
 
@@ -14,44 +19,34 @@ pub const ALPHA: f64 = 0.05;
 pub const PRIOR: f64 = 3.0;
 /// The spread no prediction is sharper than, seconds: the belief sees a set-down only when the
 /// camera has confirmed it over three of its frames at 30 Hz, so an action's end is known to
-/// about a tenth of a second, however sure the model is.
+/// about a tenth of a second, however sure the model is. A robot knows its own end better; the
+/// same floor keeps a duration its model is sure of calibratable, on the same scale.
 pub const FLOOR_S: f64 = 0.1;
 
-/// The record the calibration learns from.
+/// Scores of past predictions and the multiplier they give the next interval.
 #[derive(Debug, Clone, Default)]
-pub struct Calibrator {
-    /// Predictions of actions not yet seen finished: action, time, t̄, σ.
-    open: Vec<(ActionId, f64, f64, f64)>,
-    /// The scores of the predictions whose action the belief saw finished, kept sorted (the
-    /// planner asks for their quantile at every plan).
+pub struct Conformal {
+    /// Kept sorted: the planner asks for their quantile at every plan.
     scores: Vec<f64>,
 }
 
-impl Calibrator {
-    /// The belief predicted at `t` that `remaining_s` (spread `sigma_s`) remains of `action`.
-    pub fn predicted(&mut self, action: ActionId, t: f64, remaining_s: f64, sigma_s: f64) {
-        self.open.push((action, t, remaining_s, sigma_s));
+impl Conformal {
+    /// A prediction `predicted_s` of spread `sigma_s` turned out to be `seen_s`: its error
+    /// in units of its spread (plus the floor). The interval is `predicted ± q·(σ + floor)`.
+    pub fn score_scaled(&mut self, predicted_s: f64, sigma_s: f64, seen_s: f64) {
+        self.push((seen_s - predicted_s).abs() / (sigma_s + FLOOR_S));
     }
 
-    /// The belief saw `action` finished at `t`: its predictions are scored.
-    pub fn finished(&mut self, action: ActionId, t: f64) {
-        if !t.is_finite() {
-            self.forget(action);
-            return;
-        }
-        for (a, at, remaining, sigma) in &self.open {
-            if *a == action {
-                let error = (t - at - remaining).abs();
-                self.scores.push(error / (sigma + FLOOR_S));
-            }
-        }
-        self.scores.sort_by(f64::total_cmp);
-        self.forget(action);
+    /// A prediction `predicted_s` whose model already spans `± spread_s` turned out to be
+    /// `seen_s`: its error beyond that span, in units of the floor. The interval is
+    /// `predicted ± (spread + q·floor)`.
+    pub fn score_beyond(&mut self, predicted_s: f64, spread_s: f64, seen_s: f64) {
+        self.push(((seen_s - predicted_s).abs() - spread_s) / FLOOR_S);
     }
 
-    /// The action was left unfinished (or was another): its predictions cannot be scored.
-    pub fn forget(&mut self, action: ActionId) {
-        self.open.retain(|(a, ..)| *a != action);
+    fn push(&mut self, score: f64) {
+        let at = self.scores.partition_point(|s| *s < score);
+        self.scores.insert(at, score);
     }
 
     /// The multiplier q: the conformal quantile of the scores (the ⌈(n + 1)(1 − α)⌉-th
@@ -70,6 +65,58 @@ impl Calibrator {
         self.multiplier() * (sigma_s + FLOOR_S)
     }
 
+    /// What the interval adds to a model's own span (`score_beyond`): q·floor, seconds; below
+    /// 0 when the errors stayed inside the spans.
+    pub fn margin_s(&self) -> f64 {
+        self.multiplier() * FLOOR_S
+    }
+
+    /// How many predictions have been scored.
+    #[cfg(test)]
+    pub fn len(&self) -> usize {
+        self.scores.len()
+    }
+}
+
+/// The person's record: the belief's predictions of the current action, scored when it sees
+/// the action end.
+#[derive(Debug, Clone, Default)]
+pub struct Calibrator {
+    /// Predictions of actions not yet seen finished: action, time, t̄, σ.
+    open: Vec<(ActionId, f64, f64, f64)>,
+    scores: Conformal,
+}
+
+impl Calibrator {
+    /// The belief predicted at `t` that `remaining_s` (spread `sigma_s`) remains of `action`.
+    pub fn predicted(&mut self, action: ActionId, t: f64, remaining_s: f64, sigma_s: f64) {
+        self.open.push((action, t, remaining_s, sigma_s));
+    }
+
+    /// The belief saw `action` finished at `t`: its predictions are scored.
+    pub fn finished(&mut self, action: ActionId, t: f64) {
+        if !t.is_finite() {
+            self.forget(action);
+            return;
+        }
+        for (a, at, remaining, sigma) in &self.open {
+            if *a == action {
+                self.scores.score_scaled(at + remaining, *sigma, t);
+            }
+        }
+        self.forget(action);
+    }
+
+    /// The action was left unfinished (or was another): its predictions cannot be scored.
+    pub fn forget(&mut self, action: ActionId) {
+        self.open.retain(|(a, ..)| *a != action);
+    }
+
+    /// The half-width of the interval around a prediction of spread `sigma_s`, seconds.
+    pub fn half_width(&self, sigma_s: f64) -> f64 {
+        self.scores.half_width(sigma_s)
+    }
+
     /// How many predictions have been scored.
     #[cfg(test)]
     pub fn scored(&self) -> usize {
@@ -86,7 +133,7 @@ mod tests {
     #[test]
     fn the_interval_grows_to_cover_the_errors_it_has_seen() {
         let mut c = Calibrator::default();
-        assert_eq!(c.multiplier(), PRIOR);
+        assert_eq!(c.scores.multiplier(), PRIOR);
         let a = ActionId(0);
         for k in 0..8 {
             let t = 0.25 * k as f64;
@@ -121,7 +168,7 @@ mod tests {
             c.predicted(a, 0.0, 1.0, 0.0);
             c.finished(a, 1.0 + error);
         }
-        let q = c.multiplier();
+        let q = c.scores.multiplier();
         assert!(q < 1.0 && q > 0.5, "{q}");
     }
 }

@@ -16,7 +16,7 @@ use crate::record::{BeliefSample, Recorder};
 use crate::result::{Dispatched, Failures};
 use crate::seeds::DecisionSeed;
 use crate::setup::Setup;
-use crate::timing::RobotTiming;
+use crate::timing::{RobotDuration, RobotTiming};
 
 use crate::robot_io::{Refusal, RobotIo};
 
@@ -38,8 +38,8 @@ pub(crate) struct Log {
     pub predictions: Vec<(f64, ActionId, f64, f64, f64)>,
     /// Per robot: the action under way, the duration the planner gave it, and when it
     /// started; then the estimate of every robot action that was placed, by robot.
-    pub robot_estimate: Vec<Option<(ActionId, Option<f64>, f64)>>,
-    pub placed_estimates: Vec<(usize, ActionId, Option<f64>)>,
+    pub robot_estimate: Vec<Option<(ActionId, Option<RobotDuration>, f64)>>,
+    pub placed_estimates: Vec<(usize, ActionId, Option<RobotDuration>)>,
     /// Robot starts held back because their paths would meet another arm's; and whether to
     /// plan again at the next step (one was).
     pub path_waits: usize,
@@ -161,12 +161,12 @@ impl<'a> Decider<'a> {
             let seen = self.belief.objects_seen().to_vec();
             let busy = self.busy_robots(t);
             let timing = &mut self.timing;
-            let mut duration = |r: usize, a| timing[r].duration(a, || io.planned(r, a, &seen));
+            let mut estimate = |r: usize, a| timing[r].estimate(a, || io.planned(r, a, &seen));
             let decision = plan(
                 self.planner,
                 self.setup,
                 &mut self.belief,
-                &mut duration,
+                &mut estimate,
                 &busy,
                 t,
             );
@@ -190,7 +190,7 @@ impl<'a> Decider<'a> {
             .map(|e| {
                 e.map(|(action, estimate, start)| Busy {
                     action,
-                    remaining_s: (estimate.unwrap_or(0.0) - (t - start)).max(0.0),
+                    remaining_s: (estimate.map_or(0.0, |d| d.guarded_s()) - (t - start)).max(0.0),
                 })
             })
             .collect()
@@ -255,9 +255,10 @@ impl<'a> Decider<'a> {
         };
         if e.outcome == RobotOutcome::Placed {
             log.placed_estimates.push((e.robot, e.action, estimate));
-            // What the forecast of the safety layer did not foresee is the correction's.
+            // What the forecast of the safety layer did not foresee is the correction's;
+            // how far the duration given was off, the calibration's.
             let forecast = e.planned_s * self.safety_factor[e.robot];
-            self.timing[e.robot].learn(forecast, e.duration_s);
+            self.timing[e.robot].learn(forecast, estimate, e.duration_s);
         }
         if e.outcome == RobotOutcome::Dropped {
             log.failures.drops += 1;
@@ -266,7 +267,8 @@ impl<'a> Decider<'a> {
         if e.outcome != RobotOutcome::Placed {
             recorder.log(e.t, &format!("robot {name}: {}", e.outcome.name()));
         }
-        recorder.robot_action(e.t, name, estimate, e.duration_s);
+        let given_s = estimate.map(|d| d.guarded_s());
+        recorder.robot_action(e.t, name, given_s, e.duration_s);
     }
 
     /// Books one thing the belief noticed.
@@ -327,14 +329,14 @@ impl<'a> Decider<'a> {
         recorder.plan(&d.event);
         self.log.view = d.view;
         for next in d.robot_next {
-            let (r, a, estimate_s) = (next.robot, next.action, next.duration_s);
+            let (r, a, estimate) = (next.robot, next.action, next.duration);
             if !self.belief.progress.is_enabled(&setup.tree, a) {
                 continue;
             }
             match io.dispatch(r, a, seen) {
                 Ok(_) => {
                     self.belief.robot_started(r, a);
-                    self.log.robot_estimate[r] = Some((a, estimate_s, t));
+                    self.log.robot_estimate[r] = Some((a, estimate, t));
                     self.safety_factor[r] = next.safety_factor;
                     self.log.dispatched.push(Dispatched {
                         t,

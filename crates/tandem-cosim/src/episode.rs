@@ -245,7 +245,9 @@ fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
         let found = estimates
             .iter()
             .position(|(r, a, _)| *r == robot && setup.tree.action(*a).name == *name);
-        record.estimated_s = found.and_then(|i| estimates.remove(i).2);
+        let given = found.and_then(|i| estimates.remove(i).2);
+        record.estimated_s = given.map(|d| d.guarded_s());
+        record.half_width_s = given.map(|d| d.half_width_s);
     }
     let tree = &setup.tree;
     let placed = tree

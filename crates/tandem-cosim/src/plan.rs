@@ -15,9 +15,11 @@
 //! Adaptive and robust schedule every action still to do (the task's order and conflicts
 //! included, [`tandem_plan::schedule`]); the baseline allocates the horizon, as in the paper.
 //! Comparing adaptive with baseline shows what adapting the means and looking past the
-//! horizon buy together; robust with adaptive, what σ buys on top. All three take the robot's durations from its timing model
-//! (planned motion × learned correction); robust takes them at the top of their interval
-//! (mean + σ: the correction is one factor shared by every action, see [`crate::timing`]).
+//! horizon buy together; robust with adaptive, what σ buys on top. All three take the robot's
+//! durations from its timing model (planned motion × learned correction × the safety
+//! forecast); robust takes them at the top of their interval: the forecast's spread when the
+//! person works at either end of their own intervals, calibrated on the robot's record
+//! ([`crate::timing`]).
 
 use tandem_human::model::{Beta, DEFAULT_TOLERANCE_M};
 use tandem_plan::{
@@ -29,7 +31,7 @@ use tandem_task::{ActionId, ActionState, Agent, Progress, TaskTree};
 use crate::belief::Belief;
 use crate::forecast::Stretch;
 use crate::setup::Setup;
-use crate::timing::RobotDuration;
+use crate::timing::{RobotDuration, RobotEstimate};
 
 /// Which planner assigns the horizon.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -125,9 +127,9 @@ pub struct PlanEvent {
 pub struct RobotStart {
     pub robot: usize,
     pub action: String,
-    /// The σ (3σ half-width) of the duration the plan gave it: the robot timing model's, times
-    /// the safety forecast's factor, seconds.
-    pub sigma_s: f64,
+    /// The half-width of the calibrated interval around its mean duration (0 but for the
+    /// robust planner), seconds.
+    pub half_width_s: f64,
     /// What the safety layer was forecast to make of its motion (a factor on it).
     pub safety_factor: f64,
 }
@@ -145,8 +147,8 @@ pub struct Decision {
 pub struct RobotNext {
     pub robot: usize,
     pub action: ActionId,
-    /// The duration the plan gave it, s.
-    pub duration_s: Option<f64>,
+    /// The duration the plan gave it (mean, spread and half-width), s.
+    pub duration: Option<RobotDuration>,
     /// The safety layer's forecast factor on its motion ([`crate::forecast`]).
     pub safety_factor: f64,
 }
@@ -165,7 +167,7 @@ pub fn plan(
     planner: Planner,
     setup: &Setup,
     belief: &mut Belief,
-    robot_duration: &mut dyn FnMut(usize, ActionId) -> Option<RobotDuration>,
+    robot_estimate: &mut dyn FnMut(usize, ActionId) -> Option<RobotEstimate>,
     busy: &[Option<Busy>],
     t: f64,
 ) -> Option<Decision> {
@@ -238,20 +240,27 @@ pub fn plan(
         .zip(&future)
         .map(|(a, d)| tree.action(*a).capability.human.then_some(d.0))
         .collect();
-    let now = current.zip(current_u).map(|(c, u)| (c.0, u.0));
+    let human_half: Vec<f64> = future.iter().map(|d| d.1).collect();
+    let person = Person {
+        current: current.zip(current_u).map(|(c, u)| (c.0, u.0, u.1)),
+        planned: &planned_ids,
+        human_s: &human_s,
+        half_s: &human_half,
+        tempo,
+    };
     for (k, a) in planned_ids.iter().enumerate() {
-        let beside = timeline_beside(k, now, &planned_ids, &human_s, tempo);
+        let beside = person.timeline_beside(k, Pace::AsExpected);
         let spec = tree.action(*a);
         let mut robot_s = Vec::with_capacity(robots);
-        let mut sigma = Vec::with_capacity(robots);
+        let mut given = Vec::with_capacity(robots);
         let mut factor = Vec::with_capacity(robots);
         for r in 0..robots {
-            let d = if robot_can(r, a) {
-                robot_duration(r, *a)
+            let e = if robot_can(r, a) {
+                robot_estimate(r, *a)
             } else {
                 None
             };
-            if robot_can(r, a) && d.is_none() {
+            if robot_can(r, a) && e.is_none() {
                 belief.robot_cannot_do(r, *a);
             }
             // What the safety layer will make of it beside the person now; an arm it would
@@ -262,15 +271,11 @@ pub fn plan(
                 f => f,
             };
             factor.push(f.unwrap_or(1.0));
-            let d = d.zip(f).map(|(d, f)| RobotDuration {
-                mean_s: d.mean_s * f,
-                sigma_s: d.sigma_s * f,
-            });
-            sigma.push(d.map_or(0.0, |d| d.sigma_s));
-            robot_s.push(d.map(|d| match planner {
-                Planner::Robust => d.mean_s + d.sigma_s,
-                Planner::Baseline | Planner::Adaptive | Planner::Human => d.mean_s,
-            }));
+            let d = e
+                .zip(f)
+                .map(|(e, f)| robot_given(planner, setup, &person, (k, *a), r, e, f));
+            given.push(d);
+            robot_s.push(d.map(|d| d.guarded_s()));
         }
         let human = spec.capability.human.then(|| UncertainDuration {
             mean_s: future[k].0,
@@ -280,7 +285,7 @@ pub fn plan(
             continue;
         }
         offer.ids.push(*a);
-        offer.robot_sigmas.push(sigma);
+        offer.robot_given.push(given);
         offer.factors.push(factor);
         offer.actions.push(PlanAction {
             name: spec.name.clone(),
@@ -319,7 +324,7 @@ pub fn plan(
             Some(RobotNext {
                 robot: r,
                 action: offer.ids[i],
-                duration_s: offer.actions[i].robot_s[r],
+                duration: offer.robot_given[i][r],
                 safety_factor: offer.factors[i][r],
             })
         })
@@ -341,7 +346,11 @@ pub fn plan(
                 PlanAgent::Human => a.human.map_or((0.0, 0.0), |h| (h.mean_s, h.sigma_s)),
                 PlanAgent::Robot(r) => (
                     a.robot_s.get(r).copied().flatten().unwrap_or(0.0),
-                    offer.robot_sigmas[i].get(r).copied().unwrap_or(0.0),
+                    offer.robot_given[i]
+                        .get(r)
+                        .copied()
+                        .flatten()
+                        .map_or(0.0, |d| d.half_width_s),
                 ),
             }
         })
@@ -351,7 +360,6 @@ pub fn plan(
         .iter()
         .filter_map(|a| a.human.map(|h| h.sigma_s))
         .collect();
-    let index = |a: ActionId| offer.ids.iter().position(|b| *b == a).unwrap_or(0);
     let event = PlanEvent {
         t,
         assignment: view
@@ -373,7 +381,7 @@ pub fn plan(
             .map(|n| RobotStart {
                 robot: n.robot,
                 action: tree.action(n.action).name.clone(),
-                sigma_s: offer.robot_sigmas[index(n.action)][n.robot],
+                half_width_s: n.duration.map_or(0.0, |d| d.half_width_s),
                 safety_factor: n.safety_factor,
             })
             .collect(),
@@ -386,12 +394,12 @@ pub fn plan(
 }
 
 /// The actions a plan offers its agents: each with the human's duration and σ and every
-/// robot's (with its σ and the safety forecast's factor).
+/// robot's (as given: mean, spread and half-width; and the safety forecast's factor).
 #[derive(Default)]
 struct Offer {
     ids: Vec<ActionId>,
     actions: Vec<PlanAction>,
-    robot_sigmas: Vec<Vec<f64>>,
+    robot_given: Vec<Vec<Option<RobotDuration>>>,
     factors: Vec<Vec<f64>>,
 }
 
@@ -559,32 +567,90 @@ fn person_tempo(planner: Planner, belief: &Belief) -> f64 {
     }
 }
 
-/// The person's timeline beside robot action `k` of the horizon as the planner sees it: the
-/// rest of the current action, then every other action of the horizon the person can do, in
-/// order (see [`crate::forecast`]).
-fn timeline_beside(
-    k: usize,
-    current: Option<(ActionId, f64)>,
-    horizon: &[ActionId],
-    human_s: &[Option<f64>],
-    tempo: f64,
-) -> Vec<Stretch> {
-    let stretch = |action: ActionId, seconds: f64| Stretch {
-        action: Some(action),
-        tempo,
-        seconds,
-    };
-    let others = horizon
+/// Robot `r`'s duration for planned action `k` (`a`) as the plan gives it, from its timing
+/// model's estimate `e` and the safety forecast's factor `f` beside the person: the mean, and
+/// for the robust planner the interval — what the forecast makes of the person working at
+/// either end of their intervals (the spread), plus the robot's calibrated margin.
+fn robot_given(
+    planner: Planner,
+    setup: &Setup,
+    person: &Person,
+    (k, a): (usize, ActionId),
+    r: usize,
+    e: RobotEstimate,
+    f: f64,
+) -> RobotDuration {
+    let mean_s = e.motion_s * f;
+    if planner != Planner::Robust {
+        return RobotDuration {
+            mean_s,
+            sigma_s: 0.0,
+            half_width_s: 0.0,
+        };
+    }
+    let spread = [Pace::Faster, Pace::Slower]
         .iter()
-        .zip(human_s)
-        .enumerate()
-        .filter(|(i, _)| *i != k)
-        .filter_map(|(_, (a, d))| d.map(|d| stretch(*a, d)));
-    current
-        .map(|(a, remaining_s)| stretch(a, remaining_s))
-        .into_iter()
-        .chain(others)
-        .collect()
+        .filter_map(|p| setup.forecast.factor(r, a, &person.timeline_beside(k, *p)))
+        .map(|g| (g - f).abs())
+        .fold(0.0, f64::max);
+    let sigma_s = e.motion_s * spread;
+    RobotDuration {
+        mean_s,
+        sigma_s,
+        half_width_s: (sigma_s + e.margin_s).max(0.0),
+    }
+}
+
+/// The person as a plan sees them beside the robots: the current action (its id, t̄_0 and
+/// half-width), every other planned action with the human's duration and half-width, and the
+/// tempo.
+struct Person<'p> {
+    current: Option<(ActionId, f64, f64)>,
+    planned: &'p [ActionId],
+    human_s: &'p [Option<f64>],
+    half_s: &'p [f64],
+    tempo: f64,
+}
+
+/// Where in their intervals the person works.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Pace {
+    AsExpected,
+    /// Every action at the bottom of its interval.
+    Faster,
+    /// Every action at the top.
+    Slower,
+}
+
+impl Person<'_> {
+    /// The timeline beside planned action `k` at `pace`: the rest of the current action, then
+    /// every other planned action the person can do, in order (see [`crate::forecast`]). Away
+    /// from the expected pace each stretch lasts its duration ∓ its half-width, and the tempo
+    /// scales with it.
+    fn timeline_beside(&self, k: usize, pace: Pace) -> Vec<Stretch> {
+        let sign = match pace {
+            Pace::AsExpected => 0.0,
+            Pace::Faster => -1.0,
+            Pace::Slower => 1.0,
+        };
+        let stretch = |action: ActionId, seconds: f64, half_s: f64| {
+            let paced = (seconds + sign * half_s).max(0.0);
+            let scale = if seconds > 0.0 { paced / seconds } else { 1.0 };
+            Stretch {
+                action: Some(action),
+                tempo: self.tempo * scale,
+                seconds: paced,
+            }
+        };
+        let others = (0..self.planned.len())
+            .filter(|i| *i != k)
+            .filter_map(|i| self.human_s[i].map(|d| stretch(self.planned[i], d, self.half_s[i])));
+        self.current
+            .map(|(a, remaining_s, half_s)| stretch(a, remaining_s, half_s))
+            .into_iter()
+            .chain(others)
+            .collect()
+    }
 }
 
 fn task_agent(a: PlanAgent) -> Agent {
@@ -607,10 +673,10 @@ mod tests {
     }
 
     /// Every robot takes 3 s for every action it can do.
-    fn three_seconds(_: usize, _: ActionId) -> Option<RobotDuration> {
-        Some(RobotDuration {
-            mean_s: 3.0,
-            sigma_s: 0.0,
+    fn three_seconds(_: usize, _: ActionId) -> Option<RobotEstimate> {
+        Some(RobotEstimate {
+            motion_s: 3.0,
+            margin_s: 0.0,
         })
     }
 
@@ -668,6 +734,44 @@ mod tests {
     /// The robust planner guards against the calibrated interval: once the belief has seen
     /// an error twenty times the spread (plus its floor), every human duration of the horizon
     /// carries an interval that wide; the adaptive planner carries none.
+    #[test]
+    fn the_robots_interval_follows_the_persons() {
+        let setup = crate::setup::scene("desktop_assembly.toml");
+        let id = |name: &str| setup.tree.find(name).unwrap();
+        let planned = [id("fan"), id("memory"), id("tape"), id("label")];
+        let human_s = [Some(1.7); 4];
+        let label = (3, id("label"));
+        let e = RobotEstimate {
+            motion_s: 3.3,
+            margin_s: 0.3,
+        };
+        let given = |planner: Planner, half_s: f64| {
+            let halves = [half_s; 4];
+            let person = Person {
+                current: None,
+                planned: &planned,
+                human_s: &human_s,
+                half_s: &halves,
+                tempo: 1.0,
+            };
+            let beside = person.timeline_beside(3, Pace::AsExpected);
+            let f = setup.forecast.factor(0, label.1, &beside).unwrap();
+            (f, robot_given(planner, &setup, &person, label, 0, e, f))
+        };
+        // The person working beside slows the arm (PFL), so their pace moves its duration.
+        let (f, sure) = given(Planner::Robust, 0.0);
+        assert!(f > 1.2, "{f}");
+        assert_eq!(sure.sigma_s, 0.0);
+        assert!((sure.half_width_s - 0.3).abs() < 1e-12, "{sure:?}");
+        let (_, unsure) = given(Planner::Robust, 0.5);
+        assert!(unsure.sigma_s > 0.1, "{unsure:?}");
+        assert!((unsure.half_width_s - unsure.sigma_s - 0.3).abs() < 1e-12);
+        assert!((unsure.guarded_s() - 3.3 * f - unsure.half_width_s).abs() < 1e-9);
+        // The other planners trust the mean.
+        let (_, adaptive) = given(Planner::Adaptive, 0.5);
+        assert_eq!((adaptive.mean_s, adaptive.half_width_s), (3.3 * f, 0.0));
+    }
+
     #[test]
     fn the_robust_planner_reads_the_calibration() {
         let setup = two_arms();

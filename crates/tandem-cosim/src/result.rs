@@ -11,12 +11,27 @@ pub struct ActionRecord {
     pub start_s: f64,
     pub end_s: f64,
     /// For a robot action, the duration the planner was given for it (its timing model's
-    /// estimate); the execution is `end_s − start_s`.
+    /// estimate; the robust planner's, the top of its interval); the execution is
+    /// `end_s − start_s`.
     pub estimated_s: Option<f64>,
+    /// For a robot action, the half-width of the interval the planner guarded against (0 but
+    /// for the robust planner): it expected `estimated_s − half_width_s` give or take this.
+    pub half_width_s: Option<f64>,
     /// For a robot action, its motion's planned length at full speed, and the largest joint
     /// tracking error while it moved (rad).
     pub planned_s: Option<f64>,
     pub tracking_error_rad: Option<f64>,
+}
+
+impl ActionRecord {
+    /// For a robot action with an estimate: whether its execution fell within the interval the
+    /// planner guarded against.
+    pub fn within_interval(&self) -> Option<bool> {
+        let top = self.estimated_s?;
+        let half = self.half_width_s.unwrap_or(0.0);
+        let executed = self.end_s - self.start_s;
+        Some((executed - (top - half)).abs() <= half)
+    }
 }
 
 /// The safety figures of an episode (what really happened between the body and the arms).

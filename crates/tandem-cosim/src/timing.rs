@@ -1,55 +1,70 @@
 //! The robot's timing model: how long each action would take it from its present state, and
 //! how sure it is.
 //!
-//! The estimate is the planned motion (IK to the waypoints and the time law, from the arm as
-//! it stands and the objects where the camera last saw them — no physics is stepped) times a
-//! correction learned online from the robot's own executed actions: the ratio r = executed /
-//! planned, which takes in what the plan leaves out (settling, tracking, slow-downs and stops
-//! for the hand). Its prior is r = 1 with a spread of 0.1, worth two actions; the predictive
-//! spread of the next ratio is s √(1 + 1/n) with n the actions seen (prior included), and σ
-//! (the planner's 3σ half-width) is 3 s √(1 + 1/n) × planned.
+//! The estimate is the planned motion (IK and the time law, from the arm as it stands and the
+//! objects where the camera last saw them — no physics is stepped) times a correction learned
+//! online from the robot's own executed actions: the ratio r = executed / forecast (the planned
+//! motion times the safety forecast's factor), which takes in what the plan and the forecast
+//! leave out (settling, tracking, slow-downs the forecast did not see). Its prior is r = 1,
+//! worth two actions.
 //!
-//! The correction is one factor for every action, so its error is shared: the worst case of
-//! a shared error is every action at the top of its interval together. The robust planner
-//! therefore takes the robot's durations at mean + σ — a box on the robot's side, beside the
+//! How sure: the plan gives an action a spread, what the safety forecast makes of the person
+//! working at either end of their own calibrated intervals ([`crate::plan`]), and the robust
+//! planner guards against mean ± (spread + margin). The margin is calibrated on the robot's
+//! own record like the person's intervals ([`crate::calibrate`]): each placed action's
+//! duration as the robot measured it, its error beyond the spread it was given. The record is
+//! the robot's, one margin for all its actions, so the robust planner takes every robot
+//! duration at the top of its interval together — a box on the robot's side, beside the
 //! budget set on the human's independent deviations.
 
 use std::collections::HashMap;
 
 use tandem_task::ActionId;
 
-/// A robot duration and the half-width of its uncertainty interval (3σ), seconds.
+use crate::calibrate::Conformal;
+
+/// What the robot's timing says of an action before the plan sets it beside the person: its
+/// planned motion with the learned correction, and the margin its calibration adds to the
+/// spread the plan gives it ([`Conformal::margin_s`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotEstimate {
+    pub motion_s: f64,
+    pub margin_s: f64,
+}
+
+/// A robot duration as a plan gives it: the mean, its spread σ and the half-width of the
+/// calibrated interval around the mean (0 for the planners that trust the mean), seconds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotDuration {
     pub mean_s: f64,
     pub sigma_s: f64,
+    pub half_width_s: f64,
 }
 
-/// The prior on the ratio executed / planned: its mean, its spread and its weight (actions).
+impl RobotDuration {
+    /// The duration the plan works with: the top of the interval.
+    pub fn guarded_s(&self) -> f64 {
+        self.mean_s + self.half_width_s
+    }
+}
+
+/// The prior on the ratio executed / forecast: its mean and its weight (actions).
 const PRIOR_RATIO: f64 = 1.0;
-const PRIOR_SPREAD: f64 = 0.1;
 const PRIOR_WEIGHT: f64 = 2.0;
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct RobotTiming {
     /// Planned motion lengths from the arm's present state (`None`: it cannot).
     planned: HashMap<ActionId, Option<f64>>,
-    /// Executed / planned ratios of the actions placed so far.
+    /// Executed / forecast ratios of the actions placed so far.
     ratios: Vec<f64>,
-}
-
-impl Default for RobotTiming {
-    fn default() -> Self {
-        RobotTiming::new()
-    }
+    /// The placed actions' durations against what the plans gave them.
+    scores: Conformal,
 }
 
 impl RobotTiming {
     pub fn new() -> RobotTiming {
-        RobotTiming {
-            planned: HashMap::new(),
-            ratios: Vec::new(),
-        }
+        RobotTiming::default()
     }
 
     /// The arm moved (an action ended): every motion must be planned again.
@@ -57,35 +72,38 @@ impl RobotTiming {
         self.planned.clear();
     }
 
-    /// An action was placed: `executed_s` against its planned motion `planned_s`.
-    pub fn learn(&mut self, planned_s: f64, executed_s: f64) {
-        if planned_s > 0.0 && executed_s.is_finite() {
-            self.ratios.push(executed_s / planned_s);
+    /// An action was placed in `executed_s` (as the robot measured it): against its forecast
+    /// `forecast_s` for the correction, and against what the plan gave it, `given`, for the
+    /// calibration.
+    pub fn learn(&mut self, forecast_s: f64, given: Option<RobotDuration>, executed_s: f64) {
+        if !executed_s.is_finite() {
+            return;
+        }
+        if forecast_s > 0.0 {
+            self.ratios.push(executed_s / forecast_s);
+        }
+        if let Some(g) = given {
+            self.scores.score_beyond(g.mean_s, g.sigma_s, executed_s);
         }
     }
 
-    /// The correction now: (mean ratio, predictive spread of the next one).
-    pub fn correction(&self) -> (f64, f64) {
+    /// The correction now: the mean ratio executed / forecast.
+    pub fn correction(&self) -> f64 {
         let n = self.ratios.len() as f64 + PRIOR_WEIGHT;
-        let mean = (PRIOR_WEIGHT * PRIOR_RATIO + self.ratios.iter().sum::<f64>()) / n;
-        let squares: f64 = self.ratios.iter().map(|r| (r - mean).powi(2)).sum::<f64>()
-            + PRIOR_WEIGHT * (PRIOR_SPREAD.powi(2) + (PRIOR_RATIO - mean).powi(2));
-        let spread = (squares / n).sqrt() * (1.0 + 1.0 / n).sqrt();
-        (mean, spread)
+        (PRIOR_WEIGHT * PRIOR_RATIO + self.ratios.iter().sum::<f64>()) / n
     }
 
-    /// The duration of `a`, its motion planned by `plan` if not known yet; `None` if the
+    /// The estimate of `a`, its motion planned by `plan` if not known yet; `None` if the
     /// robot cannot do it from here.
-    pub fn duration(
+    pub fn estimate(
         &mut self,
         a: ActionId,
         plan: impl FnOnce() -> Option<f64>,
-    ) -> Option<RobotDuration> {
+    ) -> Option<RobotEstimate> {
         let planned = (*self.planned.entry(a).or_insert_with(plan))?;
-        let (ratio, spread) = self.correction();
-        Some(RobotDuration {
-            mean_s: planned * ratio,
-            sigma_s: 3.0 * spread * planned,
+        Some(RobotEstimate {
+            motion_s: planned * self.correction(),
+            margin_s: self.scores.margin_s(),
         })
     }
 }
@@ -93,32 +111,48 @@ impl RobotTiming {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::calibrate::{FLOOR_S, PRIOR};
 
+    /// Every execution 1.5× its forecast: the correction moves there; an interval that missed
+    /// widens until it covers an error that size, and narrows again as the errors shrink.
     #[test]
-    fn the_correction_learns_the_ratio_and_its_spread_shrinks() {
+    fn the_correction_learns_the_ratio_and_the_interval_its_errors() {
         let mut t = RobotTiming::new();
         let a = ActionId(0);
-        let first = t.duration(a, || Some(2.0)).unwrap();
-        assert!((first.mean_s - 2.0).abs() < 1e-12);
-        // Every execution 1.5× its plan: the mean moves there; the spread first widens (the
-        // evidence disagrees with the prior), then narrows as the evidence outweighs it.
-        let mut sigmas = Vec::new();
+        let first = t.estimate(a, || Some(2.0)).unwrap();
+        let prior = RobotEstimate {
+            motion_s: 2.0,
+            margin_s: PRIOR * FLOOR_S,
+        };
+        assert_eq!(first, prior);
+        let spread_s = 0.05;
+        let given = |e: RobotEstimate| RobotDuration {
+            mean_s: e.motion_s,
+            sigma_s: spread_s,
+            half_width_s: (spread_s + e.margin_s).max(0.0),
+        };
+        let mut missed = Vec::new();
+        let mut halves = Vec::new();
         for _ in 0..60 {
-            t.learn(2.0, 3.0);
-            sigmas.push(t.duration(a, || unreachable!("cached")).unwrap().sigma_s);
+            let g = given(t.estimate(a, || unreachable!("cached")).unwrap());
+            if (3.0 - g.mean_s).abs() > g.half_width_s {
+                missed.push(halves.len());
+            }
+            halves.push(g.half_width_s);
+            t.learn(2.0, Some(g), 3.0);
         }
-        let d = t.duration(a, || None).unwrap();
+        let e = t.estimate(a, || None).unwrap();
         assert!(
-            (d.mean_s - 2.0 * (2.0 + 60.0 * 1.5) / 62.0).abs() < 1e-9,
-            "{d:?}"
+            (e.motion_s - 2.0 * (2.0 + 60.0 * 1.5) / 62.0).abs() < 1e-9,
+            "{e:?}"
         );
-        assert!(sigmas[0] > first.sigma_s, "{sigmas:?}");
-        assert!(
-            sigmas[59] < sigmas[9] && sigmas[59] < first.sigma_s,
-            "{sigmas:?}"
-        );
+        // The prior's 0.05 + 3 × 0.1 s misses the first 1 s error; the next interval covers an
+        // error that size, and with enough scores the quantile lets the first go.
+        assert_eq!(missed, [0]);
+        assert!(halves[1] >= 1.0 - 1e-9, "{halves:?}");
+        assert!(halves[59] < 0.6 * halves[1], "{halves:?}");
         // Planned again after the arm moves.
         t.arm_moved();
-        assert_eq!(t.duration(a, || None), None);
+        assert_eq!(t.estimate(a, || None), None);
     }
 }

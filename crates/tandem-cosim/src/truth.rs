@@ -769,6 +769,7 @@ impl<'a> Truth<'a> {
                 start_s: self.world.time - report.duration_s,
                 end_s: self.world.time,
                 estimated_s: None,
+                half_width_s: None,
                 planned_s: Some(report.planned_s),
                 tracking_error_rad: Some(report.tracking_error as f64),
             });
@@ -881,6 +882,7 @@ impl<'a> Truth<'a> {
                 start_s,
                 end_s: t,
                 estimated_s: None,
+                half_width_s: None,
                 planned_s: None,
                 tracking_error_rad: None,
             });

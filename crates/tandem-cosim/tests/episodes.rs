@@ -357,32 +357,49 @@ fn a_part_dropped_by_too_fast_a_robot_is_redone() {
 }
 
 #[test]
-fn the_robust_planner_takes_the_robots_durations_at_the_top_of_their_interval() {
-    // Before the robot has executed anything, its correction is the prior (ratio 1, spread 0.1
-    // worth two actions): σ = 3 × 0.1 × √1.5 of the planned motion. The robust planner plans with
-    // mean + σ, the adaptive one with the mean. (The safety forecast's factor would multiply
-    // both; the forecast's own tests are in `tandem_cosim::forecast`.)
+fn the_robust_planner_takes_the_robots_durations_at_the_top_of_their_calibrated_interval() {
+    // With no safety forecast the person's pace cannot move the robot's duration (no spread),
+    // so its interval is the calibrated margin alone: before the robot has executed anything,
+    // the prior's 3 × 0.1 s; then what its own record says. The adaptive planner trusts the mean.
     let setup = setup().without_forecast();
-    let first_robot = |planner| {
+    let robot_actions = |planner| {
         let r = run_episode(
             &setup,
             &EpisodeConfig::new(WorkerProfile::lazy(), planner, 0),
         )
         .unwrap();
-        let a = r
+        let mut robot: Vec<_> = r
             .actions
             .into_iter()
-            .find(|a| a.agent != Agent::Human)
-            .expect("the robot works");
-        (a.estimated_s.unwrap(), a.planned_s.unwrap())
+            .filter(|a| a.agent != Agent::Human)
+            .collect();
+        robot.sort_by(|a, b| a.start_s.total_cmp(&b.start_s));
+        robot
     };
-    let (robust, planned) = first_robot(Planner::Robust);
-    let padded = planned * (1.0 + 3.0 * 0.1 * 1.5f64.sqrt());
-    assert!((robust - padded).abs() < 1e-9, "{robust} vs {padded}");
-    let (adaptive, planned) = first_robot(Planner::Adaptive);
-    assert!((adaptive - planned).abs() < 1e-9, "{adaptive} vs {planned}");
-    // (Whether the padding changes an episode is the sweep's question: on the desk, with the
-    // human's calibrated intervals, robust and adaptive decide alike on most seeds; README.)
+    let robust = robot_actions(Planner::Robust);
+    assert!(robust.len() >= 2, "{robust:?}");
+    let (first, second) = (&robust[0], &robust[1]);
+    let half = |a: &tandem_cosim::ActionRecord| a.half_width_s.unwrap();
+    let mean = |a: &tandem_cosim::ActionRecord| a.estimated_s.unwrap() - half(a);
+    assert!((half(first) - 0.3).abs() < 1e-9, "{first:?}");
+    assert!(
+        (mean(first) - first.planned_s.unwrap()).abs() < 1e-9,
+        "{first:?}"
+    );
+    // One score so far, so the margin is that error: the second interval is as wide as the
+    // first action was off (its duration as the robot measured it, to a physics step).
+    let first_error = (first.end_s - first.start_s - mean(first)).abs();
+    assert!(
+        (half(second) - first_error).abs() < 0.01,
+        "{second:?} after {first:?}"
+    );
+    let adaptive = robot_actions(Planner::Adaptive);
+    let a = &adaptive[0];
+    assert_eq!(a.half_width_s, Some(0.0));
+    assert!(
+        (a.estimated_s.unwrap() - a.planned_s.unwrap()).abs() < 1e-9,
+        "{a:?}"
+    );
 }
 
 /// PFL's promise, at every contact of a small seeded sweep of the desk: the workers and

@@ -21,7 +21,7 @@
 //! | `plots/belief/beta/{time_scale,time_shift,amplitude_scale}` | the adapted β (mean of the axes) |
 //! | `plots/plan/{t0,sigma0,sigma_h,makespan}` | at each plan: the planner's t̄₀ and σ₀ (its half-width for robust: calibrated, see DESIGN; 0 otherwise) as points, mean σ_h and makespan as steps |
 //! | `plots/robot/{estimate_s,executed_s}` | at the end of each robot action (points): the duration the planner was given, the executed one |
-//! | `plots/robot/sigma_s` | at each plan that starts a robot action: the σ (3σ half-width) of the duration the plan gave it |
+//! | `plots/robot/half_width_s` | at each plan that starts a robot action: the half-width of the calibrated interval around its duration (robust planner; 0 for the others) |
 //! | `plots/robot/safety_factor` | at each plan that starts a robot action: the safety forecast's factor on its planned motion |
 //! | `plots/separation_m` | the body's true distance (every region, and the part the hand carries) to the nearest arm link or the part the arm carries |
 //! | `plots/safety/{monitor_separation_m,protective_distance_m,speed_override,robot_speed_mps}` | every frame: the separation the safety monitor measured (the body as the tracker saw it), S_p of the nearest region, the speed override applied, the arm's fastest point speed |
@@ -754,8 +754,8 @@ impl Recorder for RerunRecorder {
             ("plots/plan/sigma_h", Some(event.sigma_h_mean_s)),
             ("plots/plan/makespan", Some(event.makespan_s)),
             (
-                "plots/robot/sigma_s",
-                event.robot_starts.first().map(|s| s.sigma_s),
+                "plots/robot/half_width_s",
+                event.robot_starts.first().map(|s| s.half_width_s),
             ),
             (
                 "plots/robot/safety_factor",

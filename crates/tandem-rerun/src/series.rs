@@ -91,8 +91,8 @@ pub(crate) const SERIES: &[Series] = &[
         draw: Draw::Points(MarkerShape::Circle, 4.0),
     },
     Series {
-        path: "plots/robot/sigma_s",
-        name: "timing 3σ",
+        path: "plots/robot/half_width_s",
+        name: "timing half-width",
         rgb: [200, 170, 120],
         draw: Draw::Points(MarkerShape::Plus, 4.0),
     },

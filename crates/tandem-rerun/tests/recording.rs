@@ -148,7 +148,7 @@ fn a_recording_holds_the_scene_the_planners_mind_and_the_schedule() {
         "plots/robot/estimate_s",
         "plots/robot/executed_s",
         "plots/separation_m",
-        "plots/robot/sigma_s",
+        "plots/robot/half_width_s",
         "plots/safety/protective_distance_m",
         "plots/safety/speed_override",
         "plots/safety/robot_speed_mps",
