@@ -187,9 +187,12 @@ fn the_example_log_replays() {
         "scenes/percepts/desk_efficient.jsonl",
         "--json",
     ]));
-    // Beside this person's pace the safety layer's forecast makes every action slower for the
-    // robot than for the person: it is sent nowhere.
-    assert_eq!(v["decisions"].to_string(), "[]");
+    // The robot labels while the person does the rest, sent at the first plan (the label is
+    // the one action it does fast enough beside this person, whose set-down the belief counts).
+    let d = v["decisions"].as_array().unwrap();
+    assert_eq!(d.len(), 1, "{d:?}");
+    assert_eq!(d[0]["action"], "label");
+    assert!(d[0]["t"].as_f64().unwrap() < 0.01, "{d:?}");
     assert_eq!(v["steps"], 2433);
     // The belief's predictions of the human, each against when the log shows the action
     // done: within a quarter second on the efficient worker.

@@ -111,9 +111,10 @@ fn bad_generate_arguments_exit_2_with_one_line() {
     }
 }
 
-/// On the 20-action line of seed 2 a lazy worker (the first of seeds 0–19 to do so, with no
-/// safety layer: PFL slows the arm near the person and so takes fewer parts from under the
-/// hand) gives up a grasp (the robot took the part) and starts its next reach with the hand
+/// On the 20-action line of seed 2 a lazy worker (with no safety layer: PFL slows the arm near
+/// the person and so takes fewer parts from under the hand; the search starts at seed 20, as
+/// none of 0–19 does so since the belief counts the person's set-down, and 25 is the first)
+/// gives up a grasp (the robot took the part) and starts its next reach with the hand
 /// down on the table, beside the arm: the hand rises to hover height as it goes, never in one step. (It used to
 /// jump 5 cm in one 4 ms step, 12 m/s, and the contact at that moment counted 2,600 N.)
 #[test]
@@ -123,7 +124,7 @@ fn a_hand_that_gave_up_a_grasp_rises_smoothly() {
     let trace = dir.join("trace.csv");
     let scene = dir.join("scene.toml").display().to_string();
     let trace_arg = trace.display().to_string();
-    let v = (0..20)
+    let v = (20..60)
         .map(|seed| {
             let seed = seed.to_string();
             json_of(&tandem(&[
@@ -132,7 +133,7 @@ fn a_hand_that_gave_up_a_grasp_rises_smoothly() {
             ]))
         })
         .find(|v| v["conflicts"].as_u64().unwrap() > 0)
-        .expect("no lazy worker of 20 gave up a grasp");
+        .expect("no lazy worker of 40 gave up a grasp");
     let text = std::fs::read_to_string(&trace).unwrap();
     let rows: Vec<[f64; 4]> = text
         .lines()

@@ -146,10 +146,12 @@ pub struct Belief<'a> {
     /// The hand stopped in an area at this time: waiting for the camera to see what it set
     /// down (the current action stays open until then).
     releasing: Option<f64>,
-    /// An action seen set down, and the hand's height then: its end, for the calibration, is
-    /// when the hand is seen back up at travel height (or moves on), as the person is free
-    /// only then.
-    withdrawing: Option<(ActionId, f64)>,
+    /// An action seen set down, the hand's height then and when the hand had stopped in the
+    /// area: its end, for the calibration, is when the hand is seen back up at travel height
+    /// (or moves on), as the person is free only then.
+    withdrawing: Option<(ActionId, f64, f64)>,
+    /// How long the person takes from stopping in an area to being free again.
+    pub(crate) release: Release,
     /// The hand's height in the last sample, m.
     hand_height: f64,
     /// Tests: the next recognition names another candidate than the recogniser did.
@@ -190,6 +192,7 @@ impl<'a> Belief<'a> {
             onset_at: None,
             releasing: None,
             withdrawing: None,
+            release: Release::default(),
             hand_height: 0.0,
             #[cfg(test)]
             mislabel_next: false,
@@ -245,7 +248,8 @@ impl<'a> Belief<'a> {
             phase,
             clock,
         };
-        self.estimator.estimate(&self.adapter, current, future)
+        let strokes = self.estimator.estimate(&self.adapter, current, future);
+        self.with_release(t, strokes, self.release.mean_s())
     }
 
     /// The same with another estimator: the scoring samples with a generator of its own (its
@@ -258,7 +262,26 @@ impl<'a> Belief<'a> {
             phase,
             clock,
         };
-        estimator.estimate(&self.adapter, current, &[])
+        let strokes = estimator.estimate(&self.adapter, current, &[]);
+        self.with_release(t, strokes, self.release.mean_s())
+    }
+
+    /// What the strokes leave out added to an estimate of them: each action's release
+    /// (`release_s`), and the rest of the current action's (none while the person is idle).
+    pub fn with_release(
+        &self,
+        t: f64,
+        mut strokes: DurationEstimate,
+        release_s: f64,
+    ) -> DurationEstimate {
+        if self.current.is_some() {
+            let since = self.releasing.map_or(0.0, |stopped| t - stopped);
+            strokes.remaining_s += (release_s - since).max(0.0);
+        }
+        for (mean_s, _) in &mut strokes.future {
+            *mean_s += release_s;
+        }
+        strokes
     }
 
     /// The current action's model, phase and clock (idle: the first future action, done).
@@ -430,12 +453,13 @@ impl<'a> Belief<'a> {
     /// The hand is back up from the action it set down (most of the way to travel height), or
     /// moves on (`anyway`): that action's end, for the calibration.
     fn withdrawn(&mut self, t: f64, anyway: bool) {
-        let Some((a, from)) = self.withdrawing else {
+        let Some((a, from, stopped)) = self.withdrawing else {
             return;
         };
         let travel = self.setup.scene.spec.hand.start[2];
         if anyway || self.hand_height >= from + WITHDRAWN * (travel - from) {
             self.calibration.finished(a, t);
+            self.release.learn(t - stopped);
             self.withdrawing = None;
         }
     }
@@ -623,7 +647,7 @@ impl<'a> Belief<'a> {
         }
         let _ = self.progress.finish(tree, a);
         self.withdrawn(t, true);
-        self.withdrawing = Some((a, self.hand_height));
+        self.withdrawing = Some((a, self.hand_height, since));
         let o = layout.object[a.0];
         self.objects.rest[o] = self.objects.seen[o];
         Some(Noticed::HumanFinished(a))
@@ -647,5 +671,86 @@ impl<'a> Belief<'a> {
             velocity: e.velocity.to_vec(),
         };
         self.adapter.observe(stroke, &obs);
+    }
+}
+
+/// How long the person takes from stopping in an area to being free again — setting the part
+/// down and withdrawing the hand, which the planar strokes of the model do not contain (the
+/// demonstrations are planar): learned from what the belief sees, from the hand stopped in the
+/// area to the hand back up (or moving on), with a prior of [`RELEASE_PRIOR_S`] worth one
+/// action.
+#[derive(Debug, Clone, Default)]
+pub struct Release {
+    sum_s: f64,
+    seen: usize,
+}
+
+/// The planner's model of a set-down before it has seen one, seconds (the safety forecast's
+/// person sets a part down in as long).
+pub const RELEASE_PRIOR_S: f64 = 0.25;
+
+impl Release {
+    fn learn(&mut self, seconds: f64) {
+        if seconds.is_finite() && seconds >= 0.0 {
+            self.sum_s += seconds;
+            self.seen += 1;
+        }
+    }
+
+    /// The mean release, seconds.
+    pub fn mean_s(&self) -> f64 {
+        (RELEASE_PRIOR_S + self.sum_s) / (1.0 + self.seen as f64)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The release is added where the person still has it ahead: to every future action, to
+    /// the current one until the hand stops in its area, and then only what is left of it.
+    #[test]
+    fn the_release_is_added_where_it_is_still_ahead() {
+        let setup = crate::setup::scene("desktop_assembly.toml").without_forecast();
+        let mut belief = Belief::new(&setup, DecisionSeed::from_log(0));
+        let strokes = || DurationEstimate {
+            remaining_s: 1.0,
+            remaining_sigma_s: 0.1,
+            future: vec![(2.0, 0.2), (3.0, 0.3)],
+        };
+        // Idle: only the future actions.
+        let idle = belief.with_release(5.0, strokes(), 0.4);
+        assert_eq!(idle.remaining_s, 1.0);
+        assert_eq!(idle.future, vec![(2.4, 0.2), (3.4, 0.3)]);
+        let a = setup.tree.find("fan").unwrap();
+        let here = belief.human_next_start();
+        belief.current = Some(Current {
+            action: a,
+            from: here,
+            model: setup.nominal.action(here, here, here),
+            phase: Phase::Carry,
+            origin_s: 4.0,
+            lifted: true,
+        });
+        let carrying = belief.with_release(5.0, strokes(), 0.4);
+        assert!((carrying.remaining_s - 1.4).abs() < 1e-12);
+        // The hand stopped in the area 0.3 s ago: 0.1 s of the release is left; later, none.
+        belief.releasing = Some(4.7);
+        let stopped = belief.with_release(5.0, strokes(), 0.4);
+        assert!((stopped.remaining_s - 1.1).abs() < 1e-12);
+        assert_eq!(belief.with_release(6.0, strokes(), 0.4).remaining_s, 1.0);
+    }
+
+    /// Before any set-down is seen, the prior; then the mean of what was seen, the prior
+    /// counting as one.
+    #[test]
+    fn the_release_learns_from_what_it_sees() {
+        let mut r = Release::default();
+        assert_eq!(r.mean_s(), RELEASE_PRIOR_S);
+        for _ in 0..3 {
+            r.learn(0.45);
+        }
+        r.learn(f64::NAN);
+        assert!((r.mean_s() - (RELEASE_PRIOR_S + 3.0 * 0.45) / 4.0).abs() < 1e-12);
     }
 }

@@ -49,7 +49,7 @@ pub const TEMPOS: [f64; 3] = [1.0, 2.0, 3.0];
 /// How high the hand carries a part over where it took it, m, and how long it takes to set
 /// it down, s.
 const CARRY_CLEARANCE_M: f32 = 0.06;
-const SET_DOWN_S: f64 = 0.25;
+const SET_DOWN_S: f64 = crate::belief::RELEASE_PRIOR_S;
 /// No forecast plays longer than this, s (an action that would take longer is given up).
 const LONGEST_S: f64 = 60.0;
 /// The arm's velocity at full speed: its capsules' motion over this long at the peak joint

@@ -56,7 +56,7 @@ mod setup;
 mod timing;
 mod truth;
 
-pub use belief::{Belief, Noticed};
+pub use belief::{Belief, Noticed, RELEASE_PRIOR_S};
 pub use contact::{MOVING_MPS, STILL_MPS};
 pub use controller::{RobotEvent, RobotOutcome};
 pub use decide::Decider;

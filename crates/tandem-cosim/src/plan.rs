@@ -22,13 +22,14 @@
 //! ([`crate::timing`]).
 
 use tandem_human::model::{Beta, DEFAULT_TOLERANCE_M};
+use tandem_human::uncertainty::DurationEstimate;
 use tandem_plan::{
     robot_next_action, schedule, solve, Agent as PlanAgent, Job, Mode, PlanAction, Problem,
     ScheduleProblem, UncertainDuration, DEFAULT_EPSILON,
 };
 use tandem_task::{ActionId, ActionState, Agent, Progress, TaskTree};
 
-use crate::belief::Belief;
+use crate::belief::{Belief, RELEASE_PRIOR_S};
 use crate::forecast::Stretch;
 use crate::setup::Setup;
 use crate::timing::{RobotDuration, RobotEstimate};
@@ -220,17 +221,23 @@ pub fn plan(
             )
         }
         Planner::Baseline | Planner::Human => {
+            // The nominal person: β nominal, and the release at its prior.
             let nominal = [Beta::NOMINAL; 2];
             let r = DEFAULT_TOLERANCE_M;
             let remaining = current.and_then(|(_, phase, clock)| {
                 let m = belief.current_model()?;
-                Some((m.remaining(&nominal, r, phase, clock.max(0.0)), 0.0))
+                Some(m.remaining(&nominal, r, phase, clock.max(0.0)))
             });
-            let future: Vec<(f64, f64)> = models
-                .iter()
-                .map(|m| (m.duration(&nominal, r), 0.0))
-                .collect();
-            (remaining, future)
+            let strokes = DurationEstimate {
+                remaining_s: remaining.unwrap_or(0.0),
+                remaining_sigma_s: 0.0,
+                future: models
+                    .iter()
+                    .map(|m| (m.duration(&nominal, r), 0.0))
+                    .collect(),
+            };
+            let est = belief.with_release(t, strokes, RELEASE_PRIOR_S);
+            (remaining.map(|_| (est.remaining_s, 0.0)), est.future)
         }
     };
 

@@ -210,13 +210,17 @@ fn the_nominal_model_fitted_to_the_demonstrations_is_what_the_baseline_plans_wit
             .collect()
     };
     let slow_human = human(&slow_plan);
+    // The baseline's person sets a part down in the belief's prior, whatever their strokes.
+    let strokes = |d: f64| d - tandem_cosim::RELEASE_PRIOR_S;
     let common: Vec<f64> = human(&fast_plan)
         .iter()
-        .filter_map(|(a, d)| Some(slow_human.iter().find(|(b, _)| b == a)?.1 / d))
+        .filter_map(|(a, d)| {
+            Some(strokes(slow_human.iter().find(|(b, _)| b == a)?.1) / strokes(*d))
+        })
         .collect();
     assert!(!common.is_empty(), "{fast_plan:?} {slow_plan:?}");
     for ratio in common {
-        // Twice as slow strokes and dwell: every human duration doubles.
+        // Twice as slow strokes and dwell: every stroke-and-dwell duration doubles.
         assert!(
             (ratio - 2.0).abs() < 1e-6,
             "the durations follow the model: {ratio}"
