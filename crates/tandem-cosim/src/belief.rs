@@ -23,6 +23,7 @@ use tandem_human::uncertainty::{CurrentAction, DurationEstimate, Estimator, Esti
 use tandem_task::{ActionId, ActionState, Agent, Progress};
 
 use crate::controller::{set_down_in_area, RobotEvent, RobotOutcome};
+use crate::forecast::ArmStart;
 use crate::perception::{HandSample, ObjectSighting, Percepts};
 use crate::seeds::DecisionSeed;
 use crate::setup::Setup;
@@ -139,6 +140,9 @@ pub struct Belief<'a> {
     pub(crate) robot_cannot: Vec<Vec<bool>>,
     /// Per robot, per action: why it may not be given the action for now.
     pub(crate) robot_blocked: Vec<Vec<Option<Block>>>,
+    /// Per robot: where it stands, as its own reports say (home, or where it placed its last
+    /// part; a stopped or failed motion leaves that as it was).
+    pub(crate) robot_at: Vec<ArmStart>,
     /// The onset speed's crossing time of the nominal stroke, to start stroke clocks.
     onset_lead_s: f64,
     /// The last onset: when, and where the hand was.
@@ -187,6 +191,7 @@ impl<'a> Belief<'a> {
             robot_failures: vec![vec![0; setup.tree.len()]; setup.robots.len()],
             robot_cannot: vec![vec![false; setup.tree.len()]; setup.robots.len()],
             robot_blocked: vec![vec![None; setup.tree.len()]; setup.robots.len()],
+            robot_at: vec![ArmStart::Home; setup.robots.len()],
             tracker,
             onset_lead_s,
             onset_at: None,
@@ -359,6 +364,7 @@ impl<'a> Belief<'a> {
         match e.outcome {
             RobotOutcome::Placed => {
                 let _ = self.progress.finish(tree, a);
+                self.robot_at[e.robot] = ArmStart::After(a);
                 let o = self.setup.layout.object[a.0];
                 self.objects.rest[o] = self.objects.seen[o];
                 Noticed::RobotFinished(e.robot, a)

@@ -27,6 +27,7 @@
 //! The forecast is a factor on the planned motion (forecast / planned), so that the robot's
 //! learned correction ([`crate::timing`]) applies to what the forecast leaves out.
 
+use std::sync::{Arc, OnceLock};
 use tandem_human::lognormal::Lognormal;
 use tandem_human::model::{dwell_under, Beta, Stroke, DEFAULT_TOLERANCE_M};
 use tandem_sim::body::Region;
@@ -36,6 +37,7 @@ use tandem_sim::clearance::PathPoint;
 use tandem_sim::drive::SphereMotion;
 use tandem_sim::pick::{PickPlace, TimedPoint, STOPPED_LIMIT};
 use tandem_sim::world::{Vector3, World};
+
 use tandem_task::ActionId;
 
 use crate::monitor::SafetyMonitor;
@@ -75,11 +77,38 @@ struct ActionForecast {
     rates: Vec<[f64; TEMPOS.len()]>,
 }
 
+/// Where an arm starts an action: its home pose, or where its motion for an action ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ArmStart {
+    Home,
+    After(ActionId),
+}
+
 /// The forecasts of a scene under its safety mode.
 #[derive(Debug, Clone, Default)]
 pub struct Forecast {
-    /// Per robot, per action (none where the robot cannot do it, or the mode is off).
-    actions: Vec<Vec<Option<ActionForecast>>>,
+    /// Per robot, per start ([`ArmStart::Home`], then after each action), per action: made on
+    /// first use (none where the robot cannot do it, or the mode is off). A forecast is a
+    /// function of the scene alone, so which thread makes it first changes nothing.
+    actions: Vec<Vec<Vec<OnceLock<Option<ActionForecast>>>>>,
+    /// What forecasts are made from (absent with no safety layer).
+    sources: Option<Arc<Sources>>,
+}
+
+/// The person as forecast, a world to plan the arm's motions in, and where each arm's motion
+/// for each action ends (from home).
+struct Sources {
+    world: World,
+    resting: PersonSamples,
+    doing: Vec<Vec<PersonSamples>>,
+    monitors: Vec<SafetyMonitor>,
+    ends: Vec<Vec<Option<Vec<f32>>>>,
+}
+
+impl std::fmt::Debug for Sources {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Sources { .. }")
+    }
 }
 
 impl Forecast {
@@ -103,57 +132,93 @@ impl Forecast {
                 Vec::from(TEMPOS.map(|tempo| PersonPath::doing(setup, a, tempo).sampled(setup)))
             })
             .collect();
-        let actions = (0..setup.robots.len())
+        let robots = setup.robots.len();
+        let monitors = (0..robots)
+            .map(|r| setup.monitor(r, 1.0 / setup.scene.spec.physics.rate_hz))
+            .collect();
+        let ends = (0..robots)
             .map(|r| {
-                let monitor = setup.monitor(r, 1.0 / setup.scene.spec.physics.rate_hz);
                 setup
                     .tree
                     .ids()
-                    .map(|a| {
-                        let arm = ArmPath::planned(setup, &world, r, a)?;
-                        let rate = |p: &PersonSamples| {
-                            let (tau, t) = arm.beside(p, &monitor);
-                            if t > 0.0 {
-                                tau / t
-                            } else {
-                                0.0
-                            }
-                        };
-                        let rates = doing
-                            .iter()
-                            .map(|paths| {
-                                let mut out = [0.0; TEMPOS.len()];
-                                for (o, p) in out.iter_mut().zip(paths) {
-                                    *o = rate(p);
-                                }
-                                out
-                            })
-                            .collect();
-                        let (tau, t) = arm.beside(&resting, &monitor);
-                        Some(ActionForecast {
-                            planned_s: arm.planned_s,
-                            at_rest_s: (tau >= arm.planned_s).then_some(t),
-                            rates,
-                        })
-                    })
+                    .map(|a| ArmPath::plan(setup, &world, r, a, None).and_then(|p| p.end_q()))
                     .collect()
             })
             .collect();
-        Ok(Forecast { actions })
+        let n = setup.tree.len();
+        let forecast = Forecast {
+            actions: (0..robots)
+                .map(|_| {
+                    (0..=n)
+                        .map(|_| (0..n).map(|_| OnceLock::new()).collect())
+                        .collect()
+                })
+                .collect(),
+            sources: Some(Arc::new(Sources {
+                world,
+                resting,
+                doing,
+                monitors,
+                ends,
+            })),
+        };
+        // The forecasts from home, which every episode's first plan asks for, made now.
+        for r in 0..robots {
+            for a in setup.tree.ids() {
+                forecast.action(setup, r, ArmStart::Home, a);
+            }
+        }
+        Ok(forecast)
     }
 
-    /// The factor on robot `r`'s planned motion for action `a` started now beside the
-    /// person's `timeline` (then rest): 1 where nothing is forecast, `None` where the arm
-    /// would give the action up.
-    pub fn factor(&self, r: usize, a: ActionId, timeline: &[Stretch]) -> Option<f64> {
-        let Some(f) = self
-            .actions
-            .get(r)
-            .and_then(|f| f.get(a.0))
-            .and_then(Option::as_ref)
-        else {
-            return Some(1.0);
+    /// Robot `r`'s forecast for `a` from `start`, made now if it is the first time.
+    fn action(
+        &self,
+        setup: &Setup,
+        r: usize,
+        start: ArmStart,
+        a: ActionId,
+    ) -> Option<&ActionForecast> {
+        let sources = self.sources.as_ref()?;
+        let index = match start {
+            ArmStart::Home => 0,
+            ArmStart::After(b) => b.0 + 1,
         };
+        let cell = self.actions.get(r)?.get(index)?.get(a.0)?;
+        cell.get_or_init(|| {
+            let from = match start {
+                ArmStart::Home => None,
+                ArmStart::After(b) => Some(sources.ends[r].get(b.0)?.as_deref()?),
+            };
+            let arm = ArmPath::plan(setup, &sources.world, r, a, from)?;
+            Some(arm.forecast(sources, &sources.monitors[r]))
+        })
+        .as_ref()
+    }
+
+    /// The factor on robot `r`'s planned motion for action `a` started now from `start`
+    /// beside the person's `timeline` (then rest): 1 where nothing is forecast, `None` where
+    /// the arm would give the action up.
+    pub fn factor(
+        &self,
+        setup: &Setup,
+        r: usize,
+        start: ArmStart,
+        a: ActionId,
+        timeline: &[Stretch],
+    ) -> Option<f64> {
+        match self.action(setup, r, start, a) {
+            Some(f) => f.factor(timeline),
+            None => Some(1.0),
+        }
+    }
+}
+
+impl ActionForecast {
+    /// The factor on the planned motion beside the person's `timeline` (then rest); `None`
+    /// where the arm would give the action up.
+    fn factor(&self, timeline: &[Stretch]) -> Option<f64> {
+        let f = self;
         let (mut t, mut done, mut held_s) = (0.0, 0.0, 0.0);
         for s in timeline {
             let rate = match s.action {
@@ -192,6 +257,8 @@ fn rate_at(rates: &[f64; TEMPOS.len()], tempo: f64) -> f64 {
 
 /// A planned robot motion at full speed, sampled every [`STEP_S`] of its clock.
 struct ArmPath {
+    /// The joints where it ends.
+    end_q: Option<Vec<f32>>,
     planned_s: f64,
     /// Each sample's time on the motion's clock, s.
     times: Vec<f64>,
@@ -203,9 +270,15 @@ struct ArmPath {
 }
 
 impl ArmPath {
-    /// Robot `r`'s motion for `a` from its home pose with every part where the scene puts it;
-    /// `None` where it cannot do `a` or cannot plan it.
-    fn planned(setup: &Setup, world: &World, r: usize, a: ActionId) -> Option<ArmPath> {
+    /// Robot `r`'s motion for `a` from joints `from` (its home pose if `None`) with every part
+    /// where the scene puts it; `None` where it cannot do `a` or cannot plan it.
+    fn plan(
+        setup: &Setup,
+        world: &World,
+        r: usize,
+        a: ActionId,
+        from: Option<&[f32]>,
+    ) -> Option<ArmPath> {
         if !setup.tree.action(a).capability.robot {
             return None;
         }
@@ -216,7 +289,11 @@ impl ArmPath {
             .iter()
             .map(|p| Vector3::new(p[0] as f32, p[1] as f32, p[2] as f32))
             .collect();
-        let pick = PickPlace::plan(world, r, l.object[a.0], &l.area[a.0], &seen).ok()?;
+        let pick = match from {
+            None => PickPlace::plan(world, r, l.object[a.0], &l.area[a.0], &seen),
+            Some(q) => PickPlace::plan_from(world, r, q, l.object[a.0], &l.area[a.0], &seen),
+        }
+        .ok()?;
         let timed = pick.timed_path(STEP_S as f32);
         let at = |q: Vec<f32>, p: &PathPoint| {
             (
@@ -276,12 +353,47 @@ impl ArmPath {
             })
             .collect();
         Some(ArmPath {
+            end_q: timed.last().map(|p| p.point.q.clone()),
             planned_s: pick.planned_s() as f64,
             times: timed.iter().map(|p| p.t as f64).collect(),
             capsules,
             motions,
             payload_kg,
         })
+    }
+
+    fn end_q(self) -> Option<Vec<f32>> {
+        self.end_q
+    }
+
+    /// The motion at rest beside the person, and its rates beside each of their actions at
+    /// each tempo.
+    fn forecast(&self, sources: &Sources, monitor: &SafetyMonitor) -> ActionForecast {
+        let rate = |p: &PersonSamples| {
+            let (tau, t) = self.beside(p, monitor);
+            if t > 0.0 {
+                tau / t
+            } else {
+                0.0
+            }
+        };
+        let rates = sources
+            .doing
+            .iter()
+            .map(|paths| {
+                let mut out = [0.0; TEMPOS.len()];
+                for (o, p) in out.iter_mut().zip(paths) {
+                    *o = rate(p);
+                }
+                out
+            })
+            .collect();
+        let (tau, t) = self.beside(&sources.resting, monitor);
+        ActionForecast {
+            planned_s: self.planned_s,
+            at_rest_s: (tau >= self.planned_s).then_some(t),
+            rates,
+        }
     }
 
     /// Plays the motion beside `person` under the monitor's rule until it ends, the person's
@@ -565,10 +677,19 @@ mod tests {
         let ssm = desk(SafetyMode::Ssm);
         let off = desk(SafetyMode::Off);
         for a in robot_actions(&ssm) {
-            assert_eq!(ssm.forecast.factor(0, a, &[]), None, "{a:?}");
-            assert_eq!(ssm.forecast.factor(0, a, &working(&ssm, 1.0, 2.0)), None);
             assert_eq!(
-                off.forecast.factor(0, a, &working(&off, 1.0, 2.0)),
+                ssm.forecast.factor(&ssm, 0, ArmStart::Home, a, &[]),
+                None,
+                "{a:?}"
+            );
+            assert_eq!(
+                ssm.forecast
+                    .factor(&ssm, 0, ArmStart::Home, a, &working(&ssm, 1.0, 2.0)),
+                None
+            );
+            assert_eq!(
+                off.forecast
+                    .factor(&off, 0, ArmStart::Home, a, &working(&off, 1.0, 2.0)),
                 Some(1.0)
             );
         }
@@ -582,8 +703,11 @@ mod tests {
         let s = desk(SafetyMode::Pfl);
         let mut most: f64 = 0.0;
         for a in robot_actions(&s) {
-            let rest = s.forecast.factor(0, a, &[]).unwrap();
-            let working = s.forecast.factor(0, a, &working(&s, 1.0, 2.0)).unwrap();
+            let rest = s.forecast.factor(&s, 0, ArmStart::Home, a, &[]).unwrap();
+            let working = s
+                .forecast
+                .factor(&s, 0, ArmStart::Home, a, &working(&s, 1.0, 2.0))
+                .unwrap();
             assert!(rest >= 1.0, "{a:?}: {rest}");
             assert!(working >= rest - 1e-9, "{a:?}: {working} vs {rest}");
             most = most.max(working - rest);
@@ -602,7 +726,10 @@ mod tests {
         let factors = |s: &Setup| -> Vec<Option<f64>> {
             robot_actions(s)
                 .iter()
-                .map(|a| s.forecast.factor(0, *a, &working(s, 1.0, 2.0)))
+                .map(|a| {
+                    s.forecast
+                        .factor(s, 0, ArmStart::Home, *a, &working(s, 1.0, 2.0))
+                })
                 .collect()
         };
         let stale = factors(&fast);
@@ -624,12 +751,10 @@ mod tests {
     #[test]
     fn a_duration_is_composed_from_the_rates_along_the_timeline() {
         let a = ActionId(0);
-        let f = Forecast {
-            actions: vec![vec![Some(ActionForecast {
-                planned_s: 4.0,
-                at_rest_s: Some(5.0),
-                rates: vec![[0.5, 0.25, 0.0]],
-            })]],
+        let f = ActionForecast {
+            planned_s: 4.0,
+            at_rest_s: Some(5.0),
+            rates: vec![[0.5, 0.25, 0.0]],
         };
         let doing = |tempo: f64, seconds: f64| Stretch {
             action: Some(a),
@@ -637,23 +762,46 @@ mod tests {
             seconds,
         };
         // At rest: 5 s for 4 s of path.
-        assert!((f.factor(0, a, &[]).unwrap() - 1.25).abs() < 1e-12);
+        assert!((f.factor(&[]).unwrap() - 1.25).abs() < 1e-12);
         // 2 s at half speed (1 s of path), then 3 s of path at rest's 0.8: 2 + 3.75.
-        let d = f.factor(0, a, &[doing(1.0, 2.0)]).unwrap() * 4.0;
+        let d = f.factor(&[doing(1.0, 2.0)]).unwrap() * 4.0;
         assert!((d - 5.75).abs() < 1e-12, "{d}");
         // Long enough at half speed to finish: 8 s.
-        assert!((f.factor(0, a, &[doing(1.0, 20.0)]).unwrap() * 4.0 - 8.0).abs() < 1e-12);
+        assert!((f.factor(&[doing(1.0, 20.0)]).unwrap() * 4.0 - 8.0).abs() < 1e-12);
         // Tempo 1.5: a rate between the grid's, 0.375.
-        let d = f.factor(0, a, &[doing(1.5, 4.0)]).unwrap() * 4.0;
+        let d = f.factor(&[doing(1.5, 4.0)]).unwrap() * 4.0;
         assert!((d - (4.0 + (4.0 - 1.5) / 0.8)).abs() < 1e-12, "{d}");
         // Held at 0 (tempo 3) for 9 s waits, for 11 s gives up, and so for 6 s and 6 s.
-        assert!(f.factor(0, a, &[doing(3.0, 9.0)]).is_some());
-        assert_eq!(f.factor(0, a, &[doing(3.0, 11.0)]), None);
-        assert_eq!(f.factor(0, a, &[doing(3.0, 6.0), doing(3.0, 6.0)]), None);
+        assert!(f.factor(&[doing(3.0, 9.0)]).is_some());
+        assert_eq!(f.factor(&[doing(3.0, 11.0)]), None);
+        assert_eq!(f.factor(&[doing(3.0, 6.0), doing(3.0, 6.0)]), None);
         assert!(f
-            .factor(0, a, &[doing(3.0, 6.0), doing(1.0, 1.0), doing(3.0, 6.0)])
+            .factor(&[doing(3.0, 6.0), doing(1.0, 1.0), doing(3.0, 6.0)])
             .is_some());
-        // An action with no forecast costs nothing more.
-        assert_eq!(f.factor(0, ActionId(1), &[doing(3.0, 11.0)]), Some(1.0));
+    }
+
+    /// Where the arm starts matters: the tape from where the label's motion ends is another
+    /// path beside the person than the tape from home (on the desk 3.68 s of motion against
+    /// 3.26 s, held back longer), and an action with no forecast costs nothing more.
+    #[test]
+    fn the_forecast_depends_on_where_the_arm_starts() {
+        let s = desk(SafetyMode::Pfl);
+        let id = |name: &str| s.tree.find(name).unwrap();
+        let beside = working(&s, 2.0, 3.0);
+        let factor = |start| {
+            s.forecast
+                .factor(&s, 0, start, id("tape"), &beside)
+                .unwrap()
+        };
+        let (home, after_label) = (factor(ArmStart::Home), factor(ArmStart::After(id("label"))));
+        assert!((home - after_label).abs() > 0.1, "{home} vs {after_label}");
+        // Asked again, the same (made once, kept).
+        assert_eq!(factor(ArmStart::After(id("label"))), after_label);
+        let hood = id("hood");
+        assert!(!s.tree.action(hood).capability.robot);
+        assert_eq!(
+            s.forecast.factor(&s, 0, ArmStart::Home, hood, &beside),
+            Some(1.0)
+        );
     }
 }

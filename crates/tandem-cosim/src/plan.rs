@@ -30,7 +30,7 @@ use tandem_plan::{
 use tandem_task::{ActionId, ActionState, Agent, Progress, TaskTree};
 
 use crate::belief::{Belief, RELEASE_PRIOR_S};
-use crate::forecast::Stretch;
+use crate::forecast::{ArmStart, Stretch};
 use crate::setup::Setup;
 use crate::timing::{RobotDuration, RobotEstimate};
 
@@ -248,6 +248,9 @@ pub fn plan(
         .map(|(a, d)| tree.action(*a).capability.human.then_some(d.0))
         .collect();
     let human_half: Vec<f64> = future.iter().map(|d| d.1).collect();
+    // Where each arm will start: where its action under way ends, or where it stands.
+    let robot_at = belief.robot_at.clone();
+    let start = |r: usize| busy[r].map_or(robot_at[r], |b| ArmStart::After(b.action));
     let person = Person {
         current: current.zip(current_u).map(|(c, u)| (c.0, u.0, u.1)),
         planned: &planned_ids,
@@ -273,14 +276,14 @@ pub fn plan(
             // What the safety layer will make of it beside the person now; an arm it would
             // hold until it gives up is not given the action (in this plan only) — unless
             // nobody else can do it, and then it is offered at its motion as planned.
-            let f = match setup.forecast.factor(r, *a, &beside) {
+            let f = match setup.forecast.factor(setup, r, start(r), *a, &beside) {
                 None if !spec.capability.human => Some(1.0),
                 f => f,
             };
             factor.push(f.unwrap_or(1.0));
             let d = e
                 .zip(f)
-                .map(|(e, f)| robot_given(planner, setup, &person, (k, *a), r, e, f));
+                .map(|(e, f)| robot_given(planner, setup, &person, (k, *a), (r, start(r)), e, f));
             given.push(d);
             robot_s.push(d.map(|d| d.guarded_s()));
         }
@@ -583,7 +586,7 @@ fn robot_given(
     setup: &Setup,
     person: &Person,
     (k, a): (usize, ActionId),
-    r: usize,
+    (r, start): (usize, ArmStart),
     e: RobotEstimate,
     f: f64,
 ) -> RobotDuration {
@@ -597,7 +600,10 @@ fn robot_given(
     }
     let spread = [Pace::Faster, Pace::Slower]
         .iter()
-        .filter_map(|p| setup.forecast.factor(r, a, &person.timeline_beside(k, *p)))
+        .filter_map(|p| {
+            let timeline = person.timeline_beside(k, *p);
+            setup.forecast.factor(setup, r, start, a, &timeline)
+        })
         .map(|g| (g - f).abs())
         .fold(0.0, f64::max);
     let sigma_s = e.motion_s * spread;
@@ -762,8 +768,15 @@ mod tests {
                 tempo: 1.0,
             };
             let beside = person.timeline_beside(3, Pace::AsExpected);
-            let f = setup.forecast.factor(0, label.1, &beside).unwrap();
-            (f, robot_given(planner, &setup, &person, label, 0, e, f))
+            let home = ArmStart::Home;
+            let f = setup
+                .forecast
+                .factor(&setup, 0, home, label.1, &beside)
+                .unwrap();
+            (
+                f,
+                robot_given(planner, &setup, &person, label, (0, home), e, f),
+            )
         };
         // The person working beside slows the arm (PFL), so their pace moves its duration.
         let (f, sure) = given(Planner::Robust, 0.0);
