@@ -119,8 +119,9 @@ pub struct PairedTail {
     pub resamples: usize,
 }
 
-/// How well the belief predicted what remained of the human's current action (over every
-/// plan made while the human was busy, in the robust planner's episodes).
+/// How well the belief predicted what remained of the human's current action (four times a
+/// second while the human was busy), and the robots' timing their placed actions' durations, in
+/// the robust planner's episodes.
 #[derive(Debug, Clone, Serialize)]
 pub struct Calibration {
     pub worker: String,
@@ -134,8 +135,9 @@ pub struct Calibration {
     /// half-width, seconds.
     pub within_3_sigma: f64,
     pub mean_half_width_s: f64,
-    /// The same of the robots' placed actions: how many, the fraction whose execution fell
-    /// within the interval the planner guarded against, and its mean half-width, seconds.
+    /// The same of the robots' placed actions (a stopped or failed action is not counted): how
+    /// many, the fraction whose execution fell within the interval the planner guarded
+    /// against, and its mean half-width, seconds.
     pub robot_actions: usize,
     pub robot_within: f64,
     pub robot_mean_half_width_s: f64,
@@ -478,7 +480,7 @@ pub fn print_table(summary: &Summary, seeds: u64) {
             100.0 * c.recognised
         );
     }
-    println!("Prediction of the robots' durations (robust planner's episodes):");
+    println!("Prediction of the robots' durations (robust planner's episodes, placed actions):");
     for c in calib {
         println!(
             "  {:<10} {:>5} actions  duration within the planner's interval {:>5.1}% (mean half-width {:.2} s)",

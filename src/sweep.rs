@@ -69,16 +69,17 @@ pub struct Row {
     pub error_sum_s: f64,
     pub within_3_sigma: usize,
     pub half_width_sum_s: f64,
-    /// The robots' placed actions with an estimate: how many, how many took a time within the
-    /// interval the planner guarded against, and Σ of its half-width.
-    pub robot_estimates: usize,
-    pub robot_within: usize,
-    pub robot_half_width_sum_s: f64,
     pub recognised: usize,
     /// With several robots: the closest two arms came (m; empty with one), and the starts
     /// held back because two arms' paths would meet.
     pub min_arm_separation_m: Option<f64>,
     pub arm_path_waits: usize,
+    /// The robots' placed actions with an estimate: how many, how many took a time within the
+    /// interval the planner guarded against, and Σ of its half-width (the last columns: the
+    /// older columns keep their places).
+    pub robot_estimates: usize,
+    pub robot_within: usize,
+    pub robot_half_width_sum_s: f64,
 }
 
 impl Row {
@@ -108,6 +109,9 @@ impl Row {
             error_sum_s: p.iter().map(|q| q.predicted_s - q.true_s).sum(),
             within_3_sigma: p.iter().filter(|q| q.within_interval()).count(),
             half_width_sum_s: p.iter().map(|q| q.half_width_s).sum(),
+            recognised: p.iter().filter(|q| q.recognised_correctly).count(),
+            min_arm_separation_m: r.safety.min_arm_separation_m,
+            arm_path_waits: r.safety.arm_path_waits,
             robot_estimates: r.actions.iter().filter_map(|a| a.within_interval()).count(),
             robot_within: r
                 .actions
@@ -115,9 +119,6 @@ impl Row {
                 .filter(|a| a.within_interval() == Some(true))
                 .count(),
             robot_half_width_sum_s: r.actions.iter().filter_map(|a| a.half_width_s).sum(),
-            recognised: p.iter().filter(|q| q.recognised_correctly).count(),
-            min_arm_separation_m: r.safety.min_arm_separation_m,
-            arm_path_waits: r.safety.arm_path_waits,
         }
     }
 

@@ -254,7 +254,7 @@ impl<'a> Belief<'a> {
             clock,
         };
         let strokes = self.estimator.estimate(&self.adapter, current, future);
-        self.with_release(t, strokes, self.release.mean_s())
+        self.with_release(t, strokes, self.release.median_s())
     }
 
     /// The same with another estimator: the scoring samples with a generator of its own (its
@@ -268,7 +268,7 @@ impl<'a> Belief<'a> {
             clock,
         };
         let strokes = estimator.estimate(&self.adapter, current, &[]);
-        self.with_release(t, strokes, self.release.mean_s())
+        self.with_release(t, strokes, self.release.median_s())
     }
 
     /// What the strokes leave out added to an estimate of them: each action's release
@@ -472,14 +472,15 @@ impl<'a> Belief<'a> {
 
     /// The hand starts to move: a new action begins; which one is for the recogniser.
     fn onset(&mut self, t: f64, at: [f64; 2]) -> Option<Noticed> {
-        self.withdrawn(t, true);
         let tree = &self.setup.tree;
-        // The hand moves on: what it set down must be seen now, or the action was given up.
+        // The hand moves on: what it set down must be seen now, or the action was given up;
+        // and whatever it set down, the person is free of it now.
         let mut noticed = self
             .releasing
             .is_some()
             .then(|| self.confirm_release(t, true))
             .flatten();
+        self.withdrawn(t, true);
         if let Some(c) = self.current.take() {
             // A new reach while an action was still open: that one was given up.
             let _ = self.progress.abandon(tree, c.action);
@@ -683,12 +684,13 @@ impl<'a> Belief<'a> {
 /// How long the person takes from stopping in an area to being free again — setting the part
 /// down and withdrawing the hand, which the planar strokes of the model do not contain (the
 /// demonstrations are planar): learned from what the belief sees, from the hand stopped in the
-/// area to the hand back up (or moving on), with a prior of [`RELEASE_PRIOR_S`] worth one
-/// action.
+/// area to the hand back up (or moving on), the median of those seen with a prior of
+/// [`RELEASE_PRIOR_S`] counted as one (a median: a hand left resting in the area before the
+/// next reach makes one long, and it should not lengthen every action after it).
 #[derive(Debug, Clone, Default)]
 pub struct Release {
-    sum_s: f64,
-    seen: usize,
+    /// Kept sorted.
+    seen_s: Vec<f64>,
 }
 
 /// The planner's model of a set-down before it has seen one, seconds (the safety forecast's
@@ -698,14 +700,22 @@ pub const RELEASE_PRIOR_S: f64 = 0.25;
 impl Release {
     fn learn(&mut self, seconds: f64) {
         if seconds.is_finite() && seconds >= 0.0 {
-            self.sum_s += seconds;
-            self.seen += 1;
+            let at = self.seen_s.partition_point(|s| *s < seconds);
+            self.seen_s.insert(at, seconds);
         }
     }
 
-    /// The mean release, seconds.
-    pub fn mean_s(&self) -> f64 {
-        (RELEASE_PRIOR_S + self.sum_s) / (1.0 + self.seen as f64)
+    /// The release now: the median of the prior and what was seen, seconds.
+    pub fn median_s(&self) -> f64 {
+        let mut all = self.seen_s.clone();
+        let at = all.partition_point(|s| *s < RELEASE_PRIOR_S);
+        all.insert(at, RELEASE_PRIOR_S);
+        let n = all.len();
+        if n % 2 == 1 {
+            all[n / 2]
+        } else {
+            0.5 * (all[n / 2 - 1] + all[n / 2])
+        }
     }
 }
 
@@ -747,16 +757,19 @@ mod tests {
         assert_eq!(belief.with_release(6.0, strokes(), 0.4).remaining_s, 1.0);
     }
 
-    /// Before any set-down is seen, the prior; then the mean of what was seen, the prior
-    /// counting as one.
+    /// Before any set-down is seen, the prior; then the median of what was seen, the prior
+    /// counting as one: one long wait with the hand in the area does not move it.
     #[test]
     fn the_release_learns_from_what_it_sees() {
         let mut r = Release::default();
-        assert_eq!(r.mean_s(), RELEASE_PRIOR_S);
-        for _ in 0..3 {
-            r.learn(0.45);
-        }
+        assert_eq!(r.median_s(), RELEASE_PRIOR_S);
+        r.learn(0.45);
+        assert!((r.median_s() - 0.5 * (RELEASE_PRIOR_S + 0.45)).abs() < 1e-12);
+        r.learn(0.35);
         r.learn(f64::NAN);
-        assert!((r.mean_s() - (RELEASE_PRIOR_S + 3.0 * 0.45) / 4.0).abs() < 1e-12);
+        r.learn(-1.0);
+        assert_eq!(r.median_s(), 0.35);
+        r.learn(6.0);
+        assert!((r.median_s() - 0.4).abs() < 1e-12, "{}", r.median_s());
     }
 }

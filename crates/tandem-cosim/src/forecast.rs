@@ -87,22 +87,30 @@ pub enum ArmStart {
 /// The forecasts of a scene under its safety mode.
 #[derive(Debug, Clone, Default)]
 pub struct Forecast {
-    /// Per robot, per start ([`ArmStart::Home`], then after each action), per action: made on
-    /// first use (none where the robot cannot do it, or the mode is off). A forecast is a
-    /// function of the scene alone, so which thread makes it first changes nothing.
+    /// Per robot, per start ([`ArmStart::Home`], then after each action), per action (none
+    /// where the robot cannot do it, or the mode is off). Those from home are made with the
+    /// forecast; the others on first use, from the forecast's own copy of the scene, so which
+    /// thread of a sweep makes one first changes nothing.
     actions: Vec<Vec<Vec<OnceLock<Option<ActionForecast>>>>>,
     /// What forecasts are made from (absent with no safety layer).
     sources: Option<Arc<Sources>>,
 }
 
-/// The person as forecast, a world to plan the arm's motions in, and where each arm's motion
-/// for each action ends (from home).
+/// What forecasts are made from: the scene as it was when the forecast was made, a world to
+/// plan the arm's motions in, the person as forecast, and where each arm's motion for each
+/// action ends (from home).
 struct Sources {
+    setup: Setup,
     world: World,
-    resting: PersonSamples,
-    doing: Vec<Vec<PersonSamples>>,
+    person: Person,
     monitors: Vec<SafetyMonitor>,
     ends: Vec<Vec<Option<Vec<f32>>>>,
+}
+
+/// The person as forecast: at rest, and doing each action at each tempo.
+struct Person {
+    resting: PersonSamples,
+    doing: Vec<Vec<PersonSamples>>,
 }
 
 impl std::fmt::Debug for Sources {
@@ -117,83 +125,73 @@ impl Forecast {
         Forecast::default()
     }
 
-    /// Forecasts every robot action of `setup` at rest and beside each action at each tempo,
-    /// under its safety mode.
+    /// Forecasts every robot action of `setup` from home at rest and beside each action at
+    /// each tempo, under its safety mode.
     pub fn new(setup: &Setup) -> Result<Forecast, CosimError> {
         if setup.safety.mode == SafetyMode::Off {
             return Ok(Forecast::none());
         }
         let world = setup.world()?;
-        let resting = PersonPath::resting(setup).sampled(setup);
-        let doing: Vec<Vec<PersonSamples>> = setup
-            .tree
-            .ids()
-            .map(|a| {
-                Vec::from(TEMPOS.map(|tempo| PersonPath::doing(setup, a, tempo).sampled(setup)))
-            })
-            .collect();
+        let person = Person {
+            resting: PersonPath::resting(setup).sampled(setup),
+            doing: setup
+                .tree
+                .ids()
+                .map(|a| {
+                    Vec::from(TEMPOS.map(|tempo| PersonPath::doing(setup, a, tempo).sampled(setup)))
+                })
+                .collect(),
+        };
         let robots = setup.robots.len();
-        let monitors = (0..robots)
+        let monitors: Vec<SafetyMonitor> = (0..robots)
             .map(|r| setup.monitor(r, 1.0 / setup.scene.spec.physics.rate_hz))
             .collect();
-        let ends = (0..robots)
-            .map(|r| {
-                setup
-                    .tree
-                    .ids()
-                    .map(|a| ArmPath::plan(setup, &world, r, a, None).and_then(|p| p.end_q()))
+        let n = setup.tree.len();
+        let mut actions: Vec<Vec<Vec<OnceLock<Option<ActionForecast>>>>> = (0..robots)
+            .map(|_| {
+                (0..=n)
+                    .map(|_| (0..n).map(|_| OnceLock::new()).collect())
                     .collect()
             })
             .collect();
-        let n = setup.tree.len();
-        let forecast = Forecast {
-            actions: (0..robots)
-                .map(|_| {
-                    (0..=n)
-                        .map(|_| (0..n).map(|_| OnceLock::new()).collect())
-                        .collect()
-                })
-                .collect(),
+        let mut ends = vec![vec![None; n]; robots];
+        for (r, (cells, ends)) in actions.iter_mut().zip(&mut ends).enumerate() {
+            for a in setup.tree.ids() {
+                let path = ArmPath::plan(setup, &world, r, a, None);
+                ends[a.0] = path.as_ref().and_then(|p| p.end_q.clone());
+                let forecast = path.map(|p| p.forecast(&person, &monitors[r]));
+                let _ = cells[0][a.0].set(forecast);
+            }
+        }
+        let mut own = setup.clone();
+        own.forecast = Arc::new(Forecast::none());
+        Ok(Forecast {
+            actions,
             sources: Some(Arc::new(Sources {
+                setup: own,
                 world,
-                resting,
-                doing,
+                person,
                 monitors,
                 ends,
             })),
-        };
-        // The forecasts from home, which every episode's first plan asks for, made now.
-        for r in 0..robots {
-            for a in setup.tree.ids() {
-                forecast.action(setup, r, ArmStart::Home, a);
-            }
-        }
-        Ok(forecast)
+        })
     }
 
-    /// Robot `r`'s forecast for `a` from `start`, made now if it is the first time.
-    fn action(
-        &self,
-        setup: &Setup,
-        r: usize,
-        start: ArmStart,
-        a: ActionId,
-    ) -> Option<&ActionForecast> {
-        let sources = self.sources.as_ref()?;
-        let index = match start {
-            ArmStart::Home => 0,
-            ArmStart::After(b) => b.0 + 1,
+    /// Robot `r`'s forecast for `a` from `start`, made now if it is the first time; from
+    /// home where the motion from `start` cannot be planned.
+    fn action(&self, r: usize, start: ArmStart, a: ActionId) -> Option<&ActionForecast> {
+        let cells = self.actions.get(r)?;
+        let home = || cells.first()?.get(a.0)?.get()?.as_ref();
+        let ArmStart::After(b) = start else {
+            return home();
         };
-        let cell = self.actions.get(r)?.get(index)?.get(a.0)?;
-        cell.get_or_init(|| {
-            let from = match start {
-                ArmStart::Home => None,
-                ArmStart::After(b) => Some(sources.ends[r].get(b.0)?.as_deref()?),
-            };
-            let arm = ArmPath::plan(setup, &sources.world, r, a, from)?;
-            Some(arm.forecast(sources, &sources.monitors[r]))
-        })
-        .as_ref()
+        let sources = self.sources.as_ref()?;
+        let after = cells.get(b.0 + 1)?.get(a.0)?.get_or_init(|| {
+            let from = sources.ends.get(r)?.get(b.0)?.as_deref()?;
+            let path = ArmPath::plan(&sources.setup, &sources.world, r, a, Some(from))?;
+            Some(path.forecast(&sources.person, &sources.monitors[r]))
+        });
+        after.as_ref().or_else(home)
     }
 
     /// The factor on robot `r`'s planned motion for action `a` started now from `start`
@@ -201,13 +199,12 @@ impl Forecast {
     /// the arm would give the action up.
     pub fn factor(
         &self,
-        setup: &Setup,
         r: usize,
         start: ArmStart,
         a: ActionId,
         timeline: &[Stretch],
     ) -> Option<f64> {
-        match self.action(setup, r, start, a) {
+        match self.action(r, start, a) {
             Some(f) => f.factor(timeline),
             None => Some(1.0),
         }
@@ -362,13 +359,9 @@ impl ArmPath {
         })
     }
 
-    fn end_q(self) -> Option<Vec<f32>> {
-        self.end_q
-    }
-
     /// The motion at rest beside the person, and its rates beside each of their actions at
     /// each tempo.
-    fn forecast(&self, sources: &Sources, monitor: &SafetyMonitor) -> ActionForecast {
+    fn forecast(&self, person: &Person, monitor: &SafetyMonitor) -> ActionForecast {
         let rate = |p: &PersonSamples| {
             let (tau, t) = self.beside(p, monitor);
             if t > 0.0 {
@@ -377,7 +370,7 @@ impl ArmPath {
                 0.0
             }
         };
-        let rates = sources
+        let rates = person
             .doing
             .iter()
             .map(|paths| {
@@ -388,7 +381,7 @@ impl ArmPath {
                 out
             })
             .collect();
-        let (tau, t) = self.beside(&sources.resting, monitor);
+        let (tau, t) = self.beside(&person.resting, monitor);
         ActionForecast {
             planned_s: self.planned_s,
             at_rest_s: (tau >= self.planned_s).then_some(t),
@@ -678,18 +671,18 @@ mod tests {
         let off = desk(SafetyMode::Off);
         for a in robot_actions(&ssm) {
             assert_eq!(
-                ssm.forecast.factor(&ssm, 0, ArmStart::Home, a, &[]),
+                ssm.forecast.factor(0, ArmStart::Home, a, &[]),
                 None,
                 "{a:?}"
             );
             assert_eq!(
                 ssm.forecast
-                    .factor(&ssm, 0, ArmStart::Home, a, &working(&ssm, 1.0, 2.0)),
+                    .factor(0, ArmStart::Home, a, &working(&ssm, 1.0, 2.0)),
                 None
             );
             assert_eq!(
                 off.forecast
-                    .factor(&off, 0, ArmStart::Home, a, &working(&off, 1.0, 2.0)),
+                    .factor(0, ArmStart::Home, a, &working(&off, 1.0, 2.0)),
                 Some(1.0)
             );
         }
@@ -703,10 +696,10 @@ mod tests {
         let s = desk(SafetyMode::Pfl);
         let mut most: f64 = 0.0;
         for a in robot_actions(&s) {
-            let rest = s.forecast.factor(&s, 0, ArmStart::Home, a, &[]).unwrap();
+            let rest = s.forecast.factor(0, ArmStart::Home, a, &[]).unwrap();
             let working = s
                 .forecast
-                .factor(&s, 0, ArmStart::Home, a, &working(&s, 1.0, 2.0))
+                .factor(0, ArmStart::Home, a, &working(&s, 1.0, 2.0))
                 .unwrap();
             assert!(rest >= 1.0, "{a:?}: {rest}");
             assert!(working >= rest - 1e-9, "{a:?}: {working} vs {rest}");
@@ -728,7 +721,7 @@ mod tests {
                 .iter()
                 .map(|a| {
                     s.forecast
-                        .factor(s, 0, ArmStart::Home, *a, &working(s, 1.0, 2.0))
+                        .factor(0, ArmStart::Home, *a, &working(s, 1.0, 2.0))
                 })
                 .collect()
         };
@@ -788,19 +781,13 @@ mod tests {
         let s = desk(SafetyMode::Pfl);
         let id = |name: &str| s.tree.find(name).unwrap();
         let beside = working(&s, 2.0, 3.0);
-        let factor = |start| {
-            s.forecast
-                .factor(&s, 0, start, id("tape"), &beside)
-                .unwrap()
-        };
+        let factor = |start| s.forecast.factor(0, start, id("tape"), &beside).unwrap();
         let (home, after_label) = (factor(ArmStart::Home), factor(ArmStart::After(id("label"))));
         assert!((home - after_label).abs() > 0.1, "{home} vs {after_label}");
-        // Asked again, the same (made once, kept).
-        assert_eq!(factor(ArmStart::After(id("label"))), after_label);
         let hood = id("hood");
         assert!(!s.tree.action(hood).capability.robot);
         assert_eq!(
-            s.forecast.factor(&s, 0, ArmStart::Home, hood, &beside),
+            s.forecast.factor(0, ArmStart::Home, hood, &beside),
             Some(1.0)
         );
     }

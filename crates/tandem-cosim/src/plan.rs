@@ -276,7 +276,7 @@ pub fn plan(
             // What the safety layer will make of it beside the person now; an arm it would
             // hold until it gives up is not given the action (in this plan only) — unless
             // nobody else can do it, and then it is offered at its motion as planned.
-            let f = match setup.forecast.factor(setup, r, start(r), *a, &beside) {
+            let f = match setup.forecast.factor(r, start(r), *a, &beside) {
                 None if !spec.capability.human => Some(1.0),
                 f => f,
             };
@@ -602,16 +602,11 @@ fn robot_given(
         .iter()
         .filter_map(|p| {
             let timeline = person.timeline_beside(k, *p);
-            setup.forecast.factor(setup, r, start, a, &timeline)
+            setup.forecast.factor(r, start, a, &timeline)
         })
         .map(|g| (g - f).abs())
         .fold(0.0, f64::max);
-    let sigma_s = e.motion_s * spread;
-    RobotDuration {
-        mean_s,
-        sigma_s,
-        half_width_s: (sigma_s + e.margin_s).max(0.0),
-    }
+    RobotDuration::interval(mean_s, e.motion_s * spread, e.margin_s)
 }
 
 /// The person as a plan sees them beside the robots: the current action (its id, t̄_0 and
@@ -744,9 +739,9 @@ mod tests {
         assert!(long.robot_next.iter().any(|n| n.robot == 1));
     }
 
-    /// The robust planner guards against the calibrated interval: once the belief has seen
-    /// an error twenty times the spread (plus its floor), every human duration of the horizon
-    /// carries an interval that wide; the adaptive planner carries none.
+    /// Under PFL the person's pace moves the robot's duration beside them: the robust
+    /// planner's robot interval is what the forecast makes of the person at either end of
+    /// their intervals, plus the robot's margin; the adaptive planner trusts the mean.
     #[test]
     fn the_robots_interval_follows_the_persons() {
         let setup = crate::setup::scene("desktop_assembly.toml");
@@ -769,10 +764,7 @@ mod tests {
             };
             let beside = person.timeline_beside(3, Pace::AsExpected);
             let home = ArmStart::Home;
-            let f = setup
-                .forecast
-                .factor(&setup, 0, home, label.1, &beside)
-                .unwrap();
+            let f = setup.forecast.factor(0, home, label.1, &beside).unwrap();
             (
                 f,
                 robot_given(planner, &setup, &person, label, (0, home), e, f),
@@ -785,13 +777,42 @@ mod tests {
         assert!((sure.half_width_s - 0.3).abs() < 1e-12, "{sure:?}");
         let (_, unsure) = given(Planner::Robust, 0.5);
         assert!(unsure.sigma_s > 0.1, "{unsure:?}");
-        assert!((unsure.half_width_s - unsure.sigma_s - 0.3).abs() < 1e-12);
-        assert!((unsure.guarded_s() - 3.3 * f - unsure.half_width_s).abs() < 1e-9);
+        assert_eq!(
+            unsure,
+            RobotDuration::interval(3.3 * f, unsure.sigma_s, 0.3)
+        );
+        // A slower person holds the arm back longer: the top of the interval is later than
+        // the forecast at the slower pace alone.
+        let (slow, _) = {
+            let halves = [0.5; 4];
+            let person = Person {
+                current: None,
+                planned: &planned,
+                human_s: &human_s,
+                half_s: &halves,
+                tempo: 1.0,
+            };
+            let slower = person.timeline_beside(3, Pace::Slower);
+            (
+                setup
+                    .forecast
+                    .factor(0, ArmStart::Home, label.1, &slower)
+                    .unwrap(),
+                (),
+            )
+        };
+        assert!(
+            unsure.guarded_s() >= 3.3 * slow - 1e-9,
+            "{unsure:?} vs {slow}"
+        );
         // The other planners trust the mean.
         let (_, adaptive) = given(Planner::Adaptive, 0.5);
         assert_eq!((adaptive.mean_s, adaptive.half_width_s), (3.3 * f, 0.0));
     }
 
+    /// The robust planner guards against the calibrated interval: once the belief has seen
+    /// an error twenty times the spread (plus its floor), every human duration of the horizon
+    /// carries an interval that wide; the adaptive planner carries none.
     #[test]
     fn the_robust_planner_reads_the_calibration() {
         let setup = two_arms();

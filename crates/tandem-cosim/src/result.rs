@@ -242,3 +242,40 @@ impl Stall {
 pub(crate) fn truth_at(intervals: &[HumanInterval], t: f64) -> Option<&HumanInterval> {
     intervals.iter().find(|h| h.start_s <= t && t < h.end_s)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A robot action is inside its interval when its execution is within the half-width of
+    /// the mean (the top, less the half-width); a human action has no estimate.
+    #[test]
+    fn a_robot_action_is_inside_its_interval_within_the_half_width_of_the_mean() {
+        let record =
+            |end_s: f64, estimated_s: Option<f64>, half_width_s: Option<f64>| ActionRecord {
+                name: "label".into(),
+                agent: Agent::Robot(0),
+                start_s: 1.0,
+                end_s,
+                estimated_s,
+                half_width_s,
+                planned_s: None,
+                tracking_error_rad: None,
+            };
+        // Mean 5 s ± 1 s (given 6 s): 4–6 s is inside.
+        for (took, inside) in [(3.9, false), (4.1, true), (5.9, true), (6.1, false)] {
+            let r = record(1.0 + took, Some(6.0), Some(1.0));
+            assert_eq!(r.within_interval(), Some(inside), "{took}");
+        }
+        // A planner that trusts the mean: only the mean itself.
+        assert_eq!(
+            record(6.0, Some(5.0), Some(0.0)).within_interval(),
+            Some(true)
+        );
+        assert_eq!(
+            record(6.1, Some(5.0), Some(0.0)).within_interval(),
+            Some(false)
+        );
+        assert_eq!(record(6.0, None, None).within_interval(), None);
+    }
+}

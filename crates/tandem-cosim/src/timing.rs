@@ -42,6 +42,17 @@ pub struct RobotDuration {
 }
 
 impl RobotDuration {
+    /// A mean whose model spans `± spread_s`, with the calibrated `margin_s` beyond that
+    /// (below 0 when the robot's errors stayed inside its spreads: the interval narrows, never
+    /// below nothing).
+    pub fn interval(mean_s: f64, spread_s: f64, margin_s: f64) -> RobotDuration {
+        RobotDuration {
+            mean_s,
+            sigma_s: spread_s,
+            half_width_s: (spread_s + margin_s).max(0.0),
+        }
+    }
+
     /// The duration the plan works with: the top of the interval.
     pub fn guarded_s(&self) -> f64 {
         self.mean_s + self.half_width_s
@@ -126,11 +137,7 @@ mod tests {
         };
         assert_eq!(first, prior);
         let spread_s = 0.05;
-        let given = |e: RobotEstimate| RobotDuration {
-            mean_s: e.motion_s,
-            sigma_s: spread_s,
-            half_width_s: (spread_s + e.margin_s).max(0.0),
-        };
+        let given = |e: RobotEstimate| RobotDuration::interval(e.motion_s, spread_s, e.margin_s);
         let mut missed = Vec::new();
         let mut halves = Vec::new();
         for _ in 0..60 {
@@ -154,5 +161,33 @@ mod tests {
         // Planned again after the arm moves.
         t.arm_moved();
         assert_eq!(t.estimate(a, || None), None);
+    }
+
+    /// A robot whose durations fall inside the spreads it was given: the margin turns
+    /// negative and narrows the interval, never below nothing.
+    #[test]
+    fn errors_inside_the_spread_narrow_the_interval() {
+        let mut t = RobotTiming::new();
+        let a = ActionId(0);
+        for _ in 0..5 {
+            let e = t.estimate(a, || Some(2.0)).unwrap();
+            t.learn(
+                2.0,
+                Some(RobotDuration::interval(e.motion_s, 0.5, e.margin_s)),
+                2.05,
+            );
+        }
+        let e = t.estimate(a, || None).unwrap();
+        // The largest score: (0.05 − 0.5) / 0.1 = −4.5 … margin −0.45 s (the mean has moved a
+        // little toward 2.05, so slightly less negative).
+        assert!(e.margin_s < -0.4 && e.margin_s > -0.5, "{e:?}");
+        assert!(
+            (RobotDuration::interval(2.0, 0.5, e.margin_s).half_width_s - 0.5 - e.margin_s).abs()
+                < 1e-12
+        );
+        assert_eq!(
+            RobotDuration::interval(2.0, 0.2, e.margin_s).half_width_s,
+            0.0
+        );
     }
 }
