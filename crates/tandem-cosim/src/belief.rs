@@ -395,6 +395,7 @@ impl<'a> Belief<'a> {
 
     fn hand_sample(&mut self, s: &HandSample, carried: Option<usize>) -> Option<Noticed> {
         let e = self.observer.estimate(s.t, s.position)?;
+        let since = self.last_estimate.map(|l| l.t);
         self.last_estimate = Some(e);
         let targets = self.current.as_ref().map(|c| self.targets(c.action));
         let event = self.tracker.observe(&e, targets.as_ref());
@@ -419,7 +420,7 @@ impl<'a> Belief<'a> {
             noticed = self.recognise(&e, carried);
         }
         self.set_down_seen(&e, carried);
-        self.adapt(&e);
+        self.adapt(&e, since);
         noticed
     }
 
@@ -661,13 +662,25 @@ impl<'a> Belief<'a> {
     }
 
     /// One adaptation step against the current phase's goal.
-    fn adapt(&mut self, e: &Estimate) {
+    fn adapt(&mut self, e: &Estimate, since: Option<f64>) {
         let Some(c) = &self.current else { return };
         let (stroke, goal) = match c.phase {
             Phase::Reach => (&c.model.reach, self.object_seen(c.action)),
             Phase::Carry => (&c.model.carry, self.setup.layout.area_center(c.action)),
             Phase::Dwell => return,
         };
+        // A pause: the hand still, short of its goal. The strokes describe movement, not rest,
+        // so the stroke's clock stops and the adapter learns nothing from it (else a person
+        // who stops for a moment would be taken for a slow one from then on).
+        let config = self.tracker.config();
+        let still = e.velocity[0].hypot(e.velocity[1]) < config.stop_speed;
+        let short = (goal[0] - e.position[0]).hypot(goal[1] - e.position[1]) > config.stop_radius;
+        if still && short {
+            if let (Some(c), Some(before)) = (self.current.as_mut(), since) {
+                c.origin_s += e.t - before;
+            }
+            return;
+        }
         let clock = e.t - c.origin_s;
         if clock <= 0.0 {
             return;

@@ -406,13 +406,14 @@ fn the_robust_planner_takes_the_robots_durations_at_the_top_of_their_calibrated_
     );
 }
 
-/// PFL's promise, at every contact of a small seeded sweep of the desk: the workers and
-/// planners that bring the hand nearest the arm (`compare --seeds 100` is the full version; see
-/// the README). Contacts happen — the arm works beside the person — and none the robot causes
+/// PFL's promise, at every contact of a small seeded sweep of the desk: the workers that bring
+/// the hand nearest the arm, and a planner blind to the safety layer, which sends the arm beside
+/// them whatever it will cost (the forecasting planners now mostly keep it away; `compare
+/// --seeds 100` is the full version, see the README). Contacts happen and none the robot causes
 /// goes over its region's limit; each one stops the arm.
 #[test]
 fn power_and_force_limiting_keeps_every_contact_under_its_regions_limit() {
-    let setup = with_safety(tandem_cosim::SafetyMode::Pfl);
+    let setup = with_safety(tandem_cosim::SafetyMode::Pfl).without_forecast();
     let (mut contacts, mut stops) = (0, 0);
     for (name, worker) in [
         ("lazy", WorkerProfile::lazy()),
@@ -514,4 +515,47 @@ fn the_interval_is_calibrated_against_when_the_person_is_free() {
     let coverage = inside as f64 / all as f64;
     assert!(all > 100, "{all} predictions");
     assert!(coverage >= 0.8, "{inside} of {all} inside ({coverage:.3})");
+}
+
+/// The belief's adapted time scale through an episode, sampled by a recorder.
+struct TimeScales(Vec<f64>);
+
+impl tandem_cosim::Recorder for TimeScales {
+    fn belief_period_s(&self) -> Option<f64> {
+        Some(0.25)
+    }
+    fn belief(&mut self, sample: &tandem_cosim::BeliefSample) {
+        self.0.push(sample.beta[0]);
+    }
+}
+
+/// A pause is not slowness, and slowness is still seen: the slacking worker stops for 4–9 s
+/// in the middle of a reach, and the belief's time scale stays nearer the efficient worker's
+/// than the lazy one's (the stroke's clock stops while the hand rests short of its goal),
+/// while the lazy worker, who moves slowly throughout, is seen as slow.
+#[test]
+fn a_pause_is_not_taken_for_a_slow_person() {
+    let setup = setup();
+    let largest_time_scale = |worker: WorkerProfile, seed: u64| {
+        let mut scales = TimeScales(Vec::new());
+        let cfg = EpisodeConfig::new(worker, Planner::Adaptive, seed);
+        tandem_cosim::run_recorded(&setup, &cfg, &mut scales).unwrap();
+        scales.0.iter().copied().fold(0.0, f64::max)
+    };
+    for seed in 0..3 {
+        let efficient = largest_time_scale(WorkerProfile::efficient(), seed);
+        let slacking = largest_time_scale(WorkerProfile::slacking(), seed);
+        let lazy = largest_time_scale(WorkerProfile::lazy(), seed);
+        // Measured 1.09–1.10 efficient, 1.50–1.64 slacking (the hand slowing into the pause and
+        // out of it still reads as slow), 2.30–2.76 lazy; with the clock running through the
+        // pause the slacking worker's reached 4.6–6.9.
+        assert!(
+            lazy > efficient + 0.5,
+            "seed {seed}: lazy {lazy} vs {efficient}"
+        );
+        assert!(
+            slacking - efficient < 0.5 * (lazy - efficient),
+            "seed {seed}: slacking {slacking}, efficient {efficient}, lazy {lazy}"
+        );
+    }
 }
