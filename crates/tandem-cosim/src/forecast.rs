@@ -125,6 +125,28 @@ impl Forecast {
         Forecast::default()
     }
 
+    /// Tests: one robot whose actions from home have the forecasts given (planned motion, its
+    /// duration at rest, the rates beside each person's action at each tempo), none elsewhere.
+    #[cfg(test)]
+    pub(crate) fn from_home(actions: Vec<Option<(f64, Option<f64>, Vec<[f64; 3]>)>>) -> Forecast {
+        let cells = actions
+            .into_iter()
+            .map(|a| {
+                let cell = OnceLock::new();
+                let _ = cell.set(a.map(|(planned_s, at_rest_s, rates)| ActionForecast {
+                    planned_s,
+                    at_rest_s,
+                    rates,
+                }));
+                cell
+            })
+            .collect();
+        Forecast {
+            actions: vec![vec![cells]],
+            sources: None,
+        }
+    }
+
     /// Forecasts every robot action of `setup` from home at rest and beside each action at
     /// each tempo, under its safety mode.
     pub fn new(setup: &Setup) -> Result<Forecast, CosimError> {

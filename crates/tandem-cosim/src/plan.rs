@@ -281,9 +281,9 @@ pub fn plan(
                 f => f,
             };
             factor.push(f.unwrap_or(1.0));
-            let d = e
-                .zip(f)
-                .map(|(e, f)| robot_given(planner, setup, &person, (k, *a), (r, start(r)), e, f));
+            let d = e.zip(f).and_then(|(e, f)| {
+                robot_given(planner, setup, &person, (k, *a), (r, start(r)), e, f)
+            });
             given.push(d);
             robot_s.push(d.map(|d| d.guarded_s()));
         }
@@ -580,7 +580,10 @@ fn person_tempo(planner: Planner, belief: &Belief) -> f64 {
 /// Robot `r`'s duration for planned action `k` (`a`) as the plan gives it, from its timing
 /// model's estimate `e` and the safety forecast's factor `f` beside the person: the mean, and
 /// for the robust planner the interval — what the forecast makes of the person working at
-/// either end of their intervals (the spread), plus the robot's calibrated margin.
+/// either end of their intervals (the spread), plus the robot's calibrated margin. `None`
+/// (robust only) where at one of those ends the arm would be held until it gives up: the worst
+/// case the planner guards against includes that end, so the action is not offered to this
+/// robot in this plan, unless nobody else can do it.
 fn robot_given(
     planner: Planner,
     setup: &Setup,
@@ -589,24 +592,32 @@ fn robot_given(
     (r, start): (usize, ArmStart),
     e: RobotEstimate,
     f: f64,
-) -> RobotDuration {
+) -> Option<RobotDuration> {
     let mean_s = e.motion_s * f;
     if planner != Planner::Robust {
-        return RobotDuration {
+        return Some(RobotDuration {
             mean_s,
             sigma_s: 0.0,
             half_width_s: 0.0,
-        };
+        });
     }
-    let spread = [Pace::Faster, Pace::Slower]
-        .iter()
-        .filter_map(|p| {
-            let timeline = person.timeline_beside(k, *p);
-            setup.forecast.factor(r, start, a, &timeline)
-        })
-        .map(|g| (g - f).abs())
-        .fold(0.0, f64::max);
-    RobotDuration::interval(mean_s, e.motion_s * spread, e.margin_s)
+    let only_a_robot = !setup.tree.action(a).capability.human;
+    let mut spread: f64 = 0.0;
+    for pace in [Pace::Faster, Pace::Slower] {
+        match setup
+            .forecast
+            .factor(r, start, a, &person.timeline_beside(k, pace))
+        {
+            Some(g) => spread = spread.max((g - f).abs()),
+            None if only_a_robot => {}
+            None => return None,
+        }
+    }
+    Some(RobotDuration::interval(
+        mean_s,
+        e.motion_s * spread,
+        e.margin_s,
+    ))
 }
 
 /// The person as a plan sees them beside the robots: the current action (its id, t̄_0 and
@@ -767,7 +778,7 @@ mod tests {
             let f = setup.forecast.factor(0, home, label.1, &beside).unwrap();
             (
                 f,
-                robot_given(planner, &setup, &person, label, (0, home), e, f),
+                robot_given(planner, &setup, &person, label, (0, home), e, f).unwrap(),
             )
         };
         // The person working beside slows the arm (PFL), so their pace moves its duration.
@@ -808,6 +819,58 @@ mod tests {
         // The other planners trust the mean.
         let (_, adaptive) = given(Planner::Adaptive, 0.5);
         assert_eq!((adaptive.mean_s, adaptive.half_width_s), (3.3 * f, 0.0));
+    }
+
+    /// At the slow end of the person's interval the arm would be held until it gives up: the
+    /// robust planner, which guards against that end, does not offer the action to the robot;
+    /// the adaptive planner, which trusts the mean, does.
+    #[test]
+    fn an_action_the_arm_would_give_up_at_an_end_of_the_interval_is_not_offered() {
+        let mut setup = crate::setup::scene("desktop_assembly.toml").without_forecast();
+        let id = |name: &str| setup.tree.find(name).unwrap();
+        let (label, n) = (id("label"), setup.tree.len());
+        // Beside a person at work the arm advances at half speed at tempo 1, and not at all
+        // from tempo 2 on.
+        let mut actions = vec![None; n];
+        actions[label.0] = Some((3.0, Some(3.0), vec![[0.5, 0.0, 0.0]; n]));
+        setup.forecast = std::sync::Arc::new(crate::forecast::Forecast::from_home(actions));
+        let planned = [id("fan"), id("memory"), id("tape"), label];
+        let human_s = [Some(1.7); 4];
+        let e = RobotEstimate {
+            motion_s: 3.0,
+            margin_s: 0.3,
+        };
+        let given = |planner: Planner, half_s: f64| {
+            let halves = [half_s; 4];
+            let person = Person {
+                current: None,
+                planned: &planned,
+                human_s: &human_s,
+                half_s: &halves,
+                tempo: 1.0,
+            };
+            let beside = person.timeline_beside(3, Pace::AsExpected);
+            let f = setup
+                .forecast
+                .factor(0, ArmStart::Home, label, &beside)
+                .unwrap();
+            robot_given(
+                planner,
+                &setup,
+                &person,
+                (3, label),
+                (0, ArmStart::Home),
+                e,
+                f,
+            )
+        };
+        // Sure of the person: offered, slowed beside them.
+        let sure = given(Planner::Robust, 0.0).unwrap();
+        assert!(sure.mean_s > 3.0, "{sure:?}");
+        // Each of the person's three actions up to 5 s longer, at a tempo up to 3.9: held at 0
+        // for more than 10 s.
+        assert_eq!(given(Planner::Robust, 5.0), None);
+        assert!(given(Planner::Adaptive, 5.0).is_some());
     }
 
     /// The robust planner guards against the calibrated interval: once the belief has seen
