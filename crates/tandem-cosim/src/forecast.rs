@@ -84,6 +84,11 @@ pub enum ArmStart {
     After(ActionId),
 }
 
+/// Tests: a forecast given by hand: the planned motion, its duration at rest, and the rates
+/// beside each of the person's actions at each tempo.
+#[cfg(test)]
+pub(crate) type GivenForecast = (f64, Option<f64>, Vec<[f64; TEMPOS.len()]>);
+
 /// The forecasts of a scene under its safety mode.
 #[derive(Debug, Clone, Default)]
 pub struct Forecast {
@@ -125,10 +130,9 @@ impl Forecast {
         Forecast::default()
     }
 
-    /// Tests: one robot whose actions from home have the forecasts given (planned motion, its
-    /// duration at rest, the rates beside each person's action at each tempo), none elsewhere.
+    /// Tests: one robot whose actions from home have the forecasts given, none elsewhere.
     #[cfg(test)]
-    pub(crate) fn from_home(actions: Vec<Option<(f64, Option<f64>, Vec<[f64; 3]>)>>) -> Forecast {
+    pub(crate) fn from_home(actions: Vec<Option<GivenForecast>>) -> Forecast {
         let cells = actions
             .into_iter()
             .map(|a| {
