@@ -750,74 +750,82 @@ mod tests {
         assert!(long.robot_next.iter().any(|n| n.robot == 1));
     }
 
+    /// What a plan makes of robot 0's label from home beside the person doing the fan, the
+    /// memory and the tape (1.7 s each, every one give or take `half_s`): the forecast's factor
+    /// at the expected pace and at the slow end, and the duration `robot_given` gives for
+    /// estimate `e` (`None` where the arm would give up at the expected pace).
+    struct LabelBesideWork {
+        f: f64,
+        slower: Option<f64>,
+        given: Option<RobotDuration>,
+    }
+
+    fn label_beside_work(
+        setup: &Setup,
+        planner: Planner,
+        e: RobotEstimate,
+        half_s: f64,
+    ) -> Option<LabelBesideWork> {
+        let id = |name: &str| setup.tree.find(name).unwrap();
+        let label = id("label");
+        let planned = [id("fan"), id("memory"), id("tape"), label];
+        let person = Person {
+            current: None,
+            planned: &planned,
+            human_s: &[Some(1.7); 4],
+            half_s: &[half_s; 4],
+            tempo: 1.0,
+        };
+        let factor = |pace| {
+            let timeline = person.timeline_beside(3, pace);
+            setup.forecast.factor(0, ArmStart::Home, label, &timeline)
+        };
+        let f = factor(Pace::AsExpected)?;
+        Some(LabelBesideWork {
+            f,
+            slower: factor(Pace::Slower),
+            given: robot_given(
+                planner,
+                setup,
+                &person,
+                (3, label),
+                (0, ArmStart::Home),
+                e,
+                f,
+            ),
+        })
+    }
+
     /// Under PFL the person's pace moves the robot's duration beside them: the robust
     /// planner's robot interval is what the forecast makes of the person at either end of
     /// their intervals, plus the robot's margin; the adaptive planner trusts the mean.
     #[test]
     fn the_robots_interval_follows_the_persons() {
         let setup = crate::setup::scene("desktop_assembly.toml");
-        let id = |name: &str| setup.tree.find(name).unwrap();
-        let planned = [id("fan"), id("memory"), id("tape"), id("label")];
-        let human_s = [Some(1.7); 4];
-        let label = (3, id("label"));
         let e = RobotEstimate {
             motion_s: 3.3,
             margin_s: 0.3,
         };
-        let given = |planner: Planner, half_s: f64| {
-            let halves = [half_s; 4];
-            let person = Person {
-                current: None,
-                planned: &planned,
-                human_s: &human_s,
-                half_s: &halves,
-                tempo: 1.0,
-            };
-            let beside = person.timeline_beside(3, Pace::AsExpected);
-            let home = ArmStart::Home;
-            let f = setup.forecast.factor(0, home, label.1, &beside).unwrap();
-            (
-                f,
-                robot_given(planner, &setup, &person, label, (0, home), e, f).unwrap(),
-            )
-        };
+        let at = |planner, half_s| label_beside_work(&setup, planner, e, half_s).unwrap();
         // The person working beside slows the arm (PFL), so their pace moves its duration.
-        let (f, sure) = given(Planner::Robust, 0.0);
+        let sure = at(Planner::Robust, 0.0);
+        let (f, given) = (sure.f, sure.given.unwrap());
         assert!(f > 1.2, "{f}");
-        assert_eq!(sure.sigma_s, 0.0);
-        assert!((sure.half_width_s - 0.3).abs() < 1e-12, "{sure:?}");
-        let (_, unsure) = given(Planner::Robust, 0.5);
-        assert!(unsure.sigma_s > 0.1, "{unsure:?}");
-        assert_eq!(
-            unsure,
-            RobotDuration::interval(3.3 * f, unsure.sigma_s, 0.3)
-        );
+        assert_eq!(given.sigma_s, 0.0);
+        assert!((given.half_width_s - 0.3).abs() < 1e-12, "{given:?}");
+        let unsure = at(Planner::Robust, 0.5);
+        let given = unsure.given.unwrap();
+        assert!(given.sigma_s > 0.1, "{given:?}");
+        assert_eq!(given, RobotDuration::interval(3.3 * f, given.sigma_s, 0.3));
         // A slower person holds the arm back longer: the top of the interval is later than
         // the forecast at the slower pace alone.
-        let (slow, _) = {
-            let halves = [0.5; 4];
-            let person = Person {
-                current: None,
-                planned: &planned,
-                human_s: &human_s,
-                half_s: &halves,
-                tempo: 1.0,
-            };
-            let slower = person.timeline_beside(3, Pace::Slower);
-            (
-                setup
-                    .forecast
-                    .factor(0, ArmStart::Home, label.1, &slower)
-                    .unwrap(),
-                (),
-            )
-        };
+        let slow = unsure.slower.unwrap();
         assert!(
-            unsure.guarded_s() >= 3.3 * slow - 1e-9,
-            "{unsure:?} vs {slow}"
+            given.guarded_s() >= 3.3 * slow - 1e-9,
+            "{given:?} vs {slow}"
         );
         // The other planners trust the mean.
-        let (_, adaptive) = given(Planner::Adaptive, 0.5);
+        let adaptive = at(Planner::Adaptive, 0.5).given.unwrap();
         assert_eq!((adaptive.mean_s, adaptive.half_width_s), (3.3 * f, 0.0));
     }
 
@@ -827,50 +835,26 @@ mod tests {
     #[test]
     fn an_action_the_arm_would_give_up_at_an_end_of_the_interval_is_not_offered() {
         let mut setup = crate::setup::scene("desktop_assembly.toml").without_forecast();
-        let id = |name: &str| setup.tree.find(name).unwrap();
-        let (label, n) = (id("label"), setup.tree.len());
+        let (label, n) = (setup.tree.find("label").unwrap(), setup.tree.len());
         // Beside a person at work the arm advances at half speed at tempo 1, and not at all
         // from tempo 2 on.
         let mut actions = vec![None; n];
         actions[label.0] = Some((3.0, Some(3.0), vec![[0.5, 0.0, 0.0]; n]));
         setup.forecast = std::sync::Arc::new(crate::forecast::Forecast::from_home(actions));
-        let planned = [id("fan"), id("memory"), id("tape"), label];
-        let human_s = [Some(1.7); 4];
         let e = RobotEstimate {
             motion_s: 3.0,
             margin_s: 0.3,
         };
-        let given = |planner: Planner, half_s: f64| {
-            let halves = [half_s; 4];
-            let person = Person {
-                current: None,
-                planned: &planned,
-                human_s: &human_s,
-                half_s: &halves,
-                tempo: 1.0,
-            };
-            let beside = person.timeline_beside(3, Pace::AsExpected);
-            let f = setup
-                .forecast
-                .factor(0, ArmStart::Home, label, &beside)
-                .unwrap();
-            robot_given(
-                planner,
-                &setup,
-                &person,
-                (3, label),
-                (0, ArmStart::Home),
-                e,
-                f,
-            )
-        };
+        let at = |planner, half_s| label_beside_work(&setup, planner, e, half_s).unwrap();
         // Sure of the person: offered, slowed beside them.
-        let sure = given(Planner::Robust, 0.0).unwrap();
+        let sure = at(Planner::Robust, 0.0).given.unwrap();
         assert!(sure.mean_s > 3.0, "{sure:?}");
         // Each of the person's three actions up to 5 s longer, at a tempo up to 3.9: held at 0
         // for more than 10 s.
-        assert_eq!(given(Planner::Robust, 5.0), None);
-        assert!(given(Planner::Adaptive, 5.0).is_some());
+        let unsure = at(Planner::Robust, 5.0);
+        assert_eq!(unsure.slower, None);
+        assert_eq!(unsure.given, None);
+        assert!(at(Planner::Adaptive, 5.0).given.is_some());
     }
 
     /// The robust planner guards against the calibrated interval: once the belief has seen
