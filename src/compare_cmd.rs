@@ -6,10 +6,11 @@
 //! `--shard I/N` runs every N-th of them and writes their rows for `tandem merge`.
 
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 use rayon::prelude::*;
-use tandem_cosim::{run_episode, EpisodeConfig, SafetyMode, Setup};
+use tandem_cosim::{run_episode, CalibrationSet, EpisodeConfig, Planner, SafetyMode, Setup};
 use tandem_human::worker::WorkerProfile;
 
 use crate::progress::Progress;
@@ -17,10 +18,43 @@ use crate::shard::{self, Shard};
 use crate::sweep::{jobs, Job, Row, PLANNERS, WORKERS};
 use crate::UsageError;
 
-/// Runs this shard's episodes in parallel; rows in job order.
+/// Each preset worker's earlier cycles at this line (in parallel), in [`WORKERS`]' order.
+pub struct Earlier(Vec<Arc<CalibrationSet>>);
+
+impl Earlier {
+    pub fn run(setup: &Setup, cycles: u64) -> Result<Earlier, UsageError> {
+        let sets = WORKERS
+            .par_iter()
+            .map(|w| crate::run_cmd::earlier_cycles(setup, &preset(w)?, cycles))
+            .collect::<Result<Vec<_>, UsageError>>()?;
+        Ok(Earlier(sets))
+    }
+
+    /// The episode of `worker` (a preset), `planner` and `seed` after its earlier cycles.
+    pub fn episode(
+        &self,
+        worker: &str,
+        planner: Planner,
+        seed: u64,
+    ) -> Result<EpisodeConfig, UsageError> {
+        let at = WORKERS
+            .iter()
+            .position(|w| *w == worker)
+            .ok_or_else(|| UsageError(format!("unknown worker {worker}")))?;
+        Ok(EpisodeConfig::new(preset(worker)?, planner, seed).after(self.0[at].clone()))
+    }
+}
+
+fn preset(worker: &str) -> Result<WorkerProfile, UsageError> {
+    WorkerProfile::named(worker).ok_or_else(|| UsageError(format!("unknown worker {worker}")))
+}
+
+/// Runs this shard's episodes in parallel, each after its worker's earlier cycles; rows in
+/// job order.
 pub fn run_cells(
     setup: &Setup,
     seeds: u64,
+    earlier: &Earlier,
     shard: Shard,
     progress: &Progress,
 ) -> Result<Vec<Row>, UsageError> {
@@ -29,28 +63,32 @@ pub fn run_cells(
         .filter(|j| shard.takes(j.index))
         .collect();
     progress.start(mine.len());
-    let rows: Result<Vec<Row>, String> = mine
+    let rows: Result<Vec<Row>, UsageError> = mine
         .par_iter()
         .map(|job| {
-            let profile = WorkerProfile::named(job.worker)
-                .ok_or_else(|| format!("unknown worker {}", job.worker))?;
-            let r = run_episode(setup, &EpisodeConfig::new(profile, job.planner, job.seed))
-                .map_err(|e| e.to_string())?;
+            let cfg = earlier.episode(job.worker, job.planner, job.seed)?;
+            let r = run_episode(setup, &cfg).map_err(|e| UsageError(e.to_string()))?;
             progress.inc();
             Ok(Row::new(job, &r))
         })
         .collect();
     progress.finish();
-    rows.map_err(UsageError)
+    rows
 }
 
 /// The parameters that make a compare sweep, as its shard files record them.
-pub fn run_identity(scene: &Path, setup: &Setup, seeds: u64) -> Result<String, UsageError> {
+pub fn run_identity(
+    scene: &Path,
+    setup: &Setup,
+    seeds: u64,
+    warm_up: u64,
+) -> Result<String, UsageError> {
     Ok(serde_json::json!({
         "scene": scene.display().to_string(),
         "scene_fnv64": shard::scene_digest(scene)?,
         "safety": setup.safety.mode.name(),
         "seeds": seeds,
+        "warm_up": warm_up,
         "workers": WORKERS,
         "planners": PLANNERS.map(|p| p.name()),
         "version": env!("CARGO_PKG_VERSION"),
@@ -69,12 +107,19 @@ pub struct Options<'a> {
     pub record_dir: Option<&'a Path>,
     /// The safety mode instead of the scene's.
     pub safety: Option<SafetyMode>,
+    /// The earlier cycles each worker's calibration starts from.
+    pub warm_up: u64,
 }
 
 /// Records the best and the worst episode (by completion time; the lower seed on a tie) of
 /// every cell again, into `dir` as `WORKER_PLANNER_best_seedS.rrd` and `..._worst_...`: the
 /// same seed gives the same episode, so these are the episodes the table counted.
-fn record_extremes(setup: &Setup, rows: &[Row], dir: &Path) -> Result<(), UsageError> {
+fn record_extremes(
+    setup: &Setup,
+    earlier: &Earlier,
+    rows: &[Row],
+    dir: &Path,
+) -> Result<(), UsageError> {
     std::fs::create_dir_all(dir).map_err(|e| UsageError(format!("{}: {e}", dir.display())))?;
     let mut wanted = Vec::new();
     for worker in WORKERS {
@@ -102,12 +147,10 @@ fn record_extremes(setup: &Setup, rows: &[Row], dir: &Path) -> Result<(), UsageE
     wanted
         .par_iter()
         .map(|&(worker, planner, which, seed)| {
-            let profile = WorkerProfile::named(worker)
-                .ok_or_else(|| UsageError(format!("unknown worker {worker}")))?;
             let path = dir.join(format!("{worker}_{planner}_{which}_seed{seed}.rrd"));
             crate::run_cmd::episode(
                 setup,
-                &EpisodeConfig::new(profile, planner, seed),
+                &earlier.episode(worker, planner, seed)?,
                 Some(&path),
                 None,
                 None,
@@ -134,10 +177,11 @@ pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
     }
     shard::needs_csv(o.shard, o.csv)?;
     let setup = crate::run_cmd::setup(scene, o.safety)?;
-    let identity = run_identity(scene, &setup, o.seeds)?;
+    let identity = run_identity(scene, &setup, o.seeds, o.warm_up)?;
     let started = Instant::now();
+    let earlier = Earlier::run(&setup, o.warm_up)?;
     let progress = Progress::new("episodes", o.shard);
-    let rows = run_cells(&setup, o.seeds, o.shard, &progress)?;
+    let rows = run_cells(&setup, o.seeds, &earlier, o.shard, &progress)?;
     let wall = started.elapsed().as_secs_f64();
     if let Some(path) = o.csv {
         let lines: Vec<(usize, String)> = rows.iter().map(|r| (r.job, r.to_csv())).collect();
@@ -146,7 +190,7 @@ pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
         }
     }
     if let Some(dir) = o.record_dir {
-        record_extremes(&setup, &rows, dir)?;
+        record_extremes(&setup, &earlier, &rows, dir)?;
     }
     crate::stats::report(&rows, o.seeds, o.json, o.timing.then_some(wall))
 }

@@ -2,10 +2,7 @@
 
 use std::path::Path;
 
-use tandem_cosim::EpisodeConfig;
-use tandem_human::worker::WorkerProfile;
-
-use crate::compare_cmd::run_cells;
+use crate::compare_cmd::{run_cells, Earlier};
 use crate::progress::Progress;
 use crate::shard::Shard;
 use crate::sweep::{PLANNERS, WORKERS};
@@ -22,17 +19,16 @@ pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError
     std::fs::create_dir_all(recordings)
         .map_err(|e| UsageError(format!("{}: {e}", recordings.display())))?;
     let setup = crate::run_cmd::setup(scene, None)?;
+    let earlier = Earlier::run(&setup, crate::run_cmd::WARM_UP_CYCLES)?;
     // One recorded episode per cell (seed 0), for the viewer.
     println!("Recordings (seed 0), open with `rerun FILE.rrd`:");
     for worker in WORKERS {
         for planner in PLANNERS {
             let name = planner.name();
-            let profile = WorkerProfile::named(worker)
-                .ok_or_else(|| UsageError(format!("unknown worker {worker}")))?;
             let path = recordings.join(format!("{worker}_{name}.rrd"));
             let r = crate::run_cmd::episode(
                 &setup,
-                &EpisodeConfig::new(profile, planner, 0),
+                &earlier.episode(worker, planner, 0)?,
                 Some(&path),
                 None,
                 None,
@@ -63,6 +59,7 @@ pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError
     let rows = run_cells(
         &setup,
         seeds,
+        &earlier,
         Shard::ALL,
         &Progress::new("episodes", Shard::ALL),
     )?;

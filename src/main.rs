@@ -106,6 +106,10 @@ enum Command {
         /// `ssm`, `pfl` or `off` instead of the scene's `[safety] mode`.
         #[arg(long)]
         safety: Option<String>,
+        /// The line's earlier cycles (episodes of the same worker on other seeds) whose
+        /// prediction errors the robust planner's intervals are calibrated on; 0: none.
+        #[arg(long, default_value_t = run_cmd::WARM_UP_CYCLES)]
+        warm_up: u64,
         /// Write the percept log (JSON Lines): what the episode's decisions were made from,
         /// for `tandem replay`.
         #[arg(long)]
@@ -147,6 +151,10 @@ enum Command {
         /// JOB_COMPLETION_INDEX) and write their rows to --csv for `tandem merge`.
         #[arg(long)]
         shard: Option<String>,
+        /// The line's earlier cycles (episodes of the same worker on other seeds) whose
+        /// prediction errors the robust planner's intervals are calibrated on; 0: none.
+        #[arg(long, default_value_t = run_cmd::WARM_UP_CYCLES)]
+        warm_up: u64,
         /// Record the best and the worst episode of each cell (by completion time) into this
         /// folder, named after worker, planner and seed.
         #[arg(long)]
@@ -234,6 +242,10 @@ enum Command {
         /// `ssm`, `pfl` or `off` instead of the scene's `[safety] mode`, for the episodes.
         #[arg(long)]
         safety: Option<String>,
+        /// The line's earlier cycles (episodes of the same worker on other seeds) whose
+        /// prediction errors the robust planner's intervals are calibrated on; 0: none.
+        #[arg(long, default_value_t = run_cmd::WARM_UP_CYCLES)]
+        warm_up: u64,
         /// Plot completion time and the safety figures against the speed scale (SVG; needs
         /// --episodes).
         #[arg(long)]
@@ -326,6 +338,7 @@ fn main() -> ExitCode {
             trace,
             percepts,
             safety,
+            warm_up,
             json,
             timing,
         }) => safety
@@ -344,6 +357,7 @@ fn main() -> ExitCode {
                         trace: trace.as_deref(),
                         percepts: percepts.as_deref(),
                         safety,
+                        warm_up,
                         json,
                         timing,
                     },
@@ -358,6 +372,7 @@ fn main() -> ExitCode {
             shard,
             record_dir,
             safety,
+            warm_up,
         }) => shard_of(shard.as_deref()).and_then(|shard| {
             let safety = safety.as_deref().map(run_cmd::safety_mode).transpose()?;
             compare_cmd::run(
@@ -370,6 +385,7 @@ fn main() -> ExitCode {
                     shard,
                     record_dir: record_dir.as_deref(),
                     safety,
+                    warm_up,
                 },
             )
         }),
@@ -418,6 +434,7 @@ fn main() -> ExitCode {
             worker,
             planner,
             safety,
+            warm_up,
             svg,
         }) => shard_of(shard.as_deref()).and_then(|shard| {
             let scene = locate(scene);
@@ -428,6 +445,7 @@ fn main() -> ExitCode {
                     worker_name: worker,
                     planner: run_cmd::planner(&planner)?,
                     safety: safety.as_deref().map(run_cmd::safety_mode).transpose()?,
+                    warm_up,
                 }),
                 None => None,
             };

@@ -1,12 +1,13 @@
 //! `tandem run`: one episode of the co-simulation.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use serde::Serialize;
 use tandem_cosim::replay::PerceptLog;
 use tandem_cosim::{
-    run_logged, run_recorded, Agent, Dispatched, EpisodeConfig, EpisodeResult, NoRecorder, Planner,
-    Recorder, SafetyMode, SafetyReport, Setup, Tee,
+    run_logged, run_recorded, Agent, CalibrationSet, Dispatched, EpisodeConfig, EpisodeResult,
+    NoRecorder, Planner, Recorder, SafetyMode, SafetyReport, Setup, Tee,
 };
 use tandem_human::worker::{workers_from_toml, WorkerProfile};
 use tandem_rerun::RerunRecorder;
@@ -200,6 +201,23 @@ pub fn setup(scene: &Path, safety: Option<SafetyMode>) -> Result<Setup, UsageErr
     Ok(setup)
 }
 
+/// How many earlier cycles of the line each episode's calibration starts from, unless
+/// `--warm-up` says otherwise.
+pub const WARM_UP_CYCLES: u64 = 10;
+
+/// The calibration scores of `cycles` earlier cycles of `worker` at this line
+/// ([`tandem_cosim::warm_up`]), run by the robust planner, the one that reads them; every
+/// planner's episodes of the worker start from the same scores.
+pub fn earlier_cycles(
+    setup: &Setup,
+    worker: &WorkerProfile,
+    cycles: u64,
+) -> Result<Arc<CalibrationSet>, UsageError> {
+    let cfg = EpisodeConfig::new(worker.clone(), Planner::Robust, 0);
+    tandem_cosim::warm_up(setup, &cfg, cycles)
+        .map_err(|e| UsageError(format!("the earlier cycles (--warm-up {cycles}): {e}")))
+}
+
 /// A `--safety` argument.
 pub fn safety_mode(name: &str) -> Result<SafetyMode, UsageError> {
     SafetyMode::named(name)
@@ -271,6 +289,8 @@ pub struct Outputs<'a> {
     pub percepts: Option<&'a Path>,
     /// The safety mode instead of the scene's.
     pub safety: Option<SafetyMode>,
+    /// The earlier cycles the calibration starts from.
+    pub warm_up: u64,
     pub json: bool,
     pub timing: bool,
 }
@@ -288,11 +308,14 @@ pub fn run(
         trace,
         percepts,
         safety,
+        warm_up,
         json,
         timing,
     } = out;
-    let cfg = EpisodeConfig::new(worker(scene, worker_name)?, planner(planner_name)?, seed);
+    let worker = worker(scene, worker_name)?;
     let setup = setup(scene, safety)?;
+    let earlier = earlier_cycles(&setup, &worker, warm_up)?;
+    let cfg = EpisodeConfig::new(worker, planner(planner_name)?, seed).after(earlier);
     let r = episode(&setup, &cfg, record, trace, percepts.map(|p| (p, scene)))?;
     if let Some(path) = gantt {
         let title = format!("{worker_name} worker, {planner_name} planner, seed {seed}");

@@ -102,10 +102,12 @@ fn episodes(
     setup
         .refresh_forecast()
         .map_err(|e| UsageError(e.to_string()))?;
+    // The line's earlier cycles at this speed: the robot's errors depend on it.
+    let earlier = crate::run_cmd::earlier_cycles(&setup, &e.worker, e.warm_up)?;
     let results: Vec<EpisodeResult> = (0..e.n)
         .into_par_iter()
         .map(|seed| {
-            let cfg = EpisodeConfig::new(e.worker.clone(), e.planner, seed);
+            let cfg = EpisodeConfig::new(e.worker.clone(), e.planner, seed).after(earlier.clone());
             let r = run_episode(&setup, &cfg).map_err(|err| UsageError(err.to_string()));
             progress.inc();
             r
@@ -173,6 +175,7 @@ fn run_identity(path: &Path, o: &Options) -> Result<String, UsageError> {
             "worker": e.worker_name,
             "planner": e.planner.name(),
             "safety": e.safety.map(|m| m.name()),
+            "warm_up": e.warm_up,
         })
     });
     Ok(serde_json::json!({
@@ -193,6 +196,8 @@ pub struct EpisodeOptions {
     pub planner: Planner,
     /// The safety mode instead of the scene's.
     pub safety: Option<SafetyMode>,
+    /// The earlier cycles the calibration starts from (at each speed).
+    pub warm_up: u64,
 }
 
 /// What `tandem tune` is asked for.

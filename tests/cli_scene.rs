@@ -124,12 +124,24 @@ fn a_hand_that_gave_up_a_grasp_rises_smoothly() {
     let trace = dir.join("trace.csv");
     let scene = dir.join("scene.toml").display().to_string();
     let trace_arg = trace.display().to_string();
+    // The motion of the hand is the truth's: no earlier cycles for the calibration needed.
     let v = (20..60)
         .map(|seed| {
             let seed = seed.to_string();
             json_of(&tandem(&[
-                "run", &scene, "--worker", "lazy", "--seed", &seed, "--safety", "off", "--json",
-                "--trace", &trace_arg,
+                "run",
+                &scene,
+                "--worker",
+                "lazy",
+                "--seed",
+                &seed,
+                "--safety",
+                "off",
+                "--json",
+                "--trace",
+                &trace_arg,
+                "--warm-up",
+                "0",
             ]))
         })
         .find(|v| v["conflicts"].as_u64().unwrap() > 0)

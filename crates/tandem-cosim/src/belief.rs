@@ -22,6 +22,7 @@ use tandem_human::segment::{crossing_time, PhaseConfig, PhaseEvent, PhaseTracker
 use tandem_human::uncertainty::{CurrentAction, DurationEstimate, Estimator, EstimatorConfig};
 use tandem_task::{ActionId, ActionState, Agent, Progress};
 
+use crate::calibrate::{Calibrator, Situation};
 use crate::controller::{set_down_in_area, RobotEvent, RobotOutcome};
 use crate::forecast::ArmStart;
 use crate::perception::{HandSample, ObjectSighting, Percepts};
@@ -130,7 +131,7 @@ pub struct Belief<'a> {
     adapter: Adapter,
     estimator: Estimator,
     /// The robust planner's intervals, calibrated from the belief's own predictions.
-    pub(crate) calibration: crate::calibrate::Calibrator,
+    pub(crate) calibration: Calibrator,
     current: Option<Current>,
     objects: Objects,
     last_estimate: Option<Estimate>,
@@ -158,6 +159,8 @@ pub struct Belief<'a> {
     pub(crate) release: Release,
     /// The hand's height in the last sample, m.
     hand_height: f64,
+    /// Whether the hand was last seen still, short of its goal (a pause).
+    paused: bool,
     /// Tests: the next recognition names another candidate than the recogniser did.
     #[cfg(test)]
     pub(crate) mislabel_next: bool,
@@ -199,6 +202,7 @@ impl<'a> Belief<'a> {
             withdrawing: None,
             release: Release::default(),
             hand_height: 0.0,
+            paused: false,
             #[cfg(test)]
             mislabel_next: false,
         }
@@ -209,6 +213,12 @@ impl<'a> Belief<'a> {
         self.current
             .as_ref()
             .map(|c| (c.action, c.phase, t - c.origin_s))
+    }
+
+    /// The situation a prediction of the person made now is in, for the calibration.
+    pub fn situation(&self) -> Situation {
+        self.calibration
+            .situation(self.current.is_some() && self.paused)
     }
 
     /// The nominal model of the current action (from where its reach began).
@@ -667,7 +677,10 @@ impl<'a> Belief<'a> {
         let (stroke, goal) = match c.phase {
             Phase::Reach => (&c.model.reach, self.object_seen(c.action)),
             Phase::Carry => (&c.model.carry, self.setup.layout.area_center(c.action)),
-            Phase::Dwell => return,
+            Phase::Dwell => {
+                self.paused = false;
+                return;
+            }
         };
         // A pause: the hand still, short of its goal. The strokes describe movement, not rest,
         // so the stroke's clock stops and the adapter learns nothing from it (else a person
@@ -675,7 +688,8 @@ impl<'a> Belief<'a> {
         let config = self.tracker.config();
         let still = e.velocity[0].hypot(e.velocity[1]) < config.stop_speed;
         let short = (goal[0] - e.position[0]).hypot(goal[1] - e.position[1]) > config.stop_radius;
-        if still && short {
+        self.paused = still && short;
+        if self.paused {
             if let (Some(c), Some(before)) = (self.current.as_mut(), since) {
                 c.origin_s += e.t - before;
             }

@@ -10,7 +10,17 @@
 //! Everything here is observed: the predictions are the decision side's, the ends are when the
 //! belief saw the person free again (the part set down, the hand back up) or the robot's own
 //! report.
+//!
+//! An episode is one cycle of a line, a handful of actions: too few scores to calibrate on
+//! alone. A line runs the same cycle again and again with the same person, so the calibration
+//! starts from the scores of earlier cycles ([`CalibrationSet`], [`crate::warm_up`]), and
+//! tells the person's predictions apart by the [`Situation`] they were made in: a prediction
+//! before the adapter has seen the person finish anything, or during a pause, is calibrated on
+//! earlier predictions made in the same situation.
 
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
 use tandem_task::ActionId;
 
 /// The share of predictions the interval may miss.
@@ -23,6 +33,12 @@ pub const PRIOR: f64 = 3.0;
 /// same floor keeps a duration its model is sure of calibratable, on the same scale.
 pub const FLOOR_S: f64 = 0.1;
 
+/// The error of a prediction `predicted_s` of spread `sigma_s` that turned out to be `seen_s`,
+/// in units of its spread (plus the floor).
+fn score_scaled(predicted_s: f64, sigma_s: f64, seen_s: f64) -> f64 {
+    (seen_s - predicted_s).abs() / (sigma_s + FLOOR_S)
+}
+
 /// Scores of past predictions and the multiplier they give the next interval.
 #[derive(Debug, Clone, Default)]
 pub struct Conformal {
@@ -31,17 +47,22 @@ pub struct Conformal {
 }
 
 impl Conformal {
-    /// A prediction `predicted_s` of spread `sigma_s` turned out to be `seen_s`: its error
-    /// in units of its spread (plus the floor). The interval is `predicted ± q·(σ + floor)`.
-    pub fn score_scaled(&mut self, predicted_s: f64, sigma_s: f64, seen_s: f64) {
-        self.push((seen_s - predicted_s).abs() / (sigma_s + FLOOR_S));
-    }
-
     /// A prediction `predicted_s` whose model already spans `± spread_s` turned out to be
     /// `seen_s`: its error beyond that span, in units of the floor. The interval is
     /// `predicted ± (spread + q·floor)`.
-    pub fn score_beyond(&mut self, predicted_s: f64, spread_s: f64, seen_s: f64) {
-        self.push(((seen_s - predicted_s).abs() - spread_s) / FLOOR_S);
+    pub fn score_beyond(&mut self, predicted_s: f64, spread_s: f64, seen_s: f64) -> f64 {
+        let score = ((seen_s - predicted_s).abs() - spread_s) / FLOOR_S;
+        self.push(score);
+        score
+    }
+
+    /// Starts from earlier scores (of the same kind).
+    pub fn with_prior(scores: &[f64]) -> Conformal {
+        let mut c = Conformal::default();
+        for s in scores {
+            c.push(*s);
+        }
+        c
     }
 
     fn push(&mut self, score: f64) {
@@ -60,11 +81,6 @@ impl Conformal {
         self.scores[rank.clamp(1, n) - 1]
     }
 
-    /// The half-width of the interval around a prediction of spread `sigma_s`, seconds.
-    pub fn half_width(&self, sigma_s: f64) -> f64 {
-        self.multiplier() * (sigma_s + FLOOR_S)
-    }
-
     /// What the interval adds to a model's own span (`score_beyond`): q·floor, seconds; below
     /// 0 when the errors stayed inside the spans.
     pub fn margin_s(&self) -> f64 {
@@ -78,19 +94,130 @@ impl Conformal {
     }
 }
 
+/// What the belief knew when it made a prediction, as far as the calibration tells
+/// predictions apart (Mondrian conformal prediction): how many of the person's actions it had
+/// seen finished (the adapter's evidence grows with each) and whether the hand was paused
+/// short of its goal (what remains of a pause is in no model). Both are observed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct Situation {
+    pub finished: usize,
+    pub paused: bool,
+}
+
+/// The scores of earlier cycles of the same line (the same person at the same bench, a
+/// cycle being one episode), which the calibration starts from; and an episode's own, to
+/// carry into the next cycle.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationSet {
+    /// The person's predictions: the situation each was made in, and its score.
+    pub person: Vec<(Situation, f64)>,
+    /// Per robot: its placed actions' scores (beyond the spread they were given).
+    pub robots: Vec<Vec<f64>>,
+}
+
+impl CalibrationSet {
+    /// Adds another cycle's scores.
+    pub fn extend(&mut self, other: &CalibrationSet) {
+        self.person.extend_from_slice(&other.person);
+        if self.robots.len() < other.robots.len() {
+            self.robots.resize(other.robots.len(), Vec::new());
+        }
+        for (mine, theirs) in self.robots.iter_mut().zip(&other.robots) {
+            mine.extend_from_slice(theirs);
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.person.is_empty() && self.robots.iter().all(Vec::is_empty)
+    }
+
+    /// Robot `r`'s scores (none if the set has none for it).
+    pub fn robot(&self, r: usize) -> &[f64] {
+        self.robots.get(r).map_or(&[], Vec::as_slice)
+    }
+}
+
+/// The fewest scores whose conformal quantile is not simply their largest:
+/// ⌈(n + 1)(1 − α)⌉ ≤ n from n = 19 on. A situation with fewer is calibrated with all of them.
+const MIN_SCORES: usize = 19;
+
+/// Scores filed by the situation their predictions were made in: earlier cycles' and this
+/// episode's own, which it also keeps apart for the next cycle.
+#[derive(Debug, Clone, Default)]
+struct Mondrian {
+    all: Conformal,
+    by_situation: BTreeMap<Situation, Conformal>,
+    own: Vec<(Situation, f64)>,
+}
+
+impl Mondrian {
+    fn with_prior(prior: &[(Situation, f64)]) -> Mondrian {
+        let mut m = Mondrian::default();
+        for &(situation, score) in prior {
+            m.file(situation, score);
+        }
+        m
+    }
+
+    fn file(&mut self, situation: Situation, score: f64) {
+        self.all.push(score);
+        self.by_situation.entry(situation).or_default().push(score);
+    }
+
+    fn add(&mut self, situation: Situation, score: f64) {
+        self.file(situation, score);
+        self.own.push((situation, score));
+    }
+
+    /// The multiplier for a prediction in `situation`: its own scores' quantile once there
+    /// are enough of them, else every score's; `None` before any.
+    fn multiplier(&self, situation: Situation) -> Option<f64> {
+        match self.by_situation.get(&situation) {
+            Some(c) if c.scores.len() >= MIN_SCORES => Some(c.multiplier()),
+            _ => (!self.all.scores.is_empty()).then(|| self.all.multiplier()),
+        }
+    }
+}
+
 /// The person's record: the belief's predictions of the current action, scored when it sees
-/// the action end.
+/// the action end, on top of the earlier cycles' scores.
 #[derive(Debug, Clone, Default)]
 pub struct Calibrator {
-    /// Predictions of actions not yet seen finished: action, time, t̄, σ.
-    open: Vec<(ActionId, f64, f64, f64)>,
-    scores: Conformal,
+    /// Predictions not yet seen finished: action, situation, time, t̄, σ.
+    open: Vec<(ActionId, Situation, f64, f64, f64)>,
+    /// The person's actions seen finished in this episode.
+    finished: usize,
+    scores: Mondrian,
 }
 
 impl Calibrator {
+    /// Starts from the earlier cycles' scores of the person.
+    pub fn with_prior(prior: &[(Situation, f64)]) -> Calibrator {
+        Calibrator {
+            scores: Mondrian::with_prior(prior),
+            ..Calibrator::default()
+        }
+    }
+
+    /// The situation a prediction made now is in (`paused`: the hand is still, short of
+    /// its goal).
+    pub fn situation(&self, paused: bool) -> Situation {
+        Situation {
+            finished: self.finished,
+            paused,
+        }
+    }
+
     /// The belief predicted at `t` that `remaining_s` (spread `sigma_s`) remains of `action`.
-    pub fn predicted(&mut self, action: ActionId, t: f64, remaining_s: f64, sigma_s: f64) {
-        self.open.push((action, t, remaining_s, sigma_s));
+    pub fn predicted(
+        &mut self,
+        action: ActionId,
+        situation: Situation,
+        t: f64,
+        remaining_s: f64,
+        sigma_s: f64,
+    ) {
+        self.open.push((action, situation, t, remaining_s, sigma_s));
     }
 
     /// The belief saw `action` finished at `t`: its predictions are scored.
@@ -99,28 +226,34 @@ impl Calibrator {
             self.forget(action);
             return;
         }
-        for (a, at, remaining, sigma) in &self.open {
-            if *a == action {
-                self.scores.score_scaled(at + remaining, *sigma, t);
-            }
+        self.finished += 1;
+        for &(_, situation, at, remaining, sigma) in self.open.iter().filter(|p| p.0 == action) {
+            self.scores
+                .add(situation, score_scaled(at + remaining, sigma, t));
         }
         self.forget(action);
     }
 
     /// The action was left unfinished (or was another): its predictions cannot be scored.
     pub fn forget(&mut self, action: ActionId) {
-        self.open.retain(|(a, ..)| *a != action);
+        self.open.retain(|p| p.0 != action);
     }
 
-    /// The half-width of the interval around a prediction of spread `sigma_s`, seconds.
-    pub fn half_width(&self, sigma_s: f64) -> f64 {
-        self.scores.half_width(sigma_s)
+    /// The half-width of the interval around a prediction of spread `sigma_s` made in
+    /// `situation`, seconds ([`PRIOR`] times the spread before any score).
+    pub fn half_width(&self, situation: Situation, sigma_s: f64) -> f64 {
+        self.scores.multiplier(situation).unwrap_or(PRIOR) * (sigma_s + FLOOR_S)
     }
 
-    /// How many predictions have been scored.
+    /// This episode's own scores.
+    pub fn own(&self) -> &[(Situation, f64)] {
+        &self.scores.own
+    }
+
+    /// How many predictions have been scored, earlier cycles' included.
     #[cfg(test)]
     pub fn scored(&self) -> usize {
-        self.scores.len()
+        self.scores.all.len()
     }
 }
 
@@ -128,24 +261,33 @@ impl Calibrator {
 mod tests {
     use super::*;
 
+    const MOVING: Situation = Situation {
+        finished: 0,
+        paused: false,
+    };
+
     /// A worker the model expects to take 1 s per action, who takes 2 s: the first action's
     /// predictions miss, and from then on the interval is wide enough for an error that size.
     #[test]
     fn the_interval_grows_to_cover_the_errors_it_has_seen() {
         let mut c = Calibrator::default();
-        assert_eq!(c.scores.multiplier(), PRIOR);
+        assert_eq!(c.half_width(MOVING, 0.0), PRIOR * FLOOR_S);
         let a = ActionId(0);
         for k in 0..8 {
             let t = 0.25 * k as f64;
             // Predicted: the action ends at 1 s; it ends at 2 s.
-            c.predicted(a, t, (1.0 - t).max(0.0), 0.02);
+            c.predicted(a, c.situation(false), t, (1.0 - t).max(0.0), 0.02);
         }
         c.finished(a, 2.0);
         assert_eq!(c.scored(), 8);
-        // The largest error, 1 s at a spread of 0.12 s: covered by the next interval.
-        assert!(c.half_width(0.02) >= 1.0 - 1e-9, "{}", c.half_width(0.02));
+        assert_eq!(c.own().len(), 8);
+        // The largest error, 1 s at a spread of 0.12 s: covered by the next interval, in the
+        // next situation too (it has no scores of its own yet).
+        assert_eq!(c.situation(false).finished, 1);
+        let next = c.half_width(c.situation(false), 0.02);
+        assert!(next >= 1.0 - 1e-9, "{next}");
         // Another action's predictions are not scored by this end, and forgetting drops them.
-        c.predicted(ActionId(1), 2.0, 1.0, 0.02);
+        c.predicted(ActionId(1), c.situation(false), 2.0, 1.0, 0.02);
         c.finished(a, 3.0);
         assert_eq!(c.scored(), 8);
         c.forget(ActionId(1));
@@ -165,10 +307,61 @@ mod tests {
             } else {
                 0.1 * (k % 10) as f64 / 10.0
             };
-            c.predicted(a, 0.0, 1.0, 0.0);
+            c.predicted(a, MOVING, 0.0, 1.0, 0.0);
             c.finished(a, 1.0 + error);
         }
-        let q = c.scores.multiplier();
+        let q = c.half_width(MOVING, 0.0) / FLOOR_S;
         assert!(q < 1.0 && q > 0.5, "{q}");
+    }
+
+    /// Earlier cycles' scores calibrate each situation that has enough of them on its own:
+    /// a pause (errors of 5 s) gets an interval that covers them, moving on (errors of 0.1 s)
+    /// stays narrow; a situation with too few scores is calibrated on all of them.
+    #[test]
+    fn each_situation_is_calibrated_on_its_own_scores_once_it_has_enough() {
+        let paused = Situation {
+            finished: 1,
+            paused: true,
+        };
+        let moving = Situation {
+            paused: false,
+            ..paused
+        };
+        let rare = Situation {
+            finished: 4,
+            paused: false,
+        };
+        let mut earlier = CalibrationSet::default();
+        earlier.person.extend((0..40).map(|_| (paused, 50.0)));
+        earlier.person.extend((0..60).map(|_| (moving, 1.0)));
+        earlier.person.extend((0..5).map(|_| (rare, 2.0)));
+        let c = Calibrator::with_prior(&earlier.person);
+        assert_eq!(c.scored(), 105);
+        assert!(c.own().is_empty());
+        assert_eq!(c.half_width(paused, 0.0), 50.0 * FLOOR_S);
+        assert_eq!(c.half_width(moving, 0.0), 1.0 * FLOOR_S);
+        // All 105: the 95 % quantile is among the pauses' scores.
+        assert_eq!(c.half_width(rare, 0.0), 50.0 * FLOOR_S);
+        // The first situation of an episode, never seen: all of them too.
+        assert_eq!(c.half_width(c.situation(false), 0.0), 50.0 * FLOOR_S);
+    }
+
+    /// A cycle's scores carry into the next: the person's appended, each robot's to its own.
+    #[test]
+    fn a_cycles_scores_are_added_to_the_earlier_ones() {
+        let mut all = CalibrationSet {
+            person: vec![(MOVING, 1.0)],
+            robots: vec![vec![2.0]],
+        };
+        assert!(!all.is_empty());
+        all.extend(&CalibrationSet {
+            person: vec![(MOVING, 3.0)],
+            robots: vec![vec![4.0], vec![5.0]],
+        });
+        assert_eq!(all.person, vec![(MOVING, 1.0), (MOVING, 3.0)]);
+        assert_eq!(all.robot(0), &[2.0, 4.0]);
+        assert_eq!(all.robot(1), &[5.0]);
+        assert!(all.robot(2).is_empty());
+        assert!(CalibrationSet::default().is_empty());
     }
 }

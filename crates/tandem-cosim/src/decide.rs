@@ -9,6 +9,7 @@ use tandem_human::uncertainty::{Estimator, EstimatorConfig};
 use tandem_task::ActionId;
 
 use crate::belief::{Belief, Noticed};
+use crate::calibrate::{CalibrationSet, Calibrator};
 use crate::controller::{RobotEvent, RobotOutcome};
 use crate::perception::Percepts;
 use crate::plan::{plan, Busy, Decision, PlanView, Planner};
@@ -72,19 +73,26 @@ pub struct Decider<'a> {
 }
 
 impl<'a> Decider<'a> {
+    /// The decision side of one cycle, its calibration starting from `earlier` cycles'
+    /// scores.
     pub fn new(
         setup: &'a Setup,
         planner: Planner,
         replan_period_s: f64,
         seed: DecisionSeed,
+        earlier: &CalibrationSet,
     ) -> Decider<'a> {
         let robots = setup.robots.len();
+        let mut belief = Belief::new(setup, seed);
+        belief.calibration = Calibrator::with_prior(&earlier.person);
         Decider {
             setup,
             planner,
             replan_period_s,
-            belief: Belief::new(setup, seed),
-            timing: vec![RobotTiming::new(); robots],
+            belief,
+            timing: (0..robots)
+                .map(|r| RobotTiming::with_prior(earlier.robot(r)))
+                .collect(),
             safety_factor: vec![1.0; robots],
             log: Log {
                 robot_estimate: vec![None; robots],
@@ -119,6 +127,18 @@ impl<'a> Decider<'a> {
     /// a second.
     pub fn predictions(&self) -> &[(f64, ActionId, f64, f64, f64)] {
         &self.log.predictions
+    }
+
+    /// This episode's calibration scores, for the next cycle.
+    pub fn calibration(&self) -> CalibrationSet {
+        CalibrationSet {
+            person: self.belief.calibration.own().to_vec(),
+            robots: self
+                .timing
+                .iter()
+                .map(|t| t.own_scores().to_vec())
+                .collect(),
+        }
     }
 
     /// When the belief saw each human action finished.
@@ -208,12 +228,13 @@ impl<'a> Decider<'a> {
             let e = self.belief.estimate_with(&mut m.scoring, t);
             // Scored against the truth afterwards, with the interval the robust planner
             // would guard against now; and by the belief itself, once it sees the action end.
-            let half_width = self.belief.calibration.half_width(e.remaining_sigma_s);
+            let situation = self.belief.situation();
+            let c = &mut self.belief.calibration;
+            let half_width = c.half_width(situation, e.remaining_sigma_s);
             self.log
                 .predictions
                 .push((t, a, e.remaining_s, e.remaining_sigma_s, half_width));
-            let c = &mut self.belief.calibration;
-            c.predicted(a, t, e.remaining_s, e.remaining_sigma_s);
+            c.predicted(a, situation, t, e.remaining_s, e.remaining_sigma_s);
         }
         let Some(period) = recorder.belief_period_s() else {
             return;

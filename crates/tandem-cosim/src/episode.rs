@@ -1,8 +1,11 @@
 //! One episode of the closed loop: truth → sensors → belief → planner → robot, every step.
 
+use std::sync::Arc;
+
 use tandem_human::worker::WorkerProfile;
 use tandem_task::ActionId;
 
+use crate::calibrate::CalibrationSet;
 use crate::controller::{RobotController, RobotEvent, Sight};
 use crate::decide::{Decider, Log};
 use crate::monitor::SafetyMonitor;
@@ -26,6 +29,8 @@ pub struct EpisodeConfig {
     pub time_limit_s: f64,
     /// While the robot waits, plan again this often.
     pub replan_period_s: f64,
+    /// The calibration scores of the line's earlier cycles ([`warm_up`]); none: the first.
+    pub earlier: Arc<CalibrationSet>,
 }
 
 impl EpisodeConfig {
@@ -36,8 +41,39 @@ impl EpisodeConfig {
             seed,
             time_limit_s: 120.0,
             replan_period_s: 0.5,
+            earlier: Arc::default(),
         }
     }
+
+    /// The same episode after the line's earlier cycles that gave `earlier`.
+    pub fn after(self, earlier: Arc<CalibrationSet>) -> EpisodeConfig {
+        EpisodeConfig { earlier, ..self }
+    }
+}
+
+/// The seeds of the cycles [`warm_up`] runs: disjoint from an experiment's episode seeds
+/// (0, 1, 2, ...) by starting far from them.
+pub const WARM_UP_SEEDS: u64 = 1 << 40;
+
+/// The line's earlier cycles before an episode of `cfg`: `cycles` episodes of its worker
+/// and planner run one after another, on seeds from [`WARM_UP_SEEDS`] on, each calibrated on
+/// the ones before it; every cycle's scores, for the episodes that follow them. Cycles that
+/// fail to run are an error; incomplete ones count (their scores are what was seen).
+pub fn warm_up(
+    setup: &Setup,
+    cfg: &EpisodeConfig,
+    cycles: u64,
+) -> Result<Arc<CalibrationSet>, CosimError> {
+    let mut scores = (*cfg.earlier).clone();
+    for k in 0..cycles {
+        let cycle = EpisodeConfig {
+            seed: WARM_UP_SEEDS + k,
+            earlier: Arc::new(scores.clone()),
+            ..cfg.clone()
+        };
+        scores.extend(&run_episode(setup, &cycle)?.calibration);
+    }
+    Ok(Arc::new(scores))
 }
 
 /// Runs one episode to completion or to its time limit.
@@ -80,6 +116,7 @@ fn log_header(setup: &Setup, cfg: &EpisodeConfig) -> LogHeader {
         decision_seed: Streams::new(cfg.seed).decision().value(),
         robots: setup.robots.len(),
         answers: true,
+        calibration: (!cfg.earlier.is_empty()).then(|| (*cfg.earlier).clone()),
     }
 }
 
@@ -148,7 +185,13 @@ fn run_loop(
 ) -> Result<EpisodeResult, CosimError> {
     let mut truth = Truth::new(setup, cfg)?;
     let streams = Streams::new(cfg.seed);
-    let mut decider = Decider::new(setup, cfg.planner, cfg.replan_period_s, streams.decision());
+    let mut decider = Decider::new(
+        setup,
+        cfg.planner,
+        cfg.replan_period_s,
+        streams.decision(),
+        &cfg.earlier,
+    );
     let robots = setup.robots.len();
     let mut controllers = vec![RobotController::default(); robots];
     // The robots' controllers keep their own memory of the camera's frames (as the planner's
@@ -208,7 +251,8 @@ fn run_loop(
     let mut log = std::mem::take(&mut decider.log);
     log.failures.conflicts += truth_failures.conflicts;
     log.failures.failed_actions += truth_failures.failed_actions;
-    let result = finish(truth, log, setup);
+    let mut result = finish(truth, log, setup);
+    result.calibration = decider.calibration();
     recorder.end(&result);
     Ok(result)
 }
@@ -297,6 +341,7 @@ fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
         safety,
         dispatched: log.dispatched.clone(),
         unfinished,
+        calibration: CalibrationSet::default(),
     }
 }
 
@@ -577,6 +622,40 @@ mod tests {
                 assert_eq!(r.dispatched, replayed.dispatched, "{worker} {planner}");
             }
         }
+    }
+
+    /// A log of an episode after earlier cycles carries their scores in its header, and the
+    /// replay starts its calibration from them: the same plans, down to the intervals.
+    #[test]
+    fn replay_starts_from_the_earlier_cycles_the_run_started_from() {
+        let setup = setup();
+        let cfg = EpisodeConfig::new(WorkerProfile::slacking(), Planner::Robust, 4);
+        let earlier = warm_up(&setup, &cfg, 3).unwrap();
+        assert!(!earlier.is_empty());
+        let mut plans = Plans(Vec::new());
+        let (r, log) = run_logged(&setup, &cfg.clone().after(earlier.clone()), &mut plans).unwrap();
+        assert_eq!(log.header.calibration.as_ref(), Some(&*earlier));
+        let text = log.to_json_lines();
+        let mut again = Plans(Vec::new());
+        let replayed = crate::replay::replay_recorded(&setup, text.as_bytes(), &mut again).unwrap();
+        assert_eq!(plans.0, again.0);
+        assert_eq!(r.dispatched, replayed.dispatched);
+        // Without them the same percepts give other plans: the header is what made them.
+        let cold: String = text
+            .lines()
+            .enumerate()
+            .map(|(i, l)| match i {
+                0 => {
+                    let mut h: LogHeader = serde_json::from_str(l).unwrap();
+                    h.calibration = None;
+                    serde_json::to_string(&h).unwrap() + "\n"
+                }
+                _ => format!("{l}\n"),
+            })
+            .collect();
+        let mut cold_plans = Plans(Vec::new());
+        crate::replay::replay_recorded(&setup, cold.as_bytes(), &mut cold_plans).ok();
+        assert_ne!(plans.0, cold_plans.0);
     }
 
     /// A part that falls off the table ends the episode once nothing else can be done, and

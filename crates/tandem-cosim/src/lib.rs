@@ -57,10 +57,11 @@ mod timing;
 mod truth;
 
 pub use belief::{Belief, Noticed, RELEASE_PRIOR_S};
+pub use calibrate::{CalibrationSet, Situation};
 pub use contact::{MOVING_MPS, STILL_MPS};
 pub use controller::{RobotEvent, RobotOutcome};
 pub use decide::Decider;
-pub use episode::{run_episode, run_logged, run_recorded, EpisodeConfig};
+pub use episode::{run_episode, run_logged, run_recorded, warm_up, EpisodeConfig, WARM_UP_SEEDS};
 pub use monitor::{RobotState, SafetyDecision, StopCause, CLAMP_HEIGHT_M};
 pub use perception::{
     BodyFrame, ExecutorStatus, HandSample, ObjectSighting, Percepts, RobotReading, SensorConfig,

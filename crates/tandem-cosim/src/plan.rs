@@ -30,6 +30,7 @@ use tandem_plan::{
 use tandem_task::{ActionId, ActionState, Agent, Progress, TaskTree};
 
 use crate::belief::{Belief, RELEASE_PRIOR_S};
+use crate::calibrate::Situation;
 use crate::forecast::{ArmStart, Stretch};
 use crate::setup::Setup;
 use crate::timing::{RobotDuration, RobotEstimate};
@@ -210,14 +211,23 @@ pub fn plan(
         Planner::Robust | Planner::Adaptive => {
             let est = belief.estimate(t, &models);
             // Robust: the calibrated interval; adaptive trusts the means.
+            // The current action in the situation it is in; the future ones are not paused.
             let c = &belief.calibration;
-            let half = |sigma: f64| match planner {
-                Planner::Robust => c.half_width(sigma),
+            let now = belief.situation();
+            let later = Situation {
+                paused: false,
+                ..now
+            };
+            let half = |situation, sigma: f64| match planner {
+                Planner::Robust => c.half_width(situation, sigma),
                 _ => 0.0,
             };
             (
-                current.map(|_| (est.remaining_s, half(est.remaining_sigma_s))),
-                est.future.iter().map(|(m, s)| (*m, half(*s))).collect(),
+                current.map(|_| (est.remaining_s, half(now, est.remaining_sigma_s))),
+                est.future
+                    .iter()
+                    .map(|(m, s)| (*m, half(later, *s)))
+                    .collect(),
             )
         }
         Planner::Baseline | Planner::Human => {
@@ -874,7 +884,8 @@ mod tests {
         // A prediction of 1 s for an action the belief then saw end after 3 s, at no spread:
         // a score of 2 s / 0.1 s = 20.
         let a = setup.tree.find("fan").unwrap();
-        belief.calibration.predicted(a, 0.0, 1.0, 0.0);
+        let now = belief.situation();
+        belief.calibration.predicted(a, now, 0.0, 1.0, 0.0);
         belief.calibration.finished(a, 3.0);
         let calibrated = sigma_h(Planner::Robust, &mut belief);
         assert!(

@@ -10,8 +10,9 @@
 //! The format is JSON Lines: a header, then one line per step in time order.
 //!
 //! ```text
-//! {"format":"tandem-percepts","version":2,"scene":"/path/scene.toml","planner":"robust","safety":"pfl","replan_period_s":0.5,
-//!  "decision_seed":123,"robots":1,"answers":true}
+//! {"format":"tandem-percepts","version":3,"scene":"/path/scene.toml","planner":"robust","safety":"pfl","replan_period_s":0.5,
+//!  "decision_seed":123,"robots":1,"answers":true,
+//!  "calibration":{"person":[[{"finished":0,"paused":false},2.7],...],"robots":[[-1.4,...]]}}
 //! {"t":0.004167,"hand":[0.41,-0.25,0.12],
 //!  "objects":[{"object":"fan","position":[0.52,0.1,0.016]},...],
 //!  "body":{"t":0.0,"keypoints":[[x,y,z],... six: hand, elbow, shoulder, neck, head, pelvis]},
@@ -35,6 +36,7 @@ use tandem_sim::pick::{Phase, PickPlace};
 use tandem_sim::world::{Vector3, World};
 use tandem_task::ActionId;
 
+use crate::calibrate::CalibrationSet;
 use crate::controller::{RobotEvent, RobotOutcome};
 use crate::decide::Decider;
 use crate::perception::RobotReading;
@@ -49,8 +51,9 @@ use crate::setup::Setup;
 
 /// The format's name and version, in every header.
 pub const FORMAT: &str = "tandem-percepts";
-/// Version 2 added the safety mode to the header; version 1 logs (without it) still replay.
-pub const VERSION: u32 = 2;
+/// Version 2 added the safety mode to the header, version 3 the earlier cycles' calibration
+/// scores; older logs (without them) still replay.
+pub const VERSION: u32 = 3;
 
 /// The first line of a percept log.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -76,6 +79,10 @@ pub struct LogHeader {
     pub robots: usize,
     /// Whether the steps hold the robots' answers.
     pub answers: bool,
+    /// The calibration scores of the line's earlier cycles the decision side started from
+    /// (`None`: none, the first cycle).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<CalibrationSet>,
 }
 
 /// One object sighting, by the object's name.
@@ -642,7 +649,8 @@ pub fn replay_recorded(
     let planner = Planner::named(&header.planner)
         .ok_or_else(|| bad(1, format!("unknown planner '{}'", header.planner)))?;
     let seed = DecisionSeed::from_log(header.decision_seed);
-    let mut decider = Decider::new(setup, planner, header.replan_period_s, seed);
+    let earlier = header.calibration.clone().unwrap_or_default();
+    let mut decider = Decider::new(setup, planner, header.replan_period_s, seed, &earlier);
     let mut model = if header.answers {
         None
     } else {

@@ -1,6 +1,7 @@
 //! What an episode measured: who did what when (the truth, after the fact), what failed, what
 //! collided, and how well the belief predicted the human.
 
+use crate::calibrate::CalibrationSet;
 use tandem_task::{ActionId, Agent};
 
 /// Who did an action, and when (only actions that were done: their object rests in its area).
@@ -202,6 +203,9 @@ pub struct EpisodeResult {
     pub unfinished: Vec<Unfinished>,
     /// The decision side's decisions: every robot it sent to an action, in order.
     pub dispatched: Vec<Dispatched>,
+    /// The decision side's own calibration scores of this cycle, for the next
+    /// ([`crate::warm_up`]).
+    pub calibration: CalibrationSet,
 }
 
 /// An action the episode did not get done.

@@ -69,13 +69,28 @@ pub struct RobotTiming {
     planned: HashMap<ActionId, Option<f64>>,
     /// Executed / forecast ratios of the actions placed so far.
     ratios: Vec<f64>,
-    /// The placed actions' durations against what the plans gave them.
+    /// The placed actions' durations against what the plans gave them, earlier cycles'
+    /// included; and this episode's own, for the next cycle.
     scores: Conformal,
+    own: Vec<f64>,
 }
 
 impl RobotTiming {
     pub fn new() -> RobotTiming {
         RobotTiming::default()
+    }
+
+    /// Starts the calibration from earlier cycles' scores of this robot.
+    pub fn with_prior(scores: &[f64]) -> RobotTiming {
+        RobotTiming {
+            scores: Conformal::with_prior(scores),
+            ..RobotTiming::default()
+        }
+    }
+
+    /// This episode's own scores.
+    pub fn own_scores(&self) -> &[f64] {
+        &self.own
     }
 
     /// The arm moved (an action ended): every motion must be planned again.
@@ -94,7 +109,8 @@ impl RobotTiming {
             self.ratios.push(executed_s / forecast_s);
         }
         if let Some(g) = given {
-            self.scores.score_beyond(g.mean_s, g.sigma_s, executed_s);
+            let score = self.scores.score_beyond(g.mean_s, g.sigma_s, executed_s);
+            self.own.push(score);
         }
     }
 

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use tandem_cosim::{run_episode, Agent, EpisodeConfig, Planner, Setup};
+use tandem_cosim::{run_episode, warm_up, Agent, EpisodeConfig, Planner, Setup};
 use tandem_human::worker::{IdleSpec, WorkerProfile};
 
 fn setup() -> Setup {
@@ -515,6 +515,49 @@ fn the_interval_is_calibrated_against_when_the_person_is_free() {
     let coverage = inside as f64 / all as f64;
     assert!(all > 100, "{all} predictions");
     assert!(coverage >= 0.8, "{inside} of {all} inside ({coverage:.3})");
+}
+
+/// The share of an episode's predictions whose truth fell within the robust planner's
+/// interval, over seeds 0..6.
+fn coverage(setup: &Setup, cfg: &EpisodeConfig) -> f64 {
+    let (mut inside, mut all) = (0, 0);
+    for seed in 0..6 {
+        let r = run_episode(
+            setup,
+            &EpisodeConfig {
+                seed,
+                ..cfg.clone()
+            },
+        )
+        .unwrap();
+        inside += r.predictions.iter().filter(|p| p.within_interval()).count();
+        all += r.predictions.len();
+    }
+    assert!(all > 100, "{all} predictions");
+    inside as f64 / all as f64
+}
+
+/// The line's earlier cycles calibrate the interval. Beside the slacking worker, whose pause
+/// no model foresees, an interval calibrated on the episode alone misses about half the
+/// predictions (a pause is scored only once the action it interrupted has ended); after ten
+/// earlier cycles, on seeds the episodes do not use, the predictions made in a pause have
+/// their own scores and the interval covers close to its nominal 95 %.
+#[test]
+fn the_earlier_cycles_calibrate_the_interval_to_its_nominal_rate() {
+    let setup = setup();
+    let cold = EpisodeConfig::new(WorkerProfile::slacking(), Planner::Robust, 0);
+    let earlier = warm_up(&setup, &cold, 10).unwrap();
+    let paused = earlier.person.iter().filter(|(s, _)| s.paused).count();
+    assert!(
+        paused >= 19,
+        "{paused} of {} scores in a pause",
+        earlier.person.len()
+    );
+    assert!(earlier.robot(0).len() >= 10, "{:?}", earlier.robots);
+    let before = coverage(&setup, &cold);
+    let after = coverage(&setup, &cold.clone().after(earlier));
+    assert!(before < 0.75, "{before:.3}");
+    assert!(after >= 0.9, "{after:.3} (cold {before:.3})");
 }
 
 /// The belief's adapted time scale through an episode, sampled by a recorder.
