@@ -163,6 +163,7 @@ fn record_extremes(
 }
 
 pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
+    crate::run_cmd::check_seed(o.seeds.saturating_sub(1))?;
     if o.seeds < 2 {
         return Err(UsageError(format!(
             "--seeds must be at least 2 (a spread needs two episodes), got {}",

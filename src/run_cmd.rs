@@ -218,6 +218,18 @@ pub fn earlier_cycles(
         .map_err(|e| UsageError(format!("the earlier cycles (--warm-up {cycles}): {e}")))
 }
 
+/// An episode's seed: below [`tandem_cosim::WARM_UP_SEEDS`], where the earlier cycles' begin
+/// (an episode on one of theirs would be calibrated on itself).
+pub fn check_seed(seed: u64) -> Result<(), UsageError> {
+    if seed >= tandem_cosim::WARM_UP_SEEDS {
+        return Err(UsageError(format!(
+            "seed {seed}: seeds from {} (2^40) on are the earlier cycles' (--warm-up); use a smaller one",
+            tandem_cosim::WARM_UP_SEEDS
+        )));
+    }
+    Ok(())
+}
+
 /// A `--safety` argument.
 pub fn safety_mode(name: &str) -> Result<SafetyMode, UsageError> {
     SafetyMode::named(name)
@@ -312,6 +324,7 @@ pub fn run(
         json,
         timing,
     } = out;
+    check_seed(seed)?;
     let worker = worker(scene, worker_name)?;
     let setup = setup(scene, safety)?;
     let earlier = earlier_cycles(&setup, &worker, warm_up)?;

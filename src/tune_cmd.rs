@@ -223,6 +223,9 @@ pub fn run(path: &Path, o: Options) -> Result<(), UsageError> {
             "--svg plots the episodes: give --episodes N".into(),
         ));
     }
+    if let Some(e) = &o.episodes {
+        crate::run_cmd::check_seed(e.n.saturating_sub(1))?;
+    }
     if o.episodes.as_ref().is_some_and(|e| e.n < 2) {
         return Err(UsageError(
             "--episodes must be at least 2 (an interval needs two episodes)".into(),

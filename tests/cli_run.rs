@@ -78,6 +78,12 @@ fn bad_run_options_are_refused() {
     let out = tandem(&["run", "--planner", "greedy"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown planner `greedy`"));
+    // A seed of the earlier cycles' would calibrate the episode on itself.
+    let out = tandem(&["run", "--seed", "1099511627776"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("are the earlier cycles'"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
 }
 
 #[test]

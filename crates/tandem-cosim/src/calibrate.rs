@@ -65,7 +65,11 @@ impl Conformal {
         c
     }
 
+    /// A score that is not a number (a prediction that was not one) is not kept.
     fn push(&mut self, score: f64) {
+        if !score.is_finite() {
+            return;
+        }
         let at = self.scores.partition_point(|s| *s < score);
         self.scores.insert(at, score);
     }
@@ -137,8 +141,9 @@ impl CalibrationSet {
     }
 }
 
-/// The fewest scores whose conformal quantile is not simply their largest:
-/// ⌈(n + 1)(1 − α)⌉ ≤ n from n = 19 on. A situation with fewer is calibrated with all of them.
+/// The fewest scores for which the conformal quantile exists: ⌈(n + 1)(1 − α)⌉ ≤ n from
+/// n = 19 on (below, the interval that covers at 1 − α would be unbounded; up to n = 38 the
+/// quantile is the largest score). A situation with fewer is calibrated with all the scores.
 const MIN_SCORES: usize = 19;
 
 /// Scores filed by the situation their predictions were made in: earlier cycles' and this
@@ -165,8 +170,10 @@ impl Mondrian {
     }
 
     fn add(&mut self, situation: Situation, score: f64) {
-        self.file(situation, score);
-        self.own.push((situation, score));
+        if score.is_finite() {
+            self.file(situation, score);
+            self.own.push((situation, score));
+        }
     }
 
     /// The multiplier for a prediction in `situation`: its own scores' quantile once there

@@ -741,6 +741,18 @@ fn parse_header(line: &str, setup: &Setup) -> Result<LogHeader, ReplayError> {
     if header.replan_period_s.is_nan() || header.replan_period_s <= 0.0 {
         return Err(bad(1, "header: replan_period_s must be positive"));
     }
+    if let Some(c) = header.calibration.as_ref() {
+        if c.robots.len() > header.robots {
+            return Err(bad(
+                1,
+                format!(
+                    "header: calibration scores for {} robots, the log has {}",
+                    c.robots.len(),
+                    header.robots
+                ),
+            ));
+        }
+    }
     if let Some(mode) = &header.safety {
         let Some(m) = SafetyMode::named(mode) else {
             return Err(bad(1, format!("header: unknown safety mode '{mode}'")));

@@ -110,7 +110,9 @@ impl RobotTiming {
         }
         if let Some(g) = given {
             let score = self.scores.score_beyond(g.mean_s, g.sigma_s, executed_s);
-            self.own.push(score);
+            if score.is_finite() {
+                self.own.push(score);
+            }
         }
     }
 

@@ -517,9 +517,9 @@ fn the_interval_is_calibrated_against_when_the_person_is_free() {
     assert!(coverage >= 0.8, "{inside} of {all} inside ({coverage:.3})");
 }
 
-/// The share of an episode's predictions whose truth fell within the robust planner's
-/// interval, over seeds 0..6.
-fn coverage(setup: &Setup, cfg: &EpisodeConfig) -> f64 {
+/// How many of the predictions of episodes on seeds 0..6 had their truth within the robust
+/// planner's interval, and how many there were.
+fn coverage(setup: &Setup, cfg: &EpisodeConfig) -> (usize, usize) {
     let (mut inside, mut all) = (0, 0);
     for seed in 0..6 {
         let r = run_episode(
@@ -534,30 +534,74 @@ fn coverage(setup: &Setup, cfg: &EpisodeConfig) -> f64 {
         all += r.predictions.len();
     }
     assert!(all > 100, "{all} predictions");
-    inside as f64 / all as f64
+    (inside, all)
 }
 
-/// The line's earlier cycles calibrate the interval. Beside the slacking worker, whose pause
-/// no model foresees, an interval calibrated on the episode alone misses about half the
-/// predictions (a pause is scored only once the action it interrupted has ended); after ten
-/// earlier cycles, on seeds the episodes do not use, the predictions made in a pause have
-/// their own scores and the interval covers close to its nominal 95 %.
+/// The line's earlier cycles calibrate the interval, for every worker: after ten of them (on
+/// seeds the episodes do not use) the person's interval covers the truth in 95 % of the
+/// predictions of six episodes of each worker taken together, and in at least 90 % for each
+/// worker alone (six episodes are a small sample of a marginal guarantee). Beside the slacking
+/// worker, whose pause no model foresees, the interval calibrated on the episode alone misses
+/// about half (a pause is scored only once the action it interrupted has ended); the earlier
+/// cycles' predictions made in a pause have their own scores.
 #[test]
 fn the_earlier_cycles_calibrate_the_interval_to_its_nominal_rate() {
     let setup = setup();
-    let cold = EpisodeConfig::new(WorkerProfile::slacking(), Planner::Robust, 0);
+    let (mut inside, mut all) = (0, 0);
+    for worker in WorkerProfile::PRESETS {
+        let cold = EpisodeConfig::new(WorkerProfile::named(worker).unwrap(), Planner::Robust, 0);
+        let earlier = warm_up(&setup, &cold, 10).unwrap();
+        assert!(
+            earlier.robot(0).len() >= 10,
+            "{worker}: {:?}",
+            earlier.robots
+        );
+        let (i, n) = coverage(&setup, &cold.clone().after(earlier.clone()));
+        assert!(i as f64 >= 0.9 * n as f64, "{worker}: {i} of {n}");
+        (inside, all) = (inside + i, all + n);
+        if worker == "slacking" {
+            let paused = earlier.person.iter().filter(|(s, _)| s.paused).count();
+            assert!(
+                paused >= 19,
+                "{paused} of {} scores in a pause",
+                earlier.person.len()
+            );
+            let (i, n) = coverage(&setup, &cold);
+            assert!((i as f64) < 0.75 * n as f64, "cold: {i} of {n}");
+        }
+    }
+    assert!(inside as f64 >= 0.95 * all as f64, "{inside} of {all}");
+}
+
+/// Telling the situations apart has a consequence: beside the lazy worker the predictions
+/// made before the belief has seen the person finish anything are the nominal model's (the
+/// person is two to three times slower), and the interval the robust planner guards against
+/// then is several times wider, in units of σ, than after, when the adapter has caught up.
+#[test]
+fn before_the_first_action_ends_the_interval_is_wider_than_after() {
+    let setup = setup();
+    let cold = EpisodeConfig::new(WorkerProfile::lazy(), Planner::Robust, 0);
     let earlier = warm_up(&setup, &cold, 10).unwrap();
-    let paused = earlier.person.iter().filter(|(s, _)| s.paused).count();
-    assert!(
-        paused >= 19,
-        "{paused} of {} scores in a pause",
-        earlier.person.len()
-    );
-    assert!(earlier.robot(0).len() >= 10, "{:?}", earlier.robots);
-    let before = coverage(&setup, &cold);
-    let after = coverage(&setup, &cold.clone().after(earlier));
-    assert!(before < 0.75, "{before:.3}");
-    assert!(after >= 0.9, "{after:.3} (cold {before:.3})");
+    let r = run_episode(&setup, &cold.clone().after(earlier)).unwrap();
+    let first_end = r
+        .actions
+        .iter()
+        .filter(|a| a.agent == Agent::Human)
+        .map(|a| a.end_s)
+        .fold(f64::INFINITY, f64::min);
+    // The multiplier q of each prediction's interval, t̄ ± q (σ + 0.1 s).
+    let q = |before: bool| {
+        let q: Vec<f64> = r
+            .predictions
+            .iter()
+            .filter(|p| (p.t < first_end) == before)
+            .map(|p| p.half_width_s / (p.sigma_s + 0.1))
+            .collect();
+        assert!(q.len() > 4, "{before}: {q:?}");
+        q.iter().sum::<f64>() / q.len() as f64
+    };
+    let (first, after) = (q(true), q(false));
+    assert!(first > 2.0 * after, "{first} vs {after}");
 }
 
 /// The belief's adapted time scale through an episode, sampled by a recorder.
