@@ -141,6 +141,11 @@ pub struct Calibration {
     pub robot_actions: usize,
     pub robot_within: f64,
     pub robot_mean_half_width_s: f64,
+    /// The same of the durations the plans gave the person for actions ahead (the person's
+    /// actions not begun; each scored against how long the person then took for it).
+    pub ahead_predictions: usize,
+    pub ahead_within: f64,
+    pub ahead_mean_half_width_s: f64,
     /// Fraction made while the belief named the human's action correctly.
     pub recognised: f64,
 }
@@ -274,6 +279,9 @@ fn calibration(rows: &[Row], worker: &str) -> Calibration {
     let robot_actions: usize = robust.iter().map(|r| r.robot_estimates).sum();
     let robot_n = robot_actions.max(1) as f64;
     let robot_mean = |f: fn(&Row) -> f64| robust.iter().map(|r| f(r)).sum::<f64>() / robot_n;
+    let ahead: usize = robust.iter().map(|r| r.ahead_predictions).sum();
+    let ahead_mean =
+        |f: fn(&Row) -> f64| robust.iter().map(|r| f(r)).sum::<f64>() / ahead.max(1) as f64;
     Calibration {
         worker: worker.into(),
         predictions: count,
@@ -284,6 +292,9 @@ fn calibration(rows: &[Row], worker: &str) -> Calibration {
         robot_actions,
         robot_within: robot_mean(|r| r.robot_within as f64),
         robot_mean_half_width_s: robot_mean(|r| r.robot_half_width_sum_s),
+        ahead_predictions: ahead,
+        ahead_within: ahead_mean(|r| r.ahead_within as f64),
+        ahead_mean_half_width_s: ahead_mean(|r| r.ahead_half_width_sum_s),
         recognised: mean(|r| r.recognised as f64),
     }
 }
@@ -488,6 +499,16 @@ pub fn print_table(summary: &Summary, seeds: u64) {
             c.robot_actions,
             100.0 * c.robot_within,
             c.robot_mean_half_width_s
+        );
+    }
+    println!("The plans' durations of the person's actions ahead (robust planner's episodes, actions the person then did):");
+    for c in calib {
+        println!(
+            "  {:<10} {:>5} predictions  truth within the planner's interval {:>5.1}% (mean half-width {:.2} s)",
+            c.worker,
+            c.ahead_predictions,
+            100.0 * c.ahead_within,
+            c.ahead_mean_half_width_s
         );
     }
 }

@@ -80,6 +80,11 @@ pub struct Row {
     pub robot_estimates: usize,
     pub robot_within: usize,
     pub robot_half_width_sum_s: f64,
+    /// The plans' durations of the person's actions ahead (for actions the person then did):
+    /// how many, how many within the interval the plan guarded against, and Σ its half-width.
+    pub ahead_predictions: usize,
+    pub ahead_within: usize,
+    pub ahead_half_width_sum_s: f64,
 }
 
 impl Row {
@@ -119,6 +124,9 @@ impl Row {
                 .filter(|a| a.within_interval() == Some(true))
                 .count(),
             robot_half_width_sum_s: r.actions.iter().filter_map(|a| a.half_width_s).sum(),
+            ahead_predictions: r.ahead.len(),
+            ahead_within: r.ahead.iter().filter(|q| q.within_interval()).count(),
+            ahead_half_width_sum_s: r.ahead.iter().map(|q| q.half_width_s).sum(),
         }
     }
 

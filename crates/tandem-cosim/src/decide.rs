@@ -37,6 +37,9 @@ pub(crate) struct Log {
     pub recognitions: Vec<(f64, ActionId)>,
     /// (time, action, remaining s, σ s, the robust planner's half-width then, s).
     pub predictions: Vec<(f64, ActionId, f64, f64, f64)>,
+    /// (time of a plan, an action ahead it offered the person, their duration s, its
+    /// half-width s).
+    pub ahead: Vec<(f64, ActionId, f64, f64)>,
     /// Per robot: the action under way, the duration the planner gave it, and when it
     /// started; then the estimate of every robot action that was placed, by robot.
     pub robot_estimate: Vec<Option<(ActionId, Option<RobotDuration>, f64)>>,
@@ -349,6 +352,8 @@ impl<'a> Decider<'a> {
         self.log.replans += 1;
         recorder.plan(&d.event);
         self.log.view = d.view;
+        let ahead = d.ahead.iter().map(|(a, u)| (t, *a, u.mean_s, u.sigma_s));
+        self.log.ahead.extend(ahead);
         for next in d.robot_next {
             let (r, a, estimate) = (next.robot, next.action, next.duration);
             if !self.belief.progress.is_enabled(&setup.tree, a) {

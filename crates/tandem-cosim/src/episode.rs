@@ -13,7 +13,7 @@ use crate::perception::Percepts;
 use crate::plan::Planner;
 use crate::record::{NoRecorder, Recorder};
 use crate::replay::{step_line, LogHeader, LogStep, PerceptLog, Recording};
-use crate::result::{truth_at, EpisodeResult, Failures, Prediction};
+use crate::result::{truth_at, AheadPrediction, EpisodeResult, Failures, Prediction};
 use crate::robot_io::{Refusal, RobotIo};
 use crate::seeds::Streams;
 use crate::setup::{CosimError, Setup};
@@ -326,6 +326,20 @@ fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
             })
         })
         .collect();
+    // An action ahead is scored against the person's next doing of it after the plan.
+    let ahead = log
+        .ahead
+        .iter()
+        .filter_map(|&(t, a, predicted_s, half_width_s)| {
+            let h = intervals.iter().find(|h| h.action == a && h.start_s >= t)?;
+            Some(AheadPrediction {
+                t,
+                predicted_s,
+                half_width_s,
+                true_s: h.end_s - h.start_s,
+            })
+        })
+        .collect();
     EpisodeResult {
         completed,
         completion_s,
@@ -338,6 +352,7 @@ fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
         failures: log.failures,
         placed,
         predictions,
+        ahead,
         safety,
         dispatched: log.dispatched.clone(),
         unfinished,
@@ -653,9 +668,12 @@ mod tests {
                 _ => format!("{l}\n"),
             })
             .collect();
+        // (It diverges from the log's answers at its first different start, after the plans
+        // before it.)
         let mut cold_plans = Plans(Vec::new());
-        crate::replay::replay_recorded(&setup, cold.as_bytes(), &mut cold_plans).ok();
-        assert_ne!(plans.0, cold_plans.0);
+        let _diverged = crate::replay::replay_recorded(&setup, cold.as_bytes(), &mut cold_plans);
+        assert!(!cold_plans.0.is_empty());
+        assert_ne!(plans.0[0], cold_plans.0[0]);
     }
 
     /// A part that falls off the table ends the episode once nothing else can be done, and

@@ -69,8 +69,8 @@ pub use perception::{
 pub use plan::{Busy, PlanEvent, PlanView, Planner, RobotNext, RobotStart};
 pub use record::{BeliefSample, NoRecorder, Recorder, Tee};
 pub use result::{
-    ActionRecord, Dispatched, EpisodeResult, Failures, HumanInterval, Prediction, RegionReport,
-    SafetyReport, Stall, Unfinished,
+    ActionRecord, AheadPrediction, Dispatched, EpisodeResult, Failures, HumanInterval, Prediction,
+    RegionReport, SafetyReport, Stall, Unfinished,
 };
 pub use robot_io::{Refusal, RobotIo};
 pub use safety::{robot_effective_mass, ContactKind, RegionLimits, SafetyMode, SafetySpec};

@@ -142,6 +142,9 @@ pub struct Decision {
     pub event: PlanEvent,
     /// Each idle robot the plan gives an action now (by the dispatch rule).
     pub robot_next: Vec<RobotNext>,
+    /// The person's duration of each action ahead the plan offered them, with the half-width
+    /// it guarded against (0 but for the robust planner): scored after the episode.
+    pub ahead: Vec<(ActionId, UncertainDuration)>,
 }
 
 /// An idle robot's next action, as the plan gave it.
@@ -406,10 +409,17 @@ pub fn plan(
             })
             .collect(),
     };
+    let ahead = offer
+        .ids
+        .iter()
+        .zip(&offer.actions)
+        .filter_map(|(a, o)| Some((*a, o.human?)))
+        .collect();
     Some(Decision {
         view,
         event,
         robot_next,
+        ahead,
     })
 }
 

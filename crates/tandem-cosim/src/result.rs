@@ -162,6 +162,25 @@ impl Prediction {
     }
 }
 
+/// A plan's duration of an action ahead (not begun) for the person, scored against how long
+/// the person then took for it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AheadPrediction {
+    pub t: f64,
+    pub predicted_s: f64,
+    /// The half-width the plan guarded against (0 but for the robust planner).
+    pub half_width_s: f64,
+    /// From when the person began the action to its end, in the truth.
+    pub true_s: f64,
+}
+
+impl AheadPrediction {
+    /// Whether the truth lies within the plan's interval.
+    pub fn within_interval(&self) -> bool {
+        (self.true_s - self.predicted_s).abs() <= self.half_width_s
+    }
+}
+
 /// Counts of what went wrong.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Failures {
@@ -198,6 +217,8 @@ pub struct EpisodeResult {
     /// For each action, whether its object ended resting in its area.
     pub placed: Vec<(String, bool)>,
     pub predictions: Vec<Prediction>,
+    /// The plans' durations of the person's actions ahead, for actions the person then did.
+    pub ahead: Vec<AheadPrediction>,
     pub safety: SafetyReport,
     /// An incomplete episode: every action not done, and why.
     pub unfinished: Vec<Unfinished>,
@@ -281,5 +302,20 @@ mod tests {
             Some(false)
         );
         assert_eq!(record(6.0, None, None).within_interval(), None);
+    }
+
+    /// An action ahead is inside its interval when the person took within the half-width of
+    /// the plan's duration.
+    #[test]
+    fn an_action_ahead_is_inside_its_interval_within_the_half_width() {
+        let ahead = |true_s: f64| AheadPrediction {
+            t: 0.0,
+            predicted_s: 2.0,
+            half_width_s: 0.5,
+            true_s,
+        };
+        for (took, inside) in [(1.4, false), (1.6, true), (2.4, true), (2.6, false)] {
+            assert_eq!(ahead(took).within_interval(), inside, "{took}");
+        }
     }
 }
