@@ -168,6 +168,11 @@ fn bad_logs_exit_2_with_one_line_naming_the_line() {
     header[0] = header[0].replace("tandem-percepts", "something-else");
     rejects(&header, "header", 1, "format");
     rejects(&[], "empty", 0, "empty");
+    // Earlier cycles' scores for two robots in a log of one.
+    let mut scores = good.clone();
+    assert!(scores[0].contains("\"robots\":[["), "{}", &scores[0][..300]);
+    scores[0] = scores[0].replace("\"robots\":[[", "\"robots\":[[],[");
+    rejects(&scores, "scores", 1, "calibration scores for 2 robots");
     // An answer the decisions never ask for: the log is not this decision side's.
     let mut diverged = good.clone();
     let at = diverged

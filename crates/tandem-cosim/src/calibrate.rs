@@ -353,6 +353,23 @@ mod tests {
         assert_eq!(c.half_width(c.situation(false), 0.0), 50.0 * FLOOR_S);
     }
 
+    /// A score that is not a number (a prediction that was not one) is not kept, whether it
+    /// comes from earlier cycles or from the episode.
+    #[test]
+    fn a_score_that_is_not_a_number_is_not_kept() {
+        let c = Calibrator::with_prior(&[(MOVING, f64::NAN), (MOVING, 1.0)]);
+        assert_eq!(c.scored(), 1);
+        let mut c = Calibrator::default();
+        c.predicted(ActionId(0), MOVING, 0.0, f64::NAN, 0.0);
+        c.predicted(ActionId(0), MOVING, 0.0, 1.0, 0.0);
+        c.finished(ActionId(0), 2.0);
+        assert_eq!((c.scored(), c.own().len()), (1, 1));
+        let mut r = Conformal::with_prior(&[f64::INFINITY]);
+        assert_eq!(r.len(), 0);
+        assert!(r.score_beyond(f64::NAN, 0.0, 1.0).is_nan());
+        assert_eq!(r.len(), 0);
+    }
+
     /// A cycle's scores carry into the next: the person's appended, each robot's to its own.
     #[test]
     fn a_cycles_scores_are_added_to_the_earlier_ones() {

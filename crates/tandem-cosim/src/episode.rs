@@ -326,20 +326,7 @@ fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
             })
         })
         .collect();
-    // An action ahead is scored against the person's next doing of it after the plan.
-    let ahead = log
-        .ahead
-        .iter()
-        .filter_map(|&(t, a, predicted_s, half_width_s)| {
-            let h = intervals.iter().find(|h| h.action == a && h.start_s >= t)?;
-            Some(AheadPrediction {
-                t,
-                predicted_s,
-                half_width_s,
-                true_s: h.end_s - h.start_s,
-            })
-        })
-        .collect();
+    let ahead = AheadPrediction::scored(&log.ahead, &intervals);
     EpisodeResult {
         completed,
         completion_s,

@@ -175,6 +175,29 @@ pub struct AheadPrediction {
 }
 
 impl AheadPrediction {
+    /// The plans' durations `ahead` (time of the plan, action, duration, half-width), each
+    /// scored against the person's next doing of its action after the plan (an attempt that
+    /// failed counts: the person spent that long on it); those of actions the person did not
+    /// do after the plan (a robot did them) are dropped. One per plan: an action planned by
+    /// several plans before the person begins it is scored once for each.
+    pub(crate) fn scored(
+        ahead: &[(f64, ActionId, f64, f64)],
+        intervals: &[HumanInterval],
+    ) -> Vec<AheadPrediction> {
+        ahead
+            .iter()
+            .filter_map(|&(t, a, predicted_s, half_width_s)| {
+                let h = intervals.iter().find(|h| h.action == a && h.start_s >= t)?;
+                Some(AheadPrediction {
+                    t,
+                    predicted_s,
+                    half_width_s,
+                    true_s: h.end_s - h.start_s,
+                })
+            })
+            .collect()
+    }
+
     /// Whether the truth lies within the plan's interval.
     pub fn within_interval(&self) -> bool {
         (self.true_s - self.predicted_s).abs() <= self.half_width_s
@@ -317,5 +340,34 @@ mod tests {
         for (took, inside) in [(1.4, false), (1.6, true), (2.4, true), (2.6, false)] {
             assert_eq!(ahead(took).within_interval(), inside, "{took}");
         }
+    }
+
+    /// Each plan's duration is scored against the person's next doing of the action after
+    /// the plan; an action the person never did after it is dropped.
+    #[test]
+    fn an_action_ahead_is_scored_against_the_persons_next_doing_of_it() {
+        let (fan, tape, label) = (ActionId(0), ActionId(1), ActionId(2));
+        let interval = |action, start_s, end_s| HumanInterval {
+            action,
+            start_s,
+            end_s,
+        };
+        // The fan tried from 1 to 3 s (failed), then done from 5 to 6.5 s; the tape from 3 to 5 s.
+        let intervals = [
+            interval(fan, 1.0, 3.0),
+            interval(tape, 3.0, 5.0),
+            interval(fan, 5.0, 6.5),
+        ];
+        let plans = [
+            (0.0, fan, 1.8, 0.3),
+            (0.5, tape, 2.2, 0.3),
+            (4.0, fan, 1.6, 0.3),
+            (0.0, label, 2.0, 0.3),
+            (5.5, tape, 2.0, 0.3),
+        ];
+        let scored = AheadPrediction::scored(&plans, &intervals);
+        let got: Vec<(f64, f64)> = scored.iter().map(|p| (p.t, p.true_s)).collect();
+        assert_eq!(got, [(0.0, 2.0), (0.5, 2.0), (4.0, 1.5)]);
+        assert_eq!(scored[0].predicted_s, 1.8);
     }
 }

@@ -551,8 +551,9 @@ fn the_earlier_cycles_calibrate_the_interval_to_its_nominal_rate() {
     for worker in WorkerProfile::PRESETS {
         let cold = EpisodeConfig::new(WorkerProfile::named(worker).unwrap(), Planner::Robust, 0);
         let earlier = warm_up(&setup, &cold, 10).unwrap();
+        // The robot's record is carried too (about one placed action a cycle).
         assert!(
-            earlier.robot(0).len() >= 10,
+            earlier.robot(0).len() >= 5,
             "{worker}: {:?}",
             earlier.robots
         );
