@@ -18,16 +18,21 @@ use crate::shard::{self, Shard};
 use crate::sweep::{jobs, Job, Row, PLANNERS, WORKERS};
 use crate::UsageError;
 
-/// Each preset worker's earlier cycles at this line (in parallel), in [`WORKERS`]' order.
-pub struct Earlier(Vec<Arc<CalibrationSet>>);
+/// Each preset worker with its earlier cycles at this line (run in parallel).
+pub struct Earlier(Vec<(&'static str, WorkerProfile, Arc<CalibrationSet>)>);
 
 impl Earlier {
     pub fn run(setup: &Setup, cycles: u64) -> Result<Earlier, UsageError> {
-        let sets = WORKERS
+        let workers = WORKERS
             .par_iter()
-            .map(|w| crate::run_cmd::earlier_cycles(setup, &preset(w)?, cycles))
+            .map(|&name| {
+                let profile = WorkerProfile::named(name)
+                    .ok_or_else(|| UsageError(format!("unknown worker {name}")))?;
+                let earlier = crate::run_cmd::earlier_cycles(setup, &profile, cycles)?;
+                Ok((name, profile, earlier))
+            })
             .collect::<Result<Vec<_>, UsageError>>()?;
-        Ok(Earlier(sets))
+        Ok(Earlier(workers))
     }
 
     /// The episode of `worker` (a preset), `planner` and `seed` after its earlier cycles.
@@ -37,16 +42,13 @@ impl Earlier {
         planner: Planner,
         seed: u64,
     ) -> Result<EpisodeConfig, UsageError> {
-        let at = WORKERS
+        let (_, profile, earlier) = self
+            .0
             .iter()
-            .position(|w| *w == worker)
+            .find(|(name, ..)| *name == worker)
             .ok_or_else(|| UsageError(format!("unknown worker {worker}")))?;
-        Ok(EpisodeConfig::new(preset(worker)?, planner, seed).after(self.0[at].clone()))
+        Ok(EpisodeConfig::new(profile.clone(), planner, seed).after(earlier.clone()))
     }
-}
-
-fn preset(worker: &str) -> Result<WorkerProfile, UsageError> {
-    WorkerProfile::named(worker).ok_or_else(|| UsageError(format!("unknown worker {worker}")))
 }
 
 /// Runs this shard's episodes in parallel, each after its worker's earlier cycles; rows in

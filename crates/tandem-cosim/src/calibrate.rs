@@ -56,13 +56,11 @@ impl Conformal {
         score
     }
 
-    /// Starts from earlier scores (of the same kind).
+    /// Starts from earlier scores (of the same kind), sorted once.
     pub fn with_prior(scores: &[f64]) -> Conformal {
-        let mut c = Conformal::default();
-        for s in scores {
-            c.push(*s);
-        }
-        c
+        let mut scores: Vec<f64> = scores.iter().copied().filter(|s| s.is_finite()).collect();
+        scores.sort_by(f64::total_cmp);
+        Conformal { scores }
     }
 
     /// A score that is not a number (a prediction that was not one) is not kept.
@@ -157,11 +155,19 @@ struct Mondrian {
 
 impl Mondrian {
     fn with_prior(prior: &[(Situation, f64)]) -> Mondrian {
-        let mut m = Mondrian::default();
+        let mut grouped: BTreeMap<Situation, Vec<f64>> = BTreeMap::new();
         for &(situation, score) in prior {
-            m.file(situation, score);
+            grouped.entry(situation).or_default().push(score);
         }
-        m
+        let all: Vec<f64> = prior.iter().map(|p| p.1).collect();
+        Mondrian {
+            all: Conformal::with_prior(&all),
+            by_situation: grouped
+                .into_iter()
+                .map(|(situation, scores)| (situation, Conformal::with_prior(&scores)))
+                .collect(),
+            own: Vec::new(),
+        }
     }
 
     fn file(&mut self, situation: Situation, score: f64) {
