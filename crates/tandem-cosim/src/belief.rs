@@ -444,12 +444,16 @@ impl<'a> Belief<'a> {
         let object = self.setup.layout.object[c.action.0];
         c.lifted |= carried == Some(object);
         let (lifted, a) = (c.lifted, c.action);
-        let still = e.velocity[0].hypot(e.velocity[1]) < self.tracker.config().stop_speed;
-        if lifted && still && self.releasing.is_none() && self.set_down(a) {
+        if lifted && self.still(e) && self.releasing.is_none() && self.set_down(a) {
             self.releasing = Some(e.t);
             self.recognizer = None;
             self.tracker.reset();
         }
+    }
+
+    /// Whether the hand is still, by the tracker's measure.
+    fn still(&self, e: &Estimate) -> bool {
+        e.velocity[0].hypot(e.velocity[1]) < self.tracker.config().stop_speed
     }
 
     /// Whether the camera sees the object of `a`, moved during this action, set down (low,
@@ -685,10 +689,9 @@ impl<'a> Belief<'a> {
         // A pause: the hand still, short of its goal. The strokes describe movement, not rest,
         // so the stroke's clock stops and the adapter learns nothing from it (else a person
         // who stops for a moment would be taken for a slow one from then on).
-        let config = self.tracker.config();
-        let still = e.velocity[0].hypot(e.velocity[1]) < config.stop_speed;
-        let short = (goal[0] - e.position[0]).hypot(goal[1] - e.position[1]) > config.stop_radius;
-        self.paused = still && short;
+        let short = (goal[0] - e.position[0]).hypot(goal[1] - e.position[1])
+            > self.tracker.config().stop_radius;
+        self.paused = self.still(e) && short;
         if self.paused {
             if let (Some(c), Some(before)) = (self.current.as_mut(), since) {
                 c.origin_s += e.t - before;

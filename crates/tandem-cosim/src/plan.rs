@@ -776,6 +776,7 @@ mod tests {
     /// estimate `e` (`None` where the arm would give up at the expected pace).
     struct LabelBesideWork {
         f: f64,
+        faster: Option<f64>,
         slower: Option<f64>,
         given: Option<RobotDuration>,
     }
@@ -803,6 +804,7 @@ mod tests {
         let f = factor(Pace::AsExpected)?;
         Some(LabelBesideWork {
             f,
+            faster: factor(Pace::Faster),
             slower: factor(Pace::Slower),
             given: robot_given(
                 planner,
@@ -835,8 +837,12 @@ mod tests {
         assert!((given.half_width_s - 0.3).abs() < 1e-12, "{given:?}");
         let unsure = at(Planner::Robust, 0.5);
         let given = unsure.given.unwrap();
-        assert!(given.sigma_s > 0.1, "{given:?}");
-        assert_eq!(given, RobotDuration::interval(3.3 * f, given.sigma_s, 0.3));
+        // The spread is the larger change the forecast makes at either end of the person's
+        // interval, on the motion.
+        let (fast, slow) = (unsure.faster.unwrap(), unsure.slower.unwrap());
+        let spread = 3.3 * (fast - f).abs().max((slow - f).abs());
+        assert!(spread > 0.1, "{fast} {f} {slow}");
+        assert_eq!(given, RobotDuration::interval(3.3 * f, spread, 0.3));
         // A slower person holds the arm back longer: the top of the interval is later than
         // the forecast at the slower pace alone.
         let slow = unsure.slower.unwrap();
