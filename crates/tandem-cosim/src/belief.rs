@@ -686,6 +686,13 @@ impl<'a> Belief<'a> {
                 return;
             }
         };
+        // Stopped in the area, waiting for the camera to confirm the set-down: the stroke is
+        // over and what remains is the release, not a pause (the hand may stop anywhere in
+        // the area, not only at its centre).
+        if self.releasing.is_some() {
+            self.paused = false;
+            return;
+        }
         // A pause: the hand still, short of its goal. The strokes describe movement, not rest,
         // so the stroke's clock stops and the adapter learns nothing from it (else a person
         // who stops for a moment would be taken for a slow one from then on).
@@ -785,6 +792,37 @@ mod tests {
         let stopped = belief.with_release(5.0, strokes(), 0.4);
         assert!((stopped.remaining_s - 1.1).abs() < 1e-12);
         assert_eq!(belief.with_release(6.0, strokes(), 0.4).remaining_s, 1.0);
+    }
+
+    /// A hand still short of its goal is a pause; a hand still in the area while the set-down
+    /// waits for the camera is not, wherever in the area it stopped (the stroke is over).
+    #[test]
+    fn a_hand_stopped_in_its_area_is_releasing_not_paused() {
+        let setup = crate::setup::scene("desktop_assembly.toml").without_forecast();
+        let mut belief = Belief::new(&setup, DecisionSeed::from_log(0));
+        let a = setup.tree.find("fan").unwrap();
+        let here = belief.human_next_start();
+        belief.current = Some(Current {
+            action: a,
+            from: here,
+            model: setup.nominal.action(here, here, here),
+            phase: Phase::Carry,
+            origin_s: 4.0,
+            lifted: true,
+        });
+        // Inside the fan's area (12 cm square), 5 cm off its centre: beyond the 3 cm a
+        // stroke's goal is reached within.
+        let centre = setup.layout.area_center(a);
+        let still = Estimate {
+            t: 5.0,
+            position: [centre[0] + 0.05, centre[1]],
+            velocity: [0.0, 0.0],
+        };
+        belief.adapt(&still, Some(4.9));
+        assert!(belief.situation().paused);
+        belief.releasing = Some(5.0);
+        belief.adapt(&Estimate { t: 5.1, ..still }, Some(5.0));
+        assert!(!belief.situation().paused);
     }
 
     /// Before any set-down is seen, the prior; then the median of what was seen, the prior
