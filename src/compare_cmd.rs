@@ -28,7 +28,7 @@ impl Earlier {
             .map(|&name| {
                 let profile = WorkerProfile::named(name)
                     .ok_or_else(|| UsageError(format!("unknown worker {name}")))?;
-                let earlier = crate::run_cmd::earlier_cycles(setup, &profile, cycles)?;
+                let earlier = tandem_lab::earlier_cycles(setup, &profile, cycles)?;
                 Ok((name, profile, earlier))
             })
             .collect::<Result<Vec<_>, UsageError>>()?;
@@ -87,7 +87,7 @@ pub fn run_identity(
 ) -> Result<String, UsageError> {
     Ok(serde_json::json!({
         "scene": scene.display().to_string(),
-        "scene_fnv64": shard::scene_digest(scene)?,
+        "scene_fnv64": tandem_lab::identity::scene_digest(scene)?,
         "safety": setup.safety.mode.name(),
         "seeds": seeds,
         "warm_up": warm_up,
@@ -150,13 +150,11 @@ fn record_extremes(
         .par_iter()
         .map(|&(worker, planner, which, seed)| {
             let path = dir.join(format!("{worker}_{planner}_{which}_seed{seed}.rrd"));
-            crate::run_cmd::episode(
-                setup,
-                &earlier.episode(worker, planner, seed)?,
-                Some(&path),
-                None,
-                None,
-            )?;
+            let files = tandem_lab::Files {
+                record: Some(&path),
+                ..Default::default()
+            };
+            tandem_lab::episode(setup, &earlier.episode(worker, planner, seed)?, files)?;
             eprintln!("recorded {}", path.display());
             Ok(())
         })
@@ -165,7 +163,7 @@ fn record_extremes(
 }
 
 pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
-    crate::run_cmd::check_seed(o.seeds.saturating_sub(1))?;
+    tandem_lab::check_seed(o.seeds.saturating_sub(1))?;
     if o.seeds < 2 {
         return Err(UsageError(format!(
             "--seeds must be at least 2 (a spread needs two episodes), got {}",
@@ -179,7 +177,7 @@ pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
         ));
     }
     shard::needs_csv(o.shard, o.csv)?;
-    let setup = crate::run_cmd::setup(scene, o.safety)?;
+    let setup = tandem_lab::setup(scene, o.safety)?;
     let identity = run_identity(scene, &setup, o.seeds, o.warm_up)?;
     let started = Instant::now();
     let earlier = Earlier::run(&setup, o.warm_up)?;

@@ -35,7 +35,7 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
         )));
     }
     let shown = scene.display();
-    let setup = crate::run_cmd::setup(scene, None)?;
+    let setup = tandem_lab::setup(scene, None)?;
     let tree = &setup.tree;
     let hand = setup.scene.spec.hand.start;
     let human_s = human_durations(&setup, [hand[0], hand[1]]);

@@ -35,7 +35,7 @@ pub fn run(scene: &Path, worker: &str, rec: Recording, out: &Path) -> Result<(),
             rec.noise_m
         )));
     }
-    let profile = crate::run_cmd::worker(scene, worker)?;
+    let profile = tandem_lab::worker(scene, worker)?;
     let shown = scene.display();
     let physical = tandem_sim::scene::Scene::load(scene).map_err(|e| UsageError(e.to_string()))?;
     let spec = &physical.spec;

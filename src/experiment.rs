@@ -18,21 +18,19 @@ pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError
     );
     std::fs::create_dir_all(recordings)
         .map_err(|e| UsageError(format!("{}: {e}", recordings.display())))?;
-    let setup = crate::run_cmd::setup(scene, None)?;
-    let earlier = Earlier::run(&setup, crate::run_cmd::WARM_UP_CYCLES)?;
+    let setup = tandem_lab::setup(scene, None)?;
+    let earlier = Earlier::run(&setup, tandem_lab::WARM_UP_CYCLES)?;
     // One recorded episode per cell (seed 0), for the viewer.
     println!("Recordings (seed 0), open with `rerun FILE.rrd`:");
     for worker in WORKERS {
         for planner in PLANNERS {
             let name = planner.name();
             let path = recordings.join(format!("{worker}_{name}.rrd"));
-            let r = crate::run_cmd::episode(
-                &setup,
-                &earlier.episode(worker, planner, 0)?,
-                Some(&path),
-                None,
-                None,
-            )?;
+            let files = tandem_lab::Files {
+                record: Some(&path),
+                ..Default::default()
+            };
+            let r = tandem_lab::episode(&setup, &earlier.episode(worker, planner, 0)?, files)?;
             let who: Vec<String> = r
                 .actions
                 .iter()

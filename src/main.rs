@@ -22,7 +22,6 @@ mod run_cmd;
 mod shard;
 mod stats;
 mod sweep;
-mod trace;
 mod tune_cmd;
 mod tune_plot;
 mod tune_runs;
@@ -108,7 +107,7 @@ enum Command {
         safety: Option<String>,
         /// The line's earlier cycles (episodes of the same worker on other seeds) whose
         /// prediction errors the robust planner's intervals are calibrated on; 0: none.
-        #[arg(long, default_value_t = run_cmd::WARM_UP_CYCLES)]
+        #[arg(long, default_value_t = tandem_lab::WARM_UP_CYCLES)]
         warm_up: u64,
         /// Write the percept log (JSON Lines): what the episode's decisions were made from,
         /// for `tandem replay`.
@@ -153,7 +152,7 @@ enum Command {
         shard: Option<String>,
         /// The line's earlier cycles (episodes of the same worker on other seeds) whose
         /// prediction errors the robust planner's intervals are calibrated on; 0: none.
-        #[arg(long, default_value_t = run_cmd::WARM_UP_CYCLES)]
+        #[arg(long, default_value_t = tandem_lab::WARM_UP_CYCLES)]
         warm_up: u64,
         /// Record the best and the worst episode of each cell (by completion time) into this
         /// folder, named after worker, planner and seed.
@@ -244,7 +243,7 @@ enum Command {
         safety: Option<String>,
         /// The line's earlier cycles (episodes of the same worker on other seeds) whose
         /// prediction errors the robust planner's intervals are calibrated on; 0: none.
-        #[arg(long, default_value_t = run_cmd::WARM_UP_CYCLES)]
+        #[arg(long, default_value_t = tandem_lab::WARM_UP_CYCLES)]
         warm_up: u64,
         /// Plot completion time and the safety figures against the speed scale (SVG; needs
         /// --episodes).
@@ -314,6 +313,12 @@ fn shard_of(text: Option<&str>) -> Result<shard::Shard, UsageError> {
 #[derive(Debug)]
 pub struct UsageError(pub String);
 
+impl From<tandem_lab::LabError> for UsageError {
+    fn from(e: tandem_lab::LabError) -> UsageError {
+        UsageError(e.to_string())
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -343,8 +348,9 @@ fn main() -> ExitCode {
             timing,
         }) => safety
             .as_deref()
-            .map(run_cmd::safety_mode)
+            .map(tandem_lab::safety_mode)
             .transpose()
+            .map_err(UsageError::from)
             .and_then(|safety| {
                 run_cmd::run(
                     &locate(scene),
@@ -374,7 +380,7 @@ fn main() -> ExitCode {
             safety,
             warm_up,
         }) => shard_of(shard.as_deref()).and_then(|shard| {
-            let safety = safety.as_deref().map(run_cmd::safety_mode).transpose()?;
+            let safety = safety.as_deref().map(tandem_lab::safety_mode).transpose()?;
             compare_cmd::run(
                 &locate(scene),
                 compare_cmd::Options {
@@ -441,10 +447,10 @@ fn main() -> ExitCode {
             let episodes = match episodes {
                 Some(n) => Some(tune_cmd::EpisodeOptions {
                     n,
-                    worker: run_cmd::worker(&scene, &worker)?,
+                    worker: tandem_lab::worker(&scene, &worker)?,
                     worker_name: worker,
-                    planner: run_cmd::planner(&planner)?,
-                    safety: safety.as_deref().map(run_cmd::safety_mode).transpose()?,
+                    planner: tandem_lab::planner(&planner)?,
+                    safety: safety.as_deref().map(tandem_lab::safety_mode).transpose()?,
                     warm_up,
                 }),
                 None => None,

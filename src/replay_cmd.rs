@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use tandem_cosim::replay::{read_header, replay};
 
-use crate::run_cmd::{decisions, DecisionOut};
 use crate::UsageError;
+use tandem_lab::{decisions, DecisionOut};
 
 #[derive(Serialize)]
 struct Output<'a> {
@@ -53,12 +53,12 @@ pub fn run(log: &Path, scene: Option<&Path>, json: bool) -> Result<(), UsageErro
     let header = read_header(BufReader::new(file)).map_err(|e| at(&e))?;
     // The decisions were made under the log's safety mode (the planner forecasts it).
     let mode = match &header.safety {
-        Some(name) => Some(crate::run_cmd::safety_mode(name).map_err(|e| at(&e.0))?),
+        Some(name) => Some(tandem_lab::safety_mode(name).map_err(|e| at(&e))?),
         None => None,
     };
-    let setup = crate::run_cmd::setup(&scene, mode)?;
+    let setup = tandem_lab::setup(&scene, mode)?;
     if let Some(logged) = &header.scene_fnv64 {
-        let here = crate::shard::scene_digest(&scene)?;
+        let here = tandem_lab::identity::scene_digest(&scene)?;
         if *logged != here {
             return Err(at(&format!(
                 "the log is of another scene than {} (digest {logged}, the file's {here})",

@@ -124,35 +124,6 @@ pub fn write_rows(
     Ok(true)
 }
 
-/// A 64-bit FNV-1a digest of a file's bytes: identifies a scene across machines (not a
-/// security measure).
-pub fn fnv64(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
-}
-
-/// The identity of a scene file and of the human-model data it names (which decide episodes
-/// too): a digest of their bytes.
-pub fn scene_digest(scene: &Path) -> Result<String, UsageError> {
-    let read = |p: &Path| std::fs::read(p).map_err(|e| UsageError(format!("{}: {e}", p.display())));
-    let mut bytes = read(scene)?;
-    let text = String::from_utf8_lossy(&bytes).into_owned();
-    let parsed: toml::Table = toml::from_str(&text)
-        .map_err(|e| UsageError(format!("{}: {}", scene.display(), e.message())))?;
-    if let Some(human) = parsed.get("human").and_then(|h| h.as_table()) {
-        for key in ["demonstrations", "strokes"] {
-            if let Some(name) = human.get(key).and_then(|v| v.as_str()) {
-                bytes.extend(read(&scene.with_file_name(name))?);
-            }
-        }
-    }
-    Ok(fnv64(&bytes))
-}
-
 /// A shard file's contents.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShardFile {
@@ -352,6 +323,5 @@ mod tests {
         for bad in ["5/5", "1", "a/3", "1/0", "-1/3"] {
             assert!(Shard::parse(bad).is_err(), "{bad}");
         }
-        assert_eq!(fnv64(b""), "cbf29ce484222325");
     }
 }

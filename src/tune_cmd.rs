@@ -103,7 +103,7 @@ fn episodes(
         .refresh_forecast()
         .map_err(|e| UsageError(e.to_string()))?;
     // The line's earlier cycles at this speed: the robot's errors depend on it.
-    let earlier = crate::run_cmd::earlier_cycles(&setup, &e.worker, e.warm_up)?;
+    let earlier = tandem_lab::earlier_cycles(&setup, &e.worker, e.warm_up)?;
     let results: Vec<EpisodeResult> = (0..e.n)
         .into_par_iter()
         .map(|seed| {
@@ -180,7 +180,7 @@ fn run_identity(path: &Path, o: &Options) -> Result<String, UsageError> {
     });
     Ok(serde_json::json!({
         "scene": path.display().to_string(),
-        "scene_fnv64": shard::scene_digest(path)?,
+        "scene_fnv64": tandem_lab::identity::scene_digest(path)?,
         "speed_scales": o.scales,
         "episodes": episodes,
         "version": env!("CARGO_PKG_VERSION"),
@@ -224,7 +224,7 @@ pub fn run(path: &Path, o: Options) -> Result<(), UsageError> {
         ));
     }
     if let Some(e) = &o.episodes {
-        crate::run_cmd::check_seed(e.n.saturating_sub(1))?;
+        tandem_lab::check_seed(e.n.saturating_sub(1))?;
     }
     if o.episodes.as_ref().is_some_and(|e| e.n < 2) {
         return Err(UsageError(
@@ -235,7 +235,7 @@ pub fn run(path: &Path, o: Options) -> Result<(), UsageError> {
     let scene = Scene::load(path).map_err(|e| UsageError(e.to_string()))?;
     let work = robot_work(path, &scene)?;
     let setup = match &o.episodes {
-        Some(e) => Some(crate::run_cmd::setup(path, e.safety)?),
+        Some(e) => Some(tandem_lab::setup(path, e.safety)?),
         None => None,
     };
     let mine: Vec<(usize, f64)> = o

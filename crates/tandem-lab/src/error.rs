@@ -1,0 +1,38 @@
+//! What goes wrong with what a user asked for.
+
+use std::path::PathBuf;
+
+use tandem_cosim::{CosimError, WARM_UP_SEEDS};
+
+/// A failure caused by the user's input (a name, a seed, a file), one line naming it.
+#[derive(Debug, thiserror::Error)]
+pub enum LabError {
+    #[error("unknown worker `{name}` (known: {known})")]
+    UnknownWorker { name: String, known: String },
+    #[error("unknown planner `{0}` (robust, baseline, adaptive or human)")]
+    UnknownPlanner(String),
+    #[error("unknown safety mode `{0}` (ssm, pfl or off)")]
+    UnknownSafetyMode(String),
+    #[error(
+        "seed {0}: seeds from {WARM_UP_SEEDS} (2^40) on are the earlier cycles' (--warm-up); use a smaller one"
+    )]
+    SeedTaken(u64),
+    /// A file that could not be read, parsed or written.
+    #[error("{}: {message}", path.display())]
+    File { path: PathBuf, message: String },
+    #[error("the earlier cycles (--warm-up {cycles}): {source}")]
+    EarlierCycles { cycles: u64, source: CosimError },
+    /// The scene, or an episode of it.
+    #[error(transparent)]
+    Cosim(#[from] CosimError),
+}
+
+impl LabError {
+    /// A failure of the file at `path`.
+    pub fn file(path: &std::path::Path, e: impl std::fmt::Display) -> LabError {
+        LabError::File {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        }
+    }
+}

@@ -1,0 +1,22 @@
+//! Tandem's experiments as a library: what the command line and the Python package share.
+//!
+//! - [`episode`]: one episode from names and a seed, as `tandem run` runs it: the worker (a
+//!   preset or the scene's own), the planner, the safety mode, the line's earlier cycles the
+//!   calibration starts from, and what it writes besides its result (recording, trace,
+//!   percept log);
+//! - [`report`]: the episode as `tandem run --json` prints it;
+//! - [`identity`]: the digest that names a scene and the data it reads.
+//!
+//! Nothing here prints or exits: errors are [`LabError`]s, each one line naming what and where.
+
+pub mod episode;
+pub mod error;
+pub mod identity;
+pub mod report;
+pub mod trace;
+
+pub use episode::{
+    check_seed, earlier_cycles, episode, planner, safety_mode, setup, worker, Files, WARM_UP_CYCLES,
+};
+pub use error::LabError;
+pub use report::{decisions, DecisionOut, EpisodeReport};
