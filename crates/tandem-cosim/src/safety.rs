@@ -8,7 +8,7 @@ use serde::Deserialize;
 use tandem_sim::body::Region;
 
 /// How the robot keeps the person safe.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SafetyMode {
     /// Speed and separation monitoring: stop before the person can be reached.

@@ -1,0 +1,16 @@
+"""Tandem: a robot arm and a human worker sharing an assembly task, co-simulated, with the
+robust task planner of Leu et al. (ISFA 2022).
+
+    import tandem
+    scene = tandem.Scene.load("scenes/desktop_assembly.toml")
+    episode = scene.run(worker="lazy", planner="robust", seed=1)
+    episode.completion_s          # seconds
+    episode.to_dict()             # what `tandem run --json` prints
+
+Errors in what is asked (a scene, a name, a seed, a file) raise `tandem.TandemError` with the
+command line's one-line message.
+"""
+
+from ._tandem import Episode, Scene, TandemError, __version__
+
+__all__ = ["Episode", "Scene", "TandemError", "__version__"]

@@ -1,0 +1,38 @@
+from os import PathLike
+from typing import Any, Optional, Union
+
+_Path = Union[str, "PathLike[str]"]
+
+__version__: str
+
+class TandemError(Exception):
+    """What Tandem cannot use: the message names what and where."""
+
+class Scene:
+    """A scene file, loaded (its task, physical scene and human model)."""
+
+    @staticmethod
+    def load(path: _Path) -> "Scene": ...
+    @property
+    def path(self) -> str: ...
+    def run(
+        self,
+        worker: str = "efficient",
+        planner: str = "robust",
+        seed: int = 0,
+        safety: Optional[str] = None,
+        warm_up: int = 10,
+        record: Optional[_Path] = None,
+        trace: Optional[_Path] = None,
+        percepts: Optional[_Path] = None,
+    ) -> "Episode": ...
+
+class Episode:
+    """An episode's result."""
+
+    @property
+    def completed(self) -> bool: ...
+    @property
+    def completion_s(self) -> float: ...
+    def to_json(self) -> str: ...
+    def to_dict(self) -> dict[str, Any]: ...

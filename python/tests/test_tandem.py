@@ -1,0 +1,101 @@
+"""The Python package against the command line it shares its library with."""
+
+import json
+import os
+import pathlib
+import subprocess
+
+import pytest
+
+import tandem
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+SCENE = REPO / "scenes" / "desktop_assembly.toml"
+
+
+def tandem_binary() -> pathlib.Path:
+    target = os.environ.get("CARGO_TARGET_DIR", str(REPO / "target"))
+    path = pathlib.Path(target) / "release" / "tandem"
+    if not path.exists():
+        pytest.fail(f"{path}: build the command line first (cargo build --release)")
+    return path
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(tandem_binary()), *args], capture_output=True, text=True, cwd=REPO
+    )
+
+
+@pytest.fixture(scope="module")
+def scene() -> tandem.Scene:
+    return tandem.Scene.load(SCENE)
+
+
+def test_an_episode_is_what_the_command_line_prints(scene):
+    episode = scene.run(worker="lazy", seed=1)
+    printed = cli("run", str(SCENE), "--worker", "lazy", "--seed", "1", "--json")
+    assert printed.returncode == 0, printed.stderr
+    assert episode.to_dict() == json.loads(printed.stdout)
+    assert episode.completion_s == json.loads(printed.stdout)["completion_s"]
+    assert episode.completed
+
+
+def test_the_same_seed_gives_the_same_episode_and_another_seed_another(scene):
+    a = scene.run(worker="slacking", planner="baseline", seed=3, warm_up=0)
+    b = scene.run(worker="slacking", planner="baseline", seed=3, warm_up=0)
+    c = scene.run(worker="slacking", planner="baseline", seed=4, warm_up=0)
+    assert a.to_json() == b.to_json()
+    assert a.to_json() != c.to_json()
+
+
+def test_the_safety_mode_and_planner_are_the_command_lines(scene):
+    episode = scene.run(worker="efficient", planner="human", seed=0, safety="ssm")
+    printed = cli(
+        "run", str(SCENE), "--planner", "human", "--safety", "ssm", "--json"
+    )
+    assert episode.to_dict() == json.loads(printed.stdout)
+    assert episode.to_dict()["safety"]["mode"] == "ssm"
+    # Every action the person can do is theirs.
+    agents = {a["name"]: a["agent"] for a in episode.to_dict()["actions"]}
+    assert set(agents.values()) == {"human"}
+
+
+@pytest.mark.parametrize(
+    "kwargs, args",
+    [
+        ({"worker": "bogus"}, ["--worker", "bogus"]),
+        ({"planner": "nope"}, ["--planner", "nope"]),
+        ({"safety": "x"}, ["--safety", "x"]),
+        ({"seed": 2**40}, ["--seed", str(2**40)]),
+    ],
+)
+def test_bad_requests_raise_the_command_lines_message(scene, kwargs, args):
+    printed = cli("run", str(SCENE), *args)
+    assert printed.returncode == 2
+    message = printed.stderr.strip().removeprefix("error: ")
+    with pytest.raises(tandem.TandemError) as raised:
+        scene.run(**kwargs)
+    assert str(raised.value) == message
+
+
+def test_a_scene_that_cannot_be_loaded_says_which(tmp_path):
+    missing = tmp_path / "none.toml"
+    with pytest.raises(tandem.TandemError, match="none.toml"):
+        tandem.Scene.load(missing)
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[task\n")
+    with pytest.raises(tandem.TandemError, match="broken.toml"):
+        tandem.Scene.load(broken)
+
+
+def test_the_files_an_episode_writes_are_written(scene, tmp_path):
+    record, trace, percepts = (tmp_path / n for n in ("e.rrd", "e.csv", "e.jsonl"))
+    scene.run(seed=2, warm_up=0, record=record, trace=trace, percepts=percepts)
+    assert record.stat().st_size > 0
+    assert trace.read_text().startswith("t,hand_x,")
+    replayed = cli("replay", str(percepts), "--json")
+    assert replayed.returncode == 0, replayed.stderr
+    decisions = json.loads(replayed.stdout)["decisions"]
+    ran = scene.run(seed=2, warm_up=0).to_dict()["decisions"]
+    assert decisions == ran
