@@ -5,9 +5,10 @@ use std::path::Path;
 
 use rayon::prelude::*;
 use serde::Serialize;
-use tandem_human::extract::{extract, Extraction, StrokeCount};
+use tandem_human::extract::{extract, StrokeCount};
 use tandem_human::fit::{fit_stroke, position_r2, Fit, POOR_SNR_DB};
 use tandem_human::trajectory::{read_csv, Trial};
+use tandem_lab::fit::TrialReport;
 
 use crate::UsageError;
 
@@ -23,21 +24,13 @@ impl std::str::FromStr for Strokes {
 
     fn from_str(s: &str) -> Result<Strokes, String> {
         match s {
-            "auto" => Ok(Strokes::Planar(StrokeCount::Auto)),
             "per-axis" => Ok(Strokes::PerAxis),
-            n => match n.parse::<usize>() {
-                Ok(n) if n >= 1 => Ok(Strokes::Planar(StrokeCount::Exactly(n))),
-                _ => Err(format!(
-                    "`{s}`: expected `auto`, `per-axis` or a number of strokes ≥ 1"
-                )),
-            },
+            n => tandem_lab::fit::stroke_count(n)
+                .map(Strokes::Planar)
+                .map_err(|e| e.to_string()),
         }
     }
 }
-
-/// Below this trajectory SNR extracted strokes explain a trial poorly. (Not an axis's R²: on an
-/// axis that hardly moves, the tracker's noise alone holds R² below any fixed bar.)
-const POOR_TRAJECTORY_DB: f64 = 20.0;
 
 #[derive(Serialize)]
 struct Axis {
@@ -110,54 +103,6 @@ pub fn run(path: &Path, json: bool, per_trial: bool, strokes: Strokes) -> Result
     }
 }
 
-#[derive(Serialize)]
-struct PlanarStrokeJson {
-    #[serde(rename = "D")]
-    d: f64,
-    t0: f64,
-    mu: f64,
-    sigma: f64,
-    theta_s: f64,
-    theta_e: f64,
-}
-
-#[derive(Serialize)]
-struct PlanarTrial {
-    trial: String,
-    strokes: Vec<PlanarStrokeJson>,
-    snr_velocity_db: f64,
-    snr_trajectory_db: f64,
-    r2: [Option<f64>; 2],
-}
-
-impl PlanarTrial {
-    fn new(trial: &Trial, e: &Extraction) -> PlanarTrial {
-        PlanarTrial {
-            trial: trial.name.clone(),
-            strokes: e
-                .movement
-                .strokes
-                .iter()
-                .map(|s| PlanarStrokeJson {
-                    d: s.d,
-                    t0: s.t0,
-                    mu: s.mu,
-                    sigma: s.sigma,
-                    theta_s: s.theta_s,
-                    theta_e: s.theta_e,
-                })
-                .collect(),
-            snr_velocity_db: e.snr_velocity_db,
-            snr_trajectory_db: e.snr_trajectory_db,
-            r2: e.r2,
-        }
-    }
-
-    fn poor(&self) -> bool {
-        self.snr_trajectory_db < POOR_TRAJECTORY_DB
-    }
-}
-
 /// The summary over trials that `tandem fit` prints without `--per-trial`.
 #[derive(Serialize)]
 struct PlanarSummary {
@@ -204,11 +149,11 @@ fn planar(
     per_trial: bool,
 ) -> Result<(), UsageError> {
     // Side by side, collected in file order: the error reported is the first trial's.
-    let results: Vec<Result<PlanarTrial, UsageError>> = trials
+    let results: Vec<Result<TrialReport, UsageError>> = trials
         .par_iter()
         .map(|trial| {
             extract(&trial.t, &trial.x, &trial.y, count)
-                .map(|e| PlanarTrial::new(trial, &e))
+                .map(|e| TrialReport::new(&trial.name, &e))
                 .map_err(|e| {
                     UsageError(format!(
                         "{}: trial `{}` (from line {}): {e}",
@@ -219,7 +164,7 @@ fn planar(
                 })
         })
         .collect();
-    let extracted: Vec<PlanarTrial> = results.into_iter().collect::<Result<_, _>>()?;
+    let extracted: Vec<TrialReport> = results.into_iter().collect::<Result<_, _>>()?;
     let output = if per_trial {
         if !json {
             extracted.iter().for_each(print_trial);
@@ -253,7 +198,7 @@ fn r2_text(r2: Option<f64>) -> String {
     r2.map_or("—".to_string(), |r| format!("{r:.5}"))
 }
 
-fn print_trial(t: &PlanarTrial) {
+fn print_trial(t: &TrialReport) {
     let poor = if t.poor() {
         "  POOR FIT: the strokes do not explain this trial well"
     } else {

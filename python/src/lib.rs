@@ -196,10 +196,7 @@ impl Episode {
 
     /// The episode as a dict: `json.loads` of [`Episode::to_json`].
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let json = py.import("json")?;
-        json.call_method1("loads", (&self.json,))?
-            .cast_into::<PyDict>()
-            .map_err(Into::into)
+        dict_of(py, &self.json)
     }
 
     fn __repr__(&self) -> String {
@@ -212,10 +209,41 @@ impl Episode {
     }
 }
 
+/// The planar strokes of the kinematic theory extracted from one recorded movement: times `t`
+/// (s, increasing) and positions `x`, `y` (m), any sequences of numbers (numpy arrays too);
+/// `strokes`: `"auto"` or how many. The dict is one trial of `tandem fit --per-trial --json`.
+#[pyfunction]
+#[pyo3(signature = (t, x, y, strokes = "auto", trial = "0"))]
+fn fit<'py>(
+    py: Python<'py>,
+    t: Vec<f64>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    strokes: &str,
+    trial: &str,
+) -> PyResult<Bound<'py, PyDict>> {
+    let count = tandem_lab::fit::stroke_count(strokes).map_err(error)?;
+    let extraction = py
+        .detach(|| tandem_human::extract::extract(&t, &x, &y, count))
+        .map_err(|e| TandemError::new_err(e.to_string()))?;
+    let report = tandem_lab::fit::TrialReport::new(trial, &extraction);
+    let text = serde_json::to_string(&report).map_err(|e| TandemError::new_err(e.to_string()))?;
+    dict_of(py, &text)
+}
+
+/// `json.loads(text)`, which is a dict.
+fn dict_of<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyDict>> {
+    let json = py.import("json")?;
+    json.call_method1("loads", (text,))?
+        .cast_into::<PyDict>()
+        .map_err(Into::into)
+}
+
 #[pymodule]
 fn _tandem(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scene>()?;
     m.add_class::<Episode>()?;
+    m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add("TandemError", m.py().get_type::<TandemError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

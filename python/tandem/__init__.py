@@ -6,11 +6,12 @@ robust task planner of Leu et al. (ISFA 2022).
     episode = scene.run(worker="lazy", planner="robust", seed=1)
     episode.completion_s          # seconds
     episode.to_dict()             # what `tandem run --json` prints
+    tandem.fit(t, x, y)           # the strokes of one recorded movement (numpy arrays or lists)
 
 Errors in what is asked (a scene, a name, a seed, a file) raise `tandem.TandemError` with the
 command line's one-line message.
 """
 
-from ._tandem import Episode, Scene, TandemError, __version__
+from ._tandem import Episode, Scene, TandemError, __version__, fit
 
-__all__ = ["Episode", "Scene", "TandemError", "__version__"]
+__all__ = ["Episode", "Scene", "TandemError", "__version__", "fit"]

@@ -1,5 +1,5 @@
 from os import PathLike
-from typing import Any, Optional, Union
+from typing import Any, Optional, Sequence, Union
 
 _Path = Union[str, "PathLike[str]"]
 
@@ -36,3 +36,12 @@ class Episode:
     def completion_s(self) -> float: ...
     def to_json(self) -> str: ...
     def to_dict(self) -> dict[str, Any]: ...
+
+def fit(
+    t: Sequence[float],
+    x: Sequence[float],
+    y: Sequence[float],
+    strokes: str = "auto",
+    trial: str = "0",
+) -> dict[str, Any]:
+    """The planar strokes of one movement: one trial of `tandem fit --per-trial --json`."""

@@ -99,3 +99,38 @@ def test_the_files_an_episode_writes_are_written(scene, tmp_path):
     decisions = json.loads(replayed.stdout)["decisions"]
     ran = scene.run(seed=2, warm_up=0).to_dict()["decisions"]
     assert decisions == ran
+
+
+def one_trial(path: pathlib.Path) -> tuple[str, list[float], list[float], list[float], str]:
+    """The first trial of a demonstrations file: its name, t, x, y, and its CSV lines."""
+    lines = path.read_text().splitlines()
+    header, rows = lines[0], [r for r in lines[1:] if r and not r.startswith("#")]
+    name = rows[0].split(",")[0]
+    mine = [r for r in rows if r.split(",")[0] == name]
+    t, x, y = ([float(r.split(",")[i]) for r in mine] for i in (1, 2, 3))
+    return name, t, x, y, "\n".join([header, *mine]) + "\n"
+
+
+def test_fit_is_one_trial_of_the_command_lines_fit(tmp_path):
+    name, t, x, y, text = one_trial(REPO / "scenes" / "desktop_demonstrations.csv")
+    csv = tmp_path / "trial.csv"
+    csv.write_text(text)
+    printed = cli("fit", str(csv), "--per-trial", "--json")
+    assert printed.returncode == 0, printed.stderr
+    (expected,) = json.loads(printed.stdout)["trials"]
+    assert tandem.fit(t, x, y, trial=name) == expected
+    assert len(expected["strokes"]) >= 2  # a reach and a carry
+    numpy = pytest.importorskip("numpy")
+    assert tandem.fit(numpy.array(t), numpy.array(x), numpy.array(y), trial=name) == expected
+
+
+def test_fit_refuses_what_it_cannot_extract():
+    t = [0.01 * i for i in range(100)]
+    with pytest.raises(tandem.TandemError, match="never change"):
+        tandem.fit(t, [0.0] * 100, [0.0] * 100)
+    with pytest.raises(tandem.TandemError, match="time does not increase"):
+        tandem.fit(t[::-1], t, t)
+    with pytest.raises(tandem.TandemError, match="number of strokes"):
+        tandem.fit(t, t, t, strokes="many")
+    with pytest.raises(TypeError):
+        tandem.fit("abc", t, t)

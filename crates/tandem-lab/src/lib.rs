@@ -5,12 +5,14 @@
 //!   calibration starts from, and what it writes besides its result (recording, trace,
 //!   percept log);
 //! - [`report`]: the episode as `tandem run --json` prints it;
+//! - [`fit`]: a trial's strokes as `tandem fit --per-trial --json` prints them;
 //! - [`identity`]: the digest that names a scene and the data it reads.
 //!
 //! Nothing here prints or exits: errors are [`LabError`]s, each one line naming what and where.
 
 pub mod episode;
 pub mod error;
+pub mod fit;
 pub mod identity;
 pub mod report;
 pub mod trace;
