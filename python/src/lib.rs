@@ -9,8 +9,10 @@ use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use tandem_cosim::{CalibrationSet, EpisodeConfig, SafetyMode, Setup};
+use tandem_cosim::{CalibrationSet, EpisodeConfig, EpisodeResult, SafetyMode, Setup};
 use tandem_lab::{EpisodeReport, Files, LabError};
+
+mod session;
 
 create_exception!(
     _tandem,
@@ -77,17 +79,15 @@ impl Scene {
         Ok(e)
     }
 
-    /// One episode, as `tandem run --json` reports it.
-    #[allow(clippy::too_many_arguments)]
-    fn episode(
+    /// An episode's setup and configuration from the command line's names.
+    fn configure(
         &self,
         worker_name: &str,
         planner_name: &str,
         seed: u64,
         safety: Option<&str>,
         warm_up: u64,
-        files: Files,
-    ) -> Result<Episode, LabError> {
+    ) -> Result<(Arc<Setup>, EpisodeConfig), LabError> {
         tandem_lab::check_seed(seed)?;
         let worker = tandem_lab::worker(&self.path, worker_name)?;
         let planner = tandem_lab::planner(planner_name)?;
@@ -97,14 +97,10 @@ impl Scene {
             .unwrap_or(self.mode);
         let setup = self.setup(mode)?;
         let earlier = self.earlier(&setup, worker_name, mode, warm_up)?;
-        let cfg = EpisodeConfig::new(worker, planner, seed).after(earlier);
-        let r = tandem_lab::episode(&setup, &cfg, files)?;
-        let report = EpisodeReport::new(&r, &setup, false);
-        Ok(Episode {
-            completed: r.completed,
-            completion_s: r.completion_s,
-            json: serde_json::to_string(&report).map_err(|e| LabError::file(&self.path, e))?,
-        })
+        Ok((
+            setup,
+            EpisodeConfig::new(worker, planner, seed).after(earlier),
+        ))
     }
 }
 
@@ -157,9 +153,49 @@ impl Scene {
                 trace: trace.as_deref(),
                 percepts: percepts.as_deref().map(|p| (p, self.path.as_path())),
             };
-            self.episode(worker, planner, seed, safety, warm_up, files)
+            let (setup, cfg) = self.configure(worker, planner, seed, safety, warm_up)?;
+            let r = tandem_lab::episode(&setup, &cfg, files)?;
+            Episode::of(&r, &setup).map_err(|e| LabError::file(&self.path, e))
         })
         .map_err(error)
+    }
+
+    /// An episode stepped one decision point at a time: at each, the caller chooses what the
+    /// idle robot starts (`Session.choose`); the planner still plans what the person is
+    /// shown, and its own choice is in the point (`planned`).
+    #[pyo3(signature = (worker = "efficient", planner = "robust", seed = 0, safety = None,
+                        warm_up = tandem_lab::WARM_UP_CYCLES))]
+    fn session(
+        &self,
+        py: Python<'_>,
+        worker: &str,
+        planner: &str,
+        seed: u64,
+        safety: Option<&str>,
+        warm_up: u64,
+    ) -> PyResult<session::Session> {
+        let (setup, cfg) = py
+            .detach(|| self.configure(worker, planner, seed, safety, warm_up))
+            .map_err(error)?;
+        session::Session::start(py, setup, cfg)
+    }
+
+    /// The task's actions' names, by index (the indices `Session` points use).
+    #[getter]
+    fn actions(&self) -> Vec<String> {
+        let setup = self.setup(self.mode).ok();
+        setup.map_or_else(Vec::new, |s| {
+            s.tree
+                .ids()
+                .map(|a| s.tree.action(a).name.clone())
+                .collect()
+        })
+    }
+
+    /// How many robots the scene has.
+    #[getter]
+    fn robots(&self) -> usize {
+        self.setup(self.mode).map_or(0, |s| s.robots.len())
     }
 
     fn __repr__(&self) -> String {
@@ -169,10 +205,21 @@ impl Scene {
 
 /// An episode's result: `to_dict()` is what `tandem run --json` prints.
 #[pyclass(frozen, module = "tandem")]
+#[derive(Clone)]
 struct Episode {
     completed: bool,
     completion_s: f64,
     json: String,
+}
+
+impl Episode {
+    fn of(r: &EpisodeResult, setup: &Setup) -> serde_json::Result<Episode> {
+        Ok(Episode {
+            completed: r.completed,
+            completion_s: r.completion_s,
+            json: serde_json::to_string(&EpisodeReport::new(r, setup, false))?,
+        })
+    }
 }
 
 #[pymethods]
@@ -243,8 +290,10 @@ fn dict_of<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyDict>> {
 fn _tandem(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scene>()?;
     m.add_class::<Episode>()?;
+    m.add_class::<session::Session>()?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add("TandemError", m.py().get_type::<TandemError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("TIME_LIMIT_S", tandem_cosim::TIME_LIMIT_S)?;
     Ok(())
 }

@@ -12,6 +12,6 @@ Errors in what is asked (a scene, a name, a seed, a file) raise `tandem.TandemEr
 command line's one-line message.
 """
 
-from ._tandem import Episode, Scene, TandemError, __version__, fit
+from ._tandem import TIME_LIMIT_S, Episode, Scene, Session, TandemError, __version__, fit
 
-__all__ = ["Episode", "Scene", "TandemError", "__version__", "fit"]
+__all__ = ["Episode", "Scene", "Session", "TandemError", "TIME_LIMIT_S", "__version__", "fit"]

@@ -4,6 +4,7 @@ from typing import Any, Optional, Sequence, Union
 _Path = Union[str, "PathLike[str]"]
 
 __version__: str
+TIME_LIMIT_S: float
 
 class TandemError(Exception):
     """What Tandem cannot use: the message names what and where."""
@@ -15,6 +16,18 @@ class Scene:
     def load(path: _Path) -> "Scene": ...
     @property
     def path(self) -> str: ...
+    @property
+    def actions(self) -> list[str]: ...
+    @property
+    def robots(self) -> int: ...
+    def session(
+        self,
+        worker: str = "efficient",
+        planner: str = "robust",
+        seed: int = 0,
+        safety: Optional[str] = None,
+        warm_up: int = 10,
+    ) -> "Session": ...
     def run(
         self,
         worker: str = "efficient",
@@ -26,6 +39,15 @@ class Scene:
         trace: Optional[_Path] = None,
         percepts: Optional[_Path] = None,
     ) -> "Episode": ...
+
+class Session:
+    """An episode stepped one decision point at a time."""
+
+    @property
+    def point(self) -> Optional[dict[str, Any]]: ...
+    def choose(self, action: Optional[int], stop: bool = False) -> None: ...
+    @property
+    def episode(self) -> Optional["Episode"]: ...
 
 class Episode:
     """An episode's result."""

@@ -12,7 +12,8 @@ use crate::belief::{Belief, Noticed};
 use crate::calibrate::{CalibrationSet, Calibrator};
 use crate::controller::{RobotEvent, RobotOutcome};
 use crate::perception::Percepts;
-use crate::plan::{plan, Busy, Decision, PlanView, Planner};
+use crate::plan::{plan, Busy, Decision, PlanView, Planner, RobotNext};
+use crate::policy::{BeliefState, Choice, DecisionPoint, Policy};
 use crate::record::{BeliefSample, Recorder};
 use crate::result::{Dispatched, Failures};
 use crate::seeds::DecisionSeed;
@@ -73,6 +74,10 @@ pub struct Decider<'a> {
     pub(crate) log: Log,
     next_plan: f64,
     watchers: Watchers,
+    /// An outside policy in the planner's seat ([`crate::policy`]), and whether it ended
+    /// the episode.
+    policy: Option<&'a mut dyn Policy>,
+    stopped: bool,
 }
 
 impl<'a> Decider<'a> {
@@ -108,7 +113,20 @@ impl<'a> Decider<'a> {
                 next_scoring: 0.0,
                 next_recorder: 0.0,
             },
+            policy: None,
+            stopped: false,
         }
+    }
+
+    /// The same decision side with `policy` choosing what the idle robots start.
+    pub fn with_policy(mut self, policy: &'a mut dyn Policy) -> Decider<'a> {
+        self.policy = Some(policy);
+        self
+    }
+
+    /// Whether the policy ended the episode.
+    pub fn stopped(&self) -> bool {
+        self.stopped
     }
 
     /// The plan shown to the worker.
@@ -197,10 +215,89 @@ impl<'a> Decider<'a> {
             self.log.planner_time_s += took;
             self.log.plan_times_s.push(took);
             match decision {
-                Some(d) => self.dispatch(d, &seen, t, io, recorder),
+                Some(d) => {
+                    let d = self.consult(d, t);
+                    self.dispatch(d, &seen, t, io, recorder)
+                }
                 // Nothing the robot could do: the plan shown gives the robot nothing.
                 None => self.log.view = PlanView::default(),
             }
+        }
+    }
+
+    /// The plan with the policy's choices in place of the planner's, if there is a policy.
+    /// Where a robot's choice differs from the plan's, the person is shown the actions the
+    /// plan had given that robot (else they would wait for a robot that does not come).
+    fn consult(&mut self, mut d: Decision, t: f64) -> Decision {
+        if self.policy.is_none() {
+            return d;
+        }
+        let state = self.belief_state(t);
+        let idle: Vec<usize> = (0..self.setup.robots.len())
+            .filter(|r| !self.robot_busy(*r))
+            .collect();
+        let mut next: Vec<RobotNext> = Vec::new();
+        let mut changed = Vec::new();
+        for r in idle {
+            let planned = d.robot_next.iter().find(|n| n.robot == r).copied();
+            let options: Vec<RobotNext> =
+                d.options.iter().filter(|o| o.robot == r).copied().collect();
+            let point = DecisionPoint {
+                t,
+                robot: r,
+                options: options.iter().map(|o| o.action).collect(),
+                planned: planned.map(|n| n.action),
+                state: state.clone(),
+            };
+            let Some(policy) = self.policy.as_deref_mut() else {
+                return d;
+            };
+            let chosen = match policy.choose(&point) {
+                Choice::Stop => {
+                    self.stopped = true;
+                    d.robot_next.clear();
+                    return d;
+                }
+                Choice::Start(a) => options.into_iter().find(|o| o.action == a),
+                Choice::Wait => None,
+            };
+            if chosen.map(|n| n.action) != planned.map(|n| n.action) {
+                changed.push(r);
+            }
+            next.extend(chosen);
+        }
+        let tree = &self.setup.tree;
+        for (a, who) in &mut d.view.assignment {
+            if let Some(n) = next.iter().find(|n| n.action == *a) {
+                *who = tandem_task::Agent::Robot(n.robot);
+            } else if let tandem_task::Agent::Robot(r) = *who {
+                if changed.contains(&r) && tree.action(*a).capability.human {
+                    *who = tandem_task::Agent::Human;
+                }
+            }
+        }
+        d.robot_next = next;
+        d
+    }
+
+    /// What the decision side knows now, as a policy is shown it: no random draw (the
+    /// person's remaining time is the last prediction's, counted down).
+    fn belief_state(&self, t: f64) -> BeliefState {
+        let tree = &self.setup.tree;
+        let progress = &self.belief.progress;
+        let human = self.belief.human_current(t).map(|(a, _, _)| {
+            let last = self.log.predictions.iter().rev().find(|p| p.1 == a);
+            (a, last.map_or(0.0, |p| (p.2 - (t - p.0)).max(0.0)))
+        });
+        BeliefState {
+            actions: tree.ids().map(|a| progress.state(a)).collect(),
+            enabled: tree.ids().map(|a| progress.is_enabled(tree, a)).collect(),
+            human,
+            robots: self
+                .busy_robots(t)
+                .iter()
+                .map(|b| b.map(|b| (b.action, b.remaining_s)))
+                .collect(),
         }
     }
 

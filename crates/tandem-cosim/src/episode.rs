@@ -11,6 +11,7 @@ use crate::decide::{Decider, Log};
 use crate::monitor::SafetyMonitor;
 use crate::perception::Percepts;
 use crate::plan::Planner;
+use crate::policy::Policy;
 use crate::record::{NoRecorder, Recorder};
 use crate::replay::{step_line, LogHeader, LogStep, PerceptLog, Recording};
 use crate::result::{truth_at, AheadPrediction, EpisodeResult, Failures, Prediction};
@@ -33,13 +34,16 @@ pub struct EpisodeConfig {
     pub earlier: Arc<CalibrationSet>,
 }
 
+/// Where an episode ends, incomplete, unless told otherwise (simulated seconds).
+pub const TIME_LIMIT_S: f64 = 120.0;
+
 impl EpisodeConfig {
     pub fn new(worker: WorkerProfile, planner: Planner, seed: u64) -> EpisodeConfig {
         EpisodeConfig {
             worker,
             planner,
             seed,
-            time_limit_s: 120.0,
+            time_limit_s: TIME_LIMIT_S,
             replan_period_s: 0.5,
             earlier: Arc::default(),
         }
@@ -87,7 +91,19 @@ pub fn run_recorded(
     cfg: &EpisodeConfig,
     recorder: &mut dyn Recorder,
 ) -> Result<EpisodeResult, CosimError> {
-    run_loop(setup, cfg, recorder, None, &mut |_, _| {})
+    run_loop(setup, cfg, recorder, None, None, &mut |_, _| {})
+}
+
+/// Runs one episode with `policy` in the planner's seat ([`crate::policy`]): the planner
+/// still plans (what the person is shown, and its own choice, which the policy is told), the
+/// policy chooses what the idle robots start.
+pub fn run_with_policy(
+    setup: &Setup,
+    cfg: &EpisodeConfig,
+    policy: &mut dyn Policy,
+    recorder: &mut dyn Recorder,
+) -> Result<EpisodeResult, CosimError> {
+    run_loop(setup, cfg, recorder, None, Some(policy), &mut |_, _| {})
 }
 
 /// Runs one episode, showing it to `recorder`, and returns its percept log too (what its
@@ -98,7 +114,7 @@ pub fn run_logged(
     recorder: &mut dyn Recorder,
 ) -> Result<(EpisodeResult, PerceptLog), CosimError> {
     let mut steps = Vec::new();
-    let result = run_loop(setup, cfg, recorder, Some(&mut steps), &mut |_, _| {})?;
+    let result = run_loop(setup, cfg, recorder, Some(&mut steps), None, &mut |_, _| {})?;
     let header = log_header(setup, cfg);
     Ok((result, PerceptLog { header, steps }))
 }
@@ -181,6 +197,7 @@ fn run_loop(
     cfg: &EpisodeConfig,
     recorder: &mut dyn Recorder,
     mut log: Option<&mut Vec<LogStep>>,
+    policy: Option<&mut dyn Policy>,
     meddle: &mut dyn FnMut(&mut Truth, &mut Decider),
 ) -> Result<EpisodeResult, CosimError> {
     let mut truth = Truth::new(setup, cfg)?;
@@ -192,6 +209,9 @@ fn run_loop(
         streams.decision(),
         &cfg.earlier,
     );
+    if let Some(p) = policy {
+        decider = decider.with_policy(p);
+    }
     let robots = setup.robots.len();
     let mut controllers = vec![RobotController::default(); robots];
     // The robots' controllers keep their own memory of the camera's frames (as the planner's
@@ -204,7 +224,7 @@ fn run_loop(
     recorder.start(setup, truth.world());
     let max_steps = (cfg.time_limit_s / truth.world().dt as f64).ceil() as u64;
     for _ in 0..max_steps {
-        if truth.all_done() || truth.stuck() {
+        if truth.all_done() || truth.stuck() || decider.stopped() {
             break;
         }
         meddle(&mut truth, &mut decider);
@@ -374,7 +394,7 @@ mod tests {
         meddle: &mut dyn FnMut(&mut Truth, &mut Decider),
     ) -> (EpisodeResult, Vec<PlanEvent>) {
         let mut plans = Plans(Vec::new());
-        let mut r = run_loop(setup, cfg, &mut plans, None, meddle).unwrap();
+        let mut r = run_loop(setup, cfg, &mut plans, None, None, meddle).unwrap();
         r.planner_time_s = 0.0;
         r.plan_times_s.clear();
         (r, plans.0)
@@ -453,7 +473,7 @@ mod tests {
     ) -> (Vec<Dispatched>, Vec<PlanEvent>, Vec<LogStep>) {
         let mut steps = Vec::new();
         let mut plans = Plans(Vec::new());
-        let r = run_loop(setup, cfg, &mut plans, Some(&mut steps), meddle).unwrap();
+        let r = run_loop(setup, cfg, &mut plans, Some(&mut steps), None, meddle).unwrap();
         (r.dispatched, plans.0, steps)
     }
 
@@ -555,7 +575,7 @@ mod tests {
         // Biases the camera on `object` from the moment the cup holds it.
         let run = |bias: Option<usize>| {
             let mut lines = Lines(Vec::new());
-            let r = run_loop(&setup, &cfg, &mut lines, None, &mut |t, _| {
+            let r = run_loop(&setup, &cfg, &mut lines, None, None, &mut |t, _| {
                 if let Some(o) = bias.filter(|o| t.world().held_by_robot[0] == Some(*o)) {
                     t.bias_camera(o, [0.3, 0.0, 0.0]);
                 }
@@ -575,7 +595,7 @@ mod tests {
         // A vacuum sensor stuck at 0: the cup seals (the truth), the robot never learns it, and
         // stops at the grasp with no seal.
         let mut stuck = Lines(Vec::new());
-        run_loop(&setup, &cfg, &mut stuck, None, &mut |t, _| {
+        run_loop(&setup, &cfg, &mut stuck, None, None, &mut |t, _| {
             t.break_vacuum_sensor(0.0)
         })
         .unwrap();

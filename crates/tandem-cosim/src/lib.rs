@@ -46,6 +46,7 @@ pub mod forecast;
 mod monitor;
 mod perception;
 mod plan;
+pub mod policy;
 mod record;
 pub mod replay;
 mod result;
@@ -61,12 +62,16 @@ pub use calibrate::{CalibrationSet, Situation};
 pub use contact::{MOVING_MPS, STILL_MPS};
 pub use controller::{RobotEvent, RobotOutcome};
 pub use decide::Decider;
-pub use episode::{run_episode, run_logged, run_recorded, warm_up, EpisodeConfig, WARM_UP_SEEDS};
+pub use episode::{
+    run_episode, run_logged, run_recorded, run_with_policy, warm_up, EpisodeConfig, TIME_LIMIT_S,
+    WARM_UP_SEEDS,
+};
 pub use monitor::{RobotState, SafetyDecision, StopCause, CLAMP_HEIGHT_M};
 pub use perception::{
     BodyFrame, ExecutorStatus, HandSample, ObjectSighting, Percepts, RobotReading, SensorConfig,
 };
 pub use plan::{Busy, PlanEvent, PlanView, Planner, RobotNext, RobotStart};
+pub use policy::{BeliefState, Choice, DecisionPoint, FollowThePlanner, Policy};
 pub use record::{BeliefSample, NoRecorder, Recorder, Tee};
 pub use result::{
     ActionRecord, AheadPrediction, Dispatched, EpisodeResult, Failures, HumanInterval, Prediction,

@@ -142,6 +142,9 @@ pub struct Decision {
     pub event: PlanEvent,
     /// Each idle robot the plan gives an action now (by the dispatch rule).
     pub robot_next: Vec<RobotNext>,
+    /// Every action each idle robot could start now, as the plan gives it (what an outside
+    /// [`crate::Policy`] chooses from).
+    pub options: Vec<RobotNext>,
     /// The person's duration of each action ahead the plan offered them, with the half-width
     /// it guarded against (0 but for the robust planner): scored after the episode.
     pub ahead: Vec<(ActionId, UncertainDuration)>,
@@ -352,6 +355,22 @@ pub fn plan(
             })
         })
         .collect();
+    let options: Vec<RobotNext> = (0..robots)
+        .filter(|r| idle[*r])
+        .flat_map(|r| {
+            let offer = &offer;
+            (0..offer.ids.len())
+                .filter(|i| horizon.contains(&offer.ids[*i]))
+                .filter_map(move |i| {
+                    Some(RobotNext {
+                        robot: r,
+                        action: offer.ids[i],
+                        duration: Some(offer.robot_given[i][r]?),
+                        safety_factor: offer.factors[i][r],
+                    })
+                })
+        })
+        .collect();
     let view = PlanView {
         assignment: chosen
             .shown
@@ -419,6 +438,7 @@ pub fn plan(
         view,
         event,
         robot_next,
+        options,
         ahead,
     })
 }

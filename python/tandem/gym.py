@@ -1,0 +1,164 @@
+"""A Gymnasium environment: the agent sits in the planner's seat and chooses what the robot
+starts at each decision point (a plan with the robot idle), or that it waits.
+
+    from tandem.gym import AssemblyEnv
+    env = AssemblyEnv("scenes/desktop_assembly.toml", worker="lazy")
+    obs, info = env.reset(seed=1)
+    obs, reward, terminated, truncated, info = env.step(info["planned"])
+
+- **Actions**: ``Discrete(n + 1)`` for a task of ``n`` actions: ``i < n`` starts action ``i``
+  (``env.actions[i]`` names it), ``n`` waits. An action the robot cannot start now (not in
+  ``info["action_mask"]``) is taken as waiting, and ``info["invalid"]`` says so.
+- **Observations**: what the robot's decision side knows, never the simulation's truth: per
+  action, one-hot, whether it is pending and not yet enabled, enabled, being done by the
+  person, by a robot, or done; which action the person is believed to be doing, and how many
+  seconds the belief predicts remain of it; what remains of the robot's own job; the time.
+- **Reward**: minus the simulated seconds since the last decision, so an episode's return is
+  minus its completion time.
+- **Episodes** end when every action is done (``terminated``) or at the time limit or a stop
+  (``truncated``). ``reset(seed=s)`` gives the same episode for the same answers;
+  ``info["planned"]`` is the planner's own choice (``planner=``, robust by default): answering
+  it every time gives the planner's episode, ``Scene.run(planner=...)``, exactly.
+
+The person is shown the planner's plan; where the agent's choice differs from it, the
+actions the plan had given the robot are shown to the person instead. Scenes with one robot.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Optional, Union
+
+try:
+    import gymnasium as gymnasium
+    import numpy as np
+    from gymnasium import spaces
+except ImportError as e:  # pragma: no cover - depends on the environment
+    raise ImportError(
+        "tandem.gym needs gymnasium and numpy: pip install 'tandem[gym]' (or gymnasium numpy)"
+    ) from e
+
+from ._tandem import TIME_LIMIT_S, Scene
+
+# Each action's state, one-hot.
+_STATES = ("waiting", "enabled", "human", "robot", "done")
+
+
+class AssemblyEnv(gymnasium.Env):
+    """One scene, one worker; each episode a seed."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        scene: Union[str, Scene],
+        worker: str = "efficient",
+        planner: str = "robust",
+        safety: Optional[str] = None,
+        warm_up: int = 10,
+    ):
+        self.scene = scene if isinstance(scene, Scene) else Scene.load(scene)
+        if self.scene.robots != 1:
+            raise ValueError(
+                f"{self.scene.path}: AssemblyEnv takes scenes with one robot "
+                f"(this one has {self.scene.robots})"
+            )
+        self.worker, self.planner, self.safety, self.warm_up = worker, planner, safety, warm_up
+        self.actions = self.scene.actions
+        n = len(self.actions)
+        self.action_space = spaces.Discrete(n + 1)
+        size = len(_STATES) * n + n + 3
+        # Flags are 0 or 1; times are seconds within the episode's time limit.
+        high = np.full(size, TIME_LIMIT_S, dtype=np.float32)
+        high[: len(_STATES) * n + n] = 1.0
+        self.observation_space = spaces.Box(
+            low=np.zeros(size, dtype=np.float32), high=high, dtype=np.float32
+        )
+        self._session = None
+        self._t = 0.0
+
+    # -- the Gymnasium API ----------------------------------------------------------------
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        super().reset(seed=seed)
+        episode_seed = seed if seed is not None else int(self.np_random.integers(0, 2**31))
+        self._session = self.scene.session(
+            worker=self.worker,
+            planner=self.planner,
+            seed=episode_seed,
+            safety=self.safety,
+            warm_up=self.warm_up,
+        )
+        self._t = 0.0
+        return self._observe(), self._info()
+
+    def step(self, action: Any):
+        if self._session is None:
+            raise RuntimeError("call reset() before step()")
+        point = self._session.point
+        if point is None:
+            raise RuntimeError("the episode is over: call reset()")
+        a = int(action)
+        n = len(self.actions)
+        invalid = a != n and a not in point["options"]
+        self._session.choose(None if (a == n or invalid) else a)
+        now = self._now()
+        reward = -(now - self._t)
+        self._t = now
+        episode = self._session.episode
+        terminated = episode is not None and episode.completed
+        truncated = episode is not None and not episode.completed
+        info = self._info()
+        info["invalid"] = invalid
+        return self._observe(), float(reward), terminated, truncated, info
+
+    # -- what the agent is shown --------------------------------------------------------------
+
+    def _now(self) -> float:
+        point = self._session.point
+        if point is not None:
+            return point["t"]
+        return self._session.episode.completion_s
+
+    def _observe(self) -> np.ndarray:
+        n = len(self.actions)
+        obs = np.zeros(self.observation_space.shape, dtype=np.float32)
+        point = self._session.point
+        if point is None:
+            done = [len(_STATES) * i + _STATES.index("done") for i in range(n)]
+            obs[done] = 1.0
+            obs[-1] = min(self._now(), TIME_LIMIT_S)
+            return obs
+        state = point["state"]
+        for i, (s, enabled) in enumerate(zip(state["actions"], state["enabled"])):
+            if s == "pending":
+                k = "enabled" if enabled else "waiting"
+            elif s.startswith("robot"):
+                k = "robot"
+            else:
+                k = s
+            obs[len(_STATES) * i + _STATES.index(k)] = 1.0
+        if state["human"] is not None:
+            action, remaining = state["human"]
+            obs[len(_STATES) * n + action] = 1.0
+            obs[-3] = min(remaining, TIME_LIMIT_S)
+        job = state["robots"][0]
+        if job is not None:
+            obs[-2] = min(job[1], TIME_LIMIT_S)
+        obs[-1] = min(point["t"], TIME_LIMIT_S)
+        return obs
+
+    def _info(self) -> dict:
+        n = len(self.actions)
+        mask = np.zeros(n + 1, dtype=np.int8)
+        mask[n] = 1
+        point = self._session.point
+        planned = n
+        if point is not None:
+            mask[point["options"]] = 1
+            if point["planned"] is not None:
+                planned = point["planned"]
+        info = {"action_mask": mask, "planned": planned, "t": self._now()}
+        episode = self._session.episode
+        if episode is not None:
+            info["completion_s"] = episode.completion_s
+        return info

@@ -1,0 +1,83 @@
+"""The Gymnasium environment: the agent in the planner's seat."""
+
+import pathlib
+
+import pytest
+
+gymnasium = pytest.importorskip("gymnasium")
+
+import tandem  # noqa: E402
+from tandem.gym import AssemblyEnv  # noqa: E402
+
+SCENE = pathlib.Path(__file__).resolve().parents[2] / "scenes" / "desktop_assembly.toml"
+
+
+@pytest.fixture(scope="module")
+def scene() -> tandem.Scene:
+    return tandem.Scene.load(SCENE)
+
+
+def play(env, seed, policy):
+    obs, info = env.reset(seed=seed)
+    total, steps = 0.0, 0
+    while True:
+        assert env.observation_space.contains(obs)
+        obs, reward, terminated, truncated, info = env.step(policy(env, info))
+        total += reward
+        steps += 1
+        if terminated or truncated:
+            return total, steps, info, terminated
+
+
+def planned(env, info):
+    return info["planned"]
+
+
+def test_the_environment_passes_gymnasiums_checker(scene):
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(AssemblyEnv(scene, worker="lazy"), skip_render_check=True)
+
+
+@pytest.mark.parametrize("worker, seed", [("lazy", 1), ("slacking", 3), ("efficient", 0)])
+def test_answering_the_planners_choice_is_the_planners_episode(scene, worker, seed):
+    env = AssemblyEnv(scene, worker=worker)
+    total, steps, info, terminated = play(env, seed, planned)
+    ran = scene.run(worker=worker, seed=seed)
+    assert terminated and steps >= 1
+    assert info["completion_s"] == ran.completion_s
+    # The return is minus the completion time, to rounding.
+    assert total == pytest.approx(-ran.completion_s, abs=1e-9)
+
+
+def test_the_same_seed_and_answers_give_the_same_episode(scene):
+    env = AssemblyEnv(scene, worker="natural")
+    wait = lambda env, info: env.action_space.n - 1  # noqa: E731
+    a = play(env, 5, wait)
+    b = play(env, 5, wait)
+    assert a[:2] == b[:2] and a[2]["completion_s"] == b[2]["completion_s"]
+    assert a[3]
+    # Another seed, another episode.
+    assert play(env, 6, wait)[2]["completion_s"] != a[2]["completion_s"]
+
+
+def test_a_choice_the_robot_cannot_start_is_waiting_and_said_to_be(scene):
+    env = AssemblyEnv(scene, worker="efficient")
+    _, info = env.reset(seed=0)
+    hood = env.actions.index("hood")  # only the person closes the hood
+    assert info["action_mask"][hood] == 0
+    _, _, _, _, info = env.step(hood)
+    assert info["invalid"]
+
+
+def test_the_observation_is_the_beliefs(scene):
+    env = AssemblyEnv(scene, worker="lazy")
+    obs, info = env.reset(seed=1)
+    n = len(env.actions)
+    states = obs[: 5 * n].reshape(n, 5)
+    # At the start nothing is done; the motherboard's parts and the label may start.
+    assert (states.sum(axis=1) == 1).all()
+    assert states[:, 4].sum() == 0
+    enabled = [env.actions[i] for i in range(n) if states[i, 1] == 1]
+    assert set(enabled) >= {"fan", "memory", "tape", "label"}
+    assert "hood" not in enabled
