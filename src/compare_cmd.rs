@@ -1,82 +1,21 @@
 //! `tandem compare`: Monte Carlo over seeded workers for every worker × planner.
 //!
-//! The design is paired: every planner meets the same worker with the same seed (common
-//! random numbers: the same tempo draws, the same sensor noise), so planners are compared
-//! seed by seed ([`crate::stats`]). A sweep is a fixed list of jobs (worker × planner × seed);
-//! `--shard I/N` runs every N-th of them and writes their rows for `tandem merge`.
+//! The sweep itself is the library's ([`tandem_lab::compare`]): every planner meets the same
+//! worker with the same seed, so planners are compared seed by seed. Here: the options, the
+//! shard files (`--shard I/N` runs every N-th job and writes their rows for `tandem merge`),
+//! the recordings of each cell's best and worst episode, and the report.
 
 use std::path::Path;
-use std::sync::Arc;
 use std::time::Instant;
 
 use rayon::prelude::*;
-use tandem_cosim::{run_episode, CalibrationSet, EpisodeConfig, Planner, SafetyMode, Setup};
-use tandem_human::worker::WorkerProfile;
+use tandem_cosim::{SafetyMode, Setup};
+use tandem_lab::compare::{run_cells, Earlier};
+use tandem_lab::sweep::{Row, PLANNERS, WORKERS};
 
 use crate::progress::Progress;
 use crate::shard::{self, Shard};
-use crate::sweep::{jobs, Job, Row, PLANNERS, WORKERS};
 use crate::UsageError;
-
-/// Each preset worker with its earlier cycles at this line (run in parallel).
-pub struct Earlier(Vec<(&'static str, WorkerProfile, Arc<CalibrationSet>)>);
-
-impl Earlier {
-    pub fn run(setup: &Setup, cycles: u64) -> Result<Earlier, UsageError> {
-        let workers = WORKERS
-            .par_iter()
-            .map(|&name| {
-                let profile = WorkerProfile::named(name)
-                    .ok_or_else(|| UsageError(format!("unknown worker {name}")))?;
-                let earlier = tandem_lab::earlier_cycles(setup, &profile, cycles)?;
-                Ok((name, profile, earlier))
-            })
-            .collect::<Result<Vec<_>, UsageError>>()?;
-        Ok(Earlier(workers))
-    }
-
-    /// The episode of `worker` (a preset), `planner` and `seed` after its earlier cycles.
-    pub fn episode(
-        &self,
-        worker: &str,
-        planner: Planner,
-        seed: u64,
-    ) -> Result<EpisodeConfig, UsageError> {
-        let (_, profile, earlier) = self
-            .0
-            .iter()
-            .find(|(name, ..)| *name == worker)
-            .ok_or_else(|| UsageError(format!("unknown worker {worker}")))?;
-        Ok(EpisodeConfig::new(profile.clone(), planner, seed).after(earlier.clone()))
-    }
-}
-
-/// Runs this shard's episodes in parallel, each after its worker's earlier cycles; rows in
-/// job order.
-pub fn run_cells(
-    setup: &Setup,
-    seeds: u64,
-    earlier: &Earlier,
-    shard: Shard,
-    progress: &Progress,
-) -> Result<Vec<Row>, UsageError> {
-    let mine: Vec<Job> = jobs(seeds)
-        .into_iter()
-        .filter(|j| shard.takes(j.index))
-        .collect();
-    progress.start(mine.len());
-    let rows: Result<Vec<Row>, UsageError> = mine
-        .par_iter()
-        .map(|job| {
-            let cfg = earlier.episode(job.worker, job.planner, job.seed)?;
-            let r = run_episode(setup, &cfg).map_err(|e| UsageError(e.to_string()))?;
-            progress.inc();
-            Ok(Row::new(job, &r))
-        })
-        .collect();
-    progress.finish();
-    rows
-}
 
 /// The parameters that make a compare sweep, as its shard files record them.
 pub fn run_identity(
@@ -163,13 +102,7 @@ fn record_extremes(
 }
 
 pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
-    tandem_lab::check_seed(o.seeds.saturating_sub(1))?;
-    if o.seeds < 2 {
-        return Err(UsageError(format!(
-            "--seeds must be at least 2 (a spread needs two episodes), got {}",
-            o.seeds
-        )));
-    }
+    tandem_lab::compare::check_seeds(o.seeds)?;
     if o.shard != Shard::ALL && o.record_dir.is_some() {
         return Err(UsageError(
             "--record-dir needs the whole sweep (a shard does not know each cell's best and worst)"
@@ -193,5 +126,5 @@ pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
     if let Some(dir) = o.record_dir {
         record_extremes(&setup, &earlier, &rows, dir)?;
     }
-    crate::stats::report(&rows, o.seeds, o.json, o.timing.then_some(wall))
+    crate::tables::report(&rows, o.seeds, o.json, o.timing.then_some(wall))
 }

@@ -2,11 +2,11 @@
 
 use std::path::Path;
 
-use crate::compare_cmd::{run_cells, Earlier};
 use crate::progress::Progress;
 use crate::shard::Shard;
-use crate::sweep::{PLANNERS, WORKERS};
 use crate::UsageError;
+use tandem_lab::compare::{run_cells, Earlier};
+use tandem_lab::sweep::{PLANNERS, WORKERS};
 
 /// Where the default job writes its recordings (relative to the working directory).
 pub const RECORDINGS: &str = "recordings";
@@ -61,9 +61,9 @@ pub fn run(scene: &Path, seeds: u64, recordings: &Path) -> Result<(), UsageError
         Shard::ALL,
         &Progress::new("episodes", Shard::ALL),
     )?;
-    let summary = crate::stats::summarise(&rows);
+    let summary = tandem_lab::stats::summarise(&rows);
     println!();
-    crate::stats::print_table(&summary, seeds);
+    crate::tables::print_table(&summary, seeds);
     println!("(More seeds: `tandem compare --seeds 100`. One episode: `tandem run --worker lazy --planner robust --seed 3`.)");
     Ok(())
 }

@@ -20,8 +20,7 @@ mod replay_cmd;
 mod robot_cmd;
 mod run_cmd;
 mod shard;
-mod stats;
-mod sweep;
+mod tables;
 mod tune_cmd;
 mod tune_plot;
 mod tune_runs;
@@ -306,7 +305,7 @@ fn locate(scene: PathBuf) -> PathBuf {
 
 /// The `--shard` option: all of the sweep when absent.
 fn shard_of(text: Option<&str>) -> Result<shard::Shard, UsageError> {
-    text.map_or(Ok(shard::Shard::ALL), shard::Shard::parse)
+    Ok(text.map_or(Ok(shard::Shard::ALL), shard::Shard::parse)?)
 }
 
 /// A failure caused by the user's input: reported on one line, exit code 2.

@@ -4,8 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use crate::shard::{self, Shard};
-use crate::sweep::Row;
 use crate::UsageError;
+use tandem_lab::sweep::Row;
 
 pub fn run(files: &[PathBuf], json: bool, csv: Option<&Path>) -> Result<(), UsageError> {
     let shard::Merged {
@@ -29,7 +29,7 @@ pub fn run(files: &[PathBuf], json: bool, csv: Option<&Path>) -> Result<(), Usag
             let seeds = params["seeds"]
                 .as_u64()
                 .ok_or_else(|| UsageError("the shards do not say how many seeds".into()))?;
-            crate::stats::report(&rows, seeds, json, None)
+            crate::tables::report(&rows, seeds, json, None)
         }
         "tune" => {
             let runs = crate::tune_cmd::runs_from_rows(&rows)?;

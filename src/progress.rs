@@ -6,6 +6,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use indicatif::{ProgressBar, ProgressStyle};
 
+use tandem_lab::compare::Watch;
+
 use crate::shard::Shard;
 
 pub struct Progress {
@@ -73,5 +75,19 @@ impl Progress {
         } else {
             format!("shard {}", self.shard)
         }
+    }
+}
+
+impl Watch for Progress {
+    fn start(&self, total: usize) {
+        Progress::start(self, total);
+    }
+
+    fn done_one(&self) {
+        self.inc();
+    }
+
+    fn finish(&self) {
+        Progress::finish(self);
     }
 }

@@ -28,69 +28,7 @@ use std::path::{Path, PathBuf};
 
 use crate::UsageError;
 
-/// Which share of the jobs this process runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Shard {
-    pub index: usize,
-    pub count: usize,
-}
-
-/// The batch schedulers' array index variables, in the order `auto` tries them.
-pub const INDEX_VARIABLES: [&str; 2] = ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"];
-
-impl Shard {
-    /// The whole sweep in one process.
-    pub const ALL: Shard = Shard { index: 0, count: 1 };
-
-    /// Reads `I/N`, or `auto/N` (I from `SLURM_ARRAY_TASK_ID` or `JOB_COMPLETION_INDEX`).
-    pub fn parse(text: &str) -> Result<Shard, UsageError> {
-        let bad = |why: String| UsageError(format!("--shard {text}: {why}"));
-        let (i, n) = text
-            .split_once('/')
-            .ok_or_else(|| bad("expected I/N (or auto/N)".into()))?;
-        let count: usize = n
-            .parse()
-            .map_err(|_| bad(format!("N must be a whole number, got `{n}`")))?;
-        if count == 0 {
-            return Err(bad("N must be at least 1".into()));
-        }
-        let index = if i == "auto" {
-            let (var, value) = INDEX_VARIABLES
-                .iter()
-                .find_map(|v| std::env::var(v).ok().map(|x| (*v, x)))
-                .ok_or_else(|| {
-                    bad(format!(
-                        "auto needs one of {} in the environment",
-                        INDEX_VARIABLES.join(", ")
-                    ))
-                })?;
-            value
-                .trim()
-                .parse()
-                .map_err(|_| bad(format!("{var} = `{value}` is not a whole number")))?
-        } else {
-            i.parse()
-                .map_err(|_| bad(format!("I must be a whole number or auto, got `{i}`")))?
-        };
-        if index >= count {
-            return Err(bad(format!(
-                "I must be below N (shards are 0 to {})",
-                count - 1
-            )));
-        }
-        Ok(Shard { index, count })
-    }
-
-    pub fn takes(&self, job: usize) -> bool {
-        job % self.count == self.index
-    }
-}
-
-impl std::fmt::Display for Shard {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}/{}", self.index, self.count)
-    }
-}
+pub use tandem_lab::shard::Shard;
 
 /// A shard must write its rows somewhere.
 pub fn needs_csv(shard: Shard, csv: Option<&Path>) -> Result<(), UsageError> {
@@ -186,7 +124,7 @@ pub fn read(path: &Path) -> Result<ShardFile, UsageError> {
     };
     let kind = field("kind")?;
     let run = field("run")?;
-    let shard = Shard::parse(&field("shard")?).map_err(|e| bad(&e.0))?;
+    let shard = Shard::parse(&field("shard")?).map_err(|e| bad(&e.to_string()))?;
     let jobs: usize = field("jobs")?
         .parse()
         .map_err(|_| bad("`# jobs` is not a number"))?;

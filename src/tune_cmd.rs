@@ -114,7 +114,7 @@ fn episodes(
         })
         .collect::<Result<_, _>>()?;
     let times: Vec<f64> = results.iter().map(|r| r.completion_s).collect();
-    let (mean_s, _, ci95_s) = crate::stats::mean_ci(&times);
+    let (mean_s, _, ci95_s) = tandem_lab::stats::mean_ci(&times);
     let robot: Vec<&ActionRecord> = results
         .iter()
         .flat_map(|r| r.actions.iter().filter(|a| a.agent != Agent::Human))

@@ -17,6 +17,10 @@ pub enum LabError {
         "seed {0}: seeds from {WARM_UP_SEEDS} (2^40) on are the earlier cycles' (--warm-up); use a smaller one"
     )]
     SeedTaken(u64),
+    #[error("--shard {text}: {why}")]
+    Shard { text: String, why: String },
+    #[error("--seeds must be at least 2 (a spread needs two episodes), got {0}")]
+    TooFewSeeds(u64),
     #[error("`{0}`: expected `auto`, `per-axis` or a number of strokes ≥ 1")]
     StrokeCount(String),
     /// A file that could not be read, parsed or written.

@@ -6,15 +6,22 @@
 //!   percept log);
 //! - [`report`]: the episode as `tandem run --json` prints it;
 //! - [`fit`]: a trial's strokes as `tandem fit --per-trial --json` prints them;
+//! - [`compare`]: a compare sweep (every preset worker × planner over the same seeds), its
+//!   jobs and rows ([`sweep`]), which share of them a process runs ([`shard`]), and their
+//!   statistics ([`stats`]: what `tandem compare --json` prints);
 //! - [`identity`]: the digest that names a scene and the data it reads.
 //!
 //! Nothing here prints or exits: errors are [`LabError`]s, each one line naming what and where.
 
+pub mod compare;
 pub mod episode;
 pub mod error;
 pub mod fit;
 pub mod identity;
 pub mod report;
+pub mod shard;
+pub mod stats;
+pub mod sweep;
 pub mod trace;
 
 pub use episode::{

@@ -88,7 +88,7 @@ pub struct Row {
 }
 
 impl Row {
-    pub(crate) fn new(job: &Job, r: &EpisodeResult) -> Row {
+    pub fn new(job: &Job, r: &EpisodeResult) -> Row {
         let p = &r.predictions;
         Row {
             job: job.index,

@@ -1,0 +1,102 @@
+//! A compare sweep: every preset worker × planner over the same seeds, each worker's episodes
+//! after its earlier cycles at the line. The design is paired: every planner meets the same
+//! worker with the same seed (common random numbers), so planners are compared seed by seed
+//! ([`crate::stats`]).
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+use tandem_cosim::{run_episode, CalibrationSet, EpisodeConfig, Planner, Setup};
+use tandem_human::worker::WorkerProfile;
+
+use crate::shard::Shard;
+use crate::sweep::{jobs, Job, Row, WORKERS};
+use crate::LabError;
+
+/// Watches a sweep's progress: the command line draws a bar; the library prints nothing.
+pub trait Watch: Sync {
+    fn start(&self, _total: usize) {}
+    fn done_one(&self) {}
+    fn finish(&self) {}
+}
+
+/// Watching nothing.
+pub struct Quietly;
+
+impl Watch for Quietly {}
+
+fn unknown(name: &str) -> LabError {
+    LabError::UnknownWorker {
+        name: name.to_string(),
+        known: WORKERS.join(", "),
+    }
+}
+
+/// A sweep's seeds: at least two (a spread needs two episodes), all below the earlier
+/// cycles' seeds.
+pub fn check_seeds(seeds: u64) -> Result<(), LabError> {
+    crate::check_seed(seeds.saturating_sub(1))?;
+    if seeds < 2 {
+        return Err(LabError::TooFewSeeds(seeds));
+    }
+    Ok(())
+}
+
+/// Each preset worker with its earlier cycles at this line (run in parallel).
+pub struct Earlier(Vec<(&'static str, WorkerProfile, Arc<CalibrationSet>)>);
+
+impl Earlier {
+    pub fn run(setup: &Setup, cycles: u64) -> Result<Earlier, LabError> {
+        let workers = WORKERS
+            .par_iter()
+            .map(|&name| {
+                let profile = WorkerProfile::named(name).ok_or_else(|| unknown(name))?;
+                let earlier = crate::earlier_cycles(setup, &profile, cycles)?;
+                Ok((name, profile, earlier))
+            })
+            .collect::<Result<Vec<_>, LabError>>()?;
+        Ok(Earlier(workers))
+    }
+
+    /// The episode of `worker` (a preset), `planner` and `seed` after its earlier cycles.
+    pub fn episode(
+        &self,
+        worker: &str,
+        planner: Planner,
+        seed: u64,
+    ) -> Result<EpisodeConfig, LabError> {
+        let (_, profile, earlier) = self
+            .0
+            .iter()
+            .find(|(name, ..)| *name == worker)
+            .ok_or_else(|| unknown(worker))?;
+        Ok(EpisodeConfig::new(profile.clone(), planner, seed).after(earlier.clone()))
+    }
+}
+
+/// Runs this shard's episodes in parallel, each after its worker's earlier cycles; rows in
+/// job order.
+pub fn run_cells(
+    setup: &Setup,
+    seeds: u64,
+    earlier: &Earlier,
+    shard: Shard,
+    watch: &dyn Watch,
+) -> Result<Vec<Row>, LabError> {
+    let mine: Vec<Job> = jobs(seeds)
+        .into_iter()
+        .filter(|j| shard.takes(j.index))
+        .collect();
+    watch.start(mine.len());
+    let rows: Result<Vec<Row>, LabError> = mine
+        .par_iter()
+        .map(|job| {
+            let cfg = earlier.episode(job.worker, job.planner, job.seed)?;
+            let r = run_episode(setup, &cfg)?;
+            watch.done_one();
+            Ok(Row::new(job, &r))
+        })
+        .collect();
+    watch.finish();
+    rows
+}
