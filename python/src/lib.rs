@@ -230,7 +230,8 @@ impl Episode {
         self.completed
     }
 
-    /// When the last action ended, s (the time limit if incomplete).
+    /// When the last action ended, s (if incomplete: when the episode ended: the time limit,
+    /// a stop, or the simulated person stuck).
     #[getter]
     fn completion_s(&self) -> f64 {
         self.completion_s
@@ -269,13 +270,83 @@ fn fit<'py>(
     strokes: &str,
     trial: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let count = tandem_lab::fit::stroke_count(strokes).map_err(error)?;
+    let count = tandem_lab::fit::stroke_count(strokes).map_err(|_| {
+        TandemError::new_err(format!(
+            "strokes={strokes:?}: expected \"auto\" or a number of strokes ≥ 1"
+        ))
+    })?;
     let extraction = py
         .detach(|| tandem_human::extract::extract(&t, &x, &y, count))
         .map_err(|e| TandemError::new_err(e.to_string()))?;
     let report = tandem_lab::fit::TrialReport::new(trial, &extraction);
     let text = serde_json::to_string(&report).map_err(|e| TandemError::new_err(e.to_string()))?;
     dict_of(py, &text)
+}
+
+/// A compare sweep of the scene, as `tandem compare` runs it: every preset worker × planner
+/// over seeds 0 to `seeds` − 1, each worker's episodes after `warm_up` earlier cycles.
+#[pyfunction]
+#[pyo3(signature = (scene, seeds = 100, warm_up = tandem_lab::WARM_UP_CYCLES, safety = None))]
+fn compare(
+    py: Python<'_>,
+    scene: PyRef<'_, Scene>,
+    seeds: u64,
+    warm_up: u64,
+    safety: Option<&str>,
+) -> PyResult<Comparison> {
+    let scene: &Scene = &scene;
+    py.detach(|| {
+        use tandem_lab::compare::{check_seeds, run_cells, Earlier, Quietly};
+        check_seeds(seeds)?;
+        let mode = safety
+            .map(tandem_lab::safety_mode)
+            .transpose()?
+            .unwrap_or(scene.mode);
+        let setup = scene.setup(mode)?;
+        let earlier = Earlier::run(&setup, warm_up)?;
+        let shard = tandem_lab::shard::Shard::ALL;
+        let rows = run_cells(&setup, seeds, &earlier, shard, &Quietly)?;
+        let summary = tandem_lab::stats::summarise(&rows);
+        let text = |e| LabError::file(&scene.path, e);
+        Ok(Comparison {
+            rows: serde_json::to_string(&rows).map_err(text)?,
+            summary: serde_json::to_string(&summary).map_err(text)?,
+        })
+    })
+    .map_err(error)
+}
+
+/// A compare sweep's result: `rows` (one dict per episode, the CSV's columns) and `summary`
+/// (what `tandem compare --json` prints).
+#[pyclass(frozen, module = "tandem")]
+struct Comparison {
+    rows: String,
+    summary: String,
+}
+
+#[pymethods]
+impl Comparison {
+    /// One dict per episode, in the sweep's order (worker × planner × seed).
+    #[getter]
+    fn rows<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        py.import("json")?.call_method1("loads", (&self.rows,))
+    }
+
+    /// The cells, the paired differences and the calibration: `tandem compare --json`.
+    #[getter]
+    fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        dict_of(py, &self.summary)
+    }
+
+    /// The rows as a pandas DataFrame (pandas must be installed).
+    fn to_dataframe<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let pandas = py.import("pandas").map_err(|_| {
+            pyo3::exceptions::PyImportError::new_err(
+                "Comparison.to_dataframe needs pandas: pip install pandas",
+            )
+        })?;
+        pandas.call_method1("DataFrame", (self.rows(py)?,))
+    }
 }
 
 /// `json.loads(text)`, which is a dict.
@@ -292,6 +363,8 @@ fn _tandem(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Episode>()?;
     m.add_class::<session::Session>()?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
+    m.add_function(wrap_pyfunction!(compare, m)?)?;
+    m.add_class::<Comparison>()?;
     m.add("TandemError", m.py().get_type::<TandemError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("TIME_LIMIT_S", tandem_cosim::TIME_LIMIT_S)?;

@@ -6,13 +6,16 @@
 //! (`tandem_cosim::run_with_policy`). The two sides take turns through rendezvous channels:
 //! only one of them computes at a time, and the episode is the same for the same seed and
 //! answers. Dropping the session (or a new `reset`) answers `Stop`, and the thread ends.
+//! The session is a mutable Python object: a second Python thread that touches it while
+//! `choose` waits gets pyo3's "already borrowed" error, not a deadlock.
 
+use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::sync::{Arc, Mutex};
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use tandem_cosim::{Choice, DecisionPoint, EpisodeConfig, NoRecorder, Policy, Setup};
+use tandem_cosim::{BeliefState, Choice, DecisionPoint, EpisodeConfig, NoRecorder, Policy, Setup};
 use tandem_task::{ActionId, ActionState, Agent};
 
 use crate::{Episode, TandemError};
@@ -20,6 +23,8 @@ use crate::{Episode, TandemError};
 /// What the episode's thread tells Python.
 enum Event {
     Point(DecisionPoint),
+    /// The episode ended at `t`, the decision side knowing `state` then.
+    Ended(f64, BeliefState),
     Done(Result<Episode, String>),
 }
 
@@ -36,20 +41,28 @@ impl Policy for Relay {
         }
         self.answers.recv().unwrap_or(Choice::Stop)
     }
+
+    fn ended(&mut self, t: f64, state: &BeliefState) {
+        let _ = self.events.send(Event::Ended(t, state.clone()));
+    }
 }
 
 struct Channels {
     events: Receiver<Event>,
     answers: SyncSender<Choice>,
-    /// The point waiting for an answer; the episode once it has ended.
+    /// The point waiting for an answer; at the end, what the decision side knew then, and the
+    /// episode.
     point: Option<DecisionPoint>,
+    last: Option<(f64, BeliefState)>,
     done: Option<Episode>,
 }
 
 /// One episode stepped decision point by decision point: `point` is the one waiting for an
 /// answer (None once the episode is over), `choose` answers it.
-#[pyclass(frozen, module = "tandem")]
+#[pyclass(module = "tandem")]
 pub struct Session {
+    // A mutex only so that the class is `Sync`, as pyo3 asks; pyo3's borrow flag is what
+    // keeps two Python threads apart.
     channels: Mutex<Channels>,
 }
 
@@ -63,15 +76,29 @@ impl Session {
                 events: event_tx.clone(),
                 answers: answer_rx,
             };
-            let r = tandem_cosim::run_with_policy(&setup, &cfg, &mut relay, &mut NoRecorder)
-                .map_err(|e| e.to_string())
-                .and_then(|r| Episode::of(&r, &setup).map_err(|e| e.to_string()));
+            let run = catch_unwind(AssertUnwindSafe(|| {
+                tandem_cosim::run_with_policy(&setup, &cfg, &mut relay, &mut NoRecorder)
+            }));
+            let r = match run {
+                Ok(r) => r
+                    .map_err(|e| e.to_string())
+                    .and_then(|r| Episode::of(&r, &setup).map_err(|e| e.to_string())),
+                Err(panic) => Err(format!(
+                    "the episode failed: {}",
+                    panic
+                        .downcast_ref::<String>()
+                        .map(String::as_str)
+                        .or_else(|| panic.downcast_ref::<&str>().copied())
+                        .unwrap_or("a panic")
+                )),
+            };
             let _ = event_tx.send(Event::Done(r));
         });
         let mut channels = Channels {
             events,
             answers,
             point: None,
+            last: None,
             done: None,
         };
         py.detach(|| next(&mut channels))?;
@@ -81,22 +108,24 @@ impl Session {
     }
 }
 
-/// Waits for the episode's next event.
+/// Waits for the episode's next decision point, or its end.
 fn next(c: &mut Channels) -> PyResult<()> {
-    match c.events.recv() {
-        Ok(Event::Point(p)) => c.point = Some(p),
-        Ok(Event::Done(Ok(e))) => {
-            c.point = None;
-            c.done = Some(e);
-        }
-        Ok(Event::Done(Err(e))) => return Err(TandemError::new_err(e)),
-        Err(_) => {
-            return Err(TandemError::new_err(
-                "the episode's thread ended unexpectedly",
-            ))
+    c.point = None;
+    let gone = || TandemError::new_err("the episode's thread ended unexpectedly");
+    loop {
+        match c.events.recv().map_err(|_| gone())? {
+            Event::Point(p) => {
+                c.point = Some(p);
+                return Ok(());
+            }
+            Event::Ended(t, state) => c.last = Some((t, state)),
+            Event::Done(Ok(e)) => {
+                c.done = Some(e);
+                return Ok(());
+            }
+            Event::Done(Err(e)) => return Err(TandemError::new_err(e)),
         }
     }
-    Ok(())
 }
 
 #[pymethods]
@@ -116,8 +145,8 @@ impl Session {
     /// the robot waits), or wait (None), or end the episode (`stop=True`); then waits for the
     /// next point.
     #[pyo3(signature = (action, stop = false))]
-    fn choose(&self, py: Python<'_>, action: Option<usize>, stop: bool) -> PyResult<()> {
-        let mut c = self.channels.lock().unwrap_or_else(|p| p.into_inner());
+    fn choose(&mut self, py: Python<'_>, action: Option<usize>, stop: bool) -> PyResult<()> {
+        let c = self.channels.get_mut().unwrap_or_else(|p| p.into_inner());
         if c.point.is_none() {
             return Err(TandemError::new_err(
                 "the episode is over: nothing to choose",
@@ -128,13 +157,26 @@ impl Session {
             (false, Some(a)) => Choice::Start(ActionId(a)),
             (false, None) => Choice::Wait,
         };
-        let c: &mut Channels = &mut c;
         py.detach(|| {
             c.answers
                 .send(choice)
                 .map_err(|_| TandemError::new_err("the episode's thread ended unexpectedly"))?;
             next(c)
         })
+    }
+
+    /// Once the episode is over: when it ended and what the decision side knew then (the
+    /// `state` of a point: the last thing the robot's side saw); None before.
+    #[getter]
+    fn end<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let c = self.channels.lock().unwrap_or_else(|p| p.into_inner());
+        let Some((t, state)) = &c.last else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        d.set_item("t", *t)?;
+        d.set_item("state", state_dict(py, state)?)?;
+        Ok(Some(d))
     }
 
     /// The episode, once it is over (None before).
@@ -160,7 +202,11 @@ fn point_dict<'py>(py: Python<'py>, p: &DecisionPoint) -> PyResult<Bound<'py, Py
     d.set_item("robot", p.robot)?;
     d.set_item("options", p.options.iter().map(|a| a.0).collect::<Vec<_>>())?;
     d.set_item("planned", p.planned.map(|a| a.0))?;
-    let s = &p.state;
+    d.set_item("state", state_dict(py, &p.state)?)?;
+    Ok(d)
+}
+
+fn state_dict<'py>(py: Python<'py>, s: &BeliefState) -> PyResult<Bound<'py, PyDict>> {
     let state = PyDict::new(py);
     state.set_item(
         "actions",
@@ -175,6 +221,5 @@ fn point_dict<'py>(py: Python<'py>, p: &DecisionPoint) -> PyResult<Bound<'py, Py
             .map(|b| b.map(|(a, r)| (a.0, r)))
             .collect::<Vec<_>>(),
     )?;
-    d.set_item("state", state)?;
-    Ok(d)
+    Ok(state)
 }

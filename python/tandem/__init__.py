@@ -7,11 +7,32 @@ robust task planner of Leu et al. (ISFA 2022).
     episode.completion_s          # seconds
     episode.to_dict()             # what `tandem run --json` prints
     tandem.fit(t, x, y)           # the strokes of one recorded movement (numpy arrays or lists)
+    tandem.compare(scene, seeds=100).summary   # what `tandem compare --json` prints
 
 Errors in what is asked (a scene, a name, a seed, a file) raise `tandem.TandemError` with the
 command line's one-line message.
 """
 
-from ._tandem import TIME_LIMIT_S, Episode, Scene, Session, TandemError, __version__, fit
+from ._tandem import (
+    TIME_LIMIT_S,
+    Comparison,
+    Episode,
+    Scene,
+    Session,
+    TandemError,
+    __version__,
+    compare,
+    fit,
+)
 
-__all__ = ["Episode", "Scene", "Session", "TandemError", "TIME_LIMIT_S", "__version__", "fit"]
+__all__ = [
+    "Comparison",
+    "Episode",
+    "Scene",
+    "Session",
+    "TandemError",
+    "TIME_LIMIT_S",
+    "__version__",
+    "compare",
+    "fit",
+]

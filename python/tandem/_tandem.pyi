@@ -1,4 +1,5 @@
 from os import PathLike
+from pathlib import Path
 from typing import Any, Optional, Sequence, Union
 
 _Path = Union[str, "PathLike[str]"]
@@ -15,7 +16,7 @@ class Scene:
     @staticmethod
     def load(path: _Path) -> "Scene": ...
     @property
-    def path(self) -> str: ...
+    def path(self) -> Path: ...
     @property
     def actions(self) -> list[str]: ...
     @property
@@ -47,6 +48,8 @@ class Session:
     def point(self) -> Optional[dict[str, Any]]: ...
     def choose(self, action: Optional[int], stop: bool = False) -> None: ...
     @property
+    def end(self) -> Optional[dict[str, Any]]: ...
+    @property
     def episode(self) -> Optional["Episode"]: ...
 
 class Episode:
@@ -67,3 +70,15 @@ def fit(
     trial: str = "0",
 ) -> dict[str, Any]:
     """The planar strokes of one movement: one trial of `tandem fit --per-trial --json`."""
+
+def compare(
+    scene: Scene, seeds: int = 100, warm_up: int = 10, safety: Optional[str] = None
+) -> "Comparison":
+    """A compare sweep: every preset worker × planner over the same seeds."""
+
+class Comparison:
+    @property
+    def rows(self) -> list[dict[str, Any]]: ...
+    @property
+    def summary(self) -> dict[str, Any]: ...
+    def to_dataframe(self) -> Any: ...

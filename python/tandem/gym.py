@@ -12,11 +12,14 @@ starts at each decision point (a plan with the robot idle), or that it waits.
 - **Observations**: what the robot's decision side knows, never the simulation's truth: per
   action, one-hot, whether it is pending and not yet enabled, enabled, being done by the
   person, by a robot, or done; which action the person is believed to be doing, and how many
-  seconds the belief predicts remain of it; what remains of the robot's own job; the time.
+  seconds the belief predicts remain of it; the time. (The robot is idle at every decision
+  point, so its own job is not in it.) The last observation of an episode is what the
+  decision side knew when the episode ended.
 - **Reward**: minus the simulated seconds since the last decision, so an episode's return is
   minus its completion time.
-- **Episodes** end when every action is done (``terminated``) or at the time limit or a stop
-  (``truncated``). ``reset(seed=s)`` gives the same episode for the same answers;
+- **Episodes** end when every action is done (``terminated``), or incomplete (``truncated``):
+  at the time limit, when the simulated person is stuck, or on a stop. ``info["t"]`` and
+  ``info["completion_s"]`` (at the end) are the simulation's clock, for the reward. ``reset(seed=s)`` gives the same episode for the same answers;
   ``info["planned"]`` is the planner's own choice (``planner=``, robust by default): answering
   it every time gives the planner's episode, ``Scene.run(planner=...)``, exactly.
 
@@ -66,7 +69,7 @@ class AssemblyEnv(gymnasium.Env):
         self.actions = self.scene.actions
         n = len(self.actions)
         self.action_space = spaces.Discrete(n + 1)
-        size = len(_STATES) * n + n + 3
+        size = len(_STATES) * n + n + 2
         # Flags are 0 or 1; times are seconds within the episode's time limit.
         high = np.full(size, TIME_LIMIT_S, dtype=np.float32)
         high[: len(_STATES) * n + n] = 1.0
@@ -120,15 +123,15 @@ class AssemblyEnv(gymnasium.Env):
         return self._session.episode.completion_s
 
     def _observe(self) -> np.ndarray:
+        point = self._session.point
+        if point is not None:
+            return self._observation(point["state"], point["t"])
+        end = self._session.end
+        return self._observation(end["state"], end["t"])
+
+    def _observation(self, state: dict, t: float) -> np.ndarray:
         n = len(self.actions)
         obs = np.zeros(self.observation_space.shape, dtype=np.float32)
-        point = self._session.point
-        if point is None:
-            done = [len(_STATES) * i + _STATES.index("done") for i in range(n)]
-            obs[done] = 1.0
-            obs[-1] = min(self._now(), TIME_LIMIT_S)
-            return obs
-        state = point["state"]
         for i, (s, enabled) in enumerate(zip(state["actions"], state["enabled"])):
             if s == "pending":
                 k = "enabled" if enabled else "waiting"
@@ -140,11 +143,8 @@ class AssemblyEnv(gymnasium.Env):
         if state["human"] is not None:
             action, remaining = state["human"]
             obs[len(_STATES) * n + action] = 1.0
-            obs[-3] = min(remaining, TIME_LIMIT_S)
-        job = state["robots"][0]
-        if job is not None:
-            obs[-2] = min(job[1], TIME_LIMIT_S)
-        obs[-1] = min(point["t"], TIME_LIMIT_S)
+            obs[-2] = min(remaining, TIME_LIMIT_S)
+        obs[-1] = min(t, TIME_LIMIT_S)
         return obs
 
     def _info(self) -> dict:

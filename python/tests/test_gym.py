@@ -56,6 +56,9 @@ def test_the_same_seed_and_answers_give_the_same_episode(scene):
     a = play(env, 5, wait)
     b = play(env, 5, wait)
     assert a[:2] == b[:2] and a[2]["completion_s"] == b[2]["completion_s"]
+    first, _ = env.reset(seed=5)
+    again, _ = env.reset(seed=5)
+    assert (first == again).all()
     assert a[3]
     # Another seed, another episode.
     assert play(env, 6, wait)[2]["completion_s"] != a[2]["completion_s"]
@@ -66,8 +69,25 @@ def test_a_choice_the_robot_cannot_start_is_waiting_and_said_to_be(scene):
     _, info = env.reset(seed=0)
     hood = env.actions.index("hood")  # only the person closes the hood
     assert info["action_mask"][hood] == 0
-    _, _, _, _, info = env.step(hood)
+    obs, _, _, _, info = env.step(hood)
     assert info["invalid"]
+    # The robot waited: no action is the robot's.
+    n = len(env.actions)
+    assert obs[: 5 * n].reshape(n, 5)[:, 3].sum() == 0
+
+
+def test_the_last_observation_is_what_the_belief_knew_at_the_end(scene):
+    env = AssemblyEnv(scene, worker="lazy")
+    obs, info = env.reset(seed=1)
+    terminated = False
+    while not terminated:
+        obs, _, terminated, truncated, info = env.step(info["planned"])
+        assert not truncated
+    n = len(env.actions)
+    assert env.observation_space.contains(obs)
+    states = obs[: 5 * n].reshape(n, 5)
+    assert states[:, 4].sum() == n  # seen done, every one
+    assert abs(obs[-1] - info["completion_s"]) < 0.05
 
 
 def test_the_observation_is_the_beliefs(scene):

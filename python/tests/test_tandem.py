@@ -134,3 +134,31 @@ def test_fit_refuses_what_it_cannot_extract():
         tandem.fit(t, t, t, strokes="many")
     with pytest.raises(TypeError):
         tandem.fit("abc", t, t)
+
+
+def test_compare_is_the_command_lines_compare(scene, tmp_path):
+    csv_path = tmp_path / "rows.csv"
+    printed = cli(
+        "compare", str(SCENE), "--seeds", "2", "--warm-up", "2", "--json", "--csv", str(csv_path)
+    )
+    assert printed.returncode == 0, printed.stderr
+    comparison = tandem.compare(scene, seeds=2, warm_up=2)
+    assert comparison.summary == json.loads(printed.stdout)
+    import csv
+
+    with open(csv_path, newline="") as f:
+        expected = list(csv.DictReader(f))
+    rows = comparison.rows
+    assert len(rows) == len(expected) == 5 * 4 * 2
+    for mine, theirs in zip(rows, expected):
+        assert (mine["worker"], mine["planner"], str(mine["seed"])) == (
+            theirs["worker"],
+            theirs["planner"],
+            theirs["seed"],
+        )
+        assert mine["completion_s"] == float(theirs["completion_s"])
+    with pytest.raises(tandem.TandemError, match="at least 2"):
+        tandem.compare(scene, seeds=1)
+    pandas = pytest.importorskip("pandas")
+    frame = comparison.to_dataframe()
+    assert isinstance(frame, pandas.DataFrame) and len(frame) == len(rows)

@@ -12,7 +12,7 @@ use crate::belief::{Belief, Noticed};
 use crate::calibrate::{CalibrationSet, Calibrator};
 use crate::controller::{RobotEvent, RobotOutcome};
 use crate::perception::Percepts;
-use crate::plan::{plan, Busy, Decision, PlanView, Planner, RobotNext};
+use crate::plan::{plan, Busy, Decision, PlanView, Planner, RobotNext, RobotStart};
 use crate::policy::{BeliefState, Choice, DecisionPoint, Policy};
 use crate::record::{BeliefSample, Recorder};
 use crate::result::{Dispatched, Failures};
@@ -226,8 +226,6 @@ impl<'a> Decider<'a> {
     }
 
     /// The plan with the policy's choices in place of the planner's, if there is a policy.
-    /// Where a robot's choice differs from the plan's, the person is shown the actions the
-    /// plan had given that robot (else they would wait for a robot that does not come).
     fn consult(&mut self, mut d: Decision, t: f64) -> Decision {
         if self.policy.is_none() {
             return d;
@@ -236,36 +234,57 @@ impl<'a> Decider<'a> {
         let idle: Vec<usize> = (0..self.setup.robots.len())
             .filter(|r| !self.robot_busy(*r))
             .collect();
-        let mut next: Vec<RobotNext> = Vec::new();
+        let mut next = Vec::new();
         let mut changed = Vec::new();
         for r in idle {
             let planned = d.robot_next.iter().find(|n| n.robot == r).copied();
-            let options: Vec<RobotNext> =
-                d.options.iter().filter(|o| o.robot == r).copied().collect();
-            let point = DecisionPoint {
-                t,
-                robot: r,
-                options: options.iter().map(|o| o.action).collect(),
-                planned: planned.map(|n| n.action),
-                state: state.clone(),
-            };
-            let Some(policy) = self.policy.as_deref_mut() else {
-                return d;
-            };
-            let chosen = match policy.choose(&point) {
-                Choice::Stop => {
+            match self.ask(&d, &state, r, planned, t) {
+                None => {
                     self.stopped = true;
                     d.robot_next.clear();
                     return d;
                 }
-                Choice::Start(a) => options.into_iter().find(|o| o.action == a),
-                Choice::Wait => None,
-            };
-            if chosen.map(|n| n.action) != planned.map(|n| n.action) {
-                changed.push(r);
+                Some(chosen) => {
+                    if chosen.map(|n| n.action) != planned.map(|n| n.action) {
+                        changed.push(r);
+                    }
+                    next.extend(chosen);
+                }
             }
-            next.extend(chosen);
         }
+        self.reassign(&mut d, next, &changed);
+        d
+    }
+
+    /// Asks the policy what idle robot `r` starts: `Some(None)` to wait, `None` to stop.
+    fn ask(
+        &mut self,
+        d: &Decision,
+        state: &BeliefState,
+        r: usize,
+        planned: Option<RobotNext>,
+        t: f64,
+    ) -> Option<Option<RobotNext>> {
+        let options: Vec<RobotNext> = d.options.iter().filter(|o| o.robot == r).copied().collect();
+        let point = DecisionPoint {
+            t,
+            robot: r,
+            options: options.iter().map(|o| o.action).collect(),
+            planned: planned.map(|n| n.action),
+            state: state.clone(),
+        };
+        match self.policy.as_deref_mut()?.choose(&point) {
+            Choice::Stop => None,
+            Choice::Start(a) => Some(options.into_iter().find(|o| o.action == a)),
+            Choice::Wait => Some(None),
+        }
+    }
+
+    /// The plan as the policy's choices make it: the robots start `next`; where a robot's
+    /// choice differs from the plan's (`changed`), the actions the plan had given it are shown
+    /// to the person (else they would wait for a robot that does not come). The plan event
+    /// the recorders see says the same.
+    fn reassign(&self, d: &mut Decision, next: Vec<RobotNext>, changed: &[usize]) {
         let tree = &self.setup.tree;
         for (a, who) in &mut d.view.assignment {
             if let Some(n) = next.iter().find(|n| n.action == *a) {
@@ -276,8 +295,30 @@ impl<'a> Decider<'a> {
                 }
             }
         }
+        for (entry, (_, who)) in d.event.assignment.iter_mut().zip(&d.view.assignment) {
+            entry.2 = *who;
+        }
+        d.event.robot_starts = next
+            .iter()
+            .map(|n| RobotStart {
+                robot: n.robot,
+                action: tree.action(n.action).name.clone(),
+                half_width_s: n.duration.map_or(0.0, |d| d.half_width_s),
+                safety_factor: n.safety_factor,
+            })
+            .collect();
         d.robot_next = next;
-        d
+    }
+
+    /// The episode ended at `t`: the policy is told what the decision side knew then.
+    pub(crate) fn end(&mut self, t: f64) {
+        if self.policy.is_none() {
+            return;
+        }
+        let state = self.belief_state(t);
+        if let Some(p) = self.policy.as_deref_mut() {
+            p.ended(t, &state);
+        }
     }
 
     /// What the decision side knows now, as a policy is shown it: no random draw (the

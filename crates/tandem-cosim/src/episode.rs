@@ -268,6 +268,7 @@ fn run_loop(
         // The worker chooses after the plan is made, so that at the start it has one.
         truth.worker_chooses(decider.view());
     }
+    decider.end(truth.time());
     let mut log = std::mem::take(&mut decider.log);
     log.failures.conflicts += truth_failures.conflicts;
     log.failures.failed_actions += truth_failures.failed_actions;

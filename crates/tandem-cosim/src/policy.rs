@@ -49,6 +49,10 @@ pub enum Choice {
 /// Decides, in the planner's place, what the idle robots start.
 pub trait Policy {
     fn choose(&mut self, point: &DecisionPoint) -> Choice;
+
+    /// The episode ended at `t` (every action done, the time limit, or a stop), the decision
+    /// side knowing `state` then.
+    fn ended(&mut self, _t: f64, _state: &BeliefState) {}
 }
 
 /// The planner's own choice at every point: an episode with it is the episode without a

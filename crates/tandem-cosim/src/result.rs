@@ -223,7 +223,8 @@ pub struct Failures {
 #[derive(Debug, Clone, PartialEq)]
 pub struct EpisodeResult {
     pub completed: bool,
-    /// When the last action ended (or the time limit, if incomplete).
+    /// When the last action ended (if incomplete: when the episode ended: the time limit, a
+    /// stop, or the simulated person stuck).
     pub completion_s: f64,
     pub actions: Vec<ActionRecord>,
     pub replans: usize,

@@ -3,8 +3,8 @@
 use std::path::Path;
 
 use tandem_cosim::{
-    run_episode, run_with_policy, Agent, Choice, DecisionPoint, EpisodeConfig, FollowThePlanner,
-    NoRecorder, Planner, Policy, Setup,
+    run_recorded, run_with_policy, Agent, BeliefState, Choice, DecisionPoint, EpisodeConfig,
+    EpisodeResult, FollowThePlanner, NoRecorder, PlanEvent, Planner, Policy, Recorder, Setup,
 };
 use tandem_human::worker::WorkerProfile;
 
@@ -17,35 +17,62 @@ fn cfg(worker: &str, planner: Planner, seed: u64) -> EpisodeConfig {
     EpisodeConfig::new(WorkerProfile::named(worker).unwrap(), planner, seed)
 }
 
-/// A policy that always answers `choice`, and keeps the points it was shown.
-struct Always(Choice, Vec<DecisionPoint>);
+/// A policy that always answers `choice`, and keeps the points it was shown and the state at
+/// the end.
+struct Always(Choice, Vec<DecisionPoint>, Option<(f64, BeliefState)>);
 
 impl Policy for Always {
     fn choose(&mut self, point: &DecisionPoint) -> Choice {
         self.1.push(point.clone());
         self.0
     }
+
+    fn ended(&mut self, t: f64, state: &BeliefState) {
+        self.2 = Some((t, state.clone()));
+    }
 }
 
-/// Following the planner's choice is the planner's episode, to the decision and the bit.
+/// Keeps the plans the recorders are shown.
+#[derive(Default)]
+struct Plans(Vec<PlanEvent>);
+
+impl Recorder for Plans {
+    fn plan(&mut self, event: &PlanEvent) {
+        self.0.push(event.clone());
+    }
+}
+
+/// The result without its wall-clock figures.
+fn simulated(mut r: EpisodeResult) -> EpisodeResult {
+    r.planner_time_s = 0.0;
+    r.plan_times_s.clear();
+    r
+}
+
+/// Following the planner's choice is the planner's episode: the same result and the same plans
+/// shown, on one arm and on two.
 #[test]
 fn following_the_planner_is_the_planners_episode() {
-    let setup = setup();
-    for planner in Planner::ALL {
-        for (worker, seed) in [("lazy", 1), ("slacking", 3), ("natural", 0)] {
-            let c = cfg(worker, planner, seed);
-            let alone = run_episode(&setup, &c).unwrap();
-            let followed =
-                run_with_policy(&setup, &c, &mut FollowThePlanner, &mut NoRecorder).unwrap();
-            assert_eq!(
-                followed.completion_s, alone.completion_s,
-                "{planner:?} {worker}"
-            );
-            assert_eq!(
-                followed.dispatched, alone.dispatched,
-                "{planner:?} {worker}"
-            );
-            assert_eq!(followed.actions, alone.actions, "{planner:?} {worker}");
+    let desk = setup();
+    let two = Setup::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/desktop_two_arms.toml"),
+    )
+    .unwrap();
+    for (setup, planners) in [(&desk, &Planner::ALL[..]), (&two, &[Planner::Robust][..])] {
+        for &planner in planners {
+            for (worker, seed) in [("lazy", 1), ("slacking", 3), ("natural", 0)] {
+                let c = cfg(worker, planner, seed);
+                let (mut alone_plans, mut followed_plans) = (Plans::default(), Plans::default());
+                let alone = run_recorded(setup, &c, &mut alone_plans).unwrap();
+                let followed =
+                    run_with_policy(setup, &c, &mut FollowThePlanner, &mut followed_plans).unwrap();
+                assert_eq!(
+                    simulated(followed),
+                    simulated(alone),
+                    "{planner:?} {worker}"
+                );
+                assert_eq!(followed_plans.0, alone_plans.0, "{planner:?} {worker}");
+            }
         }
     }
 }
@@ -56,7 +83,7 @@ fn following_the_planner_is_the_planners_episode() {
 #[test]
 fn a_robot_that_always_waits_leaves_the_person_every_action() {
     let setup = setup();
-    let mut wait = Always(Choice::Wait, Vec::new());
+    let mut wait = Always(Choice::Wait, Vec::new(), None);
     let r = run_with_policy(
         &setup,
         &cfg("efficient", Planner::Robust, 2),
@@ -72,13 +99,28 @@ fn a_robot_that_always_waits_leaves_the_person_every_action() {
     );
     assert!(r.dispatched.is_empty());
     let points = &wait.1;
-    // The planner would have sent the robot at the start: the label (README).
-    assert!(points.iter().any(|p| p.planned.is_some()), "{points:?}");
+    // The planner would have sent the robot at the start; the person was shown that action
+    // instead, and did it.
+    let first = points[0]
+        .planned
+        .expect("the planner sends the robot at the start");
+    let name = &setup.tree.action(first).name;
+    assert!(r
+        .actions
+        .iter()
+        .any(|a| &a.name == name && a.agent == Agent::Human));
     assert!(points
         .iter()
         .all(|p| p.options.iter().all(|a| p.state.enabled[a.0])));
     assert!(points.iter().any(|p| p.state.human.is_some()));
     assert!(points.windows(2).all(|w| w[0].t <= w[1].t));
+    // At the end the policy is told what the belief knows then: every action seen done.
+    let (t, end) = wait.2.expect("told the episode ended");
+    assert!(t >= points.last().unwrap().t);
+    assert!(end
+        .actions
+        .iter()
+        .all(|s| matches!(s, tandem_task::ActionState::Done(_))));
 }
 
 /// Starting an action the planner would not have: the robot does what the policy said.
@@ -100,11 +142,12 @@ fn the_robot_starts_what_the_policy_chooses() {
         }
     }
     let mut other = Other(Vec::new());
+    let mut plans = Plans::default();
     let r = run_with_policy(
         &setup,
         &cfg("lazy", Planner::Robust, 1),
         &mut other,
-        &mut NoRecorder,
+        &mut plans,
     )
     .unwrap();
     assert!(other
@@ -121,13 +164,30 @@ fn the_robot_starts_what_the_policy_chooses() {
         let done = r.actions.iter().find(|a| &a.name == name).unwrap();
         assert_eq!(done.agent, Agent::Robot(0), "{name}");
     }
+    // What the recorders were shown is what the robot was sent to, and each plan shown gives
+    // the robot the action it started.
+    let recorded: Vec<&str> = plans
+        .0
+        .iter()
+        .flat_map(|p| p.robot_starts.iter().map(|s| s.action.as_str()))
+        .collect();
+    let names: Vec<&str> = started
+        .iter()
+        .map(|a| setup.tree.action(*a).name.as_str())
+        .collect();
+    assert_eq!(recorded, names);
+    for p in plans.0.iter().filter(|p| !p.robot_starts.is_empty()) {
+        let start = &p.robot_starts[0].action;
+        let given = |(a, _, who): &(String, usize, Agent)| a == start && *who == Agent::Robot(0);
+        assert!(p.assignment.iter().any(given), "{p:?}");
+    }
 }
 
 /// Stop ends the episode where it is, incomplete.
 #[test]
 fn stop_ends_the_episode_incomplete() {
     let setup = setup();
-    let mut stop = Always(Choice::Stop, Vec::new());
+    let mut stop = Always(Choice::Stop, Vec::new(), None);
     let r = run_with_policy(
         &setup,
         &cfg("lazy", Planner::Robust, 1),
