@@ -760,6 +760,22 @@ impl Release {
 mod tests {
     use super::*;
 
+    /// The belief with the person believed carrying the part of `name` since 4 s.
+    fn carrying(belief: &mut Belief, name: &str) -> ActionId {
+        let setup = belief.setup;
+        let a = setup.tree.find(name).unwrap();
+        let here = belief.human_next_start();
+        belief.current = Some(Current {
+            action: a,
+            from: here,
+            model: setup.nominal.action(here, here, here),
+            phase: Phase::Carry,
+            origin_s: 4.0,
+            lifted: true,
+        });
+        a
+    }
+
     /// The release is added where the person still has it ahead: to every future action, to
     /// the current one until the hand stops in its area, and then only what is left of it.
     #[test]
@@ -775,16 +791,7 @@ mod tests {
         let idle = belief.with_release(5.0, strokes(), 0.4);
         assert_eq!(idle.remaining_s, 1.0);
         assert_eq!(idle.future, vec![(2.4, 0.2), (3.4, 0.3)]);
-        let a = setup.tree.find("fan").unwrap();
-        let here = belief.human_next_start();
-        belief.current = Some(Current {
-            action: a,
-            from: here,
-            model: setup.nominal.action(here, here, here),
-            phase: Phase::Carry,
-            origin_s: 4.0,
-            lifted: true,
-        });
+        carrying(&mut belief, "fan");
         let carrying = belief.with_release(5.0, strokes(), 0.4);
         assert!((carrying.remaining_s - 1.4).abs() < 1e-12);
         // The hand stopped in the area 0.3 s ago: 0.1 s of the release is left; later, none.
@@ -800,16 +807,7 @@ mod tests {
     fn a_hand_stopped_in_its_area_is_releasing_not_paused() {
         let setup = crate::setup::scene("desktop_assembly.toml").without_forecast();
         let mut belief = Belief::new(&setup, DecisionSeed::from_log(0));
-        let a = setup.tree.find("fan").unwrap();
-        let here = belief.human_next_start();
-        belief.current = Some(Current {
-            action: a,
-            from: here,
-            model: setup.nominal.action(here, here, here),
-            phase: Phase::Carry,
-            origin_s: 4.0,
-            lifted: true,
-        });
+        let a = carrying(&mut belief, "fan");
         // Inside the fan's area (12 cm square), 5 cm off its centre: beyond the 3 cm a
         // stroke's goal is reached within.
         let centre = setup.layout.area_center(a);

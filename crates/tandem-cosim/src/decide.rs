@@ -298,15 +298,7 @@ impl<'a> Decider<'a> {
         for (entry, (_, who)) in d.event.assignment.iter_mut().zip(&d.view.assignment) {
             entry.2 = *who;
         }
-        d.event.robot_starts = next
-            .iter()
-            .map(|n| RobotStart {
-                robot: n.robot,
-                action: tree.action(n.action).name.clone(),
-                half_width_s: n.duration.map_or(0.0, |d| d.half_width_s),
-                safety_factor: n.safety_factor,
-            })
-            .collect();
+        d.event.robot_starts = next.iter().map(|n| RobotStart::of(tree, n)).collect();
         d.robot_next = next;
     }
 

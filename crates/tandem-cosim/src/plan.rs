@@ -136,6 +136,18 @@ pub struct RobotStart {
     pub safety_factor: f64,
 }
 
+impl RobotStart {
+    /// A robot's next action as a recorder is shown it.
+    pub fn of(tree: &TaskTree, n: &RobotNext) -> RobotStart {
+        RobotStart {
+            robot: n.robot,
+            action: tree.action(n.action).name.clone(),
+            half_width_s: n.duration.map_or(0.0, |d| d.half_width_s),
+            safety_factor: n.safety_factor,
+        }
+    }
+}
+
 /// What a plan decided.
 pub struct Decision {
     pub view: PlanView,
@@ -418,15 +430,7 @@ pub fn plan(
         } else {
             sigmas.iter().sum::<f64>() / sigmas.len() as f64
         },
-        robot_starts: robot_next
-            .iter()
-            .map(|n| RobotStart {
-                robot: n.robot,
-                action: tree.action(n.action).name.clone(),
-                half_width_s: n.duration.map_or(0.0, |d| d.half_width_s),
-                safety_factor: n.safety_factor,
-            })
-            .collect(),
+        robot_starts: robot_next.iter().map(|n| RobotStart::of(tree, n)).collect(),
     };
     let ahead = offer
         .ids
