@@ -283,6 +283,29 @@ fn fit<'py>(
     dict_of(py, &text)
 }
 
+/// A random assembly line on the desk, as `tandem scene generate` writes it: a self-contained
+/// scene folder `out` (scene file, the UR5's description, demonstrations). Returns the scene
+/// file's path.
+#[pyfunction]
+#[pyo3(signature = (actions, out, robots = 1, seed = 0))]
+fn generate(
+    py: Python<'_>,
+    actions: usize,
+    out: PathBuf,
+    robots: usize,
+    seed: u64,
+) -> PyResult<PathBuf> {
+    let request = tandem_lab::generate::Request {
+        actions,
+        robots,
+        seed,
+        out: &out,
+    };
+    py.detach(|| tandem_lab::generate::generate(request))
+        .map(|g| g.scene)
+        .map_err(error)
+}
+
 /// A compare sweep of the scene, as `tandem compare` runs it: every preset worker × planner
 /// over seeds 0 to `seeds` − 1, each worker's episodes after `warm_up` earlier cycles.
 #[pyfunction]
@@ -364,6 +387,7 @@ fn _tandem(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<session::Session>()?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
+    m.add_function(wrap_pyfunction!(generate, m)?)?;
     m.add_class::<Comparison>()?;
     m.add("TandemError", m.py().get_type::<TandemError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

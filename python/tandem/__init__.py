@@ -23,6 +23,7 @@ from ._tandem import (
     __version__,
     compare,
     fit,
+    generate,
 )
 
 __all__ = [
@@ -35,4 +36,5 @@ __all__ = [
     "__version__",
     "compare",
     "fit",
+    "generate",
 ]

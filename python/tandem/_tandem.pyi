@@ -82,3 +82,6 @@ class Comparison:
     @property
     def summary(self) -> dict[str, Any]: ...
     def to_dataframe(self) -> Any: ...
+
+def generate(actions: int, out: _Path, robots: int = 1, seed: int = 0) -> Path:
+    """A random assembly line on the desk as a scene folder; the scene file's path."""

@@ -162,3 +162,17 @@ def test_compare_is_the_command_lines_compare(scene, tmp_path):
     pandas = pytest.importorskip("pandas")
     frame = comparison.to_dataframe()
     assert isinstance(frame, pandas.DataFrame) and len(frame) == len(rows)
+
+
+def test_generate_writes_the_command_lines_scene(tmp_path):
+    scene = tandem.generate(actions=4, robots=1, seed=2, out=tmp_path / "py")
+    printed = cli("scene", "generate", "--actions", "4", "--robots", "1", "--seed", "2",
+                  "--out", str(tmp_path / "cli"))
+    assert printed.returncode == 0, printed.stderr
+    assert scene == tmp_path / "py" / "scene.toml"
+    for name in ("scene.toml", "demonstrations.csv"):
+        assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes()
+    loaded = tandem.Scene.load(scene)
+    assert len(loaded.actions) == 4
+    with pytest.raises(tandem.TandemError, match="--actions must be between 1 and"):
+        tandem.generate(actions=0, out=tmp_path / "none")

@@ -28,6 +28,13 @@ pub enum LabError {
     File { path: PathBuf, message: String },
     #[error("the earlier cycles (--warm-up {cycles}): {source}")]
     EarlierCycles { cycles: u64, source: CosimError },
+    /// An option outside its range (the message names the option).
+    #[error("{0}")]
+    Option(String),
+    /// What a scene's physical part or its demonstrations cannot give (the message names the
+    /// file).
+    #[error("{0}")]
+    Scene(String),
     /// The scene, or an episode of it.
     #[error(transparent)]
     Cosim(#[from] CosimError),

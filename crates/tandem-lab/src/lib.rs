@@ -9,14 +9,18 @@
 //! - [`compare`]: a compare sweep (every preset worker × planner over the same seeds), its
 //!   jobs and rows ([`sweep`]), which share of them a process runs ([`shard`]), and their
 //!   statistics ([`stats`]: what `tandem compare --json` prints);
+//! - [`generate`]: a random assembly line on the desk, as a scene folder, and [`demonstrate`]:
+//!   demonstrations of a simulated worker for a scene's human model;
 //! - [`identity`]: the digest that names a scene and the data it reads.
 //!
 //! Nothing here prints or exits: errors are [`LabError`]s, each one line naming what and where.
 
 pub mod compare;
+pub mod demonstrate;
 pub mod episode;
 pub mod error;
 pub mod fit;
+pub mod generate;
 pub mod identity;
 pub mod report;
 pub mod shard;
