@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use tandem_cosim::{SafetyMode, Setup};
-use tandem_lab::compare::{run_cells, Earlier};
+use tandem_lab::compare::{check_seeds, sweep, Earlier};
 use tandem_lab::sweep::{Row, PLANNERS, WORKERS};
 
 use crate::progress::Progress;
@@ -102,7 +102,7 @@ fn record_extremes(
 }
 
 pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
-    tandem_lab::compare::check_seeds(o.seeds)?;
+    check_seeds(o.seeds)?;
     if o.shard != Shard::ALL && o.record_dir.is_some() {
         return Err(UsageError(
             "--record-dir needs the whole sweep (a shard does not know each cell's best and worst)"
@@ -113,9 +113,8 @@ pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
     let setup = tandem_lab::setup(scene, o.safety)?;
     let identity = run_identity(scene, &setup, o.seeds, o.warm_up)?;
     let started = Instant::now();
-    let earlier = Earlier::run(&setup, o.warm_up)?;
     let progress = Progress::new("episodes", o.shard);
-    let rows = run_cells(&setup, o.seeds, &earlier, o.shard, &progress)?;
+    let (earlier, rows) = sweep(&setup, o.seeds, o.warm_up, o.shard, &progress)?;
     let wall = started.elapsed().as_secs_f64();
     if let Some(path) = o.csv {
         let lines: Vec<(usize, String)> = rows.iter().map(|r| (r.job, r.to_csv())).collect();

@@ -7,13 +7,12 @@ pub use tandem_lab::generate::Request;
 use crate::UsageError;
 
 pub fn run(r: Request) -> Result<(), UsageError> {
-    let g = generate(r)?;
-    for (n, path) in &g.demonstrations {
+    let g = generate(r, &mut |n, path| {
         eprintln!(
             "wrote {n} demonstrations of the efficient worker to {}",
             path.display()
-        );
-    }
+        )
+    })?;
     eprintln!(
         "wrote {} ({} actions, {} for the human alone)",
         g.scene.display(),

@@ -48,13 +48,17 @@ def main():
     for name, policy in [("random", random), ("planner", planner)]:
         results[name] = run(env, seeds, policy)
         m, half = mean_interval(results[name])
-        print(f"{worker:<9} {name:<8} mean completion {m:6.2f} s ± {half:.2f} (95 %, {len(seeds)} seeds)")
+        n = len(seeds)
+        print(f"{worker:<9} {name:<8} mean completion {m:6.2f} s ± {half:.2f} (95 %, {n} seeds)")
     # The same seeds: the same person, so the comparison is paired.
     diff = [r - p for r, p in zip(results["random"], results["planner"])]
     m, half = mean_interval(diff)
     wins = sum(d > 1e-3 for d in diff)
     losses = sum(d < -1e-3 for d in diff)
-    print(f"{worker:<9} random − planner {m:+.2f} s ± {half:.2f}; planner faster on {wins}, slower on {losses} of {len(diff)} seeds")
+    print(
+        f"{worker:<9} random − planner {m:+.2f} s ± {half:.2f}; "
+        f"planner faster on {wins}, slower on {losses} of {len(diff)} seeds"
+    )
 
 
 if __name__ == "__main__":

@@ -301,7 +301,7 @@ fn generate(
         seed,
         out: &out,
     };
-    py.detach(|| tandem_lab::generate::generate(request))
+    py.detach(|| tandem_lab::generate::generate(request, &mut |_, _| {}))
         .map(|g| g.scene)
         .map_err(error)
 }
@@ -319,16 +319,15 @@ fn compare(
 ) -> PyResult<Comparison> {
     let scene: &Scene = &scene;
     py.detach(|| {
-        use tandem_lab::compare::{check_seeds, run_cells, Earlier, Quietly};
+        use tandem_lab::compare::{check_seeds, sweep, Quietly};
         check_seeds(seeds)?;
         let mode = safety
             .map(tandem_lab::safety_mode)
             .transpose()?
             .unwrap_or(scene.mode);
         let setup = scene.setup(mode)?;
-        let earlier = Earlier::run(&setup, warm_up)?;
         let shard = tandem_lab::shard::Shard::ALL;
-        let rows = run_cells(&setup, seeds, &earlier, shard, &Quietly)?;
+        let (_, rows) = sweep(&setup, seeds, warm_up, shard, &Quietly)?;
         let summary = tandem_lab::stats::summarise(&rows);
         let text = |e| LabError::file(&scene.path, e);
         Ok(Comparison {
@@ -339,7 +338,8 @@ fn compare(
     .map_err(error)
 }
 
-/// A compare sweep's result: `rows` (one dict per episode, the CSV's columns) and `summary`
+/// A compare sweep's result: `rows` (one dict per episode: the CSV's columns but the job index,
+/// which is the row's place) and `summary`
 /// (what `tandem compare --json` prints).
 #[pyclass(frozen, module = "tandem")]
 struct Comparison {

@@ -157,6 +157,7 @@ impl Session {
             (false, Some(a)) => Choice::Start(ActionId(a)),
             (false, None) => Choice::Wait,
         };
+        c.point = None;
         py.detach(|| {
             c.answers
                 .send(choice)

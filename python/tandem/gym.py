@@ -19,9 +19,11 @@ starts at each decision point (a plan with the robot idle), or that it waits.
   minus its completion time.
 - **Episodes** end when every action is done (``terminated``), or incomplete (``truncated``):
   at the time limit, when the simulated person is stuck, or on a stop. ``info["t"]`` and
-  ``info["completion_s"]`` (at the end) are the simulation's clock, for the reward. ``reset(seed=s)`` gives the same episode for the same answers;
-  ``info["planned"]`` is the planner's own choice (``planner=``, robust by default): answering
-  it every time gives the planner's episode, ``Scene.run(planner=...)``, exactly.
+  ``info["completion_s"]`` (at the end) are the simulation's clock, for the reward; the last
+  observation's time is when the loop ended, a physics step or so after the last action.
+- ``reset(seed=s)`` gives the same episode for the same answers; ``info["planned"]`` is the
+  planner's own choice (``planner=``, robust by default): answering it every time gives the
+  planner's episode, ``Scene.run(planner=...)``, exactly.
 
 The person is shown the planner's plan; where the agent's choice differs from it, the
 actions the plan had given the robot are shown to the person instead. Scenes with one robot.

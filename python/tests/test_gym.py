@@ -66,14 +66,29 @@ def test_the_same_seed_and_answers_give_the_same_episode(scene):
 
 def test_a_choice_the_robot_cannot_start_is_waiting_and_said_to_be(scene):
     env = AssemblyEnv(scene, worker="efficient")
-    _, info = env.reset(seed=0)
     hood = env.actions.index("hood")  # only the person closes the hood
+    wait = env.action_space.n - 1
+    _, info = env.reset(seed=0)
     assert info["action_mask"][hood] == 0
-    obs, _, _, _, info = env.step(hood)
-    assert info["invalid"]
-    # The robot waited: no action is the robot's.
-    n = len(env.actions)
-    assert obs[: 5 * n].reshape(n, 5)[:, 3].sum() == 0
+
+    def first_then_planner(first):
+        steps = []
+        obs, info = env.reset(seed=0)
+        action = first
+        while True:
+            obs, reward, terminated, truncated, info = env.step(action)
+            steps.append((obs.tolist(), reward, info.get("invalid")))
+            if terminated or truncated:
+                return steps, info["completion_s"]
+            action = info["planned"]
+
+    invalid, waited = first_then_planner(hood), first_then_planner(wait)
+    assert invalid[0][0][2] is True and waited[0][0][2] is False
+    # Otherwise the same episode: the invalid answer was a wait.
+    assert [s[:2] for s in invalid[0]] == [s[:2] for s in waited[0]]
+    assert invalid[1] == waited[1]
+    # And waiting at the start is not what the planner would have done.
+    assert first_then_planner(info["planned"])[1] != waited[1]
 
 
 def test_the_last_observation_is_what_the_belief_knew_at_the_end(scene):

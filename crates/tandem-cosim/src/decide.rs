@@ -295,6 +295,7 @@ impl<'a> Decider<'a> {
                 }
             }
         }
+        debug_assert_eq!(d.event.assignment.len(), d.view.assignment.len());
         for (entry, (_, who)) in d.event.assignment.iter_mut().zip(&d.view.assignment) {
             entry.2 = *who;
         }

@@ -50,8 +50,8 @@ pub enum Choice {
 pub trait Policy {
     fn choose(&mut self, point: &DecisionPoint) -> Choice;
 
-    /// The episode ended at `t` (every action done, the time limit, or a stop), the decision
-    /// side knowing `state` then.
+    /// The episode ended at `t` (every action done, the time limit, the simulated person
+    /// stuck, or a stop), the decision side knowing `state` then.
     fn ended(&mut self, _t: f64, _state: &BeliefState) {}
 }
 

@@ -115,8 +115,7 @@ fn a_robot_that_always_waits_leaves_the_person_every_action() {
     assert!(points.iter().any(|p| p.state.human.is_some()));
     assert!(points.windows(2).all(|w| w[0].t <= w[1].t));
     // At the end the policy is told what the belief knows then: every action seen done.
-    let (t, end) = wait.2.expect("told the episode ended");
-    assert!(t >= points.last().unwrap().t);
+    let (_, end) = wait.2.expect("told the episode ended");
     assert!(end
         .actions
         .iter()

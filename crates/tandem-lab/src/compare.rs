@@ -32,6 +32,22 @@ fn unknown(name: &str) -> LabError {
     }
 }
 
+/// A whole compare sweep of `setup` over `seeds` seeds (this shard's jobs), each preset
+/// worker's episodes after `warm_up` earlier cycles: the earlier cycles (to record episodes of
+/// the sweep again) and the rows, in job order.
+pub fn sweep(
+    setup: &Setup,
+    seeds: u64,
+    warm_up: u64,
+    shard: Shard,
+    watch: &dyn Watch,
+) -> Result<(Earlier, Vec<Row>), LabError> {
+    check_seeds(seeds)?;
+    let earlier = Earlier::run(setup, warm_up)?;
+    let rows = run_cells(setup, seeds, &earlier, shard, watch)?;
+    Ok((earlier, rows))
+}
+
 /// A sweep's seeds: at least two (a spread needs two episodes), all below the earlier
 /// cycles' seeds.
 pub fn check_seeds(seeds: u64) -> Result<(), LabError> {

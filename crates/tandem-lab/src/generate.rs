@@ -43,17 +43,17 @@ pub struct Request<'a> {
     pub out: &'a Path,
 }
 
-/// What was generated: the scene file, its actions, how many of them only the human can do
-/// (no robot plans them from its home pose), and each set of demonstrations recorded (a set
-/// in which the fit finds no grasp dwell is recorded again).
+/// What was generated: the scene file, its actions, and how many of them only the human can
+/// do (no robot plans them from its home pose).
 pub struct Generated {
     pub scene: PathBuf,
     pub actions: usize,
     pub human_only: usize,
-    pub demonstrations: Vec<(usize, PathBuf)>,
 }
 
-pub fn generate(r: Request) -> Result<Generated, LabError> {
+/// Writes the line `r` asks for; `recorded` hears of each set of demonstrations as it is
+/// written (how many, where; a set in which the fit finds no grasp dwell is recorded again).
+pub fn generate(r: Request, recorded: &mut dyn FnMut(usize, &Path)) -> Result<Generated, LabError> {
     if r.actions == 0 || r.actions > max_actions() {
         return Err(LabError::Option(format!(
             "--actions must be between 1 and {} (the desk's grid), got {}",
@@ -81,7 +81,6 @@ pub fn generate(r: Request) -> Result<Generated, LabError> {
     // The demonstrations; a set in which the fit finds no grasp dwell in some trial (a noisy
     // recording can hide one) is recorded again with the next seeds, a bounded number of times.
     let demonstrations_csv = r.out.join("demonstrations.csv");
-    let mut recorded = Vec::new();
     let mut loaded = Err(LabError::Scene("no demonstrations recorded".into()));
     for attempt in 0..DEMONSTRATION_ATTEMPTS {
         let recording = Recording {
@@ -91,7 +90,7 @@ pub fn generate(r: Request) -> Result<Generated, LabError> {
             noise_m: 0.001,
         };
         let n = demonstrations(&scene, "efficient", recording, &demonstrations_csv)?;
-        recorded.push((n, demonstrations_csv.clone()));
+        recorded(n, &demonstrations_csv);
         // The scene must load as a whole (task, physics, robot, human model).
         loaded = tandem_cosim::Setup::load(&scene).map_err(LabError::from);
         if loaded.is_ok() {
@@ -103,7 +102,6 @@ pub fn generate(r: Request) -> Result<Generated, LabError> {
         scene,
         actions: r.actions,
         human_only: unreachable.len(),
-        demonstrations: recorded,
     })
 }
 
