@@ -192,7 +192,7 @@ fn judge_robots(
 
 /// The loop; `meddle` is called before every step (the tests inject faults through it);
 /// `log` collects the percept log's steps.
-fn run_loop(
+pub(crate) fn run_loop(
     setup: &Setup,
     cfg: &EpisodeConfig,
     recorder: &mut dyn Recorder,
@@ -376,17 +376,10 @@ mod tests {
     use super::*;
     use crate::plan::PlanEvent;
     use crate::result::Dispatched;
+    use crate::testing::Plans;
 
     fn setup() -> Setup {
         crate::setup::scene("desktop_assembly.toml")
-    }
-
-    /// Every plan of an episode, as made.
-    struct Plans(Vec<PlanEvent>);
-    impl Recorder for Plans {
-        fn plan(&mut self, e: &PlanEvent) {
-            self.0.push(e.clone());
-        }
     }
 
     fn decisions(
@@ -394,11 +387,7 @@ mod tests {
         cfg: &EpisodeConfig,
         meddle: &mut dyn FnMut(&mut Truth, &mut Decider),
     ) -> (EpisodeResult, Vec<PlanEvent>) {
-        let mut plans = Plans(Vec::new());
-        let mut r = run_loop(setup, cfg, &mut plans, None, None, meddle).unwrap();
-        r.planner_time_s = 0.0;
-        r.plan_times_s.clear();
-        (r, plans.0)
+        crate::testing::episode_and_plans(setup, cfg, None, meddle)
     }
 
     /// Every action of the desktop task done exactly once, every object resting in its area.

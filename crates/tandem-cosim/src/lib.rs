@@ -54,6 +54,8 @@ mod robot_io;
 mod safety;
 mod seeds;
 mod setup;
+#[cfg(test)]
+mod testing;
 mod timing;
 mod truth;
 
