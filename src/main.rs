@@ -23,7 +23,6 @@ mod shard;
 mod tables;
 mod tune_cmd;
 mod tune_plot;
-mod tune_runs;
 
 /// The default scene, relative to the workspace root.
 const DEFAULT_SCENE: &str = "scenes/desktop_assembly.toml";
@@ -444,7 +443,7 @@ fn main() -> ExitCode {
         }) => shard_of(shard.as_deref()).and_then(|shard| {
             let scene = locate(scene);
             let episodes = match episodes {
-                Some(n) => Some(tune_cmd::EpisodeOptions {
+                Some(n) => Some(tandem_lab::tune::EpisodeRequest {
                     n,
                     worker: tandem_lab::worker(&scene, &worker)?,
                     worker_name: worker,

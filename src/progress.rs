@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use indicatif::{ProgressBar, ProgressStyle};
 
-use tandem_lab::compare::Watch;
+use tandem_lab::Watch;
 
 use crate::shard::Shard;
 

@@ -5,8 +5,8 @@ use std::path::Path;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
-use crate::tune_runs::{Episodes, Run};
 use crate::UsageError;
+use tandem_lab::tune::{Episodes, Run};
 
 /// A count over a speed's episodes.
 type Count = fn(&Episodes) -> usize;

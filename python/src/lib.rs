@@ -319,7 +319,8 @@ fn compare(
 ) -> PyResult<Comparison> {
     let scene: &Scene = &scene;
     py.detach(|| {
-        use tandem_lab::compare::{check_seeds, sweep, Quietly};
+        use tandem_lab::compare::{check_seeds, sweep};
+        use tandem_lab::Quietly;
         check_seeds(seeds)?;
         let mode = safety
             .map(tandem_lab::safety_mode)
@@ -336,6 +337,110 @@ fn compare(
         })
     })
     .map_err(error)
+}
+
+/// A tune sweep of the scene, as `tandem tune` runs it: the robot's actions alone at each of
+/// `speed_scales` and, with `episodes` = N, N seeded episodes of `worker` and `planner` at each
+/// scale (`safety` instead of the scene's mode, each scale's episodes after `warm_up` earlier
+/// cycles at that speed).
+#[pyfunction]
+#[pyo3(signature = (scene, speed_scales, episodes = None, worker = "efficient",
+                    planner = "robust", safety = None, warm_up = tandem_lab::WARM_UP_CYCLES))]
+#[allow(clippy::too_many_arguments)]
+fn tune(
+    py: Python<'_>,
+    scene: PyRef<'_, Scene>,
+    speed_scales: Vec<f64>,
+    episodes: Option<u64>,
+    worker: &str,
+    planner: &str,
+    safety: Option<&str>,
+    warm_up: u64,
+) -> PyResult<Tuning> {
+    let path = scene.path.clone();
+    py.detach(|| {
+        let episodes = match episodes {
+            Some(n) => Some(tandem_lab::tune::EpisodeRequest {
+                n,
+                worker: tandem_lab::worker(&path, worker)?,
+                worker_name: worker.to_string(),
+                planner: tandem_lab::planner(planner)?,
+                safety: safety.map(tandem_lab::safety_mode).transpose()?,
+                warm_up,
+            }),
+            None => None,
+        };
+        let request = tandem_lab::tune::Request {
+            scales: &speed_scales,
+            episodes,
+            shard: tandem_lab::shard::Shard::ALL,
+        };
+        let runs: Vec<tandem_lab::tune::Run> =
+            tandem_lab::tune::tune(&path, &request, &tandem_lab::Quietly)?
+                .into_iter()
+                .map(|(_, run)| run)
+                .collect();
+        Tuning::of(&runs).map_err(|e| LabError::file(&path, e))
+    })
+    .map_err(error)
+}
+
+/// A tune sweep's result: `to_dict()` is what `tandem tune --json` prints.
+#[pyclass(frozen, module = "tandem")]
+struct Tuning {
+    json: String,
+    /// One row per speed scale and robot action, as JSON.
+    rows: String,
+}
+
+impl Tuning {
+    fn of(runs: &[tandem_lab::tune::Run]) -> serde_json::Result<Tuning> {
+        use serde_json::{json, Value};
+        let mut rows = Vec::new();
+        for run in runs {
+            let episodes = match &run.episodes {
+                Some(e) => serde_json::to_value(e)?,
+                None => Value::Null,
+            };
+            for action in &run.actions {
+                let mut row = json!({ "speed_scale": run.speed_scale });
+                if let (Value::Object(row), Value::Object(a)) =
+                    (&mut row, serde_json::to_value(action)?)
+                {
+                    row.extend(a);
+                    if let Value::Object(e) = &episodes {
+                        row.extend(e.iter().map(|(k, v)| (format!("episodes_{k}"), v.clone())));
+                    }
+                }
+                rows.push(row);
+            }
+        }
+        Ok(Tuning {
+            json: serde_json::to_string(&tandem_lab::tune::Runs { runs })?,
+            rows: serde_json::to_string(&rows)?,
+        })
+    }
+}
+
+#[pymethods]
+impl Tuning {
+    /// The sweep as a dict: `{"runs": [...]}`, one run per speed scale.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        dict_of(py, &self.json)
+    }
+
+    /// One row per speed scale and robot action (pandas must be installed): the scale, the
+    /// action's figures and, when there were episodes, the scale's episode figures as
+    /// `episodes_*` columns.
+    fn to_dataframe<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let pandas = py.import("pandas").map_err(|_| {
+            pyo3::exceptions::PyImportError::new_err(
+                "Tuning.to_dataframe needs pandas: pip install pandas",
+            )
+        })?;
+        let rows = py.import("json")?.call_method1("loads", (&self.rows,))?;
+        pandas.call_method1("DataFrame", (rows,))
+    }
 }
 
 /// A compare sweep's result: `rows` (one dict per episode: the CSV's columns but the job index,
@@ -388,6 +493,8 @@ fn _tandem(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(generate, m)?)?;
+    m.add_function(wrap_pyfunction!(tune, m)?)?;
+    m.add_class::<Tuning>()?;
     m.add_class::<Comparison>()?;
     m.add("TandemError", m.py().get_type::<TandemError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -8,6 +8,7 @@ robust task planner of Leu et al. (ISFA 2022).
     episode.to_dict()             # what `tandem run --json` prints
     tandem.fit(t, x, y)           # the strokes of one recorded movement (numpy arrays or lists)
     tandem.compare(scene, seeds=100).summary   # what `tandem compare --json` prints
+    tandem.tune(scene, [1, 2], episodes=20, worker="lazy").to_dict()  # `tandem tune --json`
 
 Errors in what is asked (a scene, a name, a seed, a file) raise `tandem.TandemError` with the
 command line's one-line message.
@@ -20,10 +21,12 @@ from ._tandem import (
     Scene,
     Session,
     TandemError,
+    Tuning,
     __version__,
     compare,
     fit,
     generate,
+    tune,
 )
 
 __all__ = [
@@ -33,8 +36,10 @@ __all__ = [
     "Session",
     "TandemError",
     "TIME_LIMIT_S",
+    "Tuning",
     "__version__",
     "compare",
     "fit",
     "generate",
+    "tune",
 ]

@@ -85,3 +85,18 @@ class Comparison:
 
 def generate(actions: int, out: _Path, robots: int = 1, seed: int = 0) -> Path:
     """A random assembly line on the desk as a scene folder; the scene file's path."""
+
+def tune(
+    scene: Scene,
+    speed_scales: Sequence[float],
+    episodes: Optional[int] = None,
+    worker: str = "efficient",
+    planner: str = "robust",
+    safety: Optional[str] = None,
+    warm_up: int = 10,
+) -> "Tuning":
+    """The robot's actions (and, with `episodes`, seeded episodes) at each speed scale."""
+
+class Tuning:
+    def to_dict(self) -> dict[str, Any]: ...
+    def to_dataframe(self) -> Any: ...

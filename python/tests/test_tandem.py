@@ -164,6 +164,31 @@ def test_compare_is_the_command_lines_compare(scene, tmp_path):
     assert isinstance(frame, pandas.DataFrame) and len(frame) == len(rows)
 
 
+def test_tune_is_the_command_lines_tune(scene):
+    printed = cli(
+        "tune", str(SCENE), "--speed-scale", "1,2", "--episodes", "2", "--worker", "lazy",
+        "--warm-up", "1", "--json",
+    )
+    assert printed.returncode == 0, printed.stderr
+    tuning = tandem.tune(scene, [1, 2], episodes=2, worker="lazy", warm_up=1)
+    assert tuning.to_dict() == json.loads(printed.stdout)
+    runs = tuning.to_dict()["runs"]
+    assert [r["speed_scale"] for r in runs] == [1.0, 2.0]
+    assert all(r["episodes"]["n"] == 2 for r in runs)
+    with pytest.raises(tandem.TandemError, match="--speed-scale values must be > 0, got 0"):
+        tandem.tune(scene, [1, 0])
+    with pytest.raises(tandem.TandemError, match="at least 2"):
+        tandem.tune(scene, [1], episodes=1)
+    with pytest.raises(tandem.TandemError, match="unknown worker `nobody`"):
+        tandem.tune(scene, [1], episodes=2, worker="nobody")
+    pandas = pytest.importorskip("pandas")
+    frame = tuning.to_dataframe()
+    actions = len(runs[0]["actions"])
+    assert isinstance(frame, pandas.DataFrame) and len(frame) == 2 * actions
+    assert list(frame["speed_scale"]) == [1.0] * actions + [2.0] * actions
+    assert list(frame["episodes_mean_s"][:1]) == [runs[0]["episodes"]["mean_s"]]
+
+
 def test_generate_writes_the_command_lines_scene(tmp_path):
     scene = tandem.generate(actions=4, robots=1, seed=2, out=tmp_path / "py")
     printed = cli("scene", "generate", "--actions", "4", "--robots", "1", "--seed", "2",

@@ -12,18 +12,7 @@ use tandem_human::worker::WorkerProfile;
 use crate::shard::Shard;
 use crate::sweep::{jobs, Job, Row, WORKERS};
 use crate::LabError;
-
-/// Watches a sweep's progress: the command line draws a bar; the library prints nothing.
-pub trait Watch: Sync {
-    fn start(&self, _total: usize) {}
-    fn done_one(&self) {}
-    fn finish(&self) {}
-}
-
-/// Watching nothing.
-pub struct Quietly;
-
-impl Watch for Quietly {}
+use crate::Watch;
 
 fn unknown(name: &str) -> LabError {
     LabError::UnknownWorker {

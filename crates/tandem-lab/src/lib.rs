@@ -9,6 +9,9 @@
 //! - [`compare`]: a compare sweep (every preset worker × planner over the same seeds), its
 //!   jobs and rows ([`sweep`]), which share of them a process runs ([`shard`]), and their
 //!   statistics ([`stats`]: what `tandem compare --json` prints);
+//! - [`tune`]: the robot's actions at several speed scales, alone and with a person (a
+//!   sweep over the scales with shards, as `tandem tune` runs it); [`watch`]: how a sweep
+//!   reports its progress;
 //! - [`generate`]: a random assembly line on the desk, as a scene folder, and [`demonstrate`]:
 //!   demonstrations of a simulated worker for a scene's human model;
 //! - [`identity`]: the digest that names a scene and the data it reads.
@@ -27,9 +30,12 @@ pub mod shard;
 pub mod stats;
 pub mod sweep;
 pub mod trace;
+pub mod tune;
+pub mod watch;
 
 pub use episode::{
     check_seed, earlier_cycles, episode, planner, safety_mode, setup, worker, Files, WARM_UP_CYCLES,
 };
 pub use error::LabError;
 pub use report::{decisions, DecisionOut, EpisodeReport};
+pub use watch::{Quietly, Watch};
