@@ -3,7 +3,6 @@
 use std::process::{Command, Output};
 
 /// `tandem ARGS...`, run from the repository's root.
-#[allow(dead_code)] // `tandem plan` tests feed standard input with their own
 pub fn tandem(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_tandem"))
         .args(args)
@@ -13,7 +12,6 @@ pub fn tandem(args: &[&str]) -> Output {
 }
 
 /// The JSON a command printed, after checking that it succeeded (its stderr otherwise).
-#[allow(dead_code)] // not every test file reads JSON
 pub fn json_of(out: &Output) -> serde_json::Value {
     assert!(
         out.status.success(),

@@ -1,10 +1,8 @@
 //! `tandem fit` on trajectory files.
 
-mod common;
-
 use std::path::PathBuf;
 
-use common::{json_of, tandem};
+use crate::common::{json_of, tandem};
 use tandem_human::lognormal::Lognormal;
 use tandem_human::trajectory::read_csv;
 

@@ -1,12 +1,10 @@
 //! `tandem plan` and the default command, run as a user runs them.
 
-mod common;
-
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 
-use common::json_of;
+use crate::common::json_of;
 
 fn tandem(args: &[&str], stdin: &str) -> Output {
     let mut child = Command::new(env!("CARGO_BIN_EXE_tandem"))

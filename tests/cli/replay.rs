@@ -1,9 +1,7 @@
 //! `tandem run --percepts` and `tandem replay`: the decision side made again from a percept
 //! log, with no simulator behind it; bad logs rejected on one line, naming the line.
 
-mod common;
-
-use common::{json_of, tandem};
+use crate::common::{json_of, tandem};
 
 fn temp(name: &str) -> std::path::PathBuf {
     std::env::temp_dir().join(format!("tandem_replay_{}_{name}", std::process::id()))
@@ -40,6 +38,9 @@ fn run_and_replay_under(
         "--json",
         "--percepts",
         log_s,
+        // Two earlier cycles: a calibration to carry in the log, at a fifth of the default's cost.
+        "--warm-up",
+        "2",
     ]));
     let replay = json_of(&tandem(&["replay", log_s, "--json"]));
     std::fs::remove_file(&log).ok();

@@ -1,8 +1,6 @@
 //! `tandem robot` on the shipped arms and on the broken files.
 
-mod common;
-
-use common::{json_of, tandem};
+use crate::common::{json_of, tandem};
 
 #[test]
 fn describes_the_ur5_as_json() {

@@ -1,8 +1,6 @@
 //! `tandem run` and `tandem compare` on the default scene.
 
-mod common;
-
-use common::{json_of, tandem};
+use crate::common::{json_of, tandem};
 
 #[test]
 fn run_prints_the_documented_json_and_is_reproducible() {
@@ -89,10 +87,13 @@ fn bad_run_options_are_refused() {
 #[test]
 fn compare_gives_every_cell_with_an_interval() {
     let csv = std::env::temp_dir().join(format!("tandem-compare-{}.csv", std::process::id()));
+    // One earlier cycle per worker: the report's shape is under test, not the calibration.
     let out = tandem(&[
         "compare",
         "--seeds",
         "2",
+        "--warm-up",
+        "1",
         "--json",
         "--csv",
         csv.to_str().unwrap(),
@@ -149,7 +150,7 @@ fn compare_gives_every_cell_with_an_interval() {
     assert_eq!(v["calibration"].as_array().unwrap().len(), 5);
     // Same arguments, same bytes (wall-clock figures only with --timing).
     assert!(v.get("wall_s").is_none());
-    let again = tandem(&["compare", "--seeds", "2", "--json"]);
+    let again = tandem(&["compare", "--seeds", "2", "--warm-up", "1", "--json"]);
     assert_eq!(out.stdout, again.stdout);
     std::fs::remove_file(&csv).ok();
 }

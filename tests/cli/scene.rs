@@ -1,8 +1,6 @@
 //! `tandem scene generate`: a random line that `tandem run` completes.
 
-mod common;
-
-use common::{json_of, tandem};
+use crate::common::{json_of, tandem};
 
 fn generate(out: &std::path::Path, seed: &str) -> String {
     generate_line(out, "7", seed, "1")
@@ -70,7 +68,18 @@ fn a_two_arm_line_runs_with_both_arms_and_they_keep_apart() {
     // Over four seeds: on some the paths keep one arm out of every action the plan gives it,
     // on others the plan keeps robot0, slow beside the person, at home.
     for seed in ["2", "3", "4", "5"] {
-        let r = tandem(&["run", &scene, "--worker", "lazy", "--seed", seed, "--json"]);
+        // One earlier cycle: the arms' paths are under test, not the calibration.
+        let r = tandem(&[
+            "run",
+            &scene,
+            "--worker",
+            "lazy",
+            "--seed",
+            seed,
+            "--json",
+            "--warm-up",
+            "1",
+        ]);
         let v = json_of(&r);
         assert_eq!(v["completed"], true, "{v}");
         let apart = v["safety"]["min_arm_separation_m"].as_f64().unwrap();

@@ -47,21 +47,43 @@ fn s(p: &std::path::Path) -> &str {
 
 #[test]
 fn compare_shards_merge_to_the_unsharded_bytes() {
+    // One earlier cycle per worker: the shards' rows, not the calibration, are under test.
     let whole_csv = temp("whole.csv");
     let json = ok(tandem(
-        &["compare", "--seeds", "2", "--json", "--csv", s(&whole_csv)],
+        &[
+            "compare",
+            "--warm-up",
+            "1",
+            "--seeds",
+            "2",
+            "--json",
+            "--csv",
+            s(&whole_csv),
+        ],
         &[],
     ));
-    let table = ok(tandem(&["compare", "--seeds", "2"], &[]));
+    let table = ok(tandem(&["compare", "--warm-up", "1", "--seeds", "2"], &[]));
     let (a, b) = (temp("c0.csv"), temp("c1.csv"));
     ok(tandem(
-        &["compare", "--seeds", "2", "--shard", "0/2", "--csv", s(&a)],
+        &[
+            "compare",
+            "--warm-up",
+            "1",
+            "--seeds",
+            "2",
+            "--shard",
+            "0/2",
+            "--csv",
+            s(&a),
+        ],
         &[],
     ));
     // The second shard takes its index from the batch scheduler's variable.
     ok(tandem(
         &[
             "compare",
+            "--warm-up",
+            "1",
             "--seeds",
             "2",
             "--shard",
@@ -93,6 +115,8 @@ fn compare_shards_merge_to_the_unsharded_bytes() {
     ok(tandem(
         &[
             "compare",
+            "--warm-up",
+            "1",
             "--seeds",
             "3",
             "--shard",
@@ -114,7 +138,17 @@ fn compare_shards_merge_to_the_unsharded_bytes() {
     refused(tandem(&["merge", s(&a), s(&cut)], &[]), "truncated");
     refused(
         tandem(
-            &["compare", "--seeds", "2", "--shard", "2/2", "--csv", s(&a)],
+            &[
+                "compare",
+                "--warm-up",
+                "1",
+                "--seeds",
+                "2",
+                "--shard",
+                "2/2",
+                "--csv",
+                s(&a),
+            ],
             &[],
         ),
         "I must be below N",
@@ -123,6 +157,8 @@ fn compare_shards_merge_to_the_unsharded_bytes() {
         tandem(
             &[
                 "compare",
+                "--warm-up",
+                "1",
                 "--seeds",
                 "2",
                 "--shard",
@@ -135,7 +171,18 @@ fn compare_shards_merge_to_the_unsharded_bytes() {
         "auto needs one of SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX",
     );
     refused(
-        tandem(&["compare", "--seeds", "2", "--shard", "0/2"], &[]),
+        tandem(
+            &[
+                "compare",
+                "--warm-up",
+                "1",
+                "--seeds",
+                "2",
+                "--shard",
+                "0/2",
+            ],
+            &[],
+        ),
         "--shard needs --csv",
     );
 }

@@ -1,8 +1,6 @@
 //! `tandem tune` on the default scene.
 
-mod common;
-
-use common::tandem;
+use crate::common::tandem;
 use std::process::Output;
 
 /// The JSON a successful run printed.

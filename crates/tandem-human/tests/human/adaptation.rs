@@ -1,8 +1,6 @@
 //! Online adaptation against simulated workers (eq. 4, eq. 5).
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use tandem_human::adapt::{scene_objective, AdaptConfig};
 use tandem_human::model::{Beta, DEFAULT_TOLERANCE_M};
 use tandem_human::worker::{Motion, WorkerProfile};
@@ -27,7 +25,7 @@ fn a_slow_worker_is_caught_within_part_of_the_first_stroke() {
     // Before the velocity peak a slow stroke and a late one look alike; by half-way the
     // prediction is within 10% (measured: 3–9% for tempos 2–3, 8–13% at 40% of the way).
     for (tempo, seed) in [(2.5, 3), (2.5, 4), (2.0, 5), (3.0, 6), (2.5, 7), (3.0, 8)] {
-        let p = common::worker(fixed_tempo(tempo), seed)
+        let p = crate::common::worker(fixed_tempo(tempo), seed)
             .unwrap()
             .perform(&g, 0.0);
         let truth = p.arrive_s - p.path.start_s();
@@ -52,7 +50,7 @@ fn a_slow_worker_is_caught_within_part_of_the_first_stroke() {
 fn an_efficient_worker_leaves_beta_near_nominal() {
     let g = geometry();
     for seed in 20..25 {
-        let p = common::worker(WorkerProfile::efficient(), seed)
+        let p = crate::common::worker(WorkerProfile::efficient(), seed)
             .unwrap()
             .perform(&g, 0.0);
         let mut adapter = adapter();
@@ -74,7 +72,7 @@ fn an_efficient_worker_leaves_beta_near_nominal() {
 #[test]
 fn the_scene_step_lowers_k() {
     let g = geometry();
-    let p = common::worker(fixed_tempo(2.5), 3)
+    let p = crate::common::worker(fixed_tempo(2.5), 3)
         .unwrap()
         .perform(&g, 0.0);
     let mut adapter = adapter();
@@ -128,7 +126,7 @@ fn the_scene_step_lowers_k() {
 fn beta_learned_on_one_action_rescales_the_others() {
     // A lazy worker's first reach teaches β; its next action is predicted from it.
     let g = geometry();
-    let mut worker = common::worker(fixed_tempo(2.5), 8).unwrap();
+    let mut worker = crate::common::worker(fixed_tempo(2.5), 8).unwrap();
     let first = worker.perform(&g, 0.0);
     let mut adapter = adapter();
     adapt_reach(&mut adapter, &first, &g, 10.0, 108);

@@ -1,9 +1,7 @@
 //! Action recognition on seeded random table layouts: accuracy, and how long after the hand
 //! starts moving the right action is named.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use tandem_human::observe::Observer;
@@ -45,7 +43,9 @@ fn run(seed: u64, profile: WorkerProfile) -> Trial {
         object: objects[target],
         area: [0.0, 0.6],
     };
-    let p = common::worker(profile, seed).unwrap().perform(&g, 0.0);
+    let p = crate::common::worker(profile, seed)
+        .unwrap()
+        .perform(&g, 0.0);
     let mut observer = Observer::new(0.001, 9, seed + 7);
     let mut recognizer = Recognizer::new(
         objects.iter().copied().enumerate().collect(),

@@ -1,9 +1,7 @@
 //! The sampling estimate of the human's durations: wide when the worker deviates, narrow
 //! when the model fits, and reproducible.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use tandem_human::adapt::Adapter;
 use tandem_human::model::{ActionModel, Phase, Stroke};
 use tandem_human::uncertainty::{CurrentAction, DurationEstimate, Estimator, EstimatorConfig};
@@ -25,7 +23,9 @@ fn future() -> Vec<ActionModel> {
 /// The adapter after observing a worker's reach up to `fraction` of it, and that clock.
 fn observed(profile: WorkerProfile, seed: u64, fraction: f64) -> (Adapter, f64) {
     let g = geometry();
-    let p = common::worker(profile, seed).unwrap().perform(&g, 0.0);
+    let p = crate::common::worker(profile, seed)
+        .unwrap()
+        .perform(&g, 0.0);
     let until = fraction * (p.arrive_s - p.path.start_s());
     let mut adapter = adapter();
     adapt_reach(&mut adapter, &p, &g, until, seed + 1000);

@@ -1,14 +1,12 @@
 //! Simulated workers: tempo, idling, determinism, the paths they play, custom profiles.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use tandem_human::model::{Beta, DEFAULT_TOLERANCE_M};
 use tandem_human::worker::{workers_from_toml, ActionGeometry, Performance, WorkerProfile};
 
 /// Five actions in a row, each starting where the last ended.
 fn shift(profile: WorkerProfile, seed: u64) -> Vec<Performance> {
-    let mut worker = common::worker(profile, seed).unwrap();
+    let mut worker = crate::common::worker(profile, seed).unwrap();
     let mut hand = [0.0, -0.1];
     let mut t = 0.0;
     (0..5)
@@ -174,7 +172,7 @@ fn custom_workers_come_from_the_scene_file() {
         "{e}"
     );
     assert!(workers_from_toml("[workers.w]\ntempo = [0.0, 1.0]\n").is_err());
-    assert!(common::worker(
+    assert!(crate::common::worker(
         WorkerProfile {
             noise_m: f64::NAN,
             ..WorkerProfile::efficient()

@@ -1,6 +1,6 @@
 //! Hand-computed allocations.
 
-#[path = "../benches/instances.rs"]
+#[path = "../../benches/instances.rs"]
 mod instances;
 
 use tandem_plan::{
