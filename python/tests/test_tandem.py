@@ -201,3 +201,29 @@ def test_generate_writes_the_command_lines_scene(tmp_path):
     assert len(loaded.actions) == 4
     with pytest.raises(tandem.TandemError, match="--actions must be between 1 and"):
         tandem.generate(actions=0, out=tmp_path / "none")
+
+
+def test_a_session_dropped_before_its_end_ends_its_episodes_thread(scene):
+    import gc
+    import time
+
+    tasks = pathlib.Path("/proc/self/task")
+    if not tasks.exists():
+        pytest.skip("counts threads through /proc")
+    before = len(list(tasks.iterdir()))
+    sessions = [scene.session(worker="lazy", seed=s, warm_up=1) for s in range(4)]
+    assert all(s.point is not None for s in sessions)
+    assert len(list(tasks.iterdir())) >= before + 4, "each episode runs in a thread of its own"
+    del sessions
+    gc.collect()
+    deadline = time.monotonic() + 30
+    while len(list(tasks.iterdir())) > before and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert len(list(tasks.iterdir())) == before, "a dropped session's thread is still running"
+    # A session that was answered to the end needs nothing more, and says so.
+    session = scene.session(worker="lazy", seed=0, warm_up=1)
+    while session.point is not None:
+        session.choose(session.point["planned"])
+    assert session.episode is not None and session.episode.completed
+    with pytest.raises(tandem.TandemError, match="the episode is over"):
+        session.choose(None)
