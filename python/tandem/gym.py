@@ -1,5 +1,5 @@
-"""A Gymnasium environment: the agent sits in the planner's seat and chooses what the robot
-starts at each decision point (a plan with the robot idle), or that it waits.
+"""A Gymnasium environment: the agent sits in the planner's seat and chooses what a robot
+starts at each decision point (a plan with that robot idle), or that it waits.
 
     from tandem.gym import AssemblyEnv
     env = AssemblyEnv("scenes/desktop_assembly.toml", worker="lazy")
@@ -7,14 +7,16 @@ starts at each decision point (a plan with the robot idle), or that it waits.
     obs, reward, terminated, truncated, info = env.step(info["planned"])
 
 - **Actions**: ``Discrete(n + 1)`` for a task of ``n`` actions: ``i < n`` starts action ``i``
-  (``env.actions[i]`` names it), ``n`` waits. An action the robot cannot start now (not in
-  ``info["action_mask"]``) is taken as waiting, and ``info["invalid"]`` says so.
-- **Observations**: what the robot's decision side knows, never the simulation's truth: per
+  (``env.actions[i]`` names it) on the robot whose point it is (``info["robot"]``), ``n``
+  waits. An action that robot cannot start now (not in ``info["action_mask"]``) is taken as
+  waiting, and ``info["invalid"]`` says so.
+- **Observations**: what the robots' decision side knows, never the simulation's truth: per
   action, one-hot, whether it is pending and not yet enabled, enabled, being done by the
   person, by a robot, or done; which action the person is believed to be doing, and how many
-  seconds the belief predicts remain of it; the time. (The robot is idle at every decision
-  point, so its own job is not in it.) The last observation of an episode is what the
-  decision side knew when the episode ended.
+  seconds the belief predicts remain of it; for each of the scene's ``r`` robots, one-hot,
+  whether the point is its own, and how many seconds it expects its action under way to take
+  still (0 when idle); the time. That is ``6 n + 2 r + 2`` numbers. The last observation of an
+  episode is what the decision side knew when the episode ended (no robot's point).
 - **Reward**: minus the simulated seconds since the last decision, so an episode's return is
   minus its completion time.
 - **Episodes** end when every action is done (``terminated``), or incomplete (``truncated``):
@@ -26,7 +28,9 @@ starts at each decision point (a plan with the robot idle), or that it waits.
   planner's episode, ``Scene.run(planner=...)``, exactly.
 
 The person is shown the planner's plan; where the agent's choice differs from it, the
-actions the plan had given the robot are shown to the person instead. Scenes with one robot.
+actions the plan had given the robot are shown to the person instead. With several robots,
+each idle robot's point comes in turn, and the points of one plan share its state (taken
+before any of them is answered).
 """
 
 from __future__ import annotations
@@ -62,19 +66,15 @@ class AssemblyEnv(gymnasium.Env):
         warm_up: int = 10,
     ):
         self.scene = scene if isinstance(scene, Scene) else Scene.load(scene)
-        if self.scene.robots != 1:
-            raise ValueError(
-                f"{self.scene.path}: AssemblyEnv takes scenes with one robot "
-                f"(this one has {self.scene.robots})"
-            )
         self.worker, self.planner, self.safety, self.warm_up = worker, planner, safety, warm_up
         self.actions = self.scene.actions
-        n = len(self.actions)
+        n, r = len(self.actions), self.scene.robots
         self.action_space = spaces.Discrete(n + 1)
-        size = len(_STATES) * n + n + 2
+        size = len(_STATES) * n + n + 1 + 2 * r + 1
         # Flags are 0 or 1; times are seconds within the episode's time limit.
         high = np.full(size, TIME_LIMIT_S, dtype=np.float32)
         high[: len(_STATES) * n + n] = 1.0
+        high[self._robot_flags] = 1.0
         self.observation_space = spaces.Box(
             low=np.zeros(size, dtype=np.float32), high=high, dtype=np.float32
         )
@@ -118,6 +118,12 @@ class AssemblyEnv(gymnasium.Env):
 
     # -- what the agent is shown --------------------------------------------------------------
 
+    @property
+    def _robot_flags(self) -> slice:
+        """Where the one-hot of the robot whose point it is lies in an observation."""
+        start = (len(_STATES) + 1) * len(self.actions) + 1
+        return slice(start, start + self.scene.robots)
+
     def _now(self) -> float:
         point = self._session.point
         if point is not None:
@@ -127,12 +133,12 @@ class AssemblyEnv(gymnasium.Env):
     def _observe(self) -> np.ndarray:
         point = self._session.point
         if point is not None:
-            return self._observation(point["state"], point["t"])
+            return self._observation(point["state"], point["t"], point["robot"])
         end = self._session.end
-        return self._observation(end["state"], end["t"])
+        return self._observation(end["state"], end["t"], None)
 
-    def _observation(self, state: dict, t: float) -> np.ndarray:
-        n = len(self.actions)
+    def _observation(self, state: dict, t: float, robot: Optional[int]) -> np.ndarray:
+        n, r = len(self.actions), self.scene.robots
         obs = np.zeros(self.observation_space.shape, dtype=np.float32)
         for i, (s, enabled) in enumerate(zip(state["actions"], state["enabled"])):
             if s == "pending":
@@ -145,7 +151,13 @@ class AssemblyEnv(gymnasium.Env):
         if state["human"] is not None:
             action, remaining = state["human"]
             obs[len(_STATES) * n + action] = 1.0
-            obs[-2] = min(remaining, TIME_LIMIT_S)
+            obs[(len(_STATES) + 1) * n] = min(remaining, TIME_LIMIT_S)
+        flags = self._robot_flags
+        if robot is not None:
+            obs[flags.start + robot] = 1.0
+        for k, job in enumerate(state["robots"]):
+            if job is not None:
+                obs[flags.stop + k] = min(job[1], TIME_LIMIT_S)
         obs[-1] = min(t, TIME_LIMIT_S)
         return obs
 
@@ -154,12 +166,13 @@ class AssemblyEnv(gymnasium.Env):
         mask = np.zeros(n + 1, dtype=np.int8)
         mask[n] = 1
         point = self._session.point
-        planned = n
+        planned, robot = n, None
         if point is not None:
             mask[point["options"]] = 1
+            robot = point["robot"]
             if point["planned"] is not None:
                 planned = point["planned"]
-        info = {"action_mask": mask, "planned": planned, "t": self._now()}
+        info = {"action_mask": mask, "planned": planned, "robot": robot, "t": self._now()}
         episode = self._session.episode
         if episode is not None:
             info["completion_s"] = episode.completion_s

@@ -50,6 +50,41 @@ def test_answering_the_planners_choice_is_the_planners_episode(scene, worker, se
     assert total == pytest.approx(-ran.completion_s, abs=1e-9)
 
 
+@pytest.fixture(scope="module")
+def two_arms(tmp_path_factory) -> tandem.Scene:
+    out = tmp_path_factory.mktemp("two_arms") / "line"
+    return tandem.Scene.load(tandem.generate(actions=7, robots=2, seed=4, out=out))
+
+
+def test_with_two_arms_each_idle_robot_is_asked_and_the_planner_is_reproduced(two_arms):
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(AssemblyEnv(two_arms, worker="lazy", warm_up=1), skip_render_check=True)
+    env = AssemblyEnv(two_arms, worker="slacking", warm_up=1)
+    n, r = len(env.actions), two_arms.robots
+    assert r == 2 and env.observation_space.shape == (6 * n + 2 * r + 2,)
+    flags = slice(6 * n + 1, 6 * n + 1 + r)  # whose point it is, one-hot
+    remaining = slice(flags.stop, flags.stop + r)  # each robot's job still to go, s
+    asked, other_busy = set(), False
+    obs, info = env.reset(seed=1)
+    total = 0.0
+    while True:
+        asked.add(info["robot"])
+        assert obs[flags].tolist() == [float(k == info["robot"]) for k in range(r)]
+        # The robot asked is idle; the other may be at work, and then its remaining time shows.
+        assert obs[remaining][info["robot"]] == 0.0
+        other_busy |= bool(obs[remaining][1 - info["robot"]] > 0.0)
+        obs, reward, terminated, truncated, info = env.step(info["planned"])
+        total += reward
+        if terminated or truncated:
+            break
+    ran = two_arms.run(worker="slacking", seed=1, warm_up=1)
+    assert terminated and asked == {0, 1} and other_busy
+    assert info["completion_s"] == ran.completion_s
+    assert total == pytest.approx(-ran.completion_s, abs=1e-9)
+    assert info["robot"] is None and obs[flags].sum() == 0
+
+
 def test_the_same_seed_and_answers_give_the_same_episode(scene):
     env = AssemblyEnv(scene, worker="natural")
     wait = lambda env, info: env.action_space.n - 1  # noqa: E731
