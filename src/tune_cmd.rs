@@ -31,20 +31,22 @@ pub fn run(path: &Path, o: Options) -> Result<(), UsageError> {
         episodes: o.episodes,
         shard: o.shard,
     };
-    request.check()?;
+    // In the order the command line has always refused them.
+    request.check_scales()?;
     shard::needs_csv(o.shard, o.csv)?;
     if o.svg.is_some() && request.episodes.is_none() {
         return Err(UsageError(
             "--svg plots the episodes: give --episodes N".into(),
         ));
     }
+    request.check()?;
     let identity = request.identity(path)?;
     let unit = if request.episodes.is_some() {
         "episodes"
     } else {
         "speed scales"
     };
-    let runs = tune(path, &request, &Progress::new(unit, o.shard))?;
+    let runs = tune(path, &request, None, &Progress::new(unit, o.shard))?;
     if let Some(csv_path) = o.csv {
         let rows = runs
             .iter()

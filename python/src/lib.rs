@@ -357,6 +357,7 @@ fn tune(
     safety: Option<&str>,
     warm_up: u64,
 ) -> PyResult<Tuning> {
+    let scene: &Scene = &scene;
     let path = scene.path.clone();
     py.detach(|| {
         let episodes = match episodes {
@@ -375,12 +376,17 @@ fn tune(
             episodes,
             shard: tandem_lab::shard::Shard::ALL,
         };
+        // The loaded scene's setup under the episodes' mode (what its runs use too).
+        let setup = match &request.episodes {
+            Some(e) => Some(scene.setup(e.safety.unwrap_or(scene.mode))?),
+            None => None,
+        };
         let runs: Vec<tandem_lab::tune::Run> =
-            tandem_lab::tune::tune(&path, &request, &tandem_lab::Quietly)?
+            tandem_lab::tune::tune(&path, &request, setup.as_deref(), &tandem_lab::Quietly)?
                 .into_iter()
                 .map(|(_, run)| run)
                 .collect();
-        Tuning::of(&runs).map_err(|e| LabError::file(&path, e))
+        Tuning::of(&runs).map_err(|e| LabError::Option(format!("writing the results: {e}")))
     })
     .map_err(error)
 }
@@ -395,24 +401,34 @@ struct Tuning {
 
 impl Tuning {
     fn of(runs: &[tandem_lab::tune::Run]) -> serde_json::Result<Tuning> {
-        use serde_json::{json, Value};
+        use serde_json::{json, Map, Value};
         let mut rows = Vec::new();
         for run in runs {
             let episodes = match &run.episodes {
                 Some(e) => serde_json::to_value(e)?,
                 None => Value::Null,
             };
-            for action in &run.actions {
-                let mut row = json!({ "speed_scale": run.speed_scale });
-                if let (Value::Object(row), Value::Object(a)) =
-                    (&mut row, serde_json::to_value(action)?)
-                {
+            let actions = run
+                .actions
+                .iter()
+                .map(serde_json::to_value)
+                .collect::<Result<Vec<Value>, _>>()?;
+            // A scale whose robot has no actions is still a row: its episodes.
+            let actions = if actions.is_empty() {
+                vec![Value::Object(Map::new())]
+            } else {
+                actions
+            };
+            for action in actions {
+                let mut row = Map::new();
+                row.insert("speed_scale".into(), json!(run.speed_scale));
+                if let Value::Object(a) = action {
                     row.extend(a);
-                    if let Value::Object(e) = &episodes {
-                        row.extend(e.iter().map(|(k, v)| (format!("episodes_{k}"), v.clone())));
-                    }
                 }
-                rows.push(row);
+                if let Value::Object(e) = &episodes {
+                    row.extend(e.iter().map(|(k, v)| (format!("episodes_{k}"), v.clone())));
+                }
+                rows.push(Value::Object(row));
             }
         }
         Ok(Tuning {

@@ -63,7 +63,8 @@ def test_with_two_arms_each_idle_robot_is_asked_and_the_planner_is_reproduced(tw
     env = AssemblyEnv(two_arms, worker="slacking", warm_up=1)
     n, r = len(env.actions), two_arms.robots
     assert r == 2 and env.observation_space.shape == (6 * n + 2 * r + 2,)
-    flags = slice(6 * n + 1, 6 * n + 1 + r)  # whose point it is, one-hot
+    flags = env._robot_flags  # whose point it is, one-hot
+    assert flags == slice(6 * n + 1, 6 * n + 1 + r)
     remaining = slice(flags.stop, flags.stop + r)  # each robot's job still to go, s
     asked, other_busy = set(), False
     obs, info = env.reset(seed=1)
@@ -151,3 +152,10 @@ def test_the_observation_is_the_beliefs(scene):
     enabled = [env.actions[i] for i in range(n) if states[i, 1] == 1]
     assert set(enabled) >= {"fan", "memory", "tape", "label"}
     assert "hood" not in enabled
+    # The one robot's point, the robot idle; then, once the person is seen at an action, its
+    # one-hot and the belief's remaining seconds of it.
+    assert obs.shape == (6 * n + 4,)
+    assert (obs[6 * n + 1], obs[6 * n + 2]) == (1.0, 0.0)
+    while info["robot"] is not None and obs[5 * n : 6 * n].sum() == 0:
+        obs, _, terminated, truncated, info = env.step(info["planned"])
+    assert obs[5 * n : 6 * n].sum() == 1 and obs[6 * n] > 0

@@ -210,6 +210,7 @@ def test_a_session_dropped_before_its_end_ends_its_episodes_thread(scene):
     tasks = pathlib.Path("/proc/self/task")
     if not tasks.exists():
         pytest.skip("counts threads through /proc")
+    gc.collect()  # other tests' sessions end first: only these four are counted
     before = len(list(tasks.iterdir()))
     sessions = [scene.session(worker="lazy", seed=s, warm_up=1) for s in range(4)]
     assert all(s.point is not None for s in sessions)
@@ -219,7 +220,7 @@ def test_a_session_dropped_before_its_end_ends_its_episodes_thread(scene):
     deadline = time.monotonic() + 30
     while len(list(tasks.iterdir())) > before and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert len(list(tasks.iterdir())) == before, "a dropped session's thread is still running"
+    assert len(list(tasks.iterdir())) <= before, "a dropped session's thread is still running"
     # A session that was answered to the end needs nothing more, and says so.
     session = scene.session(worker="lazy", seed=0, warm_up=1)
     while session.point is not None:

@@ -9,18 +9,21 @@ fn temp(name: &str) -> std::path::PathBuf {
 
 /// The decisions `run --json` printed, and those `replay --json` makes from its log, as JSON
 /// text (byte for byte).
+/// The run starts after two earlier cycles: a calibration for the log to carry, at a fifth of
+/// the default's cost.
 fn run_and_replay(scene: &str, worker: &str, planner: &str, seed: &str) -> (String, String) {
-    run_and_replay_under(scene, worker, planner, seed, "pfl")
+    run_and_replay_under(scene, worker, planner, seed, "pfl", "2")
 }
 
 /// [`run_and_replay`] with the run under safety mode `safety` (the log says which; the
-/// replay plans under it).
+/// replay plans under it), after `warm_up` earlier cycles.
 fn run_and_replay_under(
     scene: &str,
     worker: &str,
     planner: &str,
     seed: &str,
     safety: &str,
+    warm_up: &str,
 ) -> (String, String) {
     let log = temp(&format!("{worker}_{planner}_{seed}_{safety}.jsonl"));
     let log_s = log.to_str().unwrap();
@@ -38,9 +41,8 @@ fn run_and_replay_under(
         "--json",
         "--percepts",
         log_s,
-        // Two earlier cycles: a calibration to carry in the log, at a fifth of the default's cost.
         "--warm-up",
-        "2",
+        warm_up,
     ]));
     let replay = json_of(&tandem(&["replay", log_s, "--json"]));
     std::fs::remove_file(&log).ok();
@@ -53,11 +55,16 @@ fn run_and_replay_under(
 #[test]
 fn replay_makes_every_decision_of_the_run_again() {
     let desk = "scenes/desktop_assembly.toml";
+    // The robust planner after the default ten earlier cycles: the calibration's
+    // per-situation quantiles, carried by the log, are what it plans with.
+    let (run, replay) = run_and_replay_under(desk, "lazy", "robust", "1", "pfl", "10");
+    assert!(run.starts_with("[{\"t\":"), "{run}");
+    assert_eq!(run, replay, "lazy robust 1 after ten earlier cycles");
     for (worker, planner, seed) in [
         ("lazy", "robust", "1"),
         ("slacking", "adaptive", "2"),
-        // Seeds on which the robot is sent (the schedule keeps it home beside the natural
-        // worker on seeds 1 and 3, and then there is no decision to compare).
+        // A seed on which the robot is sent (on some the schedule keeps it home beside the
+        // natural worker, and then there is no decision to compare).
         ("natural", "robust", "2"),
     ] {
         let (run, replay) = run_and_replay(desk, worker, planner, seed);
@@ -66,7 +73,7 @@ fn replay_makes_every_decision_of_the_run_again() {
     }
     // Under another mode than the scene's the forecasts differ, and the log says which: the
     // baseline without safety sends the robot where under PFL it would not.
-    let (off, replay) = run_and_replay_under(desk, "natural", "baseline", "3", "off");
+    let (off, replay) = run_and_replay_under(desk, "natural", "baseline", "3", "off", "2");
     assert!(off.starts_with("[{\"t\":"), "{off}");
     assert_eq!(off, replay);
     let (pfl, _) = run_and_replay(desk, "natural", "baseline", "3");

@@ -65,8 +65,8 @@ fn a_two_arm_line_runs_with_both_arms_and_they_keep_apart() {
     assert_eq!(text.matches("[[robots]]").count(), 2, "{text}");
     let scene = dir.join("scene.toml").display().to_string();
     let mut used = std::collections::BTreeSet::new();
-    // Over four seeds: on some the paths keep one arm out of every action the plan gives it,
-    // on others the plan keeps robot0, slow beside the person, at home.
+    // Over four seeds: on some the paths keep one arm out of actions the plan gives it, on
+    // others the plan keeps an arm at home; over all of them both arms work.
     for seed in ["2", "3", "4", "5"] {
         // One earlier cycle: the arms' paths are under test, not the calibration.
         let r = tandem(&[

@@ -14,7 +14,7 @@ use tandem_cosim::{
     run_episode, ActionRecord, Agent, EpisodeConfig, EpisodeResult, Planner, SafetyMode, Setup,
 };
 use tandem_human::worker::WorkerProfile;
-use tandem_sim::pick::{estimate_and_execute, Report};
+use tandem_sim::pick::estimate_and_execute;
 use tandem_sim::scene::{AreaSpec, Scene};
 use tandem_sim::world::World;
 use tandem_task::TaskTree;
@@ -100,14 +100,25 @@ pub struct Request<'a> {
 }
 
 impl Request<'_> {
-    /// Scales above zero; at least two seeded episodes (an interval needs two), all below the
-    /// earlier cycles' seeds.
-    pub fn check(&self) -> Result<(), LabError> {
+    /// At least one scale, each above zero.
+    pub fn check_scales(&self) -> Result<(), LabError> {
+        if self.scales.is_empty() {
+            return Err(LabError::Option(
+                "--speed-scale needs at least one speed scale".into(),
+            ));
+        }
         if let Some(bad) = self.scales.iter().find(|s| !(s.is_finite() && **s > 0.0)) {
             return Err(LabError::Option(format!(
                 "--speed-scale values must be > 0, got {bad}"
             )));
         }
+        Ok(())
+    }
+
+    /// [`Request::check_scales`]; at least two seeded episodes (an interval needs two), all
+    /// below the earlier cycles' seeds.
+    pub fn check(&self) -> Result<(), LabError> {
+        self.check_scales()?;
         if let Some(e) = &self.episodes {
             crate::check_seed(e.n.saturating_sub(1))?;
             if e.n < 2 {
@@ -152,19 +163,26 @@ impl Request<'_> {
 }
 
 /// Runs this shard's speed scales of the scene at `path` in parallel; the runs with their job
-/// index (the scale's place in the request), in job order. `watch` is told of each episode, or
-/// of each scale when there are no episodes.
+/// index (the scale's place in the request), in job order. The episodes start from `setup`
+/// (the scene's, under the request's safety mode) when one is given, else from one loaded
+/// here. `watch` is told of each episode, or of each scale when there are no episodes.
 pub fn tune(
     path: &Path,
     request: &Request,
+    setup: Option<&Setup>,
     watch: &dyn Watch,
 ) -> Result<Vec<(usize, Run)>, LabError> {
     request.check()?;
     let scene = Scene::load(path).map_err(|e| LabError::Scene(e.to_string()))?;
     let work = robot_work(path, &scene)?;
-    let setup = match &request.episodes {
-        Some(e) => Some(crate::setup(path, e.safety)?),
-        None => None,
+    let loaded;
+    let setup = match (&request.episodes, setup) {
+        (Some(_), Some(s)) => Some(s),
+        (Some(e), None) => {
+            loaded = crate::setup(path, e.safety)?;
+            Some(&loaded)
+        }
+        (None, _) => None,
     };
     let mine: Vec<(usize, f64)> = request
         .scales
@@ -178,7 +196,7 @@ pub fn tune(
         .par_iter()
         .map(|&(i, scale)| {
             let actions = lone_robot(path, &scene, &work, scale)?;
-            let episodes = match (&setup, &request.episodes) {
+            let episodes = match (setup, &request.episodes) {
                 (Some(s), Some(e)) => Some(episodes(s, e, scale, watch)?),
                 _ => {
                     watch.done_one();
@@ -256,14 +274,10 @@ fn lone_robot(
                 executed_s: r.executed.duration_s,
                 tracking_error_rad: r.executed.tracking_error as f64,
                 placed: r.executed.placed(),
-                outcome: describe(&r.executed),
+                outcome: r.executed.outcome.to_string(),
             }
         })
         .collect())
-}
-
-fn describe(r: &Report) -> String {
-    r.outcome.to_string()
 }
 
 /// `e.n` seeded episodes of the worker and planner with the robot at `scale`.
@@ -374,15 +388,34 @@ mod tests {
                 placed: true,
                 outcome: "placed".into(),
             }],
-            episodes: None,
+            episodes: Some(Episodes {
+                n: 20,
+                mean_s: 17.123456789012345,
+                ci95_s: [16.9, 17.4],
+                incomplete: 1,
+                ssm_slowdown_s: 0.1 + 0.2,
+                protective_stops: 3,
+                drops: 0,
+                contacts_while_moving: 0,
+                min_separation_m: 0.012,
+                estimate_error_s: -0.05,
+                tracking_error_rad: 0.07,
+            }),
         }
     }
 
     #[test]
     fn a_run_comes_back_from_its_shard_row_exactly() {
-        let r = run(1.5);
-        let row = r.to_row().expect("serialises");
-        assert_eq!(Run::from_row(3, &row), Ok(r));
+        for r in [
+            run(1.5),
+            Run {
+                episodes: None,
+                ..run(2.0)
+            },
+        ] {
+            let row = r.to_row().expect("serialises");
+            assert_eq!(Run::from_row(3, &row), Ok(r));
+        }
         let broken = Run::from_row(7, "\"{not json\"").expect_err("refused");
         assert!(broken.starts_with("job 7: "), "{broken}");
     }
@@ -398,6 +431,7 @@ mod tests {
             warm_up: 0,
         };
         let cases = [
+            (&[][..], None),
             (&[1.0, 0.0][..], None),
             (&[f64::NAN][..], None),
             (&[1.0][..], Some(lazy(1))),
