@@ -449,13 +449,7 @@ impl Tuning {
     /// action's figures and, when there were episodes, the scale's episode figures as
     /// `episodes_*` columns.
     fn to_dataframe<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let pandas = py.import("pandas").map_err(|_| {
-            pyo3::exceptions::PyImportError::new_err(
-                "Tuning.to_dataframe needs pandas: pip install pandas",
-            )
-        })?;
-        let rows = py.import("json")?.call_method1("loads", (&self.rows,))?;
-        pandas.call_method1("DataFrame", (rows,))
+        dataframe(py, &self.rows, "Tuning")
     }
 }
 
@@ -473,7 +467,7 @@ impl Comparison {
     /// One dict per episode, in the sweep's order (worker × planner × seed).
     #[getter]
     fn rows<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        py.import("json")?.call_method1("loads", (&self.rows,))
+        loads(py, &self.rows)
     }
 
     /// The cells, the paired differences and the calibration: `tandem compare --json`.
@@ -484,21 +478,29 @@ impl Comparison {
 
     /// The rows as a pandas DataFrame (pandas must be installed).
     fn to_dataframe<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let pandas = py.import("pandas").map_err(|_| {
-            pyo3::exceptions::PyImportError::new_err(
-                "Comparison.to_dataframe needs pandas: pip install pandas",
-            )
-        })?;
-        pandas.call_method1("DataFrame", (self.rows(py)?,))
+        dataframe(py, &self.rows, "Comparison")
     }
+}
+
+/// `json.loads(text)`.
+fn loads<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+/// The rows (a JSON list of objects) as a pandas DataFrame; `class` names whose
+/// `to_dataframe` asks, should pandas be missing.
+fn dataframe<'py>(py: Python<'py>, rows: &str, class: &str) -> PyResult<Bound<'py, PyAny>> {
+    let pandas = py.import("pandas").map_err(|_| {
+        pyo3::exceptions::PyImportError::new_err(format!(
+            "{class}.to_dataframe needs pandas: pip install pandas"
+        ))
+    })?;
+    pandas.call_method1("DataFrame", (loads(py, rows)?,))
 }
 
 /// `json.loads(text)`, which is a dict.
 fn dict_of<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyDict>> {
-    let json = py.import("json")?;
-    json.call_method1("loads", (text,))?
-        .cast_into::<PyDict>()
-        .map_err(Into::into)
+    loads(py, text)?.cast_into::<PyDict>().map_err(Into::into)
 }
 
 #[pymodule]
