@@ -3,6 +3,7 @@
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 use pyo3::create_exception;
@@ -24,6 +25,41 @@ create_exception!(
 
 fn error(e: LabError) -> PyErr {
     TandemError::new_err(e.to_string())
+}
+
+/// Asks a sweep to stop once Python has been interrupted (Ctrl-C).
+#[derive(Default)]
+struct Interrupt(AtomicBool);
+
+impl tandem_lab::Watch for Interrupt {
+    fn stop_asked(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+/// Runs `sweep` on a thread of its own, without the GIL, while this thread looks for a
+/// pending signal every 50 ms: on Ctrl-C the sweep is asked to stop (it ends after the
+/// episodes under way) and Python's `KeyboardInterrupt` is raised.
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    sweep: impl FnOnce(&Interrupt) -> Result<T, LabError> + Send,
+) -> PyResult<T> {
+    let interrupt = Interrupt::default();
+    std::thread::scope(|scope| {
+        let worker = scope.spawn(|| sweep(&interrupt));
+        while !worker.is_finished() {
+            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(50)));
+            if let Err(signal) = py.check_signals() {
+                interrupt.0.store(true, Ordering::Relaxed);
+                let _ = py.detach(|| worker.join());
+                return Err(signal);
+            }
+        }
+        match py.detach(|| worker.join()) {
+            Ok(result) => result.map_err(error),
+            Err(_) => Err(TandemError::new_err("the sweep failed unexpectedly")),
+        }
+    })
 }
 
 /// The earlier cycles' scores, by worker, safety mode and number of cycles.
@@ -318,9 +354,8 @@ fn compare(
     safety: Option<&str>,
 ) -> PyResult<Comparison> {
     let scene: &Scene = &scene;
-    py.detach(|| {
+    interruptible(py, |interrupt| {
         use tandem_lab::compare::{check_seeds, sweep};
-        use tandem_lab::Quietly;
         check_seeds(seeds)?;
         let mode = safety
             .map(tandem_lab::safety_mode)
@@ -328,7 +363,7 @@ fn compare(
             .unwrap_or(scene.mode);
         let setup = scene.setup(mode)?;
         let shard = tandem_lab::shard::Shard::ALL;
-        let (_, rows) = sweep(&setup, seeds, warm_up, shard, &Quietly)?;
+        let (_, rows) = sweep(&setup, seeds, warm_up, shard, interrupt)?;
         let summary = tandem_lab::stats::summarise(&rows);
         let text = |e| LabError::file(&scene.path, e);
         Ok(Comparison {
@@ -336,7 +371,6 @@ fn compare(
             summary: serde_json::to_string(&summary).map_err(text)?,
         })
     })
-    .map_err(error)
 }
 
 /// A tune sweep of the scene, as `tandem tune` runs it: the robot's actions alone at each of
@@ -359,7 +393,7 @@ fn tune(
 ) -> PyResult<Tuning> {
     let scene: &Scene = &scene;
     let path = scene.path.clone();
-    py.detach(|| {
+    interruptible(py, |interrupt| {
         let episodes = match episodes {
             Some(n) => Some(tandem_lab::tune::EpisodeRequest {
                 n,
@@ -382,13 +416,12 @@ fn tune(
             None => None,
         };
         let runs: Vec<tandem_lab::tune::Run> =
-            tandem_lab::tune::tune(&path, &request, setup.as_deref(), &tandem_lab::Quietly)?
+            tandem_lab::tune::tune(&path, &request, setup.as_deref(), interrupt)?
                 .into_iter()
                 .map(|(_, run)| run)
                 .collect();
         Tuning::of(&runs).map_err(|e| LabError::Option(format!("writing the results: {e}")))
     })
-    .map_err(error)
 }
 
 /// A tune sweep's result: `to_dict()` is what `tandem tune --json` prints.

@@ -228,3 +228,26 @@ def test_a_session_dropped_before_its_end_ends_its_episodes_thread(scene):
     assert session.episode is not None and session.episode.completed
     with pytest.raises(tandem.TandemError, match="the episode is over"):
         session.choose(None)
+
+
+@pytest.mark.parametrize("sweep", ["compare", "tune"])
+def test_ctrl_c_stops_a_sweep_soon_and_raises_keyboard_interrupt(scene, sweep):
+    import _thread
+    import threading
+    import time
+
+    # Ctrl-C half a second in, as the terminal or a notebook's stop button would send it.
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    started = time.monotonic()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        if sweep == "compare":
+            tandem.compare(scene, seeds=100, warm_up=0)  # about a minute and a half whole
+        else:
+            tandem.tune(scene, [0.5, 1, 2], episodes=400, warm_up=0)  # about a minute whole
+        time.sleep(5)  # the interrupt, had the sweep ended first, would land here
+    # It stops after the episodes under way, not at the end of the sweep.
+    assert time.monotonic() - started < 20
+    timer.cancel()
+    # And the scene is fine afterwards.
+    assert scene.run(worker="lazy", seed=1, warm_up=0).completed

@@ -96,6 +96,7 @@ pub fn run_cells(
     let rows: Result<Vec<Row>, LabError> = mine
         .par_iter()
         .map(|job| {
+            crate::watch::unless_stopped(watch)?;
             let cfg = earlier.episode(job.worker, job.planner, job.seed)?;
             let r = run_episode(setup, &cfg)?;
             watch.done_one();

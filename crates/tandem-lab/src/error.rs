@@ -35,6 +35,9 @@ pub enum LabError {
     /// file).
     #[error("{0}")]
     Scene(String),
+    /// A sweep told to stop by its watcher before it ended.
+    #[error("stopped before the end, as asked")]
+    Stopped,
     /// The scene, or an episode of it.
     #[error(transparent)]
     Cosim(#[from] CosimError),

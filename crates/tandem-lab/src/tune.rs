@@ -195,6 +195,7 @@ pub fn tune(
     let runs = mine
         .par_iter()
         .map(|&(i, scale)| {
+            crate::watch::unless_stopped(watch)?;
             let actions = lone_robot(path, &scene, &work, scale)?;
             let episodes = match (setup, &request.episodes) {
                 (Some(s), Some(e)) => Some(episodes(s, e, scale, watch)?),
@@ -298,8 +299,9 @@ fn episodes(
     let results: Vec<EpisodeResult> = (0..e.n)
         .into_par_iter()
         .map(|seed| {
+            crate::watch::unless_stopped(watch)?;
             let cfg = EpisodeConfig::new(e.worker.clone(), e.planner, seed).after(earlier.clone());
-            let r = run_episode(&setup, &cfg);
+            let r = run_episode(&setup, &cfg).map_err(LabError::from);
             watch.done_one();
             r
         })
@@ -418,6 +420,32 @@ mod tests {
         }
         let broken = Run::from_row(7, "\"{not json\"").expect_err("refused");
         assert!(broken.starts_with("job 7: "), "{broken}");
+    }
+
+    /// A watcher whose caller was interrupted.
+    struct Interrupted;
+
+    impl Watch for Interrupted {
+        fn stop_asked(&self) -> bool {
+            true
+        }
+    }
+
+    #[test]
+    fn a_sweep_told_to_stop_ends_stopped_and_one_not_told_runs() {
+        let desk = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/desktop_assembly.toml");
+        let r = Request {
+            scales: &[1.0],
+            episodes: None,
+            shard: Shard::ALL,
+        };
+        assert!(matches!(
+            tune(&desk, &r, None, &Interrupted),
+            Err(LabError::Stopped)
+        ));
+        let runs = tune(&desk, &r, None, &crate::Quietly).expect("runs");
+        assert_eq!(runs.len(), 1);
+        assert!(!runs[0].1.actions.is_empty());
     }
 
     #[test]
