@@ -17,26 +17,6 @@ use crate::progress::Progress;
 use crate::shard::{self, Shard};
 use crate::UsageError;
 
-/// The parameters that make a compare sweep, as its shard files record them.
-pub fn run_identity(
-    scene: &Path,
-    setup: &Setup,
-    seeds: u64,
-    warm_up: u64,
-) -> Result<String, UsageError> {
-    Ok(serde_json::json!({
-        "scene": scene.display().to_string(),
-        "scene_fnv64": tandem_lab::identity::scene_digest(scene)?,
-        "safety": setup.safety.mode.name(),
-        "seeds": seeds,
-        "warm_up": warm_up,
-        "workers": WORKERS,
-        "planners": PLANNERS.map(|p| p.name()),
-        "version": env!("CARGO_PKG_VERSION"),
-    })
-    .to_string())
-}
-
 /// What `tandem compare` is asked for.
 pub struct Options<'a> {
     pub seeds: u64,
@@ -111,7 +91,7 @@ pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
     }
     shard::needs_csv(o.shard, o.csv)?;
     let setup = tandem_lab::setup(scene, o.safety)?;
-    let identity = run_identity(scene, &setup, o.seeds, o.warm_up)?;
+    let identity = tandem_lab::compare::identity(scene, &setup, o.seeds, o.warm_up)?;
     let started = Instant::now();
     let progress = Progress::new("episodes", o.shard);
     let (earlier, rows) = sweep(&setup, o.seeds, o.warm_up, o.shard, &progress)?;

@@ -63,13 +63,6 @@ pub fn run(path: &Path, o: Options) -> Result<(), UsageError> {
     report(path, &runs, o.json)
 }
 
-/// The runs of a whole tune sweep, from shard rows in job order.
-pub fn runs_from_rows(rows: &[(usize, String)]) -> Result<Vec<Run>, UsageError> {
-    rows.iter()
-        .map(|(job, text)| Run::from_row(*job, text).map_err(UsageError))
-        .collect()
-}
-
 /// Prints the runs: the table, or the JSON.
 pub fn report(path: &Path, runs: &[Run], json: bool) -> Result<(), UsageError> {
     if json {

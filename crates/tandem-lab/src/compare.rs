@@ -3,6 +3,7 @@
 //! worker with the same seed (common random numbers), so planners are compared seed by seed
 //! ([`crate::stats`]).
 
+use std::path::Path;
 use std::sync::Arc;
 
 use rayon::prelude::*;
@@ -10,7 +11,7 @@ use tandem_cosim::{run_episode, CalibrationSet, EpisodeConfig, Planner, Setup};
 use tandem_human::worker::WorkerProfile;
 
 use crate::shard::Shard;
-use crate::sweep::{jobs, Job, Row, WORKERS};
+use crate::sweep::{jobs, Job, Row, PLANNERS, WORKERS};
 use crate::LabError;
 use crate::Watch;
 
@@ -35,6 +36,22 @@ pub fn sweep(
     let earlier = Earlier::run(setup, warm_up)?;
     let rows = run_cells(setup, seeds, &earlier, shard, watch)?;
     Ok((earlier, rows))
+}
+
+/// The parameters that make a compare sweep of the scene file `scene` (its setup `setup`), as
+/// its shard files record them (merging refuses shards of different sweeps).
+pub fn identity(scene: &Path, setup: &Setup, seeds: u64, warm_up: u64) -> Result<String, LabError> {
+    Ok(serde_json::json!({
+        "scene": scene.display().to_string(),
+        "scene_fnv64": crate::identity::scene_digest(scene)?,
+        "safety": setup.safety.mode.name(),
+        "seeds": seeds,
+        "warm_up": warm_up,
+        "workers": WORKERS,
+        "planners": PLANNERS.map(|p| p.name()),
+        "version": env!("CARGO_PKG_VERSION"),
+    })
+    .to_string())
 }
 
 /// A sweep's seeds: at least two (a spread needs two episodes), all below the earlier

@@ -19,6 +19,27 @@ pub enum LabError {
     SeedTaken(u64),
     #[error("--shard {text}: {why}")]
     Shard { text: String, why: String },
+    #[error("merge needs at least one shard file")]
+    NoShards,
+    #[error("{} and {} are shards of different runs ({what} differs)", first.display(), other.display())]
+    ShardsDiffer {
+        first: PathBuf,
+        other: PathBuf,
+        what: &'static str,
+    },
+    #[error("{} and {} are both shard {shard}", first.display(), other.display())]
+    ShardTwice {
+        first: PathBuf,
+        other: PathBuf,
+        shard: String,
+    },
+    #[error("missing shards: {0}")]
+    MissingShards(String),
+    #[error("the shards' jobs do not make up the run (a job missing or twice)")]
+    ShardJobs,
+    /// What the rows or parameters of merged shards do not give (the message names the job).
+    #[error("{0}")]
+    ShardRows(String),
     #[error("--seeds must be at least 2 (a spread needs two episodes), got {0}")]
     TooFewSeeds(u64),
     #[error("`{0}`: expected `auto`, `per-axis` or a number of strokes ≥ 1")]

@@ -7,8 +7,9 @@
 //! - [`report`]: the episode as `tandem run --json` prints it;
 //! - [`fit`]: a trial's strokes as `tandem fit --per-trial --json` prints them;
 //! - [`compare`]: a compare sweep (every preset worker × planner over the same seeds), its
-//!   jobs and rows ([`sweep`]), which share of them a process runs ([`shard`]), and their
-//!   statistics ([`stats`]: what `tandem compare --json` prints);
+//!   jobs and rows ([`sweep`]), which share of them a process runs and the files shards
+//!   write ([`shard`]), shards put back together ([`merge`]), and their statistics
+//!   ([`stats`]: what `tandem compare --json` prints);
 //! - [`tune`]: the robot's actions at several speed scales, alone and with a person (a
 //!   sweep over the scales with shards, as `tandem tune` runs it); [`watch`]: how a sweep
 //!   reports its progress;
@@ -25,6 +26,7 @@ pub mod error;
 pub mod fit;
 pub mod generate;
 pub mod identity;
+pub mod merge;
 pub mod report;
 pub mod shard;
 pub mod stats;
