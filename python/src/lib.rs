@@ -11,6 +11,9 @@ use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tandem_cosim::{CalibrationSet, EpisodeConfig, EpisodeResult, SafetyMode, Setup};
+use tandem_lab::merge::Sweep;
+use tandem_lab::shard::Shard;
+use tandem_lab::sweep::Row;
 use tandem_lab::{EpisodeReport, Files, LabError};
 
 mod session;
@@ -342,44 +345,77 @@ fn generate(
         .map_err(error)
 }
 
+/// `shard` ("I/N") as a shard, the whole sweep when None; a shard must write its rows.
+fn shard_of(shard: Option<&str>, csv: Option<&Path>) -> Result<Shard, LabError> {
+    let shard = shard.map_or(Ok(Shard::ALL), Shard::parse)?;
+    if shard != Shard::ALL && csv.is_none() {
+        return Err(LabError::Option(
+            "shard= needs csv=: a shard writes its rows for tandem.merge".into(),
+        ));
+    }
+    Ok(shard)
+}
+
 /// A compare sweep of the scene, as `tandem compare` runs it: every preset worker × planner
 /// over seeds 0 to `seeds` − 1, each worker's episodes after `warm_up` earlier cycles.
+/// `csv`: also write every episode as a CSV row; with `shard` ("I/N"), run only that shard's
+/// episodes and write them as a shard file for `tandem.merge` (or `tandem merge`).
 #[pyfunction]
-#[pyo3(signature = (scene, seeds = 100, warm_up = tandem_lab::WARM_UP_CYCLES, safety = None))]
+#[pyo3(signature = (scene, seeds = 100, warm_up = tandem_lab::WARM_UP_CYCLES, safety = None,
+                    shard = None, csv = None))]
 fn compare(
     py: Python<'_>,
     scene: PyRef<'_, Scene>,
     seeds: u64,
     warm_up: u64,
     safety: Option<&str>,
+    shard: Option<&str>,
+    csv: Option<PathBuf>,
 ) -> PyResult<Comparison> {
     let scene: &Scene = &scene;
     interruptible(py, |interrupt| {
-        use tandem_lab::compare::{check_seeds, sweep};
+        use tandem_lab::compare::{check_seeds, identity, sweep};
         check_seeds(seeds)?;
+        let shard = shard_of(shard, csv.as_deref())?;
         let mode = safety
             .map(tandem_lab::safety_mode)
             .transpose()?
             .unwrap_or(scene.mode);
         let setup = scene.setup(mode)?;
-        let shard = tandem_lab::shard::Shard::ALL;
         let (_, rows) = sweep(&setup, seeds, warm_up, shard, interrupt)?;
-        let summary = tandem_lab::stats::summarise(&rows);
-        let text = |e| LabError::file(&scene.path, e);
-        Ok(Comparison {
-            rows: serde_json::to_string(&rows).map_err(text)?,
-            summary: serde_json::to_string(&summary).map_err(text)?,
-        })
+        if let Some(path) = &csv {
+            let id = identity(&scene.path, &setup, seeds, warm_up)?;
+            let lines: Vec<(usize, String)> = rows.iter().map(|r| (r.job, r.to_csv())).collect();
+            tandem_lab::shard::write(path, "compare", &id, shard, &Row::header(), &lines)?;
+        }
+        Comparison::of(&rows).map_err(|e| LabError::file(&scene.path, e))
+    })
+}
+
+/// Shard files of one compare or tune sweep (written with `shard=` and `csv=`, here or by the
+/// command line) put back together: the `Comparison` or the `Tuning` the whole sweep gives.
+#[pyfunction]
+fn merge(py: Python<'_>, files: Vec<PathBuf>) -> PyResult<Py<PyAny>> {
+    let (_, sweep) = py
+        .detach(|| tandem_lab::merge::merge(&files))
+        .map_err(error)?;
+    let written = |e: serde_json::Error| TandemError::new_err(format!("writing the results: {e}"));
+    Ok(match sweep {
+        Sweep::Compare { rows, .. } => {
+            Py::new(py, Comparison::of(&rows).map_err(written)?)?.into_any()
+        }
+        Sweep::Tune { runs, .. } => Py::new(py, Tuning::of(&runs).map_err(written)?)?.into_any(),
     })
 }
 
 /// A tune sweep of the scene, as `tandem tune` runs it: the robot's actions alone at each of
 /// `speed_scales` and, with `episodes` = N, N seeded episodes of `worker` and `planner` at each
 /// scale (`safety` instead of the scene's mode, each scale's episodes after `warm_up` earlier
-/// cycles at that speed).
+/// cycles at that speed). `csv`, `shard`: as `compare`'s (a shard runs every N-th scale).
 #[pyfunction]
 #[pyo3(signature = (scene, speed_scales, episodes = None, worker = "efficient",
-                    planner = "robust", safety = None, warm_up = tandem_lab::WARM_UP_CYCLES))]
+                    planner = "robust", safety = None, warm_up = tandem_lab::WARM_UP_CYCLES,
+                    shard = None, csv = None))]
 #[allow(clippy::too_many_arguments)]
 fn tune(
     py: Python<'_>,
@@ -390,6 +426,8 @@ fn tune(
     planner: &str,
     safety: Option<&str>,
     warm_up: u64,
+    shard: Option<&str>,
+    csv: Option<PathBuf>,
 ) -> PyResult<Tuning> {
     let scene: &Scene = &scene;
     let path = scene.path.clone();
@@ -408,18 +446,24 @@ fn tune(
         let request = tandem_lab::tune::Request {
             scales: &speed_scales,
             episodes,
-            shard: tandem_lab::shard::Shard::ALL,
+            shard: shard_of(shard, csv.as_deref())?,
         };
         // The loaded scene's setup under the episodes' mode (what its runs use too).
         let setup = match &request.episodes {
             Some(e) => Some(scene.setup(e.safety.unwrap_or(scene.mode))?),
             None => None,
         };
-        let runs: Vec<tandem_lab::tune::Run> =
-            tandem_lab::tune::tune(&path, &request, setup.as_deref(), interrupt)?
-                .into_iter()
-                .map(|(_, run)| run)
-                .collect();
+        let jobs = tandem_lab::tune::tune(&path, &request, setup.as_deref(), interrupt)?;
+        if let Some(out) = &csv {
+            let rows = jobs
+                .iter()
+                .map(|(i, r)| Ok((*i, r.to_row()?)))
+                .collect::<Result<Vec<_>, LabError>>()?;
+            let id = request.identity(&path)?;
+            let header = tandem_lab::tune::ROW_HEADER;
+            tandem_lab::shard::write(out, "tune", &id, request.shard, header, &rows)?;
+        }
+        let runs: Vec<tandem_lab::tune::Run> = jobs.into_iter().map(|(_, run)| run).collect();
         Tuning::of(&runs).map_err(|e| LabError::Option(format!("writing the results: {e}")))
     })
 }
@@ -495,6 +539,16 @@ struct Comparison {
     summary: String,
 }
 
+impl Comparison {
+    /// The rows and their statistics (a shard's: of its own rows).
+    fn of(rows: &[Row]) -> serde_json::Result<Comparison> {
+        Ok(Comparison {
+            rows: serde_json::to_string(rows)?,
+            summary: serde_json::to_string(&tandem_lab::stats::summarise(rows))?,
+        })
+    }
+}
+
 #[pymethods]
 impl Comparison {
     /// One dict per episode, in the sweep's order (worker × planner × seed).
@@ -545,6 +599,7 @@ fn _tandem(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(generate, m)?)?;
     m.add_function(wrap_pyfunction!(tune, m)?)?;
+    m.add_function(wrap_pyfunction!(merge, m)?)?;
     m.add_class::<Tuning>()?;
     m.add_class::<Comparison>()?;
     m.add("TandemError", m.py().get_type::<TandemError>())?;

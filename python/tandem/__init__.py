@@ -26,6 +26,7 @@ from ._tandem import (
     compare,
     fit,
     generate,
+    merge,
     tune,
 )
 
@@ -41,5 +42,6 @@ __all__ = [
     "compare",
     "fit",
     "generate",
+    "merge",
     "tune",
 ]

@@ -72,9 +72,17 @@ def fit(
     """The planar strokes of one movement: one trial of `tandem fit --per-trial --json`."""
 
 def compare(
-    scene: Scene, seeds: int = 100, warm_up: int = 10, safety: Optional[str] = None
+    scene: Scene,
+    seeds: int = 100,
+    warm_up: int = 10,
+    safety: Optional[str] = None,
+    shard: Optional[str] = None,
+    csv: Optional[_Path] = None,
 ) -> "Comparison":
     """A compare sweep: every preset worker × planner over the same seeds."""
+
+def merge(files: Sequence[_Path]) -> Union["Comparison", "Tuning"]:
+    """Shard files of one compare or tune sweep, put back together."""
 
 class Comparison:
     @property
@@ -94,6 +102,8 @@ def tune(
     planner: str = "robust",
     safety: Optional[str] = None,
     warm_up: int = 10,
+    shard: Optional[str] = None,
+    csv: Optional[_Path] = None,
 ) -> "Tuning":
     """The robot's actions (and, with `episodes`, seeded episodes) at each speed scale."""
 

@@ -189,6 +189,35 @@ def test_tune_is_the_command_lines_tune(scene):
     assert list(frame["episodes_mean_s"][:1]) == [runs[0]["episodes"]["mean_s"]]
 
 
+def test_shards_written_from_python_merge_to_the_whole_sweep(scene, tmp_path):
+    whole = tandem.compare(scene, seeds=2, warm_up=1)
+    parts = [tmp_path / f"c{i}.csv" for i in range(2)]
+    for i, part in enumerate(parts):
+        shard = tandem.compare(scene, seeds=2, warm_up=1, shard=f"{i}/2", csv=part)
+        assert len(shard.rows) == 20  # its own half of the 40 episodes
+    merged = tandem.merge(parts[::-1])
+    assert isinstance(merged, tandem.Comparison)
+    assert merged.summary == whole.summary and merged.rows == whole.rows
+    # The command line merges them to the same report.
+    printed = cli("merge", *map(str, parts), "--json")
+    assert printed.returncode == 0, printed.stderr
+    assert json.loads(printed.stdout) == whole.summary
+    # A tune sweep's shards likewise.
+    runs = [tmp_path / f"t{i}.csv" for i in range(2)]
+    for i, part in enumerate(runs):
+        tandem.tune(scene, [1, 2, 0.5], shard=f"{i}/2", csv=part)
+    assert tandem.merge(runs).to_dict() == tandem.tune(scene, [1, 2, 0.5]).to_dict()
+    # What is not one whole sweep is refused with the command line's message.
+    with pytest.raises(tandem.TandemError, match="missing shards: 1/2"):
+        tandem.merge(parts[:1])
+    with pytest.raises(tandem.TandemError, match="shards of different runs"):
+        tandem.merge([parts[0], runs[1]])
+    with pytest.raises(tandem.TandemError, match="shard= needs csv="):
+        tandem.compare(scene, seeds=2, shard="0/2")
+    with pytest.raises(tandem.TandemError, match="I must be below N"):
+        tandem.tune(scene, [1], shard="2/2", csv=tmp_path / "x.csv")
+
+
 def test_generate_writes_the_command_lines_scene(tmp_path):
     scene = tandem.generate(actions=4, robots=1, seed=2, out=tmp_path / "py")
     printed = cli("scene", "generate", "--actions", "4", "--robots", "1", "--seed", "2",
