@@ -97,8 +97,8 @@ pub fn run(scene: &Path, o: Options) -> Result<(), UsageError> {
     let (earlier, rows) = sweep(&setup, o.seeds, o.warm_up, o.shard, &progress)?;
     let wall = started.elapsed().as_secs_f64();
     if let Some(path) = o.csv {
-        let lines: Vec<(usize, String)> = rows.iter().map(|r| (r.job, r.to_csv())).collect();
-        if shard::write_rows(path, "compare", &identity, o.shard, &Row::header(), &lines)? {
+        let (kind, lines) = (tandem_lab::compare::SHARD_KIND, Row::shard_lines(&rows));
+        if shard::write_rows(path, kind, &identity, o.shard, &Row::header(), &lines)? {
             return Ok(());
         }
     }

@@ -8,7 +8,7 @@
 
 use std::path::Path;
 
-use tandem_lab::tune::{tune, EpisodeRequest, Request, Run, Runs, ROW_HEADER};
+use tandem_lab::tune::{tune, EpisodeRequest, Request, Run, Runs, ROW_HEADER, SHARD_KIND};
 
 use crate::progress::Progress;
 use crate::shard::{self, Shard};
@@ -48,11 +48,8 @@ pub fn run(path: &Path, o: Options) -> Result<(), UsageError> {
     };
     let runs = tune(path, &request, None, &Progress::new(unit, o.shard))?;
     if let Some(csv_path) = o.csv {
-        let rows = runs
-            .iter()
-            .map(|(i, r)| Ok((*i, r.to_row()?)))
-            .collect::<Result<Vec<_>, UsageError>>()?;
-        if shard::write_rows(csv_path, "tune", &identity, o.shard, ROW_HEADER, &rows)? {
+        let rows = Run::shard_lines(&runs)?;
+        if shard::write_rows(csv_path, SHARD_KIND, &identity, o.shard, ROW_HEADER, &rows)? {
             return Ok(());
         }
     }

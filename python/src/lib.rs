@@ -385,8 +385,8 @@ fn compare(
         let (_, rows) = sweep(&setup, seeds, warm_up, shard, interrupt)?;
         if let Some(path) = &csv {
             let id = identity(&scene.path, &setup, seeds, warm_up)?;
-            let lines: Vec<(usize, String)> = rows.iter().map(|r| (r.job, r.to_csv())).collect();
-            tandem_lab::shard::write(path, "compare", &id, shard, &Row::header(), &lines)?;
+            let (kind, lines) = (tandem_lab::compare::SHARD_KIND, Row::shard_lines(&rows));
+            tandem_lab::shard::write(path, kind, &id, shard, &Row::header(), &lines)?;
         }
         Comparison::of(&rows).map_err(|e| LabError::file(&scene.path, e))
     })
@@ -455,13 +455,9 @@ fn tune(
         };
         let jobs = tandem_lab::tune::tune(&path, &request, setup.as_deref(), interrupt)?;
         if let Some(out) = &csv {
-            let rows = jobs
-                .iter()
-                .map(|(i, r)| Ok((*i, r.to_row()?)))
-                .collect::<Result<Vec<_>, LabError>>()?;
-            let id = request.identity(&path)?;
-            let header = tandem_lab::tune::ROW_HEADER;
-            tandem_lab::shard::write(out, "tune", &id, request.shard, header, &rows)?;
+            use tandem_lab::tune::{Run, ROW_HEADER, SHARD_KIND};
+            let (id, rows) = (request.identity(&path)?, Run::shard_lines(&jobs)?);
+            tandem_lab::shard::write(out, SHARD_KIND, &id, request.shard, ROW_HEADER, &rows)?;
         }
         let runs: Vec<tandem_lab::tune::Run> = jobs.into_iter().map(|(_, run)| run).collect();
         Tuning::of(&runs).map_err(|e| LabError::Option(format!("writing the results: {e}")))

@@ -38,6 +38,9 @@ pub fn sweep(
     Ok((earlier, rows))
 }
 
+/// What a compare sweep's shard files say they hold (`# kind`).
+pub const SHARD_KIND: &str = "compare";
+
 /// The parameters that make a compare sweep of the scene file `scene` (its setup `setup`), as
 /// its shard files record them (merging refuses shards of different sweeps).
 pub fn identity(scene: &Path, setup: &Setup, seeds: u64, warm_up: u64) -> Result<String, LabError> {

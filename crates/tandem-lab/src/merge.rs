@@ -25,7 +25,7 @@ pub fn merge(files: &[PathBuf]) -> Result<(Merged, Sweep), LabError> {
     let params: serde_json::Value = serde_json::from_str(&merged.run)
         .map_err(|e| bad(format!("the shards' run parameters are not readable: {e}")))?;
     let sweep = match merged.kind.as_str() {
-        "compare" => Sweep::Compare {
+        crate::compare::SHARD_KIND => Sweep::Compare {
             seeds: params["seeds"]
                 .as_u64()
                 .ok_or_else(|| bad("the shards do not say how many seeds".into()))?,
@@ -36,7 +36,7 @@ pub fn merge(files: &[PathBuf]) -> Result<(Merged, Sweep), LabError> {
                 .collect::<Result<_, _>>()
                 .map_err(bad)?,
         },
-        "tune" => Sweep::Tune {
+        crate::tune::SHARD_KIND => Sweep::Tune {
             scene: params["scene"].as_str().unwrap_or("the scene").to_string(),
             runs: merged
                 .rows

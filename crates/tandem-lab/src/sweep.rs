@@ -131,6 +131,11 @@ impl Row {
     }
 
     /// The column names, as `to_csv` writes the fields.
+    /// Rows as a shard file holds them: (job index, the CSV fields after it).
+    pub fn shard_lines(rows: &[Row]) -> Vec<(usize, String)> {
+        rows.iter().map(|r| (r.job, r.to_csv())).collect()
+    }
+
     pub fn header() -> String {
         let mut w = csv::Writer::from_writer(Vec::new());
         let _ = w.serialize(Row::default());

@@ -349,6 +349,9 @@ impl Episodes {
 /// A shard row's header: one column, the run as JSON.
 pub const ROW_HEADER: &str = "run";
 
+/// What a tune sweep's shard files say they hold (`# kind`).
+pub const SHARD_KIND: &str = "tune";
+
 impl Run {
     /// The run as one shard row: its JSON, CSV-quoted (serde_json writes floats in their
     /// shortest round-trip form, so the merge reads back the same numbers).
@@ -356,6 +359,11 @@ impl Run {
         let json = serde_json::to_string(self)
             .map_err(|e| LabError::Option(format!("writing a row: {e}")))?;
         Ok(format!("\"{}\"", json.replace('"', "\"\"")))
+    }
+
+    /// Runs with their job indices as a shard file holds them: (job index, the row).
+    pub fn shard_lines(runs: &[(usize, Run)]) -> Result<Vec<(usize, String)>, LabError> {
+        runs.iter().map(|(i, r)| Ok((*i, r.to_row()?))).collect()
     }
 
     /// The run of job `job` from its shard row.
