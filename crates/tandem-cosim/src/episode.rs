@@ -3,19 +3,15 @@
 use std::sync::Arc;
 
 use tandem_human::worker::WorkerProfile;
-use tandem_task::ActionId;
 
 use crate::calibrate::CalibrationSet;
-use crate::controller::{RobotController, RobotEvent, Sight};
 use crate::decide::{Decider, Log};
-use crate::monitor::SafetyMonitor;
-use crate::perception::Percepts;
 use crate::plan::Planner;
+use crate::plant::Plant;
 use crate::policy::Policy;
 use crate::record::{NoRecorder, Recorder};
 use crate::replay::{step_line, LogHeader, LogStep, PerceptLog, Recording};
-use crate::result::{truth_at, AheadPrediction, EpisodeResult, Failures, Prediction};
-use crate::robot_io::{Refusal, RobotIo};
+use crate::result::{truth_at, AheadPrediction, EpisodeResult, Prediction};
 use crate::seeds::Streams;
 use crate::setup::{CosimError, Setup};
 use crate::truth::Truth;
@@ -136,60 +132,6 @@ fn log_header(setup: &Setup, cfg: &EpisodeConfig) -> LogHeader {
     }
 }
 
-/// The robots as the decision side reaches them: each one's motion planner and executor (in
-/// the truth) under its own controller, which judges its actions from its sensors.
-struct Cell<'t, 'a> {
-    setup: &'a Setup,
-    truth: &'t mut Truth<'a>,
-    controllers: &'t mut [RobotController],
-}
-
-impl RobotIo for Cell<'_, '_> {
-    fn planned(&mut self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Option<f64> {
-        self.truth.robot_planned(r, a, seen)
-    }
-    fn dispatch(&mut self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Result<f64, Refusal> {
-        let planned_s = self.truth.dispatch_robot(r, a, seen)?;
-        let object = self.setup.layout.object[a.0];
-        let at = seen.get(object).copied().unwrap_or([f64::NAN; 3]);
-        self.controllers[r].start(self.setup, a, at, self.truth.time(), planned_s);
-        Ok(planned_s)
-    }
-}
-
-/// Each working robot's controller judges its step from its own readings and the camera's
-/// sightings (the newest of each object, in `seen`), and tells its executor what to do.
-fn judge_robots(
-    setup: &Setup,
-    controllers: &mut [RobotController],
-    seen: &mut [[f64; 3]],
-    percepts: &Percepts,
-    truth: &mut Truth,
-) -> Vec<RobotEvent> {
-    if let Some(frame) = &percepts.objects {
-        for s in frame {
-            if let Some(p) = seen.get_mut(s.object) {
-                *p = s.position;
-            }
-        }
-    }
-    let sight = Sight {
-        t: percepts.hand.t,
-        seen,
-        new_frame: percepts.objects.is_some(),
-        hand: &percepts.hand,
-    };
-    let mut events = Vec::new();
-    for reading in &percepts.robots {
-        let (command, event) = controllers[reading.robot].judge(setup, reading, &sight);
-        if let Some(c) = command {
-            truth.command_robot(reading.robot, c);
-        }
-        events.extend(event);
-    }
-    events
-}
-
 /// The loop; `meddle` is called before every step (the tests inject faults through it);
 /// `log` collects the percept log's steps.
 pub(crate) fn run_loop(
@@ -200,96 +142,47 @@ pub(crate) fn run_loop(
     policy: Option<&mut dyn Policy>,
     meddle: &mut dyn FnMut(&mut Truth, &mut Decider),
 ) -> Result<EpisodeResult, CosimError> {
-    let mut truth = Truth::new(setup, cfg)?;
-    let streams = Streams::new(cfg.seed);
+    let mut plant = Plant::new(setup, cfg)?;
     let mut decider = Decider::new(
         setup,
         cfg.planner,
         cfg.replan_period_s,
-        streams.decision(),
+        Streams::new(cfg.seed).decision(),
         &cfg.earlier,
     );
     if let Some(p) = policy {
         decider = decider.with_policy(p);
     }
-    let robots = setup.robots.len();
-    let mut controllers = vec![RobotController::default(); robots];
-    // The robots' controllers keep their own memory of the camera's frames (as the planner's
-    // belief does: two subscribers to one camera), updated before the decision side steps.
-    let mut seen = setup.objects_at_start();
-    let dt = truth.world().dt as f64;
-    let mut safety: Vec<SafetyMonitor> = (0..robots).map(|r| setup.monitor(r, dt)).collect();
-    let mut sensed = vec![false; robots];
-    let mut truth_failures = Failures::default();
-    recorder.start(setup, truth.world());
-    let max_steps = (cfg.time_limit_s / truth.world().dt as f64).ceil() as u64;
-    for _ in 0..max_steps {
-        if truth.all_done() || truth.stuck() || decider.stopped() {
+    recorder.start(setup, plant.truth.world());
+    for _ in 0..plant.max_steps(cfg) {
+        if plant.ended() || decider.stopped() {
             break;
         }
-        meddle(&mut truth, &mut decider);
-        let parts = parts_seen(setup, decider.objects_seen());
-        let decisions: Vec<_> = safety
-            .iter_mut()
-            .enumerate()
-            .map(|(r, s)| {
-                let robot = truth.robot_self(r, controllers[r].carrying());
-                s.decide(truth.time(), &parts, &robot, sensed[r], dt)
-            })
-            .collect();
-        let (happened, sample) = truth.step(&decisions);
-        recorder.safety(&sample);
-        truth_failures.conflicts += usize::from(happened.human_conflict);
-        truth_failures.failed_actions += usize::from(happened.human_failed);
-        let percepts = truth.perceive();
-        if let Some(frame) = &percepts.body {
-            safety.iter_mut().for_each(|s| s.observe(frame));
-        }
-        sensed.clone_from(&percepts.contact_sensed);
-        let events = judge_robots(setup, &mut controllers, &mut seen, &percepts, &mut truth);
-        let mut cell = Cell {
-            setup,
-            truth: &mut truth,
-            controllers: &mut controllers,
-        };
+        meddle(&mut plant.truth, &mut decider);
+        let (percepts, events) = plant.sense(decider.objects_seen(), recorder);
         match log.as_deref_mut() {
             Some(steps) => {
                 let mut io = Recording {
-                    inner: &mut cell,
+                    inner: &mut plant,
                     setup,
                     answers: Vec::new(),
                 };
                 decider.step(&percepts, &events, &mut io, recorder);
                 steps.push(step_line(setup, &percepts, &events, io.answers));
             }
-            None => decider.step(&percepts, &events, &mut cell, recorder),
+            None => decider.step(&percepts, &events, &mut plant, recorder),
         }
-        recorder.step(truth.world());
+        recorder.step(plant.truth.world());
         // The worker chooses after the plan is made, so that at the start it has one.
-        truth.worker_chooses(decider.view());
+        plant.show(decider.view());
     }
-    decider.end(truth.time());
-    let mut log = std::mem::take(&mut decider.log);
-    log.failures.conflicts += truth_failures.conflicts;
-    log.failures.failed_actions += truth_failures.failed_actions;
-    let mut result = finish(truth, log, setup);
-    result.calibration = decider.calibration();
+    let result = plant.finish(decider);
     recorder.end(&result);
     Ok(result)
 }
 
-/// The parts as the camera last saw them, with their half extents (the robot knows the parts'
-/// sizes from the scene): for the monitor, which counts a part lifted beside the hand as the
-/// hand's.
-fn parts_seen(setup: &Setup, seen: &[[f64; 3]]) -> Vec<([f64; 3], [f64; 3])> {
-    seen.iter()
-        .zip(&setup.scene.spec.objects)
-        .map(|(c, o)| (*c, o.size.map(|s| s / 2.0)))
-        .collect()
-}
-
 /// Scores the episode against what really happened.
-fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
+pub(crate) fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
     let completed = truth.all_done();
     let unfinished = truth.unfinished();
     truth.close_contacts();

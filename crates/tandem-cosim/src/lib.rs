@@ -44,8 +44,10 @@ mod decide;
 mod episode;
 pub mod forecast;
 mod monitor;
+mod paired;
 mod perception;
 mod plan;
+mod plant;
 pub mod policy;
 mod record;
 pub mod replay;
@@ -69,6 +71,7 @@ pub use episode::{
     WARM_UP_SEEDS,
 };
 pub use monitor::{RobotState, SafetyDecision, StopCause, CLAMP_HEIGHT_M};
+pub use paired::run_paired;
 pub use perception::{
     BodyFrame, ExecutorStatus, HandSample, ObjectSighting, Percepts, RobotReading, SensorConfig,
 };

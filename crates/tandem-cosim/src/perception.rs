@@ -8,9 +8,8 @@
 //! label and no truth: nothing says which action the hand is doing, whether the part is where
 //! it should be, or who is on it.
 
-use rand::rngs::ChaCha8Rng;
-use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
+use tandem_human::rng::ForkableRng;
 use tandem_sim::pick::{Phase, Status};
 use tandem_sim::world::World;
 
@@ -127,16 +126,16 @@ pub struct SensorConfig {
 }
 
 /// The sensors: seeded, so that the same episode sees the same noise.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub(crate) struct Sensors {
     config: SensorConfig,
     hand: Normal<f64>,
     object: Normal<f64>,
-    rng: ChaCha8Rng,
+    rng: ForkableRng,
     next_frame_s: f64,
     /// The tracker draws from its own generator, so that adding it changed no other noise.
     tracker: Normal<f64>,
-    tracker_rng: ChaCha8Rng,
+    tracker_rng: ForkableRng,
     next_body_s: f64,
     /// Frames captured and not yet delivered, oldest first.
     in_transit: std::collections::VecDeque<BodyFrame>,
@@ -144,7 +143,7 @@ pub(crate) struct Sensors {
     /// sensors' noise.
     vacuum: Vec<f64>,
     vacuum_noise: Normal<f64>,
-    vacuum_rng: ChaCha8Rng,
+    vacuum_rng: ForkableRng,
     /// Tests: the camera sees this object this far off; the vacuum sensors read this.
     #[cfg(test)]
     pub(crate) camera_bias: Option<(usize, [f64; 3])>,
@@ -168,15 +167,15 @@ impl Sensors {
         Sensors {
             hand: normal(config.hand_noise_m),
             object: normal(config.object_noise_m),
-            rng: ChaCha8Rng::seed_from_u64(seeds.hand_and_camera),
+            rng: ForkableRng::seed_from_u64(seeds.hand_and_camera),
             next_frame_s: 0.0,
             tracker: normal(config.tracker_noise_m),
-            tracker_rng: ChaCha8Rng::seed_from_u64(seeds.tracker),
+            tracker_rng: ForkableRng::seed_from_u64(seeds.tracker),
             next_body_s: 0.0,
             in_transit: std::collections::VecDeque::new(),
             vacuum: vec![0.0; robots],
             vacuum_noise: normal(VACUUM_NOISE_KPA),
-            vacuum_rng: ChaCha8Rng::seed_from_u64(seeds.vacuum),
+            vacuum_rng: ForkableRng::seed_from_u64(seeds.vacuum),
             #[cfg(test)]
             camera_bias: None,
             #[cfg(test)]

@@ -78,6 +78,7 @@ const SETTLE_WAIT_S: f64 = 2.0;
 
 /// An idle hand's way back to where it rests (the scene's hand start): a person waiting for
 /// the next thing to do does not leave the hand over the parts.
+#[derive(Clone)]
 struct Return {
     from: Vector3,
     start_s: f64,
@@ -95,6 +96,7 @@ const LIFT_SHARE: f64 = 0.4;
 const RETURN_MIN_S: f64 = 0.6;
 
 /// What the worker's hand is doing.
+#[derive(Clone)]
 struct HandJob {
     action: ActionId,
     object: usize,
@@ -108,7 +110,18 @@ struct HandJob {
     released: bool,
 }
 
+/// What the worker makes of the plan it is shown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum WorkerChoice {
+    /// Its hand is at work: the plan changes nothing now.
+    Busy,
+    /// Nothing it may do: it rests its hand.
+    Rest,
+    Start(ActionId),
+}
+
 /// The robot's action in progress.
+#[derive(Clone)]
 struct RobotJob {
     action: ActionId,
     pick: PickPlace,
@@ -128,6 +141,7 @@ pub(crate) struct Happened {
 }
 
 /// A motion an idle robot planned in one step, from the sightings `seen`.
+#[derive(Clone)]
 struct PlannedNow {
     step: u64,
     robot: usize,
@@ -136,6 +150,7 @@ struct PlannedNow {
     pick: PickPlace,
 }
 
+#[derive(Clone)]
 pub(crate) struct Truth<'a> {
     setup: &'a Setup,
     world: World,
@@ -254,23 +269,7 @@ impl<'a> Truth<'a> {
         a: ActionId,
         seen: &[[f64; 3]],
     ) -> Option<f64> {
-        let l = &self.setup.layout;
-        let objects = as_vectors(seen);
-        let busy_until = self.robots[r].as_ref().and_then(|j| j.pick.final_joints());
-        let start = match busy_until {
-            Some(end) => end.to_vec(),
-            None => self.world.arms[r].joint_positions(&self.world.multibody_joints),
-        };
-        let idle = busy_until.is_none();
-        let pick = PickPlace::plan_from(
-            &self.world,
-            r,
-            &start,
-            l.object[a.0],
-            &l.area[a.0],
-            &objects,
-        )
-        .ok()?;
+        let (pick, idle) = self.plan_robot(r, a, seen)?;
         let planned_s = pick.planned_s() as f64;
         if idle {
             let step = self.world.steps;
@@ -284,6 +283,40 @@ impl<'a> Truth<'a> {
             });
         }
         Some(planned_s)
+    }
+
+    /// [`Truth::robot_planned`] without keeping the motion for a start in the same step: the
+    /// same answer, and nothing changes.
+    pub(crate) fn robot_plan_length(
+        &self,
+        r: usize,
+        a: ActionId,
+        seen: &[[f64; 3]],
+    ) -> Option<f64> {
+        self.plan_robot(r, a, seen)
+            .map(|(pick, _)| pick.planned_s() as f64)
+    }
+
+    /// Robot `r`'s motion for `a` from where it stands (or where its present motion ends),
+    /// and whether it is idle.
+    fn plan_robot(&self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Option<(PickPlace, bool)> {
+        let l = &self.setup.layout;
+        let objects = as_vectors(seen);
+        let busy_until = self.robots[r].as_ref().and_then(|j| j.pick.final_joints());
+        let start = match busy_until {
+            Some(end) => end.to_vec(),
+            None => self.world.arms[r].joint_positions(&self.world.multibody_joints),
+        };
+        let pick = PickPlace::plan_from(
+            &self.world,
+            r,
+            &start,
+            l.object[a.0],
+            &l.area[a.0],
+            &objects,
+        )
+        .ok()?;
+        Some((pick, busy_until.is_none()))
     }
 
     /// The plan robot `r` made of `a` this step from the same sightings, if any: planning
@@ -488,8 +521,14 @@ impl<'a> Truth<'a> {
 
     /// The worker picks its next action if its hand is free.
     pub(crate) fn worker_chooses(&mut self, plan: &PlanView) {
+        let choice = self.worker_choice(plan);
+        self.worker_acts(choice);
+    }
+
+    /// What the worker makes of `plan` now (the plan plays no other part in the truth).
+    pub(crate) fn worker_choice(&self, plan: &PlanView) -> WorkerChoice {
         if self.hand.is_some() {
-            return;
+            return WorkerChoice::Busy;
         }
         let tree = &self.setup.tree;
         let robot_targets: Vec<ActionId> = self.robots.iter().flatten().map(|j| j.action).collect();
@@ -512,12 +551,23 @@ impl<'a> Truth<'a> {
             .or_else(|| possible.iter().find(|a| !tree.action(**a).capability.robot))
             .or_else(|| possible.iter().find(|a| !plan.gives_robot(**a)))
             .copied();
+        choice.map_or(WorkerChoice::Rest, WorkerChoice::Start)
+    }
+
+    /// The worker does what it chose.
+    fn worker_acts(&mut self, choice: WorkerChoice) {
+        let choice = match choice {
+            WorkerChoice::Busy => return,
+            WorkerChoice::Rest => None,
+            WorkerChoice::Start(a) => Some(a),
+        };
         #[cfg(test)]
         let choice = self.force_choice.take().or(choice);
         let Some(a) = choice else {
             self.go_to_rest();
             return;
         };
+        let tree = &self.setup.tree;
         if self.progress.start(tree, a, Agent::Human).is_err() {
             return;
         }

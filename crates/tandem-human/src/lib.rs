@@ -28,6 +28,7 @@ pub mod observe;
 pub mod path;
 pub mod planar;
 pub mod recognize;
+pub mod rng;
 pub mod segment;
 pub mod trajectory;
 pub mod uncertainty;

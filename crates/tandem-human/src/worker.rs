@@ -12,6 +12,8 @@
 //! the worker's seeded generator.
 
 use rand::rngs::ChaCha8Rng;
+
+use crate::rng::ForkableRng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
@@ -302,10 +304,10 @@ pub struct Performance {
 }
 
 /// A seeded simulated worker.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Worker {
     profile: WorkerProfile,
-    rng: ChaCha8Rng,
+    rng: ForkableRng,
     tolerance: f64,
     done: usize,
     idle_at: Option<(usize, f64)>,
@@ -316,7 +318,7 @@ pub struct Worker {
 impl Worker {
     pub fn new(profile: WorkerProfile, seed: u64) -> Result<Worker, ProfileError> {
         profile.validate()?;
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut rng = ForkableRng::seed_from_u64(seed);
         let idle_at = profile.idle.map(|i| {
             (
                 rng.random_range(i.action[0]..=i.action[1]),

@@ -7,7 +7,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use rayon::prelude::*;
-use tandem_cosim::{run_episode, CalibrationSet, EpisodeConfig, Planner, Setup};
+use tandem_cosim::{run_paired, CalibrationSet, EpisodeConfig, Planner, Setup};
 use tandem_human::worker::WorkerProfile;
 
 use crate::shard::Shard;
@@ -99,8 +99,10 @@ impl Earlier {
     }
 }
 
-/// Runs this shard's episodes in parallel, each after its worker's earlier cycles; rows in
-/// job order.
+/// Runs this shard's episodes, each after its worker's earlier cycles; rows in job order.
+/// The planners of one worker and seed run side by side on one simulation while they decide
+/// alike ([`run_paired`]: the same episodes, computed once where they agree); the worker and
+/// seed groups run in parallel.
 pub fn run_cells(
     setup: &Setup,
     seeds: u64,
@@ -113,16 +115,41 @@ pub fn run_cells(
         .filter(|j| shard.takes(j.index))
         .collect();
     watch.start(mine.len());
-    let rows: Result<Vec<Row>, LabError> = mine
+    let groups = paired(&mine);
+    let rows: Result<Vec<Vec<Row>>, LabError> = groups
         .par_iter()
-        .map(|job| {
+        .map(|group| {
             crate::watch::unless_stopped(watch)?;
-            let cfg = earlier.episode(job.worker, job.planner, job.seed)?;
-            let r = run_episode(setup, &cfg)?;
-            watch.done_one();
-            Ok(Row::new(job, &r))
+            let cfgs = group
+                .iter()
+                .map(|job| earlier.episode(job.worker, job.planner, job.seed))
+                .collect::<Result<Vec<_>, LabError>>()?;
+            let results = run_paired(setup, &cfgs)?;
+            group.iter().for_each(|_| watch.done_one());
+            Ok(group
+                .iter()
+                .zip(&results)
+                .map(|(job, r)| Row::new(job, r))
+                .collect())
         })
         .collect();
     watch.finish();
-    rows
+    let mut rows: Vec<Row> = rows?.into_iter().flatten().collect();
+    rows.sort_by_key(|r| r.job);
+    Ok(rows)
+}
+
+/// The jobs grouped by worker and seed (each group's planners in job order), the groups in
+/// the order of their first job.
+fn paired(jobs: &[Job]) -> Vec<Vec<Job>> {
+    let mut groups: Vec<Vec<Job>> = Vec::new();
+    let mut index = std::collections::HashMap::new();
+    for job in jobs {
+        let k = *index.entry((job.worker, job.seed)).or_insert_with(|| {
+            groups.push(Vec::new());
+            groups.len() - 1
+        });
+        groups[k].push(*job);
+    }
+    groups
 }
