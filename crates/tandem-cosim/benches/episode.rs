@@ -4,12 +4,13 @@
 //! once) / the time measured. Also the episode alone under each safety mode, to price safety;
 //! the safety forecast of the scene; and each plan's time (the robot's durations with their
 //! forecasts, the human's estimate, the solve) over the robust planner's episodes of every
-//! worker, printed as median and P95.
+//! worker, printed as median and P95. And a compare sweep's unit, the four planners beside one
+//! worker on one seed, run one after another and paired on one simulation.
 
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use tandem_cosim::{run_episode, EpisodeConfig, Planner, SafetyMode, Setup};
+use tandem_cosim::{run_episode, run_paired, EpisodeConfig, Planner, SafetyMode, Setup};
 use tandem_human::worker::WorkerProfile;
 
 fn scene() -> std::path::PathBuf {
@@ -44,6 +45,25 @@ fn bench(c: &mut Criterion) {
     group.bench_function("safety_forecast", |b| {
         b.iter(|| tandem_cosim::forecast::Forecast::new(&setup).expect("forecast"))
     });
+    // A compare sweep's unit: the four planners beside one worker on one seed, one after
+    // another and side by side on one simulation (the same episodes).
+    for worker in ["efficient", "slacking"] {
+        let profile = WorkerProfile::named(worker).expect("preset");
+        let cfgs: Vec<_> = Planner::ALL
+            .iter()
+            .map(|&p| EpisodeConfig::new(profile.clone(), p, 0))
+            .collect();
+        group.bench_function(format!("planners_{worker}_alone"), |b| {
+            b.iter(|| {
+                cfgs.iter()
+                    .map(|c| run_episode(&setup, c).expect("episode"))
+                    .collect::<Vec<_>>()
+            })
+        });
+        group.bench_function(format!("planners_{worker}_paired"), |b| {
+            b.iter(|| run_paired(&setup, &cfgs).expect("episodes"))
+        });
+    }
     group.finish();
     plan_times(&setup);
 }
