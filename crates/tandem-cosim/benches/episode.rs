@@ -10,7 +10,7 @@
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use tandem_cosim::{run_episode, run_paired, EpisodeConfig, Planner, SafetyMode, Setup};
+use tandem_cosim::{run_episode, run_paired, warm_up, EpisodeConfig, Planner, SafetyMode, Setup};
 use tandem_human::worker::WorkerProfile;
 
 fn scene() -> std::path::PathBuf {
@@ -45,13 +45,16 @@ fn bench(c: &mut Criterion) {
     group.bench_function("safety_forecast", |b| {
         b.iter(|| tandem_cosim::forecast::Forecast::new(&setup).expect("forecast"))
     });
-    // A compare sweep's unit: the four planners beside one worker on one seed, one after
-    // another and side by side on one simulation (the same episodes).
+    // A compare sweep's unit: the four planners beside one worker on one seed after the
+    // worker's ten earlier cycles (as `compare` runs them), one after another and side by side
+    // on one simulation (the same episodes).
     for worker in ["efficient", "slacking"] {
         let profile = WorkerProfile::named(worker).expect("preset");
+        let first = EpisodeConfig::new(profile.clone(), Planner::Robust, 0);
+        let earlier = warm_up(&setup, &first, 10).expect("earlier cycles");
         let cfgs: Vec<_> = Planner::ALL
             .iter()
-            .map(|&p| EpisodeConfig::new(profile.clone(), p, 0))
+            .map(|&p| EpisodeConfig::new(profile.clone(), p, 0).after(earlier.clone()))
             .collect();
         group.bench_function(format!("planners_{worker}_alone"), |b| {
             b.iter(|| {

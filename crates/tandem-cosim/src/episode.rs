@@ -2,54 +2,17 @@
 
 use std::sync::Arc;
 
-use tandem_human::worker::WorkerProfile;
-
 use crate::calibrate::CalibrationSet;
-use crate::decide::{Decider, Log};
-use crate::plan::Planner;
+pub use crate::config::{EpisodeConfig, TIME_LIMIT_S};
+use crate::decide::Decider;
 use crate::plant::Plant;
 use crate::policy::Policy;
 use crate::record::{NoRecorder, Recorder};
 use crate::replay::{step_line, LogHeader, LogStep, PerceptLog, Recording};
-use crate::result::{truth_at, AheadPrediction, EpisodeResult, Prediction};
+use crate::result::EpisodeResult;
 use crate::seeds::Streams;
 use crate::setup::{CosimError, Setup};
 use crate::truth::Truth;
-
-/// One episode's settings.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EpisodeConfig {
-    pub worker: WorkerProfile,
-    pub planner: Planner,
-    pub seed: u64,
-    /// The episode ends, incomplete, at this simulated time.
-    pub time_limit_s: f64,
-    /// While the robot waits, plan again this often.
-    pub replan_period_s: f64,
-    /// The calibration scores of the line's earlier cycles ([`warm_up`]); none: the first.
-    pub earlier: Arc<CalibrationSet>,
-}
-
-/// Where an episode ends, incomplete, unless told otherwise (simulated seconds).
-pub const TIME_LIMIT_S: f64 = 120.0;
-
-impl EpisodeConfig {
-    pub fn new(worker: WorkerProfile, planner: Planner, seed: u64) -> EpisodeConfig {
-        EpisodeConfig {
-            worker,
-            planner,
-            seed,
-            time_limit_s: TIME_LIMIT_S,
-            replan_period_s: 0.5,
-            earlier: Arc::default(),
-        }
-    }
-
-    /// The same episode after the line's earlier cycles that gave `earlier`.
-    pub fn after(self, earlier: Arc<CalibrationSet>) -> EpisodeConfig {
-        EpisodeConfig { earlier, ..self }
-    }
-}
 
 /// The seeds of the cycles [`warm_up`] runs: disjoint from an experiment's episode seeds
 /// (0, 1, 2, ...) by starting far from them.
@@ -181,86 +144,6 @@ pub(crate) fn run_loop(
     Ok(result)
 }
 
-/// Scores the episode against what really happened.
-pub(crate) fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
-    let completed = truth.all_done();
-    let unfinished = truth.unfinished();
-    truth.close_contacts();
-    let mut safety = truth.safety_tally().figures.clone();
-    let (world, mut actions, intervals) = truth.into_history();
-    if world.arms.len() > 1 {
-        safety.min_arm_separation_m = Some(world.min_arm_arm_distance as f64);
-        safety.arm_path_waits = log.path_waits;
-    }
-    // Each robot action records the duration the planner was given for it: the first
-    // unclaimed placement by the same robot of the same action.
-    let mut estimates = log.placed_estimates.clone();
-    for record in actions.iter_mut() {
-        let tandem_task::Agent::Robot(robot) = record.agent else {
-            continue;
-        };
-        let name = &record.name;
-        let found = estimates
-            .iter()
-            .position(|(r, a, _)| *r == robot && setup.tree.action(*a).name == *name);
-        let given = found.and_then(|i| estimates.remove(i).2);
-        record.estimated_s = given.map(|d| d.guarded_s());
-        record.half_width_s = given.map(|d| d.half_width_s);
-    }
-    let tree = &setup.tree;
-    let placed = tree
-        .ids()
-        .map(|a| {
-            let inside = world.rests_in(setup.layout.object[a.0], &setup.layout.area[a.0]);
-            (tree.action(a).name.clone(), inside)
-        })
-        .collect();
-    let completion_s = if completed {
-        actions.iter().map(|r| r.end_s).fold(0.0, f64::max)
-    } else {
-        world.time
-    };
-    let recognized_correctly = log
-        .recognitions
-        .iter()
-        .filter(|(t, a)| truth_at(&intervals, *t).is_some_and(|h| h.action == *a))
-        .count();
-    let predictions = log
-        .predictions
-        .iter()
-        .filter_map(|&(t, a, predicted_s, sigma_s, half_width_s)| {
-            let h = truth_at(&intervals, t)?;
-            Some(Prediction {
-                t,
-                predicted_s,
-                sigma_s,
-                half_width_s,
-                true_s: h.end_s - t,
-                recognised_correctly: h.action == a,
-            })
-        })
-        .collect();
-    let ahead = AheadPrediction::scored(&log.ahead, &intervals);
-    EpisodeResult {
-        completed,
-        completion_s,
-        actions,
-        replans: log.replans,
-        planner_time_s: log.planner_time_s,
-        plan_times_s: log.plan_times_s.clone(),
-        recognized: log.recognitions.len(),
-        recognized_correctly,
-        failures: log.failures,
-        placed,
-        predictions,
-        ahead,
-        safety,
-        dispatched: log.dispatched.clone(),
-        unfinished,
-        calibration: CalibrationSet::default(),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     //! The loop's honesty: the belief cannot read the truth, a failure is not a success, and a
@@ -268,8 +151,10 @@ mod tests {
 
     use super::*;
     use crate::plan::PlanEvent;
+    use crate::plan::Planner;
     use crate::result::Dispatched;
     use crate::testing::Plans;
+    use tandem_human::worker::WorkerProfile;
 
     fn setup() -> Setup {
         crate::setup::scene("desktop_assembly.toml")

@@ -38,6 +38,7 @@ pub mod design {}
 
 mod belief;
 mod calibrate;
+mod config;
 mod contact;
 mod controller;
 mod decide;

@@ -9,23 +9,25 @@
 //!
 //! - the first planner of a branch (its leader) steps on the plant, and the robot starts it
 //!   asks for are recorded with their answers;
-//! - each other planner is given the recorded answers while it asks for the same starts (a
-//!   motion's planned length, which changes nothing, it is told from the plant as its own
-//!   starts left it);
+//! - each other planner is given the recorded answers while it asks for the same starts, in
+//!   order (a motion's planned length, which changes nothing, it is told from the plant as it
+//!   was before the step's starts: the decision side asks for lengths before it starts
+//!   anything, and a length asked after a start sends it alone, which is always exact);
 //! - one that asks for another start (or fewer, or more) gets a copy of the plant as it was
 //!   before this step's starts, the starts it did share are made on the copy, and it goes on
 //!   alone from there, on a branch of its own;
 //! - so does one that asked for the same starts but shows the person a plan the person
-//!   would act on otherwise (another first action, or rest), or whose camera memory (which
-//!   the monitors are given) differs.
+//!   would act on otherwise (another first action, or rest);
+//! - planners that leave a branch in the same step with the same starts, and a plan the
+//!   person would act on alike, go on together.
 //!
 //! Each planner's episode is the one [`crate::run_episode`] gives it (a test compares every
 //! field but the planner's wall-clock times).
 
 use tandem_task::ActionId;
 
+use crate::config::EpisodeConfig;
 use crate::decide::Decider;
-use crate::episode::EpisodeConfig;
 use crate::plant::Plant;
 use crate::record::NoRecorder;
 use crate::result::EpisodeResult;
@@ -40,13 +42,26 @@ pub fn run_paired(setup: &Setup, cfgs: &[EpisodeConfig]) -> Result<Vec<EpisodeRe
     Ok(run_counting(setup, cfgs)?.0)
 }
 
-/// [`run_paired`], and how many plants were simulated (at least one per group; one more for
-/// each planner that went on alone).
+/// How the episodes shared their plants.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+struct Tally {
+    /// Plants simulated: one per group, one more for each split.
+    plants: usize,
+    /// Planners that asked for other starts than any branch of their step and went alone.
+    other_starts: usize,
+    /// Planners that asked for a branch's starts but showed the person a plan acted on
+    /// otherwise, and took a copy of that branch's plant.
+    other_choice: usize,
+    /// Planners that joined a branch split off in the same step.
+    joined_split: usize,
+}
+
+/// [`run_paired`], and how the episodes shared their plants.
 fn run_counting(
     setup: &Setup,
     cfgs: &[EpisodeConfig],
-) -> Result<(Vec<EpisodeResult>, usize), CosimError> {
-    let mut plants = 0;
+) -> Result<(Vec<EpisodeResult>, Tally), CosimError> {
+    let mut tally = Tally::default();
     let mut results: Vec<Option<EpisodeResult>> = vec![None; cfgs.len()];
     let mut grouped = vec![false; cfgs.len()];
     for first in 0..cfgs.len() {
@@ -59,18 +74,30 @@ fn run_counting(
         for &i in &group {
             grouped[i] = true;
         }
-        let (done, simulated) = run_group(setup, cfgs, &group)?;
-        plants += simulated;
-        for (i, result) in done {
+        for (i, result) in run_group(setup, cfgs, &group, &mut tally)? {
             results[i] = Some(result);
         }
     }
-    Ok((results.into_iter().flatten().collect(), plants))
+    let results = results
+        .into_iter()
+        .map(|r| r.expect("every member of a group finishes"))
+        .collect();
+    Ok((results, tally))
 }
 
-/// Episodes whose truth is the same until their decisions differ.
+/// Episodes whose truth is the same until their decisions differ: the fields the plant is
+/// built from agree (written out, so that a new field must be placed on one side or the
+/// other).
 fn same_plant(a: &EpisodeConfig, b: &EpisodeConfig) -> bool {
-    a.worker == b.worker && a.seed == b.seed && a.time_limit_s == b.time_limit_s
+    let EpisodeConfig {
+        worker,
+        seed,
+        time_limit_s,
+        planner: _,
+        replan_period_s: _,
+        earlier: _,
+    } = a;
+    *worker == b.worker && *seed == b.seed && *time_limit_s == b.time_limit_s
 }
 
 /// One planner of a group, by its index in the caller's list.
@@ -86,12 +113,13 @@ struct Branch<'a> {
     members: Vec<Member<'a>>,
 }
 
-/// The group's results by index in `cfgs`, and the number of plants simulated.
+/// The group's results by index in `cfgs`.
 fn run_group(
     setup: &Setup,
     cfgs: &[EpisodeConfig],
     group: &[usize],
-) -> Result<(Vec<(usize, EpisodeResult)>, usize), CosimError> {
+    tally: &mut Tally,
+) -> Result<Vec<(usize, EpisodeResult)>, CosimError> {
     let first = &cfgs[group[0]];
     let plant = Plant::new(setup, first)?;
     let max_steps = plant.max_steps(first);
@@ -111,155 +139,139 @@ fn run_group(
         plant: Box::new(plant),
         members,
     }];
+    tally.plants += 1;
     let mut done = Vec::with_capacity(group.len());
-    let mut plants = 1;
     for _ in 0..max_steps {
+        let mut next = Vec::with_capacity(branches.len());
+        for branch in branches {
+            if branch.plant.ended() {
+                branch.finish(&mut done);
+                continue;
+            }
+            next.extend(branch.step(tally));
+        }
+        branches = next;
         if branches.is_empty() {
             break;
         }
-        let mut next = Vec::with_capacity(branches.len());
-        for branch in branches {
-            let went_on = branch.step(&mut done);
-            // The first that goes on is the branch itself (when any member is left).
-            plants += went_on.len().saturating_sub(1);
-            next.extend(went_on);
-        }
-        branches = next;
     }
     for branch in branches {
-        branch.finish_all(&mut done);
+        branch.finish(&mut done);
     }
-    Ok((done, plants))
+    Ok(done)
 }
 
 impl<'a> Branch<'a> {
-    /// One step of every member; the branches that go on (this one, if any member is left,
-    /// and those split off it). Members whose episode ended are put in `done`.
-    fn step(mut self, done: &mut Vec<(usize, EpisodeResult)>) -> Vec<Branch<'a>> {
-        if self.plant.ended() {
-            self.finish_all(done);
-            return Vec::new();
-        }
-        self.finish_stopped(done);
-        if self.members.is_empty() {
-            return Vec::new();
-        }
-        // Split off before this step, so they take it on their own plants.
-        let mut out = Vec::new();
-        for branch in self.split_on_camera_memory() {
-            out.extend(branch.step(done));
-        }
-        out.extend(self.decide());
-        out
-    }
-
-    /// The decision sides' step: the leader's on the plant, each other member's on the
-    /// answers of a branch it asks the same starts as (this one, or one split off it in this
-    /// step), or alone; then the person is shown each branch's plan. This branch and those
+    /// One step: the plant steps and senses; the leader decides on it, each other member on
+    /// the answers of a branch of this step it asks the same starts as (this one, or one split
+    /// off it), or alone; then the person is shown each branch's plan. This branch and those
     /// split off it.
-    fn decide(mut self) -> Vec<Branch<'a>> {
-        let mut leader = self.members.remove(0);
+    fn step(mut self, tally: &mut Tally) -> Vec<Branch<'a>> {
+        // Only a policy stops a decision side early, and paired episodes take none; the
+        // belief's memory of the objects, which the monitors are given, follows from the
+        // percepts alone, which the members share.
+        let leader = &self.members[0].decider;
+        for m in &self.members {
+            assert!(!m.decider.stopped(), "a paired episode's planner stopped");
+            assert!(
+                m.decider.objects_seen() == leader.objects_seen(),
+                "planners on one plant remember the objects differently"
+            );
+        }
+        let mut followers = self.members.split_off(1);
+        let mut leader = self.members.pop().expect("a branch has a leader");
         let (percepts, events) = self
             .plant
             .sense(leader.decider.objects_seen(), &mut NoRecorder);
         let mut lead = Lead {
             plant: &mut self.plant,
             before: None,
-            copy_before: !self.members.is_empty(),
+            copy_before: !followers.is_empty(),
             starts: Vec::new(),
         };
         leader
             .decider
             .step(&percepts, &events, &mut lead, &mut NoRecorder);
-        let (before, leader_starts) = (lead.before, lead.starts);
-        let base = before.as_ref().unwrap_or(&self.plant);
-        // The branches of this step (0: this one) and the starts each took from `base`.
-        let mut stay = vec![leader];
-        let mut split: Vec<(Vec<Start>, Branch<'a>)> = Vec::new();
-        for mut member in std::mem::take(&mut self.members) {
-            let mut paths = vec![(leader_starts.as_slice(), &*self.plant)];
-            paths.extend(split.iter().map(|(s, b)| (s.as_slice(), &*b.plant)));
-            let mut follow = Follow::new(base, paths);
-            member
-                .decider
-                .step(&percepts, &events, &mut follow, &mut NoRecorder);
-            let (shared, own, alone) = follow.end();
-            let view = member.decider.view();
-            let joined = match shared {
-                Some(0) if self.plant.same_to_worker(view, stay[0].decider.view()) => {
-                    stay.push(member);
-                    continue;
-                }
-                Some(0) => self.plant.clone(),
-                Some(k) => {
-                    let (_, branch) = &mut split[k - 1];
-                    if branch
-                        .plant
-                        .same_to_worker(view, branch.members[0].decider.view())
-                    {
-                        branch.members.push(member);
-                        continue;
-                    }
-                    branch.plant.clone()
-                }
-                None => Box::new(alone.unwrap_or_else(|| replayed(base, &own))),
+        let (before, starts) = (lead.before, lead.starts);
+        self.members.push(leader);
+        // This step's branches (0: this one) with the starts each took.
+        let mut here = vec![(starts, self)];
+        for mut member in followers.drain(..) {
+            let outcome = {
+                let base = before.as_ref().unwrap_or(&here[0].1.plant);
+                let paths = here
+                    .iter()
+                    .map(|(s, b)| (s.as_slice(), &*b.plant))
+                    .collect();
+                let mut follow = Follow::new(base, paths);
+                member
+                    .decider
+                    .step(&percepts, &events, &mut follow, &mut NoRecorder);
+                follow.end()
             };
-            let branch = Branch {
-                plant: joined,
-                members: vec![member],
-            };
-            split.push((own, branch));
-        }
-        self.members = stay;
-        self.plant.show(self.members[0].decider.view());
-        let mut out = vec![self];
-        for (_, mut branch) in split {
-            branch.plant.show(branch.members[0].decider.view());
-            out.push(branch);
-        }
-        out
-    }
-
-    /// Members whose camera memory differs from the leader's would give the monitors other
-    /// parts: each goes on alone, from the plant as it is (none has stepped yet).
-    fn split_on_camera_memory(&mut self) -> Vec<Branch<'a>> {
-        let mut out = Vec::new();
-        let mut k = 1;
-        while k < self.members.len() {
-            if self.members[k].decider.objects_seen() == self.members[0].decider.objects_seen() {
-                k += 1;
-                continue;
+            match outcome {
+                Outcome::Shares(paths) => join(&mut here, paths, member, tally),
+                Outcome::Alone(plant, own) => {
+                    tally.other_starts += 1;
+                    tally.plants += 1;
+                    let branch = Branch {
+                        plant,
+                        members: vec![member],
+                    };
+                    here.push((own, branch));
+                }
             }
-            let member = self.members.remove(k);
-            out.push(Branch {
-                plant: self.plant.clone(),
-                members: vec![member],
-            });
         }
-        out
+        here.into_iter()
+            .map(|(_, mut branch)| {
+                branch.plant.show(branch.members[0].decider.view());
+                branch
+            })
+            .collect()
     }
 
-    /// Members whose decision side ended the episode: each one's result, from a copy of the
-    /// plant (rare: a policy's stop).
-    fn finish_stopped(&mut self, done: &mut Vec<(usize, EpisodeResult)>) {
-        let mut k = 0;
-        while k < self.members.len() {
-            if !self.members[k].decider.stopped() {
-                k += 1;
-                continue;
-            }
-            let member = self.members.remove(k);
-            done.push((member.index, self.plant.clone().finish(*member.decider)));
-        }
-    }
-
-    fn finish_all(mut self, done: &mut Vec<(usize, EpisodeResult)>) {
+    /// Every member's result, each from the plant as it is.
+    fn finish(mut self, done: &mut Vec<(usize, EpisodeResult)>) {
         let last = self.members.pop();
         for member in self.members {
             done.push((member.index, self.plant.clone().finish(*member.decider)));
         }
         if let Some(member) = last {
             done.push((member.index, self.plant.finish(*member.decider)));
+        }
+    }
+}
+
+/// A member that asked for the starts of the branches `paths` (of this step's `here`) joins
+/// the first whose leader shows the person a plan acted on alike; if none does, it takes a
+/// copy of the first one's plant and goes on alone.
+fn join<'a>(
+    here: &mut Vec<(Vec<Start>, Branch<'a>)>,
+    paths: Vec<usize>,
+    member: Member<'a>,
+    tally: &mut Tally,
+) {
+    let view = member.decider.view();
+    let alike = paths.iter().copied().find(|&k| {
+        let branch = &here[k].1;
+        branch
+            .plant
+            .same_to_worker(view, branch.members[0].decider.view())
+    });
+    match alike {
+        Some(k) => {
+            tally.joined_split += usize::from(k > 0);
+            here[k].1.members.push(member);
+        }
+        None => {
+            tally.other_choice += 1;
+            tally.plants += 1;
+            let (starts, branch) = &here[paths[0]];
+            let copy = Branch {
+                plant: branch.plant.clone(),
+                members: vec![member],
+            };
+            here.push((starts.clone(), copy));
         }
     }
 }
@@ -328,19 +340,26 @@ impl RobotIo for Lead<'_, '_> {
     }
 }
 
+/// Where a follower's step left it.
+enum Outcome<'a> {
+    /// It asked for exactly these branches' starts (indices into the step's branches).
+    Shares(Vec<usize>),
+    /// Its own plant, after the starts it asked for.
+    Alone(Box<Plant<'a>>, Vec<Start>),
+}
+
 /// A follower's robots: the answers of the branches (`paths`: each one's starts from `base`
 /// and its plant after them) whose starts it asks for, in order, while any does; from its
-/// first start that none took (or a question between starts that only a branch further on
-/// can answer), a plant of its own (`alone`). A motion's planned length changes nothing, so
-/// it is answered on a plant as the follower's own starts so far left it: `base` before any,
-/// and a branch's plant once it has asked for all of that branch's starts.
+/// first start that none took, or a length asked after a start, a plant of its own (`alone`).
+/// A length asked before any start is answered on `base`, the plant before the step's
+/// starts, which a length does not change.
 struct Follow<'p, 'a> {
     base: &'p Plant<'a>,
     paths: Vec<(&'p [Start], &'p Plant<'a>)>,
     /// The paths whose starts it has asked for so far.
     live: Vec<usize>,
     own: Vec<Start>,
-    alone: Option<Plant<'a>>,
+    alone: Option<Box<Plant<'a>>>,
 }
 
 impl<'p, 'a> Follow<'p, 'a> {
@@ -354,41 +373,41 @@ impl<'p, 'a> Follow<'p, 'a> {
         }
     }
 
-    /// The branch whose starts it asked for, all of them and nothing else (if none, the
-    /// starts it asked for); and its own plant, if it went alone.
-    fn end(self) -> (Option<usize>, Vec<Start>, Option<Plant<'a>>) {
-        let n = self.own.len();
-        let shared = match self.alone {
-            Some(_) => None,
-            None => self
+    /// The branches whose starts it asked for, all of them and nothing else; or, if there
+    /// are none (it asked for fewer than any), its own plant.
+    fn end(mut self) -> Outcome<'a> {
+        if self.alone.is_none() {
+            let n = self.own.len();
+            let paths = &self.paths;
+            let shared: Vec<usize> = self
                 .live
                 .iter()
                 .copied()
-                .find(|&i| self.paths[i].0.len() == n),
-        };
-        (shared, self.own, self.alone)
+                .filter(|&i| paths[i].0.len() == n)
+                .collect();
+            if !shared.is_empty() {
+                return Outcome::Shares(shared);
+            }
+            self.go_alone();
+        }
+        let plant = self.alone.expect("a follower that went alone has a plant");
+        Outcome::Alone(plant, self.own)
     }
 
     fn go_alone(&mut self) -> &mut Plant<'a> {
         self.live.clear();
         let (base, own) = (self.base, &self.own);
-        self.alone.get_or_insert_with(|| replayed(base, own))
+        self.alone
+            .get_or_insert_with(|| Box::new(replayed(base, own)))
     }
 }
 
 impl RobotIo for Follow<'_, '_> {
     fn planned(&mut self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Option<f64> {
-        if let Some(own) = &mut self.alone {
-            return own.planned(r, a, seen);
-        }
-        let n = self.own.len();
-        if n == 0 {
+        if self.alone.is_none() && self.own.is_empty() {
             return self.base.plan_length(r, a, seen);
         }
-        match self.live.iter().find(|&&i| self.paths[i].0.len() == n) {
-            Some(&i) => self.paths[i].1.plan_length(r, a, seen),
-            None => self.go_alone().planned(r, a, seen),
-        }
+        self.go_alone().planned(r, a, seen)
     }
     fn dispatch(&mut self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Result<f64, Refusal> {
         let n = self.own.len();
@@ -426,12 +445,15 @@ mod tests {
     }
 
     /// Every planner's episode run side by side with the others is the episode it gives run
-    /// alone, field by field, on one arm and on two; and the sweep did share (fewer plants
-    /// than episodes) and did split (more plants than groups), so neither path is untested.
+    /// alone, field by field, on one arm and on two, with the planners in either order (so
+    /// followers ask for fewer starts than their leader, and more); and every way of sharing
+    /// and parting happened: fewer plants than episodes, planners gone alone on other starts,
+    /// on the same starts with a plan the person acts on otherwise, and together with one that
+    /// left in the same step.
     #[test]
     fn paired_episodes_are_the_episodes_run_alone() {
         let mut episodes = 0;
-        let (mut plants, mut groups) = (0, 0);
+        let mut tally = Tally::default();
         for (scene, workers, seeds) in [
             (
                 "desktop_assembly.toml",
@@ -447,39 +469,43 @@ mod tests {
             let setup = crate::setup::scene(scene);
             for worker in workers {
                 let profile = WorkerProfile::named(worker).unwrap();
-                let first = EpisodeConfig::new(profile.clone(), Planner::Robust, 1 << 40);
+                let first = EpisodeConfig::new(profile.clone(), Planner::Robust, 0);
                 // A few earlier cycles, so that the robust planner's intervals are calibrated
                 // and it decides otherwise than the others on some seeds.
                 let earlier: Arc<_> = warm_up(&setup, &first, 3).unwrap();
                 for seed in seeds.clone() {
-                    let cfgs: Vec<_> = Planner::ALL
+                    let mut planners = Planner::ALL.to_vec();
+                    if seed % 2 == 1 {
+                        planners.reverse();
+                    }
+                    let cfgs: Vec<_> = planners
                         .iter()
                         .map(|&p| {
                             EpisodeConfig::new(profile.clone(), p, seed).after(earlier.clone())
                         })
                         .collect();
-                    let (together, simulated) = run_counting(&setup, &cfgs).unwrap();
+                    let (together, t) = run_counting(&setup, &cfgs).unwrap();
                     assert_eq!(together.len(), cfgs.len());
                     for (cfg, shared) in cfgs.iter().zip(together) {
                         let alone = run_episode(&setup, cfg).unwrap();
-                        assert_eq!(
-                            without_wall_clock(shared),
-                            without_wall_clock(alone),
-                            "{scene} {worker} {} seed {seed}",
+                        assert!(
+                            without_wall_clock(shared) == without_wall_clock(alone),
+                            "{scene} {worker} {} seed {seed}: the paired episode differs",
                             cfg.planner.name()
                         );
                     }
                     episodes += cfgs.len();
-                    plants += simulated;
-                    groups += 1;
+                    tally.plants += t.plants;
+                    tally.other_starts += t.other_starts;
+                    tally.other_choice += t.other_choice;
+                    tally.joined_split += t.joined_split;
                 }
             }
         }
-        assert!(plants < episodes, "{plants} plants for {episodes} episodes");
-        assert!(
-            plants > groups,
-            "{plants} plants for {groups} groups: nothing split"
-        );
+        assert!(tally.plants < episodes, "{tally:?} for {episodes} episodes");
+        assert!(tally.other_starts > 0, "{tally:?}");
+        assert!(tally.other_choice > 0, "{tally:?}");
+        assert!(tally.joined_split > 0, "{tally:?}");
     }
 
     /// Episodes of different workers or seeds share nothing: each is its own group.
@@ -491,8 +517,8 @@ mod tests {
             EpisodeConfig::new(WorkerProfile::efficient(), Planner::Baseline, 1),
             EpisodeConfig::new(WorkerProfile::lazy(), Planner::Baseline, 0),
         ];
-        let (together, simulated) = run_counting(&setup, &cfgs).unwrap();
-        assert_eq!(simulated, 3);
+        let (together, tally) = run_counting(&setup, &cfgs).unwrap();
+        assert_eq!(tally.plants, 3);
         for (cfg, shared) in cfgs.iter().zip(together) {
             let alone = run_episode(&setup, cfg).unwrap();
             assert_eq!(without_wall_clock(shared), without_wall_clock(alone));

@@ -8,14 +8,15 @@
 
 use tandem_task::ActionId;
 
+use crate::calibrate::CalibrationSet;
+use crate::config::EpisodeConfig;
 use crate::controller::{RobotController, RobotEvent, Sight};
 use crate::decide::{Decider, Log};
-use crate::episode::{finish, EpisodeConfig};
 use crate::monitor::SafetyMonitor;
 use crate::perception::Percepts;
 use crate::plan::PlanView;
 use crate::record::Recorder;
-use crate::result::{EpisodeResult, Failures};
+use crate::result::{truth_at, AheadPrediction, EpisodeResult, Failures, Prediction};
 use crate::robot_io::{Refusal, RobotIo};
 use crate::setup::{CosimError, Setup};
 use crate::truth::Truth;
@@ -148,6 +149,86 @@ impl<'a> Plant<'a> {
         let mut result = finish(self.truth, log, self.setup);
         result.calibration = decider.calibration();
         result
+    }
+}
+
+/// Scores the episode against what really happened.
+fn finish(mut truth: Truth, log: Log, setup: &Setup) -> EpisodeResult {
+    let completed = truth.all_done();
+    let unfinished = truth.unfinished();
+    truth.close_contacts();
+    let mut safety = truth.safety_tally().figures.clone();
+    let (world, mut actions, intervals) = truth.into_history();
+    if world.arms.len() > 1 {
+        safety.min_arm_separation_m = Some(world.min_arm_arm_distance as f64);
+        safety.arm_path_waits = log.path_waits;
+    }
+    // Each robot action records the duration the planner was given for it: the first
+    // unclaimed placement by the same robot of the same action.
+    let mut estimates = log.placed_estimates.clone();
+    for record in actions.iter_mut() {
+        let tandem_task::Agent::Robot(robot) = record.agent else {
+            continue;
+        };
+        let name = &record.name;
+        let found = estimates
+            .iter()
+            .position(|(r, a, _)| *r == robot && setup.tree.action(*a).name == *name);
+        let given = found.and_then(|i| estimates.remove(i).2);
+        record.estimated_s = given.map(|d| d.guarded_s());
+        record.half_width_s = given.map(|d| d.half_width_s);
+    }
+    let tree = &setup.tree;
+    let placed = tree
+        .ids()
+        .map(|a| {
+            let inside = world.rests_in(setup.layout.object[a.0], &setup.layout.area[a.0]);
+            (tree.action(a).name.clone(), inside)
+        })
+        .collect();
+    let completion_s = if completed {
+        actions.iter().map(|r| r.end_s).fold(0.0, f64::max)
+    } else {
+        world.time
+    };
+    let recognized_correctly = log
+        .recognitions
+        .iter()
+        .filter(|(t, a)| truth_at(&intervals, *t).is_some_and(|h| h.action == *a))
+        .count();
+    let predictions = log
+        .predictions
+        .iter()
+        .filter_map(|&(t, a, predicted_s, sigma_s, half_width_s)| {
+            let h = truth_at(&intervals, t)?;
+            Some(Prediction {
+                t,
+                predicted_s,
+                sigma_s,
+                half_width_s,
+                true_s: h.end_s - t,
+                recognised_correctly: h.action == a,
+            })
+        })
+        .collect();
+    let ahead = AheadPrediction::scored(&log.ahead, &intervals);
+    EpisodeResult {
+        completed,
+        completion_s,
+        actions,
+        replans: log.replans,
+        planner_time_s: log.planner_time_s,
+        plan_times_s: log.plan_times_s.clone(),
+        recognized: log.recognitions.len(),
+        recognized_correctly,
+        failures: log.failures,
+        placed,
+        predictions,
+        ahead,
+        safety,
+        dispatched: log.dispatched.clone(),
+        unfinished,
+        calibration: CalibrationSet::default(),
     }
 }
 

@@ -22,6 +22,7 @@ use tandem_sim::separation::BodyPart;
 use tandem_sim::world::{Vector3, World};
 use tandem_task::{ActionId, ActionState, Agent, Progress};
 
+use crate::config::EpisodeConfig;
 use crate::contact::{SafetyTally, Slot, Touching};
 use crate::controller::RobotCommand;
 use crate::monitor::{RobotSelf, SafetyDecision};
@@ -32,7 +33,6 @@ use crate::robot_io::Refusal;
 use crate::safety::robot_effective_mass;
 use crate::seeds::Streams;
 use crate::setup::{CosimError, Setup};
-use crate::EpisodeConfig;
 
 /// One physics step as the safety trace shows it (truth, for analysis; it decides nothing).
 #[derive(Debug, Clone, Copy, PartialEq)]

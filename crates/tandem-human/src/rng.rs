@@ -46,17 +46,23 @@ mod tests {
 
     #[test]
     fn a_copy_draws_what_the_original_draws_next() {
+        // Copied fresh, inside a block and a word pair (three words drawn), and at the
+        // generator's buffer boundary (64 words drawn).
+        for words in [0, 3, 64] {
+            let mut a = ForkableRng::seed_from_u64(7);
+            for _ in 0..words {
+                let _: u32 = a.random();
+            }
+            let mut b = a.clone();
+            let from_a: Vec<u64> = (0..300).map(|_| a.random()).collect();
+            let from_b: Vec<u64> = (0..300).map(|_| b.random()).collect();
+            assert_eq!(from_a, from_b, "copied after {words} words");
+        }
+        // And a copy is not a restart from the seed.
         let mut a = ForkableRng::seed_from_u64(7);
-        // An odd number of 32-bit words, so the copy starts inside a block and a word pair.
         let _: u32 = a.random();
-        let _: f64 = a.random();
         let mut b = a.clone();
-        let from_a: Vec<u64> = (0..300).map(|_| a.random()).collect();
-        let from_b: Vec<u64> = (0..300).map(|_| b.random()).collect();
-        assert_eq!(from_a, from_b);
-        // And it is not a restart from the seed.
         let mut fresh = ForkableRng::seed_from_u64(7);
-        let first: u64 = fresh.random();
-        assert_ne!(first, from_a[0]);
+        assert_ne!(b.random::<u64>(), fresh.random::<u64>());
     }
 }

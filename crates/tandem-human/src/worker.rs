@@ -12,14 +12,13 @@
 //! the worker's seeded generator.
 
 use rand::rngs::ChaCha8Rng;
-
-use crate::rng::ForkableRng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
 use crate::lognormal::Lognormal;
 use crate::model::{Beta, Stroke};
 use crate::path::{HandPath, Pause, Segment, SubMove, Tremor, Vec2};
+use crate::rng::ForkableRng;
 
 /// How the reference person moves: strokes of about 0.8 s whatever their length (lognormal
 /// timing describes the motor response; amplitudes come from the scene), and a quarter-second

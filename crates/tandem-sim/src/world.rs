@@ -115,7 +115,10 @@ pub struct World {
 }
 
 impl Clone for World {
-    /// A copy to run ahead in (a dry run); the pipeline holds only scratch space.
+    /// A copy that steps exactly as the original would: for a dry run, and for paired
+    /// episodes, which go on from a copy (`tandem_cosim::run_paired`). The pipeline holds only
+    /// scratch space between steps, so the copy gets a fresh one (tested:
+    /// `a_copied_world_steps_exactly_as_the_original`).
     fn clone(&self) -> World {
         World {
             dt: self.dt,

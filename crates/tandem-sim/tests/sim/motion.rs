@@ -742,3 +742,56 @@ fn the_reach_bound_holds_and_names_targets_beyond_it() {
         }
     }
 }
+
+/// A copy of the world goes on exactly as the original: copied mid-pick (the part held, the
+/// other bodies asleep), both take the same 500 steps, and every body's pose and velocity and
+/// every joint's position agree to the bit. Paired episodes (`tandem_cosim::run_paired`)
+/// rest on this; the copy gets a fresh physics pipeline, which holds only scratch space.
+#[test]
+fn a_copied_world_steps_exactly_as_the_original() {
+    let scene = desktop();
+    let mut w = World::new(&scene).unwrap();
+    let (memory, area, _) = memory_geometry(&w, &scene);
+    let mut pick = PickPlace::plan(&w, 0, memory, &area, &true_positions(&w)).unwrap();
+    for _ in 0..20_000 {
+        if w.held_by_robot[0].is_some() {
+            break;
+        }
+        assert!(
+            pick.step(&mut w).is_none(),
+            "the pick ended before it held the part"
+        );
+    }
+    assert_eq!(w.held_by_robot[0], Some(memory));
+    let (mut copy, mut copied_pick) = (w.clone(), pick.clone());
+    let state = |w: &World| -> Vec<u32> {
+        let mut bits: Vec<u32> = w
+            .bodies
+            .iter()
+            .flat_map(|(_, b)| {
+                let (p, q) = (b.translation(), b.rotation());
+                let (v, a) = (b.linvel(), b.angvel());
+                [p.to_array(), v.to_array(), a.to_array()]
+                    .concat()
+                    .into_iter()
+                    .chain(q.to_array())
+                    .collect::<Vec<_>>()
+            })
+            .map(f32::to_bits)
+            .collect();
+        bits.extend(
+            w.arms[0]
+                .joint_positions(&w.multibody_joints)
+                .into_iter()
+                .map(f32::to_bits),
+        );
+        bits
+    };
+    let before = state(&w);
+    for _ in 0..500 {
+        let (a, b) = (pick.step(&mut w), copied_pick.step(&mut copy));
+        assert_eq!(a.is_some(), b.is_some());
+    }
+    assert_eq!(state(&w), state(&copy), "the copy went its own way");
+    assert_ne!(state(&w), before, "nothing moved: the check proves nothing");
+}
