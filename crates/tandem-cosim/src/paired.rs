@@ -10,9 +10,10 @@
 //! - the first planner of a branch (its leader) steps on the plant, and the robot starts it
 //!   asks for are recorded with their answers;
 //! - each other planner is given the recorded answers while it asks for the same starts, in
-//!   order (a motion's planned length, which changes nothing, it is told from the plant as it
-//!   was before the step's starts: the decision side asks for lengths before it starts
-//!   anything, and a length asked after a start sends it alone, which is always exact);
+//!   order. Planned lengths are answered from the plant as it was before the step's starts;
+//!   asking one changes nothing. The decision side asks all its lengths before any start
+//!   (`Decider::step` plans, then starts); one asked after a start would send the planner
+//!   alone, which is always exact;
 //! - one that asks for another start (or fewer, or more) gets a copy of the plant as it was
 //!   before this step's starts, the starts it did share are made on the copy, and it goes on
 //!   alone from there, on a branch of its own;
@@ -47,7 +48,8 @@ pub fn run_paired(setup: &Setup, cfgs: &[EpisodeConfig]) -> Result<Vec<EpisodeRe
 struct Tally {
     /// Plants simulated: one per group, one more for each split.
     plants: usize,
-    /// Planners that asked for other starts than any branch of their step and went alone.
+    /// Planners that went alone: other, fewer or more starts than any branch of their step,
+    /// or a length asked after a start.
     other_starts: usize,
     /// Planners that asked for a branch's starts but showed the person a plan acted on
     /// otherwise, and took a copy of that branch's plant.
@@ -170,34 +172,30 @@ impl<'a> Branch<'a> {
         // Only a policy stops a decision side early, and paired episodes take none; the
         // belief's memory of the objects, which the monitors are given, follows from the
         // percepts alone, which the members share.
-        let leader = &self.members[0].decider;
+        let seen = self.members[0].decider.objects_seen();
         for m in &self.members {
-            assert!(!m.decider.stopped(), "a paired episode's planner stopped");
+            debug_assert!(!m.decider.stopped(), "a paired episode's planner stopped");
             assert!(
-                m.decider.objects_seen() == leader.objects_seen(),
+                m.decider.objects_seen() == seen,
                 "planners on one plant remember the objects differently"
             );
         }
-        let mut followers = self.members.split_off(1);
-        let mut leader = self.members.pop().expect("a branch has a leader");
-        let (percepts, events) = self
-            .plant
-            .sense(leader.decider.objects_seen(), &mut NoRecorder);
+        let followers = self.members.split_off(1);
+        let leader = &mut self.members[0].decider;
+        let (percepts, events) = self.plant.sense(leader.objects_seen(), &mut NoRecorder);
         let mut lead = Lead {
             plant: &mut self.plant,
             before: None,
             copy_before: !followers.is_empty(),
             starts: Vec::new(),
         };
-        leader
-            .decider
-            .step(&percepts, &events, &mut lead, &mut NoRecorder);
+        leader.step(&percepts, &events, &mut lead, &mut NoRecorder);
         let (before, starts) = (lead.before, lead.starts);
-        self.members.push(leader);
         // This step's branches (0: this one) with the starts each took.
         let mut here = vec![(starts, self)];
-        for mut member in followers.drain(..) {
+        for mut member in followers {
             let outcome = {
+                // Borrowed anew for each follower, since `here` grows between them.
                 let base = before.as_ref().unwrap_or(&here[0].1.plant);
                 let paths = here
                     .iter()
@@ -244,7 +242,7 @@ impl<'a> Branch<'a> {
 
 /// A member that asked for the starts of the branches `paths` (of this step's `here`) joins
 /// the first whose leader shows the person a plan acted on alike; if none does, it takes a
-/// copy of the first one's plant and goes on alone.
+/// copy of the first one's plant, a new branch of this step (which later members may join).
 fn join<'a>(
     here: &mut Vec<(Vec<Start>, Branch<'a>)>,
     paths: Vec<usize>,
@@ -290,11 +288,6 @@ impl Start {
     fn asks(&self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> bool {
         self.robot == r && self.action == a && self.seen == seen
     }
-
-    /// Makes it on `plant`; its answer.
-    fn make(&self, plant: &mut Plant) -> Result<f64, Refusal> {
-        plant.dispatch(self.robot, self.action, &self.seen)
-    }
 }
 
 /// A copy of `base` with `starts` made on it again. The plant is deterministic, so the
@@ -304,7 +297,7 @@ fn replayed<'a>(base: &Plant<'a>, starts: &[Start]) -> Plant<'a> {
     let mut plant = base.clone();
     for start in starts {
         assert_eq!(
-            start.make(&mut plant),
+            plant.dispatch(start.robot, start.action, &start.seen),
             start.answer,
             "a copied plant answered a start differently"
         );
@@ -407,6 +400,8 @@ impl RobotIo for Follow<'_, '_> {
         if self.alone.is_none() && self.own.is_empty() {
             return self.base.plan_length(r, a, seen);
         }
+        // Not reached by today's `Decider::step`, which asks its lengths before it starts
+        // anything; exact either way.
         self.go_alone().planned(r, a, seen)
     }
     fn dispatch(&mut self, r: usize, a: ActionId, seen: &[[f64; 3]]) -> Result<f64, Refusal> {
