@@ -35,7 +35,7 @@ use tandem_sim::capsule::Capsule;
 use tandem_sim::clearance::sweep;
 use tandem_sim::clearance::PathPoint;
 use tandem_sim::drive::SphereMotion;
-use tandem_sim::pick::{PickPlace, TimedPoint, STOPPED_LIMIT};
+use tandem_sim::pick::{PickPlace, TimedPoint, HELD_PROGRESS_S, STOPPED_LIMIT};
 use tandem_sim::world::{Vector3, World};
 
 use tandem_task::ActionId;
@@ -248,8 +248,10 @@ impl ActionForecast {
                 Some(i) => f.rates.get(i.0).map_or(1.0, |r| rate_at(r, s.tempo)),
                 None => f.at_rest_s.map_or(0.0, |d| f.planned_s / d),
             };
-            // Held at 0 across stretches one after another, the arm gives up as one held so long.
-            held_s = if rate <= 0.0 { held_s + s.seconds } else { 0.0 };
+            // Held back across stretches one after another (slower on average than the
+            // executor's progress rule allows), the arm gives up as one held so long.
+            let held_back = rate * (STOPPED_LIMIT as f64) < HELD_PROGRESS_S as f64;
+            held_s = if held_back { held_s + s.seconds } else { 0.0 };
             if held_s > STOPPED_LIMIT as f64 {
                 return None;
             }
@@ -416,11 +418,13 @@ impl ArmPath {
     }
 
     /// Plays the motion beside `person` under the monitor's rule until it ends, the person's
-    /// action ends (never, at rest), or the arm gives up (held at 0 past the executor's limit,
+    /// action ends (never, at rest), or the arm gives up (held back past the executor's limit,
     /// or [`LONGEST_S`]): how far along its path it got and when, s.
     fn beside(&self, person: &PersonSamples, monitor: &SafetyMonitor) -> (f64, f64) {
         let (fall, rise, release) = monitor.rates();
-        let (mut tau, mut k, mut latched, mut held_s) = (0.0, 0.0, false, 0.0);
+        let (mut tau, mut k, mut latched) = (0.0, 0.0, false);
+        // When the motion last made the executor's progress, and how far it was then.
+        let mut mark = (0.0, 0.0);
         let last = self.capsules.len().saturating_sub(1);
         let until = person.end_s.min(LONGEST_S);
         let mut step = 0;
@@ -463,8 +467,11 @@ impl ArmPath {
                 want.clamp(k - fall * STEP_S, k + rise * STEP_S)
             }
             .clamp(0.0, 1.0);
-            held_s = if k <= 0.0 { held_s + STEP_S } else { 0.0 };
-            if held_s > STOPPED_LIMIT as f64 {
+            // The executor's rule: too little progress in the last STOPPED_LIMIT seconds.
+            if tau - mark.1 >= HELD_PROGRESS_S as f64 {
+                mark = (t, tau);
+            }
+            if t - mark.0 > STOPPED_LIMIT as f64 {
                 return (0.0, t);
             }
             tau += k * STEP_S;

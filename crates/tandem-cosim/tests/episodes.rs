@@ -647,3 +647,108 @@ fn a_pause_is_not_taken_for_a_slow_person() {
         );
     }
 }
+
+/// The desk with the UR5's base moved `back_m` farther from the person, under SSM, scene
+/// written to a temporary folder (the repository's robot and demonstrations by absolute path).
+fn ssm_desk_with_base_back(back_m: f64) -> Setup {
+    let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+    let text = std::fs::read_to_string(scenes.join("desktop_assembly.toml")).unwrap();
+    let base = "base = [0.0, 0.42, 0.0]";
+    assert!(text.contains(base));
+    let robots = scenes.join("../robots").canonicalize().unwrap();
+    let demos = scenes
+        .join("desktop_demonstrations.csv")
+        .canonicalize()
+        .unwrap();
+    let text = text
+        .replace(base, &format!("base = [0.0, {}, 0.0]", 0.42 + back_m))
+        .replace("\"../robots/", &format!("\"{}/", robots.display()))
+        .replace(
+            "\"desktop_demonstrations.csv\"",
+            &format!("\"{}\"", demos.display()),
+        );
+    let dir = std::env::temp_dir().join(format!("tandem-ssm-{}-{back_m}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, text).unwrap();
+    let mut s = Setup::load(&path).unwrap();
+    s.set_safety_mode(tandem_cosim::SafetyMode::Ssm).unwrap();
+    s
+}
+
+/// Every step's safety sample: how long the arm moved (faster than 1 cm/s), how long it did
+/// so with the nearest region within 25 cm of its S_p, and the least margin S − S_p then.
+struct CloseCalls {
+    last_t: f64,
+    moving_s: f64,
+    moving_near_s: f64,
+    least_margin_m: f64,
+}
+
+impl tandem_cosim::Recorder for CloseCalls {
+    fn safety(&mut self, s: &tandem_cosim::SafetySample) {
+        let dt = s.t - self.last_t;
+        self.last_t = s.t;
+        if s.robot_speed_mps <= tandem_cosim::MOVING_MPS {
+            return;
+        }
+        let margin = s.separation_m - s.protective_distance_m;
+        self.moving_s += dt;
+        if margin < 0.25 {
+            self.moving_near_s += dt;
+        }
+        self.least_margin_m = self.least_margin_m.min(margin);
+    }
+}
+
+/// SSM's promise where the arm does move beside the person. The desk's UR5 stands 30 cm
+/// farther back (so it can start) and the planner is blind to the safety layer (it sends the
+/// arm anyway), beside three workers on three seeds each. At every step the arm moves (faster
+/// than 1 cm/s) every body region is at least its S_p away (the tally, from the true body) and
+/// nothing touches it. Not vacuous: in every episode the arm moves for over a second and the
+/// monitor stops it; over all of them it moves for seconds with a region within 25 cm of its
+/// S_p (measured: 1.4–7.2 s moving an episode, 9–212 stops, the least margin while moving
+/// 0.16 m: the look-ahead's). And live: an arm held back (stopped and released many times a
+/// second at the edge of S_p) gives its action up after the executor's limit and the person
+/// does it, so every episode ends within 10 s of the one with the arm set back only 10 cm,
+/// where it is held at once.
+#[test]
+fn under_ssm_an_arm_moving_beside_the_person_keeps_s_p_and_gives_up_when_held() {
+    let setup = ssm_desk_with_base_back(0.3).without_forecast();
+    let held_at_once = ssm_desk_with_base_back(0.1).without_forecast();
+    let mut moving_near_s = 0.0;
+    for worker in ["efficient", "lazy", "natural"] {
+        for seed in 0..3 {
+            let profile = WorkerProfile::named(worker).unwrap();
+            let mut cfg = EpisodeConfig::new(profile, Planner::Adaptive, seed);
+            cfg.time_limit_s = 60.0;
+            let mut calls = CloseCalls {
+                last_t: 0.0,
+                moving_s: 0.0,
+                moving_near_s: 0.0,
+                least_margin_m: f64::INFINITY,
+            };
+            let r = tandem_cosim::run_recorded(&setup, &cfg, &mut calls).unwrap();
+            let s = &r.safety;
+            let at = format!("{worker} seed {seed}: {s:?}");
+            assert_eq!(s.below_protective_s, 0.0, "{at}");
+            assert!(
+                calls.least_margin_m >= -1e-3,
+                "{at}: {}",
+                calls.least_margin_m
+            );
+            assert_eq!(s.contacts_while_moving(), 0, "{at}");
+            assert!(calls.moving_s > 1.0 && s.separation_stops >= 1, "{at}");
+            assert!(r.completed && r.failures.failed_actions >= 1, "{at}");
+            let alone = run_episode(&held_at_once, &cfg).unwrap();
+            assert!(
+                r.completion_s < alone.completion_s + 10.0,
+                "{at}: {} s against {} s",
+                r.completion_s,
+                alone.completion_s
+            );
+            moving_near_s += calls.moving_near_s;
+        }
+    }
+    assert!(moving_near_s > 1.0, "{moving_near_s} s");
+}

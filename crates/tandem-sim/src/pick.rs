@@ -48,10 +48,15 @@ const SETTLE_LIMIT: f32 = 1.0;
 const SLACK: f32 = 3.0;
 /// However the override holds it back, an action ends after this long, seconds.
 const HELD_BACK_LIMIT: f64 = 60.0;
-/// An arm stopped (override 0) this long without a break gives its action up, seconds: one
-/// held beside a person who stays (a latched contact stop, SSM's distance) reports it, so
-/// that the plan can give the action to someone else.
+/// An arm held back this long gives its action up, seconds: one held beside a person who
+/// stays (a latched contact stop, SSM's distance) reports it, so that the plan can give the
+/// action to someone else. Held back: less than [`HELD_PROGRESS_S`] of its motion done in that
+/// time, so an arm stopped and released many times a second (SSM's override at the edge of
+/// the protective distance) is held as much as one stopped throughout.
 pub const STOPPED_LIMIT: f32 = 10.0;
+/// Seconds of its motion's own clock an arm must do within [`STOPPED_LIMIT`] to count as
+/// moving on: 2.5 % of its speed on average.
+pub const HELD_PROGRESS_S: f32 = 0.25;
 /// How far the tool may sag below the lower end of the transit, metres; the samples that
 /// check it, and the via-points of a Cartesian transit.
 const TRANSIT_SAG: f32 = 0.02;
@@ -236,8 +241,8 @@ pub struct PickPlace {
     /// Limits on the motion's own clock and on the time since the start.
     motion_limit: f32,
     motion_clock: f32,
-    /// How long the override has held the arm at 0 without a break, s.
-    stopped_s: f32,
+    /// When the motion last made [`HELD_PROGRESS_S`] of progress, and its clock then.
+    progress_mark: (f64, f32),
     deadline: f64,
     position: Vec<f32>,
     velocity: Vec<f32>,
@@ -376,7 +381,7 @@ impl PickPlace {
             held: None,
             motion_limit: planned + SETTLE_LIMIT + SLACK,
             motion_clock: 0.0,
-            stopped_s: 0.0,
+            progress_mark: (world.time, 0.0),
             deadline: world.time + (planned + SETTLE_LIMIT + SLACK) as f64 + HELD_BACK_LIMIT,
             position: Vec::new(),
             velocity: Vec::new(),
@@ -606,12 +611,10 @@ impl PickPlace {
         if !resting {
             world.wake_arm(self.arm);
         }
-        self.stopped_s = if self.speed_override <= 0.0 {
-            self.stopped_s + world.dt
-        } else {
-            0.0
-        };
-        let stopped_too_long = self.stopped_s > STOPPED_LIMIT;
+        if self.motion_clock - self.progress_mark.1 >= HELD_PROGRESS_S {
+            self.progress_mark = (world.time, self.motion_clock);
+        }
+        let stopped_too_long = world.time - self.progress_mark.0 > STOPPED_LIMIT as f64;
         if self.motion_clock > self.motion_limit || world.time > self.deadline || stopped_too_long {
             self.drop_object(world);
             world.arms[self.arm].hold(&mut world.multibody_joints);
