@@ -174,7 +174,7 @@ impl<'a> Branch<'a> {
         // percepts alone, which the members share.
         let seen = self.members[0].decider.objects_seen();
         for m in &self.members {
-            debug_assert!(!m.decider.stopped(), "a paired episode's planner stopped");
+            assert!(!m.decider.stopped(), "a paired episode's planner stopped");
             assert!(
                 m.decider.objects_seen() == seen,
                 "planners on one plant remember the objects differently"
