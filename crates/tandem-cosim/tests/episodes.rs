@@ -752,3 +752,55 @@ fn under_ssm_an_arm_moving_beside_the_person_keeps_s_p_and_gives_up_when_held() 
     }
     assert!(moving_near_s > 1.0, "{moving_near_s} s");
 }
+
+/// The two-station bench (`scenes/bench_two_stations.toml`), laid out for SSM: its arm works
+/// 1.1–1.5 m from the resting person, and the safety-aware planner (the forecast of what SSM
+/// will cost beside the person) sends it. SSM's promise, with the arm moving and the person
+/// reaching into its station: at every step the arm moves, every body region is at least its
+/// S_p away, and nothing touches it. And its consequence: beside the lazy worker the cell ends
+/// before the person working alone would, on every seed (measured: 24.5–26.6 s against
+/// 32.8–34.3 s), with the arm moving for seconds each episode.
+#[test]
+fn under_ssm_the_bench_arm_works_beside_the_person_and_keeps_s_p() {
+    let setup = Setup::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/bench_two_stations.toml"),
+    )
+    .unwrap();
+    assert_eq!(setup.safety.mode, tandem_cosim::SafetyMode::Ssm);
+    for worker in ["lazy", "slacking"] {
+        for seed in 0..3 {
+            let profile = WorkerProfile::named(worker).unwrap();
+            let cfg = EpisodeConfig::new(profile.clone(), Planner::Robust, seed);
+            let mut calls = CloseCalls {
+                last_t: 0.0,
+                moving_s: 0.0,
+                moving_near_s: 0.0,
+                least_margin_m: f64::INFINITY,
+            };
+            let r = tandem_cosim::run_recorded(&setup, &cfg, &mut calls).unwrap();
+            let s = &r.safety;
+            let at = format!("{worker} seed {seed}: {s:?}");
+            assert!(r.completed, "{at}");
+            assert_eq!(s.below_protective_s, 0.0, "{at}");
+            assert!(calls.least_margin_m >= -1e-3, "{at}: {}", calls.least_margin_m);
+            assert_eq!(s.contacts_while_moving(), 0, "{at}");
+            assert!(calls.moving_s > 1.0, "{at}: moved {} s", calls.moving_s);
+            let robot_did = r
+                .actions
+                .iter()
+                .filter(|a| matches!(a.agent, Agent::Robot(_)))
+                .count();
+            assert!(robot_did >= 1, "{at}");
+            if worker == "lazy" {
+                let alone = EpisodeConfig::new(profile, Planner::Human, seed);
+                let alone = run_episode(&setup, &alone).unwrap();
+                assert!(
+                    r.completion_s < alone.completion_s - 3.0,
+                    "{at}: {} s against {} s alone",
+                    r.completion_s,
+                    alone.completion_s
+                );
+            }
+        }
+    }
+}
