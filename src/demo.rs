@@ -78,16 +78,24 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
             strokes,
             snr_db,
             dropped_rows,
+            at_bound,
         } => println!(
             "Nominal human model: fitted to {strokes} strokes of {trials} demonstrations in {} \
-             (SNR {snr_db:.1} dB{}); grasp dwell {:.2} s",
+             (SNR {snr_db:.1} dB{}); grasp dwell {:.2} s{}",
             path.display(),
             if *dropped_rows > 0 {
                 format!(", {dropped_rows} repeated rows dropped")
             } else {
                 String::new()
             },
-            n.dwell_s
+            n.dwell_s,
+            match n.speed_bound_mps {
+                Some(b) => format!(
+                    "; the hand's speed bound {b:.2} m/s ({at_bound} strokes reached it, \
+                     left out of the timing's fit)"
+                ),
+                None => String::new(),
+            }
         ),
         Source::Strokes { path } => println!(
             "Nominal human model: the stroke in {}; grasp dwell {:.2} s",

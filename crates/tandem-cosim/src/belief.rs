@@ -172,7 +172,7 @@ impl<'a> Belief<'a> {
         let n = setup.scene.spec.objects.len();
         let start = setup.objects_at_start();
         // A representative stroke of the scene (30 cm) dates the onset crossing.
-        let probe = tandem_human::model::Stroke::toward(&setup.nominal.timing, &[0.3, 0.0]);
+        let probe = setup.nominal.stroke(&[0.3, 0.0]);
         let onset_lead_s = crossing_time(&probe, tracker.config().onset_speed);
         Belief {
             setup,

@@ -782,7 +782,11 @@ fn under_ssm_the_bench_arm_works_beside_the_person_and_keeps_s_p() {
             let at = format!("{worker} seed {seed}: {s:?}");
             assert!(r.completed, "{at}");
             assert_eq!(s.below_protective_s, 0.0, "{at}");
-            assert!(calls.least_margin_m >= -1e-3, "{at}: {}", calls.least_margin_m);
+            assert!(
+                calls.least_margin_m >= -1e-3,
+                "{at}: {}",
+                calls.least_margin_m
+            );
             assert_eq!(s.contacts_while_moving(), 0, "{at}");
             assert!(calls.moving_s > 1.0, "{at}: moved {} s", calls.moving_s);
             let robot_did = r

@@ -108,6 +108,22 @@ impl Stroke {
             .fold(0.0, f64::max)
     }
 
+    /// The fastest the hand moves in the plane along this stroke, m/s (sampled).
+    pub fn planar_peak_speed(&self) -> f64 {
+        planar_peak_speed(&self.axes)
+    }
+
+    /// This stroke slowed in time (about the clock's zero) so that its planar speed stays
+    /// within `bound_mps`: unchanged if it already does.
+    pub fn within_speed(&self, bound_mps: f64) -> Stroke {
+        let mut axes = self.axes.clone();
+        let c = self.planar_peak_speed() / bound_mps;
+        if c > 1.0 {
+            stretch_in_time(&mut axes, c);
+        }
+        Stroke { axes }
+    }
+
     /// Velocity on every axis at stroke time `t` under β.
     pub fn velocity(&self, beta: &[Beta], t: f64, out: &mut Vec<f64>) {
         out.clear();
@@ -117,6 +133,35 @@ impl Stroke {
                 .zip(beta)
                 .map(|(a, b)| b.apply(a).velocity(t)),
         );
+    }
+}
+
+/// The fastest planar speed of a stroke's axes together, sampled 400 times from its start to
+/// where every axis is within 0.1 mm of its end, m/s.
+pub fn planar_peak_speed(axes: &[Lognormal]) -> f64 {
+    let start = axes.iter().map(|a| a.t0).fold(f64::INFINITY, f64::min);
+    let end = axes
+        .iter()
+        .filter_map(|a| a.completion_time(1e-4))
+        .fold(start, f64::max);
+    const SAMPLES: usize = 400;
+    (0..=SAMPLES)
+        .map(|i| {
+            let t = start + (end - start) * i as f64 / SAMPLES as f64;
+            axes.iter()
+                .map(|a| a.velocity(t).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Stretches a stroke's axes `c` times in time about the clock's zero (the same path, `c`
+/// times slower).
+pub fn stretch_in_time(axes: &mut [Lognormal], c: f64) {
+    for a in axes.iter_mut() {
+        a.t0 *= c;
+        a.mu += c.ln();
     }
 }
 

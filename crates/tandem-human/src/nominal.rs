@@ -11,6 +11,14 @@
 //! Levenberg–Marquardt ([`crate::fit`]), and the nominal dwell is the median still stretch.
 //! The scene moves this timing to each action's displacement ([`Stroke::toward`]).
 //!
+//! *A speed bound.* A person's hand has a top speed: a long reach is not a short one scaled up,
+//! but as fast as it can go for longer. Where many demonstrated strokes peak at the same
+//! planar speed (at least a quarter of them within 3 % of the 90th percentile's), that speed is taken as
+//! the hand's bound: the timing is fitted to the strokes under it (the others only say that the
+//! bound was reached), and an action's strokes are slowed in time to stay within it
+//! ([`Stroke::within_speed`]). Demonstrations whose fastest strokes are spread out show no
+//! bound, and none is assumed.
+//!
 //! A scene names its demonstrations under `[human]`:
 //!
 //! ```toml
@@ -43,12 +51,20 @@ const STILL_SPEED: f64 = 0.04;
 const MIN_AXIS_TRAVEL_M: f64 = 0.03;
 /// Half-width of the velocity window used to segment (samples).
 const SEGMENT_HALF_WINDOW: usize = 6;
+/// Strokes within this fraction of the 90th percentile's peak speed sit at the hand's bound...
+const BOUND_BAND: f64 = 0.03;
+/// ...if at least this share of the strokes do,
+const BOUND_SHARE: f64 = 0.25;
+/// and the timing is fitted to the strokes under the band if there are at least this many.
+const MIN_FREE_STROKES: usize = 6;
 
 /// The nominal model: one stroke timing (unit amplitudes) and the grasp dwell.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NominalModel {
     pub timing: Stroke,
     pub dwell_s: f64,
+    /// The hand's planar speed bound seen in the demonstrations, m/s (`None`: none seen).
+    pub speed_bound_mps: Option<f64>,
     /// Where it came from, for the user.
     pub source: Source,
 }
@@ -63,6 +79,8 @@ pub enum Source {
         strokes: usize,
         snr_db: f64,
         dropped_rows: usize,
+        /// How many strokes peaked at the speed bound (0: no bound).
+        at_bound: usize,
     },
     /// A stroke fitted elsewhere (`tandem fit --strokes per-axis --json`), with the dwell the scene gives.
     Strokes { path: PathBuf },
@@ -192,6 +210,7 @@ impl NominalModel {
                 Ok(NominalModel {
                     timing: Stroke { axes },
                     dwell_s,
+                    speed_bound_mps: None,
                     source: Source::Strokes { path },
                 })
             }
@@ -216,17 +235,18 @@ impl NominalModel {
             message,
         };
         let recording = read_csv(text).map_err(|e| data(e.to_string()))?;
-        let (fit, strokes, dwell_s) =
-            fit_demonstrations(&recording.trials).map_err(|e| data(e.to_string()))?;
+        let fitted = fit_demonstrations(&recording.trials).map_err(|e| data(e.to_string()))?;
         Ok(NominalModel {
-            timing: fit.stroke,
-            dwell_s,
+            timing: fitted.fit.stroke,
+            dwell_s: fitted.dwell_s,
+            speed_bound_mps: fitted.bound.map(|b| b.0),
             source: Source::Demonstrations {
                 path: path.to_path_buf(),
                 trials: recording.trials.len(),
-                strokes,
-                snr_db: fit.snr_db,
+                strokes: fitted.strokes,
+                snr_db: fitted.fit.snr_db,
                 dropped_rows: recording.dropped.len(),
+                at_bound: fitted.bound.map_or(0, |b| b.1),
             },
         })
     }
@@ -234,9 +254,18 @@ impl NominalModel {
     /// The nominal model of an action from hand position `from` via `object` to `area`.
     pub fn action(&self, from: Vec2, object: Vec2, area: Vec2) -> ActionModel {
         ActionModel {
-            reach: Stroke::toward(&self.timing, &[object[0] - from[0], object[1] - from[1]]),
+            reach: self.stroke(&[object[0] - from[0], object[1] - from[1]]),
             dwell_s: self.dwell_s,
-            carry: Stroke::toward(&self.timing, &[area[0] - object[0], area[1] - object[1]]),
+            carry: self.stroke(&[area[0] - object[0], area[1] - object[1]]),
+        }
+    }
+
+    /// The nominal stroke over `displacement`, within the hand's speed bound.
+    pub fn stroke(&self, displacement: &[f64]) -> Stroke {
+        let stroke = Stroke::toward(&self.timing, displacement);
+        match self.speed_bound_mps {
+            Some(bound) => stroke.within_speed(bound),
+            None => stroke,
         }
     }
 }
@@ -257,6 +286,18 @@ struct Piece {
     t: Vec<f64>,
     x: Vec<f64>,
     y: Vec<f64>,
+}
+
+impl Piece {
+    /// Its fastest planar speed, m/s, from the velocities the fit uses.
+    fn peak_speed(&self) -> f64 {
+        let vx = velocities(&self.t, &self.x, 3);
+        let vy = velocities(&self.t, &self.y, 3);
+        vx.iter()
+            .zip(&vy)
+            .map(|(a, b)| a.hypot(*b))
+            .fold(0.0, f64::max)
+    }
 }
 
 /// One axis of the pooled strokes, at unit amplitude, fitted: its lognormal and SNR.
@@ -282,9 +323,19 @@ fn fit_axis_of(pieces: &[Piece], axis: usize) -> Result<(Lognormal, f64), Demons
     Ok((fit.stroke.axes[0], fit.snr_db))
 }
 
-/// Cuts each trial into reach and carry, pools them at unit amplitude, fits one stroke.
-/// Returns the fit, how many strokes went into it, and the median dwell.
-pub fn fit_demonstrations(trials: &[Trial]) -> Result<(Fit, usize, f64), DemonstrationError> {
+/// Demonstrations fitted: the stroke timing, how many strokes it was fitted to, the median
+/// dwell, and the hand's speed bound with how many strokes reached it (`None`: no bound seen).
+#[derive(Debug, Clone)]
+pub struct FittedDemonstrations {
+    pub fit: Fit,
+    pub strokes: usize,
+    pub dwell_s: f64,
+    pub bound: Option<(f64, usize)>,
+}
+
+/// Cuts each trial into reach and carry, finds the hand's speed bound if the strokes show one,
+/// pools the strokes under it at unit amplitude and fits one stroke timing to them.
+pub fn fit_demonstrations(trials: &[Trial]) -> Result<FittedDemonstrations, DemonstrationError> {
     let mut pieces = Vec::new();
     let mut dwells = Vec::new();
     for trial in trials {
@@ -292,6 +343,19 @@ pub fn fit_demonstrations(trials: &[Trial]) -> Result<(Fit, usize, f64), Demonst
         dwells.push(dwell);
         pieces.push(reach);
         pieces.push(carry);
+    }
+    let peaks: Vec<f64> = pieces.iter().map(Piece::peak_speed).collect();
+    let bound = speed_bound(&peaks);
+    if let Some((bound_mps, _)) = bound {
+        let under = |p: &f64| *p < bound_mps * (1.0 - BOUND_BAND);
+        if peaks.iter().filter(|p| under(p)).count() >= MIN_FREE_STROKES {
+            pieces = pieces
+                .into_iter()
+                .zip(&peaks)
+                .filter(|(_, p)| under(p))
+                .map(|(piece, _)| piece)
+                .collect();
+        }
     }
     // The two axes are fitted independently, so side by side (same answer, half the wait).
     let fits: Vec<_> = (0..2)
@@ -306,15 +370,33 @@ pub fn fit_demonstrations(trials: &[Trial]) -> Result<(Fit, usize, f64), Demonst
     };
     dwells.sort_by(f64::total_cmp);
     let dwell = dwells[dwells.len() / 2];
-    Ok((
-        Fit {
+    Ok(FittedDemonstrations {
+        fit: Fit {
             stroke,
             snr_db,
             axis_snr_db: axes.iter().map(|a| a.1).collect(),
         },
-        pieces.len(),
-        dwell,
-    ))
+        strokes: pieces.len(),
+        dwell_s: dwell,
+        bound,
+    })
+}
+
+/// The hand's speed bound from the strokes' peak speeds: where at least [`BOUND_SHARE`] of
+/// them lie within [`BOUND_BAND`] of the 90th percentile's (the fastest few may be noise), the
+/// median of those, and how many they are.
+fn speed_bound(peaks: &[f64]) -> Option<(f64, usize)> {
+    let mut sorted = peaks.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let top = *sorted.get(sorted.len() * 9 / 10)?;
+    let near: Vec<f64> = sorted
+        .into_iter()
+        .filter(|p| (p - top).abs() <= top * BOUND_BAND)
+        .collect();
+    if (near.len() as f64) < BOUND_SHARE * peaks.len() as f64 {
+        return None;
+    }
+    Some((near[near.len() / 2], near.len()))
 }
 
 /// Splits one demonstration at its longest interior still stretch.

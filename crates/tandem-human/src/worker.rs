@@ -16,7 +16,7 @@ use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
 use crate::lognormal::Lognormal;
-use crate::model::{Beta, Stroke};
+use crate::model::{planar_peak_speed, stretch_in_time, Beta, Stroke};
 use crate::path::{HandPath, Pause, Segment, SubMove, Tremor, Vec2};
 use crate::rng::ForkableRng;
 
@@ -566,27 +566,9 @@ pub const MAX_PLANAR_HAND_SPEED_MPS: f64 = 1.9;
 /// Stretches a stroke in time (about its start) so that its planar speed stays within
 /// [`MAX_PLANAR_HAND_SPEED_MPS`]: a person makes a long reach a little slower.
 fn slow_to_hand_speed_bound(axes: &mut [Lognormal; 2]) {
-    let start = axes.iter().map(|a| a.t0).fold(f64::INFINITY, f64::min);
-    let end = axes
-        .iter()
-        .filter_map(|a| a.completion_time(1e-4))
-        .fold(start, f64::max);
-    const SAMPLES: usize = 400;
-    let peak = (0..=SAMPLES)
-        .map(|i| {
-            let t = start + (end - start) * i as f64 / SAMPLES as f64;
-            axes.iter()
-                .map(|a| a.velocity(t).powi(2))
-                .sum::<f64>()
-                .sqrt()
-        })
-        .fold(0.0, f64::max);
     // A little under the bound: the sampled peak may miss the true one by a hair.
-    let c = peak / (0.995 * MAX_PLANAR_HAND_SPEED_MPS);
+    let c = planar_peak_speed(axes) / (0.995 * MAX_PLANAR_HAND_SPEED_MPS);
     if c > 1.0 {
-        for a in axes.iter_mut() {
-            a.t0 *= c;
-            a.mu += c.ln();
-        }
+        stretch_in_time(axes, c);
     }
 }

@@ -5,6 +5,7 @@ mod adaptation;
 mod common;
 mod extraction;
 mod fitting;
+mod nominal;
 mod recognition;
 mod uncertainty;
 mod workers;

@@ -1,0 +1,91 @@
+//! The nominal model fitted to demonstrations: a hand's speed bound, when the demonstrations
+//! show one.
+
+use std::path::Path;
+
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
+use tandem_human::model::{Beta, DEFAULT_TOLERANCE_M};
+use tandem_human::nominal::NominalModel;
+use tandem_human::trajectory::write_csv;
+use tandem_human::worker::{demonstrate, ActionGeometry, Worker, WorkerProfile};
+
+/// Reaches and carries across a bench: half of them 0.2–0.4 m long, half 0.9–1.5 m (which the
+/// simulated hand's speed bound stretches).
+fn bench_geometries(n: usize, seed: u64) -> Vec<ActionGeometry> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut step = |from: [f64; 2], long: bool| {
+        let length = if long {
+            rng.random_range(0.9..1.5)
+        } else {
+            rng.random_range(0.2..0.4)
+        };
+        let angle: f64 = rng.random_range(-1.2..1.2);
+        [
+            from[0] + length * angle.cos(),
+            from[1] + length * angle.sin(),
+        ]
+    };
+    (0..n)
+        .map(|i| {
+            let start = [-0.5, -0.4];
+            let object = step(start, i % 2 == 0);
+            let area = step(object, i % 4 < 2);
+            ActionGeometry {
+                start,
+                object,
+                area,
+            }
+        })
+        .collect()
+}
+
+/// Demonstrations of the efficient worker on the bench's long and short strokes: many of them
+/// peak at the hand's speed bound, the model finds it (the simulated hand's 1.9 m/s, within
+/// 5 %), fits its timing to the strokes under it, and predicts every action's duration within
+/// 20 % of what the worker took (measured: the long ones 10–16 % short, the short ones within
+/// 4 %). The bound is what makes the long ones right: with the same timing and no bound they
+/// would be predicted far too fast. (Before the bound, one timing fitted to every stroke
+/// predicted the short actions at up to 2.2× the worker's time.)
+#[test]
+fn a_hand_speed_bound_in_the_demonstrations_is_found_and_predicts_long_actions() {
+    let profile = WorkerProfile::efficient();
+    let geometries = bench_geometries(24, 7);
+    let trials = demonstrate(&profile, &geometries, 120.0, 0.001, 3).unwrap();
+    let model =
+        NominalModel::from_demonstrations_csv(Path::new("bench.csv"), &write_csv(&trials)).unwrap();
+    let bound = model.speed_bound_mps.expect("a bound");
+    assert!((1.8..2.0).contains(&bound), "{bound}");
+    let unbounded = NominalModel {
+        speed_bound_mps: None,
+        ..model.clone()
+    };
+    // The worker's own times for the same actions (the same draws as the demonstrations).
+    let mut worker = Worker::new(profile, 3).unwrap();
+    let nominal = [Beta::NOMINAL; 2];
+    let error = |m: &NominalModel, g: &ActionGeometry, took: f64| {
+        let predicted = m
+            .action(g.start, g.object, g.area)
+            .duration(&nominal, DEFAULT_TOLERANCE_M);
+        (predicted / took - 1.0).abs()
+    };
+    let (mut worst, mut worst_unbounded): (f64, f64) = (0.0, 0.0);
+    for g in &geometries {
+        let took = worker.perform(g, 0.0).release_s;
+        worst = worst.max(error(&model, g, took));
+        worst_unbounded = worst_unbounded.max(error(&unbounded, g, took));
+    }
+    assert!(worst < 0.2, "worst relative error {worst}");
+    assert!(worst_unbounded > 0.3, "without the bound {worst_unbounded}");
+}
+
+/// The desk's demonstrations (short strokes, their peak speeds spread out) show no bound, and
+/// the desk's model is what it was.
+#[test]
+fn the_desks_demonstrations_show_no_speed_bound() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/desktop_demonstrations.csv");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let model = NominalModel::from_demonstrations_csv(&path, &text).unwrap();
+    assert_eq!(model.speed_bound_mps, None);
+}
