@@ -200,12 +200,11 @@ fn the_example_log_replays() {
         "scenes/percepts/desk_efficient.jsonl",
         "--json",
     ]));
-    // The robot labels while the person does the rest, sent at the first plan (the label is
-    // the one action it does fast enough beside this person, whose set-down the belief counts).
+    // The robot is sent nowhere: beside this efficient person, whose hand is over the table
+    // (held to its clamped speed: it could be pressed onto the table before the arm stops),
+    // every robot action is forecast slower than the person doing it.
     let d = v["decisions"].as_array().unwrap();
-    assert_eq!(d.len(), 1, "{d:?}");
-    assert_eq!(d[0]["action"], "label");
-    assert!(d[0]["t"].as_f64().unwrap() < 0.01, "{d:?}");
+    assert!(d.is_empty(), "{d:?}");
     assert_eq!(v["steps"], 2433);
     // The belief's predictions of the human, each against when the log shows the action
     // done: within a quarter second on the efficient worker.

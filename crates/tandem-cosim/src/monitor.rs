@@ -443,10 +443,17 @@ impl SafetyMonitor {
         let free = PFL_SPEED_SHARE * limits.permissible_speed(ContactKind::Transient, robot_kg)
             - r.speed_mps
             - self.spec.pfl_human_margin_mps;
-        // One that may be clamped (low over the table, or about to be: the tracker's
-        // uncertainty counts) is pinned by the arm's own speed, and may still move sideways
-        // into it: the smaller of the two.
-        let height = CLAMP_HEIGHT_M + self.spec.tracker_uncertainty_m;
+        // One that may be clamped (low over the table, or about to be) is pinned by the arm's
+        // own speed, and may still move sideways into it: the smaller of the two. "About to
+        // be": within the tracker's uncertainty of it, or as far over the table as the region
+        // comes down at its bound speed while the arm, told now, stops from full speed. A
+        // person reaching down for a part beside the arm presses a hand onto the table or the
+        // part faster than the arm brakes, so a hand or arm at any height over the table may be
+        // clamped (the chest and head, slower, within 0.4 m of it).
+        let coming_s = self.spec.reaction_time_s() + self.stopping.time(1.0);
+        let height = CLAMP_HEIGHT_M
+            + self.spec.tracker_uncertainty_m
+            + self.spec.approach_speed(r.region) * coming_s;
         let v = if may_be_clamped(&self.body, &r.capsule, height) {
             free.min(PFL_SPEED_SHARE * limits.permissible_speed(ContactKind::Clamped, robot_kg))
         } else {
@@ -961,6 +968,11 @@ mod tests {
     /// `hand_z`, under PFL: the arm's speed at the contact, the contact's peak force and
     /// kind, and whether the arm was held after it.
     fn tool_onto_hand(hand_z: f32, speed: f32) -> (f32, f64, ContactKind, bool) {
+        tool_onto_hand_at(0.0, hand_z, speed)
+    }
+
+    /// [`tool_onto_hand`] with the hand at `x` (the table ends at ±0.7 m).
+    fn tool_onto_hand_at(x: f32, hand_z: f32, speed: f32) -> (f32, f64, ContactKind, bool) {
         let spec = SafetySpec::default();
         assert_eq!(spec.mode, SafetyMode::Pfl);
         let mut m = SafetyMonitor::new(
@@ -975,9 +987,9 @@ mod tests {
             DT,
         );
         let mut tracker = Tracker::new(&spec, 7);
-        let hand = Vector3::new(0.0, 0.0, hand_z);
+        let hand = Vector3::new(x, 0.0, hand_z);
         let mut robot = BallRobot {
-            at: Vector3::new(0.0, 0.0, hand_z + 0.5),
+            at: Vector3::new(x, 0.0, hand_z + 0.5),
             dir: -Vector3::Z,
             full: speed,
             speed: 0.0,
@@ -1051,8 +1063,13 @@ mod tests {
         assert!(peak > 0.0, "it did touch");
         // The contact latches the stop: the hand stays, so the arm stays stopped.
         assert!(held, "resumed with the hand still there");
-        // Raised off the table, the same hand is a transient case: the arm may come faster.
-        let (v_free, _, free_kind, _) = tool_onto_hand(0.3, 1.0);
+        // Raised 30 cm over the table, the same hand is held to the same speed: it could be
+        // pressed onto the table before the arm stops. Beyond the table's edge it is a
+        // transient case: the arm may come faster.
+        let (v_over, _, over_kind, _) = tool_onto_hand(0.3, 1.0);
+        assert_eq!(over_kind, ContactKind::Transient);
+        assert!((v_over - v).abs() < 0.02, "{v_over} vs {v}");
+        let (v_free, _, free_kind, _) = tool_onto_hand_at(1.0, 0.3, 1.0);
         assert_eq!(free_kind, ContactKind::Transient);
         assert!(v_free > 2.0 * v, "{v_free} vs {v}");
         // Had the clamped hand been treated as free, the arm would have pressed it over its

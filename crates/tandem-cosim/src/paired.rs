@@ -440,7 +440,8 @@ mod tests {
     }
 
     /// Every planner's episode run side by side with the others is the episode it gives run
-    /// alone, field by field, on one arm and on two, with the planners in either order (so
+    /// alone, field by field, on one arm and on two (the desk under PFL and with no safety
+    /// layer, the bench under SSM), with the planners in either order (so
     /// followers ask for fewer starts than their leader, and more); and every way of sharing
     /// and parting happened: fewer plants than episodes, planners gone alone on other starts,
     /// on the same starts with a plan the person acts on otherwise, and together with one that
@@ -449,19 +450,27 @@ mod tests {
     fn paired_episodes_are_the_episodes_run_alone() {
         let mut episodes = 0;
         let mut tally = Tally::default();
-        for (scene, workers, seeds) in [
+        // With no safety layer the desk's robot takes more, and beside the lazy worker the
+        // planners' plans differ in what they show the person with the same starts.
+        use crate::safety::SafetyMode::{Off, Pfl, Ssm};
+        for (scene, mode, workers, seeds) in [
             (
                 "desktop_assembly.toml",
+                Pfl,
                 WorkerProfile::PRESETS.as_slice(),
                 0..2,
             ),
             (
                 "desktop_two_arms.toml",
+                Pfl,
                 ["lazy", "slacking"].as_slice(),
                 0..1,
             ),
+            ("desktop_assembly.toml", Off, ["lazy"].as_slice(), 0..2),
+            ("bench_two_stations.toml", Ssm, ["tiring"].as_slice(), 0..1),
         ] {
-            let setup = crate::setup::scene(scene);
+            let mut setup = crate::setup::scene(scene);
+            setup.set_safety_mode(mode).unwrap();
             for worker in workers {
                 let profile = WorkerProfile::named(worker).unwrap();
                 let first = EpisodeConfig::new(profile.clone(), Planner::Robust, 0);

@@ -137,11 +137,12 @@ mod tests {
         );
         assert!(r.dispatched.is_empty());
         let points = &wait.1;
-        // The planner would have sent the robot at the start; the person was shown that action
-        // instead, and did it.
-        let first = points[0]
-            .planned
-            .expect("the planner sends the robot at the start");
+        // The planner would have sent the robot (on this seed 1.4 s in); the person was shown
+        // that action instead, and did it.
+        let first = points
+            .iter()
+            .find_map(|p| p.planned)
+            .expect("the planner would send the robot");
         let name = &setup.tree.action(first).name;
         assert!(r
             .actions

@@ -753,6 +753,37 @@ fn under_ssm_an_arm_moving_beside_the_person_keeps_s_p_and_gives_up_when_held() 
     assert!(moving_near_s > 1.0, "{moving_near_s} s");
 }
 
+fn bench() -> Setup {
+    Setup::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/bench_two_stations.toml"))
+        .unwrap()
+}
+
+/// PFL's promise on the bench, where the person reaches down for parts beside the working arm:
+/// every contact the robot causes stays under its region's limit, in every episode (the tiring
+/// worker, three planners, 16 seeds). Not vacuous: seed 87 (robust and adaptive) pressed a hand
+/// onto the bracket at 157 % of its quasi-static limit while a hand hovering over the table
+/// counted as free: it came down onto the part beside the arm faster than the arm could brake.
+#[test]
+fn under_pfl_on_the_bench_every_contact_stays_under_its_limit() {
+    let mut setup = bench();
+    setup
+        .set_safety_mode(tandem_cosim::SafetyMode::Pfl)
+        .unwrap();
+    for seed in 80..96 {
+        for planner in [Planner::Robust, Planner::Adaptive, Planner::Baseline] {
+            let cfg = EpisodeConfig::new(WorkerProfile::named("tiring").unwrap(), planner, seed);
+            let r = run_episode(&setup, &cfg).unwrap();
+            assert!(r.completed, "{planner:?} seed {seed}");
+            assert_eq!(
+                r.safety.exceedances(),
+                0,
+                "{planner:?} seed {seed}: {:?}",
+                r.safety.regions
+            );
+        }
+    }
+}
+
 /// The two-station bench (`scenes/bench_two_stations.toml`), laid out for SSM: its arm works
 /// 1.1–1.5 m from the resting person, and the safety-aware planner (the forecast of what SSM
 /// will cost beside the person) sends it. SSM's promise, with the arm moving and the person
@@ -762,10 +793,7 @@ fn under_ssm_an_arm_moving_beside_the_person_keeps_s_p_and_gives_up_when_held() 
 /// 32.8–34.3 s), with the arm moving for seconds each episode.
 #[test]
 fn under_ssm_the_bench_arm_works_beside_the_person_and_keeps_s_p() {
-    let setup = Setup::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/bench_two_stations.toml"),
-    )
-    .unwrap();
+    let setup = bench();
     assert_eq!(setup.safety.mode, tandem_cosim::SafetyMode::Ssm);
     for worker in ["lazy", "slacking"] {
         for seed in 0..3 {
