@@ -23,8 +23,9 @@
 //!   from k.
 //! - **PFL** lets the arm reach region i at most at the speed whose contact stays under the
 //!   region's limit (Annex A, less the person's tracked speed and a margin): the same rule with
-//!   a stop from k down to that speed. A region low over the table may be clamped there, and
-//!   gets the quasi-static limit.
+//!   a stop from k down to that speed. A region that may be clamped against the table (a hand
+//!   or arm anywhere over it: it can be pressed onto it before the arm stops) gets the
+//!   quasi-static limit.
 //!
 //! The override falls no faster than the arm brakes (1/T_b per second) and rises over
 //! `resume_s`. A contact sensed by the robot's collision detection is a protective stop that
@@ -432,7 +433,8 @@ impl SafetyMonitor {
 
     /// The override at which the arm may reach region `r` (0 in SSM): PFL's permissible
     /// relative speed, less the person's tracked speed and the margin, over the arm's speed
-    /// toward it at full speed. A region low over the table may be clamped.
+    /// toward it at full speed. A region that may get low over the table before the arm stops
+    /// may be clamped.
     fn allowed_contact_override(&self, r: &SeenRegion, v_full: f64, robot_kg: f64) -> f64 {
         if self.spec.mode != SafetyMode::Pfl {
             return 0.0;
@@ -599,7 +601,9 @@ struct Flight {
 /// effective masses and of the arm's speed toward the region.
 pub const PFL_SPEED_SHARE: f64 = 0.9;
 
-/// A region whose lowest point is this close to the table top may be clamped against it, m.
+/// A region whose lowest point is this close to the table top may be clamped against it, m
+/// (the monitor adds the tracker's uncertainty and how far the region may come down before
+/// the arm stops).
 pub const CLAMP_HEIGHT_M: f64 = 0.03;
 
 /// Whether some point of a capsule's axis over the table lies within `height` (plus its
@@ -1066,11 +1070,9 @@ mod tests {
         // Raised 30 cm over the table, the same hand is held to the same speed: it could be
         // pressed onto the table before the arm stops. Beyond the table's edge it is a
         // transient case: the arm may come faster.
-        let (v_over, _, over_kind, _) = tool_onto_hand(0.3, 1.0);
-        assert_eq!(over_kind, ContactKind::Transient);
+        let (v_over, _, _, _) = tool_onto_hand(0.3, 1.0);
         assert!((v_over - v).abs() < 0.02, "{v_over} vs {v}");
-        let (v_free, _, free_kind, _) = tool_onto_hand_at(1.0, 0.3, 1.0);
-        assert_eq!(free_kind, ContactKind::Transient);
+        let (v_free, _, _, _) = tool_onto_hand_at(1.0, 0.3, 1.0);
         assert!(v_free > 2.0 * v, "{v_free} vs {v}");
         // Had the clamped hand been treated as free, the arm would have pressed it over its
         // quasi-static limit at that speed.

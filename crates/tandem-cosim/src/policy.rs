@@ -137,8 +137,8 @@ mod tests {
         );
         assert!(r.dispatched.is_empty());
         let points = &wait.1;
-        // The planner would have sent the robot (on this seed 1.4 s in); the person was shown
-        // that action instead, and did it.
+        // The planner would have sent the robot; the person was shown that action instead,
+        // and did it.
         let first = points
             .iter()
             .find_map(|p| p.planned)

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use tandem_cosim::{run_episode, warm_up, Agent, EpisodeConfig, Planner, Setup};
+use tandem_cosim::{run_episode, warm_up, Agent, EpisodeConfig, EpisodeResult, Planner, Setup};
 use tandem_human::worker::{IdleSpec, WorkerProfile};
 
 fn setup() -> Setup {
@@ -701,6 +701,28 @@ impl tandem_cosim::Recorder for CloseCalls {
     }
 }
 
+/// An episode under SSM with SSM's promise checked at every step: while the arm moves (faster
+/// than 1 cm/s) every body region is at least its S_p away (the tally, from the true body, and
+/// the recorder's least margin) and nothing touches it. The result and the close calls.
+fn keeping_s_p(setup: &Setup, cfg: &EpisodeConfig, at: &str) -> (EpisodeResult, CloseCalls) {
+    let mut calls = CloseCalls {
+        last_t: 0.0,
+        moving_s: 0.0,
+        moving_near_s: 0.0,
+        least_margin_m: f64::INFINITY,
+    };
+    let r = tandem_cosim::run_recorded(setup, cfg, &mut calls).unwrap();
+    let s = &r.safety;
+    assert_eq!(s.below_protective_s, 0.0, "{at}: {s:?}");
+    assert!(
+        calls.least_margin_m >= -1e-3,
+        "{at}: {}",
+        calls.least_margin_m
+    );
+    assert_eq!(s.contacts_while_moving(), 0, "{at}: {s:?}");
+    (r, calls)
+}
+
 /// SSM's promise where the arm does move beside the person. The desk's UR5 stands 30 cm
 /// farther back (so it can start) and the planner is blind to the safety layer (it sends the
 /// arm anyway), beside three workers on three seeds each. At every step the arm moves (faster
@@ -722,22 +744,9 @@ fn under_ssm_an_arm_moving_beside_the_person_keeps_s_p_and_gives_up_when_held() 
             let profile = WorkerProfile::named(worker).unwrap();
             let mut cfg = EpisodeConfig::new(profile, Planner::Adaptive, seed);
             cfg.time_limit_s = 60.0;
-            let mut calls = CloseCalls {
-                last_t: 0.0,
-                moving_s: 0.0,
-                moving_near_s: 0.0,
-                least_margin_m: f64::INFINITY,
-            };
-            let r = tandem_cosim::run_recorded(&setup, &cfg, &mut calls).unwrap();
+            let (r, calls) = keeping_s_p(&setup, &cfg, &format!("{worker} seed {seed}"));
             let s = &r.safety;
             let at = format!("{worker} seed {seed}: {s:?}");
-            assert_eq!(s.below_protective_s, 0.0, "{at}");
-            assert!(
-                calls.least_margin_m >= -1e-3,
-                "{at}: {}",
-                calls.least_margin_m
-            );
-            assert_eq!(s.contacts_while_moving(), 0, "{at}");
             assert!(calls.moving_s > 1.0 && s.separation_stops >= 1, "{at}");
             assert!(r.completed && r.failures.failed_actions >= 1, "{at}");
             let alone = run_episode(&held_at_once, &cfg).unwrap();
@@ -787,35 +796,21 @@ fn under_pfl_on_the_bench_every_contact_stays_under_its_limit() {
 /// The two-station bench (`scenes/bench_two_stations.toml`), laid out for SSM: its arm works
 /// 1.1–1.5 m from the resting person, and the safety-aware planner (the forecast of what SSM
 /// will cost beside the person) sends it. SSM's promise, with the arm moving and the person
-/// reaching into its station: at every step the arm moves, every body region is at least its
-/// S_p away, and nothing touches it. And its consequence: beside the lazy worker the cell ends
-/// before the person working alone would, on every seed (measured: 24.5–26.6 s against
-/// 32.8–34.3 s), with the arm moving for seconds each episode.
+/// reaching into its station, beside every preset worker on three seeds: at every step the arm
+/// moves, every body region is at least its S_p away, and nothing touches it. And its
+/// consequence: beside the lazy worker the cell ends more than 3 s before the person working
+/// alone would, on every seed, with the arm moving for seconds each episode.
 #[test]
 fn under_ssm_the_bench_arm_works_beside_the_person_and_keeps_s_p() {
     let setup = bench();
     assert_eq!(setup.safety.mode, tandem_cosim::SafetyMode::Ssm);
-    for worker in ["lazy", "slacking"] {
+    for worker in WorkerProfile::PRESETS {
         for seed in 0..3 {
             let profile = WorkerProfile::named(worker).unwrap();
             let cfg = EpisodeConfig::new(profile.clone(), Planner::Robust, seed);
-            let mut calls = CloseCalls {
-                last_t: 0.0,
-                moving_s: 0.0,
-                moving_near_s: 0.0,
-                least_margin_m: f64::INFINITY,
-            };
-            let r = tandem_cosim::run_recorded(&setup, &cfg, &mut calls).unwrap();
-            let s = &r.safety;
-            let at = format!("{worker} seed {seed}: {s:?}");
+            let (r, calls) = keeping_s_p(&setup, &cfg, &format!("{worker} seed {seed}"));
+            let at = format!("{worker} seed {seed}: {:?}", r.safety);
             assert!(r.completed, "{at}");
-            assert_eq!(s.below_protective_s, 0.0, "{at}");
-            assert!(
-                calls.least_margin_m >= -1e-3,
-                "{at}: {}",
-                calls.least_margin_m
-            );
-            assert_eq!(s.contacts_while_moving(), 0, "{at}");
             assert!(calls.moving_s > 1.0, "{at}: moved {} s", calls.moving_s);
             let robot_did = r
                 .actions

@@ -114,11 +114,11 @@ impl Stroke {
     }
 
     /// This stroke slowed in time (about the clock's zero) so that its planar speed stays
-    /// within `bound_mps`: unchanged if it already does.
+    /// within `bound_mps`: unchanged if it already does (or the bound is not positive).
     pub fn within_speed(&self, bound_mps: f64) -> Stroke {
         let mut axes = self.axes.clone();
         let c = self.planar_peak_speed() / bound_mps;
-        if c > 1.0 {
+        if bound_mps > 0.0 && c.is_finite() && c > 1.0 {
             stretch_in_time(&mut axes, c);
         }
         Stroke { axes }

@@ -55,7 +55,9 @@ const SEGMENT_HALF_WINDOW: usize = 6;
 const BOUND_BAND: f64 = 0.03;
 /// ...if at least this share of the strokes do,
 const BOUND_SHARE: f64 = 0.25;
-/// and the timing is fitted to the strokes under the band if there are at least this many.
+/// and at least this many do (a few demonstrations say nothing of a bound),
+const MIN_BOUND_STROKES: usize = 6;
+/// and at least this many strokes lie under the band, to fit the timing to.
 const MIN_FREE_STROKES: usize = 6;
 
 /// The nominal model: one stroke timing (unit amplitudes) and the grasp dwell.
@@ -324,7 +326,8 @@ fn fit_axis_of(pieces: &[Piece], axis: usize) -> Result<(Lognormal, f64), Demons
 }
 
 /// Demonstrations fitted: the stroke timing, how many strokes it was fitted to, the median
-/// dwell, and the hand's speed bound with how many strokes reached it (`None`: no bound seen).
+/// dwell, and the hand's speed bound with how many strokes reached it and were left out of the
+/// fit (`None`: no bound seen).
 #[derive(Debug, Clone)]
 pub struct FittedDemonstrations {
     pub fit: Fit,
@@ -345,18 +348,21 @@ pub fn fit_demonstrations(trials: &[Trial]) -> Result<FittedDemonstrations, Demo
         pieces.push(carry);
     }
     let peaks: Vec<f64> = pieces.iter().map(Piece::peak_speed).collect();
-    let bound = speed_bound(&peaks);
-    if let Some((bound_mps, _)) = bound {
-        let under = |p: &f64| *p < bound_mps * (1.0 - BOUND_BAND);
-        if peaks.iter().filter(|p| under(p)).count() >= MIN_FREE_STROKES {
-            pieces = pieces
-                .into_iter()
-                .zip(&peaks)
-                .filter(|(_, p)| under(p))
-                .map(|(piece, _)| piece)
-                .collect();
-        }
+    // A bound is kept only with enough strokes under it to fit the timing to; the strokes
+    // left out are those at it (or above: noise) and counted as such.
+    let under = |bound_mps: f64| move |p: &f64| *p < bound_mps * (1.0 - BOUND_BAND);
+    let bound = speed_bound(&peaks)
+        .filter(|b| peaks.iter().filter(|p| under(*b)(p)).count() >= MIN_FREE_STROKES);
+    if let Some(b) = bound {
+        let kept: Vec<Piece> = pieces
+            .into_iter()
+            .zip(&peaks)
+            .filter(|(_, p)| under(b)(p))
+            .map(|(piece, _)| piece)
+            .collect();
+        pieces = kept;
     }
+    let bound = bound.map(|b| (b, peaks.len() - pieces.len()));
     // The two axes are fitted independently, so side by side (same answer, half the wait).
     let fits: Vec<_> = (0..2)
         .into_par_iter()
@@ -382,21 +388,21 @@ pub fn fit_demonstrations(trials: &[Trial]) -> Result<FittedDemonstrations, Demo
     })
 }
 
-/// The hand's speed bound from the strokes' peak speeds: where at least [`BOUND_SHARE`] of
-/// them lie within [`BOUND_BAND`] of the 90th percentile's (the fastest few may be noise), the
-/// median of those, and how many they are.
-fn speed_bound(peaks: &[f64]) -> Option<(f64, usize)> {
-    let mut sorted = peaks.to_vec();
+/// The hand's speed bound from the strokes' peak speeds, m/s: where at least [`BOUND_SHARE`]
+/// of them, and [`MIN_BOUND_STROKES`] at least, lie within [`BOUND_BAND`] of the 90th
+/// percentile's (the fastest few may be noise), the median of those.
+fn speed_bound(peaks: &[f64]) -> Option<f64> {
+    let mut sorted: Vec<f64> = peaks.iter().copied().filter(|p| p.is_finite()).collect();
     sorted.sort_by(f64::total_cmp);
     let top = *sorted.get(sorted.len() * 9 / 10)?;
     let near: Vec<f64> = sorted
         .into_iter()
         .filter(|p| (p - top).abs() <= top * BOUND_BAND)
         .collect();
-    if (near.len() as f64) < BOUND_SHARE * peaks.len() as f64 {
-        return None;
-    }
-    Some((near[near.len() / 2], near.len()))
+    let enough =
+        near.len() >= MIN_BOUND_STROKES && near.len() as f64 >= BOUND_SHARE * peaks.len() as f64;
+    let bound = near[near.len() / 2];
+    (enough && bound > 0.0).then_some(bound)
 }
 
 /// Splits one demonstration at its longest interior still stretch.
@@ -443,4 +449,26 @@ fn split(trial: &Trial) -> Result<(Piece, Piece, f64), DemonstrationError> {
     let reach = piece(0..still_start);
     let carry = piece(still_end..n);
     Ok((reach, carry, t[still_end] - t[still_start]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::speed_bound;
+
+    /// A pile-up of peak speeds is a bound; a few demonstrations, spread-out peaks, peaks that
+    /// are not numbers or a pile-up at 0 are not.
+    #[test]
+    fn a_speed_bound_needs_many_strokes_at_one_speed() {
+        let mut peaks: Vec<f64> = (0..20).map(|i| 0.6 + 0.04 * i as f64).collect();
+        assert_eq!(speed_bound(&peaks), None, "spread out");
+        peaks.extend([1.90, 1.91, 1.91, 1.92, 1.92, 1.93, 1.94, 1.98]);
+        let b = speed_bound(&peaks).expect("a pile-up");
+        assert!((1.90..1.94).contains(&b), "{b}");
+        assert_eq!(speed_bound(&[1.9, 1.9, 1.91]), None, "three strokes");
+        assert_eq!(speed_bound(&[]), None);
+        assert_eq!(speed_bound(&[0.0; 30]), None, "no motion");
+        let mut noisy = peaks.clone();
+        noisy.extend([f64::NAN, f64::INFINITY]);
+        assert_eq!(speed_bound(&noisy), speed_bound(&peaks));
+    }
 }

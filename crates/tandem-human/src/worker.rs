@@ -563,7 +563,7 @@ fn uniform(rng: &mut ChaCha8Rng, range: [f64; 2]) -> f64 {
 /// otherwise be faster than any bound a safety layer may assume.
 pub const MAX_PLANAR_HAND_SPEED_MPS: f64 = 1.9;
 
-/// Stretches a stroke in time (about its start) so that its planar speed stays within
+/// Stretches a stroke in time (about the clock's zero) so that its planar speed stays within
 /// [`MAX_PLANAR_HAND_SPEED_MPS`]: a person makes a long reach a little slower.
 fn slow_to_hand_speed_bound(axes: &mut [Lognormal; 2]) {
     // A little under the bound: the sampled peak may miss the true one by a hair.

@@ -41,8 +41,8 @@ fn bench_geometries(n: usize, seed: u64) -> Vec<ActionGeometry> {
 }
 
 /// Demonstrations of the efficient worker on the bench's long and short strokes: many of them
-/// peak at the hand's speed bound, the model finds it (the simulated hand's 1.9 m/s, within
-/// 5 %), fits its timing to the strokes under it, and predicts every action's duration within
+/// peak at the hand's speed bound, the model finds it (between 1.8 and 2.0 m/s: the simulated
+/// hand's 1.9), fits its timing to the strokes under it, and predicts every action's duration within
 /// 20 % of what the worker took (measured: the long ones 10–16 % short, the short ones within
 /// 4 %). The bound is what makes the long ones right: with the same timing and no bound they
 /// would be predicted far too fast. (Before the bound, one timing fitted to every stroke
