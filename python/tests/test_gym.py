@@ -101,8 +101,8 @@ def test_the_same_seed_and_answers_give_the_same_episode(scene):
 
 
 def test_a_choice_the_robot_cannot_start_is_waiting_and_said_to_be(scene):
-    # Beside the lazy worker the planner sends the robot at the first plan.
-    env = AssemblyEnv(scene, worker="lazy")
+    # Beside the slacking worker on seed 0 the robot sent at the first plan saves time.
+    env = AssemblyEnv(scene, worker="slacking")
     hood = env.actions.index("hood")  # only the person closes the hood
     wait = env.action_space.n - 1
     _, info = env.reset(seed=0)
