@@ -108,9 +108,33 @@ impl Stroke {
             .fold(0.0, f64::max)
     }
 
-    /// The fastest the hand moves in the plane along this stroke, m/s (sampled).
+    /// The fastest the hand moves in the plane along this stroke, m/s. The planar speed² is a
+    /// sum of unimodal terms, so it peaks between the axes' own peaks: 64 samples there
+    /// (the planner asks this of every stroke it plans, so it is kept cheap; the simulated
+    /// worker samples its whole stroke, [`planar_peak_speed`]).
     pub fn planar_peak_speed(&self) -> f64 {
-        planar_peak_speed(&self.axes)
+        let moving = || {
+            self.axes
+                .iter()
+                .filter(|a| a.d != 0.0)
+                .map(Lognormal::peak_time)
+        };
+        let from = moving().fold(f64::INFINITY, f64::min);
+        let to = moving().fold(f64::NEG_INFINITY, f64::max);
+        if !(from.is_finite() && to.is_finite()) {
+            return 0.0;
+        }
+        const SAMPLES: usize = 64;
+        (0..=SAMPLES)
+            .map(|i| {
+                let t = from + (to - from) * i as f64 / SAMPLES as f64;
+                self.axes
+                    .iter()
+                    .map(|a| a.velocity(t).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .fold(0.0, f64::max)
     }
 
     /// This stroke slowed in time (about the clock's zero) so that its planar speed stays

@@ -350,17 +350,16 @@ pub fn fit_demonstrations(trials: &[Trial]) -> Result<FittedDemonstrations, Demo
     let peaks: Vec<f64> = pieces.iter().map(Piece::peak_speed).collect();
     // A bound is kept only with enough strokes under it to fit the timing to; the strokes
     // left out are those at it (or above: noise) and counted as such.
-    let under = |bound_mps: f64| move |p: &f64| *p < bound_mps * (1.0 - BOUND_BAND);
+    let under = |p: f64, bound_mps: f64| p < bound_mps * (1.0 - BOUND_BAND);
     let bound = speed_bound(&peaks)
-        .filter(|b| peaks.iter().filter(|p| under(*b)(p)).count() >= MIN_FREE_STROKES);
+        .filter(|&b| peaks.iter().filter(|&&p| under(p, b)).count() >= MIN_FREE_STROKES);
     if let Some(b) = bound {
-        let kept: Vec<Piece> = pieces
+        pieces = pieces
             .into_iter()
             .zip(&peaks)
-            .filter(|(_, p)| under(b)(p))
+            .filter(|&(_, &p)| under(p, b))
             .map(|(piece, _)| piece)
             .collect();
-        pieces = kept;
     }
     let bound = bound.map(|b| (b, peaks.len() - pieces.len()));
     // The two axes are fitted independently, so side by side (same answer, half the wait).

@@ -89,3 +89,23 @@ fn the_desks_demonstrations_show_no_speed_bound() {
     let model = NominalModel::from_demonstrations_csv(&path, &text).unwrap();
     assert_eq!(model.speed_bound_mps, None);
 }
+
+/// The planner's cheap peak (sampled between the axes' own peaks) is the simulated worker's
+/// (sampled over the whole stroke) to within 0.2 %, on strokes of every direction and length.
+#[test]
+fn the_planners_peak_speed_is_the_whole_strokes() {
+    let timing = tandem_human::model::Stroke::example();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for _ in 0..200 {
+        let d = [rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5)];
+        let s = tandem_human::model::Stroke::toward(&timing, &d);
+        let (cheap, whole) = (
+            s.planar_peak_speed(),
+            tandem_human::model::planar_peak_speed(&s.axes),
+        );
+        assert!(
+            (cheap / whole - 1.0).abs() < 2e-3,
+            "{d:?}: {cheap} vs {whole}"
+        );
+    }
+}
