@@ -625,7 +625,8 @@ impl PersonPath {
             return (self.rest, None);
         };
         let along = |from: [f64; 2], s: &Stroke, t: f64| {
-            let d = |a: &Lognormal| p.beta.apply(a).travel(t);
+            let beta = p.beta.within_bound(s.peak_over_bound);
+            let d = |a: &Lognormal| beta.apply(a).travel(t);
             [from[0] + d(&s.axes[0]), from[1] + d(&s.axes[1])]
         };
         let ramp = |x: f64, from: f64, to: f64| {

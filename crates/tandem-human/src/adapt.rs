@@ -88,6 +88,11 @@ pub fn end_velocity_gradient(nominal: &Lognormal, b: &Beta, tolerance: f64) -> W
     )
 }
 
+/// A gradient in the effective β carried back to β: `g_j = Σ_k g'_k ∂β'_k/∂β_j`.
+fn chain(g: [f64; 3], jacobian: &[[f64; 3]; 3]) -> [f64; 3] {
+    std::array::from_fn(|j| (0..3).map(|k| g[k] * jacobian[k][j]).sum())
+}
+
 /// Tuning of the adaptation. Units: J1 is in m², J2 and J3 in (m/s)².
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AdaptConfig {
@@ -249,28 +254,35 @@ impl Adapter {
         let dt = self.last_t.map_or(0.0, |last| (obs.t - last).max(0.0));
         self.last_t = Some(obs.t);
         let keep = (-dt / c.spread_time_s).exp();
+        // The gradients are the effective β's (β, then the hand's speed bound), carried back
+        // to β through the bound's Jacobian.
+        let at = |b: &[f64; 3]| Beta::from_array(*b).within_bound_jacobian(stroke.peak_over_bound);
         for (axis, nominal) in stroke.axes.iter().enumerate() {
             let (to_go, v) = (obs.to_go[axis], obs.velocity[axis]);
             let mut b = self.beta[axis].to_array();
             if let Some(r) = report.as_deref_mut() {
-                r.k_before += scene_objective(nominal, &self.beta[axis], obs.t, to_go, v, &c).0;
+                r.k_before += scene_objective(nominal, &at(&b).0, obs.t, to_go, v, &c).0;
             }
 
             // Eq. 4: β ← β − (v̂ − v) ∇v̂ ⊘ ((∇v̂)² + λ).
-            let (vh, dv) = velocity_gradient(nominal, &Beta::from_array(b), obs.t);
+            let (effective, jacobian) = at(&b);
+            let (vh, dv) = velocity_gradient(nominal, &effective, obs.t);
+            let dv = chain(dv, &jacobian);
             let e = vh - v;
             let steps: [f64; 3] =
                 std::array::from_fn(|j| -e * dv[j] / (dv[j] * dv[j] + c.damping[j]));
             self.step(&mut b, steps);
             // Eq. 5 on K, as a descent: β ← β − K ∇K ⊘ ((∇K)² + λ'). (The paper prints +.)
-            let (k, dk) = scene_objective(nominal, &Beta::from_array(b), obs.t, to_go, v, &c);
+            let (effective, jacobian) = at(&b);
+            let (k, dk) = scene_objective(nominal, &effective, obs.t, to_go, v, &c);
+            let dk = chain(dk, &jacobian);
             let steps: [f64; 3] =
                 std::array::from_fn(|j| -k * dk[j] / (dk[j] * dk[j] + c.scene_damping[j]));
             self.step(&mut b, steps);
             let beta = Beta::from_array(b);
             if let Some(r) = report.as_deref_mut() {
                 r.k_velocity_step += k;
-                r.k_after += scene_objective(nominal, &beta, obs.t, to_go, v, &c).0;
+                r.k_after += scene_objective(nominal, &at(&b).0, obs.t, to_go, v, &c).0;
             }
             if dt > 0.0 {
                 let before = self.beta[axis].to_array();

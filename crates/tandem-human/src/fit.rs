@@ -147,9 +147,7 @@ pub fn fit_stroke(trials: &[VelocityTrial]) -> Result<Fit, FitError> {
             return Err(FitError::NotFinite);
         }
     }
-    let mut stroke = Stroke {
-        axes: Vec::with_capacity(axes),
-    };
+    let mut stroke = Stroke::unbounded(Vec::with_capacity(axes));
     for axis in 0..axes {
         stroke.axes.push(fit_axis(trials, axis));
     }

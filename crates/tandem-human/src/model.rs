@@ -39,7 +39,56 @@ impl Beta {
         }
     }
 
-    /// The stroke as this worker performs it.
+    /// How many times slower than β alone a stroke whose nominal planar peak speed is
+    /// `peak_over_bound` times the hand's speed bound must go to stay within it: the worker's
+    /// β comes first (a slow worker's long reach may stay under the bound), the bound after.
+    /// 1 when there is no bound or the stroke stays under it.
+    pub fn bound_stretch(&self, peak_over_bound: Option<f64>) -> f64 {
+        match peak_over_bound {
+            Some(rho) if rho > 0.0 && self.time_scale > 0.0 => {
+                let c = rho * self.amplitude_scale / self.time_scale;
+                if c.is_finite() {
+                    c.max(1.0)
+                } else {
+                    1.0
+                }
+            }
+            _ => 1.0,
+        }
+    }
+
+    /// β and then the speed bound, as one β: the bound's stretch `c` multiplies the time scale
+    /// and the shift (the stroke is slowed about its clock's zero after β has moved it).
+    pub fn within_bound(&self, peak_over_bound: Option<f64>) -> Beta {
+        let c = self.bound_stretch(peak_over_bound);
+        Beta {
+            time_scale: self.time_scale * c,
+            time_shift: self.time_shift * c,
+            amplitude_scale: self.amplitude_scale,
+        }
+    }
+
+    /// [`Beta::within_bound`] and its Jacobian `∂β'ᵢ/∂βⱼ` (rows: S_t', s_t', S_D'). At the
+    /// bound the effective time scale is `ρ S_D` whatever S_t: a stroke at the hand's top speed
+    /// says nothing of the worker's tempo, and the adapter's gradient in S_t is zero there.
+    pub fn within_bound_jacobian(&self, peak_over_bound: Option<f64>) -> (Beta, [[f64; 3]; 3]) {
+        let c = self.bound_stretch(peak_over_bound);
+        let effective = self.within_bound(peak_over_bound);
+        let jacobian = match peak_over_bound {
+            Some(rho) if c > 1.0 => {
+                let (st, sh) = (self.time_scale, self.time_shift);
+                [
+                    [0.0, 0.0, rho],
+                    [-sh * c / st, c, sh * rho / st],
+                    [0.0, 0.0, 1.0],
+                ]
+            }
+            _ => [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        };
+        (effective, jacobian)
+    }
+
+    /// The stroke as this worker performs it (no speed bound: see [`Stroke`]).
     pub fn apply(&self, s: &Lognormal) -> Lognormal {
         Lognormal {
             d: self.amplitude_scale * s.d,
@@ -57,10 +106,15 @@ impl Default for Beta {
 }
 
 /// One movement, one lognormal per axis, on its own clock (t = 0 when the stroke's phase
-/// starts).
+/// starts), and how close its nominal version comes to the hand's speed bound: a worker
+/// performs it under β and then, if that would be faster than the bound, slower in time
+/// ([`Beta::within_bound`]); every duration and velocity here is the bounded one.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Stroke {
     pub axes: Vec<Lognormal>,
+    /// The nominal stroke's planar peak speed over the hand's speed bound (`None`: no bound).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_over_bound: Option<f64>,
 }
 
 impl Stroke {
@@ -74,16 +128,31 @@ impl Stroke {
             mu: -0.6,
             sigma: 0.3,
         };
+        Stroke::unbounded(vec![
+            a,
+            Lognormal {
+                t0: -0.04,
+                mu: -0.62,
+                ..a
+            },
+        ])
+    }
+
+    /// A stroke the hand's speed bound does not limit.
+    pub fn unbounded(axes: Vec<Lognormal>) -> Stroke {
         Stroke {
-            axes: vec![
-                a,
-                Lognormal {
-                    t0: -0.04,
-                    mu: -0.62,
-                    ..a
-                },
-            ],
+            axes,
+            peak_over_bound: None,
         }
+    }
+
+    /// The axes as a worker under `beta` (one per axis) performs them, within the bound.
+    pub fn performed<'a>(&'a self, beta: &'a [Beta]) -> impl Iterator<Item = Lognormal> + 'a {
+        let bound = self.peak_over_bound;
+        self.axes
+            .iter()
+            .zip(beta)
+            .map(move |(a, b)| b.within_bound(bound).apply(a))
     }
 
     /// The nominal timing of `timing` moved to a new displacement: the lognormal timing
@@ -95,20 +164,18 @@ impl Stroke {
             .zip(displacement)
             .map(|(a, d)| Lognormal { d: *d, ..*a })
             .collect();
-        Stroke { axes }
+        Stroke::unbounded(axes)
     }
 
     /// Completion time under β (one per axis): the latest axis to get within `tolerance`
     /// of its end; axes with nothing to travel do not count. Never before the stroke's start.
     pub fn completion_time(&self, beta: &[Beta], tolerance: f64) -> f64 {
-        self.axes
-            .iter()
-            .zip(beta)
-            .filter_map(|(a, b)| b.apply(a).completion_time(tolerance))
+        self.performed(beta)
+            .filter_map(|a| a.completion_time(tolerance))
             .fold(0.0, f64::max)
     }
 
-    /// The fastest the hand moves in the plane along this stroke, m/s. The planar speed² is a
+    /// The fastest the nominal stroke moves in the plane, m/s, before any bound. The planar speed² is a
     /// sum of unimodal terms, so it peaks between the axes' own peaks: 64 samples there
     /// (the planner asks this of every stroke it plans, so it is kept cheap; the simulated
     /// worker samples its whole stroke, [`planar_peak_speed`]).
@@ -137,26 +204,20 @@ impl Stroke {
             .fold(0.0, f64::max)
     }
 
-    /// This stroke slowed in time (about the clock's zero) so that its planar speed stays
-    /// within `bound_mps`: unchanged if it already does (or the bound is not positive).
+    /// This stroke under the hand's speed bound `bound_mps` (ignored unless positive):
+    /// a worker slows it in time, after their own β, as far as needed to stay within it.
     pub fn within_speed(&self, bound_mps: f64) -> Stroke {
-        let mut axes = self.axes.clone();
-        let c = self.planar_peak_speed() / bound_mps;
-        if bound_mps > 0.0 && c.is_finite() && c > 1.0 {
-            stretch_in_time(&mut axes, c);
+        let rho = self.planar_peak_speed() / bound_mps;
+        Stroke {
+            axes: self.axes.clone(),
+            peak_over_bound: (bound_mps > 0.0 && rho.is_finite()).then_some(rho),
         }
-        Stroke { axes }
     }
 
     /// Velocity on every axis at stroke time `t` under β.
     pub fn velocity(&self, beta: &[Beta], t: f64, out: &mut Vec<f64>) {
         out.clear();
-        out.extend(
-            self.axes
-                .iter()
-                .zip(beta)
-                .map(|(a, b)| b.apply(a).velocity(t)),
-        );
+        out.extend(self.performed(beta).map(|a| a.velocity(t)));
     }
 }
 
@@ -241,6 +302,42 @@ impl ActionModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The bound's Jacobian is the derivative of the effective β, under the bound and at it.
+    #[test]
+    fn the_bounds_jacobian_matches_finite_differences() {
+        let rho = Some(1.4);
+        for b in [
+            [2.0, 0.1, 1.0],  // slow: under the bound
+            [1.0, 0.08, 1.1], // at the reference tempo: at the bound
+        ] {
+            let (_, jacobian) = Beta::from_array(b).within_bound_jacobian(rho);
+            for j in 0..3 {
+                let h = 1e-6;
+                let (mut up, mut down) = (b, b);
+                up[j] += h;
+                down[j] -= h;
+                let at = |x: [f64; 3]| Beta::from_array(x).within_bound(rho).to_array();
+                let (u, d) = (at(up), at(down));
+                for k in 0..3 {
+                    let numeric = (u[k] - d[k]) / (2.0 * h);
+                    assert!(
+                        (jacobian[k][j] - numeric).abs() < 1e-6,
+                        "{b:?} d{k}/d{j}: {} vs {numeric}",
+                        jacobian[k][j]
+                    );
+                }
+            }
+        }
+        // At the bound the effective tempo does not depend on the worker's.
+        let at_bound = |st: f64| {
+            Beta::from_array([st, 0.0, 1.0])
+                .within_bound(rho)
+                .time_scale
+        };
+        assert!((at_bound(0.9) - at_bound(1.2)).abs() < 1e-12);
+        assert_eq!(Beta::NOMINAL.within_bound(None), Beta::NOMINAL);
+    }
 
     #[test]
     fn a_slow_worker_is_slow_to_grasp_too() {

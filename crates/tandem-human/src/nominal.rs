@@ -210,7 +210,7 @@ impl NominalModel {
                     ));
                 }
                 Ok(NominalModel {
-                    timing: Stroke { axes },
+                    timing: Stroke::unbounded(axes),
                     dwell_s,
                     speed_bound_mps: None,
                     source: Source::Strokes { path },
@@ -370,9 +370,7 @@ pub fn fit_demonstrations(trials: &[Trial]) -> Result<FittedDemonstrations, Demo
     // The first axis's error first, as a sequential fit would report it.
     let axes: Vec<(Lognormal, f64)> = fits.into_iter().collect::<Result<_, _>>()?;
     let snr_db = axes.iter().map(|a| a.1).sum::<f64>() / axes.len() as f64;
-    let stroke = Stroke {
-        axes: axes.iter().map(|a| a.0).collect(),
-    };
+    let stroke = Stroke::unbounded(axes.iter().map(|a| a.0).collect());
     dwells.sort_by(f64::total_cmp);
     let dwell = dwells[dwells.len() / 2];
     Ok(FittedDemonstrations {

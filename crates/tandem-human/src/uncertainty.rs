@@ -267,30 +267,37 @@ fn newton((nodes, dd): &([f64; 4], [f64; 4]), x: f64) -> f64 {
     v
 }
 
-/// The terms of one stroke: its completion time for a sample is the latest axis's.
+/// The terms of one stroke: its completion time for a sample is the latest axis's, slowed by
+/// the hand's speed bound as far as the sample's β needs (`Beta::within_bound`).
 #[derive(Debug, Clone)]
-struct StrokeTerms(Vec<Term>);
+struct StrokeTerms {
+    terms: Vec<Term>,
+    peak_over_bound: Option<f64>,
+}
 
 impl StrokeTerms {
     fn new(stroke: &crate::model::Stroke, r: f64, range: &[(f64, f64)]) -> StrokeTerms {
-        StrokeTerms(
-            stroke
+        StrokeTerms {
+            terms: stroke
                 .axes
                 .iter()
                 .enumerate()
                 .filter_map(|(axis, a)| Term::new(axis, a, r, range[axis]))
                 .collect(),
-        )
+            peak_over_bound: stroke.peak_over_bound,
+        }
     }
 
     /// Completion time under sample `b` (one β per axis, `log_sd[axis] = ln S_D`); never
     /// before the stroke's start, as `Stroke::completion_time`.
     fn completion(&self, b: &[Beta], log_sd: &[f64]) -> f64 {
-        self.0
+        self.terms
             .iter()
             .filter_map(|t| {
+                let b = &b[t.axis];
+                let c = b.bound_stretch(self.peak_over_bound);
                 t.a(log_sd[t.axis])
-                    .map(|a| b[t.axis].time_scale * a + b[t.axis].time_shift)
+                    .map(|a| c * (b.time_scale * a + b.time_shift))
             })
             .fold(0.0, f64::max)
     }
@@ -306,17 +313,24 @@ mod tests {
         Stroke::toward(&Stroke::example(), &[dx, dy])
     }
 
-    /// The interpolated completion times give the same σ as evaluating every sample exactly.
+    /// A stroke whose nominal peak is `rho` times the hand's speed bound.
+    fn bounded(s: Stroke, rho: f64) -> Stroke {
+        let peak = s.planar_peak_speed();
+        s.within_speed(peak / rho)
+    }
+
+    /// The interpolated completion times give the same σ as evaluating every sample exactly,
+    /// with the hand's speed bound limiting none, some or all of the samples.
     #[test]
     fn fast_path_matches_exact_evaluation() {
         let current = ActionModel {
             reach: stroke(0.3, 0.2),
             dwell_s: 0.3,
-            carry: stroke(-0.1, 0.004),
+            carry: bounded(stroke(-0.1, 0.004), 1.2),
         };
         let future: Vec<ActionModel> = (0..5)
             .map(|i| ActionModel {
-                reach: stroke(0.1 * i as f64, 0.25),
+                reach: bounded(stroke(0.1 * i as f64, 0.25), 0.6 + 0.5 * i as f64),
                 dwell_s: 0.2,
                 carry: stroke(-0.2, 0.1),
             })

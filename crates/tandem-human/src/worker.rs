@@ -31,16 +31,14 @@ pub fn reference_motor() -> (Stroke, f64) {
         mu: -0.9,
         sigma: 0.3,
     };
-    let stroke = Stroke {
-        axes: vec![
-            axis,
-            Lognormal {
-                t0: -0.04,
-                mu: -0.92,
-                ..axis
-            },
-        ],
-    };
+    let stroke = Stroke::unbounded(vec![
+        axis,
+        Lognormal {
+            t0: -0.04,
+            mu: -0.92,
+            ..axis
+        },
+    ]);
     (stroke, 0.25)
 }
 
