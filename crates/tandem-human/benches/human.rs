@@ -7,6 +7,7 @@
 //! see the design document §4.8).
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use rayon::prelude::*;
 use std::hint::black_box;
 use tandem_human::adapt::{AdaptConfig, Adapter, Observation};
 use tandem_human::extract::{extract, StrokeCount};
@@ -102,6 +103,16 @@ fn setup(c: &mut Criterion) {
             for t in &trials {
                 black_box(extract(&t.t, &t.x, &t.y, StrokeCount::Auto).expect("extracts"));
             }
+        })
+    });
+    // As `tandem fit` runs them: the trials side by side on every core.
+    group.bench_function("extract_strokes_24_demonstrations_side_by_side", |b| {
+        b.iter(|| {
+            let all: Vec<_> = trials
+                .par_iter()
+                .map(|t| extract(&t.t, &t.x, &t.y, StrokeCount::Auto).expect("extracts"))
+                .collect();
+            black_box(all)
         })
     });
     group.finish();

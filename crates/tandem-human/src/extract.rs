@@ -20,11 +20,11 @@
 //! trajectory SNR `10 log10(Σ|p − p̄|² / Σ|p − p̂|²)` against the positions as given (about
 //! their mean, so the origin does not matter), and R² of each axis's positions.
 
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra_lm::{storage::Owned, DMatrix, DVector, Dyn};
+use nalgebra_lm::{DMatrix, DVector};
 
 use crate::fit::{MIN_SAMPLES, SIGMA_RANGE};
 use crate::lognormal::normal_cdf;
+use crate::normal_lm::{self, LeastSquares};
 use crate::observe::velocities;
 use crate::planar::{Movement, PlanarStroke};
 
@@ -50,10 +50,9 @@ pub const MAX_STROKES: usize = 24;
 /// The refinement stops when an iteration lowers the cost by less than this fraction: the
 /// stroke-adding loop asks for whole decibels; 1e-5 is 0.00004 dB.
 const FTOL: f64 = 1e-5;
-/// About this many evaluations at most in one refinement (the crate counts in units of the
-/// parameters plus one, at least two of them): on recorded motion the last of a
-/// longer search crawl along directions the data hardly pin down (a stroke's t0 and σ trading
-/// off), at a QR factorisation each.
+/// At most this many residual evaluations in one refinement (at least two per parameter): on
+/// recorded motion the last of a longer search crawl along directions the data hardly pin down
+/// (a stroke's t0 and σ trading off).
 const MAX_EVALUATIONS: usize = 120;
 
 /// Candidate peaks tried for each new stroke before the search gives up.
@@ -115,8 +114,53 @@ pub fn extract(
             })
         }
     };
-    let movement = data.search(count, target);
+    // The search runs on every k-th sample of a fast recording (its velocities estimated at
+    // the full rate first); the strokes it finds are then refined jointly on every sample.
+    let coarse = Some(search_step(&data.t))
+        .filter(|step| *step > 1)
+        .map(|step| data.every(step))
+        // As many strokes as the search may look for must fit in its samples.
+        .map(|c| ((c.t.len() / SAMPLES_PER_STROKE).clamp(1, MAX_STROKES), c))
+        .filter(|(most, _)| count == StrokeCount::Auto || target <= *most);
+    let movement = match coarse {
+        Some((most, c)) => {
+            let quick = data.refine(c.search(count, target.min(most)));
+            // The greedy search can go astray on the thinned samples where it would not on all
+            // of them (one of the 38 mouse trials: a first stroke that drifts across the whole
+            // recording, 3.7 dB): a quick answer that explains the data poorly is checked
+            // against the full search's.
+            if data.finish(quick.clone()).snr_trajectory_db >= QUICK_ENOUGH_DB {
+                quick
+            } else {
+                let full = data.search(count, target);
+                if data.cost(&full) < data.cost(&quick) {
+                    full
+                } else {
+                    quick
+                }
+            }
+        }
+        None => data.search(count, target),
+    };
     Ok(data.finish(movement))
+}
+
+/// A search on thinned samples whose answer explains the trajectory to less than this is done
+/// again on every sample: good extractions of handwriting reach 20–30 dB.
+const QUICK_ENOUGH_DB: f64 = 20.0;
+
+/// The stroke search samples a recording at about this rate: a human stroke of a few tenths
+/// of a second still has a dozen samples or more, and a faster recording adds rows to every
+/// refinement's factorisation without telling its strokes apart any better.
+const SEARCH_RATE_HZ: f64 = 40.0;
+
+/// Every how many samples the search looks at: the median interval's multiple nearest to
+/// [`SEARCH_RATE_HZ`]'s, and at least one.
+fn search_step(t: &[f64]) -> usize {
+    let mut dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    dt.sort_by(f64::total_cmp);
+    let median = dt[dt.len() / 2];
+    ((1.0 / SEARCH_RATE_HZ) / median).floor().max(1.0) as usize
 }
 
 fn check(t: &[f64], x: &[f64], y: &[f64]) -> Result<(), ExtractError> {
@@ -190,6 +234,19 @@ impl Data {
             p: [x.to_vec(), y.to_vec()],
             v,
             mean,
+        }
+    }
+
+    /// Every `step`-th sample, with the velocities estimated from all of them.
+    fn every(&self, step: usize) -> Data {
+        let pick = |v: &[f64]| v.iter().step_by(step).copied().collect::<Vec<f64>>();
+        Data {
+            origin: self.origin,
+            t: pick(&self.t),
+            p: [pick(&self.p[0]), pick(&self.p[1])],
+            v: [pick(&self.v[0]), pick(&self.v[1])],
+            mean: self.mean,
+            weight: self.weight,
         }
     }
 
@@ -346,15 +403,15 @@ impl Data {
         let fixed = fixed_start.then_some(start.start);
         let problem = Problem {
             data: self,
-            params: encode(&start, fixed_start),
             fixed_start: fixed,
         };
-        let parameters = problem.params.len();
-        let (solved, _report) = LevenbergMarquardt::new()
-            .with_ftol(FTOL)
-            .with_patience((MAX_EVALUATIONS / (parameters + 1)).max(2))
-            .minimize(problem);
-        let refined = decode(&solved.params, fixed);
+        let params = encode(&start, fixed_start);
+        let settings = normal_lm::Settings {
+            ftol: FTOL,
+            max_evaluations: MAX_EVALUATIONS.max(2 * (params.len() + 1)),
+        };
+        let solved = normal_lm::minimize(&problem, params, settings);
+        let refined = decode(&solved, fixed);
         let (a, b) = (self.cost(&refined), self.cost(&start));
         if a.is_finite() && a < b {
             refined
@@ -577,7 +634,6 @@ fn decode(p: &DVector<f64>, fixed_start: Option<[f64; 2]>) -> Movement {
 /// sample.
 struct Problem<'a> {
     data: &'a Data,
-    params: DVector<f64>,
     /// The start, when it is not refined.
     fixed_start: Option<[f64; 2]>,
 }
@@ -589,21 +645,9 @@ impl Problem<'_> {
     }
 }
 
-impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, p: &DVector<f64>) {
-        self.params.copy_from(p);
-    }
-
-    fn params(&self) -> DVector<f64> {
-        self.params.clone()
-    }
-
-    fn residuals(&self) -> Option<DVector<f64>> {
-        let m = decode(&self.params, self.fixed_start);
+impl LeastSquares for Problem<'_> {
+    fn residuals(&self, params: &DVector<f64>) -> Option<DVector<f64>> {
+        let m = decode(params, self.fixed_start);
         let d = self.data;
         let mut r = DVector::zeros(4 * d.t.len());
         for (k, &t) in d.t.iter().enumerate() {
@@ -616,11 +660,11 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
         r.iter().all(|x| x.is_finite()).then_some(r)
     }
 
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let m = decode(&self.params, self.fixed_start);
+    fn jacobian(&self, params: &DVector<f64>) -> Option<DMatrix<f64>> {
+        let m = decode(params, self.fixed_start);
         let d = self.data;
         let (lo, hi) = SIGMA_RANGE;
-        let mut j = DMatrix::zeros(4 * d.t.len(), self.params.len());
+        let mut j = DMatrix::zeros(4 * d.t.len(), params.len());
         for (k, &t) in d.t.iter().enumerate() {
             // The start position moves every position residual one for one.
             if self.fixed_start.is_none() {
@@ -629,7 +673,7 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
             }
             for (i, s) in m.strokes.iter().enumerate() {
                 let Some(state) = s.state(t) else { continue };
-                let g = sigmoid(self.params[self.first(i) + 3]);
+                let g = sigmoid(params[self.first(i) + 3]);
                 let chain = [1.0, 1.0, 1.0, (hi - lo) * g * (1.0 - g), 1.0, 1.0];
                 for (q, link) in chain.iter().enumerate() {
                     let col = self.first(i) + q;
@@ -683,24 +727,20 @@ mod tests {
         let data = Data::new(&t, &x, &y);
         for fixed_start in [false, true] {
             let fixed = fixed_start.then_some(m.start);
-            let mut problem = Problem {
+            let problem = Problem {
                 data: &data,
-                params: encode(&m, fixed_start),
                 fixed_start: fixed,
             };
-            let j = problem.jacobian().unwrap();
-            let p0 = problem.params();
+            let p0 = encode(&m, fixed_start);
+            let j = problem.jacobian(&p0).unwrap();
             assert_eq!(j.ncols(), p0.len());
             for col in 0..p0.len() {
                 let h = 1e-6;
                 let mut p = p0.clone();
                 p[col] += h;
-                problem.set_params(&p);
-                let up = problem.residuals().unwrap();
+                let up = problem.residuals(&p).unwrap();
                 p[col] -= 2.0 * h;
-                problem.set_params(&p);
-                let down = problem.residuals().unwrap();
-                problem.set_params(&p0);
+                let down = problem.residuals(&p).unwrap();
                 for row in 0..up.len() {
                     let numeric = (up[row] - down[row]) / (2.0 * h);
                     let analytic = j[(row, col)];

@@ -5,7 +5,8 @@
 //! * [`model`]: strokes (one profile per axis), actions (reach, dwell, carry), the worker
 //!   parameters β;
 //! * [`planar`] and [`extract`]: the kinematic theory's planar strokes (several per
-//!   movement, each turning from θs to θe) and their extraction from a recorded trajectory;
+//!   movement, each turning from θs to θe) and their extraction from a recorded trajectory
+//!   (refined by `normal_lm`, Levenberg–Marquardt on the normal equations);
 //! * [`fit`]: Levenberg–Marquardt fitting of a stroke to recorded trajectories (eq. 2);
 //! * [`nominal`]: the nominal model, fitted to a scene's demonstrations;
 //! * [`segment`]: the phases of an action (onset, grasp, carry, release) from the observed
@@ -24,6 +25,7 @@ pub mod fit;
 pub mod lognormal;
 pub mod model;
 pub mod nominal;
+mod normal_lm;
 pub mod observe;
 pub mod path;
 pub mod planar;
