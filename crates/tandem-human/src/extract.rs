@@ -310,7 +310,7 @@ impl Data {
     fn errors(&self, m: &Movement) -> (f64, f64) {
         let (mut ev, mut ep) = (0.0, 0.0);
         for (k, &t) in self.t.iter().enumerate() {
-            let (v, p) = (m.velocity(t), m.position(t));
+            let (v, p) = m.kinematics(t);
             for a in 0..2 {
                 ev += (self.v[a][k] - v[a]).powi(2);
                 ep += (self.p[a][k] - p[a]).powi(2);
@@ -651,7 +651,7 @@ impl LeastSquares for Problem<'_> {
         let d = self.data;
         let mut r = DVector::zeros(4 * d.t.len());
         for (k, &t) in d.t.iter().enumerate() {
-            let (v, p) = (m.velocity(t), m.position(t));
+            let (v, p) = m.kinematics(t);
             for a in 0..2 {
                 r[4 * k + a] = v[a] - d.v[a][k];
                 r[4 * k + 2 + a] = d.weight * (p[a] - d.p[a][k]);

@@ -40,7 +40,12 @@ pub struct StrokeState {
 /// `delta`: `X = ∫₀ᵖ cos(θs + Δu) du`, `Y = ∫₀ᵖ sin(θs + Δu) du` and their derivatives with
 /// respect to Δ, `−∫₀ᵖ u sin(θs + Δu) du` and `∫₀ᵖ u cos(θs + Δu) du`.
 fn arc(theta_s: f64, delta: f64, p: f64) -> [f64; 4] {
-    let (ss, cs) = theta_s.sin_cos();
+    arc_from(theta_s.sin_cos(), (theta_s + delta * p).sin_cos(), delta, p)
+}
+
+/// [`arc`] from the sine and cosine of θs and of the direction now, θs + Δp (callers that
+/// have them already save the trigonometry, the extraction's costliest part).
+fn arc_from((ss, cs): (f64, f64), (s, c): (f64, f64), delta: f64, p: f64) -> [f64; 4] {
     if delta.abs() < STRAIGHT {
         let (d, d2) = (delta, delta * delta);
         let (p2, p3, p4) = (p * p, p * p * p, p * p * p * p);
@@ -50,7 +55,6 @@ fn arc(theta_s: f64, delta: f64, p: f64) -> [f64; 4] {
         let ys1 = p2 / 2.0 * ss + d * p3 / 3.0 * cs - d2 * p4 / 8.0 * ss;
         return [x, y, -ys1, xc1];
     }
-    let (s, c) = (theta_s + delta * p).sin_cos();
     let x = (s - ss) / delta;
     let y = (cs - c) / delta;
     let xc1 = (p * s - y) / delta;
@@ -91,6 +95,19 @@ impl PlanarStroke {
         [self.d * x, self.d * y]
     }
 
+    /// Velocity and displacement at `t` together (one normal CDF and one direction).
+    pub fn kinematics(&self, t: f64) -> ([f64; 2], [f64; 2]) {
+        let log = self.lognormal();
+        let Some(z) = log.z(t) else {
+            return ([0.0; 2], [0.0; 2]);
+        };
+        let (delta, p) = (self.theta_e - self.theta_s, normal_cdf(z));
+        let speed = log.velocity(t);
+        let now = (self.theta_s + delta * p).sin_cos();
+        let [x, y, ..] = arc_from(self.theta_s.sin_cos(), now, delta, p);
+        ([speed * now.1, speed * now.0], [self.d * x, self.d * y])
+    }
+
     /// Velocity, displacement and both derivatives at `t`; `None` before the stroke starts
     /// (everything is zero there).
     pub fn state(&self, t: f64) -> Option<StrokeState> {
@@ -102,7 +119,7 @@ impl PlanarStroke {
         let (sn, cs) = (self.theta_s + delta * p).sin_cos();
         let speed = self.d * lambda;
         let velocity = [speed * cs, speed * sn];
-        let [x, y, dx_ddelta, dy_ddelta] = arc(self.theta_s, delta, p);
+        let [x, y, dx_ddelta, dy_ddelta] = arc_from(self.theta_s.sin_cos(), (sn, cs), delta, p);
 
         // With respect to q = t0, μ, σ: z, ln Λ and θ move.
         let dz = [-1.0 / (sigma * tau), -1.0 / sigma, -z / sigma];
@@ -186,6 +203,16 @@ impl Movement {
             [acc[0] + p[0], acc[1] + p[1]]
         })
     }
+
+    /// Velocity and position at `t` together.
+    pub fn kinematics(&self, t: f64) -> ([f64; 2], [f64; 2]) {
+        self.strokes
+            .iter()
+            .fold(([0.0; 2], self.start), |(v, p), s| {
+                let (sv, sp) = s.kinematics(t);
+                ([v[0] + sv[0], v[1] + sv[1]], [p[0] + sp[0], p[1] + sp[1]])
+            })
+    }
 }
 
 #[cfg(test)]
@@ -213,6 +240,25 @@ mod tests {
             sigma: p[3],
             theta_s: p[4],
             theta_e: p[5],
+        }
+    }
+
+    /// The fused evaluation the extraction uses is the separate ones, to the bit.
+    #[test]
+    fn kinematics_is_velocity_and_displacement() {
+        let straight = PlanarStroke {
+            theta_e: CURVED.theta_s + 1e-4,
+            ..CURVED
+        };
+        for s in [CURVED, straight] {
+            for k in 0..50 {
+                let t = -0.2 + 0.05 * k as f64;
+                assert_eq!(
+                    s.kinematics(t),
+                    (s.velocity(t), s.displacement(t)),
+                    "{s:?} at {t}"
+                );
+            }
         }
     }
 
