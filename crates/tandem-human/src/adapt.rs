@@ -88,6 +88,32 @@ pub fn end_velocity_gradient(nominal: &Lognormal, b: &Beta, tolerance: f64) -> W
     )
 }
 
+/// [`velocity_gradient`] of a stroke under the hand's speed bound (`peak_over_bound`, see
+/// [`Beta::within_bound`]): the effective β's gradient carried back to β.
+pub fn bounded_velocity_gradient(
+    nominal: &Lognormal,
+    b: &Beta,
+    peak_over_bound: Option<f64>,
+    t: f64,
+) -> WithGradient {
+    let (effective, jacobian) = b.within_bound_jacobian(peak_over_bound);
+    let (v, g) = velocity_gradient(nominal, &effective, t);
+    (v, chain(g, &jacobian))
+}
+
+/// [`scene_objective`] of a stroke under the hand's speed bound, its gradient in β.
+pub fn bounded_scene_objective(
+    nominal: &Lognormal,
+    b: &Beta,
+    peak_over_bound: Option<f64>,
+    (t, to_go, v): (f64, f64, f64),
+    c: &AdaptConfig,
+) -> WithGradient {
+    let (effective, jacobian) = b.within_bound_jacobian(peak_over_bound);
+    let (k, g) = scene_objective(nominal, &effective, t, to_go, v, c);
+    (k, chain(g, &jacobian))
+}
+
 /// A gradient in the effective β carried back to β: `g_j = Σ_k g'_k ∂β'_k/∂β_j`.
 fn chain(g: [f64; 3], jacobian: &[[f64; 3]; 3]) -> [f64; 3] {
     std::array::from_fn(|j| (0..3).map(|k| g[k] * jacobian[k][j]).sum())
@@ -254,35 +280,33 @@ impl Adapter {
         let dt = self.last_t.map_or(0.0, |last| (obs.t - last).max(0.0));
         self.last_t = Some(obs.t);
         let keep = (-dt / c.spread_time_s).exp();
-        // The gradients are the effective β's (β, then the hand's speed bound), carried back
-        // to β through the bound's Jacobian.
-        let at = |b: &[f64; 3]| Beta::from_array(*b).within_bound_jacobian(stroke.peak_over_bound);
+        let bound = stroke.peak_over_bound;
         for (axis, nominal) in stroke.axes.iter().enumerate() {
             let (to_go, v) = (obs.to_go[axis], obs.velocity[axis]);
+            let seen = (obs.t, to_go, v);
             let mut b = self.beta[axis].to_array();
+            let k_at = |b: &[f64; 3]| {
+                bounded_scene_objective(nominal, &Beta::from_array(*b), bound, seen, &c)
+            };
             if let Some(r) = report.as_deref_mut() {
-                r.k_before += scene_objective(nominal, &at(&b).0, obs.t, to_go, v, &c).0;
+                r.k_before += k_at(&b).0;
             }
 
             // Eq. 4: β ← β − (v̂ − v) ∇v̂ ⊘ ((∇v̂)² + λ).
-            let (effective, jacobian) = at(&b);
-            let (vh, dv) = velocity_gradient(nominal, &effective, obs.t);
-            let dv = chain(dv, &jacobian);
+            let (vh, dv) = bounded_velocity_gradient(nominal, &Beta::from_array(b), bound, obs.t);
             let e = vh - v;
             let steps: [f64; 3] =
                 std::array::from_fn(|j| -e * dv[j] / (dv[j] * dv[j] + c.damping[j]));
             self.step(&mut b, steps);
             // Eq. 5 on K, as a descent: β ← β − K ∇K ⊘ ((∇K)² + λ'). (The paper prints +.)
-            let (effective, jacobian) = at(&b);
-            let (k, dk) = scene_objective(nominal, &effective, obs.t, to_go, v, &c);
-            let dk = chain(dk, &jacobian);
+            let (k, dk) = k_at(&b);
             let steps: [f64; 3] =
                 std::array::from_fn(|j| -k * dk[j] / (dk[j] * dk[j] + c.scene_damping[j]));
             self.step(&mut b, steps);
             let beta = Beta::from_array(b);
             if let Some(r) = report.as_deref_mut() {
                 r.k_velocity_step += k;
-                r.k_after += scene_objective(nominal, &at(&b).0, obs.t, to_go, v, &c).0;
+                r.k_after += k_at(&b).0;
             }
             if dt > 0.0 {
                 let before = self.beta[axis].to_array();
@@ -383,6 +407,48 @@ mod tests {
                 numeric(|b| end_velocity_gradient(&nominal, b, r).0, b),
                 "v̂(t_f)",
             );
+        }
+    }
+
+    /// Under the hand's speed bound the adapter's gradients are the derivatives of the bounded
+    /// stroke's velocity and objective, at a worker the bound slows and at one it does not.
+    #[test]
+    fn bounded_gradients_match_finite_differences() {
+        let nominal = Lognormal {
+            d: -0.9,
+            t0: -0.06,
+            mu: -0.55,
+            sigma: 0.28,
+        };
+        let c = AdaptConfig::default();
+        let bound = Some(1.6);
+        let at_bound = Beta {
+            time_scale: 1.1,
+            time_shift: 0.08,
+            amplitude_scale: 1.05,
+        };
+        let slow = Beta {
+            time_scale: 2.4,
+            ..at_bound
+        };
+        assert!(at_bound.bound_stretch(bound) > 1.0 && slow.bound_stretch(bound) == 1.0);
+        for b in [at_bound, slow] {
+            for t in [0.3, 0.6, 1.1, 1.8] {
+                close(
+                    bounded_velocity_gradient(&nominal, &b, bound, t).1,
+                    numeric(|b| bounded_velocity_gradient(&nominal, b, bound, t).0, b),
+                    "bounded v̂",
+                );
+                let seen = (t, -0.4, -0.5);
+                close(
+                    bounded_scene_objective(&nominal, &b, bound, seen, &c).1,
+                    numeric(
+                        |b| bounded_scene_objective(&nominal, b, bound, seen, &c).0,
+                        b,
+                    ),
+                    "bounded K",
+                );
+            }
         }
     }
 }

@@ -114,34 +114,7 @@ pub fn extract(
             })
         }
     };
-    // The search runs on every k-th sample of a fast recording (its velocities estimated at
-    // the full rate first); the strokes it finds are then refined jointly on every sample.
-    let coarse = Some(search_step(&data.t))
-        .filter(|step| *step > 1)
-        .map(|step| data.every(step))
-        // As many strokes as the search may look for must fit in its samples.
-        .map(|c| ((c.t.len() / SAMPLES_PER_STROKE).clamp(1, MAX_STROKES), c))
-        .filter(|(most, _)| count == StrokeCount::Auto || target <= *most);
-    let movement = match coarse {
-        Some((most, c)) => {
-            let quick = data.refine(c.search(count, target.min(most)));
-            // The greedy search can go astray on the thinned samples where it would not on all
-            // of them (one of the 38 mouse trials: a first stroke that drifts across the whole
-            // recording, 3.7 dB): a quick answer that explains the data poorly is checked
-            // against the full search's.
-            if data.finish(quick.clone()).snr_trajectory_db >= QUICK_ENOUGH_DB {
-                quick
-            } else {
-                let full = data.search(count, target);
-                if data.cost(&full) < data.cost(&quick) {
-                    full
-                } else {
-                    quick
-                }
-            }
-        }
-        None => data.search(count, target),
-    };
+    let movement = data.search_thinned_first(count, target);
     Ok(data.finish(movement))
 }
 
@@ -154,8 +127,9 @@ const QUICK_ENOUGH_DB: f64 = 20.0;
 /// refinement's factorisation without telling its strokes apart any better.
 const SEARCH_RATE_HZ: f64 = 40.0;
 
-/// Every how many samples the search looks at: the median interval's multiple nearest to
-/// [`SEARCH_RATE_HZ`]'s, and at least one.
+/// Every how many samples the search looks at: as many of the median interval as fit in one
+/// interval at [`SEARCH_RATE_HZ`], at least one (2 at 80 and 100 Hz, 3 at 120 Hz; below 80 Hz
+/// every sample).
 fn search_step(t: &[f64]) -> usize {
     let mut dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     dt.sort_by(f64::total_cmp);
@@ -234,6 +208,43 @@ impl Data {
             p: [x.to_vec(), y.to_vec()],
             v,
             mean,
+        }
+    }
+
+    /// [`Data::search`], on every k-th sample of a fast recording ([`search_step`]; its
+    /// velocities estimated at the full rate first) if the thinned samples still number at
+    /// least [`MIN_SAMPLES`] and hold the strokes asked for (in `Auto`, at most one for every
+    /// [`SAMPLES_PER_STROKE`] of them); the strokes found are then refined jointly on every
+    /// sample.
+    fn search_thinned_first(&self, count: StrokeCount, target: usize) -> Movement {
+        let step = search_step(&self.t);
+        let thinned = (step > 1).then(|| self.every(step));
+        let Some((coarse, most)) = thinned
+            .map(|c| {
+                let most = (c.t.len() / SAMPLES_PER_STROKE).min(MAX_STROKES);
+                (c, most)
+            })
+            .filter(|(c, most)| {
+                c.t.len() >= MIN_SAMPLES
+                    && *most >= 1
+                    && (count == StrokeCount::Auto || target <= *most)
+            })
+        else {
+            return self.search(count, target);
+        };
+        let quick = self.refine(coarse.search(count, target.min(most)));
+        // The greedy search can go astray on the thinned samples where it would not on all of
+        // them (one of the 38 mouse trials: a first stroke that drifts across the whole
+        // recording, 3.7 dB): a quick answer that explains the data poorly is checked against
+        // the full search's.
+        if self.finish(quick.clone()).snr_trajectory_db >= QUICK_ENOUGH_DB {
+            return quick;
+        }
+        let full = self.search(count, target);
+        if self.cost(&full) < self.cost(&quick) {
+            full
+        } else {
+            quick
         }
     }
 

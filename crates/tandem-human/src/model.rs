@@ -70,7 +70,8 @@ impl Beta {
 
     /// [`Beta::within_bound`] and its Jacobian `∂β'ᵢ/∂βⱼ` (rows: S_t', s_t', S_D'). At the
     /// bound the effective time scale is `ρ S_D` whatever S_t: a stroke at the hand's top speed
-    /// says nothing of the worker's tempo, and the adapter's gradient in S_t is zero there.
+    /// says nothing of the worker's tempo (S_t reaches the adapter's gradient only through the
+    /// stretched shift, `∂s_t'/∂S_t = −s_t c / S_t`).
     pub fn within_bound_jacobian(&self, peak_over_bound: Option<f64>) -> (Beta, [[f64; 3]; 3]) {
         let c = self.bound_stretch(peak_over_bound);
         let effective = self.within_bound(peak_over_bound);
@@ -146,7 +147,10 @@ impl Stroke {
         }
     }
 
-    /// The axes as a worker under `beta` (one per axis) performs them, within the bound.
+    /// The axes as a worker under `beta` (one per axis) performs them, within the bound. Each
+    /// axis is stretched by its own β's factor: exact when the axes share their tempo, as the
+    /// simulated hand's nearly do (2 % jitter); the hand itself slows both by one factor, from
+    /// its planar peak.
     pub fn performed<'a>(&'a self, beta: &'a [Beta]) -> impl Iterator<Item = Lognormal> + 'a {
         let bound = self.peak_over_bound;
         self.axes

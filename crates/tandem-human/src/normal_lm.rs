@@ -31,6 +31,9 @@ const INITIAL_DAMPING: f64 = 1e-3;
 const MAX_DAMPING: f64 = 1e12;
 
 /// The point the search ends at, from `start`; `start` itself if its residuals are not finite.
+/// It stops when a step lowers the cost by less than `ftol` of it and the linear model predicted
+/// no more (as MINPACK does: a tiny step under heavy damping says little of the minimum), when
+/// no damping finds a lower cost, or at the evaluation bound.
 pub fn minimize(
     problem: &impl LeastSquares,
     start: DVector<f64>,
@@ -44,7 +47,7 @@ pub fn minimize(
     let mut evaluations = 1;
     let mut damping = INITIAL_DAMPING;
     let mut scale = DVector::<f64>::zeros(p.len());
-    while evaluations < settings.max_evaluations {
+    while cost > 0.0 && evaluations < settings.max_evaluations {
         let Some(j) = problem.jacobian(&p) else {
             return p;
         };
@@ -63,23 +66,27 @@ pub fn minimize(
                 a[(i, i)] += damping * scale[i];
             }
             let step = a.cholesky().map(|c| c.solve(&(-&gradient)));
-            let trial = step.map(|s| &p + s);
-            let tried = trial.and_then(|t| {
+            let tried = step.and_then(|step| {
                 evaluations += 1;
-                problem.residuals(&t).map(|rt| (rt.norm_squared(), rt, t))
+                let t = &p + &step;
+                problem
+                    .residuals(&t)
+                    .map(|rt| (rt.norm_squared(), rt, t, step))
             });
             match tried {
-                Some((c, rt, t)) if c < cost => break Some((c, rt, t)),
+                Some((c, rt, t, step)) if c < cost => break Some((c, rt, t, step)),
                 _ => damping *= 10.0,
             }
         };
-        let Some((new_cost, new_r, new_p)) = accepted else {
+        let Some((new_cost, new_r, new_p, step)) = accepted else {
             return p;
         };
+        // |r + J δ|² = cost + 2 δᵀJᵀr + δᵀJᵀJδ: what the linear model expected the step to gain.
+        let predicted = -(2.0 * step.dot(&gradient) + step.dot(&(&jtj * &step))) / cost;
         let gain = (cost - new_cost) / cost;
         (p, r, cost) = (new_p, new_r, new_cost);
         damping = (damping / 10.0).max(1e-15);
-        if cost == 0.0 || gain <= settings.ftol {
+        if gain <= settings.ftol && predicted <= settings.ftol {
             break;
         }
     }

@@ -153,6 +153,29 @@ fn real_reaches_are_explained_better_than_an_outside_extractor_explains_them() {
     assert!(snrs[snrs.len() / 2] >= 30.0, "{snrs:?}");
 }
 
+/// Fast recordings are searched on thinned samples; a short fast one, too short to thin, is
+/// searched on all of them (it once left a single sample to search and panicked), and a fast
+/// long one is explained as well as a slow one.
+#[test]
+fn short_and_fast_recordings_are_extracted() {
+    for (duration_s, rate_hz) in [(0.02, 500.0), (0.012, 1000.0), (0.015, 2000.0)] {
+        let data = record(&three_strokes(), rate_hz, duration_s, 0.0, 3);
+        for count in [StrokeCount::Auto, StrokeCount::Exactly(1)] {
+            let e = extract(&data[0], &data[1], &data[2], count);
+            assert!(
+                e.is_ok(),
+                "{} samples at {rate_hz} Hz: {e:?}",
+                data[0].len()
+            );
+        }
+    }
+    let thinned = run(
+        &record(&three_strokes(), 480.0, 1.6, 1e-4, 4),
+        StrokeCount::Auto,
+    );
+    assert!(thinned.snr_trajectory_db > 40.0, "{thinned:?}");
+}
+
 #[test]
 fn ill_conditioned_data_get_a_named_error() {
     let [t, x, y] = record(&three_strokes(), 100.0, 0.5, 0.0, 0);

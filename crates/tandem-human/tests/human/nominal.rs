@@ -111,10 +111,12 @@ fn the_planners_peak_speed_is_the_whole_strokes() {
 }
 
 /// A slow worker's long reach stays under the hand's speed bound: the bound applies after the
-/// worker's β, as it does to the simulated hand. Given the worker's own β, the model predicts
-/// the lazy worker's bench actions within 20 % (measured: within 5.4 %); slowing every long
-/// stroke to the bound first and applying β after, as the model once did, over-predicts some
-/// by more than half (measured: 90 %).
+/// worker's β, as it does to the simulated hand. Given each action's own β, the model predicts
+/// the bench actions of the lazy worker (S_t 2–3, long strokes far under the bound) and of one
+/// between (S_t 1.2–1.6 and 0.1–0.3 s delays, some long strokes at the bound and some under it)
+/// within 12 % (measured: 5.4 and 9.4 %), better than either alternative. Slowing every long
+/// stroke to the bound first and applying β after, as the model once did, is off by up to 90 %
+/// (lazy) and 25 % (between); leaving the bound out, by up to 8 % and 45 %.
 #[test]
 fn the_speed_bound_applies_after_the_workers_tempo() {
     let trials = demonstrate(
@@ -137,22 +139,44 @@ fn the_speed_bound_applies_after_the_workers_tempo() {
         }
         Stroke::unbounded(axes)
     };
-    let mut worker = Worker::new(WorkerProfile::lazy(), 4).unwrap();
-    let (mut worst, mut worst_bound_first): (f64, f64) = (0.0, 0.0);
-    for g in &bench_geometries(24, 8) {
-        let done = worker.perform(g, 0.0);
-        let m = model.action(g.start, g.object, g.area);
-        let old = ActionModel {
-            reach: bound_first(&m.reach),
-            carry: bound_first(&m.carry),
-            ..m.clone()
+    let between = WorkerProfile {
+        tempo: [1.2, 1.6],
+        delay_s: [0.1, 0.3],
+        ..WorkerProfile::efficient()
+    };
+    for (name, profile) in [("lazy", WorkerProfile::lazy()), ("between", between)] {
+        let mut worker = Worker::new(profile, 4).unwrap();
+        let mut worst = [0.0_f64; 3];
+        for g in &bench_geometries(24, 8) {
+            let done = worker.perform(g, 0.0);
+            let m = model.action(g.start, g.object, g.area);
+            let old = ActionModel {
+                reach: bound_first(&m.reach),
+                carry: bound_first(&m.carry),
+                ..m.clone()
+            };
+            let none = ActionModel {
+                reach: Stroke::unbounded(m.reach.axes.clone()),
+                carry: Stroke::unbounded(m.carry.axes.clone()),
+                ..m.clone()
+            };
+            for (w, m) in worst.iter_mut().zip([&m, &old, &none]) {
+                let e = m.duration(&done.beta, DEFAULT_TOLERANCE_M) / done.release_s - 1.0;
+                *w = w.max(e.abs());
+            }
+        }
+        let [after, first, unbounded] = worst;
+        assert!(after < 0.12, "{name}: worst relative error {after}");
+        assert!(after < first.min(unbounded), "{name}: {worst:?}");
+        let (first_at_least, unbounded_at_least) = if name == "lazy" {
+            (0.5, 0.0)
+        } else {
+            (0.2, 0.3)
         };
-        let error = |m: &ActionModel| {
-            (m.duration(&done.beta, DEFAULT_TOLERANCE_M) / done.release_s - 1.0).abs()
-        };
-        worst = worst.max(error(&m));
-        worst_bound_first = worst_bound_first.max(error(&old));
+        assert!(first > first_at_least, "{name}: bound first {first}");
+        assert!(
+            unbounded > unbounded_at_least,
+            "{name}: no bound {unbounded}"
+        );
     }
-    assert!(worst < 0.2, "worst relative error {worst}");
-    assert!(worst_bound_first > 0.5, "bound first: {worst_bound_first}");
 }
