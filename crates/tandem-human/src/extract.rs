@@ -261,8 +261,11 @@ impl Data {
         }
     }
 
-    /// Strokes added one at a time until `target`, or in [`StrokeCount::Auto`] until none of
-    /// [`TRIES`] candidates gains [`MIN_GAIN_DB`]. Each candidate comes from one of the
+    /// Strokes added one at a time until `target`, or in [`StrokeCount::Auto`] until strokes
+    /// stop buying [`MIN_GAIN_DB`] each: an addition that gains less is kept on trial, and the
+    /// search goes on only if the next one brings the two to twice that (a correction can take
+    /// two strokes where one alone explains little: one of the mouse trials stopped at six
+    /// strokes and R² 0.9944, where eight give 0.9977 and ten 0.9997). Each candidate comes from one of the
     /// largest unexplained speed peaks and is refined locally, with the strokes it overlaps;
     /// after each addition all strokes are also refined jointly. The search goes on from the
     /// local refinement (a joint one can settle one stroke across two peaks, and leave no
@@ -275,6 +278,9 @@ impl Data {
         };
         let mut cost = self.cost(&movement);
         let mut answer: Option<(f64, Movement)> = None;
+        // The cost and movement before an addition that gained less than its decibel, while it
+        // is on trial.
+        let mut on_trial: Option<(f64, Movement)> = None;
         while movement.strokes.len() < target {
             let mut best: Option<(f64, Movement)> = None;
             for guess in self.new_strokes(&movement) {
@@ -293,12 +299,23 @@ impl Data {
             let Some((new_cost, candidate)) = best else {
                 break;
             };
-            let gain_db = 10.0 * (cost / new_cost).log10();
+            let gain_db = |before: f64| 10.0 * (before / new_cost).log10();
             // A NaN gain (nothing left to explain) stops it too.
-            if count == StrokeCount::Auto
-                && gain_db.partial_cmp(&MIN_GAIN_DB).is_none_or(|o| o.is_lt())
-            {
-                break;
+            let short_of =
+                |gain: f64, needed: f64| gain.partial_cmp(&needed).is_none_or(|o| o.is_lt());
+            if count == StrokeCount::Auto {
+                match &on_trial {
+                    None if gain_db(cost).is_nan() => break,
+                    None if short_of(gain_db(cost), MIN_GAIN_DB) => {
+                        // Kept on trial: no answer from it until the next addition pays for both.
+                        let before = std::mem::replace(&mut movement, candidate);
+                        on_trial = Some((cost, before));
+                        cost = new_cost;
+                        continue;
+                    }
+                    Some((before, _)) if short_of(gain_db(*before), 2.0 * MIN_GAIN_DB) => break,
+                    _ => on_trial = None,
+                }
             }
             let joint = self.refine(candidate.clone());
             let joint_cost = self.cost(&joint);
@@ -308,7 +325,8 @@ impl Data {
             movement = candidate;
             cost = new_cost;
         }
-        answer.map_or(movement, |a| a.1)
+        // Without an answer, the movement as it was before a stroke on trial.
+        answer.map_or_else(|| on_trial.map_or(movement, |t| t.1), |a| a.1)
     }
 
     /// Sum of squared residuals: velocities, and positions times the weight.
