@@ -13,8 +13,9 @@
 //!    the start position free. The velocity is estimated from the samples (a centred 7-sample
 //!    least-squares line); the positions are the samples as given, weighted so both halves of
 //!    the signal count alike.
-//! 3. **Strokes are added** while each buys at least [`MIN_GAIN_DB`] of the combined SNR, or up
-//!    to the number asked for.
+//! 3. **Strokes are added** while each buys at least [`MIN_GAIN_DB`] of the combined SNR (one
+//!    short of it is kept on trial if the next brings the two to twice that), or up to the
+//!    number asked for.
 //!
 //! The quality figures are the field's: velocity SNR against the estimated velocities,
 //! trajectory SNR `10 log10(Σ|p − p̄|² / Σ|p − p̂|²)` against the positions as given (about
@@ -31,14 +32,14 @@ use crate::planar::{Movement, PlanarStroke};
 /// How many strokes to extract.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StrokeCount {
-    /// Add strokes while each buys at least [`MIN_GAIN_DB`].
+    /// Add strokes while each buys at least [`MIN_GAIN_DB`] (or two together twice that).
     Auto,
     /// This many (at least one; fewer only if the speed left unexplained is zero everywhere).
     Exactly(usize),
 }
 
 /// A stroke that buys less than this (dB of the combined velocity-and-trajectory SNR) is not
-/// added in [`StrokeCount::Auto`].
+/// added in [`StrokeCount::Auto`], unless the next one brings the two to twice this.
 pub const MIN_GAIN_DB: f64 = 1.0;
 
 /// Each stroke needs at least this many samples of its own.
@@ -47,8 +48,8 @@ const SAMPLES_PER_STROKE: usize = 6;
 /// No more strokes than this, however long the recording.
 pub const MAX_STROKES: usize = 24;
 
-/// The refinement stops when an iteration lowers the cost by less than this fraction: the
-/// stroke-adding loop asks for whole decibels; 1e-5 is 0.00004 dB.
+/// The refinement stops when a step lowers the cost by less than this fraction and the linear
+/// model predicted no more: the stroke-adding loop asks for whole decibels; 1e-5 is 0.00004 dB.
 const FTOL: f64 = 1e-5;
 /// At most this many residual evaluations in one refinement (at least two per parameter): on
 /// recorded motion the last of a longer search crawl along directions the data hardly pin down
@@ -265,7 +266,8 @@ impl Data {
     /// stop buying [`MIN_GAIN_DB`] each: an addition that gains less is kept on trial, and the
     /// search goes on only if the next one brings the two to twice that (a correction can take
     /// two strokes where one alone explains little: one of the mouse trials stopped at six
-    /// strokes and R² 0.9944, where eight give 0.9977 and ten 0.9997). Each candidate comes from one of the
+    /// strokes and R² 0.9944; the search now goes on to eleven, 0.9997). A stroke that makes
+    /// things worse ends the search. Each candidate comes from one of the
     /// largest unexplained speed peaks and is refined locally, with the strokes it overlaps;
     /// after each addition all strokes are also refined jointly. The search goes on from the
     /// local refinement (a joint one can settle one stroke across two peaks, and leave no
@@ -282,6 +284,11 @@ impl Data {
         // is on trial.
         let mut on_trial: Option<(f64, Movement)> = None;
         while movement.strokes.len() < target {
+            // What this addition must gain to be kept outright: its decibel, or what the stroke
+            // on trial left of the two's.
+            let needed = on_trial.as_ref().map_or(MIN_GAIN_DB, |(before, _)| {
+                2.0 * MIN_GAIN_DB - 10.0 * (before / cost).log10()
+            });
             let mut best: Option<(f64, Movement)> = None;
             for guess in self.new_strokes(&movement) {
                 let mut candidate = movement.clone();
@@ -292,7 +299,7 @@ impl Data {
                 if best.as_ref().is_none_or(|b| new_cost < b.0) {
                     best = Some((new_cost, candidate));
                 }
-                if 10.0 * (cost / new_cost).log10() >= MIN_GAIN_DB {
+                if 10.0 * (cost / new_cost).log10() >= needed {
                     break;
                 }
             }
@@ -305,7 +312,8 @@ impl Data {
                 |gain: f64, needed: f64| gain.partial_cmp(&needed).is_none_or(|o| o.is_lt());
             if count == StrokeCount::Auto {
                 match &on_trial {
-                    None if gain_db(cost).is_nan() => break,
+                    // Nothing left to explain (NaN), or a stroke that makes things worse.
+                    None if gain_db(cost).is_nan() || gain_db(cost) <= 0.0 => break,
                     None if short_of(gain_db(cost), MIN_GAIN_DB) => {
                         // Kept on trial: no answer from it until the next addition pays for both.
                         let before = std::mem::replace(&mut movement, candidate);

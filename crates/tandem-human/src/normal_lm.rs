@@ -19,7 +19,8 @@ pub trait LeastSquares {
 /// When to stop.
 #[derive(Debug, Clone, Copy)]
 pub struct Settings {
-    /// An accepted step that lowers the cost by less than this fraction ends the search.
+    /// An accepted step that lowers the cost by less than this fraction, where the linear model
+    /// predicted no more, ends the search.
     pub ftol: f64,
     /// At most this many residual evaluations.
     pub max_evaluations: usize,

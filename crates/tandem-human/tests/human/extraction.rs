@@ -158,15 +158,28 @@ fn real_reaches_are_explained_better_than_an_outside_extractor_explains_them() {
 /// long one is explained as well as a slow one.
 #[test]
 fn short_and_fast_recordings_are_extracted() {
-    for (duration_s, rate_hz) in [(0.02, 500.0), (0.012, 1000.0), (0.015, 2000.0)] {
+    // The last: 19 samples at 100 Hz thin to exactly 10, room for one stroke only.
+    for (duration_s, rate_hz) in [
+        (0.02, 500.0),
+        (0.012, 1000.0),
+        (0.015, 2000.0),
+        (0.19, 100.0),
+    ] {
         let data = record(&three_strokes(), rate_hz, duration_s, 0.0, 3);
-        for count in [StrokeCount::Auto, StrokeCount::Exactly(1)] {
+        let counts = [
+            StrokeCount::Auto,
+            StrokeCount::Exactly(1),
+            StrokeCount::Exactly(2),
+        ];
+        let n = data[0].len();
+        for count in counts {
             let e = extract(&data[0], &data[1], &data[2], count);
-            assert!(
-                e.is_ok(),
-                "{} samples at {rate_hz} Hz: {e:?}",
-                data[0].len()
-            );
+            // Two strokes need twelve samples; fewer get the named error, never a panic.
+            if count == StrokeCount::Exactly(2) && n < 12 {
+                assert!(matches!(e, Err(ExtractError::StrokeCount { .. })), "{e:?}");
+            } else {
+                assert!(e.is_ok(), "{n} samples at {rate_hz} Hz: {e:?}");
+            }
         }
     }
     let thinned = run(
