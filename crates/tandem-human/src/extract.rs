@@ -238,7 +238,7 @@ impl Data {
         // them (one of the 38 mouse trials: a first stroke that drifts across the whole
         // recording, 3.7 dB): a quick answer that explains the data poorly is checked against
         // the full search's.
-        if self.finish(quick.clone()).snr_trajectory_db >= QUICK_ENOUGH_DB {
+        if self.trajectory_snr_db(&quick) >= QUICK_ENOUGH_DB {
             return quick;
         }
         let full = self.search(count, target);
@@ -341,6 +341,19 @@ impl Data {
     fn cost(&self, m: &Movement) -> f64 {
         let (v, p) = self.errors(m);
         v + self.weight * self.weight * p
+    }
+
+    /// The trajectory SNR of `m`, as [`Data::finish`] reports it.
+    fn trajectory_snr_db(&self, m: &Movement) -> f64 {
+        snr_db(self.spread(0) + self.spread(1), self.errors(m).1)
+    }
+
+    /// Σ(p − p̄)² on `axis`.
+    fn spread(&self, axis: usize) -> f64 {
+        self.p[axis]
+            .iter()
+            .map(|p| (p - self.mean[axis]).powi(2))
+            .sum()
     }
 
     /// Σ|v − v̂|² and Σ|p − p̂|².
@@ -527,15 +540,13 @@ impl Data {
         let energy: f64 = (0..self.t.len())
             .map(|k| self.v[0][k].powi(2) + self.v[1][k].powi(2))
             .sum();
-        let spread =
-            |a: usize| -> f64 { self.p[a].iter().map(|p| (p - self.mean[a]).powi(2)).sum() };
         let axis_error = |a: usize| -> f64 {
             (0..self.t.len())
                 .map(|k| (self.p[a][k] - m.position(self.t[k])[a]).powi(2))
                 .sum()
         };
         let r2 = [0, 1].map(|a| {
-            let s = spread(a);
+            let s = self.spread(a);
             (s > 0.0).then(|| 1.0 - axis_error(a) / s)
         });
         for s in &mut m.strokes {
@@ -546,7 +557,7 @@ impl Data {
         Extraction {
             movement: m,
             snr_velocity_db: snr_db(energy, ev),
-            snr_trajectory_db: snr_db(spread(0) + spread(1), ep),
+            snr_trajectory_db: snr_db(self.spread(0) + self.spread(1), ep),
             r2,
         }
     }

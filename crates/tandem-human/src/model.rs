@@ -60,7 +60,11 @@ impl Beta {
     /// β and then the speed bound, as one β: the bound's stretch `c` multiplies the time scale
     /// and the shift (the stroke is slowed about its clock's zero after β has moved it).
     pub fn within_bound(&self, peak_over_bound: Option<f64>) -> Beta {
-        let c = self.bound_stretch(peak_over_bound);
+        self.stretched(self.bound_stretch(peak_over_bound))
+    }
+
+    /// This β slowed `c` times more: time scale and shift times `c`.
+    fn stretched(&self, c: f64) -> Beta {
         Beta {
             time_scale: self.time_scale * c,
             time_shift: self.time_shift * c,
@@ -74,7 +78,7 @@ impl Beta {
     /// stretched shift, `∂s_t'/∂S_t = −s_t c / S_t`).
     pub fn within_bound_jacobian(&self, peak_over_bound: Option<f64>) -> (Beta, [[f64; 3]; 3]) {
         let c = self.bound_stretch(peak_over_bound);
-        let effective = self.within_bound(peak_over_bound);
+        let effective = self.stretched(c);
         let jacobian = match peak_over_bound {
             Some(rho) if c > 1.0 => {
                 let (st, sh) = (self.time_scale, self.time_shift);
@@ -195,17 +199,7 @@ impl Stroke {
         if !(from.is_finite() && to.is_finite()) {
             return 0.0;
         }
-        const SAMPLES: usize = 64;
-        (0..=SAMPLES)
-            .map(|i| {
-                let t = from + (to - from) * i as f64 / SAMPLES as f64;
-                self.axes
-                    .iter()
-                    .map(|a| a.velocity(t).powi(2))
-                    .sum::<f64>()
-                    .sqrt()
-            })
-            .fold(0.0, f64::max)
+        sampled_peak(&self.axes, from, to, 64)
     }
 
     /// This stroke under the hand's speed bound `bound_mps` (ignored unless positive):
@@ -233,10 +227,14 @@ pub fn planar_peak_speed(axes: &[Lognormal]) -> f64 {
         .iter()
         .filter_map(|a| a.completion_time(1e-4))
         .fold(start, f64::max);
-    const SAMPLES: usize = 400;
-    (0..=SAMPLES)
+    sampled_peak(axes, start, end, 400)
+}
+
+/// The largest planar speed of `axes` at `samples + 1` evenly spaced times from `from` to `to`.
+fn sampled_peak(axes: &[Lognormal], from: f64, to: f64, samples: usize) -> f64 {
+    (0..=samples)
         .map(|i| {
-            let t = start + (end - start) * i as f64 / SAMPLES as f64;
+            let t = from + (to - from) * i as f64 / samples as f64;
             axes.iter()
                 .map(|a| a.velocity(t).powi(2))
                 .sum::<f64>()

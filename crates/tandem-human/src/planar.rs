@@ -38,13 +38,9 @@ pub struct StrokeState {
 
 /// The arc integrals of a stroke that has covered the fraction `p` of its length with turn
 /// `delta`: `X = ∫₀ᵖ cos(θs + Δu) du`, `Y = ∫₀ᵖ sin(θs + Δu) du` and their derivatives with
-/// respect to Δ, `−∫₀ᵖ u sin(θs + Δu) du` and `∫₀ᵖ u cos(θs + Δu) du`.
-fn arc(theta_s: f64, delta: f64, p: f64) -> [f64; 4] {
-    arc_from(theta_s.sin_cos(), (theta_s + delta * p).sin_cos(), delta, p)
-}
-
-/// [`arc`] from the sine and cosine of θs and of the direction now, θs + Δp (callers that
-/// have them already save the trigonometry, the extraction's costliest part).
+/// respect to Δ, `−∫₀ᵖ u sin(θs + Δu) du` and `∫₀ᵖ u cos(θs + Δu) du`; from the sine and
+/// cosine of θs and of the direction now, θs + Δp (the callers have the second already: the
+/// trigonometry is the extraction's costliest part).
 fn arc_from((ss, cs): (f64, f64), (s, c): (f64, f64), delta: f64, p: f64) -> [f64; 4] {
     if delta.abs() < STRAIGHT {
         let (d, d2) = (delta, delta * delta);
@@ -81,18 +77,12 @@ impl PlanarStroke {
 
     /// Velocity at `t`.
     pub fn velocity(&self, t: f64) -> [f64; 2] {
-        let speed = self.lognormal().velocity(t);
-        let (s, c) = self.angle(t).sin_cos();
-        [speed * c, speed * s]
+        self.kinematics(t).0
     }
 
     /// Displacement since the stroke started.
     pub fn displacement(&self, t: f64) -> [f64; 2] {
-        let Some(z) = self.lognormal().z(t) else {
-            return [0.0; 2];
-        };
-        let [x, y, ..] = arc(self.theta_s, self.theta_e - self.theta_s, normal_cdf(z));
-        [self.d * x, self.d * y]
+        self.kinematics(t).1
     }
 
     /// Velocity and displacement at `t` together (one normal CDF and one direction).
@@ -191,17 +181,11 @@ pub struct Movement {
 
 impl Movement {
     pub fn velocity(&self, t: f64) -> [f64; 2] {
-        self.strokes.iter().fold([0.0; 2], |acc, s| {
-            let v = s.velocity(t);
-            [acc[0] + v[0], acc[1] + v[1]]
-        })
+        self.kinematics(t).0
     }
 
     pub fn position(&self, t: f64) -> [f64; 2] {
-        self.strokes.iter().fold(self.start, |acc, s| {
-            let p = s.displacement(t);
-            [acc[0] + p[0], acc[1] + p[1]]
-        })
+        self.kinematics(t).1
     }
 
     /// Velocity and position at `t` together.
@@ -240,25 +224,6 @@ mod tests {
             sigma: p[3],
             theta_s: p[4],
             theta_e: p[5],
-        }
-    }
-
-    /// The fused evaluation the extraction uses is the separate ones, to the bit.
-    #[test]
-    fn kinematics_is_velocity_and_displacement() {
-        let straight = PlanarStroke {
-            theta_e: CURVED.theta_s + 1e-4,
-            ..CURVED
-        };
-        for s in [CURVED, straight] {
-            for k in 0..50 {
-                let t = -0.2 + 0.05 * k as f64;
-                assert_eq!(
-                    s.kinematics(t),
-                    (s.velocity(t), s.displacement(t)),
-                    "{s:?} at {t}"
-                );
-            }
         }
     }
 

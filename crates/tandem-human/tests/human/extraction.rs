@@ -178,7 +178,13 @@ fn short_and_fast_recordings_are_extracted() {
             if count == StrokeCount::Exactly(2) && n < 12 {
                 assert!(matches!(e, Err(ExtractError::StrokeCount { .. })), "{e:?}");
             } else {
-                assert!(e.is_ok(), "{n} samples at {rate_hz} Hz: {e:?}");
+                // A fragment of a stroke, its velocities estimated over 7 samples: still
+                // explained (measured: R² 0.973 and up, the least for 10 samples).
+                let e = e.unwrap_or_else(|e| panic!("{n} samples at {rate_hz} Hz: {e}"));
+                assert!(
+                    e.r2.iter().all(|r| r.is_some_and(|r| r > 0.95)),
+                    "{n} samples at {rate_hz} Hz, {count:?}: {e:?}"
+                );
             }
         }
     }
