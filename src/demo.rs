@@ -103,11 +103,29 @@ pub fn run(scene: &Path, sigma_factor: f64) -> Result<(), UsageError> {
             n.dwell_s
         ),
     }
-    for (name, a) in ["x", "y"].iter().zip(&n.timing.axes) {
-        println!(
-            "  {name}: t0 {:+.3} s  mu {:+.3}  sigma {:.3}",
-            a.t0, a.mu, a.sigma
-        );
+    // A movement of several strokes shows each stroke's share of the axis's travel.
+    let several = !n.timing.further.is_empty();
+    for (axis, name) in ["x", "y"].iter().enumerate() {
+        // An axis without a second stroke holds one of no travel there: not shown.
+        let strokes = n.timing.axis(axis);
+        let total: f64 = strokes.iter().map(|a| a.d).sum();
+        let shown = strokes.iter().filter(|a| a.d != 0.0 || !several);
+        for (k, a) in shown.enumerate() {
+            let label = if several {
+                let share = if total != 0.0 { a.d / total } else { 1.0 };
+                format!(
+                    "{name}, stroke {} ({:.0} % of the travel)",
+                    k + 1,
+                    100.0 * share
+                )
+            } else {
+                name.to_string()
+            };
+            println!(
+                "  {label}: t0 {:+.3} s  mu {:+.3}  sigma {:.3}",
+                a.t0, a.mu, a.sigma
+            );
+        }
     }
     print_safety(&setup);
     println!("Actions (human: the nominal model's duration from the hand's start):");

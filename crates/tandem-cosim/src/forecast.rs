@@ -28,7 +28,6 @@
 //! learned correction ([`crate::timing`]) applies to what the forecast leaves out.
 
 use std::sync::{Arc, OnceLock};
-use tandem_human::lognormal::Lognormal;
 use tandem_human::model::{dwell_under, Beta, Stroke, DEFAULT_TOLERANCE_M};
 use tandem_sim::body::Region;
 use tandem_sim::capsule::Capsule;
@@ -625,9 +624,9 @@ impl PersonPath {
             return (self.rest, None);
         };
         let along = |from: [f64; 2], s: &Stroke, t: f64| {
-            let beta = p.beta.within_bound(s.peak_over_bound);
-            let d = |a: &Lognormal| beta.apply(a).travel(t);
-            [from[0] + d(&s.axes[0]), from[1] + d(&s.axes[1])]
+            let mut d = Vec::with_capacity(2);
+            s.travel(&[p.beta; 2], t, &mut d);
+            [from[0] + d[0], from[1] + d[1]]
         };
         let ramp = |x: f64, from: f64, to: f64| {
             let s = ((x - from) / (to - from).max(1e-9)).clamp(0.0, 1.0);

@@ -195,7 +195,12 @@ fn the_nominal_model_fitted_to_the_demonstrations_is_what_the_baseline_plans_wit
     };
     // The same scene with demonstrations of a person twice as slow.
     let mut slow = setup.clone();
-    for a in &mut slow.nominal.timing.axes {
+    let timing = &mut slow.nominal.timing;
+    for a in timing
+        .axes
+        .iter_mut()
+        .chain(timing.further.iter_mut().flatten())
+    {
         a.mu += 2f64.ln();
         a.t0 *= 2.0;
     }

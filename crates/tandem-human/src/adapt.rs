@@ -70,40 +70,52 @@ pub fn completion_gradient(nominal: &Lognormal, b: &Beta, tolerance: f64) -> Opt
     ))
 }
 
-/// The velocity the model predicts at its own completion time, `v̂(t_f(β); β)`, and its total
-/// gradient (J3 of eq. 5 wants it zero: the profile should have ended by then).
-pub fn end_velocity_gradient(nominal: &Lognormal, b: &Beta, tolerance: f64) -> WithGradient {
-    let Some((tf, dtf)) = completion_gradient(nominal, b, tolerance) else {
-        return (0.0, [0.0; 3]);
-    };
-    let (v, dv) = velocity_gradient(nominal, b, tf);
-    let slope = velocity_slope(&b.apply(nominal), tf);
-    (
-        v,
-        [
-            dv[0] + slope * dtf[0],
-            dv[1] + slope * dtf[1],
-            dv[2] + slope * dtf[2],
-        ],
-    )
+/// `f` summed over the strokes of one axis, value and gradient.
+fn summed(strokes: &[Lognormal], f: impl Fn(&Lognormal) -> WithGradient) -> WithGradient {
+    strokes
+        .iter()
+        .map(f)
+        .fold((0.0, [0.0; 3]), |(v, g), (w, h)| {
+            (v + w, std::array::from_fn(|j| g[j] + h[j]))
+        })
 }
 
-/// [`velocity_gradient`] of a stroke under the hand's speed bound (`peak_over_bound`, see
-/// [`Beta::within_bound`]): the effective β's gradient carried back to β.
+/// The velocity one axis's strokes together predict at the movement's completion time (its
+/// latest stroke's), `v̂(t_f(β); β)`, and its total gradient (J3 of eq. 5 wants it zero: the
+/// profile should have ended by then).
+pub fn end_velocity_gradient(strokes: &[Lognormal], b: &Beta, tolerance: f64) -> WithGradient {
+    let latest = strokes
+        .iter()
+        .filter_map(|n| completion_gradient(n, b, tolerance))
+        .max_by(|x, y| x.0.total_cmp(&y.0));
+    let Some((tf, dtf)) = latest else {
+        return (0.0, [0.0; 3]);
+    };
+    let (v, dv) = summed(strokes, |n| velocity_gradient(n, b, tf));
+    let slope: f64 = strokes
+        .iter()
+        .map(|n| velocity_slope(&b.apply(n), tf))
+        .sum();
+    (v, std::array::from_fn(|j| dv[j] + slope * dtf[j]))
+}
+
+/// [`velocity_gradient`] of one axis's strokes together under the hand's speed bound
+/// (`peak_over_bound`, see [`Beta::within_bound`]): the effective β's gradient carried back
+/// to β.
 pub fn bounded_velocity_gradient(
-    nominal: &Lognormal,
+    nominal: &[Lognormal],
     b: &Beta,
     peak_over_bound: Option<f64>,
     t: f64,
 ) -> WithGradient {
     let (effective, jacobian) = b.within_bound_jacobian(peak_over_bound);
-    let (v, g) = velocity_gradient(nominal, &effective, t);
+    let (v, g) = summed(nominal, |n| velocity_gradient(n, &effective, t));
     (v, chain(g, &jacobian))
 }
 
-/// [`scene_objective`] of a stroke under the hand's speed bound, its gradient in β.
+/// [`scene_objective`] of one axis's strokes under the hand's speed bound, its gradient in β.
 pub fn bounded_scene_objective(
-    nominal: &Lognormal,
+    nominal: &[Lognormal],
     b: &Beta,
     peak_over_bound: Option<f64>,
     (t, to_go, v): (f64, f64, f64),
@@ -166,17 +178,18 @@ pub struct Observation {
     pub velocity: Vec<f64>,
 }
 
-/// The scene objective of one axis, `K = γ1 J1 + γ2 J2 + γ3 J3`, and its gradient.
+/// The scene objective of one axis (its strokes together), `K = γ1 J1 + γ2 J2 + γ3 J3`, and
+/// its gradient.
 pub fn scene_objective(
-    nominal: &Lognormal,
+    nominal: &[Lognormal],
     b: &Beta,
     t: f64,
     to_go: f64,
     v: f64,
     c: &AdaptConfig,
 ) -> WithGradient {
-    let (p, dp) = remaining_gradient(nominal, b, t);
-    let (vh, dvh) = velocity_gradient(nominal, b, t);
+    let (p, dp) = summed(nominal, |n| remaining_gradient(n, b, t));
+    let (vh, dvh) = summed(nominal, |n| velocity_gradient(n, b, t));
     let (ve, dve) = end_velocity_gradient(nominal, b, c.tolerance);
     let [g1, g2, g3] = c.gammas;
     let (e1, e2) = (to_go - p, vh - v);
@@ -281,7 +294,8 @@ impl Adapter {
         self.last_t = Some(obs.t);
         let keep = (-dt / c.spread_time_s).exp();
         let bound = stroke.peak_over_bound;
-        for (axis, nominal) in stroke.axes.iter().enumerate() {
+        for axis in 0..stroke.axes.len() {
+            let nominal = &stroke.axis(axis)[..];
             let (to_go, v) = (obs.to_go[axis], obs.velocity[axis]);
             let seen = (obs.t, to_go, v);
             let mut b = self.beta[axis].to_array();
@@ -368,6 +382,12 @@ mod tests {
             mu: -0.55,
             sigma: 0.28,
         };
+        let correction = Lognormal {
+            d: -0.04,
+            t0: 0.9,
+            mu: -1.3,
+            sigma: 0.2,
+        };
         let c = AdaptConfig::default();
         for b in [
             Beta::NOMINAL,
@@ -388,12 +408,16 @@ mod tests {
                     numeric(|b| remaining_gradient(&nominal, b, t).0, b),
                     "P",
                 );
-                let k = |b: &Beta| scene_objective(&nominal, b, t, -0.2, -0.3, &c).0;
-                close(
-                    scene_objective(&nominal, &b, t, -0.2, -0.3, &c).1,
-                    numeric(k, b),
-                    "K",
-                );
+                // One stroke, and a movement of two (a correction starting late and ending
+                // last: the end velocity follows it).
+                for strokes in [vec![nominal], vec![nominal, correction]] {
+                    let k = |b: &Beta| scene_objective(&strokes, b, t, -0.2, -0.3, &c).0;
+                    close(
+                        scene_objective(&strokes, &b, t, -0.2, -0.3, &c).1,
+                        numeric(k, b),
+                        "K",
+                    );
+                }
             }
             let r = c.tolerance;
             let tf = |b: &Beta| completion_gradient(&nominal, b, r).unwrap().0;
@@ -402,11 +426,13 @@ mod tests {
                 numeric(tf, b),
                 "t_f",
             );
-            close(
-                end_velocity_gradient(&nominal, &b, r).1,
-                numeric(|b| end_velocity_gradient(&nominal, b, r).0, b),
-                "v̂(t_f)",
-            );
+            for strokes in [vec![nominal], vec![nominal, correction]] {
+                close(
+                    end_velocity_gradient(&strokes, &b, r).1,
+                    numeric(|b| end_velocity_gradient(&strokes, b, r).0, b),
+                    "v̂(t_f)",
+                );
+            }
         }
     }
 
@@ -432,22 +458,30 @@ mod tests {
             ..at_bound
         };
         assert!(at_bound.bound_stretch(bound) > 1.0 && slow.bound_stretch(bound) == 1.0);
+        let correction = Lognormal {
+            d: -0.1,
+            t0: 0.8,
+            mu: -1.2,
+            sigma: 0.22,
+        };
         for b in [at_bound, slow] {
             for t in [0.3, 0.6, 1.1, 1.8] {
-                close(
-                    bounded_velocity_gradient(&nominal, &b, bound, t).1,
-                    numeric(|b| bounded_velocity_gradient(&nominal, b, bound, t).0, b),
-                    "bounded v̂",
-                );
-                let seen = (t, -0.4, -0.5);
-                close(
-                    bounded_scene_objective(&nominal, &b, bound, seen, &c).1,
-                    numeric(
-                        |b| bounded_scene_objective(&nominal, b, bound, seen, &c).0,
-                        b,
-                    ),
-                    "bounded K",
-                );
+                for strokes in [vec![nominal], vec![nominal, correction]] {
+                    close(
+                        bounded_velocity_gradient(&strokes, &b, bound, t).1,
+                        numeric(|b| bounded_velocity_gradient(&strokes, b, bound, t).0, b),
+                        "bounded v̂",
+                    );
+                    let seen = (t, -0.4, -0.5);
+                    close(
+                        bounded_scene_objective(&strokes, &b, bound, seen, &c).1,
+                        numeric(
+                            |b| bounded_scene_objective(&strokes, b, bound, seen, &c).0,
+                            b,
+                        ),
+                        "bounded K",
+                    );
+                }
             }
         }
     }

@@ -20,6 +20,7 @@ use rayon::prelude::*;
 
 use crate::lognormal::Lognormal;
 use crate::model::Stroke;
+use crate::normal_lm;
 
 /// One trial: sample times (seconds, any origin) and the velocity on each axis at each.
 #[derive(Debug, Clone, PartialEq)]
@@ -380,5 +381,175 @@ impl LeastSquaresProblem<f64, Dyn, U4> for AxisProblem<'_> {
             j[(row, 3)] = v * (z * z - 1.0) / s.sigma * (hi - lo) * g * (1.0 - g);
         }
         Some(j)
+    }
+}
+
+/// Two overlapping strokes on one axis, fitted to every trial at once from the one-stroke fit
+/// `first`: the movement the kinematic theory describes when one lognormal is not enough (a
+/// primary movement that stops short and a correction, or a reach that starts slowly). The
+/// second stroke starts a little before, during or after the first one's peak, carrying a
+/// tenth of the travel either way, and the first keeps the rest; each start is solved on
+/// every [`COARSE`]-th sample, and the best again on all of them if on those samples it
+/// explains the data at least `min_gain_db` better than `first` does. The pair must be a
+/// movement the data show: together about as far as `first` (within a fifth), neither
+/// stroke more than half as far again, and both complete (to 1 % of their travel) before the
+/// last sample; a second stroke that buys its decibel by stretching a slow tail past the data
+/// would make every predicted movement end later than any recorded one. Returns the two
+/// strokes, the larger first, and their squared velocity error; `None` if no start could be
+/// solved or none gained enough.
+pub fn fit_two_strokes(
+    trials: &[VelocityTrial],
+    axis: usize,
+    first: &Lognormal,
+    min_gain_db: f64,
+) -> Option<([Lognormal; 2], f64)> {
+    if first.d == 0.0 {
+        return None;
+    }
+    let peak = first.peak_time();
+    // The first stroke's length, from 5 % to 95 % of its travel.
+    let span = first.mu.exp() * 2.0 * (1.645 * first.sigma).sinh();
+    let starts: Vec<[Lognormal; 2]> = [-0.3, 0.3, 0.6, 0.9]
+        .into_iter()
+        .flat_map(|at| [0.1, -0.1].map(move |share| (at, share)))
+        .map(|(at, share)| {
+            let sigma = 0.25;
+            let mu = first.mu + 0.4f64.ln();
+            let second = Lognormal {
+                d: share * first.d,
+                t0: peak + at * span - (mu - sigma * sigma).exp(),
+                mu,
+                sigma,
+            };
+            let first = Lognormal {
+                d: first.d - second.d,
+                ..*first
+            };
+            [first, second]
+        })
+        .collect();
+    let coarse: Vec<VelocityTrial> = trials.iter().map(|t| t.every(COARSE)).collect();
+    let solve = |data: &[VelocityTrial], start: &[Lognormal; 2]| {
+        let problem = TwoStrokes { trials: data, axis };
+        let p = normal_lm::minimize(&problem, TwoStrokes::encode(start), TWO_STROKE_SETTINGS);
+        let strokes = TwoStrokes::decode(&p);
+        let cost = problem.cost(&strokes);
+        cost.is_finite().then_some((cost, strokes))
+    };
+    let solved: Vec<Option<(f64, [Lognormal; 2])>> =
+        starts.par_iter().map(|s| solve(&coarse, s)).collect();
+    let best = solved
+        .into_iter()
+        .flatten()
+        .fold(None, |b: Option<(f64, [Lognormal; 2])>, c| match b {
+            Some(b) if b.0 <= c.0 => Some(b),
+            _ => Some(c),
+        })?;
+    let one = axis_error(&coarse, axis, std::slice::from_ref(first));
+    if 10.0 * (one / best.0).log10() < min_gain_db {
+        return None;
+    }
+    let (cost, mut strokes) = solve(trials, &best.1)?;
+    let last = trials
+        .iter()
+        .filter_map(|tr| tr.t.last())
+        .fold(f64::NEG_INFINITY, |a, b| a.max(*b));
+    let plausible = (strokes[0].d + strokes[1].d - first.d).abs() <= 0.2 * first.d.abs()
+        && strokes.iter().all(|s| {
+            s.d.abs() <= 1.5 * first.d.abs()
+                && s.completion_time(0.01 * s.d.abs())
+                    .is_some_and(|t| t <= last)
+        });
+    if !plausible {
+        return None;
+    }
+    if strokes[1].d.abs() > strokes[0].d.abs() {
+        strokes.swap(0, 1);
+    }
+    Some((strokes, cost))
+}
+
+/// The squared velocity error of `strokes` (summed) on one axis of every trial.
+pub fn axis_error(trials: &[VelocityTrial], axis: usize, strokes: &[Lognormal]) -> f64 {
+    TwoStrokes { trials, axis }.cost(strokes)
+}
+
+const TWO_STROKE_SETTINGS: normal_lm::Settings = normal_lm::Settings {
+    ftol: 1e-6,
+    max_evaluations: 80,
+};
+
+/// The least-squares problem of two strokes on one axis: parameters (D, t0, μ, b) per stroke,
+/// `σ = σ_min + (σ_max − σ_min) sigmoid(b)`.
+struct TwoStrokes<'a> {
+    trials: &'a [VelocityTrial],
+    axis: usize,
+}
+
+impl TwoStrokes<'_> {
+    fn encode(strokes: &[Lognormal; 2]) -> DVector<f64> {
+        let (lo, hi) = SIGMA_RANGE;
+        DVector::from_iterator(
+            8,
+            strokes.iter().flat_map(|s| {
+                let u = ((s.sigma - lo) / (hi - lo)).clamp(1e-6, 1.0 - 1e-6);
+                [s.d, s.t0, s.mu, (u / (1.0 - u)).ln()]
+            }),
+        )
+    }
+
+    fn decode(p: &DVector<f64>) -> [Lognormal; 2] {
+        let (lo, hi) = SIGMA_RANGE;
+        std::array::from_fn(|i| Lognormal {
+            d: p[4 * i],
+            t0: p[4 * i + 1],
+            mu: p[4 * i + 2],
+            sigma: lo + (hi - lo) * sigmoid(p[4 * i + 3]),
+        })
+    }
+
+    fn samples(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.trials
+            .iter()
+            .flat_map(move |tr| tr.t.iter().copied().zip(tr.v[self.axis].iter().copied()))
+    }
+
+    fn cost(&self, strokes: &[Lognormal]) -> f64 {
+        self.samples()
+            .map(|(t, v)| (strokes.iter().map(|s| s.velocity(t)).sum::<f64>() - v).powi(2))
+            .sum()
+    }
+}
+
+impl normal_lm::LeastSquares for TwoStrokes<'_> {
+    fn residuals(&self, p: &DVector<f64>) -> Option<DVector<f64>> {
+        let strokes = Self::decode(p);
+        let n = self.samples().count();
+        let r = DVector::from_iterator(
+            n,
+            self.samples()
+                .map(|(t, v)| strokes.iter().map(|s| s.velocity(t)).sum::<f64>() - v),
+        );
+        r.iter().all(|x| x.is_finite()).then_some(r)
+    }
+
+    fn jacobian(&self, p: &DVector<f64>) -> Option<nalgebra_lm::DMatrix<f64>> {
+        let strokes = Self::decode(p);
+        let (lo, hi) = SIGMA_RANGE;
+        let n = self.samples().count();
+        let mut j = nalgebra_lm::DMatrix::zeros(n, 8);
+        for (row, (t, _)) in self.samples().enumerate() {
+            for (i, s) in strokes.iter().enumerate() {
+                let Some(z) = s.z(t) else { continue };
+                let tau = t - s.t0;
+                let v = s.velocity(t);
+                let g = sigmoid(p[4 * i + 3]);
+                j[(row, 4 * i)] = s.lambda(t);
+                j[(row, 4 * i + 1)] = v * (z / s.sigma + 1.0) / tau;
+                j[(row, 4 * i + 2)] = v * z / s.sigma;
+                j[(row, 4 * i + 3)] = v * (z * z - 1.0) / s.sigma * (hi - lo) * g * (1.0 - g);
+            }
+        }
+        j.iter().all(|x| x.is_finite()).then_some(j)
     }
 }

@@ -1,5 +1,5 @@
-//! Strokes (one lognormal per axis), actions (reach, grasp dwell, carry) and the worker
-//! parameters β that rescale them.
+//! Movements (strokes of one lognormal per axis, overlapping), actions (reach, grasp dwell,
+//! carry) and the worker parameters β that rescale them.
 
 use crate::lognormal::Lognormal;
 
@@ -110,14 +110,20 @@ impl Default for Beta {
     }
 }
 
-/// One movement, one lognormal per axis, on its own clock (t = 0 when the stroke's phase
-/// starts), and how close its nominal version comes to the hand's speed bound: a worker
-/// performs it under β and then, if that would be faster than the bound, slower in time
-/// ([`Beta::within_bound`]); every duration and velocity here is the bounded one.
+/// One movement on its own clock (t = 0 when the stroke's phase starts): a stroke of one
+/// lognormal per axis, and the strokes that overlap it (`further`: a correction, a second push;
+/// the kinematic theory's vector sum, per axis). The velocity is the sum of all of them, and
+/// the movement is complete when every one is. A worker performs every stroke under the same
+/// β and then, if that would be faster than the hand's bound, slower in time
+/// ([`Beta::within_bound`], from how close the nominal movement comes to the bound); every
+/// duration and velocity here is the bounded one.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Stroke {
     pub axes: Vec<Lognormal>,
-    /// The nominal stroke's planar peak speed over the hand's speed bound (`None`: no bound).
+    /// Further strokes of the movement, each one lognormal per axis (as `axes`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub further: Vec<Vec<Lognormal>>,
+    /// The nominal movement's planar peak speed over the hand's speed bound (`None`: no bound).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub peak_over_bound: Option<f64>,
 }
@@ -143,63 +149,103 @@ impl Stroke {
         ])
     }
 
-    /// A stroke the hand's speed bound does not limit.
+    /// A single stroke the hand's speed bound does not limit.
     pub fn unbounded(axes: Vec<Lognormal>) -> Stroke {
         Stroke {
             axes,
+            further: Vec::new(),
             peak_over_bound: None,
         }
     }
 
-    /// The axes as a worker under `beta` (one per axis) performs them, within the bound. Each
-    /// axis is stretched by its own β's factor: exact when the axes share their tempo, as the
-    /// simulated hand's nearly do (2 % jitter); the hand itself slows both by one factor, from
-    /// its planar peak.
-    pub fn performed<'a>(&'a self, beta: &'a [Beta]) -> impl Iterator<Item = Lognormal> + 'a {
+    /// Every lognormal of the movement with its axis: the first stroke's, then the further ones'.
+    pub fn components(&self) -> impl Iterator<Item = (usize, &Lognormal)> + '_ {
+        std::iter::once(&self.axes)
+            .chain(&self.further)
+            .flat_map(|stroke| stroke.iter().enumerate())
+    }
+
+    /// The lognormals of one axis, first stroke first.
+    pub fn axis(&self, axis: usize) -> Vec<Lognormal> {
+        self.components()
+            .filter(|(a, _)| *a == axis)
+            .map(|(_, l)| *l)
+            .collect()
+    }
+
+    /// The components as a worker under `beta` (one per axis) performs them, within the
+    /// bound, with their axes. Each axis is stretched by its own β's factor: exact when the
+    /// axes share their tempo, as the simulated hand's nearly do (2 % jitter); the hand itself
+    /// slows both by one factor, from its planar peak.
+    pub fn performed<'a>(
+        &'a self,
+        beta: &'a [Beta],
+    ) -> impl Iterator<Item = (usize, Lognormal)> + 'a {
         let bound = self.peak_over_bound;
-        self.axes
-            .iter()
-            .zip(beta)
-            .map(move |(a, b)| b.within_bound(bound).apply(a))
+        self.components()
+            .filter_map(move |(axis, a)| beta.get(axis).map(|b| (axis, b, a)))
+            .map(move |(axis, b, a)| (axis, b.within_bound(bound).apply(a)))
     }
 
     /// The nominal timing of `timing` moved to a new displacement: the lognormal timing
     /// parameters describe the worker's motor response, the amplitude comes from the scene.
+    /// Each axis's displacement is shared among its strokes as the timing's amplitudes share
+    /// their sum (a single stroke takes all of it; so does the first where they sum to 0).
     pub fn toward(timing: &Stroke, displacement: &[f64]) -> Stroke {
-        let axes = timing
-            .axes
-            .iter()
-            .zip(displacement)
-            .map(|(a, d)| Lognormal { d: *d, ..*a })
+        let total: Vec<f64> = (0..timing.axes.len())
+            .map(|axis| timing.axis(axis).iter().map(|a| a.d).sum())
             .collect();
-        Stroke::unbounded(axes)
+        let moved = |stroke: &[Lognormal], first: bool| -> Vec<Lognormal> {
+            stroke
+                .iter()
+                .zip(displacement)
+                .zip(&total)
+                .map(|((a, d), sum)| {
+                    let share = match (*sum != 0.0, first) {
+                        (true, _) => a.d / sum,
+                        (false, true) => 1.0,
+                        (false, false) => 0.0,
+                    };
+                    Lognormal { d: share * d, ..*a }
+                })
+                .collect()
+        };
+        Stroke {
+            axes: moved(&timing.axes, true),
+            further: timing.further.iter().map(|s| moved(s, false)).collect(),
+            peak_over_bound: None,
+        }
     }
 
-    /// Completion time under β (one per axis): the latest axis to get within `tolerance`
-    /// of its end; axes with nothing to travel do not count. Never before the stroke's start.
+    /// Completion time under β (one per axis): the latest stroke of any axis to get within
+    /// `tolerance` of its end; axes with nothing to travel do not count. Never before the
+    /// stroke's start.
     pub fn completion_time(&self, beta: &[Beta], tolerance: f64) -> f64 {
         self.performed(beta)
-            .filter_map(|a| a.completion_time(tolerance))
+            .filter_map(|(_, a)| a.completion_time(tolerance))
             .fold(0.0, f64::max)
     }
 
     /// The fastest the nominal stroke moves in the plane, m/s, before any bound. The planar speed² is a
-    /// sum of unimodal terms, so it peaks between the axes' own peaks: 64 samples there
+    /// sum of unimodal terms, so it peaks between the axes' own peaks (between the strokes'
+    /// peaks: exact when an axis's strokes move the same way; a stroke back against the first
+    /// could peak the sum later): 64 samples there
     /// (the planner asks this of every stroke it plans, so it is kept cheap; the simulated
     /// worker samples its whole stroke, [`planar_peak_speed`]).
     pub fn planar_peak_speed(&self) -> f64 {
         let moving = || {
-            self.axes
-                .iter()
-                .filter(|a| a.d != 0.0)
-                .map(Lognormal::peak_time)
+            self.components()
+                .filter(|(_, a)| a.d != 0.0)
+                .map(|(_, a)| a.peak_time())
         };
         let from = moving().fold(f64::INFINITY, f64::min);
         let to = moving().fold(f64::NEG_INFINITY, f64::max);
         if !(from.is_finite() && to.is_finite()) {
             return 0.0;
         }
-        sampled_peak(&self.axes, from, to, 64)
+        let components: Vec<(usize, Lognormal)> =
+            self.components().map(|(axis, a)| (axis, *a)).collect();
+        sampled_peak(&components, from, to, 64)
     }
 
     /// This stroke under the hand's speed bound `bound_mps` (ignored unless positive):
@@ -207,15 +253,28 @@ impl Stroke {
     pub fn within_speed(&self, bound_mps: f64) -> Stroke {
         let rho = self.planar_peak_speed() / bound_mps;
         Stroke {
-            axes: self.axes.clone(),
             peak_over_bound: (bound_mps > 0.0 && rho.is_finite()).then_some(rho),
+            ..self.clone()
         }
     }
 
     /// Velocity on every axis at stroke time `t` under β.
     pub fn velocity(&self, beta: &[Beta], t: f64, out: &mut Vec<f64>) {
+        self.per_axis(beta, out, |a| a.velocity(t));
+    }
+
+    /// Travel on every axis from the movement's start to stroke time `t` under β.
+    pub fn travel(&self, beta: &[Beta], t: f64, out: &mut Vec<f64>) {
+        self.per_axis(beta, out, |a| a.travel(t));
+    }
+
+    /// `f` of every performed component, summed per axis into `out`.
+    fn per_axis(&self, beta: &[Beta], out: &mut Vec<f64>, f: impl Fn(&Lognormal) -> f64) {
         out.clear();
-        out.extend(self.performed(beta).map(|a| a.velocity(t)));
+        out.resize(self.axes.len().min(beta.len()), 0.0);
+        for (axis, a) in self.performed(beta) {
+            out[axis] += f(&a);
+        }
     }
 }
 
@@ -227,18 +286,23 @@ pub fn planar_peak_speed(axes: &[Lognormal]) -> f64 {
         .iter()
         .filter_map(|a| a.completion_time(1e-4))
         .fold(start, f64::max);
-    sampled_peak(axes, start, end, 400)
+    let components: Vec<(usize, Lognormal)> = axes.iter().copied().enumerate().collect();
+    sampled_peak(&components, start, end, 400)
 }
 
-/// The largest planar speed of `axes` at `samples + 1` evenly spaced times from `from` to `to`.
-fn sampled_peak(axes: &[Lognormal], from: f64, to: f64, samples: usize) -> f64 {
+/// The largest planar speed of `components` (axis, lognormal; summed per axis) at
+/// `samples + 1` evenly spaced times from `from` to `to`.
+fn sampled_peak(components: &[(usize, Lognormal)], from: f64, to: f64, samples: usize) -> f64 {
+    let axes = components.iter().map(|c| c.0 + 1).max().unwrap_or(0);
+    let mut v = vec![0.0; axes];
     (0..=samples)
         .map(|i| {
             let t = from + (to - from) * i as f64 / samples as f64;
-            axes.iter()
-                .map(|a| a.velocity(t).powi(2))
-                .sum::<f64>()
-                .sqrt()
+            v.iter_mut().for_each(|x| *x = 0.0);
+            for (axis, a) in components {
+                v[*axis] += a.velocity(t);
+            }
+            v.iter().map(|x| x * x).sum::<f64>().sqrt()
         })
         .fold(0.0, f64::max)
 }
@@ -339,6 +403,64 @@ mod tests {
         };
         assert!((at_bound(0.9) - at_bound(1.2)).abs() < 1e-12);
         assert_eq!(Beta::NOMINAL.within_bound(None), Beta::NOMINAL);
+    }
+
+    /// A movement of two strokes moved to a displacement: each stroke keeps its share of
+    /// each axis's travel, either way; amplitudes summing to 0 give the first stroke all of
+    /// it; velocity and travel are the strokes' sums and the movement ends with its last.
+    #[test]
+    fn a_movement_keeps_its_strokes_shares() {
+        let primary = Lognormal {
+            d: 0.8,
+            t0: -0.05,
+            mu: -0.9,
+            sigma: 0.3,
+        };
+        let correction = Lognormal {
+            d: 0.2,
+            t0: 0.6,
+            mu: -1.5,
+            sigma: 0.25,
+        };
+        let timing = Stroke {
+            further: vec![vec![correction; 2]],
+            ..Stroke::unbounded(vec![primary; 2])
+        };
+        let m = Stroke::toward(&timing, &[0.5, -0.3]);
+        assert!((m.axes[0].d - 0.4).abs() < 1e-12 && (m.further[0][0].d - 0.1).abs() < 1e-12);
+        assert!((m.axes[1].d + 0.24).abs() < 1e-12 && (m.further[0][1].d + 0.06).abs() < 1e-12);
+        let nominal = [Beta::NOMINAL; 2];
+        let (mut v, mut x) = (Vec::new(), Vec::new());
+        m.velocity(&nominal, 0.6, &mut v);
+        m.travel(&nominal, 10.0, &mut x);
+        let sum = m.axes[0].velocity(0.6) + m.further[0][0].velocity(0.6);
+        assert!((v[0] - sum).abs() < 1e-12);
+        assert!(
+            (x[0] - 0.5).abs() < 1e-9 && (x[1] + 0.3).abs() < 1e-9,
+            "{x:?}"
+        );
+        let r = DEFAULT_TOLERANCE_M;
+        let last = m.further[0][0].completion_time(r).unwrap();
+        assert!(last > m.axes[0].completion_time(r).unwrap());
+        assert!((m.completion_time(&nominal, r) - last).abs() < 1e-12);
+        // Amplitudes that cancel: the first stroke takes the displacement, the other none.
+        let cancelling = Stroke {
+            further: vec![vec![
+                Lognormal {
+                    d: -0.8,
+                    ..correction
+                };
+                2
+            ]],
+            ..Stroke::unbounded(vec![primary; 2])
+        };
+        let c = Stroke::toward(&cancelling, &[0.5, 0.0]);
+        assert_eq!((c.axes[0].d, c.further[0][0].d), (0.5, 0.0));
+        // The further strokes survive a scene's JSON; a single stroke writes none.
+        let back: Stroke = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
+        assert_eq!(back, m);
+        let single = serde_json::to_string(&Stroke::example()).unwrap();
+        assert!(!single.contains("further"), "{single}");
     }
 
     #[test]

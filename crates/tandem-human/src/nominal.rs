@@ -38,7 +38,7 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-use crate::fit::{fit_stroke, Fit, VelocityTrial};
+use crate::fit::{axis_error, fit_stroke, fit_two_strokes, Fit, VelocityTrial};
 use crate::lognormal::Lognormal;
 use crate::model::{ActionModel, Stroke};
 use crate::observe::velocities;
@@ -59,6 +59,9 @@ const BOUND_SHARE: f64 = 0.25;
 const MIN_BOUND_STROKES: usize = 6;
 /// and at least this many strokes lie under the band, to fit the timing to.
 const MIN_FREE_STROKES: usize = 6;
+/// A second stroke per axis is kept if it raises the axis's SNR by this much (as a stroke of
+/// the extraction must, `extract`).
+const SECOND_STROKE_GAIN_DB: f64 = 1.0;
 
 /// The nominal model: one stroke timing (unit amplitudes) and the grasp dwell.
 #[derive(Debug, Clone, PartialEq)]
@@ -302,8 +305,13 @@ impl Piece {
     }
 }
 
-/// One axis of the pooled strokes, at unit amplitude, fitted: its lognormal and SNR.
-fn fit_axis_of(pieces: &[Piece], axis: usize) -> Result<(Lognormal, f64), DemonstrationError> {
+/// One axis of the pooled strokes, at unit amplitude, fitted: its lognormals (one, or two
+/// where the second buys at least [`SECOND_STROKE_GAIN_DB`]) and their SNR.
+fn fit_axis_of(
+    pieces: &[Piece],
+    axis: usize,
+    max_strokes: usize,
+) -> Result<(Vec<Lognormal>, f64), DemonstrationError> {
     let normalised: Vec<VelocityTrial> = pieces
         .iter()
         .filter_map(|p| {
@@ -322,7 +330,23 @@ fn fit_axis_of(pieces: &[Piece], axis: usize) -> Result<(Lognormal, f64), Demons
         return Err(DemonstrationError::NoMotion(axis));
     }
     let fit = fit_stroke(&normalised).map_err(|e| DemonstrationError::Fit(e.to_string()))?;
-    Ok((fit.stroke.axes[0], fit.snr_db))
+    let one = fit.stroke.axes[0];
+    let signal: f64 = normalised
+        .iter()
+        .flat_map(|tr| &tr.v[0])
+        .map(|v| v * v)
+        .sum();
+    let snr = |error: f64| 10.0 * (signal / error).log10();
+    let single = snr(axis_error(&normalised, 0, &[one]));
+    if max_strokes < 2 {
+        return Ok((vec![one], single));
+    }
+    match fit_two_strokes(&normalised, 0, &one, SECOND_STROKE_GAIN_DB) {
+        Some((two, error)) if snr(error) >= single + SECOND_STROKE_GAIN_DB => {
+            Ok((two.to_vec(), snr(error)))
+        }
+        _ => Ok((vec![one], single)),
+    }
 }
 
 /// Demonstrations fitted: the stroke timing, how many strokes it was fitted to, the median
@@ -337,8 +361,18 @@ pub struct FittedDemonstrations {
 }
 
 /// Cuts each trial into reach and carry, finds the hand's speed bound if the strokes show one,
-/// pools the strokes under it at unit amplitude and fits one stroke timing to them.
+/// pools the strokes under it at unit amplitude and fits one movement timing to them: one
+/// stroke per axis, or two where the second raises the axis's SNR by
+/// [`SECOND_STROKE_GAIN_DB`].
 pub fn fit_demonstrations(trials: &[Trial]) -> Result<FittedDemonstrations, DemonstrationError> {
+    fit_demonstrations_with(trials, 2)
+}
+
+/// [`fit_demonstrations`] with at most `max_strokes` strokes per axis (1 or 2).
+pub fn fit_demonstrations_with(
+    trials: &[Trial],
+    max_strokes: usize,
+) -> Result<FittedDemonstrations, DemonstrationError> {
     let mut pieces = Vec::new();
     let mut dwells = Vec::new();
     for trial in trials {
@@ -365,12 +399,12 @@ pub fn fit_demonstrations(trials: &[Trial]) -> Result<FittedDemonstrations, Demo
     // The two axes are fitted independently, so side by side (same answer, half the wait).
     let fits: Vec<_> = (0..2)
         .into_par_iter()
-        .map(|axis| fit_axis_of(&pieces, axis))
+        .map(|axis| fit_axis_of(&pieces, axis, max_strokes))
         .collect();
     // The first axis's error first, as a sequential fit would report it.
-    let axes: Vec<(Lognormal, f64)> = fits.into_iter().collect::<Result<_, _>>()?;
+    let axes: Vec<(Vec<Lognormal>, f64)> = fits.into_iter().collect::<Result<_, _>>()?;
     let snr_db = axes.iter().map(|a| a.1).sum::<f64>() / axes.len() as f64;
-    let stroke = Stroke::unbounded(axes.iter().map(|a| a.0).collect());
+    let stroke = movement(axes.iter().map(|a| &a.0[..]).collect());
     dwells.sort_by(f64::total_cmp);
     let dwell = dwells[dwells.len() / 2];
     Ok(FittedDemonstrations {
@@ -383,6 +417,21 @@ pub fn fit_demonstrations(trials: &[Trial]) -> Result<FittedDemonstrations, Demo
         dwell_s: dwell,
         bound,
     })
+}
+
+/// A movement from each axis's strokes (first the larger): the first of every axis makes the
+/// first stroke, the second (where an axis has one) the further stroke, an axis without one
+/// taking a stroke of no travel there.
+fn movement(axes: Vec<&[Lognormal]>) -> Stroke {
+    let mut stroke = Stroke::unbounded(axes.iter().map(|a| a[0]).collect());
+    if axes.iter().any(|a| a.len() > 1) {
+        stroke.further.push(
+            axes.iter()
+                .map(|a| a.get(1).copied().unwrap_or(Lognormal { d: 0.0, ..a[0] }))
+                .collect(),
+        );
+    }
+    stroke
 }
 
 /// The hand's speed bound from the strokes' peak speeds, m/s: where at least [`BOUND_SHARE`]

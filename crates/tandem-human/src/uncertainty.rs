@@ -267,8 +267,9 @@ fn newton((nodes, dd): &([f64; 4], [f64; 4]), x: f64) -> f64 {
     v
 }
 
-/// The terms of one stroke: its completion time for a sample is the latest axis's, slowed by
-/// the hand's speed bound as far as the sample's β needs (`Beta::within_bound`).
+/// The terms of one movement, a term per stroke and axis: its completion time for a sample is
+/// the latest term's, slowed by the hand's speed bound as far as the sample's β needs
+/// (`Beta::within_bound`).
 #[derive(Debug, Clone)]
 struct StrokeTerms {
     terms: Vec<Term>,
@@ -279,9 +280,8 @@ impl StrokeTerms {
     fn new(stroke: &crate::model::Stroke, r: f64, range: &[(f64, f64)]) -> StrokeTerms {
         StrokeTerms {
             terms: stroke
-                .axes
-                .iter()
-                .enumerate()
+                .components()
+                .filter(|(axis, _)| *axis < range.len())
                 .filter_map(|(axis, a)| Term::new(axis, a, r, range[axis]))
                 .collect(),
             peak_over_bound: stroke.peak_over_bound,
@@ -307,10 +307,31 @@ impl StrokeTerms {
 mod tests {
     use super::*;
     use crate::adapt::{AdaptConfig, Observation};
+    use crate::lognormal::Lognormal;
     use crate::model::Stroke;
 
     fn stroke(dx: f64, dy: f64) -> Stroke {
         Stroke::toward(&Stroke::example(), &[dx, dy])
+    }
+
+    /// A movement of two strokes: the example's over 85 % of the way, a correction after it.
+    fn two_strokes(dx: f64, dy: f64) -> Stroke {
+        let mut timing = Stroke::example();
+        let correction: Vec<Lognormal> = timing
+            .axes
+            .iter()
+            .map(|a| Lognormal {
+                d: 0.15,
+                t0: a.t0 + 0.5,
+                mu: a.mu - 0.7,
+                sigma: 0.25,
+            })
+            .collect();
+        for a in &mut timing.axes {
+            a.d = 0.85;
+        }
+        timing.further.push(correction);
+        Stroke::toward(&timing, &[dx, dy])
     }
 
     /// A stroke whose nominal peak is `rho` times the hand's speed bound.
@@ -320,19 +341,24 @@ mod tests {
     }
 
     /// The interpolated completion times give the same σ as evaluating every sample exactly,
-    /// with the hand's speed bound limiting none, some or all of the samples.
+    /// with the hand's speed bound limiting none, some or all of the samples, for movements of
+    /// one stroke and of two.
     #[test]
     fn fast_path_matches_exact_evaluation() {
         let current = ActionModel {
             reach: stroke(0.3, 0.2),
             dwell_s: 0.3,
-            carry: bounded(stroke(-0.1, 0.004), 1.2),
+            carry: bounded(two_strokes(-0.1, 0.004), 1.2),
         };
         let future: Vec<ActionModel> = (0..5)
             .map(|i| ActionModel {
                 reach: bounded(stroke(0.1 * i as f64, 0.25), 0.6 + 0.5 * i as f64),
                 dwell_s: 0.2,
-                carry: stroke(-0.2, 0.1),
+                carry: if i % 2 == 0 {
+                    two_strokes(-0.2, 0.1 * i as f64)
+                } else {
+                    bounded(two_strokes(0.4, -0.3), 0.8 + 0.3 * i as f64)
+                },
             })
             .collect();
         let mut adapter = Adapter::new(2, AdaptConfig::default());

@@ -335,13 +335,19 @@ impl Worker {
     }
 
     /// A worker who moves with another motor timing than the reference person's (the unit
-    /// tests of the adapter use one of their own).
+    /// tests of the adapter use one of their own): one stroke per axis (the simulated hand
+    /// plays one).
     pub fn with_motor(
         profile: WorkerProfile,
         seed: u64,
         timing: Stroke,
         dwell_s: f64,
     ) -> Result<Worker, ProfileError> {
+        if !timing.further.is_empty() {
+            return Err(ProfileError(
+                "a simulated worker's motor timing has one stroke per axis".into(),
+            ));
+        }
         let mut w = Worker::new(profile, seed)?;
         w.timing = timing;
         w.dwell_s = dwell_s;

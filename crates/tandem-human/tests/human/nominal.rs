@@ -5,9 +5,13 @@ use std::path::Path;
 
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
+use rand_distr::{Distribution, Normal};
+use tandem_human::lognormal::Lognormal;
 use tandem_human::model::{stretch_in_time, ActionModel, Beta, Stroke, DEFAULT_TOLERANCE_M};
-use tandem_human::nominal::NominalModel;
-use tandem_human::trajectory::write_csv;
+use tandem_human::nominal::{
+    fit_demonstrations, fit_demonstrations_with, FittedDemonstrations, NominalModel,
+};
+use tandem_human::trajectory::{read_csv, write_csv, Trial};
 use tandem_human::worker::{demonstrate, ActionGeometry, Worker, WorkerProfile};
 
 /// Reaches and carries across a bench: half of them 0.2–0.4 m long, half 0.9–1.5 m (which the
@@ -178,5 +182,173 @@ fn the_speed_bound_applies_after_the_workers_tempo() {
             unbounded > unbounded_at_least,
             "{name}: no bound {unbounded}"
         );
+    }
+}
+
+/// A person whose every movement is two strokes: a primary one over 80 % of the way and a
+/// correction over the rest that starts as the primary slows (the same timing whatever the
+/// length, as the kinematic theory has it). Recorded at 120 Hz with 1 mm noise from random
+/// starts, objects and areas of a desk.
+fn two_stroke_demonstrations(n: usize, seed: u64) -> (Vec<Trial>, Vec<(ActionGeometry, f64)>) {
+    let primary = Lognormal {
+        d: 0.8,
+        t0: -0.05,
+        mu: -0.9,
+        sigma: 0.3,
+    };
+    let correction = Lognormal {
+        d: 0.2,
+        t0: 0.45,
+        mu: -1.5,
+        sigma: 0.25,
+    };
+    let timing = Stroke {
+        further: vec![vec![correction; 2]],
+        ..Stroke::unbounded(vec![primary; 2])
+    };
+    let dwell_s = 0.25;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let noise = Normal::new(0.0, 0.001).unwrap();
+    let mut trials = Vec::new();
+    let mut truth = Vec::new();
+    for i in 0..n {
+        // Reaches and carries of 15 cm or more (a shorter one has no still dwell to cut at).
+        let mut point = || [rng.random_range(-0.3..0.3), rng.random_range(-0.45..-0.15)];
+        let far = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]) >= 0.15;
+        let g = loop {
+            let g = ActionGeometry {
+                start: point(),
+                object: point(),
+                area: point(),
+            };
+            if far(g.start, g.object) && far(g.object, g.area) {
+                break g;
+            }
+        };
+        let stroke = |from: [f64; 2], to: [f64; 2]| {
+            Stroke::toward(&timing, &[to[0] - from[0], to[1] - from[1]])
+        };
+        let (reach, carry) = (stroke(g.start, g.object), stroke(g.object, g.area));
+        let nominal = [Beta::NOMINAL; 2];
+        let r = DEFAULT_TOLERANCE_M;
+        let (reach_s, carry_s) = (
+            reach.completion_time(&nominal, r),
+            carry.completion_time(&nominal, r),
+        );
+        // The model's clock starts where a stroke's speed first reaches a tenth of its peak
+        // (the demonstrations are aligned there): its durations count from there.
+        let lead = |s: &Stroke| {
+            let speed = |t: f64| {
+                let mut v = Vec::new();
+                s.velocity(&nominal, t, &mut v);
+                v[0].hypot(v[1])
+            };
+            let peak = (0..2000)
+                .map(|k| speed(k as f64 * 1e-3))
+                .fold(0.0, f64::max);
+            (0..2000)
+                .map(|k| k as f64 * 1e-3)
+                .find(|t| speed(*t) >= 0.1 * peak)
+                .unwrap_or(0.0)
+        };
+        truth.push((g, reach_s - lead(&reach) + dwell_s + carry_s - lead(&carry)));
+        let (still, dt) = (0.2, 1.0 / 120.0);
+        let length = still + reach_s + dwell_s + carry_s + still;
+        let mut trial = Trial {
+            name: format!("{i:03}"),
+            first_line: 0,
+            t: Vec::new(),
+            x: Vec::new(),
+            y: Vec::new(),
+        };
+        let mut travel = Vec::new();
+        for k in 0..=(length / dt) as usize {
+            let t = k as f64 * dt;
+            let (from, s, clock) = if t < still + reach_s {
+                (g.start, &reach, t - still)
+            } else if t < still + reach_s + dwell_s {
+                (g.start, &reach, reach_s + 1.0)
+            } else {
+                (g.object, &carry, t - still - reach_s - dwell_s)
+            };
+            s.travel(&nominal, clock, &mut travel);
+            trial.t.push(t);
+            trial.x.push(from[0] + travel[0] + noise.sample(&mut rng));
+            trial.y.push(from[1] + travel[1] + noise.sample(&mut rng));
+        }
+        trials.push(trial);
+    }
+    (trials, truth)
+}
+
+/// Demonstrations of movements of two strokes give a nominal model of two strokes, which
+/// predicts every action within 5 % of what it took (measured 3.1 %); one stroke per axis,
+/// fitted to the same demonstrations, explains them worse (16.1 against 11.2 dB; a second
+/// stroke must buy 1 dB) and predicts the actions far worse (up to 155 % off: a σ of 0.7
+/// spreads the one stroke over the correction's tail). The desk's and the bench's demonstrations (one stroke per axis,
+/// recorded from the efficient worker) keep one stroke.
+#[test]
+fn demonstrations_of_two_stroke_movements_give_a_two_stroke_model() {
+    let (trials, truth) = two_stroke_demonstrations(24, 5);
+    let two = fit_demonstrations(&trials).unwrap();
+    let one = fit_demonstrations_with(&trials, 1).unwrap();
+    assert_eq!(two.fit.stroke.further.len(), 1, "{:?}", two.fit.stroke);
+    assert!(one.fit.stroke.further.is_empty());
+    // The strokes are the generator's: the shares, the correction's lag after the primary
+    // (the fit's clock starts elsewhere), the timings.
+    for axis in 0..2 {
+        let [p, c] = [&two.fit.stroke.axes[axis], &two.fit.stroke.further[0][axis]];
+        let share = p.d / (p.d + c.d);
+        let lag = c.t0 - p.t0;
+        let close = (share - 0.8).abs() < 0.05
+            && (lag - 0.5).abs() < 0.1
+            && (p.mu + 0.9).abs() < 0.15
+            && (c.mu + 1.5).abs() < 0.15
+            && (p.sigma - 0.3).abs() < 0.05
+            && (c.sigma - 0.25).abs() < 0.08;
+        assert!(close, "axis {axis}: {p:?} {c:?}");
+    }
+    assert!(
+        two.fit.snr_db > one.fit.snr_db + 1.0,
+        "two strokes {:.1} dB, one {:.1} dB",
+        two.fit.snr_db,
+        one.fit.snr_db
+    );
+    let model = |f: &FittedDemonstrations| NominalModel {
+        timing: f.fit.stroke.clone(),
+        dwell_s: 0.25,
+        speed_bound_mps: None,
+        source: tandem_human::nominal::Source::Strokes {
+            path: "test".into(),
+        },
+    };
+    let worst = |m: &NominalModel| {
+        truth
+            .iter()
+            .map(|(g, took)| {
+                let predicted = m
+                    .action(g.start, g.object, g.area)
+                    .duration(&[Beta::NOMINAL; 2], DEFAULT_TOLERANCE_M);
+                (predicted / took - 1.0).abs()
+            })
+            .fold(0.0, f64::max)
+    };
+    let (worst_two, worst_one) = (worst(&model(&two)), worst(&model(&one)));
+    assert!(
+        worst_two < 0.05,
+        "two strokes: worst relative error {worst_two}"
+    );
+    assert!(
+        worst_one > 10.0 * worst_two,
+        "one stroke {worst_one}, two {worst_two}"
+    );
+    for scene in ["desktop_demonstrations.csv", "bench_demonstrations.csv"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../scenes")
+            .join(scene);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let recorded = read_csv(&text).unwrap();
+        let fitted = fit_demonstrations(&recorded.trials).unwrap();
+        assert!(fitted.fit.stroke.further.is_empty(), "{scene}");
     }
 }
