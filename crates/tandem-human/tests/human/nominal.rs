@@ -114,6 +114,44 @@ fn the_planners_peak_speed_is_the_whole_strokes() {
     }
 }
 
+/// The same for movements of two strokes moving the same way (a primary one and a correction
+/// overlapping its end): the cheap peak, between the strokes' peaks, is the whole movement's,
+/// sampled densely from its start to its end, to within 0.2 %.
+#[test]
+fn the_planners_peak_speed_is_the_whole_movements() {
+    let mut timing = tandem_human::model::Stroke::example();
+    let correction: Vec<Lognormal> = timing
+        .axes
+        .iter()
+        .map(|a| Lognormal {
+            d: 0.25,
+            t0: a.t0 + 0.35,
+            mu: a.mu - 0.6,
+            sigma: 0.25,
+        })
+        .collect();
+    timing.further.push(correction);
+    let nominal = [Beta::NOMINAL; 2];
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    for _ in 0..100 {
+        let d = [rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5)];
+        let s = tandem_human::model::Stroke::toward(&timing, &d);
+        let end = s.completion_time(&nominal, 1e-4);
+        let mut v = Vec::new();
+        let whole = (0..=4000)
+            .map(|k| {
+                s.velocity(&nominal, -0.1 + (end + 0.1) * k as f64 / 4000.0, &mut v);
+                v[0].hypot(v[1])
+            })
+            .fold(0.0, f64::max);
+        let cheap = s.planar_peak_speed();
+        assert!(
+            (cheap / whole - 1.0).abs() < 2e-3,
+            "{d:?}: {cheap} vs {whole}"
+        );
+    }
+}
+
 /// A slow worker's long reach stays under the hand's speed bound: the bound applies after the
 /// worker's β, as it does to the simulated hand. Given each action's own β, the model predicts
 /// the bench actions of the lazy worker (S_t 2–3, long strokes far under the bound) and of one
