@@ -295,7 +295,14 @@ impl Adapter {
         let keep = (-dt / c.spread_time_s).exp();
         let bound = stroke.peak_over_bound;
         for axis in 0..stroke.axes.len() {
-            let nominal = &stroke.axis(axis)[..];
+            // One stroke (the common case) without gathering the axis's strokes.
+            let several;
+            let nominal = if stroke.further.is_empty() {
+                std::slice::from_ref(&stroke.axes[axis])
+            } else {
+                several = stroke.axis(axis);
+                &several[..]
+            };
             let (to_go, v) = (obs.to_go[axis], obs.velocity[axis]);
             let seen = (obs.t, to_go, v);
             let mut b = self.beta[axis].to_array();

@@ -389,7 +389,7 @@ impl LeastSquaresProblem<f64, Dyn, U4> for AxisProblem<'_> {
 /// primary movement that stops short and a correction, or a reach that starts slowly). The
 /// second stroke starts a little before, during or after the first one's peak, carrying a
 /// tenth of the travel either way, and the first keeps the rest; each start is solved on
-/// every [`COARSE`]-th sample, and the best again on all of them if on those samples it
+/// every [`TWO_STROKE_COARSE`]-th sample, and the best again on all of them if on those samples it
 /// explains the data at least `min_gain_db` better than `first` does. The pair must be a
 /// movement the data show: together about as far as `first` (within a fifth), neither
 /// stroke more than half as far again, and both complete (to 1 % of their travel) before the
@@ -428,7 +428,7 @@ pub fn fit_two_strokes(
             [first, second]
         })
         .collect();
-    let coarse: Vec<VelocityTrial> = trials.iter().map(|t| t.every(COARSE)).collect();
+    let coarse: Vec<VelocityTrial> = trials.iter().map(|t| t.every(TWO_STROKE_COARSE)).collect();
     let solve = |data: &[VelocityTrial], start: &[Lognormal; 2]| {
         let problem = TwoStrokes { trials: data, axis };
         let p = normal_lm::minimize(&problem, TwoStrokes::encode(start), TWO_STROKE_SETTINGS);
@@ -473,6 +473,10 @@ pub fn fit_two_strokes(
 pub fn axis_error(trials: &[VelocityTrial], axis: usize, strokes: &[Lognormal]) -> f64 {
     TwoStrokes { trials, axis }.cost(strokes)
 }
+
+/// The two-stroke starts are solved on every this many samples (eight parameters: a few
+/// hundred samples pin them down).
+const TWO_STROKE_COARSE: usize = 16;
 
 const TWO_STROKE_SETTINGS: normal_lm::Settings = normal_lm::Settings {
     ftol: 1e-6,
