@@ -149,6 +149,28 @@ impl Stroke {
         ])
     }
 
+    /// A movement of two strokes on each of two axes with amplitudes summing to 1 (move it
+    /// with [`Stroke::toward`]): a primary stroke over 80 % of the way and a correction over
+    /// the rest, starting as the primary slows. For examples, tests and benchmarks.
+    pub fn corrected_example() -> Stroke {
+        let primary = Lognormal {
+            d: 0.8,
+            t0: -0.05,
+            mu: -0.9,
+            sigma: 0.3,
+        };
+        let correction = Lognormal {
+            d: 0.2,
+            t0: 0.45,
+            mu: -1.5,
+            sigma: 0.25,
+        };
+        Stroke {
+            further: vec![vec![correction; 2]],
+            ..Stroke::unbounded(vec![primary; 2])
+        }
+    }
+
     /// A single stroke the hand's speed bound does not limit.
     pub fn unbounded(axes: Vec<Lognormal>) -> Stroke {
         Stroke {
@@ -410,22 +432,12 @@ mod tests {
     /// it; velocity and travel are the strokes' sums and the movement ends with its last.
     #[test]
     fn a_movement_keeps_its_strokes_shares() {
-        let primary = Lognormal {
-            d: 0.8,
-            t0: -0.05,
-            mu: -0.9,
-            sigma: 0.3,
-        };
-        let correction = Lognormal {
-            d: 0.2,
-            t0: 0.6,
-            mu: -1.5,
-            sigma: 0.25,
-        };
-        let timing = Stroke {
-            further: vec![vec![correction; 2]],
-            ..Stroke::unbounded(vec![primary; 2])
-        };
+        // The correction a little later, so that it ends last at this displacement.
+        let mut timing = Stroke::corrected_example();
+        for c in &mut timing.further[0] {
+            c.t0 = 0.6;
+        }
+        let (primary, correction) = (timing.axes[0], timing.further[0][0]);
         let m = Stroke::toward(&timing, &[0.5, -0.3]);
         assert!((m.axes[0].d - 0.4).abs() < 1e-12 && (m.further[0][0].d - 0.1).abs() < 1e-12);
         assert!((m.axes[1].d + 0.24).abs() < 1e-12 && (m.further[0][1].d + 0.06).abs() < 1e-12);

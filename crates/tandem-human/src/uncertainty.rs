@@ -307,31 +307,15 @@ impl StrokeTerms {
 mod tests {
     use super::*;
     use crate::adapt::{AdaptConfig, Observation};
-    use crate::lognormal::Lognormal;
     use crate::model::Stroke;
 
     fn stroke(dx: f64, dy: f64) -> Stroke {
         Stroke::toward(&Stroke::example(), &[dx, dy])
     }
 
-    /// A movement of two strokes: the example's over 85 % of the way, a correction after it.
+    /// A movement of two strokes: a primary one and a correction.
     fn two_strokes(dx: f64, dy: f64) -> Stroke {
-        let mut timing = Stroke::example();
-        let correction: Vec<Lognormal> = timing
-            .axes
-            .iter()
-            .map(|a| Lognormal {
-                d: 0.15,
-                t0: a.t0 + 0.5,
-                mu: a.mu - 0.7,
-                sigma: 0.25,
-            })
-            .collect();
-        for a in &mut timing.axes {
-            a.d = 0.85;
-        }
-        timing.further.push(correction);
-        Stroke::toward(&timing, &[dx, dy])
+        Stroke::toward(&Stroke::corrected_example(), &[dx, dy])
     }
 
     /// A stroke whose nominal peak is `rho` times the hand's speed bound.

@@ -171,25 +171,10 @@ fn beta_learned_on_one_action_rescales_the_others() {
 /// correction) the same observations leave the prediction further off (measured 8.4 %).
 #[test]
 fn beta_scales_every_stroke_of_a_movement() {
-    let primary = Lognormal {
-        d: 0.8,
-        t0: -0.05,
-        mu: -0.9,
-        sigma: 0.3,
-    };
-    let correction = Lognormal {
-        d: 0.2,
-        t0: 0.45,
-        mu: -1.5,
-        sigma: 0.25,
-    };
-    let timing = Stroke {
-        further: vec![vec![correction; 2]],
-        ..Stroke::unbounded(vec![primary; 2])
-    };
+    let timing = Stroke::corrected_example();
     let displacement = [0.3, -0.2];
     let two = Stroke::toward(&timing, &displacement);
-    let one = Stroke::toward(&Stroke::unbounded(vec![primary; 2]), &displacement);
+    let one = Stroke::toward(&Stroke::unbounded(timing.axes.clone()), &displacement);
     let worker = [Beta {
         time_scale: 2.0,
         time_shift: 0.05,

@@ -119,18 +119,7 @@ fn the_planners_peak_speed_is_the_whole_strokes() {
 /// sampled densely from its start to its end, to within 0.2 %.
 #[test]
 fn the_planners_peak_speed_is_the_whole_movements() {
-    let mut timing = tandem_human::model::Stroke::example();
-    let correction: Vec<Lognormal> = timing
-        .axes
-        .iter()
-        .map(|a| Lognormal {
-            d: 0.25,
-            t0: a.t0 + 0.35,
-            mu: a.mu - 0.6,
-            sigma: 0.25,
-        })
-        .collect();
-    timing.further.push(correction);
+    let timing = Stroke::corrected_example();
     let nominal = [Beta::NOMINAL; 2];
     let mut rng = ChaCha8Rng::seed_from_u64(6);
     for _ in 0..100 {
@@ -228,22 +217,7 @@ fn the_speed_bound_applies_after_the_workers_tempo() {
 /// length, as the kinematic theory has it). Recorded at 120 Hz with 1 mm noise from random
 /// starts, objects and areas of a desk.
 fn two_stroke_demonstrations(n: usize, seed: u64) -> (Vec<Trial>, Vec<(ActionGeometry, f64)>) {
-    let primary = Lognormal {
-        d: 0.8,
-        t0: -0.05,
-        mu: -0.9,
-        sigma: 0.3,
-    };
-    let correction = Lognormal {
-        d: 0.2,
-        t0: 0.45,
-        mu: -1.5,
-        sigma: 0.25,
-    };
-    let timing = Stroke {
-        further: vec![vec![correction; 2]],
-        ..Stroke::unbounded(vec![primary; 2])
-    };
+    let timing = Stroke::corrected_example();
     let dwell_s = 0.25;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let noise = Normal::new(0.0, 0.001).unwrap();
