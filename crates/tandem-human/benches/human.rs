@@ -1,10 +1,10 @@
 //! One adaptation update, and one uncertainty estimate with n = 500 samples over the current
 //! action and five future ones. Target: under 100 µs together.
 //!
-//! Setup: the desktop scene's 24 demonstrations, fitted as the nominal model does today (one
-//! lognormal per axis, pooled) and with their planar strokes extracted trial by trial.
-//! Target for the extraction: 50 ms for all 24 (measured 1.93 s on a 2-core machine: not met,
-//! see the design document §4.8).
+//! Setup: the desktop scene's 24 demonstrations, fitted as the nominal model does (pooled, one
+//! stroke per axis and the attempt at a second) and with their planar strokes extracted trial
+//! by trial. Target: 50 ms for all 24 (the nominal fit: 38 ms; the extraction: 308 ms side by
+//! side on a 2-core machine, not met, see the design document §4.8).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use rayon::prelude::*;

@@ -250,8 +250,8 @@ impl Stroke {
 
     /// The fastest the nominal stroke moves in the plane, m/s, before any bound. The planar speed² is a
     /// sum of unimodal terms, so it peaks between the axes' own peaks (between the strokes'
-    /// peaks: exact when an axis's strokes move the same way; a stroke back against the first
-    /// could peak the sum later): 64 samples there
+    /// peaks when an axis's strokes move the same way; with a stroke back against another, 400
+    /// samples over the whole movement): 64 samples there
     /// (the planner asks this of every stroke it plans, so it is kept cheap; the simulated
     /// worker samples its whole stroke, [`planar_peak_speed`]).
     pub fn planar_peak_speed(&self) -> f64 {
@@ -267,7 +267,33 @@ impl Stroke {
         }
         let components: Vec<(usize, Lognormal)> =
             self.components().map(|(axis, a)| (axis, *a)).collect();
+        if self.against_each_other() {
+            // A stroke back against another: the sum may peak outside their peaks; the
+            // whole movement, sampled more finely.
+            let start = components
+                .iter()
+                .map(|c| c.1.t0)
+                .fold(f64::INFINITY, f64::min);
+            let end = components
+                .iter()
+                .filter_map(|c| c.1.completion_time(1e-4))
+                .fold(start, f64::max);
+            return sampled_peak(&components, start, end, 400);
+        }
         sampled_peak(&components, from, to, 64)
+    }
+
+    /// Whether some axis has strokes moving opposite ways.
+    fn against_each_other(&self) -> bool {
+        (0..self.axes.len()).any(|axis| {
+            let signs = self
+                .axis(axis)
+                .iter()
+                .filter(|a| a.d != 0.0)
+                .map(|a| a.d > 0.0)
+                .collect::<Vec<_>>();
+            signs.windows(2).any(|w| w[0] != w[1])
+        })
     }
 
     /// This stroke under the hand's speed bound `bound_mps` (ignored unless positive):
@@ -293,7 +319,12 @@ impl Stroke {
     /// `f` of every performed component, summed per axis into `out`.
     fn per_axis(&self, beta: &[Beta], out: &mut Vec<f64>, f: impl Fn(&Lognormal) -> f64) {
         out.clear();
-        out.resize(self.axes.len().min(beta.len()), 0.0);
+        let axes = self
+            .components()
+            .map(|(axis, _)| axis + 1)
+            .max()
+            .unwrap_or(0);
+        out.resize(axes.min(beta.len()), 0.0);
         for (axis, a) in self.performed(beta) {
             out[axis] += f(&a);
         }

@@ -8,7 +8,9 @@
 //! stroke's displacement on that axis, so all strokes have unit amplitude, and the strokes are
 //! put on a common clock whose zero is where their speed first reaches a tenth of its peak.
 //! One stroke timing (t0, μ, σ per axis) is then fitted to all of them at once by
-//! Levenberg–Marquardt ([`crate::fit`]), and the nominal dwell is the median still stretch.
+//! Levenberg–Marquardt ([`crate::fit`]), and a second overlapping stroke per axis where it
+//! explains them 1 dB better (a primary movement and a correction, [`fit_two_strokes`]); the
+//! nominal dwell is the median still stretch.
 //! The scene moves this timing to each action's displacement ([`Stroke::toward`]).
 //!
 //! *A speed bound.* A person's hand has a top speed: a long reach is not a short one scaled up,
@@ -63,7 +65,8 @@ const MIN_FREE_STROKES: usize = 6;
 /// the extraction must, `extract`).
 const SECOND_STROKE_GAIN_DB: f64 = 1.0;
 
-/// The nominal model: one stroke timing (unit amplitudes) and the grasp dwell.
+/// The nominal model: one movement timing (unit amplitudes; one stroke per axis, or two) and
+/// the grasp dwell.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NominalModel {
     pub timing: Stroke,
@@ -368,7 +371,8 @@ pub fn fit_demonstrations(trials: &[Trial]) -> Result<FittedDemonstrations, Demo
     fit_demonstrations_with(trials, 2)
 }
 
-/// [`fit_demonstrations`] with at most `max_strokes` strokes per axis (1 or 2).
+/// [`fit_demonstrations`] with at most `max_strokes` strokes per axis (1, or 2 for anything
+/// more).
 pub fn fit_demonstrations_with(
     trials: &[Trial],
     max_strokes: usize,

@@ -181,6 +181,19 @@ fn beta_scales_every_stroke_of_a_movement() {
         amplitude_scale: 1.0,
     }; 2];
     let r = DEFAULT_TOLERANCE_M;
+    // β scales both strokes: without a shift, twice as slow ends exactly twice as late, and
+    // the velocity is the two performed strokes' sum.
+    let slower = [Beta {
+        time_scale: 2.0,
+        ..Beta::NOMINAL
+    }; 2];
+    let nominal_end = two.completion_time(&[Beta::NOMINAL; 2], r);
+    assert!((two.completion_time(&slower, r) - 2.0 * nominal_end).abs() < 1e-9);
+    let mut v = Vec::new();
+    two.velocity(&worker, 0.9, &mut v);
+    let by_hand = worker[0].apply(&two.axes[0]).velocity(0.9)
+        + worker[0].apply(&two.further[0][0]).velocity(0.9);
+    assert!((v[0] - by_hand).abs() < 1e-12);
     let truth = two.completion_time(&worker, r);
     let predicted = |model: &Stroke| {
         let mut adapter = adapter();

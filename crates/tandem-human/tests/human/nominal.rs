@@ -114,22 +114,35 @@ fn the_planners_peak_speed_is_the_whole_strokes() {
     }
 }
 
-/// The same for movements of two strokes moving the same way (a primary one and a correction
-/// overlapping its end): the cheap peak, between the strokes' peaks, is the whole movement's,
-/// sampled densely from its start to its end, to within 0.2 %.
+/// The same for movements of two strokes (a primary one and a correction overlapping its end;
+/// a second stroke back against the first): the cheap peak is the whole movement's, sampled
+/// densely from its start to its end, to within 0.2 %.
 #[test]
 fn the_planners_peak_speed_is_the_whole_movements() {
-    let timing = Stroke::corrected_example();
+    // And one whose second stroke moves back against the first, peaking before it: the sum
+    // then peaks after both (sampled between their peaks only, 3 % low).
+    let mut back = Stroke::corrected_example();
+    for a in &mut back.axes {
+        a.d = 1.3;
+    }
+    for c in &mut back.further[0] {
+        c.d = -0.3;
+        c.t0 = 0.0;
+    }
     let nominal = [Beta::NOMINAL; 2];
     let mut rng = ChaCha8Rng::seed_from_u64(6);
-    for _ in 0..100 {
+    for (i, timing) in std::iter::repeat_n([Stroke::corrected_example(), back], 50)
+        .flatten()
+        .enumerate()
+    {
+        let start = if i % 2 == 0 { -0.1 } else { -0.2 };
         let d = [rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5)];
         let s = tandem_human::model::Stroke::toward(&timing, &d);
         let end = s.completion_time(&nominal, 1e-4);
         let mut v = Vec::new();
         let whole = (0..=4000)
             .map(|k| {
-                s.velocity(&nominal, -0.1 + (end + 0.1) * k as f64 / 4000.0, &mut v);
+                s.velocity(&nominal, start + (end - start) * k as f64 / 4000.0, &mut v);
                 v[0].hypot(v[1])
             })
             .fold(0.0, f64::max);
@@ -216,9 +229,11 @@ fn the_speed_bound_applies_after_the_workers_tempo() {
 /// correction over the rest that starts as the primary slows (the same timing whatever the
 /// length, as the kinematic theory has it). Recorded at 120 Hz with 1 mm noise from random
 /// starts, objects and areas of a desk.
+const TRUE_DWELL_S: f64 = 0.25;
+
 fn two_stroke_demonstrations(n: usize, seed: u64) -> (Vec<Trial>, Vec<(ActionGeometry, f64)>) {
     let timing = Stroke::corrected_example();
-    let dwell_s = 0.25;
+    let dwell_s = TRUE_DWELL_S;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let noise = Normal::new(0.0, 0.001).unwrap();
     let mut trials = Vec::new();
@@ -263,7 +278,7 @@ fn two_stroke_demonstrations(n: usize, seed: u64) -> (Vec<Trial>, Vec<(ActionGeo
                 .find(|t| speed(*t) >= 0.1 * peak)
                 .unwrap_or(0.0)
         };
-        truth.push((g, reach_s - lead(&reach) + dwell_s + carry_s - lead(&carry)));
+        truth.push((g, reach_s - lead(&reach) + carry_s - lead(&carry)));
         let (still, dt) = (0.2, 1.0 / 120.0);
         let length = still + reach_s + dwell_s + carry_s + still;
         let mut trial = Trial {
@@ -294,10 +309,13 @@ fn two_stroke_demonstrations(n: usize, seed: u64) -> (Vec<Trial>, Vec<(ActionGeo
 }
 
 /// Demonstrations of movements of two strokes give a nominal model of two strokes, which
-/// predicts every action within 5 % of what it took (measured 3.1 %); one stroke per axis,
-/// fitted to the same demonstrations, explains them worse (16.1 against 11.2 dB; a second
-/// stroke must buy 1 dB) and predicts the actions far worse (up to 155 % off: a σ of 0.7
-/// spreads the one stroke over the correction's tail). The desk's and the bench's demonstrations (one stroke per axis,
+/// predicts every action's strokes within 5 % of the time they took (measured 3.7 %) and the
+/// whole action, with its fitted dwell (0.33 s: the still stretch holds the strokes' slow
+/// ends, as on the desk), within 10 % (8.5 %); one stroke per axis, fitted to the same
+/// demonstrations, explains them worse (16.1 against 11.2 dB; a second stroke must buy 1 dB)
+/// and predicts far worse (strokes up to 183 % off, whole actions 160 %: a σ of 0.7 spreads
+/// the one stroke over the correction's tail). The time taken is the generator's strokes'
+/// from where they reach a tenth of their peak speed, as the fit's clock starts. The desk's and the bench's demonstrations (one stroke per axis,
 /// recorded from the efficient worker) keep one stroke.
 #[test]
 fn demonstrations_of_two_stroke_movements_give_a_two_stroke_model() {
@@ -328,31 +346,39 @@ fn demonstrations_of_two_stroke_movements_give_a_two_stroke_model() {
     );
     let model = |f: &FittedDemonstrations| NominalModel {
         timing: f.fit.stroke.clone(),
-        dwell_s: 0.25,
-        speed_bound_mps: None,
+        dwell_s: f.dwell_s,
+        speed_bound_mps: f.bound.map(|b| b.0),
         source: tandem_human::nominal::Source::Strokes {
             path: "test".into(),
         },
     };
-    let worst = |m: &NominalModel| {
+    // The worst relative error over the actions, of the strokes alone (`with_dwell`: false)
+    // or of the whole action, with the model's fitted dwell against the person's true one.
+    let worst = |m: &NominalModel, with_dwell: bool| {
         truth
             .iter()
-            .map(|(g, took)| {
-                let predicted = m
-                    .action(g.start, g.object, g.area)
-                    .duration(&[Beta::NOMINAL; 2], DEFAULT_TOLERANCE_M);
+            .map(|(g, strokes_s)| {
+                let action = m.action(g.start, g.object, g.area);
+                let whole = action.duration(&[Beta::NOMINAL; 2], DEFAULT_TOLERANCE_M);
+                let (predicted, took) = match with_dwell {
+                    true => (whole, strokes_s + TRUE_DWELL_S),
+                    false => (whole - action.dwell_s, *strokes_s),
+                };
                 (predicted / took - 1.0).abs()
             })
             .fold(0.0, f64::max)
     };
-    let (worst_two, worst_one) = (worst(&model(&two)), worst(&model(&one)));
+    let (strokes_two, strokes_one) = (worst(&model(&two), false), worst(&model(&one), false));
+    assert!(strokes_two < 0.05, "two strokes: {strokes_two}");
     assert!(
-        worst_two < 0.05,
-        "two strokes: worst relative error {worst_two}"
+        strokes_one > 10.0 * strokes_two,
+        "one stroke {strokes_one}, two {strokes_two}"
     );
+    let (whole_two, whole_one) = (worst(&model(&two), true), worst(&model(&one), true));
+    assert!(whole_two < 0.1, "two strokes, whole actions: {whole_two}");
     assert!(
-        worst_one > 10.0 * worst_two,
-        "one stroke {worst_one}, two {worst_two}"
+        whole_one > 10.0 * whole_two,
+        "one stroke {whole_one}, two {whole_two}"
     );
     for scene in ["desktop_demonstrations.csv", "bench_demonstrations.csv"] {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
