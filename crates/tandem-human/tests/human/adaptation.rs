@@ -2,7 +2,6 @@
 
 use crate::common::*;
 use tandem_human::adapt::{scene_objective, AdaptConfig, Observation};
-use tandem_human::lognormal::Lognormal;
 use tandem_human::model::{Beta, Stroke, DEFAULT_TOLERANCE_M};
 use tandem_human::worker::{Motion, WorkerProfile};
 

@@ -6,7 +6,6 @@ use std::path::Path;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
-use tandem_human::lognormal::Lognormal;
 use tandem_human::model::{stretch_in_time, ActionModel, Beta, Stroke, DEFAULT_TOLERANCE_M};
 use tandem_human::nominal::{
     fit_demonstrations, fit_demonstrations_with, FittedDemonstrations, NominalModel,
