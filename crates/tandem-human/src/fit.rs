@@ -74,7 +74,7 @@ pub fn position_r2(axis: &Lognormal, t: &[f64], x: &[f64]) -> Option<f64> {
     (sst > 0.0).then(|| 1.0 - sse / sst)
 }
 
-fn snr(signal: f64, error: f64) -> f64 {
+pub(crate) fn snr(signal: f64, error: f64) -> f64 {
     if error > 0.0 {
         10.0 * (signal / error).log10()
     } else {
@@ -275,8 +275,8 @@ fn solve_from(
 }
 
 /// The candidate of least finite cost; the first of equal ones.
-fn first_best(candidates: impl Iterator<Item = (f64, Lognormal)>) -> Option<(f64, Lognormal)> {
-    let mut best: Option<(f64, Lognormal)> = None;
+fn first_best<T>(candidates: impl Iterator<Item = (f64, T)>) -> Option<(f64, T)> {
+    let mut best: Option<(f64, T)> = None;
     for (cost, candidate) in candidates {
         if cost.is_finite() && best.as_ref().is_none_or(|b| cost < b.0) {
             best = Some((cost, candidate));
@@ -430,21 +430,15 @@ pub fn fit_two_strokes(
         .collect();
     let coarse: Vec<VelocityTrial> = trials.iter().map(|t| t.every(TWO_STROKE_COARSE)).collect();
     let solve = |data: &[VelocityTrial], start: &[Lognormal; 2]| {
-        let problem = TwoStrokes { trials: data, axis };
-        let p = normal_lm::minimize(&problem, TwoStrokes::encode(start), TWO_STROKE_SETTINGS);
-        let strokes = TwoStrokes::decode(&p);
+        let problem = AxisStrokes { trials: data, axis };
+        let p = normal_lm::minimize(&problem, AxisStrokes::encode(start), TWO_STROKE_SETTINGS);
+        let strokes = AxisStrokes::decode(&p);
         let cost = problem.cost(&strokes);
         cost.is_finite().then_some((cost, strokes))
     };
     let solved: Vec<Option<(f64, [Lognormal; 2])>> =
         starts.par_iter().map(|s| solve(&coarse, s)).collect();
-    let best = solved
-        .into_iter()
-        .flatten()
-        .fold(None, |b: Option<(f64, [Lognormal; 2])>, c| match b {
-            Some(b) if b.0 <= c.0 => Some(b),
-            _ => Some(c),
-        })?;
+    let best = first_best(solved.into_iter().flatten())?;
     let one = axis_error(&coarse, axis, std::slice::from_ref(first));
     if 10.0 * (one / best.0).log10() < min_gain_db {
         return None;
@@ -471,7 +465,7 @@ pub fn fit_two_strokes(
 
 /// The squared velocity error of `strokes` (summed) on one axis of every trial.
 pub fn axis_error(trials: &[VelocityTrial], axis: usize, strokes: &[Lognormal]) -> f64 {
-    TwoStrokes { trials, axis }.cost(strokes)
+    AxisStrokes { trials, axis }.cost(strokes)
 }
 
 /// The two-stroke starts are solved on every this many samples (eight parameters: a few
@@ -483,14 +477,15 @@ const TWO_STROKE_SETTINGS: normal_lm::Settings = normal_lm::Settings {
     max_evaluations: 80,
 };
 
-/// The least-squares problem of two strokes on one axis: parameters (D, t0, μ, b) per stroke,
+/// The strokes of one axis against every trial: their squared velocity error (any number of
+/// strokes), and the least-squares problem of two: parameters (D, t0, μ, b) per stroke,
 /// `σ = σ_min + (σ_max − σ_min) sigmoid(b)`.
-struct TwoStrokes<'a> {
+struct AxisStrokes<'a> {
     trials: &'a [VelocityTrial],
     axis: usize,
 }
 
-impl TwoStrokes<'_> {
+impl AxisStrokes<'_> {
     fn encode(strokes: &[Lognormal; 2]) -> DVector<f64> {
         let (lo, hi) = SIGMA_RANGE;
         DVector::from_iterator(
@@ -525,7 +520,7 @@ impl TwoStrokes<'_> {
     }
 }
 
-impl normal_lm::LeastSquares for TwoStrokes<'_> {
+impl normal_lm::LeastSquares for AxisStrokes<'_> {
     fn residuals(&self, p: &DVector<f64>) -> Option<DVector<f64>> {
         let strokes = Self::decode(p);
         let n = self.samples().count();

@@ -268,32 +268,24 @@ impl Stroke {
         let components: Vec<(usize, Lognormal)> =
             self.components().map(|(axis, a)| (axis, *a)).collect();
         if self.against_each_other() {
-            // A stroke back against another: the sum may peak outside their peaks; the
-            // whole movement, sampled more finely.
-            let start = components
-                .iter()
-                .map(|c| c.1.t0)
-                .fold(f64::INFINITY, f64::min);
-            let end = components
-                .iter()
-                .filter_map(|c| c.1.completion_time(1e-4))
-                .fold(start, f64::max);
-            return sampled_peak(&components, start, end, 400);
+            // A stroke back against another: the sum may peak outside their peaks.
+            return whole_peak(&components);
         }
         sampled_peak(&components, from, to, 64)
     }
 
     /// Whether some axis has strokes moving opposite ways.
     fn against_each_other(&self) -> bool {
-        (0..self.axes.len()).any(|axis| {
-            let signs = self
-                .axis(axis)
-                .iter()
-                .filter(|a| a.d != 0.0)
-                .map(|a| a.d > 0.0)
-                .collect::<Vec<_>>();
-            signs.windows(2).any(|w| w[0] != w[1])
-        })
+        !self.further.is_empty()
+            && (0..self.axes.len()).any(|axis| {
+                let signs = self
+                    .axis(axis)
+                    .iter()
+                    .filter(|a| a.d != 0.0)
+                    .map(|a| a.d > 0.0)
+                    .collect::<Vec<_>>();
+                signs.windows(2).any(|w| w[0] != w[1])
+            })
     }
 
     /// This stroke under the hand's speed bound `bound_mps` (ignored unless positive):
@@ -334,13 +326,22 @@ impl Stroke {
 /// The fastest planar speed of a stroke's axes together, sampled 400 times from its start to
 /// where every axis is within 0.1 mm of its end, m/s.
 pub fn planar_peak_speed(axes: &[Lognormal]) -> f64 {
-    let start = axes.iter().map(|a| a.t0).fold(f64::INFINITY, f64::min);
-    let end = axes
-        .iter()
-        .filter_map(|a| a.completion_time(1e-4))
-        .fold(start, f64::max);
     let components: Vec<(usize, Lognormal)> = axes.iter().copied().enumerate().collect();
-    sampled_peak(&components, start, end, 400)
+    whole_peak(&components)
+}
+
+/// The fastest planar speed of `components` (summed per axis), sampled 400 times from the
+/// earliest start to where every one is within 0.1 mm of its end, m/s.
+fn whole_peak(components: &[(usize, Lognormal)]) -> f64 {
+    let start = components
+        .iter()
+        .map(|c| c.1.t0)
+        .fold(f64::INFINITY, f64::min);
+    let end = components
+        .iter()
+        .filter_map(|c| c.1.completion_time(1e-4))
+        .fold(start, f64::max);
+    sampled_peak(components, start, end, 400)
 }
 
 /// The largest planar speed of `components` (axis, lognormal; summed per axis) at

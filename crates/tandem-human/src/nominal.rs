@@ -339,7 +339,7 @@ fn fit_axis_of(
         .flat_map(|tr| &tr.v[0])
         .map(|v| v * v)
         .sum();
-    let snr = |error: f64| 10.0 * (signal / error).log10();
+    let snr = |error: f64| crate::fit::snr(signal, error);
     let single = snr(axis_error(&normalised, 0, &[one]));
     if max_strokes < 2 {
         return Ok((vec![one], single));
