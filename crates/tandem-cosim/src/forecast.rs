@@ -18,7 +18,7 @@
 //! would give up beside i progresses at 0.
 //!
 //! At a plan, a robot action's duration is composed from those along the person's timeline as
-//! the planner sees it ([`Forecast::duration`]): the rest of the current action, then every
+//! the planner sees it ([`Forecast::factor`]): the rest of the current action, then every
 //! other action of the horizon the person can do, in order (the person keeps working while the
 //! robot works: the interference is counted whoever the plan gives those actions to, which is
 //! conservative when the robots take several), then rest. The composition takes each rate as
