@@ -330,16 +330,33 @@ impl AxisProblem<'_> {
     }
 
     fn samples(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
-        self.trials
-            .iter()
-            .flat_map(move |tr| tr.t.iter().copied().zip(tr.v[self.axis].iter().copied()))
+        axis_samples(self.trials, self.axis)
     }
 
     fn cost(&self, s: &Lognormal) -> f64 {
-        self.samples()
-            .map(|(t, v)| (s.velocity(t) - v).powi(2))
-            .sum()
+        axis_error(self.trials, self.axis, std::slice::from_ref(s))
     }
+}
+
+/// Every (time, velocity) sample of one axis of every trial.
+fn axis_samples(trials: &[VelocityTrial], axis: usize) -> impl Iterator<Item = (f64, f64)> + '_ {
+    trials
+        .iter()
+        .flat_map(move |tr| tr.t.iter().copied().zip(tr.v[axis].iter().copied()))
+}
+
+/// One lognormal's velocity at `t` differentiated by (D, t0, μ, σ): Λ, v (z/σ + 1)/τ, v z/σ
+/// and v (z² − 1)/σ; `None` before the stroke starts.
+fn velocity_partials(s: &Lognormal, t: f64) -> Option<[f64; 4]> {
+    let z = s.z(t)?;
+    let tau = t - s.t0;
+    let v = s.velocity(t);
+    Some([
+        s.lambda(t),
+        v * (z / s.sigma + 1.0) / tau,
+        v * z / s.sigma,
+        v * (z * z - 1.0) / s.sigma,
+    ])
 }
 
 impl LeastSquaresProblem<f64, Dyn, U4> for AxisProblem<'_> {
@@ -368,17 +385,16 @@ impl LeastSquaresProblem<f64, Dyn, U4> for AxisProblem<'_> {
         let n = self.samples().count();
         let mut j = OMatrix::<f64, Dyn, U4>::zeros(n);
         for (row, (t, _)) in self.samples().enumerate() {
-            let Some(z) = s.z(t) else { continue };
-            let tau = t - s.t0;
-            let v = s.velocity(t);
-            // ∂v/∂D = Λ, ∂v/∂t0 = v (z/σ + 1)/τ, ∂v/∂μ = v z/σ, ∂v/∂σ = v (z² − 1)/σ, through
-            // ∂t0/∂a = −e^a and ∂σ/∂b = (σ_max − σ_min) sigmoid(b) (1 − sigmoid(b)).
+            let Some([dd, dt0, dmu, dsigma]) = velocity_partials(&s, t) else {
+                continue;
+            };
+            // Through ∂t0/∂a = −e^a and ∂σ/∂b = (σ_max − σ_min) sigmoid(b) (1 − sigmoid(b)).
             let (lo, hi) = SIGMA_RANGE;
             let g = sigmoid(self.p[3]);
-            j[(row, 0)] = s.lambda(t);
-            j[(row, 1)] = -v * (z / s.sigma + 1.0) / tau * self.p[1].exp();
-            j[(row, 2)] = v * z / s.sigma;
-            j[(row, 3)] = v * (z * z - 1.0) / s.sigma * (hi - lo) * g * (1.0 - g);
+            j[(row, 0)] = dd;
+            j[(row, 1)] = -dt0 * self.p[1].exp();
+            j[(row, 2)] = dmu;
+            j[(row, 3)] = dsigma * (hi - lo) * g * (1.0 - g);
         }
         Some(j)
     }
@@ -508,15 +524,17 @@ impl AxisStrokes<'_> {
     }
 
     fn samples(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
-        self.trials
-            .iter()
-            .flat_map(move |tr| tr.t.iter().copied().zip(tr.v[self.axis].iter().copied()))
+        axis_samples(self.trials, self.axis)
+    }
+
+    /// The strokes' summed velocity less the sample's, at every sample.
+    fn errors<'s>(&'s self, strokes: &'s [Lognormal]) -> impl Iterator<Item = f64> + 's {
+        self.samples()
+            .map(|(t, v)| strokes.iter().map(|s| s.velocity(t)).sum::<f64>() - v)
     }
 
     fn cost(&self, strokes: &[Lognormal]) -> f64 {
-        self.samples()
-            .map(|(t, v)| (strokes.iter().map(|s| s.velocity(t)).sum::<f64>() - v).powi(2))
-            .sum()
+        self.errors(strokes).map(|e| e.powi(2)).sum()
     }
 }
 
@@ -524,11 +542,7 @@ impl normal_lm::LeastSquares for AxisStrokes<'_> {
     fn residuals(&self, p: &DVector<f64>) -> Option<DVector<f64>> {
         let strokes = Self::decode(p);
         let n = self.samples().count();
-        let r = DVector::from_iterator(
-            n,
-            self.samples()
-                .map(|(t, v)| strokes.iter().map(|s| s.velocity(t)).sum::<f64>() - v),
-        );
+        let r = DVector::from_iterator(n, self.errors(&strokes));
         r.iter().all(|x| x.is_finite()).then_some(r)
     }
 
@@ -539,14 +553,14 @@ impl normal_lm::LeastSquares for AxisStrokes<'_> {
         let mut j = nalgebra_lm::DMatrix::zeros(n, 8);
         for (row, (t, _)) in self.samples().enumerate() {
             for (i, s) in strokes.iter().enumerate() {
-                let Some(z) = s.z(t) else { continue };
-                let tau = t - s.t0;
-                let v = s.velocity(t);
+                let Some([dd, dt0, dmu, dsigma]) = velocity_partials(s, t) else {
+                    continue;
+                };
                 let g = sigmoid(p[4 * i + 3]);
-                j[(row, 4 * i)] = s.lambda(t);
-                j[(row, 4 * i + 1)] = v * (z / s.sigma + 1.0) / tau;
-                j[(row, 4 * i + 2)] = v * z / s.sigma;
-                j[(row, 4 * i + 3)] = v * (z * z - 1.0) / s.sigma * (hi - lo) * g * (1.0 - g);
+                j[(row, 4 * i)] = dd;
+                j[(row, 4 * i + 1)] = dt0;
+                j[(row, 4 * i + 2)] = dmu;
+                j[(row, 4 * i + 3)] = dsigma * (hi - lo) * g * (1.0 - g);
             }
         }
         j.iter().all(|x| x.is_finite()).then_some(j)
