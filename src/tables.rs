@@ -158,7 +158,7 @@ pub fn print_table(summary: &Summary, seeds: u64) {
     println!("Prediction of the human's remaining time (robust planner's episodes):");
     for c in calib {
         println!(
-            "  {:<10} {:>5} predictions  mean |error| {:.2} s  mean error {:+.2} s  truth within the planner's interval {:>5.1}% (mean half-width {:.2} s)  action named right {:>5.1}%",
+            "  {:<10} {:>5} predictions  mean |error| {:.2} s  mean error {:+.2} s  truth at most the planner's top {:>5.1}% (top: mean + {:.2} s on average)  action named right {:>5.1}%",
             c.worker,
             c.predictions,
             c.mean_abs_error_s,
@@ -171,7 +171,7 @@ pub fn print_table(summary: &Summary, seeds: u64) {
     println!("Prediction of the robots' durations (robust planner's episodes, placed actions):");
     for c in calib {
         println!(
-            "  {:<10} {:>5} actions  duration within the planner's interval {:>5.1}% (mean half-width {:.2} s)",
+            "  {:<10} {:>5} actions  duration at most the planner's top {:>5.1}% (top: mean + {:.2} s on average)",
             c.worker,
             c.robot_actions,
             100.0 * c.robot_within,
@@ -181,7 +181,7 @@ pub fn print_table(summary: &Summary, seeds: u64) {
     println!("The plans' durations of the person's actions ahead (robust planner's episodes, actions the person then did):");
     for c in calib {
         println!(
-            "  {:<10} {:>5} predictions  truth within the planner's interval {:>5.1}% (mean half-width {:.2} s)",
+            "  {:<10} {:>5} predictions  truth at most the planner's top {:>5.1}% (top: mean + {:.2} s on average)",
             c.worker,
             c.ahead_predictions,
             100.0 * c.ahead_within,

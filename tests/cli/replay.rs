@@ -200,11 +200,19 @@ fn the_example_log_replays() {
         "scenes/percepts/desk_efficient.jsonl",
         "--json",
     ]));
-    // The robot is sent nowhere: beside this efficient person, whose hand is over the table
-    // (held to its clamped speed: it could be pressed onto the table before the arm stops),
-    // every robot action is forecast slower than the person doing it.
+    // The robot is sent for the label at the start, and nowhere else: beside this efficient
+    // person, whose hand is over the table (held to its clamped speed: it could be pressed
+    // onto the table before the arm stops), the label is forecast at 2.2× its motion, and
+    // every other robot action slower than the person doing it. (With the robot's interval
+    // spread by a pace that shortens it too, the label's top was too late to send it.)
     let d = v["decisions"].as_array().unwrap();
-    assert!(d.is_empty(), "{d:?}");
+    assert_eq!(d.len(), 1, "{d:?}");
+    assert_eq!(
+        (d[0]["robot"].as_str(), d[0]["action"].as_str()),
+        (Some("robot0"), Some("label"))
+    );
+    assert!(d[0]["t"].as_f64().unwrap() < 0.01, "{d:?}");
+    assert!(d[0]["safety_factor"].as_f64().unwrap() > 1.5, "{d:?}");
     assert_eq!(v["steps"], 2433);
     // The belief's predictions of the human, each against when the log shows the action
     // done: within a quarter second on the efficient worker.

@@ -32,6 +32,9 @@ use crate::setup::Setup;
 /// The share of the rise back to travel height after a set-down at which the hand counts as
 /// withdrawn.
 const WITHDRAWN: f64 = 0.8;
+/// ... and at least this far up from the lowest, metres (twice the tracker's noise: a hand
+/// at rest is not rising).
+const MIN_RISE_M: f64 = 0.01;
 /// An object counts as moved once seen this far from where it last rested, metres.
 const MOVED_M: f64 = 0.02;
 /// ... and as carried by the hand when it moved and is this close to it (x, y), metres.
@@ -151,9 +154,9 @@ pub struct Belief<'a> {
     /// The hand stopped in an area at this time: waiting for the camera to see what it set
     /// down (the current action stays open until then).
     releasing: Option<f64>,
-    /// An action seen set down, the hand's height then and when the hand had stopped in the
-    /// area: its end, for the calibration, is when the hand is seen back up at travel height
-    /// (or moves on), as the person is free only then.
+    /// An action seen set down, the lowest the hand has been since and when the hand had
+    /// stopped in the area: its end, for the calibration, is when the hand is seen back up
+    /// toward travel height (or moves on), as the person is free only then.
     withdrawing: Option<(ActionId, f64, f64)>,
     /// How long the person takes from stopping in an area to being free again.
     pub(crate) release: Release,
@@ -471,14 +474,21 @@ impl<'a> Belief<'a> {
         }
     }
 
-    /// The hand is back up from the action it set down (most of the way to travel height), or
-    /// moves on (`anyway`): that action's end, for the calibration.
+    /// The hand is back up from the action it set down (most of the way from the lowest it
+    /// went since to travel height, and by at least [`MIN_RISE_M`]), or moves on (`anyway`):
+    /// that action's end, for the calibration. From the lowest, not from where it was when the
+    /// camera confirmed the set-down: a hand that carries above travel height is still going
+    /// down then (the lazy worker's, 0.23 s before it lets go), and taking its height then had
+    /// ended the action before the release.
     fn withdrawn(&mut self, t: f64, anyway: bool) {
-        let Some((a, from, stopped)) = self.withdrawing else {
+        let Some((a, lowest, stopped)) = self.withdrawing.as_mut() else {
             return;
         };
+        *lowest = lowest.min(self.hand_height);
+        let (a, lowest, stopped) = (*a, *lowest, *stopped);
         let travel = self.setup.scene.spec.hand.start[2];
-        if anyway || self.hand_height >= from + WITHDRAWN * (travel - from) {
+        let rise = self.hand_height - lowest;
+        if anyway || rise >= (WITHDRAWN * (travel - lowest)).max(MIN_RISE_M) {
             self.calibration.finished(a, t);
             self.release.learn(t - stopped);
             self.withdrawing = None;

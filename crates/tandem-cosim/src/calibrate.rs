@@ -2,11 +2,20 @@
 //! conformal prediction, online), for the person and for each robot.
 //!
 //! The person: four times a second the belief predicts what remains of the human's current
-//! action; when it then sees the action finished, each of those predictions gets a score, its
-//! error in units of its spread, `|seen end − t − t̄| / (σ + FLOOR_S)`. A robot: when its own
-//! controller reports an action placed, the duration the plan gave it is scored the same way
-//! against the duration the robot measured ([`crate::timing`]). The interval the planner guards
-//! against is `t̄ ± q·(σ + FLOOR_S)` with `q` the scores' conformal `1 − ALPHA` quantile.
+//! action; when it then sees the action finished, each of those predictions gets a score, how
+//! much longer it took than predicted in units of its spread, `(seen end − t − t̄) / (σ +
+//! FLOOR_S)` (negative when it took less). A robot: when its own controller reports an action
+//! placed, the duration the plan gave it is scored the same way against the duration the robot
+//! measured ([`crate::timing`]). The interval the planner guards against is
+//! `t̄ ± max(q, 0)·(σ + FLOOR_S)` with `q` the scores' conformal `1 − ALPHA` quantile.
+//!
+//! **One-sided.** The robust planner's worst case over its budget set takes every duration at
+//! or above its mean (a makespan never shrinks when a duration grows), so only the interval's
+//! top decides anything, and that is what is calibrated: the truth exceeds it in at most
+//! `ALPHA` of predictions. A score that says the action took less than predicted never widens
+//! the interval. (Two-sided scores `|seen − t̄|` had widened the top for errors of the other
+//! sign: beside the natural worker, whom the model predicts too slow, the robot's interval
+//! was ±7 s where its top needed 0.3 s.)
 //! Everything here is observed: the predictions are the decision side's, the ends are when the
 //! belief saw the person free again (the part set down, the hand back up) or the robot's own
 //! report.
@@ -33,10 +42,10 @@ pub const PRIOR: f64 = 3.0;
 /// same floor keeps a duration its model is sure of calibratable, on the same scale.
 pub const FLOOR_S: f64 = 0.1;
 
-/// The error of a prediction `predicted_s` of spread `sigma_s` that turned out to be `seen_s`,
-/// in units of its spread (plus the floor).
+/// How much longer than `predicted_s` (of spread `sigma_s`) it took, `seen_s`, in units of its
+/// spread (plus the floor); negative when it took less.
 fn score_scaled(predicted_s: f64, sigma_s: f64, seen_s: f64) -> f64 {
-    (seen_s - predicted_s).abs() / (sigma_s + FLOOR_S)
+    (seen_s - predicted_s) / (sigma_s + FLOOR_S)
 }
 
 /// Scores of past predictions and the multiplier they give the next interval.
@@ -47,11 +56,11 @@ pub struct Conformal {
 }
 
 impl Conformal {
-    /// A prediction `predicted_s` whose model already spans `± spread_s` turned out to be
-    /// `seen_s`: its error beyond that span, in units of the floor. The interval is
-    /// `predicted ± (spread + q·floor)`.
+    /// A prediction `predicted_s` whose model already reaches `spread_s` above it turned out
+    /// to be `seen_s`: how far it went beyond that top, in units of the floor (negative when
+    /// it stayed under). The interval's top is `predicted + spread + q·floor`.
     pub fn score_beyond(&mut self, predicted_s: f64, spread_s: f64, seen_s: f64) -> f64 {
-        let score = ((seen_s - predicted_s).abs() - spread_s) / FLOOR_S;
+        let score = (seen_s - predicted_s - spread_s) / FLOOR_S;
         self.push(score);
         score
     }
@@ -84,7 +93,7 @@ impl Conformal {
     }
 
     /// What the interval adds to a model's own span (`score_beyond`): q·floor, seconds; below
-    /// 0 when the errors stayed inside the spans.
+    /// 0 when the durations stayed under the spans' tops.
     pub fn margin_s(&self) -> f64 {
         self.multiplier() * FLOOR_S
     }
@@ -253,9 +262,11 @@ impl Calibrator {
     }
 
     /// The half-width of the interval around a prediction of spread `sigma_s` made in
-    /// `situation`, seconds ([`PRIOR`] times the spread before any score).
+    /// `situation`, seconds ([`PRIOR`] times the spread before any score); never below 0,
+    /// where the scores say the person takes less than predicted (the planner's worst case
+    /// never takes a duration below its mean).
     pub fn half_width(&self, situation: Situation, sigma_s: f64) -> f64 {
-        self.scores.multiplier(situation).unwrap_or(PRIOR) * (sigma_s + FLOOR_S)
+        (self.scores.multiplier(situation).unwrap_or(PRIOR) * (sigma_s + FLOOR_S)).max(0.0)
     }
 
     /// This episode's own scores.
@@ -325,6 +336,33 @@ mod tests {
         }
         let q = c.half_width(MOVING, 0.0) / FLOOR_S;
         assert!(q < 1.0 && q > 0.5, "{q}");
+    }
+
+    /// The interval is calibrated on its top: a person who takes less than predicted does not
+    /// widen it (before, `|error|` did: 90 predictions 0.8 s too long would have set it), and
+    /// when every action took less than predicted it adds nothing to the mean.
+    #[test]
+    fn taking_less_than_predicted_does_not_widen_the_interval() {
+        let mut c = Calibrator::default();
+        for k in 0..100 {
+            let a = ActionId(k);
+            // Predicted 1 s at no spread: 90 took 0.2 s, 10 took 1.05 s.
+            let took = if k % 10 == 0 { 1.05 } else { 0.2 };
+            c.predicted(a, MOVING, 0.0, 1.0, 0.0);
+            c.finished(a, took);
+        }
+        // The 96th smallest of the scores (−8 ninety times, +0.5 ten times) is +0.5.
+        assert!((c.half_width(MOVING, 0.0) - 0.5 * FLOOR_S).abs() < 1e-12);
+        let mut faster = Calibrator::default();
+        for k in 0..40 {
+            faster.predicted(ActionId(k), MOVING, 0.0, 1.0, 0.0);
+            faster.finished(ActionId(k), 0.5);
+        }
+        assert_eq!(faster.half_width(MOVING, 0.3), 0.0);
+        // A robot's action 1 s faster than its spread's top scores below 0: its margin narrows.
+        let mut robot = Conformal::default();
+        assert!((robot.score_beyond(5.0, 0.5, 4.5) + 10.0).abs() < 1e-9);
+        assert!(robot.margin_s() < 0.0);
     }
 
     /// Earlier cycles' scores calibrate each situation that has enough of them on its own:

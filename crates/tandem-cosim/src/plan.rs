@@ -17,8 +17,8 @@
 //! Comparing adaptive with baseline shows what adapting the means and looking past the
 //! horizon buy together; robust with adaptive, what σ buys on top. All three take the robot's
 //! durations from its timing model (planned motion × learned correction × the safety
-//! forecast); robust takes them at the top of their interval: the forecast's spread when the
-//! person works at either end of their own intervals, calibrated on the robot's record
+//! forecast); robust takes them at the top of their interval: the forecast's lengthening when
+//! the person works at either end of their own intervals, calibrated on the robot's record
 //! ([`crate::timing`]).
 
 use tandem_human::model::{Beta, DEFAULT_TOLERANCE_M};
@@ -623,8 +623,9 @@ fn person_tempo(planner: Planner, belief: &Belief) -> f64 {
 
 /// Robot `r`'s duration for planned action `k` (`a`) as the plan gives it, from its timing
 /// model's estimate `e` and the safety forecast's factor `f` beside the person: the mean, and
-/// for the robust planner the interval — what the forecast makes of the person working at
-/// either end of their intervals (the spread), plus the robot's calibrated margin. `None`
+/// for the robust planner the interval — how much the forecast lengthens it beside the person
+/// working at either end of their intervals (the spread), plus the robot's calibrated margin
+/// (both on its top, which is all the planner's worst case uses). `None`
 /// (robust only) where at one of those ends the arm would be held until it gives up: the worst
 /// case the planner guards against includes that end, so the action is not offered to this
 /// robot in this plan, unless nobody else can do it.
@@ -652,7 +653,7 @@ fn robot_given(
             .forecast
             .factor(r, start, a, &person.timeline_beside(k, pace))
         {
-            Some(g) => spread = spread.max((g - f).abs()),
+            Some(g) => spread = spread.max(g - f),
             None if only_a_robot => {}
             None => return None,
         }
@@ -794,26 +795,33 @@ mod tests {
         assert!(long.robot_next.iter().any(|n| n.robot == 1));
     }
 
-    /// What a plan makes of robot 0's label from home beside the person doing the fan, the
-    /// memory and the tape (1.7 s each, every one give or take `half_s`): the forecast's factor
-    /// at the expected pace and at the slow end, and the duration `robot_given` gives for
-    /// estimate `e` (`None` where the arm would give up at the expected pace).
-    struct LabelBesideWork {
+    /// What a plan makes of robot 0's `action` from home beside the person doing the other
+    /// three of fan, memory, tape and label (1.7 s each, every one give or take `half_s`): the
+    /// forecast's factor at the expected pace and at either end, and the duration
+    /// `robot_given` gives for estimate `e` (`None` where the arm would give up at the
+    /// expected pace).
+    struct BesideWork {
         f: f64,
         faster: Option<f64>,
         slower: Option<f64>,
         given: Option<RobotDuration>,
     }
 
-    fn label_beside_work(
+    fn beside_work(
         setup: &Setup,
+        action: &str,
         planner: Planner,
         e: RobotEstimate,
         half_s: f64,
-    ) -> Option<LabelBesideWork> {
+    ) -> Option<BesideWork> {
         let id = |name: &str| setup.tree.find(name).unwrap();
-        let label = id("label");
-        let planned = [id("fan"), id("memory"), id("tape"), label];
+        let label = id(action);
+        let mut planned: Vec<ActionId> = ["fan", "memory", "tape", "label"]
+            .into_iter()
+            .map(id)
+            .filter(|a| *a != label)
+            .collect();
+        planned.push(label);
         let person = Person {
             current: None,
             planned: &planned,
@@ -826,7 +834,7 @@ mod tests {
             setup.forecast.factor(0, ArmStart::Home, label, &timeline)
         };
         let f = factor(Pace::AsExpected)?;
-        Some(LabelBesideWork {
+        Some(BesideWork {
             f,
             faster: factor(Pace::Faster),
             slower: factor(Pace::Slower),
@@ -843,8 +851,9 @@ mod tests {
     }
 
     /// Under PFL the person's pace moves the robot's duration beside them: the robust
-    /// planner's robot interval is what the forecast makes of the person at either end of
-    /// their intervals, plus the robot's margin; the adaptive planner trusts the mean.
+    /// planner's robot interval reaches as far as the forecast lengthens it beside the person
+    /// at either end of their intervals, plus the robot's margin; the adaptive planner trusts
+    /// the mean.
     #[test]
     fn the_robots_interval_follows_the_persons() {
         let setup = crate::setup::scene("desktop_assembly.toml");
@@ -852,27 +861,34 @@ mod tests {
             motion_s: 3.3,
             margin_s: 0.3,
         };
-        let at = |planner, half_s| label_beside_work(&setup, planner, e, half_s).unwrap();
+        let at = |planner, half_s| beside_work(&setup, "memory", planner, e, half_s).unwrap();
         // The person working beside slows the arm (PFL), so their pace moves its duration.
         let sure = at(Planner::Robust, 0.0);
         let (f, given) = (sure.f, sure.given.unwrap());
         assert!(f > 1.2, "{f}");
         assert_eq!(given.sigma_s, 0.0);
         assert!((given.half_width_s - 0.3).abs() < 1e-12, "{given:?}");
-        let unsure = at(Planner::Robust, 0.5);
-        let given = unsure.given.unwrap();
-        // The spread is the larger change the forecast makes at either end of the person's
-        // interval, on the motion.
-        let (fast, slow) = (unsure.faster.unwrap(), unsure.slower.unwrap());
-        let spread = 3.3 * (fast - f).abs().max((slow - f).abs());
-        assert!(spread > 0.1, "{fast} {f} {slow}");
-        assert_eq!(given, RobotDuration::interval(3.3 * f, spread, 0.3));
-        // A slower person holds the arm back longer: the top of the interval is later than
-        // the forecast at the slower pace alone.
-        let slow = unsure.slower.unwrap();
+        // The spread is the larger lengthening the forecast makes at either end of the
+        // person's interval, on the motion; a pace that shortens the action spreads nothing
+        // (the interval is calibrated on its top). For the memory a slower person lengthens
+        // it (2.56 → 2.71 at ±0.5 s) and a faster one shortens it (2.34).
+        let mut lengthened = 0;
+        for half_s in [0.1, 0.5, 1.0] {
+            let unsure = at(Planner::Robust, half_s);
+            let (f, given) = (unsure.f, unsure.given.unwrap());
+            let (fast, slow) = (unsure.faster.unwrap(), unsure.slower.unwrap());
+            let spread = 3.3 * (fast - f).max(slow - f).max(0.0);
+            assert_eq!(given, RobotDuration::interval(3.3 * f, spread, 0.3));
+            // The top is no earlier than the forecast at either end.
+            assert!(
+                given.guarded_s() >= 3.3 * fast.max(slow) - 1e-9,
+                "{given:?}"
+            );
+            lengthened += usize::from(spread > 0.1);
+        }
         assert!(
-            given.guarded_s() >= 3.3 * slow - 1e-9,
-            "{given:?} vs {slow}"
+            lengthened >= 2,
+            "{lengthened}: the slower pace did not lengthen the memory"
         );
         // The other planners trust the mean.
         let adaptive = at(Planner::Adaptive, 0.5).given.unwrap();
@@ -895,7 +911,7 @@ mod tests {
             motion_s: 3.0,
             margin_s: 0.3,
         };
-        let at = |planner, half_s| label_beside_work(&setup, planner, e, half_s).unwrap();
+        let at = |planner, half_s| beside_work(&setup, "label", planner, e, half_s).unwrap();
         // Sure of the person: offered, slowed beside them.
         let sure = at(Planner::Robust, 0.0).given.unwrap();
         assert!(sure.mean_s > 3.0, "{sure:?}");

@@ -16,7 +16,8 @@ pub struct ActionRecord {
     /// `end_s − start_s`.
     pub estimated_s: Option<f64>,
     /// For a robot action, the half-width of the interval the planner guarded against (0 but
-    /// for the robust planner): it expected `estimated_s − half_width_s` give or take this.
+    /// for the robust planner): it expected `estimated_s − half_width_s`, and at most
+    /// `estimated_s` (the calibration is one-sided: only the top is what it guards against).
     pub half_width_s: Option<f64>,
     /// For a robot action, its motion's planned length at full speed, and the largest joint
     /// tracking error while it moved (rad).
@@ -25,13 +26,11 @@ pub struct ActionRecord {
 }
 
 impl ActionRecord {
-    /// For a robot action with an estimate: whether its execution fell within the interval the
-    /// planner guarded against.
-    pub fn within_interval(&self) -> Option<bool> {
+    /// For a robot action with an estimate: whether its execution took no longer than the top
+    /// of the interval the planner guarded against.
+    pub fn within_top(&self) -> Option<bool> {
         let top = self.estimated_s?;
-        let half = self.half_width_s.unwrap_or(0.0);
-        let executed = self.end_s - self.start_s;
-        Some((executed - (top - half)).abs() <= half)
+        Some(self.end_s - self.start_s <= top)
     }
 }
 
@@ -147,7 +146,8 @@ pub struct Prediction {
     /// t̄_0 and one σ_0 from the adapted model and the estimator (whatever the planner).
     pub predicted_s: f64,
     pub sigma_s: f64,
-    /// The half-width of the interval the robust planner guarded against at t (calibrated).
+    /// The half-width of the interval the robust planner guarded against at t (calibrated on
+    /// its top: what remains is at most `predicted_s + half_width_s` in 95 % of predictions).
     pub half_width_s: f64,
     /// What really remained of the action the human was doing at t.
     pub true_s: f64,
@@ -156,9 +156,10 @@ pub struct Prediction {
 }
 
 impl Prediction {
-    /// Whether the truth lies within the robust planner's interval, t̄ ± the half-width.
-    pub fn within_interval(&self) -> bool {
-        (self.true_s - self.predicted_s).abs() <= self.half_width_s
+    /// Whether the truth is at most the top of the robust planner's interval, t̄ + the
+    /// half-width.
+    pub fn within_top(&self) -> bool {
+        self.true_s <= self.predicted_s + self.half_width_s
     }
 }
 
@@ -198,9 +199,9 @@ impl AheadPrediction {
             .collect()
     }
 
-    /// Whether the truth lies within the plan's interval.
-    pub fn within_interval(&self) -> bool {
-        (self.true_s - self.predicted_s).abs() <= self.half_width_s
+    /// Whether the truth is at most the top of the plan's interval.
+    pub fn within_top(&self) -> bool {
+        self.true_s <= self.predicted_s + self.half_width_s
     }
 }
 
@@ -296,10 +297,11 @@ pub(crate) fn truth_at(intervals: &[HumanInterval], t: f64) -> Option<&HumanInte
 mod tests {
     use super::*;
 
-    /// A robot action is inside its interval when its execution is within the half-width of
-    /// the mean (the top, less the half-width); a human action has no estimate.
+    /// A robot action is within its interval's top when its execution took no longer than
+    /// the top (the mean plus the half-width), however much faster; a human action has no
+    /// estimate.
     #[test]
-    fn a_robot_action_is_inside_its_interval_within_the_half_width_of_the_mean() {
+    fn a_robot_action_is_within_its_top_when_it_took_no_longer() {
         let record =
             |end_s: f64, estimated_s: Option<f64>, half_width_s: Option<f64>| ActionRecord {
                 name: "label".into(),
@@ -311,35 +313,29 @@ mod tests {
                 planned_s: None,
                 tracking_error_rad: None,
             };
-        // Mean 5 s ± 1 s (given 6 s): 4–6 s is inside.
-        for (took, inside) in [(3.9, false), (4.1, true), (5.9, true), (6.1, false)] {
+        // Mean 5 s ± 1 s (given 6 s): up to 6 s is within.
+        for (took, inside) in [(0.5, true), (3.9, true), (5.9, true), (6.1, false)] {
             let r = record(1.0 + took, Some(6.0), Some(1.0));
-            assert_eq!(r.within_interval(), Some(inside), "{took}");
+            assert_eq!(r.within_top(), Some(inside), "{took}");
         }
-        // A planner that trusts the mean: only the mean itself.
-        assert_eq!(
-            record(6.0, Some(5.0), Some(0.0)).within_interval(),
-            Some(true)
-        );
-        assert_eq!(
-            record(6.1, Some(5.0), Some(0.0)).within_interval(),
-            Some(false)
-        );
-        assert_eq!(record(6.0, None, None).within_interval(), None);
+        // A planner that trusts the mean: the mean itself is its top.
+        assert_eq!(record(6.0, Some(5.0), Some(0.0)).within_top(), Some(true));
+        assert_eq!(record(6.1, Some(5.0), Some(0.0)).within_top(), Some(false));
+        assert_eq!(record(6.0, None, None).within_top(), None);
     }
 
-    /// An action ahead is inside its interval when the person took within the half-width of
-    /// the plan's duration.
+    /// An action ahead is within its interval's top when the person took no longer than the
+    /// plan's duration plus the half-width.
     #[test]
-    fn an_action_ahead_is_inside_its_interval_within_the_half_width() {
+    fn an_action_ahead_is_within_its_top_when_the_person_took_no_longer() {
         let ahead = |true_s: f64| AheadPrediction {
             t: 0.0,
             predicted_s: 2.0,
             half_width_s: 0.5,
             true_s,
         };
-        for (took, inside) in [(1.4, false), (1.6, true), (2.4, true), (2.6, false)] {
-            assert_eq!(ahead(took).within_interval(), inside, "{took}");
+        for (took, inside) in [(0.5, true), (1.6, true), (2.4, true), (2.6, false)] {
+            assert_eq!(ahead(took).within_top(), inside, "{took}");
         }
     }
 

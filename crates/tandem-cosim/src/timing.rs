@@ -9,10 +9,11 @@
 //! worth two actions.
 //!
 //! How sure: the plan gives an action a spread, what the safety forecast makes of the person
-//! working at either end of their own calibrated intervals ([`crate::plan`]), and the robust
-//! planner guards against mean ± (spread + margin). The margin is calibrated on the robot's
-//! own record like the person's intervals ([`crate::calibrate`]): each placed action's
-//! duration as the robot measured it, its error beyond the spread it was given. The record is
+//! working at either end of their own calibrated intervals, as far as it lengthens the
+//! action ([`crate::plan`]), and the robust planner guards against mean + spread + margin. The
+//! margin is calibrated on the robot's own record like the person's intervals
+//! ([`crate::calibrate`], one-sided): each placed action's duration as the robot measured it,
+//! how far it went beyond the top it was given. The record is
 //! the robot's, one margin for all its actions, so the robust planner takes every robot
 //! duration at the top of its interval together — a box on the robot's side, beside the
 //! budget set on the human's independent deviations.

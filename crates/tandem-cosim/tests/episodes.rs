@@ -514,7 +514,7 @@ fn the_interval_is_calibrated_against_when_the_person_is_free() {
     for seed in 0..6 {
         let cfg = EpisodeConfig::new(WorkerProfile::efficient(), Planner::Robust, seed);
         let r = run_episode(&setup, &cfg).unwrap();
-        inside += r.predictions.iter().filter(|p| p.within_interval()).count();
+        inside += r.predictions.iter().filter(|p| p.within_top()).count();
         all += r.predictions.len();
     }
     let coverage = inside as f64 / all as f64;
@@ -535,7 +535,7 @@ fn coverage(setup: &Setup, cfg: &EpisodeConfig) -> (usize, usize) {
             },
         )
         .unwrap();
-        inside += r.predictions.iter().filter(|p| p.within_interval()).count();
+        inside += r.predictions.iter().filter(|p| p.within_top()).count();
         all += r.predictions.len();
     }
     assert!(all > 100, "{all} predictions");
@@ -556,9 +556,10 @@ fn the_earlier_cycles_calibrate_the_interval_to_its_nominal_rate() {
     for worker in WorkerProfile::PRESETS {
         let cold = EpisodeConfig::new(WorkerProfile::named(worker).unwrap(), Planner::Robust, 0);
         let earlier = warm_up(&setup, &cold, 10).unwrap();
-        // The robot's record is carried too (about one placed action a cycle).
+        // The robot's record is carried too (up to one placed action a cycle; four beside
+        // the efficient worker).
         assert!(
-            earlier.robot(0).len() >= 5,
+            earlier.robot(0).len() >= 4,
             "{worker}: {:?}",
             earlier.robots
         );

@@ -129,14 +129,14 @@ pub struct Calibration {
     pub mean_abs_error_s: f64,
     /// Mean predicted − true (negative: the belief expects the human to finish too soon).
     pub mean_error_s: f64,
-    /// Fraction of predictions whose truth lies within the robust planner's interval then
-    /// (calibrated; the name is kept from when it was t̄ ± 3σ), and that interval's mean
-    /// half-width, seconds.
+    /// Fraction of predictions whose truth was at most the top of the robust planner's
+    /// interval then, t̄ + its half-width (calibrated on that top, all its worst case uses; the
+    /// name is kept from when it was t̄ ± 3σ), and that half-width's mean, seconds.
     pub within_3_sigma: f64,
     pub mean_half_width_s: f64,
     /// The same of the robots' placed actions (a stopped or failed action is not counted): how
-    /// many, the fraction whose execution fell within the interval the planner guarded
-    /// against, and its mean half-width, seconds.
+    /// many, the fraction whose execution took at most the top of the interval the planner
+    /// guarded against, and its mean half-width, seconds.
     pub robot_actions: usize,
     pub robot_within: f64,
     pub robot_mean_half_width_s: f64,

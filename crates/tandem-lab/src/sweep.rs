@@ -112,20 +112,20 @@ impl Row {
             predictions: p.len(),
             abs_error_sum_s: p.iter().map(|q| (q.predicted_s - q.true_s).abs()).sum(),
             error_sum_s: p.iter().map(|q| q.predicted_s - q.true_s).sum(),
-            within_3_sigma: p.iter().filter(|q| q.within_interval()).count(),
+            within_3_sigma: p.iter().filter(|q| q.within_top()).count(),
             half_width_sum_s: p.iter().map(|q| q.half_width_s).sum(),
             recognised: p.iter().filter(|q| q.recognised_correctly).count(),
             min_arm_separation_m: r.safety.min_arm_separation_m,
             arm_path_waits: r.safety.arm_path_waits,
-            robot_estimates: r.actions.iter().filter_map(|a| a.within_interval()).count(),
+            robot_estimates: r.actions.iter().filter_map(|a| a.within_top()).count(),
             robot_within: r
                 .actions
                 .iter()
-                .filter(|a| a.within_interval() == Some(true))
+                .filter(|a| a.within_top() == Some(true))
                 .count(),
             robot_half_width_sum_s: r.actions.iter().filter_map(|a| a.half_width_s).sum(),
             ahead_predictions: r.ahead.len(),
-            ahead_within: r.ahead.iter().filter(|q| q.within_interval()).count(),
+            ahead_within: r.ahead.iter().filter(|q| q.within_top()).count(),
             ahead_half_width_sum_s: r.ahead.iter().map(|q| q.half_width_s).sum(),
         }
     }
