@@ -32,8 +32,9 @@ use crate::setup::Setup;
 /// The share of the rise back to travel height after a set-down at which the hand counts as
 /// withdrawn.
 const WITHDRAWN: f64 = 0.8;
-/// ... and at least this far up from the lowest, metres (twice the tracker's noise: a hand
-/// at rest is not rising).
+/// ... and at least this far up from the lowest, metres: a hand at rest is not rising (the
+/// hand tracker's noise is 1 mm by default, and the lowest of noisy samples lies about three of
+/// it below the hand).
 const MIN_RISE_M: f64 = 0.01;
 /// An object counts as moved once seen this far from where it last rested, metres.
 const MOVED_M: f64 = 0.02;
@@ -154,8 +155,10 @@ pub struct Belief<'a> {
     /// The hand stopped in an area at this time: waiting for the camera to see what it set
     /// down (the current action stays open until then).
     releasing: Option<f64>,
-    /// An action seen set down, the lowest the hand has been since and when the hand had
-    /// stopped in the area: its end, for the calibration, is when the hand is seen back up
+    /// The lowest the hand has been since it stopped in an area, m.
+    lowest_since_stop_m: f64,
+    /// An action seen set down, the lowest the hand has been since it stopped in the area,
+    /// and when it stopped there: its end, for the calibration, is when the hand is seen back up
     /// toward travel height (or moves on), as the person is free only then.
     withdrawing: Option<(ActionId, f64, f64)>,
     /// How long the person takes from stopping in an area to being free again.
@@ -203,6 +206,7 @@ impl<'a> Belief<'a> {
             onset_at: None,
             releasing: None,
             withdrawing: None,
+            lowest_since_stop_m: f64::INFINITY,
             release: Release::default(),
             hand_height: 0.0,
             paused: false,
@@ -347,6 +351,9 @@ impl<'a> Belief<'a> {
     pub fn observe(&mut self, p: &Percepts) -> Vec<Noticed> {
         let mut noticed = Vec::new();
         self.hand_height = p.hand.height;
+        if self.releasing.is_some() {
+            self.lowest_since_stop_m = self.lowest_since_stop_m.min(self.hand_height);
+        }
         self.withdrawn(p.hand.t, false);
         let carried = p
             .objects
@@ -424,6 +431,7 @@ impl<'a> Belief<'a> {
             }
             Some(PhaseEvent::Released { t }) => {
                 self.releasing = Some(t);
+                self.lowest_since_stop_m = self.hand_height;
                 self.recognizer = None;
                 None
             }
@@ -449,6 +457,7 @@ impl<'a> Belief<'a> {
         let (lifted, a) = (c.lifted, c.action);
         if lifted && self.still(e) && self.releasing.is_none() && self.set_down(a) {
             self.releasing = Some(e.t);
+            self.lowest_since_stop_m = self.hand_height;
             self.recognizer = None;
             self.tracker.reset();
         }
@@ -475,11 +484,11 @@ impl<'a> Belief<'a> {
     }
 
     /// The hand is back up from the action it set down (most of the way from the lowest it
-    /// went since to travel height, and by at least [`MIN_RISE_M`]), or moves on (`anyway`):
-    /// that action's end, for the calibration. From the lowest, not from where it was when the
-    /// camera confirmed the set-down: a hand that carries above travel height is still going
-    /// down then (the lazy worker's, 0.23 s before it lets go), and taking its height then had
-    /// ended the action before the release.
+    /// went since it stopped in the area to travel height, and by at least [`MIN_RISE_M`]), or
+    /// moves on (`anyway`): that action's end, for the calibration. From the lowest, not from
+    /// where it was when the camera confirmed the set-down: a hand that carries above travel
+    /// height is still going down then (the lazy worker's, 0.23 s before it lets go), and
+    /// taking its height then had ended the action before the release.
     fn withdrawn(&mut self, t: f64, anyway: bool) {
         let Some((a, lowest, stopped)) = self.withdrawing.as_mut() else {
             return;
@@ -679,7 +688,8 @@ impl<'a> Belief<'a> {
         }
         let _ = self.progress.finish(tree, a);
         self.withdrawn(t, true);
-        self.withdrawing = Some((a, self.hand_height, since));
+        let lowest = self.lowest_since_stop_m.min(self.hand_height);
+        self.withdrawing = Some((a, lowest, since));
         let o = layout.object[a.0];
         self.objects.rest[o] = self.objects.seen[o];
         Some(Noticed::HumanFinished(a))
@@ -831,6 +841,43 @@ mod tests {
         belief.releasing = Some(5.0);
         belief.adapt(&Estimate { t: 5.1, ..still }, Some(5.0));
         assert!(!belief.situation().paused);
+    }
+
+    /// The person is free again once the hand has risen most of the way from the lowest it
+    /// went to travel height: a hand that carried above travel height (the lazy worker's, as
+    /// sampled on the desk) and was still going down when the set-down was confirmed is not
+    /// free until it has let go and come back up.
+    #[test]
+    fn the_person_is_free_once_the_hand_is_back_up_from_its_lowest() {
+        let setup = crate::setup::scene("desktop_assembly.toml").without_forecast();
+        assert!((setup.scene.spec.hand.start[2] - 0.10).abs() < 1e-9);
+        let mut belief = Belief::new(&setup, DecisionSeed::from_log(0));
+        let a = setup.tree.find("fan").unwrap();
+        // Confirmed at 10.7 cm, going down to let go at 7.1 cm, then back up.
+        belief.withdrawing = Some((a, 0.107, 4.0));
+        let heights = [
+            (4.21, 0.102),
+            (4.25, 0.088),
+            (4.33, 0.071),
+            (4.36, 0.076),
+            (4.40, 0.090),
+            (4.42, 0.096),
+        ];
+        let mut free_at = None;
+        for (t, h) in heights {
+            belief.hand_height = h;
+            belief.withdrawn(t, false);
+            if free_at.is_none() && belief.withdrawing.is_none() {
+                free_at = Some(t);
+            }
+        }
+        // 80 % of the way from 7.1 to 10 cm is 9.42 cm: free at 4.42 s, not at 4.21 s.
+        assert_eq!(free_at, Some(4.42));
+        let release = belief.release.median_s();
+        assert!(
+            (release - 0.5 * (RELEASE_PRIOR_S + 0.42)).abs() < 1e-9,
+            "{release}"
+        );
     }
 
     /// Before any set-down is seen, the prior; then the median of what was seen, the prior

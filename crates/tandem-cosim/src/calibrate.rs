@@ -6,14 +6,16 @@
 //! much longer it took than predicted in units of its spread, `(seen end − t − t̄) / (σ +
 //! FLOOR_S)` (negative when it took less). A robot: when its own controller reports an action
 //! placed, the duration the plan gave it is scored the same way against the duration the robot
-//! measured ([`crate::timing`]). The interval the planner guards against is
-//! `t̄ ± max(q, 0)·(σ + FLOOR_S)` with `q` the scores' conformal `1 − ALPHA` quantile.
+//! measured ([`crate::timing`]). The top of the interval the planner guards against is
+//! `t̄ + max(q, 0)·(σ + FLOOR_S)` with `q` the scores' conformal `1 − ALPHA` quantile; its
+//! bottom, `t̄ − max(q', 0)·(σ + FLOOR_S)` with `q'` that of the scores with their signs turned.
 //!
 //! **One-sided.** The robust planner's worst case over its budget set takes every duration at
-//! or above its mean (a makespan never shrinks when a duration grows), so only the interval's
-//! top decides anything, and that is what is calibrated: the truth exceeds it in at most
+//! or above its mean (a makespan never shrinks when a duration grows), so the interval's top is
+//! what it guards against, and it is calibrated on its own: the truth exceeds it in at most
 //! `ALPHA` of predictions. A score that says the action took less than predicted never widens
-//! the interval. (Two-sided scores `|seen − t̄|` had widened the top for errors of the other
+//! the top. The bottom is calibrated the same way on the other side; only the robot's interval
+//! reads it (the person at the fast end of theirs). (Two-sided scores `|seen − t̄|` had widened the top for errors of the other
 //! sign: beside the natural worker, whom the model predicts too slow, the robot's interval
 //! was ±7 s where its top needed 0.3 s.)
 //! Everything here is observed: the predictions are the decision side's, the ends are when the
@@ -90,6 +92,17 @@ impl Conformal {
         }
         let rank = ((n + 1) as f64 * (1.0 - ALPHA)).ceil() as usize;
         self.scores[rank.clamp(1, n) - 1]
+    }
+
+    /// The multiplier of the interval's bottom: the conformal quantile of the scores with
+    /// their signs turned (how much shorter than predicted), [`PRIOR`] before any.
+    pub fn lower_multiplier(&self) -> f64 {
+        let n = self.scores.len();
+        if n == 0 {
+            return PRIOR;
+        }
+        let rank = ((n + 1) as f64 * (1.0 - ALPHA)).ceil() as usize;
+        -self.scores[n - rank.clamp(1, n)]
     }
 
     /// What the interval adds to a model's own span (`score_beyond`): q·floor, seconds; below
@@ -191,12 +204,12 @@ impl Mondrian {
         }
     }
 
-    /// The multiplier for a prediction in `situation`: its own scores' quantile once there
-    /// are enough of them, else every score's; `None` before any.
-    fn multiplier(&self, situation: Situation) -> Option<f64> {
+    /// The scores a prediction in `situation` is calibrated on: its own once there are enough
+    /// of them, else every score; `None` before any.
+    fn calibrated_on(&self, situation: Situation) -> Option<&Conformal> {
         match self.by_situation.get(&situation) {
-            Some(c) if c.scores.len() >= MIN_SCORES => Some(c.multiplier()),
-            _ => (!self.all.scores.is_empty()).then(|| self.all.multiplier()),
+            Some(c) if c.scores.len() >= MIN_SCORES => Some(c),
+            _ => (!self.all.scores.is_empty()).then_some(&self.all),
         }
     }
 }
@@ -266,7 +279,23 @@ impl Calibrator {
     /// where the scores say the person takes less than predicted (the planner's worst case
     /// never takes a duration below its mean).
     pub fn half_width(&self, situation: Situation, sigma_s: f64) -> f64 {
-        (self.scores.multiplier(situation).unwrap_or(PRIOR) * (sigma_s + FLOOR_S)).max(0.0)
+        let q = self
+            .scores
+            .calibrated_on(situation)
+            .map_or(PRIOR, Conformal::multiplier);
+        (q * (sigma_s + FLOOR_S)).max(0.0)
+    }
+
+    /// How far below the prediction the interval's bottom lies, seconds: the same with the
+    /// scores' signs turned (the bottom at the 95 % quantile of how much shorter than predicted
+    /// the actions took). The planner's worst case never uses it; the robot's interval does,
+    /// as the person at the fast end of theirs ([`crate::plan`]).
+    pub fn bottom_width(&self, situation: Situation, sigma_s: f64) -> f64 {
+        let q = self
+            .scores
+            .calibrated_on(situation)
+            .map_or(PRIOR, Conformal::lower_multiplier);
+        (q * (sigma_s + FLOOR_S)).max(0.0)
     }
 
     /// This episode's own scores.
@@ -351,14 +380,17 @@ mod tests {
             c.predicted(a, MOVING, 0.0, 1.0, 0.0);
             c.finished(a, took);
         }
-        // The 96th smallest of the scores (−8 ninety times, +0.5 ten times) is +0.5.
+        // The 96th smallest of the scores (−8 ninety times, +0.5 ten times) is +0.5; with their
+        // signs turned (8 ninety times, −0.5 ten times), 8: the bottom is 0.8 s below.
         assert!((c.half_width(MOVING, 0.0) - 0.5 * FLOOR_S).abs() < 1e-12);
+        assert!((c.bottom_width(MOVING, 0.0) - 8.0 * FLOOR_S).abs() < 1e-12);
         let mut faster = Calibrator::default();
         for k in 0..40 {
             faster.predicted(ActionId(k), MOVING, 0.0, 1.0, 0.0);
             faster.finished(ActionId(k), 0.5);
         }
         assert_eq!(faster.half_width(MOVING, 0.3), 0.0);
+        assert!((faster.bottom_width(MOVING, 0.0) - 0.5).abs() < 1e-9);
         // A robot's action 1 s faster than its spread's top scores below 0: its margin narrows.
         let mut robot = Conformal::default();
         assert!((robot.score_beyond(5.0, 0.5, 4.5) + 10.0).abs() < 1e-9);

@@ -236,15 +236,20 @@ pub fn plan(
                 paused: false,
                 ..now
             };
-            let half = |situation, sigma: f64| match planner {
-                Planner::Robust => c.half_width(situation, sigma),
-                _ => 0.0,
+            // (mean, how far above it the interval's top lies, how far below its bottom).
+            let interval = |situation, mean: f64, sigma: f64| match planner {
+                Planner::Robust => (
+                    mean,
+                    c.half_width(situation, sigma),
+                    c.bottom_width(situation, sigma),
+                ),
+                _ => (mean, 0.0, 0.0),
             };
             (
-                current.map(|_| (est.remaining_s, half(now, est.remaining_sigma_s))),
+                current.map(|_| interval(now, est.remaining_s, est.remaining_sigma_s)),
                 est.future
                     .iter()
-                    .map(|(m, s)| (*m, half(later, *s)))
+                    .map(|(m, s)| interval(later, *m, *s))
                     .collect(),
             )
         }
@@ -265,7 +270,11 @@ pub fn plan(
                     .collect(),
             };
             let est = belief.with_release(t, strokes, RELEASE_PRIOR_S);
-            (remaining.map(|_| (est.remaining_s, 0.0)), est.future)
+            let sure = |(m, _): &(f64, f64)| (*m, 0.0, 0.0);
+            (
+                remaining.map(|_| (est.remaining_s, 0.0, 0.0)),
+                est.future.iter().map(sure).collect::<Vec<_>>(),
+            )
         }
     };
 
@@ -275,12 +284,12 @@ pub fn plan(
         .zip(&future)
         .map(|(a, d)| tree.action(*a).capability.human.then_some(d.0))
         .collect();
-    let human_half: Vec<f64> = future.iter().map(|d| d.1).collect();
+    let human_half: Vec<(f64, f64)> = future.iter().map(|d| (d.2, d.1)).collect();
     // Where each arm will start: where its action under way ends, or where it stands.
     let robot_at = belief.robot_at.clone();
     let start = |r: usize| busy[r].map_or(robot_at[r], |b| ArmStart::After(b.action));
     let person = Person {
-        current: current.zip(current_u).map(|(c, u)| (c.0, u.0, u.1)),
+        current: current.zip(current_u).map(|(c, u)| (c.0, u.0, (u.2, u.1))),
         planned: &planned_ids,
         human_s: &human_s,
         half_s: &human_half,
@@ -336,7 +345,7 @@ pub fn plan(
     } else {
         Mode::Baseline
     };
-    let current_u = current_u.map(|(mean_s, sigma_s)| UncertainDuration { mean_s, sigma_s });
+    let current_u = current_u.map(|(mean_s, sigma_s, _)| UncertainDuration { mean_s, sigma_s });
     let idle: Vec<bool> = busy.iter().map(Option::is_none).collect();
     let chosen = if farsighted {
         let current_id = current.map(|c| c.0);
@@ -666,13 +675,13 @@ fn robot_given(
 }
 
 /// The person as a plan sees them beside the robots: the current action (its id, t̄_0 and
-/// half-width), every other planned action with the human's duration and half-width, and the
-/// tempo.
+/// how far below and above it its interval reaches), every other planned action with the
+/// human's duration and the same two widths, and the tempo.
 struct Person<'p> {
-    current: Option<(ActionId, f64, f64)>,
+    current: Option<(ActionId, f64, (f64, f64))>,
     planned: &'p [ActionId],
     human_s: &'p [Option<f64>],
-    half_s: &'p [f64],
+    half_s: &'p [(f64, f64)],
     tempo: f64,
 }
 
@@ -680,7 +689,8 @@ struct Person<'p> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Pace {
     AsExpected,
-    /// Every action at the bottom of its interval.
+    /// Every action at the bottom of its interval (calibrated like its top, on how much
+    /// shorter than predicted the actions took).
     Faster,
     /// Every action at the top.
     Slower,
@@ -697,7 +707,8 @@ impl Person<'_> {
             Pace::Faster => -1.0,
             Pace::Slower => 1.0,
         };
-        let stretch = |action: ActionId, seconds: f64, half_s: f64| {
+        let stretch = |action: ActionId, seconds: f64, (below_s, above_s): (f64, f64)| {
+            let half_s = if sign < 0.0 { below_s } else { above_s };
             let paced = (seconds + sign * half_s).max(0.0);
             let scale = if seconds > 0.0 { paced / seconds } else { 1.0 };
             Stretch {
@@ -826,7 +837,7 @@ mod tests {
             current: None,
             planned: &planned,
             human_s: &[Some(1.7); 4],
-            half_s: &[half_s; 4],
+            half_s: &[(half_s, half_s); 4],
             tempo: 1.0,
         };
         let factor = |pace| {
@@ -877,6 +888,8 @@ mod tests {
             let unsure = at(Planner::Robust, half_s);
             let (f, given) = (unsure.f, unsure.given.unwrap());
             let (fast, slow) = (unsure.faster.unwrap(), unsure.slower.unwrap());
+            // The faster end shortens the memory: it spreads nothing.
+            assert!(fast < f, "{fast} {f}");
             let spread = 3.3 * (fast - f).max(slow - f).max(0.0);
             assert_eq!(given, RobotDuration::interval(3.3 * f, spread, 0.3));
             // The top is no earlier than the forecast at either end.

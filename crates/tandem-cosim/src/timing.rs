@@ -43,7 +43,7 @@ pub struct RobotDuration {
 }
 
 impl RobotDuration {
-    /// A mean whose model spans `± spread_s`, with the calibrated `margin_s` beyond that
+    /// A mean whose model reaches `spread_s` above it, with the calibrated `margin_s` beyond that
     /// (below 0 when the robot's errors stayed inside its spreads: the interval narrows, never
     /// below nothing).
     pub fn interval(mean_s: f64, spread_s: f64, margin_s: f64) -> RobotDuration {

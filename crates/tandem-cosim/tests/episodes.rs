@@ -505,7 +505,7 @@ fn under_pfl_the_forecast_predicts_the_slowing_and_the_robot_gains() {
 
 /// The robust planner's interval is calibrated against when the person is free again: the
 /// set-down seen and the hand back up (the person withdraws ~0.1 s after letting go). Scored
-/// against the truth's ends, it covers most predictions for the efficient worker (against the
+/// against the truth's ends, its top holds most predictions for the efficient worker (two-sided, against the
 /// set-down alone it covered 69 % over 100 seeds, the set-down being seen 0.09–0.13 s early).
 #[test]
 fn the_interval_is_calibrated_against_when_the_person_is_free() {
@@ -522,8 +522,8 @@ fn the_interval_is_calibrated_against_when_the_person_is_free() {
     assert!(coverage >= 0.8, "{inside} of {all} inside ({coverage:.3})");
 }
 
-/// How many of the predictions of episodes on seeds 0..6 had their truth within the robust
-/// planner's interval, and how many there were.
+/// How many of the predictions of episodes on seeds 0..6 had their truth at most the top of
+/// the robust planner's interval, and how many there were.
 fn coverage(setup: &Setup, cfg: &EpisodeConfig) -> (usize, usize) {
     let (mut inside, mut all) = (0, 0);
     for seed in 0..6 {
@@ -543,7 +543,7 @@ fn coverage(setup: &Setup, cfg: &EpisodeConfig) -> (usize, usize) {
 }
 
 /// The line's earlier cycles calibrate the interval, for every worker: after ten of them (on
-/// seeds the episodes do not use) the person's interval covers the truth in 95 % of the
+/// seeds the episodes do not use) the top of the person's interval holds the truth in 95 % of the
 /// predictions of six episodes of each worker taken together, and in at least 90 % for each
 /// worker alone (six episodes are a small sample of a marginal guarantee). Beside the slacking
 /// worker, whose pause no model foresees, the interval calibrated on the episode alone misses
@@ -596,7 +596,7 @@ fn before_the_first_action_ends_the_interval_is_wider_than_after() {
         .filter(|a| a.agent == Agent::Human)
         .map(|a| a.end_s)
         .fold(f64::INFINITY, f64::min);
-    // The multiplier q of each prediction's interval, t̄ ± q (σ + 0.1 s).
+    // The multiplier q of each prediction's interval's top, t̄ + q (σ + 0.1 s).
     let q = |before: bool| {
         let q: Vec<f64> = r
             .predictions

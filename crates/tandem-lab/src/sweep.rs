@@ -62,7 +62,8 @@ pub struct Row {
     pub exceedances: usize,
     pub max_force_fraction: f64,
     /// The episode's predictions of the human's remaining time: how many, Σ|error|, Σ error,
-    /// how many within the robust planner's interval then (the column keeps its old name),
+    /// how many at most the top of the robust planner's interval then (the column keeps its old
+    /// name),
     /// Σ of that interval's half-width, how many made while the action was named right.
     pub predictions: usize,
     pub abs_error_sum_s: f64,
@@ -74,14 +75,14 @@ pub struct Row {
     /// held back because two arms' paths would meet.
     pub min_arm_separation_m: Option<f64>,
     pub arm_path_waits: usize,
-    /// The robots' placed actions with an estimate: how many, how many took a time within the
-    /// interval the planner guarded against, and Σ of its half-width (the last columns: the
+    /// The robots' placed actions with an estimate: how many, how many took no longer than the
+    /// top of the interval the planner guarded against, and Σ of its half-width (the last columns: the
     /// older columns keep their places).
     pub robot_estimates: usize,
     pub robot_within: usize,
     pub robot_half_width_sum_s: f64,
     /// The plans' durations of the person's actions ahead (for actions the person then did):
-    /// how many, how many within the interval the plan guarded against, and Σ its half-width.
+    /// how many at most the top of the interval the plan guarded against, and Σ its half-width.
     pub ahead_predictions: usize,
     pub ahead_within: usize,
     pub ahead_half_width_sum_s: f64,
