@@ -837,3 +837,32 @@ fn under_ssm_the_bench_arm_works_beside_the_person_and_keeps_s_p() {
         }
     }
 }
+
+/// Calibrated on their tops, the intervals beside the natural worker (whom the model predicts
+/// too slow, and beside whom the arm is faster than forecast) leave the robust planner deciding
+/// as the adaptive one, and its robot's interval narrow. Calibrated on |error| they did not: the
+/// robot's was ±7 s after ten earlier cycles, and robust lost to adaptive on 100 of 100 seeds.
+#[test]
+fn beside_the_natural_worker_the_robust_planner_decides_as_the_adaptive_one() {
+    let setup = setup();
+    let natural = WorkerProfile::named("natural").unwrap();
+    let cold = EpisodeConfig::new(natural, Planner::Robust, 0);
+    let earlier = warm_up(&setup, &cold, 10).unwrap();
+    for seed in 0..4 {
+        let at = |planner| EpisodeConfig {
+            seed,
+            planner,
+            ..cold.clone().after(earlier.clone())
+        };
+        let robust = run_episode(&setup, &at(Planner::Robust)).unwrap();
+        let adaptive = run_episode(&setup, &at(Planner::Adaptive)).unwrap();
+        assert_eq!(robust.completion_s, adaptive.completion_s, "seed {seed}");
+        let robot: Vec<f64> = robust
+            .actions
+            .iter()
+            .filter_map(|a| a.half_width_s.filter(|_| a.agent != Agent::Human))
+            .collect();
+        assert!(!robot.is_empty(), "seed {seed}: the robot did nothing");
+        assert!(robot.iter().all(|h| *h < 1.0), "seed {seed}: {robot:?}");
+    }
+}
