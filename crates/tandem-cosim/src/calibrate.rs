@@ -86,23 +86,21 @@ impl Conformal {
     /// The multiplier q: the conformal quantile of the scores (the ⌈(n + 1)(1 − α)⌉-th
     /// smallest; the largest while there are too few for it), [`PRIOR`] before any.
     pub fn multiplier(&self) -> f64 {
+        self.rank().map_or(PRIOR, |k| self.scores[k - 1])
+    }
+
+    /// ⌈(n + 1)(1 − α)⌉, no more than n; `None` before any score.
+    fn rank(&self) -> Option<usize> {
         let n = self.scores.len();
-        if n == 0 {
-            return PRIOR;
-        }
         let rank = ((n + 1) as f64 * (1.0 - ALPHA)).ceil() as usize;
-        self.scores[rank.clamp(1, n) - 1]
+        (n > 0).then(|| rank.clamp(1, n))
     }
 
     /// The multiplier of the interval's bottom: the conformal quantile of the scores with
     /// their signs turned (how much shorter than predicted), [`PRIOR`] before any.
     pub fn lower_multiplier(&self) -> f64 {
         let n = self.scores.len();
-        if n == 0 {
-            return PRIOR;
-        }
-        let rank = ((n + 1) as f64 * (1.0 - ALPHA)).ceil() as usize;
-        -self.scores[n - rank.clamp(1, n)]
+        self.rank().map_or(PRIOR, |k| -self.scores[n - k])
     }
 
     /// What the interval adds to a model's own span (`score_beyond`): q·floor, seconds; below
@@ -279,11 +277,7 @@ impl Calibrator {
     /// where the scores say the person takes less than predicted (the planner's worst case
     /// never takes a duration below its mean).
     pub fn half_width(&self, situation: Situation, sigma_s: f64) -> f64 {
-        let q = self
-            .scores
-            .calibrated_on(situation)
-            .map_or(PRIOR, Conformal::multiplier);
-        (q * (sigma_s + FLOOR_S)).max(0.0)
+        self.width(situation, sigma_s, Conformal::multiplier)
     }
 
     /// How far below the prediction the interval's bottom lies, seconds: the same with the
@@ -291,10 +285,12 @@ impl Calibrator {
     /// the actions took). The planner's worst case never uses it; the robot's interval does,
     /// as the person at the fast end of theirs ([`crate::plan`]).
     pub fn bottom_width(&self, situation: Situation, sigma_s: f64) -> f64 {
-        let q = self
-            .scores
-            .calibrated_on(situation)
-            .map_or(PRIOR, Conformal::lower_multiplier);
+        self.width(situation, sigma_s, Conformal::lower_multiplier)
+    }
+
+    /// `side`'s multiplier of the scores `situation` is calibrated on, times the spread.
+    fn width(&self, situation: Situation, sigma_s: f64, side: fn(&Conformal) -> f64) -> f64 {
+        let q = self.scores.calibrated_on(situation).map_or(PRIOR, side);
         (q * (sigma_s + FLOOR_S)).max(0.0)
     }
 
