@@ -350,10 +350,7 @@ impl<'a> Belief<'a> {
     /// Takes what the sensors saw after one step.
     pub fn observe(&mut self, p: &Percepts) -> Vec<Noticed> {
         let mut noticed = Vec::new();
-        self.hand_height = p.hand.height;
-        if self.releasing.is_some() {
-            self.lowest_since_stop_m = self.lowest_since_stop_m.min(self.hand_height);
-        }
+        self.note_height(p.hand.height);
         self.withdrawn(p.hand.t, false);
         let carried = p
             .objects
@@ -481,6 +478,21 @@ impl<'a> Belief<'a> {
             area_center: self.setup.layout.area_center(a),
             area_half: self.setup.layout.area_half(a),
         }
+    }
+
+    /// The hand's height in a sample, and the lowest it has been since it stopped in an area.
+    fn note_height(&mut self, height: f64) {
+        self.hand_height = height;
+        if self.releasing.is_some() {
+            self.lowest_since_stop_m = self.lowest_since_stop_m.min(height);
+        }
+    }
+
+    /// `a` is seen set down (the hand stopped in its area at `stopped`): its end is the hand's
+    /// rise from the lowest it has been since it stopped.
+    fn start_withdrawing(&mut self, a: ActionId, stopped: f64) {
+        let lowest = self.lowest_since_stop_m.min(self.hand_height);
+        self.withdrawing = Some((a, lowest, stopped));
     }
 
     /// The hand is back up from the action it set down (most of the way from the lowest it
@@ -688,8 +700,7 @@ impl<'a> Belief<'a> {
         }
         let _ = self.progress.finish(tree, a);
         self.withdrawn(t, true);
-        let lowest = self.lowest_since_stop_m.min(self.hand_height);
-        self.withdrawing = Some((a, lowest, since));
+        self.start_withdrawing(a, since);
         let o = layout.object[a.0];
         self.objects.rest[o] = self.objects.seen[o];
         Some(Noticed::HumanFinished(a))
@@ -878,6 +889,28 @@ mod tests {
             (release - 0.5 * (RELEASE_PRIOR_S + 0.42)).abs() < 1e-9,
             "{release}"
         );
+    }
+
+    /// The rise is counted from the lowest the hand went after it stopped in the area, also
+    /// before the camera confirmed the set-down: a hand that let go at 7.1 cm and was back at
+    /// 8 cm when the confirmation came is free at 80 % of the way from 7.1 cm (9.42 cm), not
+    /// from 8 cm (9.6 cm).
+    #[test]
+    fn the_rise_counts_from_the_lowest_since_the_hand_stopped() {
+        let setup = crate::setup::scene("desktop_assembly.toml").without_forecast();
+        let mut belief = Belief::new(&setup, DecisionSeed::from_log(0));
+        let a = setup.tree.find("fan").unwrap();
+        belief.note_height(0.09);
+        belief.releasing = Some(4.0);
+        belief.lowest_since_stop_m = belief.hand_height;
+        for h in [0.075, 0.071, 0.080] {
+            belief.note_height(h);
+        }
+        belief.releasing = None;
+        belief.start_withdrawing(a, 4.0);
+        belief.note_height(0.095);
+        belief.withdrawn(4.3, false);
+        assert!(belief.withdrawing.is_none(), "{:?}", belief.withdrawing);
     }
 
     /// Before any set-down is seen, the prior; then the median of what was seen, the prior

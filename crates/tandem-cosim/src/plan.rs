@@ -284,7 +284,7 @@ pub fn plan(
         .zip(&future)
         .map(|(a, d)| tree.action(*a).capability.human.then_some(d.0))
         .collect();
-    let human_half: Vec<(f64, f64)> = future.iter().map(|d| (d.2, d.1)).collect();
+    let human_widths: Vec<(f64, f64)> = future.iter().map(|d| (d.2, d.1)).collect();
     // Where each arm will start: where its action under way ends, or where it stands.
     let robot_at = belief.robot_at.clone();
     let start = |r: usize| busy[r].map_or(robot_at[r], |b| ArmStart::After(b.action));
@@ -292,7 +292,7 @@ pub fn plan(
         current: current.zip(current_u).map(|(c, u)| (c.0, u.0, (u.2, u.1))),
         planned: &planned_ids,
         human_s: &human_s,
-        half_s: &human_half,
+        widths_s: &human_widths,
         tempo,
     };
     for (k, a) in planned_ids.iter().enumerate() {
@@ -681,7 +681,8 @@ struct Person<'p> {
     current: Option<(ActionId, f64, (f64, f64))>,
     planned: &'p [ActionId],
     human_s: &'p [Option<f64>],
-    half_s: &'p [(f64, f64)],
+    /// How far below and above its duration each planned action's interval reaches.
+    widths_s: &'p [(f64, f64)],
     tempo: f64,
 }
 
@@ -699,8 +700,8 @@ enum Pace {
 impl Person<'_> {
     /// The timeline beside planned action `k` at `pace`: the rest of the current action, then
     /// every other planned action the person can do, in order (see [`crate::forecast`]). Away
-    /// from the expected pace each stretch lasts its duration ∓ its half-width, and the tempo
-    /// scales with it.
+    /// from the expected pace each stretch lasts its duration less its bottom width (faster)
+    /// or plus its top width (slower), and the tempo scales with it.
     fn timeline_beside(&self, k: usize, pace: Pace) -> Vec<Stretch> {
         let sign = match pace {
             Pace::AsExpected => 0.0,
@@ -719,9 +720,9 @@ impl Person<'_> {
         };
         let others = (0..self.planned.len())
             .filter(|i| *i != k)
-            .filter_map(|i| self.human_s[i].map(|d| stretch(self.planned[i], d, self.half_s[i])));
+            .filter_map(|i| self.human_s[i].map(|d| stretch(self.planned[i], d, self.widths_s[i])));
         self.current
-            .map(|(a, remaining_s, half_s)| stretch(a, remaining_s, half_s))
+            .map(|(a, remaining_s, widths_s)| stretch(a, remaining_s, widths_s))
             .into_iter()
             .chain(others)
             .collect()
@@ -807,7 +808,7 @@ mod tests {
     }
 
     /// What a plan makes of robot 0's `action` from home beside the person doing the other
-    /// three of fan, memory, tape and label (1.7 s each, every one give or take `half_s`): the
+    /// three of fan, memory, tape and label (1.7 s each, every one `widths_s` below and above): the
     /// forecast's factor at the expected pace and at either end, and the duration
     /// `robot_given` gives for estimate `e` (`None` where the arm would give up at the
     /// expected pace).
@@ -823,7 +824,7 @@ mod tests {
         action: &str,
         planner: Planner,
         e: RobotEstimate,
-        half_s: f64,
+        widths_s: (f64, f64),
     ) -> Option<BesideWork> {
         let id = |name: &str| setup.tree.find(name).unwrap();
         let label = id(action);
@@ -837,7 +838,7 @@ mod tests {
             current: None,
             planned: &planned,
             human_s: &[Some(1.7); 4],
-            half_s: &[(half_s, half_s); 4],
+            widths_s: &[widths_s; 4],
             tempo: 1.0,
         };
         let factor = |pace| {
@@ -872,7 +873,8 @@ mod tests {
             motion_s: 3.3,
             margin_s: 0.3,
         };
-        let at = |planner, half_s| beside_work(&setup, "memory", planner, e, half_s).unwrap();
+        let at =
+            |planner, half_s| beside_work(&setup, "memory", planner, e, (half_s, half_s)).unwrap();
         // The person working beside slows the arm (PFL), so their pace moves its duration.
         let sure = at(Planner::Robust, 0.0);
         let (f, given) = (sure.f, sure.given.unwrap());
@@ -903,6 +905,15 @@ mod tests {
             lengthened >= 2,
             "{lengthened}: the slower pace did not lengthen the memory"
         );
+        // The two ends are read apart: with no room below, the faster pace is the expected
+        // one, and the slower still lengthens the memory.
+        let lopsided = beside_work(&setup, "memory", Planner::Robust, e, (0.0, 0.5)).unwrap();
+        assert_eq!(lopsided.faster, Some(lopsided.f));
+        assert!(
+            lopsided.slower.unwrap() > lopsided.f + 0.05,
+            "{:?}",
+            lopsided.slower
+        );
         // The other planners trust the mean.
         let adaptive = at(Planner::Adaptive, 0.5).given.unwrap();
         assert_eq!((adaptive.mean_s, adaptive.half_width_s), (3.3 * f, 0.0));
@@ -924,7 +935,8 @@ mod tests {
             motion_s: 3.0,
             margin_s: 0.3,
         };
-        let at = |planner, half_s| beside_work(&setup, "label", planner, e, half_s).unwrap();
+        let at =
+            |planner, half_s| beside_work(&setup, "label", planner, e, (half_s, half_s)).unwrap();
         // Sure of the person: offered, slowed beside them.
         let sure = at(Planner::Robust, 0.0).given.unwrap();
         assert!(sure.mean_s > 3.0, "{sure:?}");
