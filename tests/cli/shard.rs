@@ -130,6 +130,16 @@ fn compare_shards_merge_to_the_unsharded_bytes() {
         tandem(&["merge", s(&a), s(&other)], &[]),
         "shards of different runs",
     );
+    // A shard written before the coverage columns counted the truth at most the top (no
+    // `row_format` in its run) is of another run.
+    let older = temp("older.csv");
+    let header = std::fs::read_to_string(&b).unwrap();
+    assert!(header.contains(",\"row_format\":2"), "{}", &header[..300]);
+    std::fs::write(&older, header.replacen(",\"row_format\":2", "", 1)).unwrap();
+    refused(
+        tandem(&["merge", s(&a), s(&older)], &[]),
+        "shards of different runs",
+    );
     let text = std::fs::read_to_string(&b).unwrap();
     let cut = temp("cut.csv");
     let keep = text.lines().count() - 3;

@@ -11,7 +11,7 @@ use tandem_cosim::{run_paired, CalibrationSet, EpisodeConfig, Planner, Setup};
 use tandem_human::worker::WorkerProfile;
 
 use crate::shard::Shard;
-use crate::sweep::{jobs, Job, Row, PLANNERS, WORKERS};
+use crate::sweep::{jobs, Job, Row, PLANNERS, ROW_FORMAT, WORKERS};
 use crate::LabError;
 use crate::Watch;
 
@@ -53,6 +53,7 @@ pub fn identity(scene: &Path, setup: &Setup, seeds: u64, warm_up: u64) -> Result
         "workers": WORKERS,
         "planners": PLANNERS.map(|p| p.name()),
         "version": env!("CARGO_PKG_VERSION"),
+        "row_format": ROW_FORMAT,
     })
     .to_string())
 }

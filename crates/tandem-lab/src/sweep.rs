@@ -35,6 +35,12 @@ pub fn jobs(seeds: u64) -> Vec<Job> {
     out
 }
 
+/// The rows' format, in a sweep's identity: raised when a column keeps its name but changes its
+/// meaning, so that shards written before do not merge with shards written after. 2: the
+/// coverage columns (`within_3_sigma`, `robot_within`, `ahead_within`) count the truth at most
+/// the top of the interval, no longer inside a two-sided one.
+pub const ROW_FORMAT: u32 = 2;
+
 /// What the statistics need of one episode: one CSV row (after its job index, which the
 /// shard file writes itself).
 #[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
