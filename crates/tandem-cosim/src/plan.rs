@@ -225,7 +225,7 @@ pub fn plan(
         .map(|a| belief.model_from(from, *a))
         .collect();
     // The sampled estimate only where it is used: σ for robust, the adapted means for both.
-    let (current_u, future) = match planner {
+    let (current_u, future): (Option<Guarded>, Vec<Guarded>) = match planner {
         Planner::Robust | Planner::Adaptive => {
             let est = belief.estimate(t, &models);
             // Robust: the calibrated interval; adaptive trusts the means.
@@ -236,14 +236,15 @@ pub fn plan(
                 paused: false,
                 ..now
             };
-            // (mean, how far above it the interval's top lies, how far below its bottom).
-            let interval = |situation, mean: f64, sigma: f64| match planner {
-                Planner::Robust => (
-                    mean,
-                    c.half_width(situation, sigma),
-                    c.bottom_width(situation, sigma),
-                ),
-                _ => (mean, 0.0, 0.0),
+            let interval = |situation, mean_s: f64, sigma: f64| match planner {
+                Planner::Robust => Guarded {
+                    mean_s,
+                    widths: Widths {
+                        below_s: c.bottom_width(situation, sigma),
+                        above_s: c.half_width(situation, sigma),
+                    },
+                },
+                _ => Guarded::sure(mean_s),
             };
             (
                 current.map(|_| interval(now, est.remaining_s, est.remaining_sigma_s)),
@@ -270,10 +271,9 @@ pub fn plan(
                     .collect(),
             };
             let est = belief.with_release(t, strokes, RELEASE_PRIOR_S);
-            let sure = |(m, _): &(f64, f64)| (*m, 0.0, 0.0);
             (
-                remaining.map(|_| (est.remaining_s, 0.0, 0.0)),
-                est.future.iter().map(sure).collect::<Vec<_>>(),
+                remaining.map(|_| Guarded::sure(est.remaining_s)),
+                est.future.iter().map(|(m, _)| Guarded::sure(*m)).collect(),
             )
         }
     };
@@ -282,14 +282,16 @@ pub fn plan(
     let human_s: Vec<Option<f64>> = planned_ids
         .iter()
         .zip(&future)
-        .map(|(a, d)| tree.action(*a).capability.human.then_some(d.0))
+        .map(|(a, d)| tree.action(*a).capability.human.then_some(d.mean_s))
         .collect();
-    let human_widths: Vec<(f64, f64)> = future.iter().map(|d| (d.2, d.1)).collect();
+    let human_widths: Vec<Widths> = future.iter().map(|d| d.widths).collect();
     // Where each arm will start: where its action under way ends, or where it stands.
     let robot_at = belief.robot_at.clone();
     let start = |r: usize| busy[r].map_or(robot_at[r], |b| ArmStart::After(b.action));
     let person = Person {
-        current: current.zip(current_u).map(|(c, u)| (c.0, u.0, (u.2, u.1))),
+        current: current
+            .zip(current_u)
+            .map(|(c, u)| (c.0, u.mean_s, u.widths)),
         planned: &planned_ids,
         human_s: &human_s,
         widths_s: &human_widths,
@@ -324,10 +326,7 @@ pub fn plan(
             given.push(d);
             robot_s.push(d.map(|d| d.guarded_s()));
         }
-        let human = spec.capability.human.then(|| UncertainDuration {
-            mean_s: future[k].0,
-            sigma_s: future[k].1,
-        });
+        let human = spec.capability.human.then(|| future[k].uncertain());
         if human.is_none() && robot_s.iter().all(Option::is_none) {
             continue;
         }
@@ -345,7 +344,7 @@ pub fn plan(
     } else {
         Mode::Baseline
     };
-    let current_u = current_u.map(|(mean_s, sigma_s, _)| UncertainDuration { mean_s, sigma_s });
+    let current_u = current_u.map(|u| u.uncertain());
     let idle: Vec<bool> = busy.iter().map(Option::is_none).collect();
     let chosen = if farsighted {
         let current_id = current.map(|c| c.0);
@@ -674,15 +673,50 @@ fn robot_given(
     ))
 }
 
+/// How far below and above its mean a duration's interval reaches, seconds (0 for the
+/// planners that trust the mean).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Widths {
+    below_s: f64,
+    above_s: f64,
+}
+
+/// A person's duration as a plan gives it: the mean and its interval's widths.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Guarded {
+    mean_s: f64,
+    widths: Widths,
+}
+
+impl Guarded {
+    fn sure(mean_s: f64) -> Guarded {
+        Guarded {
+            mean_s,
+            widths: Widths {
+                below_s: 0.0,
+                above_s: 0.0,
+            },
+        }
+    }
+
+    /// As the allocation takes it: the mean and the top's width (its worst case never reads
+    /// the bottom).
+    fn uncertain(&self) -> UncertainDuration {
+        UncertainDuration {
+            mean_s: self.mean_s,
+            sigma_s: self.widths.above_s,
+        }
+    }
+}
+
 /// The person as a plan sees them beside the robots: the current action (its id, t̄_0 and
 /// how far below and above it its interval reaches), every other planned action with the
 /// human's duration and the same two widths, and the tempo.
 struct Person<'p> {
-    current: Option<(ActionId, f64, (f64, f64))>,
+    current: Option<(ActionId, f64, Widths)>,
     planned: &'p [ActionId],
     human_s: &'p [Option<f64>],
-    /// How far below and above its duration each planned action's interval reaches.
-    widths_s: &'p [(f64, f64)],
+    widths_s: &'p [Widths],
     tempo: f64,
 }
 
@@ -708,8 +742,8 @@ impl Person<'_> {
             Pace::Faster => -1.0,
             Pace::Slower => 1.0,
         };
-        let stretch = |action: ActionId, seconds: f64, (below_s, above_s): (f64, f64)| {
-            let half_s = if sign < 0.0 { below_s } else { above_s };
+        let stretch = |action: ActionId, seconds: f64, w: Widths| {
+            let half_s = if sign < 0.0 { w.below_s } else { w.above_s };
             let paced = (seconds + sign * half_s).max(0.0);
             let scale = if seconds > 0.0 { paced / seconds } else { 1.0 };
             Stretch {
@@ -838,7 +872,10 @@ mod tests {
             current: None,
             planned: &planned,
             human_s: &[Some(1.7); 4],
-            widths_s: &[widths_s; 4],
+            widths_s: &[Widths {
+                below_s: widths_s.0,
+                above_s: widths_s.1,
+            }; 4],
             tempo: 1.0,
         };
         let factor = |pace| {
