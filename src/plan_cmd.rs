@@ -21,6 +21,9 @@ struct Input {
     model: Model,
     #[serde(default)]
     epsilon: Option<f64>,
+    /// The budget γ instead of ε's.
+    #[serde(default)]
+    budget: Option<f64>,
     #[serde(default)]
     human_current: Option<Current>,
     actions: Vec<InputAction>,
@@ -243,6 +246,10 @@ fn parse(text: &str) -> Result<Parsed, String> {
         });
         let actions = input.actions.iter().map(action).collect();
         return Problem::new(mode, epsilon, human_current, actions)
+            .and_then(|p| match input.budget {
+                Some(gamma) => p.with_budget(gamma),
+                None => Ok(p),
+            })
             .map(Parsed::Allocation)
             .map_err(|e| e.to_string());
     }
@@ -289,6 +296,10 @@ fn parse(text: &str) -> Result<Parsed, String> {
         .map(|[a, b]| Ok((index(a, "a conflict")?, index(b, "a conflict")?)))
         .collect::<Result<Vec<_>, String>>()?;
     ScheduleProblem::new(mode, epsilon, jobs, &conflicts)
+        .and_then(|p| match input.budget {
+            Some(gamma) => p.with_budget(gamma),
+            None => Ok(p),
+        })
         .map(Parsed::Schedule)
         .map_err(|e| e.to_string())
 }

@@ -109,6 +109,14 @@ fn bad_problems_fail_with_one_line_and_exit_2() {
             "epsilon must lie in (0, 1)",
         ),
         (
+            r#"{"mode":"robust","budget":-1,"actions":[]}"#,
+            "budget must be a finite number >= 0",
+        ),
+        (
+            r#"{"mode":"robust","model":"schedule","budget":-0.5,"actions":[]}"#,
+            "budget must be a finite number >= 0",
+        ),
+        (
             r#"{"mode":"robust","actions":[{"name":"x","human_s":null,"robot_s":[null]}]}"#,
             "infeasible: no agent can do action `x`",
         ),
@@ -276,6 +284,29 @@ fn a_schedule_sees_past_the_horizon() {
     let start = |a: &str| v["start_s"][a].as_f64().unwrap();
     assert_eq!(start("tape"), 0.0);
     assert!((start("hood") - 4.0).abs() < 1e-9, "{v}");
+}
+
+/// A budget given instead of ε's (as the robust planner's calibrated one is): on the robust
+/// schedule of four of the person's actions, γ = 1 counts the largest σ alone, where ε's
+/// budget (the box for four terms) counts every one; the plan is the same either way here.
+#[test]
+fn a_given_budget_replaces_epsilons() {
+    let problem = |budget: &str| {
+        format!(
+            r#"{{"mode":"robust","model":"schedule",{budget}"actions":[
+            {{"name":"a","human_s":1.0,"human_sigma_s":0.4,"robot_s":[null]}},
+            {{"name":"b","human_s":1.0,"human_sigma_s":0.3,"robot_s":[null]}},
+            {{"name":"c","human_s":1.0,"human_sigma_s":0.2,"robot_s":[null]}},
+            {{"name":"d","human_s":1.0,"human_sigma_s":0.1,"robot_s":[null]}}]}}"#
+        )
+    };
+    let makespan = |budget: &str| {
+        let v = json_of(&tandem(&["plan", "-"], &problem(budget)));
+        v["makespan_s"].as_f64().unwrap()
+    };
+    assert!((makespan("") - 5.0).abs() < 1e-9);
+    assert!((makespan(r#""budget":1,"#) - 4.4).abs() < 1e-9);
+    assert!((makespan(r#""budget":2.5,"#) - 4.8).abs() < 1e-9);
 }
 
 /// A copy of scene `file` with `from` replaced by `to`, its paths made absolute, in a fresh

@@ -71,7 +71,7 @@ impl Instance {
             t0: current.map_or(0.0, |c| c.mean_s),
             sigma0: current.filter(|_| robust).map_or(0.0, |c| c.sigma_s),
             robust,
-            gamma: budget(problem.epsilon(), terms),
+            gamma: problem.gamma(),
             terms,
             agents: problem.robots() + 1,
         }

@@ -87,6 +87,7 @@ pub enum PlanError {
 pub struct Problem {
     mode: Mode,
     epsilon: f64,
+    budget: Option<f64>,
     human_current: Option<UncertainDuration>,
     actions: Vec<PlanAction>,
     robots: usize,
@@ -115,6 +116,7 @@ impl Problem {
         Ok(Problem {
             mode,
             epsilon,
+            budget: None,
             human_current,
             actions,
             robots,
@@ -127,6 +129,21 @@ impl Problem {
 
     pub fn epsilon(&self) -> f64 {
         self.epsilon
+    }
+
+    /// The same problem with the budget γ given (calibrated, say) instead of ε's.
+    pub fn with_budget(self, gamma: f64) -> Result<Problem, PlanError> {
+        check_number("budget".into(), gamma)?;
+        Ok(Problem {
+            budget: Some(gamma),
+            ..self
+        })
+    }
+
+    /// The budget γ of the uncertainty set: the one given, or ε's (see [`crate::budget`]).
+    pub fn gamma(&self) -> f64 {
+        self.budget
+            .unwrap_or_else(|| crate::budget(self.epsilon, self.uncertain_terms()))
     }
 
     pub fn human_current(&self) -> Option<UncertainDuration> {

@@ -13,7 +13,7 @@
 //!
 //! **Robust value.** With the order fixed, the makespan is the longest path through the jobs.
 //! Its worst case over the budget set `Z = {‖ξ‖∞ ≤ 1, ‖ξ‖₁ ≤ γ}` (the human's durations
-//! `t̄ + σ ξ`, `γ = √(2 ln(1/ε) L)`, L the jobs the human can do) is the largest, over paths, of
+//! `t̄ + σ ξ`, `γ = √(2 ln(1/ε) L)` unless given, L the jobs the human can do) is the largest, over paths, of
 //! the path's nominal length plus its ⌊γ⌋ largest σ and the fraction γ − ⌊γ⌋ of the next. It is
 //! computed exactly by one pass in list order that carries, per job, its end for every
 //! number of full deviations used so far (0..=⌊γ⌋) and whether the fractional one is used.
@@ -30,7 +30,7 @@
 //! job first is searched: the lexicographically least list of every schedule survives.
 
 use crate::evaluate::{agent_of, budget, index_of, HUMAN};
-use crate::problem::{check_actions, Agent, Mode, PlanAction, PlanError};
+use crate::problem::{check_actions, check_number, Agent, Mode, PlanAction, PlanError};
 
 /// One action still to do.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,6 +47,7 @@ pub struct Job {
 pub struct ScheduleProblem {
     mode: Mode,
     epsilon: f64,
+    budget: Option<f64>,
     jobs: Vec<Job>,
     /// `conflicts[i][j]`: jobs i and j may not overlap.
     conflicts: Vec<Vec<bool>>,
@@ -113,6 +114,7 @@ impl ScheduleProblem {
         Ok(ScheduleProblem {
             mode,
             epsilon,
+            budget: None,
             jobs,
             conflicts: matrix,
             robots,
@@ -125,6 +127,21 @@ impl ScheduleProblem {
 
     pub fn epsilon(&self) -> f64 {
         self.epsilon
+    }
+
+    /// The same problem with the budget γ given (calibrated, say) instead of ε's.
+    pub fn with_budget(self, gamma: f64) -> Result<ScheduleProblem, PlanError> {
+        check_number("budget".into(), gamma)?;
+        Ok(ScheduleProblem {
+            budget: Some(gamma),
+            ..self
+        })
+    }
+
+    /// The budget γ of the uncertainty set: the one given, or ε's (see [`budget`]).
+    pub fn gamma(&self) -> f64 {
+        self.budget
+            .unwrap_or_else(|| budget(self.epsilon, self.uncertain_terms()))
     }
 
     pub fn jobs(&self) -> &[Job] {
@@ -326,7 +343,7 @@ impl Tables {
     fn new(problem: &ScheduleProblem) -> Tables {
         let robust = problem.mode == Mode::Robust;
         let terms = problem.uncertain_terms();
-        let gamma = budget(problem.epsilon, terms);
+        let gamma = problem.gamma();
         // Inside the box every σ counts in full: fold it into the durations.
         let folded = !robust || gamma >= terms as f64;
         let budget = if folded {

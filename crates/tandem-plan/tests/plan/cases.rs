@@ -83,6 +83,37 @@ fn the_budget_counts_only_the_largest_deviations() {
     assert!(close(makespan(&p, &a.assignment).unwrap(), expected));
 }
 
+/// A budget given instead of ε's: γ = 1 counts the largest deviation alone, γ = 0 none; a
+/// budget that is not a number ≥ 0 is refused, naming it.
+#[test]
+fn a_given_budget_replaces_epsilons() {
+    let actions = vec![
+        action("a", u(1.0, 2.0), &[Some(10.0)]),
+        action("b", u(1.0, 0.5), &[Some(10.0)]),
+    ];
+    let p = Problem::new(Mode::Robust, DEFAULT_EPSILON, u(1.0, 1.0), actions).unwrap();
+    assert!(
+        p.gamma() >= 3.0,
+        "ε's budget on three terms is the box: {}",
+        p.gamma()
+    );
+    for (gamma, margin) in [(1.0, 2.0), (0.0, 0.0), (1.5, 2.5)] {
+        let q = p.clone().with_budget(gamma).unwrap();
+        assert_eq!(q.gamma(), gamma);
+        let a = solve(&q);
+        assert_eq!(a.assignment, [Agent::Human, Agent::Human]);
+        assert!(
+            close(a.makespan_s, 3.0 + margin),
+            "γ {gamma}: {}",
+            a.makespan_s
+        );
+    }
+    for bad in [-1.0, f64::NAN, f64::INFINITY] {
+        let e = p.clone().with_budget(bad).unwrap_err();
+        assert!(e.to_string().contains("budget"), "{e}");
+    }
+}
+
 #[test]
 fn several_robots_each_have_their_own_makespan() {
     let actions = vec![

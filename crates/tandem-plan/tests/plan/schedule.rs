@@ -5,7 +5,7 @@
 
 use proptest::prelude::*;
 use tandem_plan::{
-    budget, robust_margin, schedule, schedule_with, solve, Agent, Job, Mode, PlanAction, PlanError,
+    robust_margin, schedule, schedule_with, solve, Agent, Job, Mode, PlanAction, PlanError,
     Problem, ScheduleOptions, ScheduleProblem, UncertainDuration,
 };
 
@@ -25,7 +25,7 @@ fn options(job: &Job) -> Vec<(Agent, f64, f64)> {
 fn worst_case(p: &ScheduleProblem, who: &[(Agent, f64, f64)], order: &[usize]) -> f64 {
     let n = order.len();
     let robust = p.mode() == Mode::Robust;
-    let gamma = budget(p.epsilon(), p.uncertain_terms());
+    let gamma = p.gamma();
     let at: Vec<usize> = (0..n)
         .map(|j| order.iter().position(|&k| k == j).unwrap())
         .collect();
@@ -244,6 +244,15 @@ proptest! {
     fn budget_regime(epsilon in prop_oneof![Just(0.3), Just(0.6), Just(0.9)], current in any::<(bool, bool)>(),
                      raw in prop::collection::vec(raw_job(1), 2..=5)) {
         check(&build(Mode::Robust, epsilon, raw, current))?;
+    }
+
+    /// A budget given (calibrated from a record) instead of ε's, fractional or whole, below
+    /// L and above it.
+    #[test]
+    fn given_budget(gamma in prop_oneof![Just(0.0), Just(0.5), Just(1.0), Just(1.7), Just(2.5), Just(9.0)],
+                    current in any::<(bool, bool)>(),
+                    raw in prop::collection::vec(raw_job(1), 2..=5)) {
+        check(&build(Mode::Robust, 0.005, raw, current).with_budget(gamma).unwrap())?;
     }
 
     #[test]
