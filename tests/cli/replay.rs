@@ -101,7 +101,7 @@ fn replay_makes_every_decision_of_the_run_again() {
         String::from_utf8_lossy(&out.stderr)
     );
     let scene = dir.join("scene.toml");
-    let (run, replay) = run_and_replay(scene.to_str().unwrap(), "slacking", "robust", "1");
+    let (run, replay) = run_and_replay(scene.to_str().unwrap(), "lazy", "robust", "1");
     assert!(run.contains("robot1"), "{run}");
     assert_eq!(run, replay);
     std::fs::remove_dir_all(&dir).ok();

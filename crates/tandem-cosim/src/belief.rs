@@ -83,8 +83,24 @@ struct Current {
     /// The clock origin of the phase under way, and the phase.
     phase: Phase,
     origin_s: f64,
+    /// When the person began it, as a plan counts an action's duration: from when they were
+    /// free of the one before (or it became enabled, if later) to when they are free of it.
+    began_s: f64,
     /// The camera has seen its object lifted with the hand.
     lifted: bool,
+}
+
+/// An action seen set down, the person not yet free of it: its end, for the calibration, is
+/// when the hand is seen back up toward travel height (or moves on).
+#[derive(Debug, Clone, Copy)]
+struct Withdrawing {
+    action: ActionId,
+    /// When its reach's clock started.
+    began_s: f64,
+    /// When the hand stopped in the area.
+    stopped_s: f64,
+    /// The lowest the hand has been since it stopped there, m.
+    lowest_m: f64,
 }
 
 /// What the camera last saw of each object, and where it last rested.
@@ -152,15 +168,20 @@ pub struct Belief<'a> {
     onset_lead_s: f64,
     /// The last onset: when, and where the hand was.
     onset_at: Option<(f64, [f64; 2])>,
+    /// Per action: since when it has been enabled, as the belief's progress says (`None`
+    /// while it is not). A person who reaches for an action before it may start (the hood
+    /// while a robot still labels it) begins it only then.
+    enabled_since: Vec<Option<f64>>,
+    /// Since when the person has been free (the episode's start, or when they were seen free
+    /// of their last action or giving it up).
+    free_since_s: f64,
     /// The hand stopped in an area at this time: waiting for the camera to see what it set
     /// down (the current action stays open until then).
     releasing: Option<f64>,
     /// The lowest the hand has been since it stopped in an area, m.
     lowest_since_stop_m: f64,
-    /// An action seen set down, the lowest the hand has been since it stopped in the area,
-    /// and when it stopped there: its end, for the calibration, is when the hand is seen back up
-    /// toward travel height (or moves on), as the person is free only then.
-    withdrawing: Option<(ActionId, f64, f64)>,
+    /// An action seen set down, the person not yet free of it.
+    withdrawing: Option<Withdrawing>,
     /// How long the person takes from stopping in an area to being free again.
     pub(crate) release: Release,
     /// The hand's height in the last sample, m.
@@ -204,6 +225,8 @@ impl<'a> Belief<'a> {
             tracker,
             onset_lead_s,
             onset_at: None,
+            enabled_since: vec![None; setup.tree.len()],
+            free_since_s: 0.0,
             releasing: None,
             withdrawing: None,
             lowest_since_stop_m: f64::INFINITY,
@@ -349,6 +372,7 @@ impl<'a> Belief<'a> {
 
     /// Takes what the sensors saw after one step.
     pub fn observe(&mut self, p: &Percepts) -> Vec<Noticed> {
+        self.note_enabled(p.hand.t);
         let mut noticed = Vec::new();
         self.note_height(p.hand.height);
         self.withdrawn(p.hand.t, false);
@@ -371,6 +395,25 @@ impl<'a> Belief<'a> {
             self.clear_blocks(Block::Human);
         }
         noticed
+    }
+
+    /// Which actions are enabled at `t`, and since when.
+    fn note_enabled(&mut self, t: f64) {
+        let tree = &self.setup.tree;
+        for a in tree.ids() {
+            let since = &mut self.enabled_since[a.0];
+            if !self.progress.is_enabled(tree, a) {
+                *since = None;
+            } else if since.is_none() {
+                *since = Some(t);
+            }
+        }
+    }
+
+    /// When the person, named at `t` as doing `a`, began it as a plan counts it: once free of
+    /// what they did before and `a` could start.
+    fn began_s(&self, a: ActionId, t: f64) -> f64 {
+        self.free_since_s.max(self.enabled_since[a.0].unwrap_or(t))
     }
 
     /// A robot's verdict on its action.
@@ -488,11 +531,15 @@ impl<'a> Belief<'a> {
         }
     }
 
-    /// `a` is seen set down (the hand stopped in its area at `stopped`): its end is the hand's
-    /// rise from the lowest it has been since it stopped.
-    fn start_withdrawing(&mut self, a: ActionId, stopped: f64) {
-        let lowest = self.lowest_since_stop_m.min(self.hand_height);
-        self.withdrawing = Some((a, lowest, stopped));
+    /// `a` (begun at `began_s`) is seen set down (the hand stopped in its area at
+    /// `stopped_s`): its end is the hand's rise from the lowest it has been since it stopped.
+    fn start_withdrawing(&mut self, action: ActionId, began_s: f64, stopped_s: f64) {
+        self.withdrawing = Some(Withdrawing {
+            action,
+            began_s,
+            stopped_s,
+            lowest_m: self.lowest_since_stop_m.min(self.hand_height),
+        });
     }
 
     /// The hand is back up from the action it set down (most of the way from the lowest it
@@ -502,17 +549,18 @@ impl<'a> Belief<'a> {
     /// height is still going down then (the lazy worker's, 0.23 s before it lets go), and
     /// taking its height then had ended the action before the release.
     fn withdrawn(&mut self, t: f64, anyway: bool) {
-        let Some((a, lowest, stopped)) = self.withdrawing.as_mut() else {
+        let Some(w) = self.withdrawing.as_mut() else {
             return;
         };
-        *lowest = lowest.min(self.hand_height);
-        let (a, lowest, stopped) = (*a, *lowest, *stopped);
+        w.lowest_m = w.lowest_m.min(self.hand_height);
+        let w = *w;
         let travel = self.setup.scene.spec.hand.start[2];
-        let rise = self.hand_height - lowest;
-        if anyway || rise >= (WITHDRAWN * (travel - lowest)).max(MIN_RISE_M) {
-            self.calibration.finished(a, t);
-            self.release.learn(t - stopped);
+        let rise = self.hand_height - w.lowest_m;
+        if anyway || rise >= (WITHDRAWN * (travel - w.lowest_m)).max(MIN_RISE_M) {
+            self.calibration.finished(w.action, w.began_s, t);
+            self.release.learn(t - w.stopped_s);
             self.withdrawing = None;
+            self.free_since_s = t;
         }
     }
 
@@ -530,7 +578,8 @@ impl<'a> Belief<'a> {
         if let Some(c) = self.current.take() {
             // A new reach while an action was still open: that one was given up.
             let _ = self.progress.abandon(tree, c.action);
-            self.calibration.forget(c.action);
+            self.calibration.gave_up(c.action);
+            self.free_since_s = t;
             noticed = Some(Noticed::HumanGaveUp(c.action));
         }
         for m in &mut self.objects.moved {
@@ -602,12 +651,14 @@ impl<'a> Belief<'a> {
                 }
                 let (onset_s, from) = self.onset_at.unwrap_or((e.t, e.position));
                 let model = self.model_from(from, new);
+                let began_s = self.began_s(new, e.t);
                 self.current = Some(Current {
                     action: new,
                     from,
                     model,
                     phase: Phase::Reach,
                     origin_s: onset_s - self.onset_lead_s,
+                    began_s,
                     lifted: false,
                 });
                 Some(Noticed::Recognised(new))
@@ -669,7 +720,7 @@ impl<'a> Belief<'a> {
     fn confirm_release(&mut self, t: f64, now_or_never: bool) -> Option<Noticed> {
         let since = self.releasing?;
         let tree = &self.setup.tree;
-        let c = self.current.as_ref()?.action;
+        let (c, began_s) = self.current.as_ref().map(|c| (c.action, c.began_s))?;
         let layout = &self.setup.layout;
         let open = |a: &ActionId| {
             tree.action(*a).capability.human
@@ -688,7 +739,8 @@ impl<'a> Belief<'a> {
             self.releasing = None;
             self.current = None;
             let _ = self.progress.abandon(tree, c);
-            self.calibration.forget(c);
+            self.calibration.gave_up(c);
+            self.free_since_s = t;
             return Some(Noticed::HumanGaveUp(c));
         };
         self.releasing = None;
@@ -700,7 +752,7 @@ impl<'a> Belief<'a> {
         }
         let _ = self.progress.finish(tree, a);
         self.withdrawn(t, true);
-        self.start_withdrawing(a, since);
+        self.start_withdrawing(a, began_s, since);
         let o = layout.object[a.0];
         self.objects.rest[o] = self.objects.seen[o];
         Some(Noticed::HumanFinished(a))
@@ -802,6 +854,7 @@ mod tests {
             model: setup.nominal.action(here, here, here),
             phase: Phase::Carry,
             origin_s: 4.0,
+            began_s: 3.0,
             lifted: true,
         });
         a
@@ -865,7 +918,12 @@ mod tests {
         let mut belief = Belief::new(&setup, DecisionSeed::from_log(0));
         let a = setup.tree.find("fan").unwrap();
         // Confirmed at 10.7 cm, going down to let go at 7.1 cm, then back up.
-        belief.withdrawing = Some((a, 0.107, 4.0));
+        belief.withdrawing = Some(Withdrawing {
+            action: a,
+            began_s: 2.0,
+            stopped_s: 4.0,
+            lowest_m: 0.107,
+        });
         let heights = [
             (4.21, 0.102),
             (4.25, 0.088),
@@ -907,10 +965,39 @@ mod tests {
             belief.note_height(h);
         }
         belief.releasing = None;
-        belief.start_withdrawing(a, 4.0);
+        belief.start_withdrawing(a, 2.0, 4.0);
         belief.note_height(0.095);
         belief.withdrawn(4.3, false);
         assert!(belief.withdrawing.is_none(), "{:?}", belief.withdrawing);
+    }
+
+    /// An action begins, as a plan counts it, when the person is free of the one before and it
+    /// may start: the hood, which may not overlap the label, when the robot has labelled, though
+    /// the person was free before; an action open all along, when the person was free.
+    #[test]
+    fn an_action_begins_when_the_person_is_free_and_it_may_start() {
+        let setup = crate::setup::scene("desktop_assembly.toml").without_forecast();
+        let tree = &setup.tree;
+        let mut belief = Belief::new(&setup, DecisionSeed::from_log(0));
+        let id = |name: &str| tree.find(name).unwrap();
+        belief.note_enabled(0.0);
+        belief
+            .progress
+            .start(tree, id("label"), Agent::Robot(0))
+            .unwrap();
+        for (k, name) in ["fan", "memory", "tape"].into_iter().enumerate() {
+            belief.progress.start(tree, id(name), Agent::Human).unwrap();
+            belief.progress.finish(tree, id(name)).unwrap();
+            belief.note_enabled(2.0 * (k + 1) as f64);
+        }
+        belief.free_since_s = 6.0;
+        belief.note_enabled(6.5);
+        assert_eq!(belief.enabled_since[id("hood").0], None);
+        belief.progress.finish(tree, id("label")).unwrap();
+        belief.note_enabled(7.25);
+        assert_eq!(belief.began_s(id("hood"), 7.5), 7.25);
+        belief.free_since_s = 8.0;
+        assert_eq!(belief.began_s(id("hood"), 8.5), 8.0);
     }
 
     /// Before any set-down is seen, the prior; then the median of what was seen, the prior

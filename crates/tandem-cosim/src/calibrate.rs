@@ -1,23 +1,39 @@
 //! Calibrating the robust planner's intervals from the decision side's own record (split
 //! conformal prediction, online), for the person and for each robot.
 //!
-//! The person: four times a second the belief predicts what remains of the human's current
-//! action; when it then sees the action finished, each of those predictions gets a score, how
-//! much longer it took than predicted in units of its spread, `(seen end − t − t̄) / (σ +
-//! FLOOR_S)` (negative when it took less). A robot: when its own controller reports an action
-//! placed, the duration the plan gave it is scored the same way against the duration the robot
-//! measured ([`crate::timing`]). The top of the interval the planner guards against is
-//! `t̄ + max(q, 0)·(σ + FLOOR_S)` with `q` the scores' conformal `1 − ALPHA` quantile; its
-//! bottom, `t̄ − max(q', 0)·(σ + FLOOR_S)` with `q'` that of the scores with their signs turned.
+//! **The person's current action.** Four times a second the belief predicts what remains of
+//! the human's current action; when it then sees the action finished, each of those
+//! predictions gets a score, how much longer it took than predicted, `(seen end − t − t̄)` in
+//! tenths of a second ([`FLOOR_S`]; negative when it took less). The top of the interval the
+//! planner guards against is `t̄ + max(q, 0)` with `q` the scores' conformal `1 − ALPHA`
+//! quantile; its bottom, `t̄ − max(q', 0)` with `q'` that of the scores with their signs turned.
+//! Before any score, the paper's `3σ` (plus the floor). The scores are in seconds, not in units
+//! of the sampler's σ: σ does not follow the error (see [`width`]).
+//!
+//! **The actions ahead.** Each plan gives the person a duration for every action they have not
+//! begun; when the belief sees the person do one, the plans' durations of it are scored the
+//! same way against how long it took, from when the person was free of the action before (or
+//! it could start, if later) to when they are free of it. An action ahead is calibrated on its
+//! own record, not on the current action's: a whole action carries the model's error on every
+//! phase, what remains of one only on the rest.
+//!
+//! **The budget.** The planner's worst case is over a budget set: at most γ of the person's
+//! durations at their tops at once. Each plan is scored, after the episode, by how many of its
+//! tops the person used: each duration's overrun as a share of its top, capped at 1, summed.
+//! γ is the conformal quantile of those sums (ε's √(2 ln(1/ε) L) before any plan was seen).
+//!
+//! **A robot.** When its own controller reports an action placed, the duration the plan gave
+//! it is scored against the duration the robot measured, beyond the spread the plan gave it
+//! ([`crate::timing`]).
 //!
 //! **One-sided.** The robust planner's worst case over its budget set takes every duration at
 //! or above its mean (a makespan never shrinks when a duration grows), so the interval's top is
 //! what it guards against, and it is calibrated on its own: the truth exceeds it in at most
 //! `ALPHA` of predictions. A score that says the action took less than predicted never widens
 //! the top. The bottom is calibrated the same way on the other side; only the robot's interval
-//! reads it (the person at the fast end of theirs). (Two-sided scores `|seen − t̄|` had widened the top for errors of the other
-//! sign: beside the natural worker, whom the model predicts too slow, the robot's interval
-//! was ±7 s where its top needed 0.3 s.)
+//! reads it (the person at the fast end of theirs). (Two-sided scores `|seen − t̄|` had widened
+//! the top for errors of the other sign: beside the natural worker, whom the model predicts too
+//! slow, the robot's interval was ±7 s where its top needed 0.3 s.)
 //! Everything here is observed: the predictions are the decision side's, the ends are when the
 //! belief saw the person free again (the part set down, the hand back up) or the robot's own
 //! report.
@@ -27,7 +43,8 @@
 //! starts from the scores of earlier cycles ([`CalibrationSet`], [`crate::warm_up`]), and
 //! tells the person's predictions apart by the [`Situation`] they were made in: a prediction
 //! before the adapter has seen the person finish anything, or during a pause, is calibrated on
-//! earlier predictions made in the same situation.
+//! earlier predictions made in the same situation, or of the same kind
+//! ([`Situation::kind`]).
 
 use std::collections::BTreeMap;
 
@@ -44,10 +61,10 @@ pub const PRIOR: f64 = 3.0;
 /// same floor keeps a duration its model is sure of calibratable, on the same scale.
 pub const FLOOR_S: f64 = 0.1;
 
-/// How much longer than `predicted_s` (of spread `sigma_s`) it took, `seen_s`, in units of its
-/// spread (plus the floor); negative when it took less.
-fn score_scaled(predicted_s: f64, sigma_s: f64, seen_s: f64) -> f64 {
-    (seen_s - predicted_s) / (sigma_s + FLOOR_S)
+/// How much longer than `predicted_s` it took, `seen_s`, in units of [`FLOOR_S`]; negative
+/// when it took less.
+fn score(predicted_s: f64, seen_s: f64) -> f64 {
+    (seen_s - predicted_s) / FLOOR_S
 }
 
 /// Scores of past predictions and the multiplier they give the next interval.
@@ -126,13 +143,33 @@ pub struct Situation {
     pub paused: bool,
 }
 
+impl Situation {
+    /// The situations a prediction with too few scores of its own situation is calibrated
+    /// with: those alike in what the belief knew (the adapter had seen the person finish
+    /// something or not, the hand paused or not). Before the adapter has seen anything its
+    /// means are the nominal person's, whom a slow worker exceeds many times over; after, they
+    /// are this worker's.
+    fn kind(&self) -> usize {
+        usize::from(self.paused) * 2 + usize::from(self.finished > 0)
+    }
+}
+
 /// The scores of earlier cycles of the same line (the same person at the same bench, a
 /// cycle being one episode), which the calibration starts from; and an episode's own, to
 /// carry into the next cycle.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct CalibrationSet {
-    /// The person's predictions: the situation each was made in, and its score.
+    /// The person's predictions of their current action: the situation each was made in,
+    /// and its score.
     pub person: Vec<(Situation, f64)>,
+    /// The plans' durations of the person's actions ahead: the situation each plan was made
+    /// in, and its score.
+    #[serde(default)]
+    pub ahead: Vec<(Situation, f64)>,
+    /// Per plan: the situation it was made in, and how many of its intervals' tops the
+    /// person used at once ([`Calibrator::budget`]).
+    #[serde(default)]
+    pub budgets: Vec<(Situation, f64)>,
     /// Per robot: its placed actions' scores (beyond the spread they were given).
     pub robots: Vec<Vec<f64>>,
 }
@@ -141,6 +178,8 @@ impl CalibrationSet {
     /// Adds another cycle's scores.
     pub fn extend(&mut self, other: &CalibrationSet) {
         self.person.extend_from_slice(&other.person);
+        self.ahead.extend_from_slice(&other.ahead);
+        self.budgets.extend_from_slice(&other.budgets);
         if self.robots.len() < other.robots.len() {
             self.robots.resize(other.robots.len(), Vec::new());
         }
@@ -150,7 +189,10 @@ impl CalibrationSet {
     }
 
     pub fn is_empty(&self) -> bool {
-        self.person.is_empty() && self.robots.iter().all(Vec::is_empty)
+        self.person.is_empty()
+            && self.ahead.is_empty()
+            && self.budgets.is_empty()
+            && self.robots.iter().all(Vec::is_empty)
     }
 
     /// Robot `r`'s scores (none if the set has none for it).
@@ -168,7 +210,8 @@ const MIN_SCORES: usize = 19;
 /// episode's own, which it also keeps apart for the next cycle.
 #[derive(Debug, Clone, Default)]
 struct Mondrian {
-    all: Conformal,
+    /// Every score of each kind of situation ([`Situation::kind`]).
+    all: [Conformal; 4],
     by_situation: BTreeMap<Situation, Conformal>,
     own: Vec<(Situation, f64)>,
 }
@@ -179,9 +222,16 @@ impl Mondrian {
         for &(situation, score) in prior {
             grouped.entry(situation).or_default().push(score);
         }
-        let all: Vec<f64> = prior.iter().map(|p| p.1).collect();
+        let kind = |k: usize| {
+            let scores: Vec<f64> = prior
+                .iter()
+                .filter(|p| p.0.kind() == k)
+                .map(|p| p.1)
+                .collect();
+            Conformal::with_prior(&scores)
+        };
         Mondrian {
-            all: Conformal::with_prior(&all),
+            all: [0, 1, 2, 3].map(kind),
             by_situation: grouped
                 .into_iter()
                 .map(|(situation, scores)| (situation, Conformal::with_prior(&scores)))
@@ -191,7 +241,7 @@ impl Mondrian {
     }
 
     fn file(&mut self, situation: Situation, score: f64) {
-        self.all.push(score);
+        self.all[situation.kind()].push(score);
         self.by_situation.entry(situation).or_default().push(score);
     }
 
@@ -203,31 +253,111 @@ impl Mondrian {
     }
 
     /// The scores a prediction in `situation` is calibrated on: its own once there are enough
-    /// of them, else every score; `None` before any.
+    /// of them, else every score of its kind (moving or paused); `None` before any.
     fn calibrated_on(&self, situation: Situation) -> Option<&Conformal> {
+        let all = &self.all[situation.kind()];
         match self.by_situation.get(&situation) {
             Some(c) if c.scores.len() >= MIN_SCORES => Some(c),
-            _ => (!self.all.scores.is_empty()).then_some(&self.all),
+            _ => (!all.scores.is_empty()).then_some(all),
         }
     }
 }
 
-/// The person's record: the belief's predictions of the current action, scored when it sees
-/// the action end, on top of the earlier cycles' scores.
+/// A plan's duration of an action the person had not begun, not yet seen done.
+#[derive(Debug, Clone, Copy)]
+struct Ahead {
+    action: ActionId,
+    situation: Situation,
+    mean_s: f64,
+}
+
+/// A plan's duration of one of the person's actions, for its budget: what it expected, how
+/// far above it the interval's top was, and once seen, how much of that the person used.
+#[derive(Debug, Clone, Copy)]
+struct Term {
+    action: ActionId,
+    /// The current action: when it was expected to end; an action ahead: how long.
+    expected: Expected,
+    above_s: f64,
+    /// `min(max(seen − expected, 0) / above, 1)`, once seen (0 where it cannot be: the person
+    /// gave it up, a robot did it).
+    used: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Expected {
+    End(f64),
+    Lasting(f64),
+}
+
+impl Term {
+    fn see(&mut self, began_s: f64, end_s: f64) {
+        let beyond = match self.expected {
+            Expected::End(at) => end_s - at,
+            Expected::Lasting(d) => end_s - began_s - d,
+        };
+        self.used = Some(share_of_top(beyond, self.above_s));
+    }
+}
+
+/// How much of a top `above_s` wide a duration `beyond_s` longer than expected used, capped
+/// at all of it.
+fn share_of_top(beyond_s: f64, above_s: f64) -> f64 {
+    if beyond_s <= 0.0 {
+        0.0
+    } else if beyond_s >= above_s {
+        1.0
+    } else {
+        beyond_s / above_s
+    }
+}
+
+/// A duration a plan gave the person for an action they had not begun.
+pub struct PlannedAction {
+    pub action: ActionId,
+    pub mean_s: f64,
+    /// How far above the mean the plan's interval reached.
+    pub above_s: f64,
+}
+
+/// What a plan gave the person: the rest of the current action (its mean and top width) and
+/// each action ahead.
+pub struct PlannedPerson<'p> {
+    pub t: f64,
+    pub situation: Situation,
+    pub current: Option<(ActionId, f64, f64)>,
+    pub ahead: &'p [PlannedAction],
+}
+
+/// The person's record, on top of the earlier cycles' scores: the belief's predictions of
+/// the current action, scored when it sees the action end; and the plans' durations of
+/// actions ahead, scored against how long the person then took from the action's start to
+/// its end, as the belief saw them. The two are calibrated apart: what remains of an action
+/// under way and a whole action not begun are errors of different kinds (the second carries
+/// the model's error on every phase, the first only on what is left).
 #[derive(Debug, Clone, Default)]
 pub struct Calibrator {
-    /// Predictions not yet seen finished: action, situation, time, t̄, σ.
-    open: Vec<(ActionId, Situation, f64, f64, f64)>,
+    /// Predictions not yet seen finished: action, situation, time, t̄.
+    open: Vec<(ActionId, Situation, f64, f64)>,
+    /// Durations ahead not yet seen done.
+    open_ahead: Vec<Ahead>,
+    /// This episode's plans: the situation each was made in, and its person's terms.
+    plans: Vec<(Situation, Vec<Term>)>,
+    /// Earlier cycles' plans' budgets used.
+    budgets: Mondrian,
     /// The person's actions seen finished in this episode.
     finished: usize,
     scores: Mondrian,
+    ahead: Mondrian,
 }
 
 impl Calibrator {
     /// Starts from the earlier cycles' scores of the person.
-    pub fn with_prior(prior: &[(Situation, f64)]) -> Calibrator {
+    pub fn with_prior(earlier: &CalibrationSet) -> Calibrator {
         Calibrator {
-            scores: Mondrian::with_prior(prior),
+            scores: Mondrian::with_prior(&earlier.person),
+            ahead: Mondrian::with_prior(&earlier.ahead),
+            budgets: Mondrian::with_prior(&earlier.budgets),
             ..Calibrator::default()
         }
     }
@@ -241,43 +371,127 @@ impl Calibrator {
         }
     }
 
-    /// The belief predicted at `t` that `remaining_s` (spread `sigma_s`) remains of `action`.
-    pub fn predicted(
-        &mut self,
-        action: ActionId,
-        situation: Situation,
-        t: f64,
-        remaining_s: f64,
-        sigma_s: f64,
-    ) {
-        self.open.push((action, situation, t, remaining_s, sigma_s));
+    /// The belief predicted at `t` that `remaining_s` remains of `action`.
+    pub fn predicted(&mut self, action: ActionId, situation: Situation, t: f64, remaining_s: f64) {
+        self.open.push((action, situation, t, remaining_s));
     }
 
-    /// The belief saw `action` finished at `t`: its predictions are scored.
-    pub fn finished(&mut self, action: ActionId, t: f64) {
+    /// A plan gave the person `p`: each duration ahead is scored once the action is seen
+    /// done, and the plan's budget once the episode is over.
+    pub fn planned(&mut self, p: PlannedPerson) {
+        let mut terms = Vec::with_capacity(p.ahead.len() + 1);
+        if let Some((action, remaining_s, above_s)) = p.current {
+            terms.push(Term {
+                action,
+                expected: Expected::End(p.t + remaining_s),
+                above_s,
+                used: None,
+            });
+        }
+        for a in p.ahead {
+            self.open_ahead.push(Ahead {
+                action: a.action,
+                situation: p.situation,
+                mean_s: a.mean_s,
+            });
+            terms.push(Term {
+                action: a.action,
+                expected: Expected::Lasting(a.mean_s),
+                above_s: a.above_s,
+                used: None,
+            });
+        }
+        self.plans.push((p.situation, terms));
+    }
+
+    /// The budget γ of the robust planner's uncertainty set for a plan made in `situation`:
+    /// the conformal `1 − ALPHA` quantile of how many of their tops the earlier cycles' plans
+    /// in such situations saw the person use at once (each duration's share of its top,
+    /// capped at 1, summed over the plan); `None` before any plan was seen (then ε's budget).
+    /// The plan's worst case takes the γ largest tops: a person's actions run late together
+    /// before the adapter has seen them (a slow worker is slow at everything), less so after.
+    pub fn budget(&self, situation: Situation) -> Option<f64> {
+        let on = self.budgets.calibrated_on(situation)?;
+        on.rank().map(|k| on.scores[k - 1])
+    }
+
+    /// This episode's plans' budgets used, for the next cycle: every action a plan gave the
+    /// person that they were then seen to finish counts; one a robot did, or the person gave
+    /// up or had not finished when the episode ended, counts 0.
+    pub fn own_budgets(&self) -> Vec<(Situation, f64)> {
+        self.plans
+            .iter()
+            .map(|(situation, terms)| (*situation, terms.iter().filter_map(|t| t.used).sum()))
+            .collect()
+    }
+
+    /// The belief saw `action`, begun at `began_s`, finished at `t`: its predictions, and
+    /// the durations plans gave it before it began, are scored.
+    pub fn finished(&mut self, action: ActionId, began_s: f64, t: f64) {
         if !t.is_finite() {
             self.forget(action);
             return;
         }
         self.finished += 1;
-        for &(_, situation, at, remaining, sigma) in self.open.iter().filter(|p| p.0 == action) {
-            self.scores
-                .add(situation, score_scaled(at + remaining, sigma, t));
+        for &(_, situation, at, remaining) in self.open.iter().filter(|p| p.0 == action) {
+            self.scores.add(situation, score(at + remaining, t));
+        }
+        for p in self.open_ahead.iter().filter(|p| p.action == action) {
+            self.ahead.add(p.situation, score(p.mean_s, t - began_s));
+        }
+        for term in self.open_terms(action) {
+            term.see(began_s, t);
         }
         self.forget(action);
+        self.open_ahead.retain(|p| p.action != action);
+    }
+
+    /// The plans' terms of `action` not yet seen.
+    fn open_terms(&mut self, action: ActionId) -> impl Iterator<Item = &mut Term> {
+        self.plans
+            .iter_mut()
+            .flat_map(|(_, terms)| terms)
+            .filter(move |t| t.action == action && t.used.is_none())
     }
 
     /// The action was left unfinished (or was another): its predictions cannot be scored.
+    /// (The durations ahead wait for the person's next doing of it, or for its end.)
     pub fn forget(&mut self, action: ActionId) {
         self.open.retain(|p| p.0 != action);
+        for term in self.open_terms(action) {
+            if matches!(term.expected, Expected::End(_)) {
+                term.used = Some(0.0);
+            }
+        }
     }
 
-    /// The half-width of the interval around a prediction of spread `sigma_s` made in
-    /// `situation`, seconds ([`PRIOR`] times the spread before any score); never below 0,
-    /// where the scores say the person takes less than predicted (the planner's worst case
-    /// never takes a duration below its mean).
+    /// The person gave `action` up: the durations plans gave it are not scored (what the
+    /// belief saw of the attempt is not the action's duration).
+    pub fn gave_up(&mut self, action: ActionId) {
+        self.forget(action);
+        self.open_ahead.retain(|p| p.action != action);
+        for term in self.open_terms(action) {
+            term.used = Some(0.0);
+        }
+    }
+
+    /// How far below and above a duration of spread `sigma_s`, which a plan made in
+    /// `situation` gives an action the person has not begun, its interval reaches, seconds
+    /// (see [`Calibrator::half_width`]).
+    pub fn ahead_widths(&self, situation: Situation, sigma_s: f64) -> (f64, f64) {
+        (
+            width(&self.ahead, situation, sigma_s, Conformal::lower_multiplier),
+            width(&self.ahead, situation, sigma_s, Conformal::multiplier),
+        )
+    }
+
+    /// How far above a prediction of what remains of the current action (of spread
+    /// `sigma_s`, made in `situation`) its interval's top reaches, seconds: the conformal
+    /// quantile of how much longer than predicted earlier predictions took (the paper's 3σ,
+    /// plus the floor, before any); never below 0, where the scores say the person takes less
+    /// than predicted (the planner's worst case never takes a duration below its mean).
     pub fn half_width(&self, situation: Situation, sigma_s: f64) -> f64 {
-        self.width(situation, sigma_s, Conformal::multiplier)
+        width(&self.scores, situation, sigma_s, Conformal::multiplier)
     }
 
     /// How far below the prediction the interval's bottom lies, seconds: the same with the
@@ -285,25 +499,46 @@ impl Calibrator {
     /// the actions took). The planner's worst case never uses it; the robot's interval does,
     /// as the person at the fast end of theirs ([`crate::plan`]).
     pub fn bottom_width(&self, situation: Situation, sigma_s: f64) -> f64 {
-        self.width(situation, sigma_s, Conformal::lower_multiplier)
+        width(
+            &self.scores,
+            situation,
+            sigma_s,
+            Conformal::lower_multiplier,
+        )
     }
 
-    /// `side`'s multiplier of the scores `situation` is calibrated on, times the spread.
-    fn width(&self, situation: Situation, sigma_s: f64, side: fn(&Conformal) -> f64) -> f64 {
-        let q = self.scores.calibrated_on(situation).map_or(PRIOR, side);
-        (q * (sigma_s + FLOOR_S)).max(0.0)
-    }
-
-    /// This episode's own scores.
+    /// This episode's own scores of the current action.
     pub fn own(&self) -> &[(Situation, f64)] {
         &self.scores.own
+    }
+
+    /// This episode's own scores of the durations ahead.
+    pub fn own_ahead(&self) -> &[(Situation, f64)] {
+        &self.ahead.own
     }
 
     /// How many predictions have been scored, earlier cycles' included.
     #[cfg(test)]
     pub fn scored(&self) -> usize {
-        self.scores.all.len()
+        self.scores.all.iter().map(|c| c.scores.len()).sum()
     }
+}
+
+/// `side`'s quantile of the scores `situation` is calibrated on, in seconds; before any,
+/// [`PRIOR`] times the spread `sigma_s` plus the floor. Not in units of σ: the sampler's
+/// spread does not follow the error, and a quantile of errors in units of it, times the σ of
+/// the moment, put the top 16.6 s above the 2.0 s the belief expected of a slacking worker's
+/// action as they resumed from a pause (1.4 s remained).
+fn width(
+    scores: &Mondrian,
+    situation: Situation,
+    sigma_s: f64,
+    side: fn(&Conformal) -> f64,
+) -> f64 {
+    let w = scores
+        .calibrated_on(situation)
+        .map_or(PRIOR * (sigma_s + FLOOR_S), |c| side(c) * FLOOR_S);
+    w.max(0.0)
 }
 
 #[cfg(test)]
@@ -325,22 +560,28 @@ mod tests {
         for k in 0..8 {
             let t = 0.25 * k as f64;
             // Predicted: the action ends at 1 s; it ends at 2 s.
-            c.predicted(a, c.situation(false), t, (1.0 - t).max(0.0), 0.02);
+            c.predicted(a, c.situation(false), t, (1.0 - t).max(0.0));
         }
-        c.finished(a, 2.0);
+        c.finished(a, 0.0, 2.0);
         assert_eq!(c.scored(), 8);
         assert_eq!(c.own().len(), 8);
-        // The largest error, 1 s at a spread of 0.12 s: covered by the next interval, in the
-        // next situation too (it has no scores of its own yet).
+        // The largest error, 1 s: covered by the next interval of a prediction made before
+        // anything was seen finished, whatever its spread (the scores are in seconds).
+        for sigma in [0.02, 2.0] {
+            let next = c.half_width(MOVING, sigma);
+            assert!((next - 1.0).abs() < 1e-9, "{next}");
+        }
+        // Once the person has finished something, the adapter's means are this person's: the
+        // nominal person's errors do not calibrate them, and there is none of their kind yet.
         assert_eq!(c.situation(false).finished, 1);
         let next = c.half_width(c.situation(false), 0.02);
-        assert!(next >= 1.0 - 1e-9, "{next}");
+        assert!((next - PRIOR * (0.02 + FLOOR_S)).abs() < 1e-9, "{next}");
         // Another action's predictions are not scored by this end, and forgetting drops them.
-        c.predicted(ActionId(1), c.situation(false), 2.0, 1.0, 0.02);
-        c.finished(a, 3.0);
+        c.predicted(ActionId(1), c.situation(false), 2.0, 1.0);
+        c.finished(a, 0.0, 3.0);
         assert_eq!(c.scored(), 8);
         c.forget(ActionId(1));
-        c.finished(ActionId(1), 3.0);
+        c.finished(ActionId(1), 0.0, 3.0);
         assert_eq!(c.scored(), 8);
     }
 
@@ -356,8 +597,8 @@ mod tests {
             } else {
                 0.1 * (k % 10) as f64 / 10.0
             };
-            c.predicted(a, MOVING, 0.0, 1.0, 0.0);
-            c.finished(a, 1.0 + error);
+            c.predicted(a, MOVING, 0.0, 1.0);
+            c.finished(a, 0.0, 1.0 + error);
         }
         let q = c.half_width(MOVING, 0.0) / FLOOR_S;
         assert!(q < 1.0 && q > 0.5, "{q}");
@@ -373,8 +614,8 @@ mod tests {
             let a = ActionId(k);
             // Predicted 1 s at no spread: 90 took 0.2 s, 10 took 1.05 s.
             let took = if k % 10 == 0 { 1.05 } else { 0.2 };
-            c.predicted(a, MOVING, 0.0, 1.0, 0.0);
-            c.finished(a, took);
+            c.predicted(a, MOVING, 0.0, 1.0);
+            c.finished(a, 0.0, took);
         }
         // The 96th smallest of the scores (−8 ninety times, +0.5 ten times) is +0.5; with their
         // signs turned (8 ninety times, −0.5 ten times), 8: the bottom is 0.8 s below.
@@ -382,8 +623,8 @@ mod tests {
         assert!((c.bottom_width(MOVING, 0.0) - 8.0 * FLOOR_S).abs() < 1e-12);
         let mut faster = Calibrator::default();
         for k in 0..40 {
-            faster.predicted(ActionId(k), MOVING, 0.0, 1.0, 0.0);
-            faster.finished(ActionId(k), 0.5);
+            faster.predicted(ActionId(k), MOVING, 0.0, 1.0);
+            faster.finished(ActionId(k), 0.0, 0.5);
         }
         assert_eq!(faster.half_width(MOVING, 0.3), 0.0);
         assert!((faster.bottom_width(MOVING, 0.0) - 0.5).abs() < 1e-9);
@@ -395,7 +636,8 @@ mod tests {
 
     /// Earlier cycles' scores calibrate each situation that has enough of them on its own:
     /// a pause (errors of 5 s) gets an interval that covers them, moving on (errors of 0.1 s)
-    /// stays narrow; a situation with too few scores is calibrated on all of them.
+    /// stays narrow; a situation with too few scores is calibrated on all of its kind (the
+    /// hand moving, after something was finished), and a kind with none on the prior.
     #[test]
     fn each_situation_is_calibrated_on_its_own_scores_once_it_has_enough() {
         let paused = Situation {
@@ -414,27 +656,93 @@ mod tests {
         earlier.person.extend((0..40).map(|_| (paused, 50.0)));
         earlier.person.extend((0..60).map(|_| (moving, 1.0)));
         earlier.person.extend((0..5).map(|_| (rare, 2.0)));
-        let c = Calibrator::with_prior(&earlier.person);
+        let c = Calibrator::with_prior(&earlier);
         assert_eq!(c.scored(), 105);
         assert!(c.own().is_empty());
         assert_eq!(c.half_width(paused, 0.0), 50.0 * FLOOR_S);
         assert_eq!(c.half_width(moving, 0.0), 1.0 * FLOOR_S);
-        // All 105: the 95 % quantile is among the pauses' scores.
-        assert_eq!(c.half_width(rare, 0.0), 50.0 * FLOOR_S);
-        // The first situation of an episode, never seen: all of them too.
-        assert_eq!(c.half_width(c.situation(false), 0.0), 50.0 * FLOOR_S);
+        // The 65 of its kind: the 95 % quantile is among the rare situation's own five.
+        assert_eq!(c.half_width(rare, 0.0), 2.0 * FLOOR_S);
+        // The first situation of an episode, never seen, nor any of its kind: the prior.
+        assert_eq!(c.half_width(c.situation(false), 0.0), PRIOR * FLOOR_S);
+    }
+
+    /// A plan's durations of the actions ahead are scored on their own record, from when the
+    /// person began each to when they were free of it, in seconds whatever the model's
+    /// spread; one the person gave up, or a robot did, is never scored. The plan's budget
+    /// counts each of its durations' share of its top, the current action's included.
+    #[test]
+    fn durations_ahead_are_scored_on_their_own_record() {
+        let mut c = Calibrator::default();
+        let ahead = |action, above_s| PlannedAction {
+            action: ActionId(action),
+            mean_s: 2.0,
+            above_s,
+        };
+        c.planned(PlannedPerson {
+            t: 0.0,
+            situation: MOVING,
+            current: Some((ActionId(0), 1.0, 0.2)),
+            ahead: &[ahead(1, 0.0), ahead(2, 1.0), ahead(3, 1.0), ahead(4, 2.0)],
+        });
+        assert_eq!(c.ahead_widths(MOVING, 0.5), (PRIOR * 0.6, PRIOR * 0.6));
+        // The current action ends 0.5 s late: its top (0.2 s) used in full.
+        c.finished(ActionId(0), 0.0, 1.5);
+        // Action 1: 3 s, 1 s longer than planned; its top was 0: used in full.
+        c.finished(ActionId(1), 1.5, 4.5);
+        c.gave_up(ActionId(2));
+        // Action 4: 3 s, half of its 2 s top; action 3 never seen (a robot did it).
+        c.finished(ActionId(4), 4.5, 7.5);
+        assert_eq!(c.own_ahead(), &[(MOVING, 10.0), (MOVING, 10.0)]);
+        assert!(c.own().is_empty());
+        for sigma in [0.0, 5.0] {
+            assert_eq!(c.ahead_widths(MOVING, sigma), (0.0, 1.0));
+        }
+        assert_eq!(c.own_budgets(), vec![(MOVING, 2.5)]);
+    }
+
+    /// The budget γ: the conformal quantile of how many tops earlier plans saw the person use
+    /// at once, per kind of situation (before anything was finished the nominal person's means
+    /// run late together); before any plan, none (ε's budget then).
+    #[test]
+    fn the_budget_is_the_quantile_of_the_tops_used_at_once() {
+        assert_eq!(Calibrator::default().budget(MOVING), None);
+        let after = Situation {
+            finished: 2,
+            paused: false,
+        };
+        let mut earlier = CalibrationSet::default();
+        earlier
+            .budgets
+            .extend((0..40).map(|k| (MOVING, if k < 38 { 3.0 } else { 5.0 })));
+        earlier
+            .budgets
+            .extend((0..40).map(|k| (after, f64::from(k % 4) * 0.5)));
+        let c = Calibrator::with_prior(&earlier);
+        // 40 scores: the 39th smallest (⌈41 × 0.95⌉).
+        assert_eq!(c.budget(MOVING), Some(5.0));
+        assert_eq!(c.budget(after), Some(1.5));
+        // A situation of the same kind with no plans of its own: its kind's.
+        let later = Situation {
+            finished: 3,
+            paused: false,
+        };
+        assert_eq!(c.budget(later), Some(1.5));
     }
 
     /// A score that is not a number (a prediction that was not one) is not kept, whether it
     /// comes from earlier cycles or from the episode.
     #[test]
     fn a_score_that_is_not_a_number_is_not_kept() {
-        let c = Calibrator::with_prior(&[(MOVING, f64::NAN), (MOVING, 1.0)]);
+        let c = Calibrator::with_prior(&CalibrationSet {
+            person: vec![(MOVING, f64::NAN), (MOVING, 1.0)],
+            ..CalibrationSet::default()
+        });
         assert_eq!(c.scored(), 1);
         let mut c = Calibrator::default();
-        c.predicted(ActionId(0), MOVING, 0.0, f64::NAN, 0.0);
-        c.predicted(ActionId(0), MOVING, 0.0, 1.0, 0.0);
-        c.finished(ActionId(0), 2.0);
+        c.predicted(ActionId(0), MOVING, 0.0, f64::NAN);
+        c.predicted(ActionId(0), MOVING, 0.0, 1.0);
+        c.finished(ActionId(0), 0.0, 2.0);
         assert_eq!((c.scored(), c.own().len()), (1, 1));
         let mut r = Conformal::with_prior(&[f64::INFINITY]);
         assert_eq!(r.len(), 0);
@@ -448,13 +756,23 @@ mod tests {
         let mut all = CalibrationSet {
             person: vec![(MOVING, 1.0)],
             robots: vec![vec![2.0]],
+            ..CalibrationSet::default()
         };
         assert!(!all.is_empty());
         all.extend(&CalibrationSet {
             person: vec![(MOVING, 3.0)],
+            ahead: vec![(MOVING, 6.0)],
+            budgets: vec![(MOVING, 1.5)],
             robots: vec![vec![4.0], vec![5.0]],
         });
         assert_eq!(all.person, vec![(MOVING, 1.0), (MOVING, 3.0)]);
+        assert_eq!(all.ahead, vec![(MOVING, 6.0)]);
+        assert_eq!(all.budgets, vec![(MOVING, 1.5)]);
+        let budgets_only = CalibrationSet {
+            budgets: vec![(MOVING, 1.5)],
+            ..CalibrationSet::default()
+        };
+        assert!(!budgets_only.is_empty());
         assert_eq!(all.robot(0), &[2.0, 4.0]);
         assert_eq!(all.robot(1), &[5.0]);
         assert!(all.robot(2).is_empty());

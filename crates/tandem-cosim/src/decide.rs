@@ -9,7 +9,7 @@ use tandem_human::uncertainty::{Estimator, EstimatorConfig};
 use tandem_task::ActionId;
 
 use crate::belief::{Belief, Noticed};
-use crate::calibrate::{CalibrationSet, Calibrator};
+use crate::calibrate::{CalibrationSet, Calibrator, PlannedAction, PlannedPerson};
 use crate::controller::{RobotEvent, RobotOutcome};
 use crate::perception::Percepts;
 use crate::plan::{plan, Busy, Decision, PlanView, Planner, RobotNext, RobotStart};
@@ -92,7 +92,7 @@ impl<'a> Decider<'a> {
     ) -> Decider<'a> {
         let robots = setup.robots.len();
         let mut belief = Belief::new(setup, seed);
-        belief.calibration = Calibrator::with_prior(&earlier.person);
+        belief.calibration = Calibrator::with_prior(earlier);
         Decider {
             setup,
             planner,
@@ -154,6 +154,8 @@ impl<'a> Decider<'a> {
     pub fn calibration(&self) -> CalibrationSet {
         CalibrationSet {
             person: self.belief.calibration.own().to_vec(),
+            ahead: self.belief.calibration.own_ahead().to_vec(),
+            budgets: self.belief.calibration.own_budgets(),
             robots: self
                 .timing
                 .iter()
@@ -368,7 +370,7 @@ impl<'a> Decider<'a> {
             self.log
                 .predictions
                 .push((t, a, e.remaining_s, e.remaining_sigma_s, half_width));
-            c.predicted(a, situation, t, e.remaining_s, e.remaining_sigma_s);
+            c.predicted(a, situation, t, e.remaining_s);
         }
         let Some(period) = recorder.belief_period_s() else {
             return;
@@ -470,6 +472,30 @@ impl<'a> Decider<'a> {
         recorder.log(t, &text);
     }
 
+    /// What plan `d` gave the person: for the scores against the truth after the episode,
+    /// and for the calibration.
+    fn note_planned(&mut self, d: &Decision, t: f64) {
+        let ahead: Vec<PlannedAction> = d
+            .ahead
+            .iter()
+            .map(|a| PlannedAction {
+                action: a.action,
+                mean_s: a.mean_s,
+                above_s: a.above_s,
+            })
+            .collect();
+        let log = ahead.iter().map(|a| (t, a.action, a.mean_s, a.above_s));
+        self.log.ahead.extend(log);
+        let current = self.belief.human_current(t).map(|c| c.0);
+        let person = PlannedPerson {
+            t,
+            situation: self.belief.situation(),
+            current: current.zip(d.event.current).map(|(a, (m, w))| (a, m, w)),
+            ahead: &ahead,
+        };
+        self.belief.calibration.planned(person);
+    }
+
     /// Shows the plan to the worker and starts each idle robot's next action.
     fn dispatch(
         &mut self,
@@ -482,9 +508,8 @@ impl<'a> Decider<'a> {
         let setup = self.setup;
         self.log.replans += 1;
         recorder.plan(&d.event);
+        self.note_planned(&d, t);
         self.log.view = d.view;
-        let ahead = d.ahead.iter().map(|(a, u)| (t, *a, u.mean_s, u.sigma_s));
-        self.log.ahead.extend(ahead);
         for next in d.robot_next {
             let (r, a, estimate) = (next.robot, next.action, next.duration);
             if !self.belief.progress.is_enabled(&setup.tree, a) {

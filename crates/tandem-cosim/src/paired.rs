@@ -450,7 +450,7 @@ mod tests {
     fn paired_episodes_are_the_episodes_run_alone() {
         let mut episodes = 0;
         let mut tally = Tally::default();
-        // With no safety layer the desk's robot takes more, and beside the lazy worker the
+        // With no safety layer the desk's robot takes more, and beside the slacking worker the
         // planners' plans differ in what they show the person with the same starts.
         use crate::safety::SafetyMode::{Off, Pfl, Ssm};
         for (scene, mode, workers, seeds) in [
@@ -466,7 +466,7 @@ mod tests {
                 ["lazy", "slacking"].as_slice(),
                 0..1,
             ),
-            ("desktop_assembly.toml", Off, ["lazy"].as_slice(), 0..2),
+            ("desktop_assembly.toml", Off, ["slacking"].as_slice(), 0..2),
             ("bench_two_stations.toml", Ssm, ["tiring"].as_slice(), 0..1),
         ] {
             let mut setup = crate::setup::scene(scene);

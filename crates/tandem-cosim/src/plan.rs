@@ -30,7 +30,6 @@ use tandem_plan::{
 use tandem_task::{ActionId, ActionState, Agent, Progress, TaskTree};
 
 use crate::belief::{Belief, RELEASE_PRIOR_S};
-use crate::calibrate::Situation;
 use crate::forecast::{ArmStart, Stretch};
 use crate::setup::Setup;
 use crate::timing::{RobotDuration, RobotEstimate};
@@ -157,9 +156,19 @@ pub struct Decision {
     /// Every action each idle robot could start now, as the plan gives it (what an outside
     /// [`crate::Policy`] chooses from).
     pub options: Vec<RobotNext>,
-    /// The person's duration of each action ahead the plan offered them, with the half-width
-    /// it guarded against (0 but for the robust planner): scored after the episode.
-    pub ahead: Vec<(ActionId, UncertainDuration)>,
+    /// The person's duration of each action ahead the plan offered them: scored by the
+    /// calibration when the belief sees it done, and against the truth after the episode.
+    pub ahead: Vec<AheadDuration>,
+}
+
+/// A plan's duration of an action the person has not begun.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AheadDuration {
+    pub action: ActionId,
+    pub mean_s: f64,
+    /// How far above the mean the interval the plan guarded against reaches (0 but for the
+    /// robust planner).
+    pub above_s: f64,
 }
 
 /// An idle robot's next action, as the plan gave it.
@@ -228,29 +237,26 @@ pub fn plan(
     let (current_u, future): (Option<Guarded>, Vec<Guarded>) = match planner {
         Planner::Robust | Planner::Adaptive => {
             let est = belief.estimate(t, &models);
-            // Robust: the calibrated interval; adaptive trusts the means.
-            // The current action in the situation it is in; the future ones are not paused.
+            // Robust: the calibrated intervals (of what remains of the current action, and of
+            // whole actions ahead, each on its own record); adaptive trusts the means.
             let c = &belief.calibration;
             let now = belief.situation();
-            let later = Situation {
-                paused: false,
-                ..now
-            };
-            let interval = |situation, mean_s: f64, sigma: f64| match planner {
-                Planner::Robust => Guarded {
-                    mean_s,
-                    widths: Widths {
-                        below_s: c.bottom_width(situation, sigma),
-                        above_s: c.half_width(situation, sigma),
-                    },
+            let robust = planner == Planner::Robust;
+            let guarded = |mean_s: f64, (below_s, above_s)| Guarded {
+                mean_s,
+                widths: if robust {
+                    Widths { below_s, above_s }
+                } else {
+                    Widths::NONE
                 },
-                _ => Guarded::sure(mean_s),
             };
+            let (m, s) = (est.remaining_s, est.remaining_sigma_s);
+            let current_widths = (c.bottom_width(now, s), c.half_width(now, s));
             (
-                current.map(|_| interval(now, est.remaining_s, est.remaining_sigma_s)),
+                current.map(|_| guarded(m, current_widths)),
                 est.future
                     .iter()
-                    .map(|(m, s)| interval(later, *m, *s))
+                    .map(|&(m, s)| guarded(m, c.ahead_widths(now, s)))
                     .collect(),
             )
         }
@@ -344,6 +350,14 @@ pub fn plan(
     } else {
         Mode::Baseline
     };
+    // The robust planner's budget: how many tops the person was seen to use at once.
+    let set = Uncertainty {
+        mode,
+        budget: belief
+            .calibration
+            .budget(belief.situation())
+            .filter(|_| mode == Mode::Robust),
+    };
     let current_u = current_u.map(|u| u.uncertain());
     let idle: Vec<bool> = busy.iter().map(Option::is_none).collect();
     let chosen = if farsighted {
@@ -351,14 +365,14 @@ pub fn plan(
         schedule_all(
             tree,
             &belief.progress,
-            mode,
+            set,
             &offer,
             current_id.zip(current_u),
             busy,
             &horizon,
         )?
     } else {
-        allocate_horizon(tree, mode, &offer, current_u, busy)?
+        allocate_horizon(tree, set, &offer, current_u, busy)?
     };
     let robot_next: Vec<RobotNext> = chosen
         .robot_next
@@ -440,11 +454,15 @@ pub fn plan(
         },
         robot_starts: robot_next.iter().map(|n| RobotStart::of(tree, n)).collect(),
     };
-    let ahead = offer
-        .ids
+    let ahead = planned_ids
         .iter()
-        .zip(&offer.actions)
-        .filter_map(|(a, o)| Some((*a, o.human?)))
+        .zip(&future)
+        .filter(|(a, _)| tree.action(**a).capability.human)
+        .map(|(a, d)| AheadDuration {
+            action: *a,
+            mean_s: d.mean_s,
+            above_s: d.widths.above_s,
+        })
         .collect();
     Some(Decision {
         view,
@@ -479,7 +497,7 @@ struct Chosen {
 /// The paper's allocation of the horizon (eq. 2 or 7), and its dispatch rule.
 fn allocate_horizon(
     tree: &TaskTree,
-    mode: Mode,
+    set: Uncertainty,
     offer: &Offer,
     current: Option<UncertainDuration>,
     busy: &[Option<Busy>],
@@ -497,7 +515,11 @@ fn allocate_horizon(
             robot_s,
         });
     }
-    let problem = Problem::new(mode, DEFAULT_EPSILON, current, actions).ok()?;
+    let problem = Problem::new(set.mode, DEFAULT_EPSILON, current, actions).ok()?;
+    let problem = match set.budget {
+        Some(gamma) => problem.with_budget(gamma).ok()?,
+        None => problem,
+    };
     let allocation = solve(&problem);
     let offered = offer.actions.len();
     Some(Chosen {
@@ -516,13 +538,21 @@ fn allocate_horizon(
     })
 }
 
+/// The uncertainty a plan guards against: none (baseline mode), or the budget set of the
+/// person's intervals, its budget γ calibrated (`None`: ε's).
+#[derive(Debug, Clone, Copy)]
+struct Uncertainty {
+    mode: Mode,
+    budget: Option<f64>,
+}
+
 /// Every action still to do, scheduled with the task's order and conflicts (see
 /// [`tandem_plan::schedule`]): what the person and each busy robot are doing comes first on
 /// them. An idle robot starts its first job when that job may start now.
 fn schedule_all(
     tree: &TaskTree,
     progress: &Progress,
-    mode: Mode,
+    set: Uncertainty,
     offer: &Offer,
     current: Option<(ActionId, UncertainDuration)>,
     busy: &[Option<Busy>],
@@ -589,7 +619,11 @@ fn schedule_all(
             }
         }
     }
-    let problem = ScheduleProblem::new(mode, DEFAULT_EPSILON, jobs, &conflicts).ok()?;
+    let problem = ScheduleProblem::new(set.mode, DEFAULT_EPSILON, jobs, &conflicts).ok()?;
+    let problem = match set.budget {
+        Some(gamma) => problem.with_budget(gamma).ok()?,
+        None => problem,
+    };
     let s = schedule(&problem);
     let mut shown: Vec<usize> = (0..offered).collect();
     let position = |i: usize| s.order.iter().position(|&k| k == i).unwrap_or(usize::MAX);
@@ -681,6 +715,13 @@ struct Widths {
     above_s: f64,
 }
 
+impl Widths {
+    const NONE: Widths = Widths {
+        below_s: 0.0,
+        above_s: 0.0,
+    };
+}
+
 /// A person's duration as a plan gives it: the mean and its interval's widths.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Guarded {
@@ -689,13 +730,11 @@ struct Guarded {
 }
 
 impl Guarded {
+    /// The nominal person's duration: no spread, no interval.
     fn sure(mean_s: f64) -> Guarded {
         Guarded {
             mean_s,
-            widths: Widths {
-                below_s: 0.0,
-                above_s: 0.0,
-            },
+            widths: Widths::NONE,
         }
     }
 
@@ -985,11 +1024,14 @@ mod tests {
         assert!(at(Planner::Adaptive, 5.0).given.is_some());
     }
 
-    /// The robust planner guards against the calibrated interval: once the belief has seen
-    /// an error twenty times the spread (plus its floor), every human duration of the horizon
-    /// carries an interval that wide; the adaptive planner carries none.
+    /// The robust planner guards against the calibrated interval: once earlier cycles saw a
+    /// person take 2 s longer than a plan gave them for an action ahead, every human duration
+    /// ahead carries an interval that wide (one score: its largest); scores of what remained
+    /// of a current action do not widen the actions ahead; the adaptive planner carries no
+    /// interval.
     #[test]
     fn the_robust_planner_reads_the_calibration() {
+        use crate::calibrate::{CalibrationSet, Calibrator};
         let setup = two_arms();
         let sigma_h = |planner: Planner, belief: &mut Belief| {
             plan_at_start(planner, &setup, belief, &[None, None])
@@ -999,17 +1041,19 @@ mod tests {
         let mut belief = Belief::new(&setup, crate::seeds::DecisionSeed::from_log(0));
         let prior = sigma_h(Planner::Robust, &mut belief);
         assert!(prior > 0.0 && prior < 2.0, "{prior}");
-        // A prediction of 1 s for an action the belief then saw end after 3 s, at no spread:
-        // a score of 2 s / 0.1 s = 20.
-        let a = setup.tree.find("fan").unwrap();
+        // Scores in tenths of a second: 20 is 2 s longer than predicted.
         let now = belief.situation();
-        belief.calibration.predicted(a, now, 0.0, 1.0, 0.0);
-        belief.calibration.finished(a, 3.0);
+        belief.calibration = Calibrator::with_prior(&CalibrationSet {
+            person: vec![(now, 20.0)],
+            ..CalibrationSet::default()
+        });
+        assert_eq!(sigma_h(Planner::Robust, &mut belief), prior);
+        belief.calibration = Calibrator::with_prior(&CalibrationSet {
+            ahead: vec![(now, 20.0)],
+            ..CalibrationSet::default()
+        });
         let calibrated = sigma_h(Planner::Robust, &mut belief);
-        assert!(
-            calibrated >= 20.0 * crate::calibrate::FLOOR_S,
-            "{calibrated}"
-        );
+        assert!((calibrated - 2.0).abs() < 1e-9, "{calibrated}");
         assert!(calibrated > 3.0 * prior, "{calibrated} vs {prior}");
         assert_eq!(sigma_h(Planner::Adaptive, &mut belief), 0.0);
     }

@@ -10,9 +10,11 @@
 //! The format is JSON Lines: a header, then one line per step in time order.
 //!
 //! ```text
-//! {"format":"tandem-percepts","version":3,"scene":"/path/scene.toml","planner":"robust","safety":"pfl","replan_period_s":0.5,
+//! {"format":"tandem-percepts","version":4,"scene":"/path/scene.toml","planner":"robust","safety":"pfl","replan_period_s":0.5,
 //!  "decision_seed":123,"robots":1,"answers":true,
-//!  "calibration":{"person":[[{"finished":0,"paused":false},2.7],...],"robots":[[-1.4,...]]}}
+//!  "calibration":{"person":[[{"finished":0,"paused":false},2.7],...],
+//!    "ahead":[[{"finished":0,"paused":false},1.3],...],"budgets":[[{"finished":0,"paused":false},1.6],...],
+//!    "robots":[[-1.4,...]]}}
 //! {"t":0.004167,"hand":[0.41,-0.25,0.12],
 //!  "objects":[{"object":"fan","position":[0.52,0.1,0.016]},...],
 //!  "body":{"t":0.0,"keypoints":[[x,y,z],... six: hand, elbow, shoulder, neck, head, pelvis]},
@@ -52,8 +54,10 @@ use crate::setup::Setup;
 /// The format's name and version, in every header.
 pub const FORMAT: &str = "tandem-percepts";
 /// Version 2 added the safety mode to the header, version 3 the earlier cycles' calibration
-/// scores; older logs (without them) still replay.
-pub const VERSION: u32 = 3;
+/// scores, version 4 the scores of the actions ahead and the plans' budgets, with the
+/// person's scores in tenths of a second (version 3's were in units of their predictions'
+/// spread, and are refused). Older logs without scores still replay.
+pub const VERSION: u32 = 4;
 
 /// The first line of a percept log.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -742,6 +746,17 @@ fn parse_header(line: &str, setup: &Setup) -> Result<LogHeader, ReplayError> {
         return Err(bad(1, "header: replan_period_s must be positive"));
     }
     if let Some(c) = header.calibration.as_ref() {
+        if header.version < 4 && !c.person.is_empty() {
+            return Err(bad(
+                1,
+                format!(
+                    "header: version {}'s calibration scores of the person are in units of \
+                     their spread, version {VERSION} scores in tenths of a second; record the \
+                     log again",
+                    header.version
+                ),
+            ));
+        }
         if c.robots.len() > header.robots {
             return Err(bad(
                 1,

@@ -842,27 +842,42 @@ fn under_ssm_the_bench_arm_works_beside_the_person_and_keeps_s_p() {
 /// too slow, and beside whom the arm is faster than forecast) leave the robust planner deciding
 /// as the adaptive one, and its robot's interval narrow. Calibrated on |error| they did not: the
 /// robot's was ±7 s after ten earlier cycles, and robust lost to adaptive on 100 of 100 seeds.
+/// Beside the efficient and slacking workers it decides as the adaptive one too, once the
+/// actions ahead have tops of their own, the plan a calibrated budget of them, and the scores
+/// are in seconds: with the actions ahead at the current action's tops (too narrow beside the
+/// efficient worker: 24 % held) the robust planner kept the label from the robot and lost
+/// 0.21 s on 93 of 100 seeds; with every top in the box and in units of σ (16.6 s above the
+/// 2.0 s it expected of a slacking worker's action as they resumed; 1.4 s remained) it sent the
+/// arm for the tape beside that worker and lost on 55.
 #[test]
-fn beside_the_natural_worker_the_robust_planner_decides_as_the_adaptive_one() {
+fn beside_these_workers_the_robust_planner_decides_as_the_adaptive_one() {
     let setup = setup();
-    let natural = WorkerProfile::named("natural").unwrap();
-    let cold = EpisodeConfig::new(natural, Planner::Robust, 0);
-    let earlier = warm_up(&setup, &cold, 10).unwrap();
-    for seed in 0..4 {
-        let at = |planner| EpisodeConfig {
-            seed,
-            planner,
-            ..cold.clone().after(earlier.clone())
-        };
-        let robust = run_episode(&setup, &at(Planner::Robust)).unwrap();
-        let adaptive = run_episode(&setup, &at(Planner::Adaptive)).unwrap();
-        assert_eq!(robust.completion_s, adaptive.completion_s, "seed {seed}");
-        let robot: Vec<f64> = robust
-            .actions
-            .iter()
-            .filter_map(|a| a.half_width_s.filter(|_| a.agent != Agent::Human))
-            .collect();
-        assert!(!robot.is_empty(), "seed {seed}: the robot did nothing");
-        assert!(robot.iter().all(|h| *h < 1.0), "seed {seed}: {robot:?}");
+    for worker in ["efficient", "slacking", "natural"] {
+        let profile = WorkerProfile::named(worker).unwrap();
+        let cold = EpisodeConfig::new(profile, Planner::Robust, 0);
+        let earlier = warm_up(&setup, &cold, 10).unwrap();
+        for seed in 0..4 {
+            let at = |planner| EpisodeConfig {
+                seed,
+                planner,
+                ..cold.clone().after(earlier.clone())
+            };
+            let robust = run_episode(&setup, &at(Planner::Robust)).unwrap();
+            let adaptive = run_episode(&setup, &at(Planner::Adaptive)).unwrap();
+            assert_eq!(
+                robust.completion_s, adaptive.completion_s,
+                "{worker} seed {seed}"
+            );
+            if worker != "natural" {
+                continue;
+            }
+            let robot: Vec<f64> = robust
+                .actions
+                .iter()
+                .filter_map(|a| a.half_width_s.filter(|_| a.agent != Agent::Human))
+                .collect();
+            assert!(!robot.is_empty(), "seed {seed}: the robot did nothing");
+            assert!(robot.iter().all(|h| *h < 1.0), "seed {seed}: {robot:?}");
+        }
     }
 }
