@@ -246,10 +246,7 @@ fn parse(text: &str) -> Result<Parsed, String> {
         });
         let actions = input.actions.iter().map(action).collect();
         return Problem::new(mode, epsilon, human_current, actions)
-            .and_then(|p| match input.budget {
-                Some(gamma) => p.with_budget(gamma),
-                None => Ok(p),
-            })
+            .and_then(|p| p.with_budget(input.budget))
             .map(Parsed::Allocation)
             .map_err(|e| e.to_string());
     }
@@ -296,10 +293,7 @@ fn parse(text: &str) -> Result<Parsed, String> {
         .map(|[a, b]| Ok((index(a, "a conflict")?, index(b, "a conflict")?)))
         .collect::<Result<Vec<_>, String>>()?;
     ScheduleProblem::new(mode, epsilon, jobs, &conflicts)
-        .and_then(|p| match input.budget {
-            Some(gamma) => p.with_budget(gamma),
-            None => Ok(p),
-        })
+        .and_then(|p| p.with_budget(input.budget))
         .map(Parsed::Schedule)
         .map_err(|e| e.to_string())
 }

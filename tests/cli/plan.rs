@@ -288,7 +288,7 @@ fn a_schedule_sees_past_the_horizon() {
 
 /// A budget given instead of ε's (as the robust planner's calibrated one is): on the robust
 /// schedule of four of the person's actions, γ = 1 counts the largest σ alone, where ε's
-/// budget (the box for four terms) counts every one; the plan is the same either way here.
+/// budget (the box for four terms) counts every one.
 #[test]
 fn a_given_budget_replaces_epsilons() {
     let problem = |budget: &str| {

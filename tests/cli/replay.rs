@@ -62,6 +62,7 @@ fn replay_makes_every_decision_of_the_run_again() {
     assert_eq!(run, replay, "lazy robust 1 after ten earlier cycles");
     for (worker, planner, seed) in [
         ("lazy", "robust", "1"),
+        ("slacking", "robust", "0"),
         ("slacking", "adaptive", "2"),
         // A seed on which the robot is sent (on some the schedule keeps it home beside the
         // natural worker, and then there is no decision to compare).
@@ -181,6 +182,11 @@ fn bad_logs_exit_2_with_one_line_naming_the_line() {
     assert!(scores[0].contains("\"robots\":[["), "{}", &scores[0][..300]);
     scores[0] = scores[0].replace("\"robots\":[[", "\"robots\":[[],[");
     rejects(&scores, "scores", 1, "calibration scores for 2 robots");
+    // A version-3 header's person scores are in another unit: refused, not misread.
+    let mut v3 = good.clone();
+    assert!(v3[0].contains("\"version\":4"), "{}", &v3[0][..100]);
+    v3[0] = v3[0].replace("\"version\":4", "\"version\":3");
+    rejects(&v3, "v3", 1, "record the log again");
     // An answer the decisions never ask for: the log is not this decision side's.
     let mut diverged = good.clone();
     let at = diverged

@@ -347,9 +347,14 @@ impl<'a> Belief<'a> {
     /// Robot `r` starts `a`.
     pub fn robot_started(&mut self, r: usize, a: ActionId) -> bool {
         self.unblock(r);
-        self.progress
+        let started = self
+            .progress
             .start(&self.setup.tree, a, Agent::Robot(r))
-            .is_ok()
+            .is_ok();
+        if started {
+            self.calibration.robot_took(a);
+        }
+        started
     }
 
     /// Robot `r` may not start `a` while robot `by` stays as it is: their paths would meet.
@@ -410,10 +415,12 @@ impl<'a> Belief<'a> {
         }
     }
 
-    /// When the person, named at `t` as doing `a`, began it as a plan counts it: once free of
-    /// what they did before and `a` could start.
-    fn began_s(&self, a: ActionId, t: f64) -> f64 {
-        self.free_since_s.max(self.enabled_since[a.0].unwrap_or(t))
+    /// When the person, named as doing `a`, began it as a plan counts it: once free of what
+    /// they did before and `a` could start (if the belief had it blocked, as by the action it
+    /// took the hand for, once free).
+    fn began_s(&self, a: ActionId) -> f64 {
+        let free = self.free_since_s;
+        free.max(self.enabled_since[a.0].unwrap_or(free))
     }
 
     /// A robot's verdict on its action.
@@ -651,7 +658,9 @@ impl<'a> Belief<'a> {
                 }
                 let (onset_s, from) = self.onset_at.unwrap_or((e.t, e.position));
                 let model = self.model_from(from, new);
-                let began_s = self.began_s(new, e.t);
+                // Named with no reach seen (by the part it lifted): the person has moved on.
+                self.withdrawn(e.t, true);
+                let began_s = self.began_s(new);
                 self.current = Some(Current {
                     action: new,
                     from,
@@ -699,9 +708,11 @@ impl<'a> Belief<'a> {
     fn retarget(&mut self, a: ActionId) {
         let from = self.current.as_ref().map_or([0.0; 2], |c| c.from);
         let model = self.model_from(from, a);
+        let began_s = self.began_s(a);
         if let Some(c) = self.current.as_mut() {
             c.action = a;
             c.model = model;
+            c.began_s = began_s;
         }
     }
 
@@ -745,6 +756,7 @@ impl<'a> Belief<'a> {
         };
         self.releasing = None;
         self.current = None;
+        let began_s = if a == c { began_s } else { self.began_s(a) };
         if a != c {
             let _ = self.progress.abandon(tree, c);
             let _ = self.progress.start(tree, a, Agent::Human);
@@ -940,8 +952,10 @@ mod tests {
                 free_at = Some(t);
             }
         }
-        // 80 % of the way from 7.1 to 10 cm is 9.42 cm: free at 4.42 s, not at 4.21 s.
+        // 80 % of the way from 7.1 to 10 cm is 9.42 cm: free at 4.42 s, not at 4.21 s; the
+        // next action begins then, as a plan counts it.
         assert_eq!(free_at, Some(4.42));
+        assert_eq!(belief.free_since_s, 4.42);
         let release = belief.release.median_s();
         assert!(
             (release - 0.5 * (RELEASE_PRIOR_S + 0.42)).abs() < 1e-9,
@@ -995,9 +1009,9 @@ mod tests {
         assert_eq!(belief.enabled_since[id("hood").0], None);
         belief.progress.finish(tree, id("label")).unwrap();
         belief.note_enabled(7.25);
-        assert_eq!(belief.began_s(id("hood"), 7.5), 7.25);
+        assert_eq!(belief.began_s(id("hood")), 7.25);
         belief.free_since_s = 8.0;
-        assert_eq!(belief.began_s(id("hood"), 8.5), 8.0);
+        assert_eq!(belief.began_s(id("hood")), 8.0);
     }
 
     /// Before any set-down is seen, the prior; then the median of what was seen, the prior

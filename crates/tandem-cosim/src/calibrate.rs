@@ -5,8 +5,9 @@
 //! the human's current action; when it then sees the action finished, each of those
 //! predictions gets a score, how much longer it took than predicted, `(seen end − t − t̄)` in
 //! tenths of a second ([`FLOOR_S`]; negative when it took less). The top of the interval the
-//! planner guards against is `t̄ + max(q, 0)` with `q` the scores' conformal `1 − ALPHA`
-//! quantile; its bottom, `t̄ − max(q', 0)` with `q'` that of the scores with their signs turned.
+//! planner guards against is `t̄ + max(q, 0)·FLOOR_S` with `q` the scores' conformal `1 − ALPHA`
+//! quantile; its bottom, `t̄ − max(q', 0)·FLOOR_S` with `q'` that of the scores with their signs
+//! turned.
 //! Before any score, the paper's `3σ` (plus the floor). The scores are in seconds, not in units
 //! of the sampler's σ: σ does not follow the error (see [`width`]).
 //!
@@ -20,7 +21,9 @@
 //! **The budget.** The planner's worst case is over a budget set: at most γ of the person's
 //! durations at their tops at once. Each plan is scored, after the episode, by how many of its
 //! tops the person used: each duration's overrun as a share of its top, capped at 1, summed.
-//! γ is the conformal quantile of those sums (ε's √(2 ln(1/ε) L) before any plan was seen).
+//! γ is the conformal quantile of those sums, filed by situation like the predictions (ε's
+//! √(2 ln(1/ε) L) before any plan was seen). A plan with an action the episode ended before
+//! the belief saw it finished is left out.
 //!
 //! **A robot.** When its own controller reports an action placed, the duration the plan gave
 //! it is scored against the duration the robot measured, beyond the spread the plan gave it
@@ -103,7 +106,12 @@ impl Conformal {
     /// The multiplier q: the conformal quantile of the scores (the ⌈(n + 1)(1 − α)⌉-th
     /// smallest; the largest while there are too few for it), [`PRIOR`] before any.
     pub fn multiplier(&self) -> f64 {
-        self.rank().map_or(PRIOR, |k| self.scores[k - 1])
+        self.quantile().unwrap_or(PRIOR)
+    }
+
+    /// The conformal quantile of the scores; `None` before any.
+    fn quantile(&self) -> Option<f64> {
+        self.rank().map(|k| self.scores[k - 1])
     }
 
     /// ⌈(n + 1)(1 − α)⌉, no more than n; `None` before any score.
@@ -253,7 +261,7 @@ impl Mondrian {
     }
 
     /// The scores a prediction in `situation` is calibrated on: its own once there are enough
-    /// of them, else every score of its kind (moving or paused); `None` before any.
+    /// of them, else every score of its kind ([`Situation::kind`]); `None` before any.
     fn calibrated_on(&self, situation: Situation) -> Option<&Conformal> {
         let all = &self.all[situation.kind()];
         match self.by_situation.get(&situation) {
@@ -312,7 +320,8 @@ fn share_of_top(beyond_s: f64, above_s: f64) -> f64 {
     }
 }
 
-/// A duration a plan gave the person for an action they had not begun.
+/// A duration a plan gave the person.
+#[derive(Debug, Clone, Copy)]
 pub struct PlannedAction {
     pub action: ActionId,
     pub mean_s: f64,
@@ -320,12 +329,12 @@ pub struct PlannedAction {
     pub above_s: f64,
 }
 
-/// What a plan gave the person: the rest of the current action (its mean and top width) and
-/// each action ahead.
+/// What a plan made at `t` gave the person: the rest of the current action (`mean_s`: what
+/// remains of it) and each action ahead.
 pub struct PlannedPerson<'p> {
     pub t: f64,
     pub situation: Situation,
-    pub current: Option<(ActionId, f64, f64)>,
+    pub current: Option<PlannedAction>,
     pub ahead: &'p [PlannedAction],
 }
 
@@ -380,11 +389,11 @@ impl Calibrator {
     /// done, and the plan's budget once the episode is over.
     pub fn planned(&mut self, p: PlannedPerson) {
         let mut terms = Vec::with_capacity(p.ahead.len() + 1);
-        if let Some((action, remaining_s, above_s)) = p.current {
+        if let Some(c) = p.current {
             terms.push(Term {
-                action,
-                expected: Expected::End(p.t + remaining_s),
-                above_s,
+                action: c.action,
+                expected: Expected::End(p.t + c.mean_s),
+                above_s: c.above_s,
                 used: None,
             });
         }
@@ -406,22 +415,27 @@ impl Calibrator {
 
     /// The budget γ of the robust planner's uncertainty set for a plan made in `situation`:
     /// the conformal `1 − ALPHA` quantile of how many of their tops the earlier cycles' plans
-    /// in such situations saw the person use at once (each duration's share of its top,
-    /// capped at 1, summed over the plan); `None` before any plan was seen (then ε's budget).
+    /// saw the person use (each duration's share of its top, capped at 1, summed over the
+    /// plan), those made in the same situation once there are enough of them, else those of
+    /// its kind; `None` before any plan was seen (then ε's budget).
     /// The plan's worst case takes the γ largest tops: a person's actions run late together
     /// before the adapter has seen them (a slow worker is slow at everything), less so after.
     pub fn budget(&self, situation: Situation) -> Option<f64> {
-        let on = self.budgets.calibrated_on(situation)?;
-        on.rank().map(|k| on.scores[k - 1])
+        self.budgets.calibrated_on(situation)?.quantile()
     }
 
     /// This episode's plans' budgets used, for the next cycle: every action a plan gave the
-    /// person that they were then seen to finish counts; one a robot did, or the person gave
-    /// up or had not finished when the episode ended, counts 0.
+    /// person that they were then seen to finish counts, one a robot took or the person gave
+    /// up counts 0; a plan with an action not yet seen finished when the episode ended (the
+    /// belief had not yet seen the person free of it) is left out, since what it used is not
+    /// known.
     pub fn own_budgets(&self) -> Vec<(Situation, f64)> {
         self.plans
             .iter()
-            .map(|(situation, terms)| (*situation, terms.iter().filter_map(|t| t.used).sum()))
+            .filter_map(|(situation, terms)| {
+                let used: Option<f64> = terms.iter().map(|t| t.used).sum();
+                Some((*situation, used?))
+            })
             .collect()
     }
 
@@ -463,6 +477,12 @@ impl Calibrator {
                 term.used = Some(0.0);
             }
         }
+    }
+
+    /// A robot took `action`: the durations plans gave the person for it are not scored, and
+    /// count no overrun in their plans' budgets.
+    pub fn robot_took(&mut self, action: ActionId) {
+        self.gave_up(action);
     }
 
     /// The person gave `action` up: the durations plans gave it are not scored (what the
@@ -669,7 +689,7 @@ mod tests {
 
     /// A plan's durations of the actions ahead are scored on their own record, from when the
     /// person began each to when they were free of it, in seconds whatever the model's
-    /// spread; one the person gave up, or a robot did, is never scored. The plan's budget
+    /// spread; one the person gave up, or a robot took, is never scored. The plan's budget
     /// counts each of its durations' share of its top, the current action's included.
     #[test]
     fn durations_ahead_are_scored_on_their_own_record() {
@@ -682,7 +702,11 @@ mod tests {
         c.planned(PlannedPerson {
             t: 0.0,
             situation: MOVING,
-            current: Some((ActionId(0), 1.0, 0.2)),
+            current: Some(PlannedAction {
+                action: ActionId(0),
+                mean_s: 1.0,
+                above_s: 0.2,
+            }),
             ahead: &[ahead(1, 0.0), ahead(2, 1.0), ahead(3, 1.0), ahead(4, 2.0)],
         });
         assert_eq!(c.ahead_widths(MOVING, 0.5), (PRIOR * 0.6, PRIOR * 0.6));
@@ -691,9 +715,21 @@ mod tests {
         // Action 1: 3 s, 1 s longer than planned; its top was 0: used in full.
         c.finished(ActionId(1), 1.5, 4.5);
         c.gave_up(ActionId(2));
-        // Action 4: 3 s, half of its 2 s top; action 3 never seen (a robot did it).
+        c.robot_took(ActionId(3));
+        // A plan made now, of an action the episode ends before the person is seen free of:
+        // what it used is not known, and it is left out.
+        c.planned(PlannedPerson {
+            t: 4.5,
+            situation: MOVING,
+            current: None,
+            ahead: &[ahead(4, 2.0), ahead(5, 2.0)],
+        });
+        // Action 4: 3 s, half of its 2 s top.
         c.finished(ActionId(4), 4.5, 7.5);
-        assert_eq!(c.own_ahead(), &[(MOVING, 10.0), (MOVING, 10.0)]);
+        assert_eq!(
+            c.own_ahead(),
+            &[(MOVING, 10.0), (MOVING, 10.0), (MOVING, 10.0)]
+        );
         assert!(c.own().is_empty());
         for sigma in [0.0, 5.0] {
             assert_eq!(c.ahead_widths(MOVING, sigma), (0.0, 1.0));

@@ -490,7 +490,13 @@ impl<'a> Decider<'a> {
         let person = PlannedPerson {
             t,
             situation: self.belief.situation(),
-            current: current.zip(d.event.current).map(|(a, (m, w))| (a, m, w)),
+            current: current
+                .zip(d.event.current)
+                .map(|(action, (mean_s, above_s))| PlannedAction {
+                    action,
+                    mean_s,
+                    above_s,
+                }),
             ahead: &ahead,
         };
         self.belief.calibration.planned(person);

@@ -515,11 +515,9 @@ fn allocate_horizon(
             robot_s,
         });
     }
-    let problem = Problem::new(set.mode, DEFAULT_EPSILON, current, actions).ok()?;
-    let problem = match set.budget {
-        Some(gamma) => problem.with_budget(gamma).ok()?,
-        None => problem,
-    };
+    let problem = Problem::new(set.mode, DEFAULT_EPSILON, current, actions)
+        .and_then(|p| p.with_budget(set.budget))
+        .ok()?;
     let allocation = solve(&problem);
     let offered = offer.actions.len();
     Some(Chosen {
@@ -619,11 +617,9 @@ fn schedule_all(
             }
         }
     }
-    let problem = ScheduleProblem::new(set.mode, DEFAULT_EPSILON, jobs, &conflicts).ok()?;
-    let problem = match set.budget {
-        Some(gamma) => problem.with_budget(gamma).ok()?,
-        None => problem,
-    };
+    let problem = ScheduleProblem::new(set.mode, DEFAULT_EPSILON, jobs, &conflicts)
+        .and_then(|p| p.with_budget(set.budget))
+        .ok()?;
     let s = schedule(&problem);
     let mut shown: Vec<usize> = (0..offered).collect();
     let position = |i: usize| s.order.iter().position(|&k| k == i).unwrap_or(usize::MAX);
@@ -1056,6 +1052,37 @@ mod tests {
         assert!((calibrated - 2.0).abs() < 1e-9, "{calibrated}");
         assert!(calibrated > 3.0 * prior, "{calibrated} vs {prior}");
         assert_eq!(sigma_h(Planner::Adaptive, &mut belief), 0.0);
+    }
+
+    /// The robust plan's worst case is over the calibrated budget: with every action ahead's top
+    /// 2 s, a budget of one top (earlier plans saw the person use at most one at once) makes the
+    /// worst case 2 s above the means' plan, where ε's budget (the box) had every top at once;
+    /// a budget of none leaves the means.
+    #[test]
+    fn the_robust_planner_guards_against_the_calibrated_budget() {
+        use crate::calibrate::{CalibrationSet, Calibrator};
+        let setup = two_arms();
+        let mut belief = Belief::new(&setup, crate::seeds::DecisionSeed::from_log(0));
+        let now = belief.situation();
+        let makespan = |budgets: Vec<(crate::Situation, f64)>, belief: &mut Belief| {
+            belief.calibration = Calibrator::with_prior(&CalibrationSet {
+                ahead: vec![(now, 20.0)],
+                budgets,
+                ..CalibrationSet::default()
+            });
+            plan_at_start(Planner::Robust, &setup, belief, &[None, None])
+                .event
+                .makespan_s
+        };
+        let none = makespan(vec![(now, 0.0)], &mut belief);
+        let one = makespan(vec![(now, 1.0)], &mut belief);
+        let the_box = makespan(Vec::new(), &mut belief);
+        let means = plan_at_start(Planner::Adaptive, &setup, &mut belief, &[None, None])
+            .event
+            .makespan_s;
+        assert!((none - means).abs() < 1e-9, "{none} vs {means}");
+        assert!((one - none - 2.0).abs() < 1e-9, "{one} vs {none}");
+        assert!(the_box > one + 1.0, "{the_box} vs {one}");
     }
 
     /// Adaptive and robust schedule every action still to do: the hood, not enabled before

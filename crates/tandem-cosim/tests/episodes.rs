@@ -868,6 +868,14 @@ fn beside_these_workers_the_robust_planner_decides_as_the_adaptive_one() {
                 robust.completion_s, adaptive.completion_s,
                 "{worker} seed {seed}"
             );
+            // Deciding alike with intervals that are there: the plans' tops of the actions
+            // ahead are above their means.
+            let ahead = robust.ahead.iter().map(|a| a.half_width_s);
+            assert!(
+                ahead.clone().count() > 0 && ahead.clone().all(|w| w > 0.0),
+                "{worker} seed {seed}: {:?}",
+                robust.ahead
+            );
             if worker != "natural" {
                 continue;
             }

@@ -131,11 +131,14 @@ impl Problem {
         self.epsilon
     }
 
-    /// The same problem with the budget γ given (calibrated, say) instead of ε's.
-    pub fn with_budget(self, gamma: f64) -> Result<Problem, PlanError> {
-        check_number("budget".into(), gamma)?;
+    /// The same problem with the budget γ given (calibrated, say) instead of ε's; `None`
+    /// keeps ε's. Only robust mode reads it.
+    pub fn with_budget(self, gamma: Option<f64>) -> Result<Problem, PlanError> {
+        if let Some(g) = gamma {
+            check_number("budget".into(), g)?;
+        }
         Ok(Problem {
-            budget: Some(gamma),
+            budget: gamma,
             ..self
         })
     }

@@ -129,11 +129,14 @@ impl ScheduleProblem {
         self.epsilon
     }
 
-    /// The same problem with the budget γ given (calibrated, say) instead of ε's.
-    pub fn with_budget(self, gamma: f64) -> Result<ScheduleProblem, PlanError> {
-        check_number("budget".into(), gamma)?;
+    /// The same problem with the budget γ given (calibrated, say) instead of ε's; `None`
+    /// keeps ε's. Only robust mode reads it.
+    pub fn with_budget(self, gamma: Option<f64>) -> Result<ScheduleProblem, PlanError> {
+        if let Some(g) = gamma {
+            check_number("budget".into(), g)?;
+        }
         Ok(ScheduleProblem {
-            budget: Some(gamma),
+            budget: gamma,
             ..self
         })
     }

@@ -97,8 +97,9 @@ fn a_given_budget_replaces_epsilons() {
         "ε's budget on three terms is the box: {}",
         p.gamma()
     );
+    assert_eq!(p.clone().with_budget(None).unwrap().gamma(), p.gamma());
     for (gamma, margin) in [(1.0, 2.0), (0.0, 0.0), (1.5, 2.5)] {
-        let q = p.clone().with_budget(gamma).unwrap();
+        let q = p.clone().with_budget(Some(gamma)).unwrap();
         assert_eq!(q.gamma(), gamma);
         let a = solve(&q);
         assert_eq!(a.assignment, [Agent::Human, Agent::Human]);
@@ -109,7 +110,7 @@ fn a_given_budget_replaces_epsilons() {
         );
     }
     for bad in [-1.0, f64::NAN, f64::INFINITY] {
-        let e = p.clone().with_budget(bad).unwrap_err();
+        let e = p.clone().with_budget(Some(bad)).unwrap_err();
         assert!(e.to_string().contains("budget"), "{e}");
     }
 }

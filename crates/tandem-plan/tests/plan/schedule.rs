@@ -252,7 +252,7 @@ proptest! {
     fn given_budget(gamma in prop_oneof![Just(0.0), Just(0.5), Just(1.0), Just(1.7), Just(2.5), Just(9.0)],
                     current in any::<(bool, bool)>(),
                     raw in prop::collection::vec(raw_job(1), 2..=5)) {
-        check(&build(Mode::Robust, 0.005, raw, current).with_budget(gamma).unwrap())?;
+        check(&build(Mode::Robust, 0.005, raw, current).with_budget(Some(gamma)).unwrap())?;
     }
 
     #[test]
