@@ -101,8 +101,9 @@ def test_the_same_seed_and_answers_give_the_same_episode(scene):
 
 
 def test_a_choice_the_robot_cannot_start_is_waiting_and_said_to_be(scene):
-    # Beside the slacking worker on seed 0 the robot sent at the first plan saves time.
-    env = AssemblyEnv(scene, worker="slacking")
+    # Beside the efficient worker on seed 0 the robot sent for the label at the first plan
+    # saves time: the hood waits for the label.
+    env = AssemblyEnv(scene, worker="efficient")
     hood = env.actions.index("hood")  # only the person closes the hood
     wait = env.action_space.n - 1
     _, info = env.reset(seed=0)
