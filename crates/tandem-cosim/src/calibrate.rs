@@ -219,7 +219,7 @@ const MIN_SCORES: usize = 19;
 #[derive(Debug, Clone, Default)]
 struct Mondrian {
     /// Every score of each kind of situation ([`Situation::kind`]).
-    all: [Conformal; 4],
+    by_kind: [Conformal; 4],
     by_situation: BTreeMap<Situation, Conformal>,
     own: Vec<(Situation, f64)>,
 }
@@ -239,7 +239,7 @@ impl Mondrian {
             Conformal::with_prior(&scores)
         };
         Mondrian {
-            all: [0, 1, 2, 3].map(kind),
+            by_kind: [0, 1, 2, 3].map(kind),
             by_situation: grouped
                 .into_iter()
                 .map(|(situation, scores)| (situation, Conformal::with_prior(&scores)))
@@ -249,7 +249,7 @@ impl Mondrian {
     }
 
     fn file(&mut self, situation: Situation, score: f64) {
-        self.all[situation.kind()].push(score);
+        self.by_kind[situation.kind()].push(score);
         self.by_situation.entry(situation).or_default().push(score);
     }
 
@@ -263,7 +263,7 @@ impl Mondrian {
     /// The scores a prediction in `situation` is calibrated on: its own once there are enough
     /// of them, else every score of its kind ([`Situation::kind`]); `None` before any.
     fn calibrated_on(&self, situation: Situation) -> Option<&Conformal> {
-        let all = &self.all[situation.kind()];
+        let all = &self.by_kind[situation.kind()];
         match self.by_situation.get(&situation) {
             Some(c) if c.scores.len() >= MIN_SCORES => Some(c),
             _ => (!all.scores.is_empty()).then_some(all),
@@ -321,11 +321,12 @@ fn share_of_top(beyond_s: f64, above_s: f64) -> f64 {
 }
 
 /// A duration a plan gave the person.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlannedAction {
     pub action: ActionId,
     pub mean_s: f64,
-    /// How far above the mean the plan's interval reached.
+    /// How far above the mean the interval the plan guarded against reached (0 but for the
+    /// robust planner).
     pub above_s: f64,
 }
 
@@ -540,7 +541,7 @@ impl Calibrator {
     /// How many predictions have been scored, earlier cycles' included.
     #[cfg(test)]
     pub fn scored(&self) -> usize {
-        self.scores.all.iter().map(|c| c.scores.len()).sum()
+        self.scores.by_kind.iter().map(|c| c.scores.len()).sum()
     }
 }
 

@@ -475,16 +475,7 @@ impl<'a> Decider<'a> {
     /// What plan `d` gave the person: for the scores against the truth after the episode,
     /// and for the calibration.
     fn note_planned(&mut self, d: &Decision, t: f64) {
-        let ahead: Vec<PlannedAction> = d
-            .ahead
-            .iter()
-            .map(|a| PlannedAction {
-                action: a.action,
-                mean_s: a.mean_s,
-                above_s: a.above_s,
-            })
-            .collect();
-        let log = ahead.iter().map(|a| (t, a.action, a.mean_s, a.above_s));
+        let log = d.ahead.iter().map(|a| (t, a.action, a.mean_s, a.above_s));
         self.log.ahead.extend(log);
         let current = self.belief.human_current(t).map(|c| c.0);
         let person = PlannedPerson {
@@ -497,7 +488,7 @@ impl<'a> Decider<'a> {
                     mean_s,
                     above_s,
                 }),
-            ahead: &ahead,
+            ahead: &d.ahead,
         };
         self.belief.calibration.planned(person);
     }

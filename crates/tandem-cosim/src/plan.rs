@@ -30,6 +30,7 @@ use tandem_plan::{
 use tandem_task::{ActionId, ActionState, Agent, Progress, TaskTree};
 
 use crate::belief::{Belief, RELEASE_PRIOR_S};
+use crate::calibrate::PlannedAction;
 use crate::forecast::{ArmStart, Stretch};
 use crate::setup::Setup;
 use crate::timing::{RobotDuration, RobotEstimate};
@@ -158,17 +159,7 @@ pub struct Decision {
     pub options: Vec<RobotNext>,
     /// The person's duration of each action ahead the plan offered them: scored by the
     /// calibration when the belief sees it done, and against the truth after the episode.
-    pub ahead: Vec<AheadDuration>,
-}
-
-/// A plan's duration of an action the person has not begun.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AheadDuration {
-    pub action: ActionId,
-    pub mean_s: f64,
-    /// How far above the mean the interval the plan guarded against reaches (0 but for the
-    /// robust planner).
-    pub above_s: f64,
+    pub ahead: Vec<PlannedAction>,
 }
 
 /// An idle robot's next action, as the plan gave it.
@@ -458,7 +449,7 @@ pub fn plan(
         .iter()
         .zip(&future)
         .filter(|(a, _)| tree.action(**a).capability.human)
-        .map(|(a, d)| AheadDuration {
+        .map(|(a, d)| PlannedAction {
             action: *a,
             mean_s: d.mean_s,
             above_s: d.widths.above_s,

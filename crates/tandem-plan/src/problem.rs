@@ -82,12 +82,51 @@ pub enum PlanError {
     },
 }
 
+/// The size of the uncertainty set a problem guards against: ε, and the budget γ given in
+/// place of ε's, if one is (shared by the allocation and the schedule).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct BudgetSet {
+    epsilon: f64,
+    budget: Option<f64>,
+}
+
+impl BudgetSet {
+    pub(crate) fn new(epsilon: f64) -> Result<BudgetSet, PlanError> {
+        if !(epsilon > 0.0 && epsilon < 1.0) {
+            return Err(PlanError::BadEpsilon(epsilon));
+        }
+        Ok(BudgetSet {
+            epsilon,
+            budget: None,
+        })
+    }
+
+    pub(crate) fn epsilon(&self) -> f64 {
+        self.epsilon
+    }
+
+    pub(crate) fn with_budget(self, gamma: Option<f64>) -> Result<BudgetSet, PlanError> {
+        if let Some(g) = gamma {
+            check_number("budget".into(), g)?;
+        }
+        Ok(BudgetSet {
+            budget: gamma,
+            ..self
+        })
+    }
+
+    /// γ for `terms` uncertain terms: the one given, or ε's.
+    pub(crate) fn gamma(&self, terms: usize) -> f64 {
+        self.budget
+            .unwrap_or_else(|| crate::budget(self.epsilon, terms))
+    }
+}
+
 /// A validated allocation problem.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Problem {
     mode: Mode,
-    epsilon: f64,
-    budget: Option<f64>,
+    set: BudgetSet,
     human_current: Option<UncertainDuration>,
     actions: Vec<PlanAction>,
     robots: usize,
@@ -105,9 +144,7 @@ impl Problem {
         human_current: Option<UncertainDuration>,
         actions: Vec<PlanAction>,
     ) -> Result<Problem, PlanError> {
-        if !(epsilon > 0.0 && epsilon < 1.0) {
-            return Err(PlanError::BadEpsilon(epsilon));
-        }
+        let set = BudgetSet::new(epsilon)?;
         if let Some(c) = human_current {
             check_number("human_current.remaining_s".into(), c.mean_s)?;
             check_number("human_current.sigma_s".into(), c.sigma_s)?;
@@ -115,8 +152,7 @@ impl Problem {
         let robots = check_actions(&actions)?;
         Ok(Problem {
             mode,
-            epsilon,
-            budget: None,
+            set,
             human_current,
             actions,
             robots,
@@ -128,25 +164,19 @@ impl Problem {
     }
 
     pub fn epsilon(&self) -> f64 {
-        self.epsilon
+        self.set.epsilon()
     }
 
     /// The same problem with the budget γ given (calibrated, say) instead of ε's; `None`
     /// keeps ε's. Only robust mode reads it.
     pub fn with_budget(self, gamma: Option<f64>) -> Result<Problem, PlanError> {
-        if let Some(g) = gamma {
-            check_number("budget".into(), g)?;
-        }
-        Ok(Problem {
-            budget: gamma,
-            ..self
-        })
+        let set = self.set.with_budget(gamma)?;
+        Ok(Problem { set, ..self })
     }
 
     /// The budget γ of the uncertainty set: the one given, or ε's (see [`crate::budget`]).
     pub fn gamma(&self) -> f64 {
-        self.budget
-            .unwrap_or_else(|| crate::budget(self.epsilon, self.uncertain_terms()))
+        self.set.gamma(self.uncertain_terms())
     }
 
     pub fn human_current(&self) -> Option<UncertainDuration> {

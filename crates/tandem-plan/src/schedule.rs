@@ -29,8 +29,8 @@
 //! other commute (the schedule is the same either way), so only the order with the smaller
 //! job first is searched: the lexicographically least list of every schedule survives.
 
-use crate::evaluate::{agent_of, budget, index_of, HUMAN};
-use crate::problem::{check_actions, check_number, Agent, Mode, PlanAction, PlanError};
+use crate::evaluate::{agent_of, index_of, HUMAN};
+use crate::problem::{check_actions, Agent, BudgetSet, Mode, PlanAction, PlanError};
 
 /// One action still to do.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,8 +46,7 @@ pub struct Job {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScheduleProblem {
     mode: Mode,
-    epsilon: f64,
-    budget: Option<f64>,
+    set: BudgetSet,
     jobs: Vec<Job>,
     /// `conflicts[i][j]`: jobs i and j may not overlap.
     conflicts: Vec<Vec<bool>>,
@@ -64,9 +63,7 @@ impl ScheduleProblem {
         jobs: Vec<Job>,
         conflicts: &[(usize, usize)],
     ) -> Result<ScheduleProblem, PlanError> {
-        if !(epsilon > 0.0 && epsilon < 1.0) {
-            return Err(PlanError::BadEpsilon(epsilon));
-        }
+        let set = BudgetSet::new(epsilon)?;
         let actions: Vec<PlanAction> = jobs.iter().map(|j| j.action.clone()).collect();
         let robots = check_actions(&actions)?;
         let n = jobs.len();
@@ -113,8 +110,7 @@ impl ScheduleProblem {
         }
         Ok(ScheduleProblem {
             mode,
-            epsilon,
-            budget: None,
+            set,
             jobs,
             conflicts: matrix,
             robots,
@@ -126,25 +122,19 @@ impl ScheduleProblem {
     }
 
     pub fn epsilon(&self) -> f64 {
-        self.epsilon
+        self.set.epsilon()
     }
 
     /// The same problem with the budget γ given (calibrated, say) instead of ε's; `None`
     /// keeps ε's. Only robust mode reads it.
     pub fn with_budget(self, gamma: Option<f64>) -> Result<ScheduleProblem, PlanError> {
-        if let Some(g) = gamma {
-            check_number("budget".into(), g)?;
-        }
-        Ok(ScheduleProblem {
-            budget: gamma,
-            ..self
-        })
+        let set = self.set.with_budget(gamma)?;
+        Ok(ScheduleProblem { set, ..self })
     }
 
-    /// The budget γ of the uncertainty set: the one given, or ε's (see [`budget`]).
+    /// The budget γ of the uncertainty set: the one given, or ε's (see [`crate::budget`]).
     pub fn gamma(&self) -> f64 {
-        self.budget
-            .unwrap_or_else(|| budget(self.epsilon, self.uncertain_terms()))
+        self.set.gamma(self.uncertain_terms())
     }
 
     pub fn jobs(&self) -> &[Job] {
