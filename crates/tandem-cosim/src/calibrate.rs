@@ -271,14 +271,6 @@ impl Mondrian {
     }
 }
 
-/// A plan's duration of an action the person had not begun, not yet seen done.
-#[derive(Debug, Clone, Copy)]
-struct Ahead {
-    action: ActionId,
-    situation: Situation,
-    mean_s: f64,
-}
-
 /// A plan's duration of one of the person's actions, for its budget: what it expected, how
 /// far above it the interval's top was, and once seen, how much of that the person used.
 #[derive(Debug, Clone, Copy)]
@@ -349,9 +341,8 @@ pub struct PlannedPerson<'p> {
 pub struct Calibrator {
     /// Predictions not yet seen finished: action, situation, time, t̄.
     open: Vec<(ActionId, Situation, f64, f64)>,
-    /// Durations ahead not yet seen done.
-    open_ahead: Vec<Ahead>,
-    /// This episode's plans: the situation each was made in, and its person's terms.
+    /// This episode's plans: the situation each was made in, and its person's terms (those
+    /// not yet seen are the open durations ahead).
     plans: Vec<(Situation, Vec<Term>)>,
     /// Earlier cycles' plans' budgets used.
     budgets: Mondrian,
@@ -399,11 +390,6 @@ impl Calibrator {
             });
         }
         for a in p.ahead {
-            self.open_ahead.push(Ahead {
-                action: a.action,
-                situation: p.situation,
-                mean_s: a.mean_s,
-            });
             terms.push(Term {
                 action: a.action,
                 expected: Expected::Lasting(a.mean_s),
@@ -451,14 +437,18 @@ impl Calibrator {
         for &(_, situation, at, remaining) in self.open.iter().filter(|p| p.0 == action) {
             self.scores.add(situation, score(at + remaining, t));
         }
-        for p in self.open_ahead.iter().filter(|p| p.action == action) {
-            self.ahead.add(p.situation, score(p.mean_s, t - began_s));
-        }
-        for term in self.open_terms(action) {
-            term.see(began_s, t);
+        for (situation, terms) in &mut self.plans {
+            let open = terms
+                .iter_mut()
+                .filter(|term| term.action == action && term.used.is_none());
+            for term in open {
+                if let Expected::Lasting(d) = term.expected {
+                    self.ahead.add(*situation, score(d, t - began_s));
+                }
+                term.see(began_s, t);
+            }
         }
         self.forget(action);
-        self.open_ahead.retain(|p| p.action != action);
     }
 
     /// The plans' terms of `action` not yet seen.
@@ -490,7 +480,6 @@ impl Calibrator {
     /// belief saw of the attempt is not the action's duration).
     pub fn gave_up(&mut self, action: ActionId) {
         self.forget(action);
-        self.open_ahead.retain(|p| p.action != action);
         for term in self.open_terms(action) {
             term.used = Some(0.0);
         }
